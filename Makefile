@@ -1,0 +1,150 @@
+# ctd - build, test and install.  Plain GNU make; honours CC, CFLAGS,
+# LDFLAGS, PREFIX and DESTDIR.  `make help` lists the targets.
+
+CC      ?= cc
+CXX     ?= c++
+PYTHON  ?= /usr/bin/python3
+PREFIX  ?= /usr/local
+DESTDIR ?=
+LIBDIR  ?= $(PREFIX)/lib
+INCDIR  ?= $(PREFIX)/include
+BINDIR  ?= $(PREFIX)/bin
+
+WARN    = -Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes \
+          -Wvla -Wpointer-arith -Wcast-qual -Wwrite-strings -Wundef \
+          -Wformat=2 -Wconversion -Wno-sign-conversion -Werror=implicit-function-declaration
+CFLAGS  ?= -O2 -g
+ALL_CFLAGS = -std=c99 -pedantic $(WARN) -fPIC -D_POSIX_C_SOURCE=200809L -Isrc $(CFLAGS)
+LDLIBS_CORE = -lm -lpthread
+
+EXR_CFLAGS  = -I/usr/include/OpenEXR
+EXR_LIBS    = -lOpenEXRCore
+HDF5_CFLAGS = -I/usr/include/hdf5/serial
+HDF5_LIBS   = -lhdf5_serial -lhdf5_serial_hl
+CLI_CFLAGS  = $(EXR_CFLAGS) $(HDF5_CFLAGS)
+CLI_LIBS    = $(EXR_LIBS) $(HDF5_LIBS)
+
+B = build
+LIB_SRC  = $(wildcard src/*.c)
+LIB_OBJ  = $(LIB_SRC:src/%.c=$(B)/obj/%.o)
+CLI_SRC  = $(filter-out src/cli/ctdgen.c,$(wildcard src/cli/*.c))
+CLI_OBJ  = $(CLI_SRC:src/cli/%.c=$(B)/obj/cli/%.o)
+TEST_SRC = $(wildcard tests/test_*.c)
+TEST_BIN = $(TEST_SRC:tests/%.c=$(B)/tests/%)
+BENCH_SRC = $(wildcard bench/*.c)
+BENCH_BIN = $(BENCH_SRC:bench/%.c=$(B)/bench/%)
+
+.PHONY: all deps test test-c test-python test-cxx asan fuzz fuzz-run tables \
+        install uninstall clean bench help
+
+all: $(B)/libctd.a $(B)/libctd.so $(B)/ctdgen
+
+help:
+	@echo "make            build build/libctd.a, build/libctd.so, build/ctdgen"
+	@echo "make deps       install missing Debian packages (needs root)"
+	@echo "make tables     build and generate the default table set into tables/"
+	@echo "make test       run every C and Python test"
+	@echo "make asan       run the C tests under AddressSanitizer + UBSan"
+	@echo "make fuzz       build the libFuzzer loader target (clang)"
+	@echo "make bench      run the benchmarks (bench/)"
+	@echo "make install    install headers, libraries, ctdgen, pkg-config file"
+
+deps:
+	@sh tools/deps.sh
+
+$(B)/obj/%.o: src/%.c src/ctd.h src/internal.h
+	@mkdir -p $(dir $@)
+	$(CC) $(ALL_CFLAGS) -c $< -o $@
+
+$(B)/obj/cli/%.o: src/cli/%.c src/ctd.h $(wildcard src/cli/*.h)
+	@mkdir -p $(dir $@)
+	$(CC) $(ALL_CFLAGS) $(CLI_CFLAGS) -c $< -o $@
+
+$(B)/libctd.a: $(LIB_OBJ)
+	@mkdir -p $(dir $@)
+	rm -f $@ && ar rcs $@ $^
+
+$(B)/libctd.so: $(LIB_OBJ)
+	$(CC) -shared -Wl,-soname,libctd.so.0 $(LDFLAGS) -o $@ $^ $(LDLIBS_CORE)
+
+$(B)/ctdgen: $(B)/obj/cli/ctdgen.o $(CLI_OBJ) $(B)/libctd.a
+	$(CC) $(LDFLAGS) -o $@ $^ $(CLI_LIBS) $(LDLIBS_CORE)
+
+# --- tests -----------------------------------------------------------
+$(B)/tests/%: tests/%.c tests/ctd_test.h $(B)/libctd.a $(CLI_OBJ)
+	@mkdir -p $(dir $@)
+	$(CC) $(ALL_CFLAGS) $(CLI_CFLAGS) -Itests -o $@ $< $(CLI_OBJ) $(B)/libctd.a \
+	    $(LDFLAGS) -lcmocka $(CLI_LIBS) $(LDLIBS_CORE)
+
+# The public header must compile as C++ too.
+$(B)/tests/cxx_header: tests/cxx_header.cpp src/ctd.h $(B)/libctd.a
+	@mkdir -p $(dir $@)
+	$(CXX) -std=c++11 -Wall -Wextra -pedantic -Werror -Isrc -o $@ $< $(B)/libctd.a $(LDLIBS_CORE)
+
+test-cxx: $(B)/tests/cxx_header
+	$(B)/tests/cxx_header
+
+test-c: all $(TEST_BIN) $(B)/fuzz_replay
+	@set -e; for t in $(TEST_BIN); do echo "== $$t"; $$t; done
+	$(B)/fuzz_replay tests/hostile tests/golden tests/fuzz-corpus
+
+test-python: $(B)/libctd.so $(B)/ctdgen
+	CTD_LIB=$(CURDIR)/$(B)/libctd.so CTDGEN=$(CURDIR)/$(B)/ctdgen \
+	    PYTHONPATH=$(CURDIR)/bindings/python $(PYTHON) -m pytest -q tests/python
+
+test: deps
+	$(MAKE) test-c test-cxx
+	$(MAKE) test-python
+
+# --- fuzzing -----------------------------------------------------------
+$(B)/fuzz_replay: tests/fuzz/fuzz_load.c tests/fuzz/replay.c $(B)/libctd.a
+	@mkdir -p $(dir $@)
+	$(CC) $(ALL_CFLAGS) -o $@ tests/fuzz/fuzz_load.c tests/fuzz/replay.c $(B)/libctd.a $(LDLIBS_CORE)
+
+FUZZ_CFLAGS = -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
+fuzz:
+	@mkdir -p $(B)/fuzz
+	clang -std=c99 -Isrc -D_POSIX_C_SOURCE=200809L $(FUZZ_CFLAGS) -o $(B)/fuzz/fuzz_load \
+	    tests/fuzz/fuzz_load.c $(LIB_SRC) $(LDLIBS_CORE)
+	@echo "run: $(B)/fuzz/fuzz_load -max_total_time=600 tests/fuzz-corpus"
+
+fuzz-run: fuzz
+	$(B)/fuzz/fuzz_load -max_total_time=$${FUZZ_SECONDS:-300} -print_final_stats=1 \
+	    $(B)/fuzz/corpus tests/fuzz-corpus tests/golden tests/hostile
+
+# --- sanitizers --------------------------------------------------------
+asan:
+	$(MAKE) B=build-asan CC=clang \
+	    CFLAGS="-O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer" \
+	    LDFLAGS="-fsanitize=address,undefined" test-c
+
+# --- tables --------------------------------------------------------------
+tables: deps all
+	sh tables/make-tables.sh $(B)/ctdgen
+
+# --- benchmarks ------------------------------------------------------------
+$(B)/bench/%: bench/%.c $(B)/libctd.a
+	@mkdir -p $(dir $@)
+	$(CC) $(ALL_CFLAGS) -Ibench -o $@ $< $(B)/libctd.a $(LDFLAGS) $(LDLIBS_CORE)
+
+bench: all $(BENCH_BIN)
+	sh bench/run.sh
+
+# --- install -----------------------------------------------------------------
+install: all
+	install -d $(DESTDIR)$(INCDIR) $(DESTDIR)$(LIBDIR)/pkgconfig $(DESTDIR)$(BINDIR)
+	install -m 644 src/ctd.h $(DESTDIR)$(INCDIR)/ctd.h
+	install -m 644 $(B)/libctd.a $(DESTDIR)$(LIBDIR)/libctd.a
+	install -m 755 $(B)/libctd.so $(DESTDIR)$(LIBDIR)/libctd.so.0
+	ln -sf libctd.so.0 $(DESTDIR)$(LIBDIR)/libctd.so
+	install -m 755 $(B)/ctdgen $(DESTDIR)$(BINDIR)/ctdgen
+	sed -e 's|@PREFIX@|$(PREFIX)|' -e 's|@LIBDIR@|$(LIBDIR)|' -e 's|@INCDIR@|$(INCDIR)|' \
+	    -e 's|@VERSION@|$(shell sed -n 's/^#define CTD_VERSION_STRING "\(.*\)"/\1/p' src/ctd.h)|' \
+	    ctd.pc.in > $(DESTDIR)$(LIBDIR)/pkgconfig/ctd.pc
+
+uninstall:
+	rm -f $(DESTDIR)$(INCDIR)/ctd.h $(DESTDIR)$(LIBDIR)/libctd.a $(DESTDIR)$(LIBDIR)/libctd.so* \
+	    $(DESTDIR)$(BINDIR)/ctdgen $(DESTDIR)$(LIBDIR)/pkgconfig/ctd.pc
+
+clean:
+	rm -rf build build-asan

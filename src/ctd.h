@@ -1,0 +1,390 @@
+/*
+ * ctd.h - the public interface of libctd.
+ *
+ * libctd reads, validates, writes and evaluates the tables of the two-scale
+ * reflectance model of Holzschuch and Pacanowski (SIGGRAPH 2017): g1 (Smith
+ * masking of the exponential power distribution), renorm (sigma_rel^2 /
+ * sigma_s^2 of the K-correlation spectrum) and conv (the fitted spherical
+ * convolution of the diffraction lobe with the NDF).  It also generates them
+ * from their definitions and exposes the direct evaluators they are built on.
+ * The file format is specified in spec/ctd-format.md.
+ *
+ * Conventions
+ *  - Every fallible function returns an int status: CTD_OK (0) or one of the
+ *    negative ctd_status codes, which are pinned and never renumbered.
+ *    Results come back through out-parameters, which are left untouched (or,
+ *    for numeric outputs, set to 0) on error.  ctd_strerror() names a code.
+ *  - Functions that free accept NULL.
+ *  - Nothing returned is ever NaN or Inf.  Out-of-range coordinates are
+ *    clamped to the table's range and reported through a bit mask (bit i set
+ *    when coordinate i was clamped), never silently extrapolated.
+ *  - Thread safety: a loaded or finished table is immutable; every const
+ *    function on it (lookups, accessors) may run from any number of threads
+ *    at once, allocates nothing and takes no locks.  The direct evaluators
+ *    are pure and likewise thread safe.  A ctd_file or ctd_table being built
+ *    or loaded must not be shared until that call returns.
+ *  - Units: wavelengths, heights and lengths in micrometres; b is always
+ *    passed as b / lambda (dimensionless).
+ */
+#ifndef CTD_H
+#define CTD_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define CTD_VERSION_MAJOR 0
+#define CTD_VERSION_MINOR 1
+#define CTD_VERSION_PATCH 0
+#define CTD_VERSION_STRING "0.1.0"
+
+/* Format version written by this library (spec/ctd-format.md). */
+#define CTD_FORMAT_MAJOR 1
+#define CTD_FORMAT_MINOR 0
+
+/* Pinned status codes.  New codes are only ever appended. */
+enum ctd_status {
+    CTD_OK = 0,
+    CTD_E_INVAL = -1,       /* bad argument: NULL, NaN, p <= 0, wrong id ... */
+    CTD_E_NOMEM = -2,       /* allocation failed */
+    CTD_E_IO = -3,          /* open/read/write/rename failed */
+    CTD_E_TRUNCATED = -4,   /* file or buffer ends inside a structure */
+    CTD_E_MAGIC = -5,       /* not a ctd file (or mangled by text-mode transfer) */
+    CTD_E_VERSION = -6,     /* major version this reader does not know */
+    CTD_E_CRC = -7,         /* a CRC-32 does not match */
+    CTD_E_FORMAT = -8,      /* malformed structure: bad size, offset, enum, string */
+    CTD_E_LIMIT = -9,       /* exceeds a caller-set or built-in limit */
+    CTD_E_NODES = -10,      /* axis nodes not finite or not strictly increasing */
+    CTD_E_NOTFOUND = -11,   /* no table / channel / metadata key of that name */
+    CTD_E_DOMAIN = -12,     /* argument outside the function's mathematical domain */
+    CTD_E_UNSUPPORTED = -13,/* valid request this build cannot honour */
+    CTD_E_NOCONV = -14,     /* a numerical method failed to reach its tolerance */
+    CTD_E_VALUE = -15       /* payload holds NaN/Inf (rejected on load) */
+};
+
+/* Returns a static, human-readable name for a status code; never NULL. */
+const char *ctd_strerror(int status);
+
+/* Library version string, e.g. "0.1.0". */
+const char *ctd_version(void);
+
+/* ------------------------------------------------------------------ */
+/* Tables                                                              */
+/* ------------------------------------------------------------------ */
+
+/* Element types of a stored payload.  In memory, values are always double. */
+enum ctd_dtype { CTD_F32 = 1, CTD_F64 = 2 };
+
+/* Axis warps: the interpolation coordinate w(x) in which lookups are
+ * multilinear.  Parameter a is the warp's only parameter (see the spec). */
+enum ctd_warp {
+    CTD_WARP_LINEAR = 0,     /* w = x                                        */
+    CTD_WARP_LOG = 1,        /* w = ln(x + a),        x + a > 0              */
+    CTD_WARP_RECIPROCAL = 2, /* w = -1 / (x + a),     x + a > 0              */
+    CTD_WARP_RATIONAL = 3,   /* w = x / (x + a),      a > 0, x >= 0, w(inf)=1 */
+    CTD_WARP_EXPINVPOW = 4,  /* w = exp(-x^(-1/a)),   a > 0, x >= 0, w(0)=0, w(inf)=1 */
+    CTD_WARP_POW = 5         /* w = x^a,              a > 0, x >= 0           */
+};
+
+#define CTD_MAX_RANK 4
+#define CTD_MAX_CHANNELS 16
+
+/* Description of one axis, used to create a table and returned by
+ * ctd_table_axis().  Strings and arrays returned by ctd_table_axis() are
+ * owned by the table and live as long as it does. */
+typedef struct ctd_axis {
+    const char *name;     /* e.g. "p", "t", "sin_theta", "beta_rel"        */
+    const char *unit;     /* e.g. "1", "um"                                */
+    int warp;             /* enum ctd_warp                                  */
+    double warp_a;        /* the warp parameter (0 for linear)             */
+    size_t n;             /* node count, >= 1                               */
+    const double *nodes;  /* n physical positions, strictly increasing; the
+                             last may be +inf only if the warp maps inf to a
+                             finite value (rational, expinvpow)            */
+    double clamp_lo;      /* queries are clamped to [clamp_lo, clamp_hi],  */
+    double clamp_hi;      /* a sub-range of [nodes[0], nodes[n-1]]; on
+                             creation NaN, or both 0, means the node range  */
+    /* Relative axis: when rel_n > 0 the stored coordinate is
+     * x / f(coordinate of axis rel_axis), f piecewise linear through the
+     * knots (rel_x[j], rel_y[j]) (rel_x strictly increasing, rel_y > 0,
+     * constant beyond the end knots).  Lookups take the absolute value. */
+    int rel_axis;
+    size_t rel_n;
+    const double *rel_x;
+    const double *rel_y;
+} ctd_axis;
+
+typedef struct ctd_table ctd_table;
+
+/* Creates an empty table (values all 0) with the given id, element type on
+ * disk, axes and channel names.  Copies everything it is given.  The caller
+ * owns *out and frees it with ctd_table_free() unless it is handed to
+ * ctd_file_add().  Returns CTD_E_INVAL / CTD_E_NODES / CTD_E_LIMIT on a bad
+ * description. */
+int ctd_table_create(ctd_table **out, const char *id, int dtype,
+                     int rank, const ctd_axis *axes,
+                     int nchannels, const char *const *channels);
+void ctd_table_free(ctd_table *t);
+
+/* Values in row-major order: axis 0 slowest, channel fastest, i.e. index
+ * ((i0 * n1 + i1) * n2 + i2 ...) * nchannels + ch.  Mutable access is for
+ * generators, before the table is shared. */
+double *ctd_table_values(ctd_table *t);
+const double *ctd_table_values_const(const ctd_table *t);
+size_t ctd_table_value_count(const ctd_table *t); /* nodes product * channels */
+
+const char *ctd_table_id(const ctd_table *t);
+int ctd_table_dtype(const ctd_table *t);
+int ctd_table_rank(const ctd_table *t);
+int ctd_table_nchannels(const ctd_table *t);
+const char *ctd_table_channel(const ctd_table *t, int i); /* NULL if out of range */
+int ctd_table_channel_index(const ctd_table *t, const char *name); /* <0: CTD_E_NOTFOUND */
+/* Fills *axis with the description of axis i (pointers owned by the table). */
+int ctd_table_axis(const ctd_table *t, int i, ctd_axis *axis);
+
+/* Metadata: UTF-8 key/value strings, kept sorted by key (bytewise).  Setting
+ * an existing key replaces its value. */
+int ctd_table_meta_set(ctd_table *t, const char *key, const char *value);
+const char *ctd_table_meta_get(const ctd_table *t, const char *key); /* NULL if absent */
+size_t ctd_table_meta_count(const ctd_table *t);
+int ctd_table_meta_at(const ctd_table *t, size_t i, const char **key, const char **value);
+
+/* Multilinear lookup of all channels at one point.  coords[rank] are the
+ * physical (absolute) coordinates in axis order; out[nchannels] receives the
+ * values.  *clamped (may be NULL) gets bit i set when coordinate i was
+ * outside its clamp range.  NaN coordinates give CTD_E_INVAL with out zeroed.
+ * No allocation, no locks. */
+int ctd_table_eval(const ctd_table *t, const double *coords, double *out,
+                   unsigned *clamped);
+
+/* Batch lookup: coords is n x rank row-major, out is n x nchannels,
+ * clamped (may be NULL) has n entries.  Points with NaN coordinates give
+ * zeros and the flag bit CTD_CLAMP_INVALID; the call then returns
+ * CTD_E_INVAL after processing every point. */
+#define CTD_CLAMP_INVALID 0x80000000u
+int ctd_table_eval_batch(const ctd_table *t, size_t n, const double *coords,
+                         double *out, unsigned *clamped);
+
+/* ------------------------------------------------------------------ */
+/* Files: a set of tables with distinct ids                            */
+/* ------------------------------------------------------------------ */
+
+typedef struct ctd_file ctd_file;
+
+/* Limits a reader enforces before allocating.  Zero fields mean default. */
+typedef struct ctd_limits {
+    size_t size;            /* sizeof(ctd_limits), so the struct can grow */
+    uint64_t max_file_bytes;   /* default 4 GiB                           */
+    uint32_t max_tables;       /* default 64                              */
+    uint64_t max_values;       /* per table, default 2^31                 */
+    uint32_t max_meta;         /* per table, default 4096 entries         */
+} ctd_limits;
+
+/* Returns a new empty file handle, or NULL when out of memory. */
+ctd_file *ctd_file_new(void);
+void ctd_file_free(ctd_file *f);
+/* Limits for the next read on this handle (copied). */
+int ctd_file_set_limits(ctd_file *f, const ctd_limits *lim);
+
+/* Reads and validates a whole file (everything is checked before any table
+ * becomes visible).  On error the handle holds no tables and
+ * ctd_file_detail() says which structure, field and byte offset failed. */
+int ctd_file_read(ctd_file *f, const char *path);
+int ctd_file_read_mem(ctd_file *f, const void *buf, size_t len);
+/* Detail of the last error on this handle ("" if none); owned by f. */
+const char *ctd_file_detail(const ctd_file *f);
+
+size_t ctd_file_count(const ctd_file *f);
+const ctd_table *ctd_file_at(const ctd_file *f, size_t i);
+const ctd_table *ctd_file_get(const ctd_file *f, const char *id); /* NULL if absent */
+
+/* Adds a table (the file takes ownership, also on failure).  A table with
+ * the same id is replaced. */
+int ctd_file_add(ctd_file *f, ctd_table *t);
+
+/* Serialises to deterministic bytes.  *buf is malloc'd; caller frees it. */
+int ctd_file_encode(const ctd_file *f, void **buf, size_t *len);
+/* Writes to path through a temporary file in the same directory and an
+ * atomic rename, so a failure never leaves a partial file at path. */
+int ctd_file_write(const ctd_file *f, const char *path);
+
+/* ------------------------------------------------------------------ */
+/* Direct evaluators (physics; PHYSICS.md)                             */
+/* ------------------------------------------------------------------ */
+
+/* EPD normalisation N(p) = p / (pi Gamma(1/p)); p > 0, computed in logs. */
+int ctd_epd_norm(double p, double *out);
+/* ln N(p), finite for every p > 0. */
+int ctd_epd_log_norm(double p, double *out);
+
+/* Smith Lambda and G1 of the EPD at t = beta tan(theta) >= 0 (t = +inf
+ * allowed: G1 = 0), shape p in [0.05, 5] (wider p may return CTD_E_DOMAIN).
+ * Relative error <= 1e-12. */
+int ctd_g1_lambda(double t, double p, double *out);
+int ctd_g1_direct(double t, double p, double *out);
+
+/* T = sigma_rel^2 / sigma_s^2 at sin_theta in [0,1], b_over_lambda > 0,
+ * c > 1.  tol is the target relative error (0 means 1e-12). */
+int ctd_sigma_rel2(double sin_theta, double b_over_lambda, double c,
+                   double tol, double *out);
+
+/* The exact convolution C(theta_h) = (S*D)(theta_h) of PHYSICS.md 4 (D
+ * without N(p)/beta^2), relative error <= 1e-8. */
+int ctd_conv_direct(double theta_h, double p, double beta, double c,
+                    double u, double *out);
+
+/* Fit of C(theta_h) ~ scale (1 + 4 uprime^2 sin^2 theta_h)^(-(c+1)/2).
+ * method: "exact" (default when NULL) or "hp17".  resid (may be NULL) is the
+ * maximum absolute misfit over theta_h divided by the peak of C. */
+int ctd_conv_fit(double p, double beta, double c, double u, const char *method,
+                 double *scale, double *uprime, double *resid);
+
+/* ------------------------------------------------------------------ */
+/* Typed lookups: one table, named arguments, optional direct fallback  */
+/* ------------------------------------------------------------------ */
+
+/* With CTD_FALLBACK_DIRECT, a query outside the table's range is answered
+ * by the direct evaluator instead of the clamped table value (the clamp
+ * bits are still reported).  Without it the clamped value is returned. */
+#define CTD_FALLBACK_DIRECT 1u
+
+/* Table "g1": G1 at (p, t = beta tan theta).  */
+int ctd_g1_eval(const ctd_table *g1, double p, double t, unsigned flags,
+                double *out, unsigned *clamped);
+/* Table "renorm": T at (sin_theta, b/lambda, c). */
+int ctd_renorm_eval(const ctd_table *renorm, double sin_theta,
+                    double b_over_lambda, double c, unsigned flags,
+                    double *out, unsigned *clamped);
+/* Table "conv": out[0] = scale, out[1] = uprime (out[2] = fit residual when
+ * the table has that channel, else 0) at absolute (p, beta, c, u); relative
+ * beta axes and HP17's u clamp are handled by the table's axis records. */
+int ctd_conv_eval(const ctd_table *conv, double p, double beta, double c,
+                  double u, unsigned flags, double out[3], unsigned *clamped);
+
+/* BEGIN BRDF (owned by src/brdf.c) */
+/* ------------------------------------------------------------------ */
+/* The two-scale BRDF (PHYSICS.md section 1)                           */
+/* ------------------------------------------------------------------ */
+
+/* Lobes of the model; ctd_brdf_eval sums the selected ones. */
+#define CTD_LOBE_SPECULAR   1u  /* A_spec * Cook-Torrance lobe of the EPD        */
+#define CTD_LOBE_DIFFRACTION 2u /* (1 - A_spec) * convolved diffraction lobe     */
+#define CTD_LOBE_DIFFUSE    4u  /* plastic base: albedo/pi (1-F(i)) (1-F(o))     */
+#define CTD_LOBE_ALL        7u
+
+/* Bits of *clamped reported by the BRDF evaluators: which tables clamped. */
+#define CTD_BRDF_G1     1u
+#define CTD_BRDF_RENORM 2u
+#define CTD_BRDF_CONV   4u
+
+/* A material.  Lengths in micrometres.  Conductors: eta + i k per
+ * wavelength, albedo 0.  Plastics: real eta (k = 0) and a diffuse albedo.
+ * The spectral arrays, when not NULL, hold one value per wavelength of the
+ * call and override the scalar beside them.  Set size = sizeof(ctd_material)
+ * (zero-initialise the struct first, so fields added later default to 0). */
+typedef struct ctd_material {
+    size_t size;
+    double beta;     /* EPD roughness, > 0                                  */
+    double p;        /* EPD shape, > 0 (1 = Beckmann); tables cover [0.05, 5] */
+    double sigma_s;  /* rms height of the small scale, >= 0; 0 = no diffraction */
+    double b;        /* correlation length, > 0 when sigma_s > 0            */
+    double c;        /* K-correlation exponent, > 1 when sigma_s > 0        */
+    double eta;      /* real part of the index of refraction, > 0           */
+    double k;        /* imaginary part (extinction), >= 0                   */
+    double albedo;   /* diffuse albedo in [0, 1] of a plastic's base        */
+    const double *eta_wl, *k_wl, *albedo_wl; /* optional, n_wavelengths each */
+    double q_scale;  /* Q = q_scale * F(cos theta_d); 0 means 1, which makes
+                        the diffraction lobe carry the (1 - A_spec) F G the
+                        specular lobe loses.  PHYSICS.md's literal Q = 2F is
+                        q_scale = 2.                                         */
+} ctd_material;
+
+/* The tables a BRDF evaluation uses.  Any pointer may be NULL: that term
+ * is then computed by its direct evaluator (ctd_g1_direct, ctd_sigma_rel2,
+ * ctd_conv_direct: exact but much slower).  flags are passed to the typed
+ * lookups (e.g. CTD_FALLBACK_DIRECT).  Passing NULL for the whole struct
+ * means "no tables". */
+typedef struct ctd_brdf_tables {
+    size_t size;                 /* sizeof(ctd_brdf_tables) */
+    const ctd_table *g1, *renorm, *conv;
+    unsigned flags;
+} ctd_brdf_tables;
+
+/* Checks a material for n_wavelengths wavelengths (CTD_E_INVAL if a field
+ * is NaN or out of its domain, or size is wrong). */
+int ctd_material_check(const ctd_material *m, size_t n_wavelengths);
+
+/* Evaluates rho(wi, wo) (1/sr) at n_wavelengths wavelengths (um, > 0):
+ * out[n_wavelengths] receives the sum of the lobes selected by `lobes`.
+ * wi (towards the light) and wo (towards the viewer) are directions in the
+ * local frame (normal = +z); they are normalised here, so any non-zero
+ * finite vectors do.  A direction at or below the horizon gives 0.  Only the
+ * tables the material needs are looked up (none for diffraction when
+ * sigma_s == 0).  clamped (may be NULL) gets CTD_BRDF_* bits for tables
+ * whose lookup was clamped.  Thread safe, allocates nothing; out is finite.
+ * Returns CTD_E_INVAL (out zeroed) for bad arguments, or the status of a
+ * failed lookup / direct evaluation. */
+int ctd_brdf_eval(const ctd_brdf_tables *tables, const ctd_material *m,
+                  const double wi[3], const double wo[3],
+                  size_t n_wavelengths, const double *wavelengths_um,
+                  unsigned lobes, double *out, unsigned *clamped);
+
+/* Batch form: wi and wo are n x 3 row-major, out is n x n_wavelengths,
+ * clamped (may be NULL) has n entries.  Every point is evaluated; a point
+ * that fails gets zeros and the call returns the first failure. */
+int ctd_brdf_eval_batch(const ctd_brdf_tables *tables, const ctd_material *m,
+                        size_t n, const double *wi, const double *wo,
+                        size_t n_wavelengths, const double *wavelengths_um,
+                        unsigned lobes, double *out, unsigned *clamped);
+
+/* Unpolarised Fresnel reflectance at cos_theta in [0, 1] for the complex
+ * index eta + i k (k = 0: dielectric, with total internal reflection when
+ * eta < 1).  Exact; out in [0, 1]. */
+int ctd_fresnel(double cos_theta, double eta, double k, double *out);
+/* END BRDF */
+
+/* ------------------------------------------------------------------ */
+/* Generation                                                          */
+/* ------------------------------------------------------------------ */
+
+/* Override of one axis of a preset.  Fields left at their "unset" values
+ * (NaN for lo/hi, 0 for n, -1 for warp) keep the preset's choice. */
+typedef struct ctd_axis_override {
+    const char *name;
+    double lo, hi;
+    size_t n;
+    int warp;
+    double warp_a;
+} ctd_axis_override;
+
+typedef void (*ctd_progress_fn)(void *user, const char *stage, double fraction);
+
+typedef struct ctd_gen_opts {
+    size_t size;              /* sizeof(ctd_gen_opts)                       */
+    const char *range;        /* "hp17", "default" (NULL) or "compact"      */
+    const char *method;       /* table-specific; NULL = the table's default */
+    int dtype;                /* CTD_F32 or CTD_F64; 0 = CTD_F64            */
+    int threads;              /* 0 = the CPUs this process may use          */
+    double tol;               /* target max abs interpolation error; 0 = preset */
+    size_t n_overrides;
+    const ctd_axis_override *overrides;
+    const char *command;      /* recorded verbatim in metadata "command"    */
+    ctd_progress_fn progress; /* may be NULL; called from the calling thread */
+    void *progress_user;
+} ctd_gen_opts;
+
+/* Initialises opts to the defaults (size set, everything else unset). */
+void ctd_gen_opts_init(ctd_gen_opts *opts);
+
+/* Generates table "g1", "renorm" or "conv".  The result records in its
+ * metadata the method, quadrature settings, tolerance and the measured
+ * maximum interpolation error.  Bytes do not depend on opts->threads. */
+int ctd_generate(const char *id, const ctd_gen_opts *opts, ctd_table **out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* CTD_H */

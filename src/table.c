@@ -1,0 +1,740 @@
+/*
+ * table.c - the in-memory table: creation and validation of its
+ * description, metadata, axis warps, and the multilinear lookup.
+ *
+ * A table is a rank-r grid (r <= CTD_MAX_RANK) of nch channels.  Each axis
+ * has physical node positions x_0 < ... < x_{n-1} and a warp w(x); lookups
+ * are multilinear in the warped coordinates:
+ *     f(x) = sum over corners c of  prod_d (c_d ? s_d : 1 - s_d) * v[i + c],
+ *     s_d = (w(x_d) - w(x_{i_d})) / (w(x_{i_d + 1}) - w(x_{i_d})),
+ * with x_d first clamped to the axis clamp range.  A relative axis stores
+ * x / f(y), f piecewise linear in the coordinate y of another axis.
+ * Values live as doubles whatever the stored element type; f32 tables are
+ * rounded to float when generated (ctd__table_quantize) or loaded.
+ */
+#include "table_impl.h"
+
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+const char *ctd_strerror(int status)
+{
+    switch (status) {
+    case CTD_OK: return "ok";
+    case CTD_E_INVAL: return "invalid argument";
+    case CTD_E_NOMEM: return "out of memory";
+    case CTD_E_IO: return "input/output error";
+    case CTD_E_TRUNCATED: return "truncated file";
+    case CTD_E_MAGIC: return "not a ctd file (bad magic)";
+    case CTD_E_VERSION: return "unsupported format major version";
+    case CTD_E_CRC: return "CRC-32 mismatch";
+    case CTD_E_FORMAT: return "malformed file structure";
+    case CTD_E_LIMIT: return "limit exceeded";
+    case CTD_E_NODES: return "axis nodes not finite and strictly increasing";
+    case CTD_E_NOTFOUND: return "not found";
+    case CTD_E_DOMAIN: return "argument outside the domain";
+    case CTD_E_UNSUPPORTED: return "unsupported";
+    case CTD_E_NOCONV: return "numerical method did not converge";
+    case CTD_E_VALUE: return "non-finite value";
+    default: return "unknown status";
+    }
+}
+
+const char *ctd_version(void)
+{
+    return CTD_VERSION_STRING;
+}
+
+/* ---- warps ------------------------------------------------------------ */
+
+double ctd__warp(int warp, double a, double x)
+{
+    switch (warp) {
+    case CTD_WARP_LINEAR:
+        return x;
+    case CTD_WARP_LOG:
+        return log(x + a);
+    case CTD_WARP_RECIPROCAL:
+        return -1.0 / (x + a);
+    case CTD_WARP_RATIONAL:
+        return isinf(x) && x > 0 ? 1.0 : x / (x + a);
+    case CTD_WARP_EXPINVPOW:
+        if (x == 0.0)
+            return 0.0;
+        return isinf(x) && x > 0 ? 1.0 : exp(-pow(x, -1.0 / a));
+    case CTD_WARP_POW:
+        return pow(x, a);
+    default:
+        return NAN;
+    }
+}
+
+double ctd__warp_inv(int warp, double a, double w)
+{
+    switch (warp) {
+    case CTD_WARP_LINEAR:
+        return w;
+    case CTD_WARP_LOG:
+        return exp(w) - a;
+    case CTD_WARP_RECIPROCAL:
+        return -1.0 / w - a;
+    case CTD_WARP_RATIONAL:
+        return w >= 1.0 ? INFINITY : a * w / (1.0 - w);
+    case CTD_WARP_EXPINVPOW:
+        if (w <= 0.0)
+            return 0.0;
+        return w >= 1.0 ? INFINITY : pow(-log(w), -a);
+    case CTD_WARP_POW:
+        return pow(w, 1.0 / a);
+    default:
+        return NAN;
+    }
+}
+
+/* Warps that map +inf to a finite value, so +inf may be the last node. */
+static int warp_has_inf(int warp)
+{
+    return warp == CTD_WARP_RATIONAL || warp == CTD_WARP_EXPINVPOW;
+}
+
+/* Domain of each warp's parameter and argument. */
+static int warp_param_ok(int warp, double a)
+{
+    if (!isfinite(a))
+        return 0;
+    switch (warp) {
+    case CTD_WARP_LINEAR: return a == 0.0;
+    case CTD_WARP_LOG:
+    case CTD_WARP_RECIPROCAL: return 1;
+    case CTD_WARP_RATIONAL:
+    case CTD_WARP_EXPINVPOW:
+    case CTD_WARP_POW: return a > 0.0;
+    default: return 0;
+    }
+}
+
+static int warp_arg_ok(int warp, double a, double x)
+{
+    switch (warp) {
+    case CTD_WARP_LINEAR: return isfinite(x);
+    case CTD_WARP_LOG:
+    case CTD_WARP_RECIPROCAL: return isfinite(x) && x + a > 0.0;
+    case CTD_WARP_RATIONAL:
+    case CTD_WARP_EXPINVPOW: return x >= 0.0;
+    case CTD_WARP_POW: return isfinite(x) && x >= 0.0;
+    default: return 0;
+    }
+}
+
+/* ---- names ------------------------------------------------------------- */
+
+int ctd__name_ok(const char *s, size_t len)
+{
+    size_t i;
+    if (s == NULL || len == 0 || len > CTD__MAX_NAME)
+        return 0;
+    for (i = 0; i < len; i++) {
+        unsigned char ch = (unsigned char)s[i];
+        if (ch < 0x21 || ch > 0x7E)
+            return 0;
+    }
+    return 1;
+}
+
+int ctd__utf8_ok(const char *s, size_t len)
+{
+    const unsigned char *p = (const unsigned char *)s;
+    size_t i = 0;
+    while (i < len) {
+        unsigned char c = p[i];
+        size_t k, need;
+        uint32_t cp;
+        if (c == 0)
+            return 0;
+        if (c < 0x80) {
+            i++;
+            continue;
+        }
+        if (c >= 0xC2 && c <= 0xDF) { need = 1; cp = c & 0x1Fu; }
+        else if (c >= 0xE0 && c <= 0xEF) { need = 2; cp = c & 0x0Fu; }
+        else if (c >= 0xF0 && c <= 0xF4) { need = 3; cp = c & 0x07u; }
+        else return 0;
+        if (len - i - 1 < need)
+            return 0;
+        for (k = 1; k <= need; k++) {
+            if ((p[i + k] & 0xC0) != 0x80)
+                return 0;
+            cp = (cp << 6) | (p[i + k] & 0x3Fu);
+        }
+        if ((need == 2 && cp < 0x800) || (need == 3 && (cp < 0x10000 || cp > 0x10FFFF)) ||
+            (cp >= 0xD800 && cp <= 0xDFFF))
+            return 0;
+        i += need + 1;
+    }
+    return 1;
+}
+
+static char *dup_n(const char *s, size_t n)
+{
+    char *d = malloc(n + 1);
+    if (d != NULL) {
+        memcpy(d, s, n);
+        d[n] = '\0';
+    }
+    return d;
+}
+
+/* ---- creation ------------------------------------------------------------ */
+
+void ctd_table_free(ctd_table *t)
+{
+    int i;
+    size_t k;
+    if (t == NULL)
+        return;
+    free(t->id);
+    for (i = 0; i < t->nch; i++)
+        free(t->channels[i]);
+    for (i = 0; i < t->rank; i++) {
+        ctd__axis_impl *a = &t->axes[i];
+        free(a->name);
+        free(a->unit);
+        free(a->nodes);
+        free(a->wnodes);
+        free(a->rel_x);
+        free(a->rel_y);
+    }
+    for (k = 0; k < t->nmeta; k++) {
+        free(t->meta[k].key);
+        free(t->meta[k].value);
+    }
+    free(t->meta);
+    free(t->values);
+    free(t);
+}
+
+/* The clamp range of an axis description: NaN (or both bounds zero, the
+ * value of a zero-initialised struct) means the node range. */
+static void clamp_range(const ctd_axis *a, double *lo, double *hi)
+{
+    int unset = a->clamp_lo == 0.0 && a->clamp_hi == 0.0;
+    *lo = isnan(a->clamp_lo) || unset ? a->nodes[0] : a->clamp_lo;
+    *hi = isnan(a->clamp_hi) || unset ? a->nodes[a->n - 1] : a->clamp_hi;
+}
+
+/* Validates one axis description; writes a reason into why on failure. */
+static int axis_check(const ctd_axis *a, int d, int rank, char *why, size_t whylen)
+{
+    size_t i;
+    double lo, hi;
+    if (a->name == NULL || !ctd__name_ok(a->name, strlen(a->name)) ||
+        a->unit == NULL || !ctd__name_ok(a->unit, strlen(a->unit))) {
+        ctd__say(why, whylen, "axis %d: name/unit must be 1..255 printable ASCII bytes", d);
+        return CTD_E_INVAL;
+    }
+    if (!warp_param_ok(a->warp, a->warp_a)) {
+        ctd__say(why, whylen, "axis %d (%s): unknown warp %d or bad parameter", d, a->name, a->warp);
+        return CTD_E_FORMAT;
+    }
+    if (a->n == 0 || a->nodes == NULL) {
+        ctd__say(why, whylen, "axis %d (%s): zero nodes", d, a->name);
+        return CTD_E_FORMAT;
+    }
+    for (i = 0; i < a->n; i++) {
+        double x = a->nodes[i];
+        int last_inf = i == a->n - 1 && i > 0 && isinf(x) && x > 0 && warp_has_inf(a->warp);
+        if ((!isfinite(x) && !last_inf) || !warp_arg_ok(a->warp, a->warp_a, x)) {
+            ctd__say(why, whylen, "axis %d (%s): node %lu is not finite or outside the warp's domain",
+                     d, a->name, (unsigned long)i);
+            return CTD_E_NODES;
+        }
+        if (i > 0) {
+            double w0 = ctd__warp(a->warp, a->warp_a, a->nodes[i - 1]);
+            double w1 = ctd__warp(a->warp, a->warp_a, x);
+            if (!(x > a->nodes[i - 1]) || !(w1 > w0) || !isfinite(w1 - w0)) {
+                ctd__say(why, whylen, "axis %d (%s): nodes %lu and %lu not strictly increasing",
+                         d, a->name, (unsigned long)(i - 1), (unsigned long)i);
+                return CTD_E_NODES;
+            }
+        }
+    }
+    clamp_range(a, &lo, &hi);
+    if (!(lo >= a->nodes[0]) || !(hi <= a->nodes[a->n - 1]) || !(lo <= hi)) {
+        ctd__say(why, whylen, "axis %d (%s): clamp range outside the node range", d, a->name);
+        return CTD_E_FORMAT;
+    }
+    if (a->rel_n > 0) {
+        if (a->rel_axis < 0 || a->rel_axis >= rank || a->rel_axis == d || a->rel_x == NULL ||
+            a->rel_y == NULL || a->rel_n > CTD__MAX_KNOTS) {
+            ctd__say(why, whylen, "axis %d (%s): bad relative-axis description", d, a->name);
+            return CTD_E_FORMAT;
+        }
+        for (i = 0; i < a->rel_n; i++) {
+            if (!isfinite(a->rel_x[i]) || !isfinite(a->rel_y[i]) || !(a->rel_y[i] > 0.0) ||
+                (i > 0 && !(a->rel_x[i] > a->rel_x[i - 1]))) {
+                ctd__say(why, whylen, "axis %d (%s): relative knot %lu not finite, "
+                         "increasing and positive", d, a->name, (unsigned long)i);
+                return CTD_E_NODES;
+            }
+        }
+    }
+    return CTD_OK;
+}
+
+int ctd__table_create(ctd_table **out, const char *id, int dtype, int rank,
+                      const ctd_axis *axes, int nchannels,
+                      const char *const *channels, uint64_t max_values,
+                      char *why, size_t whylen)
+{
+    ctd_table *t;
+    uint64_t count = 1;
+    int d, c;
+    if (out == NULL)
+        return CTD_E_INVAL;
+    *out = NULL;
+    if (id == NULL || !ctd__name_ok(id, strlen(id))) {
+        ctd__say(why, whylen, "table id must be 1..255 printable ASCII bytes");
+        return CTD_E_INVAL;
+    }
+    if (dtype != CTD_F32 && dtype != CTD_F64) {
+        ctd__say(why, whylen, "unknown element type %d", dtype);
+        return CTD_E_FORMAT;
+    }
+    if (rank < 1 || rank > CTD_MAX_RANK || axes == NULL) {
+        ctd__say(why, whylen, "rank %d outside 1..%d", rank, CTD_MAX_RANK);
+        return CTD_E_FORMAT;
+    }
+    if (nchannels < 1 || nchannels > CTD_MAX_CHANNELS || channels == NULL) {
+        ctd__say(why, whylen, "channel count %d outside 1..%d", nchannels, CTD_MAX_CHANNELS);
+        return CTD_E_FORMAT;
+    }
+    for (c = 0; c < nchannels; c++) {
+        int c2;
+        if (channels[c] == NULL || !ctd__name_ok(channels[c], strlen(channels[c]))) {
+            ctd__say(why, whylen, "channel %d: name must be 1..255 printable ASCII bytes", c);
+            return CTD_E_INVAL;
+        }
+        for (c2 = 0; c2 < c; c2++)
+            if (strcmp(channels[c], channels[c2]) == 0) {
+                ctd__say(why, whylen, "channel %d: duplicate name '%s'", c, channels[c]);
+                return CTD_E_FORMAT;
+            }
+    }
+    for (d = 0; d < rank; d++) {
+        int rc = axis_check(&axes[d], d, rank, why, whylen);
+        if (rc != CTD_OK)
+            return rc;
+        if (axes[d].n > UINT32_MAX || count > UINT64_MAX / axes[d].n) {
+            ctd__say(why, whylen, "shape product overflows");
+            return CTD_E_LIMIT;
+        }
+        count *= axes[d].n;
+    }
+    for (d = 0; d < rank; d++)
+        if (axes[d].rel_n > 0 && axes[axes[d].rel_axis].rel_n > 0) {
+            ctd__say(why, whylen, "axis %d: relative to axis %d, which is itself relative", d,
+                     axes[d].rel_axis);
+            return CTD_E_FORMAT;
+        }
+    if (count > UINT64_MAX / (uint64_t)nchannels) {
+        ctd__say(why, whylen, "shape product overflows");
+        return CTD_E_LIMIT;
+    }
+    count *= (uint64_t)nchannels;
+    if (max_values == 0)
+        max_values = CTD__DEFAULT_MAX_VALUES;
+    if (count > max_values || count > SIZE_MAX / sizeof(double)) {
+        ctd__say(why, whylen, "table has %llu values, above the limit %llu",
+                 (unsigned long long)count, (unsigned long long)max_values);
+        return CTD_E_LIMIT;
+    }
+
+    t = calloc(1, sizeof *t);
+    if (t == NULL)
+        return CTD_E_NOMEM;
+    t->dtype = dtype;
+    t->rank = rank;
+    t->nch = nchannels;
+    t->nvalues = (size_t)count;
+    t->id = dup_n(id, strlen(id));
+    t->values = calloc(t->nvalues, sizeof(double));
+    if (t->id == NULL || t->values == NULL)
+        goto nomem;
+    for (c = 0; c < nchannels; c++)
+        if ((t->channels[c] = dup_n(channels[c], strlen(channels[c]))) == NULL)
+            goto nomem;
+    for (d = 0; d < rank; d++) {
+        const ctd_axis *a = &axes[d];
+        ctd__axis_impl *ai = &t->axes[d];
+        size_t i;
+        double w0, dw, maxdev = 0.0;
+        ai->name = dup_n(a->name, strlen(a->name));
+        ai->unit = dup_n(a->unit, strlen(a->unit));
+        ai->nodes = malloc(a->n * sizeof(double));
+        ai->wnodes = malloc(a->n * sizeof(double));
+        if (ai->name == NULL || ai->unit == NULL || ai->nodes == NULL || ai->wnodes == NULL)
+            goto nomem;
+        ai->warp = a->warp;
+        ai->warp_a = a->warp_a;
+        ai->n = a->n;
+        memcpy(ai->nodes, a->nodes, a->n * sizeof(double));
+        for (i = 0; i < a->n; i++)
+            ai->wnodes[i] = ctd__warp(a->warp, a->warp_a, a->nodes[i]);
+        clamp_range(a, &ai->clamp_lo, &ai->clamp_hi);
+        ai->rel_axis = a->rel_n > 0 ? a->rel_axis : -1;
+        ai->rel_n = a->rel_n;
+        if (a->rel_n > 0) {
+            ai->rel_x = malloc(a->rel_n * sizeof(double));
+            ai->rel_y = malloc(a->rel_n * sizeof(double));
+            if (ai->rel_x == NULL || ai->rel_y == NULL)
+                goto nomem;
+            memcpy(ai->rel_x, a->rel_x, a->rel_n * sizeof(double));
+            memcpy(ai->rel_y, a->rel_y, a->rel_n * sizeof(double));
+        }
+        /* Uniform spacing in w allows a direct cell index instead of a search. */
+        ai->uniform = 0;
+        if (a->n >= 2) {
+            w0 = ai->wnodes[0];
+            dw = (ai->wnodes[a->n - 1] - w0) / (double)(a->n - 1);
+            for (i = 0; i < a->n; i++) {
+                double dev = fabs(ai->wnodes[i] - (w0 + dw * (double)i));
+                if (dev > maxdev)
+                    maxdev = dev;
+            }
+            if (maxdev <= 1e-12 * dw) {
+                ai->uniform = 1;
+                ai->w0 = w0;
+                ai->inv_dw = 1.0 / dw;
+            }
+        }
+    }
+    {
+        size_t s = (size_t)nchannels;
+        for (d = rank - 1; d >= 0; d--) {
+            t->stride[d] = s;
+            s *= t->axes[d].n;
+        }
+    }
+    *out = t;
+    return CTD_OK;
+nomem:
+    ctd_table_free(t);
+    return CTD_E_NOMEM;
+}
+
+int ctd_table_create(ctd_table **out, const char *id, int dtype, int rank,
+                     const ctd_axis *axes, int nchannels, const char *const *channels)
+{
+    return ctd__table_create(out, id, dtype, rank, axes, nchannels, channels, 0, NULL, 0);
+}
+
+void ctd__table_quantize(const ctd_table *t)
+{
+    size_t i;
+    if (t == NULL || t->dtype != CTD_F32)
+        return;
+    for (i = 0; i < t->nvalues; i++) {
+        double v = t->values[i];
+        if (isfinite(v) && fabs(v) <= FLT_MAX)
+            t->values[i] = (double)(float)v;
+    }
+}
+
+/* ---- accessors ------------------------------------------------------------ */
+
+double *ctd_table_values(ctd_table *t) { return t ? t->values : NULL; }
+const double *ctd_table_values_const(const ctd_table *t) { return t ? t->values : NULL; }
+size_t ctd_table_value_count(const ctd_table *t) { return t ? t->nvalues : 0; }
+const char *ctd_table_id(const ctd_table *t) { return t ? t->id : NULL; }
+int ctd_table_dtype(const ctd_table *t) { return t ? t->dtype : CTD_E_INVAL; }
+int ctd_table_rank(const ctd_table *t) { return t ? t->rank : CTD_E_INVAL; }
+int ctd_table_nchannels(const ctd_table *t) { return t ? t->nch : CTD_E_INVAL; }
+
+const char *ctd_table_channel(const ctd_table *t, int i)
+{
+    return (t != NULL && i >= 0 && i < t->nch) ? t->channels[i] : NULL;
+}
+
+int ctd_table_channel_index(const ctd_table *t, const char *name)
+{
+    int i;
+    if (t == NULL || name == NULL)
+        return CTD_E_INVAL;
+    for (i = 0; i < t->nch; i++)
+        if (strcmp(t->channels[i], name) == 0)
+            return i;
+    return CTD_E_NOTFOUND;
+}
+
+int ctd_table_axis(const ctd_table *t, int i, ctd_axis *axis)
+{
+    const ctd__axis_impl *a;
+    if (t == NULL || axis == NULL || i < 0 || i >= t->rank)
+        return CTD_E_INVAL;
+    a = &t->axes[i];
+    axis->name = a->name;
+    axis->unit = a->unit;
+    axis->warp = a->warp;
+    axis->warp_a = a->warp_a;
+    axis->n = a->n;
+    axis->nodes = a->nodes;
+    axis->clamp_lo = a->clamp_lo;
+    axis->clamp_hi = a->clamp_hi;
+    axis->rel_axis = a->rel_axis;
+    axis->rel_n = a->rel_n;
+    axis->rel_x = a->rel_x;
+    axis->rel_y = a->rel_y;
+    return CTD_OK;
+}
+
+/* ---- metadata --------------------------------------------------------------- */
+
+static size_t meta_find(const ctd_table *t, const char *key, int *found)
+{
+    size_t lo = 0, hi = t->nmeta;
+    while (lo < hi) {
+        size_t mid = lo + (hi - lo) / 2;
+        int cmp = strcmp(t->meta[mid].key, key);
+        if (cmp == 0) {
+            *found = 1;
+            return mid;
+        }
+        if (cmp < 0)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    *found = 0;
+    return lo;
+}
+
+int ctd_table_meta_set(ctd_table *t, const char *key, const char *value)
+{
+    size_t pos, klen, vlen;
+    int found;
+    char *v;
+    if (t == NULL || key == NULL || value == NULL)
+        return CTD_E_INVAL;
+    klen = strlen(key);
+    vlen = strlen(value);
+    if (!ctd__name_ok(key, klen) || vlen > CTD__MAX_VALUE || !ctd__utf8_ok(value, vlen))
+        return CTD_E_INVAL;
+    pos = meta_find(t, key, &found);
+    v = dup_n(value, vlen);
+    if (v == NULL)
+        return CTD_E_NOMEM;
+    if (found) {
+        free(t->meta[pos].value);
+        t->meta[pos].value = v;
+        return CTD_OK;
+    }
+    if (t->nmeta >= CTD__MAX_META) {
+        free(v);
+        return CTD_E_LIMIT;
+    }
+    if (t->nmeta == t->meta_cap) {
+        size_t cap = t->meta_cap ? 2 * t->meta_cap : 16;
+        ctd__meta *m = realloc(t->meta, cap * sizeof *m);
+        if (m == NULL) {
+            free(v);
+            return CTD_E_NOMEM;
+        }
+        t->meta = m;
+        t->meta_cap = cap;
+    }
+    {
+        char *k = dup_n(key, klen);
+        if (k == NULL) {
+            free(v);
+            return CTD_E_NOMEM;
+        }
+        memmove(&t->meta[pos + 1], &t->meta[pos], (t->nmeta - pos) * sizeof *t->meta);
+        t->meta[pos].key = k;
+        t->meta[pos].value = v;
+        t->nmeta++;
+    }
+    return CTD_OK;
+}
+
+const char *ctd_table_meta_get(const ctd_table *t, const char *key)
+{
+    int found;
+    size_t pos;
+    if (t == NULL || key == NULL)
+        return NULL;
+    pos = meta_find(t, key, &found);
+    return found ? t->meta[pos].value : NULL;
+}
+
+size_t ctd_table_meta_count(const ctd_table *t)
+{
+    return t ? t->nmeta : 0;
+}
+
+int ctd_table_meta_at(const ctd_table *t, size_t i, const char **key, const char **value)
+{
+    if (t == NULL || i >= t->nmeta)
+        return CTD_E_INVAL;
+    if (key)
+        *key = t->meta[i].key;
+    if (value)
+        *value = t->meta[i].value;
+    return CTD_OK;
+}
+
+/* ---- lookup --------------------------------------------------------------------- */
+
+/* Piecewise-linear f through the knots, constant beyond the ends. */
+static double rel_factor(const ctd__axis_impl *a, double y)
+{
+    size_t lo = 0, hi = a->rel_n - 1;
+    if (!(y > a->rel_x[0]))
+        return a->rel_y[0];
+    if (y >= a->rel_x[hi])
+        return a->rel_y[hi];
+    while (hi - lo > 1) {
+        size_t mid = lo + (hi - lo) / 2;
+        if (a->rel_x[mid] <= y)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return a->rel_y[lo] + (a->rel_y[hi] - a->rel_y[lo]) * (y - a->rel_x[lo]) /
+                              (a->rel_x[hi] - a->rel_x[lo]);
+}
+
+/* Cell index i and fraction s for a clamped coordinate x on axis a. */
+static void locate(const ctd__axis_impl *a, double x, size_t *idx, double *frac)
+{
+    size_t n = a->n, i;
+    double w, s;
+    if (n == 1) {
+        *idx = 0;
+        *frac = 0.0;
+        return;
+    }
+    w = a->warp == CTD_WARP_LINEAR ? x : ctd__warp(a->warp, a->warp_a, x);
+    if (a->uniform) {
+        double g = (w - a->w0) * a->inv_dw;
+        if (!(g > 0.0))
+            g = 0.0;
+        i = g >= (double)(n - 1) ? n - 2 : (size_t)g;
+        /* Guard the rounding of g against the stored nodes. */
+        if (i > 0 && w < a->wnodes[i])
+            i--;
+        else if (i + 2 < n && w >= a->wnodes[i + 1])
+            i++;
+    } else {
+        size_t lo = 0, hi = n - 1;
+        while (hi - lo > 1) {
+            size_t mid = lo + (hi - lo) / 2;
+            if (a->nodes[mid] <= x)
+                lo = mid;
+            else
+                hi = mid;
+        }
+        i = lo;
+    }
+    s = (w - a->wnodes[i]) / (a->wnodes[i + 1] - a->wnodes[i]);
+    if (!(s >= 0.0))
+        s = 0.0;
+    if (s > 1.0)
+        s = 1.0;
+    *idx = i;
+    *frac = s;
+}
+
+static int eval_one(const ctd_table *t, const double *coords, double *out,
+                    unsigned *clamped)
+{
+    size_t idx[CTD_MAX_RANK], base = 0;
+    double frac[CTD_MAX_RANK];
+    unsigned flags = 0, corner, ncorner;
+    int d, c, nch = t->nch, rank = t->rank;
+
+    for (d = 0; d < rank; d++) {
+        const ctd__axis_impl *a = &t->axes[d];
+        double x = coords[d];
+        if (isnan(x)) {
+            for (c = 0; c < nch; c++)
+                out[c] = 0.0;
+            if (clamped)
+                *clamped = CTD_CLAMP_INVALID;
+            return CTD_E_INVAL;
+        }
+        if (a->rel_n > 0) {
+            double y = coords[a->rel_axis];
+            x = isnan(y) ? x / a->rel_y[0] : x / rel_factor(a, y);
+        }
+        if (x < a->clamp_lo) {
+            x = a->clamp_lo;
+            flags |= 1u << d;
+        } else if (x > a->clamp_hi) {
+            x = a->clamp_hi;
+            flags |= 1u << d;
+        } else if (isnan(x)) { /* inf/inf from a relative axis */
+            x = a->clamp_hi;
+            flags |= 1u << d;
+        }
+        locate(a, x, &idx[d], &frac[d]);
+        base += idx[d] * t->stride[d];
+    }
+    for (c = 0; c < nch; c++)
+        out[c] = 0.0;
+    ncorner = 1u << rank;
+    for (corner = 0; corner < ncorner; corner++) {
+        double wgt = 1.0;
+        size_t off = base;
+        const double *v;
+        for (d = 0; d < rank; d++) {
+            if (corner & (1u << d)) {
+                if (frac[d] == 0.0) {
+                    wgt = 0.0;
+                    break;
+                }
+                wgt *= frac[d];
+                off += t->stride[d];
+            } else {
+                wgt *= 1.0 - frac[d];
+            }
+        }
+        if (wgt == 0.0)
+            continue;
+        v = t->values + off;
+        for (c = 0; c < nch; c++)
+            out[c] += wgt * v[c];
+    }
+    for (c = 0; c < nch; c++)
+        if (!isfinite(out[c]))
+            out[c] = 0.0;
+    if (clamped)
+        *clamped = flags;
+    return CTD_OK;
+}
+
+int ctd_table_eval(const ctd_table *t, const double *coords, double *out,
+                   unsigned *clamped)
+{
+    if (t == NULL || coords == NULL || out == NULL)
+        return CTD_E_INVAL;
+    return eval_one(t, coords, out, clamped);
+}
+
+int ctd_table_eval_batch(const ctd_table *t, size_t n, const double *coords,
+                         double *out, unsigned *clamped)
+{
+    size_t k;
+    int status = CTD_OK;
+    if (t == NULL || (n > 0 && (coords == NULL || out == NULL)))
+        return CTD_E_INVAL;
+    for (k = 0; k < n; k++) {
+        unsigned f;
+        if (eval_one(t, coords + k * (size_t)t->rank, out + k * (size_t)t->nch, &f) != CTD_OK)
+            status = CTD_E_INVAL;
+        if (clamped)
+            clamped[k] = f;
+    }
+    return status;
+}

@@ -1,0 +1,75 @@
+/*
+ * table_impl.h - the layout of ctd_table and ctd_file, shared by table.c
+ * (creation, lookup), format.c (encoding, decoding) and generate.c.
+ */
+#ifndef CTD_TABLE_IMPL_H
+#define CTD_TABLE_IMPL_H
+
+#include "internal.h"
+
+#define CTD__MAX_NAME 255u          /* bytes in an id, name, unit or key  */
+#define CTD__MAX_VALUE 65535u       /* bytes in a metadata value           */
+#define CTD__MAX_META 4096u         /* metadata entries per table          */
+#define CTD__MAX_KNOTS 65536u       /* knots of a relative axis            */
+#define CTD__DEFAULT_MAX_VALUES ((uint64_t)1 << 31)
+
+typedef struct ctd__axis_impl {
+    char *name, *unit;
+    int warp;
+    double warp_a;
+    size_t n;
+    double *nodes;   /* physical positions                       */
+    double *wnodes;  /* w(nodes), the interpolation coordinates   */
+    double clamp_lo, clamp_hi;
+    int rel_axis;    /* -1 when absolute                          */
+    size_t rel_n;
+    double *rel_x, *rel_y;
+    int uniform;     /* wnodes equally spaced: direct cell index  */
+    double w0, inv_dw;
+} ctd__axis_impl;
+
+typedef struct ctd__meta {
+    char *key, *value;
+} ctd__meta;
+
+struct ctd_table {
+    char *id;
+    int dtype, rank, nch;
+    char *channels[CTD_MAX_CHANNELS];
+    ctd__axis_impl axes[CTD_MAX_RANK];
+    size_t stride[CTD_MAX_RANK]; /* in doubles, channel stride 1 */
+    size_t nvalues;
+    double *values;
+    ctd__meta *meta; /* sorted by key, bytewise */
+    size_t nmeta, meta_cap;
+};
+
+struct ctd_file {
+    ctd_table **tables;
+    size_t count, cap;
+    ctd_limits limits;
+    char detail[256];
+};
+
+/* Creation with a value limit and a reason for failure written to why. */
+int ctd__table_create(ctd_table **out, const char *id, int dtype, int rank,
+                      const ctd_axis *axes, int nchannels,
+                      const char *const *channels, uint64_t max_values,
+                      char *why, size_t whylen);
+
+/* Rounds the values of an f32 table to float, so that what is measured is
+ * what a file holds.  Values are owned through a const handle by design:
+ * only generators, before sharing, call it. */
+void ctd__table_quantize(const ctd_table *t);
+
+int ctd__name_ok(const char *s, size_t len);
+int ctd__utf8_ok(const char *s, size_t len);
+
+/* snprintf into why (if non-NULL); never fails. */
+void ctd__say(char *why, size_t whylen, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+#endif
