@@ -52,7 +52,7 @@ help:
 deps:
 	@sh tools/deps.sh
 
-$(B)/obj/%.o: src/%.c src/ctd.h src/internal.h
+$(B)/obj/%.o: src/%.c $(wildcard src/*.h)
 	@mkdir -p $(dir $@)
 	$(CC) $(ALL_CFLAGS) -c $< -o $@
 

@@ -407,14 +407,22 @@ int ctd__table_create(ctd_table **out, const char *id, int dtype, int rank,
                 ai->uniform = 1;
                 ai->w0 = w0;
                 ai->inv_dw = 1.0 / dw;
+                ai->gmax = (double)(a->n - 1);
             }
         }
     }
     {
         size_t s = (size_t)nchannels;
+        unsigned k;
         for (d = rank - 1; d >= 0; d--) {
             t->stride[d] = s;
             s *= t->axes[d].n;
+        }
+        for (k = 0; k < (1u << rank); k++) {
+            t->coff[k] = 0;
+            for (d = 0; d < rank; d++)
+                if ((k >> d) & 1u && t->axes[d].n > 1)
+                    t->coff[k] += t->stride[d];
         }
     }
     *out = t;
@@ -584,6 +592,12 @@ int ctd_table_meta_at(const ctd_table *t, size_t i, const char **key, const char
     return CTD_OK;
 }
 
+#if defined(__GNUC__)
+#define CTD__INLINE __attribute__((always_inline)) inline
+#else
+#define CTD__INLINE inline
+#endif
+
 /* ---- lookup --------------------------------------------------------------------- */
 
 /* Piecewise-linear f through the knots, constant beyond the ends. */
@@ -605,10 +619,12 @@ static double rel_factor(const ctd__axis_impl *a, double y)
                               (a->rel_x[hi] - a->rel_x[lo]);
 }
 
-/* Cell index i and fraction s for a clamped coordinate x on axis a. */
-static void locate(const ctd__axis_impl *a, double x, size_t *idx, double *frac)
+/* Cell index i and fraction s for a clamped coordinate x on axis a.  On an
+ * axis uniform in w the cell is computed, not searched: g = (w - w_0)/dw,
+ * i = floor(g) limited to the last cell, s = g - i. */
+static CTD__INLINE void locate(const ctd__axis_impl *a, double x, size_t *idx, double *frac)
 {
-    size_t n = a->n, i;
+    size_t n = a->n;
     double w, s;
     if (n == 1) {
         *idx = 0;
@@ -618,14 +634,16 @@ static void locate(const ctd__axis_impl *a, double x, size_t *idx, double *frac)
     w = a->warp == CTD_WARP_LINEAR ? x : ctd__warp(a->warp, a->warp_a, x);
     if (a->uniform) {
         double g = (w - a->w0) * a->inv_dw;
+        long last = (long)n - 2, i;
         if (!(g > 0.0))
             g = 0.0;
-        i = g >= (double)(n - 1) ? n - 2 : (size_t)g;
-        /* Guard the rounding of g against the stored nodes. */
-        if (i > 0 && w < a->wnodes[i])
-            i--;
-        else if (i + 2 < n && w >= a->wnodes[i + 1])
-            i++;
+        if (g > a->gmax)
+            g = a->gmax;
+        i = (long)g;
+        if (i > last)
+            i = last;
+        s = g - (double)i;
+        *idx = (size_t)i;
     } else {
         size_t lo = 0, hi = n - 1;
         while (hi - lo > 1) {
@@ -635,28 +653,45 @@ static void locate(const ctd__axis_impl *a, double x, size_t *idx, double *frac)
             else
                 hi = mid;
         }
-        i = lo;
+        s = (w - a->wnodes[lo]) / (a->wnodes[lo + 1] - a->wnodes[lo]);
+        *idx = lo;
     }
-    s = (w - a->wnodes[i]) / (a->wnodes[i + 1] - a->wnodes[i]);
     if (!(s >= 0.0))
         s = 0.0;
     if (s > 1.0)
         s = 1.0;
-    *idx = i;
     *frac = s;
 }
 
-static int eval_one(const ctd_table *t, const double *coords, double *out,
-                    unsigned *clamped)
+/* The multilinear value from the 2^rank corner values of a cell. */
+static CTD__INLINE double reduce(const double *vb, const size_t *coff, const double *s,
+                            int rank, double *v)
 {
-    size_t idx[CTD_MAX_RANK], base = 0;
-    double frac[CTD_MAX_RANK];
-    unsigned flags = 0, corner, ncorner;
-    int d, c, nch = t->nch, rank = t->rank;
+    unsigned k, half, n = 1u << rank;
+    int d;
+    for (k = 0; k < n; k++)
+        v[k] = vb[coff[k]];
+    for (d = rank - 1, half = n >> 1; d >= 0; d--, half >>= 1)
+        for (k = 0; k < half; k++)
+            v[k] += s[d] * (v[k + half] - v[k]);
+    return v[0];
+}
+
+
+static CTD__INLINE int eval_rank(const ctd_table *t, const double *coords, double *out,
+                            unsigned *clamped, const int rank)
+{
+    /* Locate the cell on every axis, then reduce its 2^r corner values by
+     * linear interpolation along the last axis, the one before, ... */
+    double s[CTD_MAX_RANK], v[1u << CTD_MAX_RANK];
+    size_t base = 0;
+    unsigned flags = 0;
+    int d, c, nch = t->nch;
 
     for (d = 0; d < rank; d++) {
         const ctd__axis_impl *a = &t->axes[d];
         double x = coords[d];
+        size_t i;
         if (isnan(x)) {
             for (c = 0; c < nch; c++)
                 out[c] = 0.0;
@@ -678,40 +713,30 @@ static int eval_one(const ctd_table *t, const double *coords, double *out,
             x = a->clamp_hi;
             flags |= 1u << d;
         }
-        locate(a, x, &idx[d], &frac[d]);
-        base += idx[d] * t->stride[d];
+        locate(a, x, &i, &s[d]);
+        base += i * t->stride[d];
     }
-    for (c = 0; c < nch; c++)
-        out[c] = 0.0;
-    ncorner = 1u << rank;
-    for (corner = 0; corner < ncorner; corner++) {
-        double wgt = 1.0;
-        size_t off = base;
-        const double *v;
-        for (d = 0; d < rank; d++) {
-            if (corner & (1u << d)) {
-                if (frac[d] == 0.0) {
-                    wgt = 0.0;
-                    break;
-                }
-                wgt *= frac[d];
-                off += t->stride[d];
-            } else {
-                wgt *= 1.0 - frac[d];
-            }
-        }
-        if (wgt == 0.0)
-            continue;
-        v = t->values + off;
-        for (c = 0; c < nch; c++)
-            out[c] += wgt * v[c];
+    for (c = 0; c < nch; c++) {
+        const double *vb = t->values + base + c;
+        double r;
+        r = reduce(vb, t->coff, s, rank, v);
+        out[c] = isfinite(r) ? r : 0.0;
     }
-    for (c = 0; c < nch; c++)
-        if (!isfinite(out[c]))
-            out[c] = 0.0;
     if (clamped)
         *clamped = flags;
     return CTD_OK;
+}
+
+/* One instance per rank, so that the loops over axes and corners unroll. */
+static int eval_one(const ctd_table *t, const double *coords, double *out,
+                    unsigned *clamped)
+{
+    switch (t->rank) {
+    case 1: return eval_rank(t, coords, out, clamped, 1);
+    case 2: return eval_rank(t, coords, out, clamped, 2);
+    case 3: return eval_rank(t, coords, out, clamped, 3);
+    default: return eval_rank(t, coords, out, clamped, 4);
+    }
 }
 
 int ctd_table_eval(const ctd_table *t, const double *coords, double *out,

@@ -25,7 +25,7 @@ typedef struct ctd__axis_impl {
     size_t rel_n;
     double *rel_x, *rel_y;
     int uniform;     /* wnodes equally spaced: direct cell index  */
-    double w0, inv_dw;
+    double w0, inv_dw, gmax; /* gmax = n - 1 */
 } ctd__axis_impl;
 
 typedef struct ctd__meta {
@@ -38,6 +38,7 @@ struct ctd_table {
     char *channels[CTD_MAX_CHANNELS];
     ctd__axis_impl axes[CTD_MAX_RANK];
     size_t stride[CTD_MAX_RANK]; /* in doubles, channel stride 1 */
+    size_t coff[1u << CTD_MAX_RANK]; /* offset of cell corner k: bit d = axis d (0 for 1-node axes) */
     size_t nvalues;
     double *values;
     ctd__meta *meta; /* sorted by key, bytewise */
