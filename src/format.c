@@ -602,6 +602,17 @@ static int decode_table(const unsigned char *file, size_t doff, size_t dsz,
     rc = ctd__table_create(&t, id, dtype, rank, axes, nch, chptr, nvalues, sub, sizeof sub);
     if (rc != CTD_OK)
         FAIL(rc, "table '%s': %s", id, sub);
+    /* ctd_axis treats a NaN or 0/0 clamp as "the node range"; in the file the
+     * range is explicit (spec 5.3), so take it verbatim and check it. */
+    for (i = 0; i < rank; i++) {
+        ctd__axis_impl *ai = &t->axes[i];
+        double lo = axes[i].clamp_lo, hi = axes[i].clamp_hi;
+        if (!(lo >= ai->nodes[0] && lo <= hi && hi <= ai->nodes[ai->n - 1]))
+            FAIL(CTD_E_FORMAT, "table '%s': axis %d (%s) clamp range outside the nodes", id, i,
+                 ai->name);
+        ai->clamp_lo = lo;
+        ai->clamp_hi = hi;
+    }
     /* Metadata: keys strictly increasing bytewise (sorted, no duplicates). */
     {
         const char *prev = NULL;
@@ -789,6 +800,7 @@ int ctd_file_read_mem(ctd_file *f, const void *buf, size_t len)
 {
     if (f == NULL)
         return CTD_E_INVAL;
+    file_clear(f); /* ctd.h: on error the handle holds no tables */
     f->detail[0] = '\0';
     if (buf == NULL && len > 0) {
         ctd__say(f->detail, sizeof f->detail, "NULL buffer");
@@ -811,6 +823,7 @@ int ctd_file_read(ctd_file *f, const char *path)
     int rc;
     if (f == NULL || path == NULL)
         return CTD_E_INVAL;
+    file_clear(f);
     f->detail[0] = '\0';
     fp = fopen(path, "rb");
     if (fp == NULL) {
