@@ -207,8 +207,10 @@ static int lambda_of(const prep *s, double c, double sn, double *lam, unsigned *
     if (sn <= 0.0)
         return CTD_OK;                     /* t = 0: no masking at all */
     t = s->m.beta * sn / c;
-    if (!fin(t))
-        t = HUGE_VAL;                      /* at the horizon, G1 = 0 */
+    if (!fin(t)) {
+        *lam = HUGE_VAL;                   /* at the horizon: G1 = 0, so G = 0 */
+        return CTD_OK;
+    }
     if (s->t.g1 == NULL)
         return ctd_g1_lambda(t, s->m.p, lam);
     rc = ctd_g1_eval(s->t.g1, s->m.p, t, s->t.flags, &g, &bits);

@@ -30,6 +30,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <pthread.h>
 
 #define CTD_PI 3.14159265358979323846
 
@@ -239,6 +240,9 @@ int ctd__quad_gk(ctd__integrand f, void *ctx, double a, double b,
     val[0] = gk15(&g, lo[0], hi[0], &err[0]);
     total = val[0];
     etotal = err[0];
+    /* Below ~50 ulp the K15 - G7 difference is rounding noise. */
+    if (rel_tol < 50.0 * DBL_EPSILON)
+        rel_tol = 50.0 * DBL_EPSILON;
     while (!g.bad && etotal > fmax(abs_tol, rel_tol * fabs(total))) {
         int worst = 0;
         double mid, e1, e2, v1, v2;
@@ -287,50 +291,69 @@ int ctd__quad_gk(ctd__integrand f, void *ctx, double a, double b,
 
 #define DE_H0 0.5
 #define DE_UMAX 6.5   /* pi/2 sinh(6.5) ~ 521: tanh-sinh distance ~ e^-1042 */
+#define DE_TAB_LEVELS 8                            /* tabulated down to h0/2^8 */
+#define DE_TAB_N 3329                              /* 6.5 * 512 + 1 */
+
+/* Abscissa data at u = k * h0 / 2^DE_TAB_LEVELS, k = 0..DE_TAB_N-1, filled
+ * once (pthread_once) so a rule costs only its integrand evaluations:
+ *   ts_d = 2 e / (1 + e), ts_w = (pi/2) cosh u * 4 e / (1 + e)^2, e = exp(-2v)
+ *   es_d[+-] = exp(+-v),  es_w[+-] = exp(+-v) (pi/2) cosh u              */
+static double ts_d[DE_TAB_N], ts_w[DE_TAB_N];
+static double es_dp[DE_TAB_N], es_wp[DE_TAB_N], es_dm[DE_TAB_N], es_wm[DE_TAB_N];
+static pthread_once_t de_once = PTHREAD_ONCE_INIT;
+
+static void de_init(void)
+{
+    int k;
+    for (k = 0; k < DE_TAB_N; k++) {
+        double u = (double)k * (DE_H0 / 256.0);
+        double v = 0.5 * CTD_PI * sinh(u), ch = 0.5 * CTD_PI * cosh(u);
+        double e = exp(-2.0 * v);
+        ts_d[k] = 2.0 * e / (1.0 + e);
+        ts_w[k] = ch * 4.0 * e / ((1.0 + e) * (1.0 + e));
+        es_dp[k] = exp(v);
+        es_wp[k] = es_dp[k] * ch;
+        es_dm[k] = exp(-v);
+        es_wm[k] = es_dm[k] * ch;
+    }
+}
 
 typedef struct de_rule {
     int kind;        /* 0 tanh-sinh, 1 exp-sinh */
     ctd__integrand_de f;
     void *ctx;
-    double a, b, c, m; /* tanh-sinh: c centre, m half width; exp-sinh: a, m = scale */
+    double a, b, m;  /* tanh-sinh: m half width; exp-sinh: m = scale */
     size_t evals;
     int bad;
 } de_rule;
 
-/* Weighted integrand at u (dx/du included); 0 once the node has reached an
- * endpoint in floating point. */
-static double de_term(de_rule *r, double u)
+/* Weighted integrand at u = sign * k * h0 / 2^DE_TAB_LEVELS; 0 once the
+ * distance to the endpoint underflows. */
+static double de_term(de_rule *r, int k, int sign)
 {
-    double v = 0.5 * CTD_PI * sinh(u), ch = cosh(u), fx, wt;
+    double fx, wt;
     if (r->kind == 0) {
-        double e = exp(-2.0 * fabs(v));     /* in (0, 1] */
-        double d = r->m * 2.0 * e / (1.0 + e); /* distance to nearer endpoint */
-        double x, cv;
+        double d = r->m * ts_d[k], x;
         if (!(d > 0.0))
             return 0.0;
-        if (u >= 0.0) {
+        /* x may round to the endpoint; d stays exact, so a singular
+         * integrand written in terms of d keeps its (large) contribution. */
+        if (sign > 0) {
             x = r->b - d;
-            if (!(x < r->b))
-                return 0.0;
             fx = r->f(r->ctx, x, -d);
         } else {
             x = r->a + d;
-            if (!(x > r->a))
-                return 0.0;
             fx = r->f(r->ctx, x, d);
         }
-        /* 1/cosh(v)^2 = 4 e / (1 + e)^2 */
-        cv = 4.0 * e / ((1.0 + e) * (1.0 + e));
-        wt = r->m * 0.5 * CTD_PI * ch * cv;
+        wt = r->m * ts_w[k];
     } else {
-        double d;
-        if (v > 709.0)
-            return 0.0;
-        d = r->m * exp(v);
+        double d = r->m * (sign > 0 ? es_dp[k] : es_dm[k]);
         if (!(d > 0.0) || !isfinite(d))
             return 0.0;
         fx = r->f(r->ctx, r->a + d, d);
-        wt = d * 0.5 * CTD_PI * ch;
+        wt = r->m * (sign > 0 ? es_wp[k] : es_wm[k]);
+        if (!isfinite(wt))
+            return 0.0;
     }
     r->evals++;
     if (!isfinite(fx)) {
@@ -340,19 +363,16 @@ static double de_term(de_rule *r, double u)
     return fx * wt;
 }
 
-/* Sum of terms at u = u0 + k*step, k = 0, 1, ... going away from the
- * centre until the terms are negligible or the nodes leave the range. */
-static double de_side(de_rule *r, double u0, double step, double ref)
+/* Sum of terms at k = k0, k0 + step, ... (table index) on one side until
+ * the terms are negligible or the nodes leave the range. */
+static double de_side(de_rule *r, int k0, int step, int sign, double ref)
 {
     double s = 0.0;
     int small = 0, k;
-    for (k = 0;; k++) {
-        double u = u0 + (double)k * step, t;
-        if (fabs(u) > DE_UMAX)
-            break;
-        t = de_term(r, u);
+    for (k = k0; k < DE_TAB_N; k += step) {
+        double t = de_term(r, k, sign);
         s += t;
-        if (fabs(t) <= 1e-18 * (fabs(ref) + fabs(s)) && fabs(u) > 1.0) {
+        if (fabs(t) <= 1e-18 * (fabs(ref) + fabs(s)) && k > 512) {
             if (++small >= 2)
                 break;
         } else {
@@ -366,20 +386,22 @@ static int de_run(de_rule *r, double abs_tol, double rel_tol, int max_levels,
                   double *result, ctd__quad_stat *st)
 {
     double h = DE_H0, sum, est, prev, err = HUGE_VAL;
-    int level, rc = CTD_E_NOCONV;
-    if (max_levels <= 0)
-        max_levels = 8;
-    /* level 0: u = k h for all integers k */
-    sum = de_term(r, 0.0);
-    sum += de_side(r, h, h, sum);
-    sum += de_side(r, -h, -h, sum);
+    int level, rc = CTD_E_NOCONV, step = 1 << DE_TAB_LEVELS;
+    pthread_once(&de_once, de_init);
+    if (max_levels <= 0 || max_levels > DE_TAB_LEVELS)
+        max_levels = DE_TAB_LEVELS;
+    /* level 0: u = j h0 for all integers j */
+    sum = de_term(r, 0, 1);
+    sum += de_side(r, step, step, 1, sum);
+    sum += de_side(r, step, step, -1, sum);
     est = h * sum;
     for (level = 1; level <= max_levels && !r->bad; level++) {
         double add;
         h *= 0.5;
-        /* new nodes: odd multiples of h */
-        add = de_side(r, h, 2.0 * h, sum);
-        add += de_side(r, -h, -2.0 * h, sum);
+        /* new nodes: odd multiples of the new h */
+        add = de_side(r, step / 2, step, 1, sum);
+        add += de_side(r, step / 2, step, -1, sum);
+        step /= 2;
         sum += add;
         prev = est;
         est = h * sum;
@@ -420,7 +442,6 @@ int ctd__quad_tanh_sinh(ctd__integrand_de f, void *ctx, double a, double b,
     r.ctx = ctx;
     r.a = a;
     r.b = b;
-    r.c = 0.5 * a + 0.5 * b;
     r.m = 0.5 * b - 0.5 * a;
     r.evals = 0;
     r.bad = 0;
@@ -447,7 +468,6 @@ int ctd__quad_exp_sinh(ctd__integrand_de f, void *ctx, double a, double scale,
     r.ctx = ctx;
     r.a = a;
     r.b = HUGE_VAL;
-    r.c = a;
     r.m = scale;
     r.evals = 0;
     r.bad = 0;

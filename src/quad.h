@@ -56,14 +56,14 @@ int ctd__quad_gk(ctd__integrand f, void *ctx, double a, double b,
 
 /* tanh-sinh on finite [a, b], a < b:
  *   x = (a+b)/2 + (b-a)/2 tanh(pi/2 sinh u).
- * Starts at h = 1/2 and halves h up to max_levels (0: 8) times. */
+ * Starts at h = 1/2 and halves h up to max_levels (0 or > 8: 8) times. */
 int ctd__quad_tanh_sinh(ctd__integrand_de f, void *ctx, double a, double b,
                         double abs_tol, double rel_tol, int max_levels,
                         double *result, ctd__quad_stat *st);
 
 /* exp-sinh on [a, +inf), a finite:  x = a + scale * exp(pi/2 sinh u).
  * scale > 0 should be the width of the bulk of the integrand (1 if
- * unknown).  Starts at h = 1/2 and halves h up to max_levels (0: 8)
+ * unknown).  Starts at h = 1/2 and halves h up to max_levels (0 or > 8: 8)
  * times. */
 int ctd__quad_exp_sinh(ctd__integrand_de f, void *ctx, double a, double scale,
                        double abs_tol, double rel_tol, int max_levels,

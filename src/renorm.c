@@ -30,7 +30,8 @@
  *    scale, which is also what resolves the transition of f at R ~ 1/B.
  *  - at s = 1 (d = 0) the back half vanishes, R = 2 sin(xi), and the nearest
  *    singularity is f's branch point at xi = i asinh(1/(2B)), used as a.
- *  - at s = 0 the closed form T = 1 - (1 + B^2)^(-k) (R = 1 everywhere).
+ *  - at s = 0 the closed form T = 1 - (1 + B^2)^(-k) (R = 1 everywhere);
+ *    for (c+1) B^2 <= 1e-8 the series T = k B^2 [1 - (c+1)/2 B^2 (s^2 + 1/2)].
  * Point counts come from the a priori geometric convergence rates above
  * with a safety margin, checked against an independent reference in
  * tests/python/test_renorm_reference.py and against refined runs of this
@@ -108,14 +109,35 @@ static double sr_midpoint(const sr_problem *p, double a, double tol)
     return sum / (2.0 * (double)m);
 }
 
+/* Bound on the work for arguments far outside B in [0.01, 1e4], c <= 200. */
+#define MAX_PANELS 2000.0
+
 /* sinh-mapped composite Gauss-Legendre on u in [0, U] (see the header). */
 static double sr_sinh_gl(const sr_problem *p, double a, double tol)
 {
-    const double bstrip = 0.5 * PI; /* distance of the singularities in u */
-    double K = budget(tol, p->k);
+    /* Half-width of the strip around the real u axis in which the
+     * integrand stays bounded: pi/2 (the singularities) for small k; for
+     * large k, (1 + y)^(-k) with y = (B R)^2 ~ e^(2u) stays below 1 in
+     * modulus only while |arg y| <= pi/2, i.e. |Im u| <= pi/4.  In between,
+     * |1 + y|^(-k) <= sin(2 b)^(-k) stays below ~1.5 with this choice. */
+    double bstrip = 0.25 * PI * (1.0 + 1.0 / (1.0 + p->k));
+    /* Inside the ellipse the integrand reaches O(1) near f's branch points
+     * while T itself may be as small as ~ k B^2: the rule's relative error
+     * carries the factor 1/T, estimated by T(s = 0) = f(B) (within ~2). */
+    double t0 = f_ray(p->b, p->k);
+    double K = budget(tol, p->k) + (t0 < 1.0 ? -log(t0) : 0.0);
     double U = asinh(0.5 * PI / a);
     double best_cost = HUGE_VAL, sum = 0.0, hp;
     int r, rbest = GL_NRULES - 1, panels = 1, q, j;
+
+    /* At s = 1, B R = 2 B sin(a sinh u) ~ sinh(u) near u = 0, where
+     * |1 + (B R)^2| = cos(b)^2 on Im u = b: keep cos(b)^(-2k) <= e. */
+    if (p->d2 == 0.0) {
+        double bk = acos(exp(-0.5 / p->k));
+        if (bk < bstrip)
+            bstrip = bk;
+        K += 1.0;
+    }
 
     /* An n-point rule on a panel of half-length L integrates a function
      * analytic inside the Bernstein ellipse through +-i bstrip (relative to
@@ -128,8 +150,10 @@ static double sr_sinh_gl(const sr_problem *p, double a, double tol)
         double cost;
         if (np < 1.0)
             np = 1.0;
+        if (np > MAX_PANELS)
+            np = MAX_PANELS; /* only far outside the documented domain */
         cost = np * (double)gl_n[r];
-        if (np < 1e6 && cost < best_cost) {
+        if (cost < best_cost) {
             best_cost = cost;
             rbest = r;
             panels = (int)np;
@@ -180,6 +204,11 @@ int ctd_sigma_rel2(double sin_theta, double b_over_lambda, double c,
 
     if (s == 0.0) {
         v = f_ray(p.b, p.k);
+    } else if ((c + 1.0) * p.b * p.b <= 1e-8) {
+        /* Tiny B: expanding (1 + x)^(-(c+1)/2) in the disc integral gives
+         * T = k B^2 [1 - (c+1)/2 B^2 (s^2 + 1/2) + O(((c+1) B^2)^2)], the
+         * neglected term below 1e-16 relative here. */
+        v = p.k * p.b * p.b * (1.0 - 0.5 * (c + 1.0) * p.b * p.b * (s * s + 0.5));
     } else {
         if (s < 1.0) {
             /* a = acosh(1/s) = ln((1 + d)/s), written to keep s -> 1 exact. */
@@ -187,7 +216,8 @@ int ctd_sigma_rel2(double sin_theta, double b_over_lambda, double c,
         } else {
             a = asinh(0.5 / p.b);
         }
-        if (a >= A_SWITCH) {
+        /* At s = 1 the integrand has a kink at phi = pi/2: never midpoint. */
+        if (a >= A_SWITCH && s < 1.0) {
             v = sr_midpoint(&p, a, tol);
         } else {
             pthread_once(&gl_once, gl_init);
@@ -204,5 +234,399 @@ int ctd_sigma_rel2(double sin_theta, double b_over_lambda, double c,
     if (v > 1.0)
         v = 1.0;
     *out = v;
+    return CTD_OK;
+}
+
+/* ------------------------------------------------------------------ */
+/* Typed lookup                                                        */
+/* ------------------------------------------------------------------ */
+
+int ctd_renorm_eval(const ctd_table *renorm, double sin_theta,
+                    double b_over_lambda, double c, unsigned flags,
+                    double *out, unsigned *clamped)
+{
+    double x[3], v[CTD_MAX_CHANNELS];
+    unsigned bits = 0;
+    int ch = 0, rc;
+
+    if (clamped != NULL)
+        *clamped = 0;
+    if (out == NULL)
+        return CTD_E_INVAL;
+    *out = 0.0;
+    if (renorm == NULL || ctd_table_rank(renorm) != 3 ||
+        strcmp(ctd_table_id(renorm), "renorm") != 0)
+        return CTD_E_INVAL;
+    if (ctd_table_nchannels(renorm) > 1) {
+        ch = ctd_table_channel_index(renorm, "sigma_rel2");
+        if (ch < 0)
+            return ch;
+    }
+    x[0] = sin_theta;
+    x[1] = b_over_lambda;
+    x[2] = c;
+    rc = ctd_table_eval(renorm, x, v, &bits);
+    if (clamped != NULL)
+        *clamped = bits;
+    if (rc != CTD_OK)
+        return rc;
+    if (bits != 0 && (flags & CTD_FALLBACK_DIRECT) != 0)
+        return ctd_sigma_rel2(sin_theta, b_over_lambda, c, 0.0, out);
+    *out = v[ch];
+    return CTD_OK;
+}
+
+/* ------------------------------------------------------------------ */
+/* Generator                                                           */
+/* ------------------------------------------------------------------ */
+
+/* How an axis places its nodes when no override replaces its warp. */
+enum {
+    LAY_WARP = 0, /* uniform in the warped coordinate (ctd__plan_nodes) */
+    LAY_HP17,     /* HP17's exact node formulas (uniform in their warps) */
+    LAY_ZETA      /* sin_theta uniform in zeta = -ln(1 - s^2), see below */
+};
+
+typedef struct axis_lay {
+    const char *name;
+    ctd__axis_plan plan;
+    int layout;
+    double zeta_top; /* LAY_ZETA with hi = 1: zeta of the last node below 1 */
+    double lam;      /* LAY_ZETA: weight of zeta against s^2                 */
+} axis_lay;
+
+/* Quadrature tolerance of every stored value. */
+#define GEN_TOL 1e-12
+/* Largest table the tolerance search may build (values). */
+#define GEN_MAX_VALUES ((size_t)1 << 26)
+
+/* The sin_theta layout coordinate v(s) = s^2 + lam * zeta(s), zeta = -ln(1 - s^2):
+ * T is smooth in s^2 in the bulk and in ln(1 - s) near s = 1 (its features
+ * there sit at 1 - s ~ 1/(2 B^2)); v is uniform in s^2 for small s and in
+ * ln(1 - s^2) near 1, with lam setting the share of nodes near grazing. */
+static double v_of_s(double s, double lam) { return s * s - lam * log1p(-s * s); }
+
+/* Inverse of v_of_s by bisection on w = s^2 in [0, 1) (v is increasing). */
+static double s_of_v(double v, double lam)
+{
+    double lo = 0.0, hi = 1.0;
+    int it;
+    for (it = 0; it < 200 && hi - lo > 1e-17; it++) {
+        double mid = 0.5 * (lo + hi);
+        if (mid - lam * log1p(-mid) < v)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return sqrt(0.5 * (lo + hi));
+}
+
+/* Nodes of one axis.  LAY_ZETA: uniform in v_of_s (above) on [lo, hi]; when
+ * hi = 1 the last node is s = 1 and the others end at zeta = zeta_top.  The
+ * axis's warp is POW 2, so lookups interpolate linearly in s^2. */
+static int axis_nodes(const axis_lay *a, int ax, double *x)
+{
+    const ctd__axis_plan *p = &a->plan;
+    size_t i, n = p->n;
+    if (a->layout == LAY_HP17 && n == 100) {
+        for (i = 0; i < 100; i++) {
+            double k = (double)i;
+            if (ax == 0)
+                x[i] = k / 100.0;                                /* ks = i   */
+            else if (ax == 1)
+                x[i] = 10.0 * (1.0 + k) / (100.0 - k);           /* kb = 99-i */
+            else
+                x[i] = 101.0 / (100.0 - k);                      /* kc = i   */
+        }
+        return CTD_OK;
+    }
+    if (a->layout == LAY_ZETA && n >= 2 && p->lo >= 0.0 && p->lo < p->hi && p->hi <= 1.0) {
+        double lam = a->lam, v0 = v_of_s(p->lo, lam), v1;
+        size_t m = n;
+        if (p->hi >= 1.0) {
+            m = n - 1;
+            x[n - 1] = 1.0;
+            v1 = 1.0 + lam * a->zeta_top;
+        } else {
+            v1 = v_of_s(p->hi, lam);
+        }
+        if (m < 2 || !(v1 > v0))
+            return CTD_E_INVAL;
+        for (i = 0; i < m; i++)
+            x[i] = s_of_v(v0 + (v1 - v0) * (double)i / (double)(m - 1), lam);
+        x[0] = p->lo;
+        if (p->hi < 1.0)
+            x[m - 1] = p->hi;
+        for (i = 1; i < n; i++)
+            if (!(x[i] > x[i - 1]))
+                return CTD_E_NODES;
+        return CTD_OK;
+    }
+    return ctd__plan_nodes(p, x);
+}
+
+typedef struct gen_ctx {
+    const double *x[3];
+    size_t n[3];
+    double *values;
+} gen_ctx;
+
+/* Item i: the row of values along c at (sin_theta[i / nb], b[i % nb]). */
+static int gen_item(void *vctx, size_t i)
+{
+    gen_ctx *g = vctx;
+    size_t is = i / g->n[1], ib = i % g->n[1], ic;
+    double *row = g->values + i * g->n[2];
+    for (ic = 0; ic < g->n[2]; ic++) {
+        int rc = ctd_sigma_rel2(g->x[0][is], g->x[1][ib], g->x[2][ic], GEN_TOL, &row[ic]);
+        if (rc != CTD_OK)
+            return rc;
+    }
+    return CTD_OK;
+}
+
+static int exact_point(void *ctx, const double *coords, double *values)
+{
+    (void)ctx;
+    return ctd_sigma_rel2(coords[0], coords[1], coords[2], GEN_TOL, values);
+}
+
+/* Builds and fills the table for the current plans. */
+static int build(const axis_lay lay[3], const ctd_gen_opts *o, ctd_table **out)
+{
+    static const char *const units[3] = {"1", "1", "1"};
+    static const char *const chan[1] = {"sigma_rel2"};
+    ctd_axis ax[3];
+    double *nodes[3] = {NULL, NULL, NULL};
+    gen_ctx g;
+    ctd_table *t = NULL;
+    int d, rc = CTD_OK;
+
+    *out = NULL;
+    memset(ax, 0, sizeof ax);
+    for (d = 0; d < 3 && rc == CTD_OK; d++) {
+        if (lay[d].plan.n == 0 || lay[d].plan.n > GEN_MAX_VALUES) {
+            rc = CTD_E_INVAL;
+            break;
+        }
+        nodes[d] = malloc(lay[d].plan.n * sizeof(double));
+        if (nodes[d] == NULL) {
+            rc = CTD_E_NOMEM;
+            break;
+        }
+        rc = axis_nodes(&lay[d], d, nodes[d]);
+        ax[d].name = lay[d].name;
+        ax[d].unit = units[d];
+        ax[d].warp = lay[d].plan.warp;
+        ax[d].warp_a = lay[d].plan.warp_a;
+        ax[d].n = lay[d].plan.n;
+        ax[d].nodes = nodes[d];
+        ax[d].clamp_lo = NAN;
+        ax[d].clamp_hi = NAN;
+        ax[d].rel_axis = -1;
+    }
+    if (rc == CTD_OK && (nodes[0][0] < 0.0 || nodes[0][lay[0].plan.n - 1] > 1.0 ||
+                         !(nodes[1][0] > 0.0) || !(nodes[2][0] > 1.0)))
+        rc = CTD_E_DOMAIN;
+    if (rc == CTD_OK && lay[0].plan.n * lay[1].plan.n * lay[2].plan.n > GEN_MAX_VALUES)
+        rc = CTD_E_LIMIT;
+    if (rc == CTD_OK)
+        rc = ctd_table_create(&t, "renorm", o->dtype, 3, ax, 1, chan);
+    if (rc == CTD_OK) {
+        g.x[0] = nodes[0];
+        g.x[1] = nodes[1];
+        g.x[2] = nodes[2];
+        for (d = 0; d < 3; d++)
+            g.n[d] = lay[d].plan.n;
+        g.values = ctd_table_values(t);
+        rc = ctd__parallel_for(g.n[0] * g.n[1], o->threads, gen_item, &g,
+                               o->progress, o->progress_user, "renorm");
+    }
+    for (d = 0; d < 3; d++)
+        free(nodes[d]);
+    if (rc != CTD_OK) {
+        ctd_table_free(t);
+        return rc;
+    }
+    *out = t;
+    return CTD_OK;
+}
+
+/* splitmix64, for the per-axis error probes. */
+static uint64_t probe_mix(uint64_t *s)
+{
+    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+
+/* Error of linear interpolation along axis d alone: at the warped midpoint
+ * of a cell of axis d, the other coordinates on nodes, against the exact
+ * value.  Deterministic (fixed seed); used to split a tolerance between
+ * the axes. */
+#define PROBES 4000
+static int axis_error(const ctd_table *t, int d, double *err)
+{
+    ctd_axis a[3];
+    const double *v = ctd_table_values_const(t);
+    uint64_t seed = 0x52454e4full + (uint64_t)d;
+    size_t k, idx[3], stride[3];
+    int e, rc;
+    *err = 0.0;
+    for (e = 0; e < 3; e++)
+        if ((rc = ctd_table_axis(t, e, &a[e])) != CTD_OK)
+            return rc;
+    if (a[d].n < 2)
+        return CTD_OK;
+    stride[2] = 1;
+    stride[1] = a[2].n;
+    stride[0] = a[1].n * a[2].n;
+    for (k = 0; k < PROBES; k++) {
+        double x[3], w0, w1, ref, lin;
+        size_t off = 0;
+        for (e = 0; e < 3; e++) {
+            size_t m = e == d ? a[e].n - 1 : a[e].n;
+            idx[e] = (size_t)(probe_mix(&seed) % m);
+            x[e] = a[e].nodes[idx[e]];
+            off += idx[e] * stride[e];
+        }
+        w0 = ctd__warp(a[d].warp, a[d].warp_a, a[d].nodes[idx[d]]);
+        w1 = ctd__warp(a[d].warp, a[d].warp_a, a[d].nodes[idx[d] + 1]);
+        x[d] = ctd__warp_inv(a[d].warp, a[d].warp_a, 0.5 * (w0 + w1));
+        if ((rc = ctd_sigma_rel2(x[0], x[1], x[2], GEN_TOL, &ref)) != CTD_OK)
+            return rc;
+        lin = 0.5 * (v[off] + v[off + stride[d]]);
+        if (fabs(lin - ref) > *err)
+            *err = fabs(lin - ref);
+    }
+    return CTD_OK;
+}
+
+/* Presets.  hp17: HP17's nodes.  default: HP17's domain.  compact: the
+ * range of real materials (docs/renorm.md), <= 1/50 of hp17's values. */
+static void preset(const char *range, axis_lay lay[3], size_t *max_points)
+{
+    memset(lay, 0, 3 * sizeof *lay);
+    lay[0].name = "sin_theta";
+    lay[1].name = "b";
+    lay[2].name = "c";
+    if (strcmp(range, "hp17") == 0) {
+        lay[0].plan = (ctd__axis_plan){0.0, 0.99, 100, CTD_WARP_LINEAR, 0.0};
+        lay[1].plan = (ctd__axis_plan){0.1, 1000.0, 100, CTD_WARP_RECIPROCAL, 10.0};
+        lay[2].plan = (ctd__axis_plan){1.01, 101.0, 100, CTD_WARP_RECIPROCAL, 0.0};
+        lay[0].layout = lay[1].layout = lay[2].layout = LAY_HP17;
+        *max_points = 20000;
+    } else if (strcmp(range, "compact") == 0) {
+        lay[0].plan = (ctd__axis_plan){0.0, 1.0, 46, CTD_WARP_POW, 2.0};
+        lay[0].layout = LAY_ZETA;
+        lay[0].zeta_top = 16.0; /* 1 - s = 5.6e-8: past both transitions at B = 300 */
+        lay[0].lam = 0.3;
+        lay[1].plan = (ctd__axis_plan){0.05, 300.0, 26, CTD_WARP_LOG, 0.0};
+        lay[2].plan = (ctd__axis_plan){1.01, 3.1, 16, CTD_WARP_LOG, -1.0};
+        *max_points = 100000;
+    } else {
+        lay[0].plan = (ctd__axis_plan){0.0, 0.99, 80, CTD_WARP_POW, 2.0};
+        lay[0].layout = LAY_ZETA;
+        lay[0].lam = 0.3;
+        lay[1].plan = (ctd__axis_plan){0.1, 1000.0, 128, CTD_WARP_LOG, 0.0};
+        lay[2].plan = (ctd__axis_plan){1.01, 101.0, 96, CTD_WARP_LOG, -1.0};
+        *max_points = 100000;
+    }
+}
+
+int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
+{
+    const char *range = o->range != NULL ? o->range : "default";
+    axis_lay lay[3];
+    size_t max_points, npts = 0;
+    double err = 0.0, worst[3] = {0.0, 0.0, 0.0};
+    ctd_table *t = NULL;
+    int d, iter, rc;
+
+    if (out == NULL)
+        return CTD_E_INVAL;
+    *out = NULL;
+    if (o->method != NULL && strcmp(o->method, "exact") != 0)
+        return CTD_E_UNSUPPORTED;
+    preset(range, lay, &max_points);
+    for (d = 0; d < 3; d++) {
+        const ctd_axis_override *ov = ctd__override(o, lay[d].name);
+        if (ov == NULL)
+            continue;
+        ctd__plan_apply(&lay[d].plan, o, lay[d].name);
+        /* A new warp means nodes uniform in it; HP17's formulas only hold
+         * for HP17's own range and count. */
+        if (ov->warp >= 0 || (lay[d].layout == LAY_HP17 &&
+                              (!isnan(ov->lo) || !isnan(ov->hi) || ov->n > 0)))
+            lay[d].layout = LAY_WARP;
+    }
+    for (iter = 0;; iter++) {
+        double ed[3];
+        size_t total = 1;
+        if ((rc = build(lay, o, &t)) != CTD_OK)
+            return rc;
+        rc = ctd__measure_error(t, exact_point, NULL, o->threads, max_points, &err,
+                                worst, &npts);
+        if (rc != CTD_OK)
+            break;
+        if (!(o->tol > 0.0) || err <= o->tol)
+            break;
+        /* Refine: multilinear error ~ h^2, so each axis gets its share
+         * tol/3 by scaling its cell count with sqrt(error/share). */
+        if (iter >= 6) {
+            rc = CTD_E_NOCONV;
+            break;
+        }
+        for (d = 0; d < 3 && rc == CTD_OK; d++)
+            rc = axis_error(t, d, &ed[d]);
+        if (rc != CTD_OK)
+            break;
+        for (d = 0; d < 3; d++) {
+            double f = sqrt(ed[d] / (o->tol / 3.0)) * 1.1;
+            size_t cells = lay[d].plan.n > 1 ? lay[d].plan.n - 1 : 1;
+            if (ed[d] <= o->tol / 3.0)
+                f = 1.15; /* cross terms: a little more everywhere */
+            if (f > 16.0)
+                f = 16.0;
+            if (lay[d].plan.n > 1)
+                lay[d].plan.n = (size_t)ceil((double)cells * f) + 1;
+            if (lay[d].layout == LAY_HP17)
+                lay[d].layout = LAY_WARP;
+            total *= lay[d].plan.n;
+        }
+        if (total > GEN_MAX_VALUES) {
+            rc = CTD_E_LIMIT;
+            break;
+        }
+        ctd_table_free(t);
+        t = NULL;
+    }
+    if (rc == CTD_OK)
+        rc = ctd__meta_common(t, o, range, "exact");
+    if (rc == CTD_OK)
+        rc = ctd__meta_setf(t, "quadrature",
+                            "1-D ray integral T = (1/pi) int_0^pi f(R(phi)) dphi; periodic "
+                            "midpoint rule for acosh(1/s) >= %.2f, else sinh map phi = pi/2 - "
+                            "a sinh(u) with composite Gauss-Legendre; s = 0 closed form; "
+                            "(c+1) B^2 <= 1e-8 small-B series; "
+                            "relative tolerance %.0e per value",
+                            A_SWITCH, GEN_TOL);
+    if (rc == CTD_OK)
+        rc = o->tol > 0.0 ? ctd__meta_setf(t, "tolerance", "%.3e", o->tol)
+                          : ctd_table_meta_set(t, "tolerance", "none (preset counts)");
+    if (rc == CTD_OK)
+        rc = ctd__meta_error(t, &err, npts,
+                             "max |table - ctd_sigma_rel2| between the nodes "
+                             "(ctd__measure_error: warped cell centres, or seeded "
+                             "random cells and offsets when there are more cells)");
+    if (rc == CTD_OK)
+        rc = ctd__meta_setf(t, "error.worst", "sin_theta=%.9g b=%.9g c=%.9g", worst[0],
+                            worst[1], worst[2]);
+    if (rc != CTD_OK) {
+        ctd_table_free(t);
+        return rc;
+    }
+    *out = t;
     return CTD_OK;
 }

@@ -283,6 +283,11 @@ static int append(char **buf, size_t *len, size_t *cap, const char *s, size_t n)
     return 0;
 }
 
+int ctdcli_append(char **buf, size_t *len, size_t *cap, const char *s)
+{
+    return append(buf, len, cap, s, strlen(s));
+}
+
 int ctdcli_append_quoted(char **buf, size_t *len, size_t *cap, const char *s)
 {
     const char *q;

@@ -61,6 +61,8 @@ void ctdcli_axis_merge(ctdcli_axis_opt *dst, const ctdcli_axis_opt *src);
  * POSIX shell quoting when it contains anything outside [A-Za-z0-9_@%+=:,./-]
  * (single quotes, ' written as '\'').  Returns -1 when out of memory. */
 int ctdcli_append_quoted(char **buf, size_t *len, size_t *cap, const char *s);
+/* Appends s verbatim; same contract. */
+int ctdcli_append(char **buf, size_t *len, size_t *cap, const char *s);
 
 /* Number formatting that never prints "nan": %.*g, with "inf"/"-inf". */
 void ctdcli_fmt_double(char *buf, size_t len, double x, int digits);

@@ -1,0 +1,270 @@
+/*
+ * bench_core.c - cost of the table core's lookups (src/table.c), independent
+ * of any physics.
+ *
+ * Builds tables of rank 1..4 with the sizes ctd actually uses (g1: 1000 t
+ * nodes and 100 x 1000; renorm: 100^3; conv: 25 x 10 x 11 x 43 with three
+ * channels), on three kinds of axes:
+ *   uniform  - nodes equally spaced in x (linear warp): the cell is computed;
+ *   warped   - nodes equally spaced in w(x) = ln(x + 1): computed, plus a log;
+ *   irregular- nodes with no spacing rule: the cell is found by bisection;
+ *   relative - (rank 4 only) axis 1 stored relative to a piecewise-linear
+ *              function of axis 0, as conv's beta / betamax(p).
+ * and both element types (f32 rounds the stored values; lookups always run in
+ * double, so the two should cost the same - this measures that claim).
+ *
+ * The values are a linear function of the warped coordinates, which a
+ * multilinear lookup reproduces exactly inside the table, so every timed run
+ * also checks its results (max |lookup - exact| is printed; f32 tables are
+ * checked against the rounded node values, which is the same function up to
+ * 6e-8 relative).
+ *
+ * Each case is timed R times (default 11; env CTD_BENCH_REPS) over a fixed
+ * set of 2^15 seeded query points, once through ctd_table_eval point by point
+ * ("single") and once through ctd_table_eval_batch ("batch").  Two access
+ * patterns: "random" draws points uniformly over the whole table (a table of
+ * 8 MB then misses the caches on nearly every lookup: the worst case), "local"
+ * draws them in a box of 1/16 of every axis range around the middle (what a
+ * renderer sees from neighbouring pixels on one material).  Printed: the
+ * median ns per lookup, and the spread as (min..max) over the R runs.
+ * Timing: CLOCK_MONOTONIC.
+ */
+#include "ctd.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#define NPTS (1u << 15)
+#define MAXREPS 101
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static unsigned long long rng_state = 0x1234abcd5678ef01ull;
+static double urand(void) /* xorshift64*, uniform in [0, 1) */
+{
+    rng_state ^= rng_state >> 12;
+    rng_state ^= rng_state << 25;
+    rng_state ^= rng_state >> 27;
+    return (double)((rng_state * 2685821657736338717ull) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+enum kind { K_UNIFORM, K_WARPED, K_IRREGULAR, K_RELATIVE };
+static const char *kind_name[] = {"uniform", "warped", "irregular", "relative"};
+
+/* Interpolation coordinate of node positions, as the library defines it. */
+static double wcoord(enum kind k, double x)
+{
+    return k == K_WARPED ? log(x + 1.0) : x;
+}
+
+typedef struct bcase {
+    int rank, nch;
+    size_t n[4];
+} bcase;
+
+static double median_of(double *v, int n)
+{
+    qsort(v, (size_t)n, sizeof *v, cmp_double);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/* Knots of the relative axis: f(x0) = 0.5 + x0 / (n0 - 1) on axis 0's range. */
+static double rel_f(double x0, double hi0)
+{
+    return 0.5 + x0 / hi0;
+}
+
+static int run_case(const bcase *bc, enum kind kind, int dtype, int local, int reps)
+{
+    ctd_axis ax[4];
+    double *nodes[4] = {NULL, NULL, NULL, NULL};
+    double relx[2], rely[2];
+    double coef[4] = {1.0, -0.75, 0.5, 0.25};
+    static const char *chn[3] = {"a", "b", "c"};
+    static const char *names[4] = {"x0", "x1", "x2", "x3"};
+    ctd_table *t = NULL;
+    double *coords = NULL, *exact = NULL, *out = NULL;
+    double ts[MAXREPS], tb[MAXREPS];
+    double maxerr = 0.0, sink = 0.0;
+    size_t nvals, i, k;
+    int d, r, rc = 1;
+
+    memset(ax, 0, sizeof ax);
+    for (d = 0; d < bc->rank; d++) {
+        size_t n = bc->n[d];
+        nodes[d] = malloc(n * sizeof(double));
+        if (nodes[d] == NULL)
+            goto done;
+        for (i = 0; i < n; i++) {
+            double x = (double)i;
+            if (kind == K_WARPED)
+                x = exp(5.0 * (double)i / (double)(n - 1)) - 1.0; /* w = ln(x+1) uniform */
+            else if (kind == K_IRREGULAR)
+                x = (double)i + 0.3 * sin(1.7 * (double)i);        /* no spacing rule */
+            nodes[d][i] = x;
+        }
+        ax[d].name = names[d];
+        ax[d].unit = "1";
+        ax[d].warp = kind == K_WARPED ? CTD_WARP_LOG : CTD_WARP_LINEAR;
+        ax[d].warp_a = kind == K_WARPED ? 1.0 : 0.0;
+        ax[d].n = n;
+        ax[d].nodes = nodes[d];
+        ax[d].clamp_lo = NAN;
+        ax[d].clamp_hi = NAN;
+    }
+    if (kind == K_RELATIVE) {
+        relx[0] = 0.0;
+        relx[1] = nodes[0][bc->n[0] - 1];
+        rely[0] = rel_f(relx[0], relx[1]);
+        rely[1] = rel_f(relx[1], relx[1]);
+        ax[1].rel_axis = 0;
+        ax[1].rel_n = 2;
+        ax[1].rel_x = relx;
+        ax[1].rel_y = rely;
+    }
+    if (ctd_table_create(&t, "bench", dtype, bc->rank, ax, bc->nch, chn) != CTD_OK) {
+        fprintf(stderr, "bench_core: ctd_table_create failed\n");
+        goto done;
+    }
+    /* value(node) = sum_d coef_d w_d + ch, a multilinear-exact function.  f32
+     * values are rounded here as a file would store them. */
+    {
+        double *v = ctd_table_values(t);
+        size_t idx[4] = {0, 0, 0, 0};
+        nvals = ctd_table_value_count(t) / (size_t)bc->nch;
+        for (k = 0; k < nvals; k++) {
+            double s = 0.0;
+            int c;
+            for (d = 0; d < bc->rank; d++)
+                s += coef[d] * wcoord(kind, nodes[d][idx[d]]);
+            for (c = 0; c < bc->nch; c++) {
+                double val = s + (double)c;
+                v[k * (size_t)bc->nch + (size_t)c] = dtype == CTD_F32 ? (double)(float)val : val;
+            }
+            for (d = bc->rank - 1; d >= 0; d--) {
+                if (++idx[d] < bc->n[d])
+                    break;
+                idx[d] = 0;
+            }
+        }
+    }
+    coords = malloc(NPTS * (size_t)bc->rank * sizeof(double));
+    exact = malloc(NPTS * (size_t)bc->nch * sizeof(double));
+    out = malloc(NPTS * (size_t)bc->nch * sizeof(double));
+    if (coords == NULL || exact == NULL || out == NULL)
+        goto done;
+    for (k = 0; k < NPTS; k++) {
+        double s = 0.0;
+        int c;
+        for (d = 0; d < bc->rank; d++) {
+            double lo = nodes[d][0], hi = nodes[d][bc->n[d] - 1];
+            double x = local ? lo + (hi - lo) * (0.5 + (urand() - 0.5) / 16.0)
+                             : lo + (hi - lo) * urand();
+            double xs = x;
+            if (kind == K_RELATIVE && d == 1) {
+                /* absolute coordinate whose stored (relative) value is x */
+                xs = x;
+                x = x * rel_f(coords[k * (size_t)bc->rank], relx[1]);
+            }
+            coords[k * (size_t)bc->rank + (size_t)d] = x;
+            s += coef[d] * wcoord(kind, xs);
+        }
+        for (c = 0; c < bc->nch; c++)
+            exact[k * (size_t)bc->nch + (size_t)c] = s + (double)c;
+    }
+
+    for (r = 0; r < reps; r++) {
+        double t0 = now_s(), t1, t2;
+        for (k = 0; k < NPTS; k++) {
+            unsigned cl;
+            ctd_table_eval(t, coords + k * (size_t)bc->rank, out + k * (size_t)bc->nch, &cl);
+        }
+        t1 = now_s();
+        sink += out[0];
+        ctd_table_eval_batch(t, NPTS, coords, out, NULL);
+        t2 = now_s();
+        sink += out[NPTS - 1];
+        ts[r] = (t1 - t0) * 1e9 / NPTS;
+        tb[r] = (t2 - t1) * 1e9 / NPTS;
+    }
+    for (k = 0; k < NPTS * (size_t)bc->nch; k++) {
+        double e = fabs(out[k] - exact[k]);
+        if (e > maxerr)
+            maxerr = e;
+    }
+    {
+        double smin, smax, bmin, bmax, sm, bm;
+        char shape[64];
+        int pos = 0;
+        for (d = 0; d < bc->rank; d++)
+            pos += snprintf(shape + pos, sizeof shape - (size_t)pos, "%s%zu", d ? "x" : "",
+                            bc->n[d]);
+        sm = median_of(ts, reps);
+        smin = ts[0];
+        smax = ts[reps - 1];
+        bm = median_of(tb, reps);
+        bmin = tb[0];
+        bmax = tb[reps - 1];
+        printf("%-4d %-12s %-2d %-9s %-3s %-6s %8.2f (%6.2f..%6.2f) %8.2f (%6.2f..%6.2f)  %.1e\n",
+               bc->rank, shape, bc->nch, kind_name[kind], dtype == CTD_F32 ? "f32" : "f64",
+               local ? "local" : "random",
+               sm, smin, smax, bm, bmin, bmax, maxerr);
+    }
+    /* f32 rounding of values ~1e3 is ~6e-5 absolute; anything larger is a bug. */
+    rc = maxerr <= (dtype == CTD_F32 ? 1e-3 : 1e-9) && isfinite(sink) ? 0 : 1;
+    if (rc)
+        fprintf(stderr, "bench_core: lookup check failed (max err %g)\n", maxerr);
+done:
+    for (d = 0; d < 4; d++)
+        free(nodes[d]);
+    free(coords);
+    free(exact);
+    free(out);
+    ctd_table_free(t);
+    return rc;
+}
+
+int main(void)
+{
+    static const bcase cases[] = {
+        {1, 1, {1000, 0, 0, 0}},      /* a g1 t column          */
+        {2, 1, {100, 1000, 0, 0}},    /* g1, hp17 layout        */
+        {3, 1, {100, 100, 100, 0}},   /* renorm, hp17 layout    */
+        {4, 3, {25, 10, 11, 43}},     /* conv, hp17 layout      */
+    };
+    const char *env = getenv("CTD_BENCH_REPS");
+    int reps = env ? atoi(env) : 11;
+    int fail = 0;
+    size_t c;
+    if (reps < 1)
+        reps = 1;
+    if (reps > MAXREPS)
+        reps = MAXREPS;
+    printf("# bench_core: ns per lookup, median (min..max) of %d runs over %u points\n",
+           reps, NPTS);
+    printf("# %-2s %-12s %-2s %-9s %-3s %-6s %26s %26s  %s\n", "rank", "shape", "ch", "axes", "dt",
+           "access", "single ns", "batch ns", "check");
+    for (c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        int k, dt, loc;
+        int nk = cases[c].rank == 4 ? 4 : 3;
+        for (k = 0; k < nk; k++)
+            for (dt = CTD_F32; dt <= CTD_F64; dt++)
+                for (loc = 0; loc <= 1; loc++)
+                    fail |= run_case(&cases[c], (enum kind)k, dt, loc, reps);
+    }
+    return fail;
+}

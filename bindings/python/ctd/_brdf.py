@@ -1,0 +1,176 @@
+"""The two-scale BRDF over arrays of directions (ctd_brdf_eval_batch).
+
+ctd.brdf(tables, material, wi, wo, wavelength_um) evaluates rho(wi, wo) for
+wi, wo of shape (..., 3) (broadcast against each other; unit vectors in the
+local frame, normal +z; they are normalised in C) and returns
+(..., n_wavelengths).  The loop over points runs in C.
+"""
+import ctypes
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+from . import _lib as L
+from ._tables import Table
+from ._util import as_real, run_chunked
+
+
+class Material:
+    """A two-scale material (lengths in micrometres).
+
+    beta, p       EPD roughness (> 0) and shape (> 0; 1 = Beckmann)
+    sigma_s, b, c small-scale rms height (0: no diffraction), correlation
+                  length and K-correlation exponent (> 1)
+    eta, k        complex index eta + i k (conductor); scalars, or one value
+                  per wavelength of the brdf() call
+    albedo        diffuse albedo of a plastic's base (scalar or per wavelength)
+    q_scale       Q = q_scale F; 0 means 1 (see ctd.h)
+    """
+
+    def __init__(self, beta, p, sigma_s=0.0, b=None, c=None, eta=1.5, k=0.0, albedo=0.0,
+                 q_scale=0.0):
+        self.beta = float(beta)
+        self.p = float(p)
+        self.sigma_s = float(sigma_s)
+        if self.sigma_s > 0 and (b is None or c is None):
+            raise ValueError("Material: b and c are required when sigma_s > 0")
+        self.b = 0.0 if b is None else float(b)
+        self.c = 0.0 if c is None else float(c)
+        self.eta = self._spec(eta, "eta")
+        self.k = self._spec(k, "k")
+        self.albedo = self._spec(albedo, "albedo")
+        self.q_scale = float(q_scale)
+        for name in ("beta", "p", "sigma_s", "b", "c", "q_scale"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError("Material: %s is not finite" % name)
+        m, _ = self._struct(None)
+        rc = L.lib.ctd_material_check(ctypes.byref(m), ctypes.c_size_t(0))
+        if rc != 0:
+            raise L.CtdError(rc, "Material(%s)" % self._desc())
+
+    @staticmethod
+    def _spec(v, name):
+        a = as_real(v, name)
+        if a.ndim > 1:
+            raise ValueError("Material: %s must be a scalar or 1-D" % name)
+        return float(a) if a.ndim == 0 else a
+
+    def _desc(self):
+        return ", ".join("%s=%r" % (k, getattr(self, k)) for k in
+                         ("beta", "p", "sigma_s", "b", "c", "eta", "k", "albedo"))
+
+    def __repr__(self):
+        return "ctd.Material(%s)" % self._desc()
+
+    def _struct(self, nw):
+        """(MaterialC, arrays to keep alive) for a call with nw wavelengths
+        (nw None: scalars only, for validation)."""
+        m = L.MaterialC()
+        m.size = ctypes.sizeof(L.MaterialC)
+        m.beta, m.p, m.sigma_s, m.b, m.c = self.beta, self.p, self.sigma_s, self.b, self.c
+        m.q_scale = self.q_scale
+        keep = []
+        for name, ptr in (("eta", "eta_wl"), ("k", "k_wl"), ("albedo", "albedo_wl")):
+            v = getattr(self, name)
+            if isinstance(v, float):
+                setattr(m, name, v)
+            elif nw is None:
+                setattr(m, name, float(v[0]) if v.size else 0.0)
+            else:
+                if v.shape != (nw,):
+                    raise ValueError("Material.%s has %d values for %d wavelengths"
+                                     % (name, v.size, nw))
+                a = np.ascontiguousarray(v, dtype=np.float64).copy()
+                keep.append(a)
+                setattr(m, name, 1.0 if name == "eta" else 0.0)
+                setattr(m, ptr, a.ctypes.data_as(L.c_double_p))
+        return m, keep
+
+
+def _lobe_mask(lobes):
+    if isinstance(lobes, str):
+        parts = [x.strip() for x in lobes.replace("|", "+").split("+")]
+    else:
+        parts = list(lobes)
+    mask = 0
+    for x in parts:
+        if x not in L.LOBES:
+            raise ValueError("unknown lobe %r (use %s)" % (x, sorted(L.LOBES)))
+        mask |= L.LOBES[x]
+    if mask == 0:
+        raise ValueError("no lobe selected")
+    return mask
+
+
+def _tables_struct(tables, fallback_direct):
+    t = L.BrdfTables()
+    t.size = ctypes.sizeof(L.BrdfTables)
+    t.flags = L.CTD_FALLBACK_DIRECT if fallback_direct else 0
+    if tables is None:
+        return t
+    if isinstance(tables, Table):
+        tables = {tables.id: tables}
+    elif not isinstance(tables, Mapping):
+        tables = {x.id: x for x in tables}
+    for key in ("g1", "renorm", "conv"):
+        x = tables.get(key)
+        if x is None:
+            continue
+        if not isinstance(x, Table):
+            raise TypeError("tables[%r] is not a ctd.Table" % key)
+        setattr(t, key, x._ptr)
+    return t
+
+
+def brdf(tables, material, wi, wo, wavelength_um, lobes="all", return_clamped=False,
+         fallback_direct=False, threads=None):
+    """rho(wi, wo) in 1/sr, shape broadcast(wi, wo)[:-1] + (n_wavelengths,).
+
+    tables: the dict from ctd.load (only "g1", "renorm", "conv" are used), an
+    iterable of Tables, or None; a missing table means its direct evaluator
+    (exact, slow).  lobes: "all", "specular", "diffraction", "diffuse" or a
+    combination like "specular+diffraction".  return_clamped=True also
+    returns per point the bits {g1: 1, renorm: 2, conv: 4} of tables whose
+    lookups were clamped.  fallback_direct: answer out-of-range lookups with
+    the direct evaluator (CTD_FALLBACK_DIRECT)."""
+    if not isinstance(material, Material):
+        raise TypeError("material must be a ctd.Material")
+    mask = _lobe_mask(lobes)
+    wi = as_real(wi, "wi", copy=False)
+    wo = as_real(wo, "wo", copy=False)
+    if wi.ndim < 1 or wi.shape[-1] != 3 or wo.ndim < 1 or wo.shape[-1] != 3:
+        raise ValueError("wi and wo must have shape (..., 3)")
+    wl = np.atleast_1d(as_real(wavelength_um, "wavelength_um"))
+    if wl.ndim != 1 or wl.size == 0:
+        raise ValueError("wavelength_um must be a scalar or a non-empty 1-D array")
+    if not (wl > 0).all():
+        raise ValueError("wavelength_um must be > 0")
+    shape = np.broadcast_shapes(wi.shape[:-1], wo.shape[:-1])
+    n = math.prod(shape)
+    a = np.ascontiguousarray(np.broadcast_to(wi, shape + (3,)).reshape(n, 3), dtype=np.float64)
+    b = np.ascontiguousarray(np.broadcast_to(wo, shape + (3,)).reshape(n, 3), dtype=np.float64)
+    if a is wi:
+        a = a.copy()
+    if b is wo:
+        b = b.copy()
+    if n and not ((np.abs(a).max(axis=1) > 0).all() and (np.abs(b).max(axis=1) > 0).all()):
+        raise ValueError("wi and wo must be non-zero vectors")
+    nw = wl.size
+    m, keep = material._struct(nw)
+    t = _tables_struct(tables, fallback_direct)
+    out = np.empty((n, nw), dtype=np.float64)
+    cl = np.empty(n, dtype=np.uint32)
+    f = L.fn("ctd_brdf_eval_batch")
+    pa, pb, po, pc, pw = a.ctypes.data, b.ctypes.data, out.ctypes.data, cl.ctypes.data, wl.ctypes.data
+    mref, tref = ctypes.byref(m), ctypes.byref(t)
+
+    def call(s, e):
+        return f(tref, mref, e - s, pa + 24 * s, pb + 24 * s, nw, pw, mask,
+                 po + 8 * s * nw, pc + 4 * s)
+    L.check(run_chunked(n, threads, call), "ctd_brdf_eval_batch")
+    del keep
+    out = out.reshape(shape + (nw,))
+    if return_clamped:
+        return out, cl.reshape(shape)
+    return out

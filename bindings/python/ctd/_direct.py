@@ -1,0 +1,73 @@
+"""The direct evaluators (PHYSICS.md sections 1-4), vectorised over numpy
+arrays.  libctd has no batch form for them, so they loop in Python over the
+broadcast arguments; each element is one C call."""
+import ctypes
+
+import numpy as np
+
+from . import _lib as L
+from ._util import as_real
+
+
+def _loop(name, fname, nout, args, extra=()):
+    arrs = [as_real(a, n) for n, a in args]
+    shape = np.broadcast_shapes(*(a.shape for a in arrs))
+    flat = [np.broadcast_to(a, shape).reshape(-1) for a in arrs]
+    outs = [np.empty(flat[0].size if flat else 1, dtype=np.float64) for _ in range(nout)]
+    f = L.fn(fname)
+    cells = [ctypes.c_double() for _ in range(nout)]
+    refs = [ctypes.byref(c) for c in cells]
+    for i in range(outs[0].size):
+        rc = f(*[float(a[i]) for a in flat], *extra, *refs)
+        if rc != 0:
+            raise L.CtdError(rc, "%s(%s)" % (name, ", ".join(
+                "%s=%r" % (n, float(a[i])) for (n, _), a in zip(args, flat))))
+        for o, c in zip(outs, cells):
+            o[i] = c.value
+    outs = [o.reshape(shape) for o in outs]
+    return outs[0] if nout == 1 else tuple(outs)
+
+
+def epd_norm(p):
+    """N(p) = p / (pi Gamma(1/p))."""
+    arr = as_real(p, "p")
+    out = np.empty(arr.size)
+    v = ctypes.c_double()
+    for i, x in enumerate(arr.reshape(-1)):
+        L.check(L.ctd_epd_norm(float(x), ctypes.byref(v)), "epd_norm(p=%r)" % float(x))
+        out[i] = v.value
+    return out.reshape(arr.shape)
+
+
+def g1(t, p):
+    """Smith G1 of the EPD at t = beta tan(theta), shape p."""
+    return _loop("g1", "ctd_g1_direct", 1, [("t", t), ("p", p)])
+
+
+def g1_lambda(t, p):
+    """Smith Lambda of the EPD at t = beta tan(theta), shape p."""
+    return _loop("g1_lambda", "ctd_g1_lambda", 1, [("t", t), ("p", p)])
+
+
+def sigma_rel2(s, b, c, tol=0.0):
+    """T = sigma_rel^2 / sigma_s^2 at sin(theta) = s, b = b/lambda, c."""
+    return _loop("sigma_rel2", "ctd_sigma_rel2", 1, [("s", s), ("b", b), ("c", c), ("tol", tol)])
+
+
+def conv_direct(theta_h, p, beta, c, u):
+    """The exact convolution C(theta_h) = (S*D)(theta_h) (D without N/beta^2)."""
+    return _loop("conv_direct", "ctd_conv_direct", 1,
+                 [("theta_h", theta_h), ("p", p), ("beta", beta), ("c", c), ("u", u)])
+
+
+def conv_fit(p, beta, c, u, method="exact"):
+    """(scale, uprime, resid) of the fit C ~ scale (1 + 4 uprime^2 sin^2)^(-(c+1)/2)."""
+    if method not in ("exact", "hp17"):
+        raise ValueError("method must be 'exact' or 'hp17'")
+    return _loop("conv_fit", "ctd_conv_fit", 3,
+                 [("p", p), ("beta", beta), ("c", c), ("u", u)], extra=(L.enc(method),))
+
+
+def fresnel(cos_theta, eta, k=0.0):
+    """Unpolarised Fresnel reflectance for the index eta + i k."""
+    return _loop("fresnel", "ctd_fresnel", 1, [("cos_theta", cos_theta), ("eta", eta), ("k", k)])

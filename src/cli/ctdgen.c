@@ -1,0 +1,1175 @@
+/*
+ * ctdgen.c - main() of the ctdgen command line tool (docs/ctdgen.md,
+ * docs/ctdgen.1).
+ *
+ * Owns option parsing, the mapping of options onto ctd_gen_opts (range,
+ * method, dtype, threads, tol, per-axis overrides, the recorded command),
+ * the progress bar, --dry-run, the scene-driven selection of tables and
+ * ranges, and writing the result as a ctd file or an export.  Exit status:
+ * 0 success, 1 failure (I/O, generation, bad input file, bad scene file),
+ * 2 usage error (one line on stderr).
+ */
+#include "cli.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#define MAX_AXIS_OPTS 64
+#define MAX_METHOD_OPTS 8
+
+enum fmt { FMT_CTD, FMT_EXR, FMT_HDF5, FMT_HEADER };
+static const char *const fmt_names[] = {"ctd", "exr", "hdf5", "header"};
+static const char *const fmt_ext[] = {"ctd", "exr", "h5", "h"};
+
+/* The pinned table ids and axis names of PHYSICS.md / the format spec,
+ * used to reject a misspelt --axis before any work is done. */
+static const struct {
+    const char *id;
+    const char *axes[6];
+} known_tables[] = {
+    {"g1", {"p", "t", NULL}},
+    {"renorm", {"sin_theta", "b", "c", NULL}},
+    {"conv", {"p", "beta", "beta_rel", "c", "u", NULL}},
+};
+#define N_TABLES 3
+
+typedef struct options {
+    int want[N_TABLES];
+    const char *range;
+    const char *output;
+    ctdcli_axis_opt axis[MAX_AXIS_OPTS];
+    size_t n_axis;
+    struct { char table[16]; const char *name; } method[MAX_METHOD_OPTS];
+    size_t n_method;
+    double tol;
+    int dtype; /* 0 = per format default */
+    int threads;
+    int dry_run, quiet;
+    const char *info, *cmp_a, *cmp_b, *scene, *input;
+    int format;
+    int have_table, have_range;
+} options;
+
+static const char *progname = "ctdgen";
+
+static int usage_error(const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 1, 2)))
+#endif
+    ;
+static int usage_error(const char *fmt, ...)
+{
+    va_list ap;
+    fprintf(stderr, "%s: ", progname);
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fprintf(stderr, " (try '%s --help')\n", progname);
+    return CTDCLI_EXIT_USAGE;
+}
+
+static int failure(const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 1, 2)))
+#endif
+    ;
+static int failure(const char *fmt, ...)
+{
+    va_list ap;
+    fprintf(stderr, "%s: ", progname);
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fputc('\n', stderr);
+    return CTDCLI_EXIT_FAIL;
+}
+
+static void print_help(void)
+{
+    printf(
+        "Usage: ctdgen --table {g1,renorm,conv,all}[,...] [options]   generate tables\n"
+        "       ctdgen --scene FILE [options]      generate what a scene's materials need\n"
+        "       ctdgen --input FILE --format F     convert a ctd file to an export format\n"
+        "       ctdgen --info FILE                 describe a ctd file\n"
+        "       ctdgen --compare A B               differences between two ctd files\n"
+        "\n"
+        "Generation:\n"
+        "  --table T          g1, renorm, conv, all, or a comma list (g1,conv)\n"
+        "  --range R          hp17, default or compact (default: default)\n"
+        "  --axis SPEC        per-axis override [TABLE.]AXIS:key=val[,key=val...]\n"
+        "                     keys lo, hi (numbers or inf), n (node count),\n"
+        "                     warp (linear, log:A, reciprocal:A, rational:A, expinvpow:A, pow:A)\n"
+        "                     e.g. --axis t:lo=0,hi=inf,n=200,warp=rational:1\n"
+        "  --method [TABLE=]NAME  generator method (e.g. conv=hp17)\n"
+        "  --tol X            target maximum interpolation error; node counts are chosen\n"
+        "                     to meet it and the achieved error is recorded\n"
+        "  --dtype T          f32 or f64 (ctd, hdf5, header), half (exr only)\n"
+        "  --threads N        worker threads, 0 = every CPU this process may use (default);\n"
+        "                     the output bytes do not depend on N\n"
+        "  --dry-run          print sizes, memory and estimated time; write nothing\n"
+        "  --scene FILE       derive tables and ranges from a scene file (docs/scene.md)\n"
+        "\n"
+        "Output:\n"
+        "  -o, --output FILE  output path (default ctd-<tables>-<range>.<ext>,\n"
+        "                     ctd-scene-<name>.<ext> with --scene)\n"
+        "  --format F         ctd (default), exr, hdf5 or header\n"
+        "  -q, --quiet        no progress bar and no summary\n"
+        "  -h, --help         this help;  -V, --version   the version\n"
+        "\n"
+        "Exit status: 0 success, 1 failure, 2 usage error.  See ctdgen(1).\n");
+}
+
+static int table_index(const char *id)
+{
+    int i;
+    for (i = 0; i < N_TABLES; i++)
+        if (strcmp(id, known_tables[i].id) == 0)
+            return i;
+    return -1;
+}
+
+static int table_has_axis(int ti, const char *name)
+{
+    int k;
+    for (k = 0; known_tables[ti].axes[k] != NULL; k++)
+        if (strcmp(known_tables[ti].axes[k], name) == 0)
+            return 1;
+    return 0;
+}
+
+static int parse_tables(options *o, const char *val)
+{
+    char buf[128];
+    char *tok, *save = NULL;
+    if (strlen(val) >= sizeof buf)
+        return -1;
+    strcpy(buf, val);
+    for (tok = strtok_r(buf, ",", &save); tok != NULL; tok = strtok_r(NULL, ",", &save)) {
+        int ti;
+        if (strcmp(tok, "all") == 0) {
+            for (ti = 0; ti < N_TABLES; ti++)
+                o->want[ti] = 1;
+            continue;
+        }
+        ti = table_index(tok);
+        if (ti < 0)
+            return -1;
+        o->want[ti] = 1;
+    }
+    return 0;
+}
+
+/* ---- the progress bar: stderr, only when it is a terminal ------------- */
+
+typedef struct progress {
+    int enabled;
+    char label[48];
+    double t_stage, t_last;
+    char stage[64];
+    int drawn;
+} progress;
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void fmt_time(char *buf, size_t len, double s)
+{
+    unsigned t;
+    if (!(s >= 0.0) || s > 360000.0) {
+        snprintf(buf, len, "--:--");
+        return;
+    }
+    t = (unsigned)(s + 0.5); /* < 360000 */
+    if (t >= 3600)
+        snprintf(buf, len, "%u:%02u:%02u", t / 3600, (t / 60) % 60, t % 60);
+    else
+        snprintf(buf, len, "%u:%02u", t / 60, t % 60);
+}
+
+static void progress_cb(void *user, const char *stage, double fraction)
+{
+    progress *pr = user;
+    double t = now_s(), elapsed;
+    char bar[31], el[32], left[32];
+    int i, fill;
+    if (!pr->enabled)
+        return;
+    if (stage == NULL)
+        stage = "";
+    if (strncmp(pr->stage, stage, sizeof pr->stage - 1) != 0) {
+        snprintf(pr->stage, sizeof pr->stage, "%s", stage);
+        pr->t_stage = t;
+        pr->t_last = 0.0;
+    }
+    if (!(fraction >= 0.0))
+        fraction = 0.0;
+    if (fraction > 1.0)
+        fraction = 1.0;
+    if (t - pr->t_last < 0.1 && fraction < 1.0)
+        return;
+    pr->t_last = t;
+    elapsed = t - pr->t_stage;
+    fill = (int)(fraction * 30.0);
+    for (i = 0; i < 30; i++)
+        bar[i] = i < fill ? '#' : '.';
+    bar[30] = '\0';
+    fmt_time(el, sizeof el, elapsed);
+    fmt_time(left, sizeof left, fraction > 0.0 ? elapsed * (1.0 - fraction) / fraction : -1.0);
+    fprintf(stderr, "\r%s %-14.14s [%s] %3d%%  %s done, %s left \033[K", pr->label, stage, bar,
+            (int)(fraction * 100.0), el, left);
+    fflush(stderr);
+    pr->drawn = 1;
+}
+
+static void progress_end(progress *pr)
+{
+    if (pr->enabled && pr->drawn) {
+        fprintf(stderr, "\r\033[K");
+        fflush(stderr);
+    }
+    pr->drawn = 0;
+}
+
+/* ---- option parsing -------------------------------------------------- */
+
+static int parse_dtype(const char *s)
+{
+    if (strcmp(s, "f32") == 0)
+        return CTD_F32;
+    if (strcmp(s, "f64") == 0)
+        return CTD_F64;
+    if (strcmp(s, "half") == 0 || strcmp(s, "f16") == 0)
+        return CTDCLI_HALF;
+    return 0;
+}
+
+static const char *const value_opts[] = {
+    "--table", "--range", "--output", "--axis", "--method", "--tol", "--dtype",
+    "--threads", "--info", "--format", "--scene", "--input", NULL};
+
+/* Parses argv into *o and builds the recorded command: "ctdgen" followed by
+ * the arguments, shell-quoted, minus the options that cannot change the
+ * output bytes (--threads N, --quiet).  Returns -1 on success, else the
+ * exit status to return. */
+static int parse_args(int argc, char **argv, options *o, char **command)
+{
+    size_t clen = 0, ccap = 0;
+    int i;
+    memset(o, 0, sizeof *o);
+    o->tol = 0.0;
+    o->format = FMT_CTD;
+    *command = NULL;
+    if (ctdcli_append_quoted(command, &clen, &ccap, "ctdgen") != 0)
+        return failure("out of memory");
+    for (i = 1; i < argc; i++) {
+        const char *a = argv[i], *v = NULL;
+        char name[32];
+        int first = i, record = 1, j;
+        if (strcmp(a, "-o") == 0) {
+            a = "--output";
+        }
+        /* Split --name=value; fetch the value of value-taking options. */
+        {
+            const char *eq = strncmp(a, "--", 2) == 0 ? strchr(a, '=') : NULL;
+            size_t nl = eq ? (size_t)(eq - a) : strlen(a);
+            int takes = 0;
+            if (nl >= sizeof name)
+                nl = sizeof name - 1;
+            memcpy(name, a, nl);
+            name[nl] = '\0';
+            for (j = 0; value_opts[j] != NULL; j++)
+                if (strcmp(name, value_opts[j]) == 0)
+                    takes = 1;
+            if (eq != NULL && !takes)
+                return usage_error("option %s takes no value", name);
+            if (takes) {
+                if (eq != NULL)
+                    v = eq + 1;
+                else if (i + 1 < argc)
+                    v = argv[++i];
+                else
+                    return usage_error("option %s needs a value", name);
+            }
+        }
+        if (strcmp(name, "-h") == 0 || strcmp(name, "--help") == 0) {
+            print_help();
+            return CTDCLI_EXIT_OK;
+        } else if (strcmp(name, "-V") == 0 || strcmp(name, "--version") == 0) {
+            printf("ctdgen %s (libctd %s, format %d.%d)\n", CTD_VERSION_STRING, ctd_version(),
+                   CTD_FORMAT_MAJOR, CTD_FORMAT_MINOR);
+            return CTDCLI_EXIT_OK;
+        } else if (strcmp(name, "-q") == 0 || strcmp(name, "--quiet") == 0) {
+            o->quiet = 1;
+            record = 0;
+        } else if (strcmp(name, "--dry-run") == 0) {
+            o->dry_run = 1;
+        } else if (strcmp(name, "--table") == 0) {
+            if (parse_tables(o, v) != 0)
+                return usage_error("--table '%s': expected g1, renorm, conv, all or a comma list",
+                                   v);
+            o->have_table = 1;
+        } else if (strcmp(name, "--range") == 0) {
+            if (strcmp(v, "hp17") != 0 && strcmp(v, "default") != 0 && strcmp(v, "compact") != 0)
+                return usage_error("--range '%s': expected hp17, default or compact", v);
+            o->range = v;
+            o->have_range = 1;
+        } else if (strcmp(name, "--output") == 0) {
+            if (*v == '\0')
+                return usage_error("empty output name");
+            o->output = v;
+        } else if (strcmp(name, "--axis") == 0) {
+            char err[256];
+            if (o->n_axis == MAX_AXIS_OPTS)
+                return usage_error("more than %d --axis options", MAX_AXIS_OPTS);
+            if (ctdcli_parse_axis(v, &o->axis[o->n_axis], err, sizeof err) != 0)
+                return usage_error("%s", err);
+            o->n_axis++;
+        } else if (strcmp(name, "--method") == 0) {
+            const char *eq = strchr(v, '=');
+            if (o->n_method == MAX_METHOD_OPTS)
+                return usage_error("more than %d --method options", MAX_METHOD_OPTS);
+            if (eq != NULL) {
+                size_t tl = (size_t)(eq - v);
+                if (tl == 0 || tl >= sizeof o->method[0].table || eq[1] == '\0')
+                    return usage_error("--method '%s': expected NAME or TABLE=NAME", v);
+                memcpy(o->method[o->n_method].table, v, tl);
+                o->method[o->n_method].table[tl] = '\0';
+                if (table_index(o->method[o->n_method].table) < 0)
+                    return usage_error("--method '%s': unknown table", v);
+                o->method[o->n_method].name = eq + 1;
+            } else {
+                if (*v == '\0')
+                    return usage_error("--method needs a name");
+                o->method[o->n_method].table[0] = '\0';
+                o->method[o->n_method].name = v;
+            }
+            o->n_method++;
+        } else if (strcmp(name, "--tol") == 0) {
+            if (ctdcli_parse_double(v, &o->tol) != 0 || !(o->tol > 0.0 && o->tol <= 1.0))
+                return usage_error("--tol '%s': expected a number in (0, 1]", v);
+        } else if (strcmp(name, "--dtype") == 0) {
+            o->dtype = parse_dtype(v);
+            if (o->dtype == 0)
+                return usage_error("--dtype '%s': expected f32, f64 or half", v);
+        } else if (strcmp(name, "--threads") == 0) {
+            size_t n;
+            if (ctdcli_parse_size(v, &n) != 0 || n > 4096)
+                return usage_error("--threads '%s': expected a count 0..4096", v);
+            o->threads = (int)n;
+            record = 0;
+        } else if (strcmp(name, "--info") == 0) {
+            o->info = v;
+        } else if (strcmp(name, "--compare") == 0) {
+            if (i + 2 >= argc)
+                return usage_error("--compare needs two files");
+            o->cmp_a = argv[i + 1];
+            o->cmp_b = argv[i + 2];
+            i += 2;
+        } else if (strcmp(name, "--format") == 0) {
+            int f;
+            for (f = 0; f < 4; f++)
+                if (strcmp(v, fmt_names[f]) == 0)
+                    break;
+            if (f == 4)
+                return usage_error("--format '%s': expected ctd, exr, hdf5 or header", v);
+            o->format = f;
+        } else if (strcmp(name, "--scene") == 0) {
+            o->scene = v;
+        } else if (strcmp(name, "--input") == 0) {
+            o->input = v;
+        } else if (a[0] == '-') {
+            return usage_error("unknown option '%s'", a);
+        } else {
+            return usage_error("unexpected argument '%s'", a);
+        }
+        if (record)
+            for (j = first; j <= i; j++)
+                if (ctdcli_append(command, &clen, &ccap, " ") != 0 ||
+                    ctdcli_append_quoted(command, &clen, &ccap, argv[j]) != 0)
+                    return failure("out of memory");
+    }
+    return -1;
+}
+
+/* ---- generation -------------------------------------------------------- */
+
+typedef struct plan {
+    int ti;
+    ctdcli_axis_opt ax[MAX_AXIS_OPTS + 8];
+    size_t n_ax;
+    ctd_axis_override ov[MAX_AXIS_OPTS + 8];
+    const char *method;
+} plan;
+
+/* Collects the overrides for table ti: scene ranges first, then --axis
+ * options (which win field by field). */
+static int build_plan(const options *o, const ctdcli_scene_ranges *sr, int ti, plan *pl)
+{
+    size_t i, j;
+    const char *id = known_tables[ti].id;
+    memset(pl, 0, sizeof *pl);
+    pl->ti = ti;
+    if (sr != NULL)
+        pl->n_ax = ctdcli_scene_overrides(sr, id, pl->ax, MAX_AXIS_OPTS);
+    for (i = 0; i < o->n_axis; i++) {
+        const ctdcli_axis_opt *a = &o->axis[i];
+        if (a->table[0] != '\0' && strcmp(a->table, id) != 0)
+            continue;
+        if (!table_has_axis(ti, a->name))
+            continue;
+        for (j = 0; j < pl->n_ax; j++)
+            if (strcmp(pl->ax[j].name, a->name) == 0)
+                break;
+        if (j == pl->n_ax) {
+            pl->ax[pl->n_ax] = *a;
+            snprintf(pl->ax[pl->n_ax].table, sizeof pl->ax[0].table, "%s", id);
+            pl->n_ax++;
+        } else {
+            ctdcli_axis_merge(&pl->ax[j], a);
+        }
+    }
+    for (j = 0; j < pl->n_ax; j++) {
+        ctdcli_axis_opt *a = &pl->ax[j];
+        /* A single-valued range gets one node unless the user said otherwise. */
+        if (!isnan(a->lo) && !isnan(a->hi) && a->lo == a->hi && a->n > 1)
+            return usage_error("--axis %s.%s: lo == hi needs n=1", id, a->name);
+        if (!isnan(a->lo) && !isnan(a->hi) && a->lo > a->hi)
+            return usage_error("--axis %s.%s: lo > hi after merging with the scene range", id,
+                               a->name);
+        pl->ov[j].name = a->name;
+        pl->ov[j].lo = a->lo;
+        pl->ov[j].hi = a->hi;
+        pl->ov[j].n = a->n;
+        pl->ov[j].warp = a->warp;
+        pl->ov[j].warp_a = a->warp_a;
+    }
+    for (i = 0; i < o->n_method; i++)
+        if (o->method[i].table[0] == '\0' || strcmp(o->method[i].table, id) == 0)
+            pl->method = o->method[i].name;
+    /* conv's hp17 range is HP17's fixed recipe (src/conv.c ignores overrides
+     * there); say so now rather than after an expensive generation. */
+    if (strcmp(id, "conv") == 0 && pl->n_ax > 0 && o->range != NULL &&
+        strcmp(o->range, "hp17") == 0)
+        return usage_error("conv --range hp17 is HP17's fixed grid: --axis does not apply "
+                           "(use --range default)");
+    return -1;
+}
+
+/* Turns every single-valued axis request (lo == hi, n = 1) into the
+ * 2-node interval [v, v (1 + 1e-6)], or [v (1 - 1e-6), v] for p at its
+ * upper bound 5.  Returns the number of axes changed. */
+static int widen_single(plan *pl)
+{
+    size_t j;
+    int changed = 0;
+    for (j = 0; j < pl->n_ax; j++) {
+        ctdcli_axis_opt *a = &pl->ax[j];
+        double v = a->lo;
+        if (a->n != 1 || isnan(v) || a->lo != a->hi || !(v > 0.0))
+            continue;
+        if (strcmp(a->name, "p") == 0 && v * (1.0 + 1e-6) > 5.0)
+            a->lo = v * (1.0 - 1e-6);
+        else
+            a->hi = v * (1.0 + 1e-6);
+        a->n = 2;
+        pl->ov[j].lo = a->lo;
+        pl->ov[j].hi = a->hi;
+        pl->ov[j].n = 2;
+        changed++;
+    }
+    return changed;
+}
+
+/* After generation: every override must be visible in the result. */
+static int check_overrides(const ctd_table *t, const plan *pl)
+{
+    size_t j;
+    for (j = 0; j < pl->n_ax; j++) {
+        const ctdcli_axis_opt *a = &pl->ax[j];
+        ctd_axis ax;
+        int d, found = 0;
+        for (d = 0; d < ctd_table_rank(t); d++) {
+            if (ctd_table_axis(t, d, &ax) != CTD_OK || strcmp(ax.name, a->name) != 0)
+                continue;
+            found = 1;
+            if ((a->n > 0 && ax.n != a->n) || (!isnan(a->lo) && ax.nodes[0] != a->lo) ||
+                (!isnan(a->hi) && ax.nodes[ax.n - 1] != a->hi) ||
+                (a->warp >= 0 && (ax.warp != a->warp || ax.warp_a != a->warp_a)))
+                return failure("table %s: the generator did not apply the override of axis %s",
+                               ctd_table_id(t), a->name);
+        }
+        if (!found)
+            return failure("table %s has no axis '%s' (override not applied)", ctd_table_id(t),
+                           a->name);
+    }
+    return 0;
+}
+
+/* After generation with --scene: the table must cover the scene's box. */
+static int check_coverage(const ctd_table *t, const plan *pl)
+{
+    size_t j;
+    for (j = 0; j < pl->n_ax; j++) {
+        const ctdcli_axis_opt *a = &pl->ax[j];
+        int d;
+        for (d = 0; d < ctd_table_rank(t); d++) {
+            ctd_axis ax;
+            if (ctd_table_axis(t, d, &ax) != CTD_OK || strcmp(ax.name, a->name) != 0)
+                continue;
+            if ((!isnan(a->lo) && ax.clamp_lo > a->lo) || (!isnan(a->hi) && ax.clamp_hi < a->hi))
+                return failure("table %s: axis %s covers [%g, %g], the scene needs [%g, %g]",
+                               ctd_table_id(t), ax.name, ax.clamp_lo, ax.clamp_hi, a->lo, a->hi);
+        }
+    }
+    return 0;
+}
+
+static size_t table_bytes(const ctd_table *t, int dtype)
+{
+    size_t elem = dtype == CTD_F32 ? 4 : dtype == CTDCLI_HALF ? 2 : 8;
+    return ctd_table_value_count(t) * elem;
+}
+
+/* One probe generation for --dry-run: the plan's overrides, with every
+ * known axis except `keep` forced to 3 nodes (keep = -1: all of them, even
+ * those the plan sizes), or,
+ * when pin is given, to the 2 nodes pin[2d], pin[2d+1] (NaN: not pinned;
+ * 2 rather than 1 because some generators need two nodes per axis).
+ * Adds the nodes made and the seconds spent. */
+static int probe(const options *o, const plan *pl, int gen_dtype, int keep, const double *pin,
+                 ctd_table **out, double *cells, double *secs)
+{
+    ctd_gen_opts g;
+    ctd_axis_override ov[MAX_AXIS_OPTS + 8];
+    size_t n_ov = pl->n_ax, j;
+    int d, rc;
+    double t0;
+    memcpy(ov, pl->ov, n_ov * sizeof ov[0]);
+    for (d = 0; known_tables[pl->ti].axes[d] != NULL; d++) {
+        const char *an = known_tables[pl->ti].axes[d];
+        for (j = 0; j < n_ov; j++)
+            if (strcmp(ov[j].name, an) == 0)
+                break;
+        if (j == n_ov) {
+            ov[n_ov].name = an;
+            ov[n_ov].lo = ov[n_ov].hi = NAN;
+            ov[n_ov].warp = -1;
+            ov[n_ov].warp_a = 0.0;
+            ov[n_ov].n = 0;
+            n_ov++;
+        }
+        if (d == keep)
+            continue;
+        if (pin != NULL && !isnan(pin[2 * d])) {
+            ov[j].lo = pin[2 * d];
+            ov[j].hi = pin[2 * d + 1];
+            ov[j].n = ov[j].lo == ov[j].hi ? 1 : 2;
+        } else if (!isnan(ov[j].lo) && ov[j].lo == ov[j].hi) {
+            ov[j].n = 1;
+        } else if (ov[j].n == 0 || (keep < 0 && ov[j].n > 3)) {
+            ov[j].n = 3;
+        }
+    }
+    ctd_gen_opts_init(&g);
+    g.range = o->range;
+    g.method = pl->method;
+    g.dtype = gen_dtype;
+    g.threads = o->threads;
+    g.tol = 0.0;
+    g.n_overrides = n_ov;
+    g.overrides = ov;
+    t0 = now_s();
+    rc = ctd_generate(known_tables[pl->ti].id, &g, out);
+    *secs += now_s() - t0;
+    if (rc == CTD_OK)
+        *cells += (double)(ctd_table_value_count(*out) / (size_t)ctd_table_nchannels(*out));
+    return rc;
+}
+
+/* What probing revealed about a table's plan. */
+typedef struct axis_info {
+    char name[32];
+    double lo, hi, warp_a;
+    int warp;
+    size_t n;
+} axis_info;
+
+typedef struct table_info {
+    int rank, nch;
+    axis_info ax[CTD_MAX_RANK];
+    double pcells, psecs; /* probe nodes and seconds, for the time estimate */
+} table_info;
+
+/* Learns a table's axes (names, ranges, warps) and node counts without
+ * generating it.  The library has no planning call, so the plan is
+ * measured with probe generations: one with every axis at 3 nodes (it
+ * reveals the axes, ranges and warps), then, for every axis the plan does
+ * not size, one with that axis at its preset count and the others pinned
+ * to one node (then two, then three: some generators need more) inside the
+ * first probe's range (it reveals the count).  Costs about the sum of the
+ * counts in nodes. */
+static int learn(const options *o, const plan *pl, int gen_dtype, table_info *ti)
+{
+    ctd_table *t = NULL;
+    int d, rc, kd, e;
+    size_t j;
+    memset(ti, 0, sizeof *ti);
+    rc = probe(o, pl, gen_dtype, -1, NULL, &t, &ti->pcells, &ti->psecs);
+    if (rc != CTD_OK)
+        return failure("probing table %s failed: %s", known_tables[pl->ti].id, ctd_strerror(rc));
+    ti->rank = ctd_table_rank(t);
+    ti->nch = ctd_table_nchannels(t);
+    for (d = 0; d < ti->rank; d++) {
+        ctd_axis ax;
+        axis_info *ai = &ti->ax[d];
+        ctd_table_axis(t, d, &ax);
+        snprintf(ai->name, sizeof ai->name, "%s", ax.name);
+        ai->lo = ax.nodes[0];
+        ai->hi = ax.nodes[ax.n - 1];
+        ai->warp = ax.warp;
+        ai->warp_a = ax.warp_a;
+        for (j = 0; j < pl->n_ax; j++)
+            if (strcmp(pl->ax[j].name, ax.name) == 0 && pl->ax[j].n > 0)
+                ai->n = pl->ax[j].n;
+    }
+    for (d = 0; d < ti->rank; d++) {
+        axis_info *ai = &ti->ax[d];
+        int attempt;
+        if (ai->n > 0)
+            continue;
+        for (kd = 0; known_tables[pl->ti].axes[kd] != NULL; kd++)
+            if (strcmp(known_tables[pl->ti].axes[kd], ai->name) == 0)
+                break;
+        rc = CTD_E_INVAL;
+        for (attempt = 0; attempt < 3 && rc != CTD_OK; attempt++) {
+            ctd_table *t1 = NULL;
+            double pin[16];
+            for (e = 0; e < 16; e++)
+                pin[e] = NAN;
+            for (e = 0; e < ti->rank; e++) {
+                int ke;
+                ctd_axis a0;
+                if (e == d)
+                    continue;
+                ctd_table_axis(t, e, &a0);
+                for (ke = 0; known_tables[pl->ti].axes[ke] != NULL; ke++)
+                    if (strcmp(known_tables[pl->ti].axes[ke], a0.name) == 0) {
+                        size_t m = a0.n > 1 ? (a0.n - 1) / 2 : 0;
+                        pin[2 * ke] = a0.nodes[m];
+                        pin[2 * ke + 1] = attempt == 0 ? a0.nodes[m] : a0.nodes[a0.n > 1 ? m + 1 : 0];
+                    }
+            }
+            rc = probe(o, pl, gen_dtype, kd, attempt < 2 ? pin : NULL, &t1, &ti->pcells,
+                       &ti->psecs);
+            if (rc == CTD_OK)
+                for (e = 0; e < ctd_table_rank(t1); e++) {
+                    ctd_axis a1;
+                    ctd_table_axis(t1, e, &a1);
+                    if (strcmp(a1.name, ai->name) == 0)
+                        ai->n = a1.n;
+                }
+            ctd_table_free(t1);
+        }
+        if (rc != CTD_OK) {
+            failure("probing axis %s of table %s failed: %s", ai->name, known_tables[pl->ti].id,
+                    ctd_strerror(rc));
+            ctd_table_free(t);
+            return CTDCLI_EXIT_FAIL;
+        }
+    }
+    ctd_table_free(t);
+    return 0;
+}
+
+/* The warps of ctd.h, to measure what fraction of a preset's warped range
+ * a scene's sub-range covers. */
+static double warp_of(int warp, double a, double x)
+{
+    switch (warp) {
+    case CTD_WARP_LINEAR: return x;
+    case CTD_WARP_LOG: return log(x + a);
+    case CTD_WARP_RECIPROCAL: return -1.0 / (x + a);
+    case CTD_WARP_RATIONAL: return isinf(x) ? 1.0 : x / (x + a);
+    case CTD_WARP_EXPINVPOW: return x <= 0.0 ? 0.0 : isinf(x) ? 1.0 : exp(-pow(x, -1.0 / a));
+    case CTD_WARP_POW: return pow(x, a);
+    default: return NAN;
+    }
+}
+
+/* --scene sizing: a scene range that covers a fraction f of the preset's
+ * axis (in the warped coordinate, where nodes are uniform) gets
+ * ceil(f (N - 1)) + 1 nodes, at least 2: the preset's node spacing, hence
+ * about its interpolation error, over the part of the axis the scene uses.
+ * Axes the user sized with --axis n= keep that count.  The plan `preset`
+ * holds only the user's --axis options. */
+static int size_scene_plan(const options *o, plan *pl, const plan *preset, int gen_dtype)
+{
+    table_info ti;
+    size_t j;
+    int d, need = 0, rc;
+    for (j = 0; j < pl->n_ax; j++)
+        if (pl->ax[j].n == 0)
+            need = 1;
+    if (!need)
+        return 0;
+    if ((rc = learn(o, preset, gen_dtype, &ti)) != 0)
+        return rc;
+    for (j = 0; j < pl->n_ax; j++) {
+        ctdcli_axis_opt *a = &pl->ax[j];
+        if (a->n != 0 || isnan(a->lo) || isnan(a->hi))
+            continue;
+        for (d = 0; d < ti.rank; d++) {
+            const axis_info *ai = &ti.ax[d];
+            double w0, w1, W0, W1, f;
+            int warp = a->warp >= 0 ? a->warp : ai->warp;
+            double wa = a->warp >= 0 ? a->warp_a : ai->warp_a;
+            if (strcmp(ai->name, a->name) != 0 || ai->n < 2)
+                continue;
+            w0 = warp_of(warp, wa, a->lo);
+            w1 = warp_of(warp, wa, a->hi);
+            W0 = warp_of(warp, wa, ai->lo);
+            W1 = warp_of(warp, wa, ai->hi);
+            f = (w1 - w0) / (W1 - W0);
+            if (!isfinite(f) || !(f > 0.0))
+                continue;
+            if (f > 1.0)
+                f = 1.0;
+            a->n = (size_t)ceil(f * (double)(ai->n - 1) - 1e-9) + 1;
+            if (a->n < 2)
+                a->n = 2;
+            pl->ov[j].n = a->n;
+        }
+    }
+    return 0;
+}
+
+/* --dry-run: learn() every table, print its plan, sizes and a time
+ * estimate (the probes' cost per node times the node count over the
+ * threads: rough, since the cost of a node varies over the domain and a
+ * probe also measures its error on every cell).  With --tol the counts are
+ * the starting point of the refinement.  See docs/ctdgen.md. */
+static int dry_run(const options *o, plan *plans, size_t nplans, int gen_dtype, int out_dtype,
+                   const char *out_path)
+{
+    size_t k;
+    double total_s = 0.0, total_bytes = 0.0, total_mem = 0.0;
+    int th = o->threads > 0 ? o->threads : (int)sysconf(_SC_NPROCESSORS_ONLN);
+    if (th < 1)
+        th = 1;
+    printf("dry run: nothing is written\n");
+    printf("output: %s (format %s)\n", out_path, fmt_names[o->format]);
+    for (k = 0; k < nplans; k++) {
+        plan *pl = &plans[k];
+        const char *id = known_tables[pl->ti].id;
+        table_info ti;
+        double cells = 1.0, bytes, mem, est;
+        int d;
+        if (learn(o, pl, gen_dtype, &ti) != 0)
+            return CTDCLI_EXIT_FAIL;
+        printf("\ntable %s%s%s:\n", id, pl->method ? " method " : "", pl->method ? pl->method : "");
+        for (d = 0; d < ti.rank; d++) {
+            const axis_info *ai = &ti.ax[d];
+            char lo[32], hi[32];
+            ctdcli_fmt_double(lo, sizeof lo, ai->lo, 6);
+            ctdcli_fmt_double(hi, sizeof hi, ai->hi, 6);
+            printf("  axis %-10s [%s, %s] warp %s", ai->name, lo, hi, ctdcli_warp_name(ai->warp));
+            if (ai->warp != CTD_WARP_LINEAR)
+                printf(":%g", ai->warp_a);
+            printf("  n %lu%s\n", (unsigned long)ai->n,
+                   o->tol > 0.0 ? " (start; --tol may refine)" : "");
+            cells *= (double)ai->n;
+        }
+        bytes = cells * ti.nch *
+                (out_dtype == CTD_F32 ? 4.0 : out_dtype == CTDCLI_HALF ? 2.0 : 8.0);
+        mem = cells * ti.nch * 8.0;
+        est = ti.psecs / (ti.pcells > 0 ? ti.pcells : 1.0) * cells / th;
+        printf("  %.0f nodes x %d channel%s: %.3g MB on disk, %.3g MB in memory\n", cells, ti.nch,
+               ti.nch == 1 ? "" : "s", bytes / 1e6, mem / 1e6);
+        printf("  estimated time %.3g s on %d thread%s (probes: %.0f nodes in %.3g s)%s\n", est,
+               th, th == 1 ? "" : "s", ti.pcells, ti.psecs,
+               o->tol > 0.0 ? "; more if --tol refines" : "");
+        total_s += est;
+        total_bytes += bytes;
+        total_mem += mem;
+    }
+    printf("\ntotal: %.3g MB on disk, %.3g MB in memory, about %.3g s\n", total_bytes / 1e6,
+           total_mem / 1e6, total_s);
+    return CTDCLI_EXIT_OK;
+}
+
+static int write_output(const ctd_file *f, const options *o, int out_dtype, const char *path,
+                        const char *command)
+{
+    char err[512];
+    int rc;
+    err[0] = '\0';
+    switch (o->format) {
+    case FMT_CTD:
+        rc = ctd_file_write(f, path);
+        if (rc != CTD_OK)
+            return failure("%s: cannot write: %s", path, ctd_strerror(rc));
+        return 0;
+    case FMT_EXR:
+        rc = ctdcli_export_exr(f, path, out_dtype, command, err, sizeof err);
+        break;
+    case FMT_HDF5:
+        rc = ctdcli_export_hdf5(f, path, out_dtype, command, err, sizeof err);
+        break;
+    default:
+        rc = ctdcli_export_header(f, path, out_dtype, command, err, sizeof err);
+        break;
+    }
+    if (rc != 0)
+        return failure("%s: %s", path, err[0] ? err : "export failed");
+    return 0;
+}
+
+static void summary(const ctd_table *t, double secs)
+{
+    size_t k;
+    int d;
+    fprintf(stderr, "%s: %s", progname, ctd_table_id(t));
+    for (d = 0; d < ctd_table_rank(t); d++) {
+        ctd_axis ax;
+        ctd_table_axis(t, d, &ax);
+        fprintf(stderr, "%s%lu", d ? "x" : " ", (unsigned long)ax.n);
+    }
+    fprintf(stderr, " in %.2f s", secs);
+    for (k = 0; k < ctd_table_meta_count(t); k++) {
+        const char *key, *val;
+        if (ctd_table_meta_at(t, k, &key, &val) == CTD_OK &&
+            strncmp(key, "error.max_abs.", 14) == 0)
+            fprintf(stderr, ", max error %s %s", key + 14, val);
+    }
+    fputc('\n', stderr);
+}
+
+static char *default_output(const options *o, const char *scene_base)
+{
+    char buf[512];
+    size_t len = 0;
+    int ti, first = 1;
+    if (o->input != NULL) {
+        const char *slash = strrchr(o->input, '/');
+        const char *base = slash ? slash + 1 : o->input;
+        const char *dot = strrchr(base, '.');
+        size_t bl = dot && dot != base ? (size_t)(dot - base) : strlen(base);
+        snprintf(buf, sizeof buf, "%.*s.%s", (int)bl, base, fmt_ext[o->format]);
+        if (strcmp(buf, base) == 0)
+            snprintf(buf, sizeof buf, "%.*s-out.%s", (int)bl, base, fmt_ext[o->format]);
+    } else if (scene_base != NULL) {
+        snprintf(buf, sizeof buf, "ctd-scene-%s.%s", scene_base, fmt_ext[o->format]);
+    } else {
+        int all = 1;
+        for (ti = 0; ti < N_TABLES; ti++)
+            all &= o->want[ti];
+        len = (size_t)snprintf(buf, sizeof buf, "ctd-");
+        if (all) {
+            len += (size_t)snprintf(buf + len, sizeof buf - len, "all");
+        } else {
+            for (ti = 0; ti < N_TABLES; ti++)
+                if (o->want[ti]) {
+                    len += (size_t)snprintf(buf + len, sizeof buf - len, "%s%s", first ? "" : "-",
+                                            known_tables[ti].id);
+                    first = 0;
+                }
+        }
+        snprintf(buf + len, sizeof buf - len, "-%s.%s", o->range ? o->range : "default",
+                 fmt_ext[o->format]);
+    }
+    {
+        char *s = malloc(strlen(buf) + 1);
+        if (s != NULL)
+            strcpy(s, buf);
+        return s;
+    }
+}
+
+static int run(int argc, char **argv)
+{
+    options o;
+    char *command = NULL, *out_path = NULL, *scene_base = NULL;
+    int rc, ti, modes, gen_dtype, out_dtype, status = CTDCLI_EXIT_FAIL;
+    ctdcli_scene scene;
+    ctdcli_scene_ranges sr;
+    int have_scene = 0;
+    plan *plans = NULL;
+    size_t nplans = 0, k;
+    ctd_file *file = NULL;
+    progress pr;
+
+    memset(&scene, 0, sizeof scene);
+    rc = parse_args(argc, argv, &o, &command);
+    if (rc >= 0) {
+        free(command);
+        return rc;
+    }
+    modes = (o.info != NULL) + (o.cmp_a != NULL) + (o.input != NULL) +
+            (o.have_table || o.scene != NULL);
+    if (modes == 0) {
+        free(command);
+        return usage_error("nothing to do: give --table, --scene, --input, --info or --compare");
+    }
+    if (modes > 1) {
+        free(command);
+        return usage_error("--info, --compare, --input and generation (--table/--scene) "
+                           "exclude each other");
+    }
+    if (o.info != NULL) {
+        free(command);
+        return ctdcli_info(o.info, stdout, stderr);
+    }
+    if (o.cmp_a != NULL) {
+        free(command);
+        return ctdcli_compare(o.cmp_a, o.cmp_b, stdout, stderr);
+    }
+
+    /* Element types: gen_dtype is what the generator stores and measures,
+     * out_dtype what is written. */
+    if (o.dtype == CTDCLI_HALF && o.format != FMT_EXR) {
+        free(command);
+        return usage_error("--dtype half is only available with --format exr");
+    }
+    if (o.dtype == CTD_F64 && o.format == FMT_EXR) {
+        free(command);
+        return usage_error("EXR stores f32 or half pixels: use --dtype f32 or half");
+    }
+    out_dtype = o.dtype;
+    if (out_dtype == 0)
+        out_dtype = o.format == FMT_EXR || o.format == FMT_HEADER ? CTD_F32 : CTD_F64;
+    gen_dtype = out_dtype == CTD_F64 ? CTD_F64 : CTD_F32;
+
+    if (o.input != NULL) {
+        if (o.n_axis || o.n_method || o.tol > 0 || o.have_range || o.dry_run) {
+            free(command);
+            return usage_error("--input converts a file: generation options do not apply");
+        }
+        if (o.format == FMT_CTD) {
+            free(command);
+            return usage_error("--input needs --format exr, hdf5 or header");
+        }
+        file = ctd_file_new();
+        if (file == NULL) {
+            free(command);
+            return failure("out of memory");
+        }
+        rc = ctd_file_read(file, o.input);
+        if (rc != CTD_OK) {
+            status = failure("%s: %s (%s)", o.input, ctd_strerror(rc), ctd_file_detail(file));
+            goto done;
+        }
+        if (o.dtype == 0 && o.format != FMT_EXR && o.format != FMT_HEADER) {
+            /* Keep the stored precision. */
+            out_dtype = CTD_F32;
+            for (k = 0; k < ctd_file_count(file); k++)
+                if (ctd_table_dtype(ctd_file_at(file, k)) == CTD_F64)
+                    out_dtype = CTD_F64;
+        }
+        out_path = o.output ? NULL : default_output(&o, NULL);
+        if (write_output(file, &o, out_dtype, o.output ? o.output : out_path, command) != 0)
+            goto done;
+        status = CTDCLI_EXIT_OK;
+        goto done;
+    }
+
+    if (o.scene != NULL) {
+        char err[600];
+        const char *slash = strrchr(o.scene, '/'), *base = slash ? slash + 1 : o.scene;
+        const char *dot = strrchr(base, '.');
+        size_t bl = dot && dot != base ? (size_t)(dot - base) : strlen(base);
+        if (o.have_table) {
+            free(command);
+            return usage_error("--scene chooses the tables itself; drop --table");
+        }
+        if (o.range != NULL && strcmp(o.range, "hp17") == 0) {
+            free(command);
+            return usage_error("--scene cannot use --range hp17 (its grids are fixed)");
+        }
+        if (ctdcli_scene_load(o.scene, &scene, err, sizeof err) != 0) {
+            free(command);
+            return failure("%s", err);
+        }
+        have_scene = 1;
+        ctdcli_scene_ranges_of(&scene, &sr);
+        o.want[0] = sr.need_g1;
+        o.want[1] = sr.need_renorm;
+        o.want[2] = sr.need_conv;
+        scene_base = malloc(bl + 1);
+        if (scene_base == NULL)
+            goto oom;
+        memcpy(scene_base, base, bl);
+        scene_base[bl] = '\0';
+    }
+
+    /* Every --axis must name an axis of a selected table. */
+    for (k = 0; k < o.n_axis; k++) {
+        int hit = 0;
+        for (ti = 0; ti < N_TABLES; ti++)
+            if (o.want[ti] && (o.axis[k].table[0] == '\0' ||
+                               strcmp(o.axis[k].table, known_tables[ti].id) == 0) &&
+                table_has_axis(ti, o.axis[k].name))
+                hit = 1;
+        if (!hit) {
+            status = usage_error("--axis %s%s%s: no selected table has that axis",
+                                 o.axis[k].table, o.axis[k].table[0] ? "." : "", o.axis[k].name);
+            goto done;
+        }
+    }
+    for (k = 0; k < o.n_method; k++) {
+        int sel = 0;
+        for (ti = 0; ti < N_TABLES; ti++)
+            sel += o.want[ti];
+        if (o.method[k].table[0] == '\0' && sel > 1) {
+            status = usage_error("with several tables give --method TABLE=NAME");
+            goto done;
+        }
+        if (o.method[k].table[0] != '\0' && !o.want[table_index(o.method[k].table)]) {
+            status = usage_error("--method %s=...: that table is not selected", o.method[k].table);
+            goto done;
+        }
+    }
+
+    plans = calloc(N_TABLES, sizeof *plans);
+    if (plans == NULL)
+        goto oom;
+    for (ti = 0; ti < N_TABLES; ti++) {
+        if (!o.want[ti])
+            continue;
+        rc = build_plan(&o, have_scene ? &sr : NULL, ti, &plans[nplans]);
+        if (rc >= 0) {
+            status = rc;
+            goto done;
+        }
+        if (have_scene) {
+            plan preset;
+            if (build_plan(&o, NULL, ti, &preset) >= 0 ||
+                size_scene_plan(&o, &plans[nplans], &preset, gen_dtype) != 0)
+                goto done;
+        }
+        nplans++;
+    }
+    out_path = default_output(&o, scene_base);
+    if (out_path == NULL)
+        goto oom;
+    if (o.output != NULL) {
+        free(out_path);
+        out_path = malloc(strlen(o.output) + 1);
+        if (out_path == NULL)
+            goto oom;
+        strcpy(out_path, o.output);
+    }
+    if (have_scene && !o.quiet) {
+        fprintf(stderr, "%s: scene %s: %lu material%s, %lu diffracting, %lu wavelength%s; tables:",
+                progname, o.scene, (unsigned long)scene.n_mat, scene.n_mat == 1 ? "" : "s",
+                (unsigned long)sr.n_diffracting, (unsigned long)scene.n_wl,
+                scene.n_wl == 1 ? "" : "s");
+        for (k = 0; k < nplans; k++)
+            fprintf(stderr, " %s", known_tables[plans[k].ti].id);
+        fputc('\n', stderr);
+    }
+    if (o.dry_run) {
+        status = dry_run(&o, plans, nplans, gen_dtype, out_dtype, out_path);
+        goto done;
+    }
+
+    file = ctd_file_new();
+    if (file == NULL)
+        goto oom;
+    memset(&pr, 0, sizeof pr);
+    pr.enabled = !o.quiet && isatty(2);
+    for (k = 0; k < nplans; k++) {
+        plan *pl = &plans[k];
+        const char *id = known_tables[pl->ti].id;
+        ctd_gen_opts g;
+        ctd_table *t = NULL;
+        double t0 = now_s();
+        ctd_gen_opts_init(&g);
+        g.range = o.range;
+        g.method = pl->method;
+        g.dtype = gen_dtype;
+        g.threads = o.threads;
+        g.tol = o.tol;
+        g.n_overrides = pl->n_ax;
+        g.overrides = pl->n_ax ? pl->ov : NULL;
+        g.command = command;
+        g.progress = progress_cb;
+        g.progress_user = &pr;
+        snprintf(pr.label, sizeof pr.label, "%s (%lu/%lu)", id, (unsigned long)(k + 1),
+                 (unsigned long)nplans);
+        pr.stage[0] = '\0';
+        rc = ctd_generate(id, &g, &t);
+        progress_end(&pr);
+        if ((rc == CTD_E_LIMIT || rc == CTD_E_INVAL) && have_scene && widen_single(pl) > 0) {
+            /* Some generators need two nodes per axis: a single scene value
+             * v becomes the 2-node interval [v, v (1 + 1e-6)]. */
+            if (!o.quiet)
+                fprintf(stderr, "%s: table %s needs 2 nodes per axis: single-valued scene "
+                                "ranges widened by 1e-6 (relative)\n", progname, id);
+            rc = ctd_generate(id, &g, &t);
+            progress_end(&pr);
+        }
+        if (rc != CTD_OK) {
+            status = failure("generating table %s: %s", id, ctd_strerror(rc));
+            goto done;
+        }
+        if (check_overrides(t, pl) != 0 || (have_scene && check_coverage(t, pl) != 0)) {
+            ctd_table_free(t);
+            goto done;
+        }
+        if (have_scene) {
+            rc = ctd_table_meta_set(t, "scene", o.scene);
+            if (rc != CTD_OK) {
+                ctd_table_free(t);
+                status = failure("table %s: metadata: %s", id, ctd_strerror(rc));
+                goto done;
+            }
+        }
+        if (!o.quiet)
+            summary(t, now_s() - t0);
+        rc = ctd_file_add(file, t);
+        if (rc != CTD_OK) {
+            status = failure("table %s: %s", id, ctd_strerror(rc));
+            goto done;
+        }
+    }
+    if (write_output(file, &o, out_dtype, out_path, command) != 0)
+        goto done;
+    if (!o.quiet) {
+        size_t bytes = 0;
+        for (k = 0; k < ctd_file_count(file); k++)
+            bytes += table_bytes(ctd_file_at(file, k), out_dtype);
+        fprintf(stderr, "%s: wrote %s (%lu table%s, %.3g MB of values)\n", progname, out_path,
+                (unsigned long)ctd_file_count(file), ctd_file_count(file) == 1 ? "" : "s",
+                (double)bytes / 1e6);
+    }
+    status = CTDCLI_EXIT_OK;
+    goto done;
+oom:
+    status = failure("out of memory");
+done:
+    ctd_file_free(file);
+    free(plans);
+    free(out_path);
+    free(scene_base);
+    free(command);
+    ctdcli_scene_free(&scene);
+    return status;
+}
+
+int main(int argc, char **argv)
+{
+    int status = run(argc, argv);
+    if (fflush(stdout) != 0 || ferror(stdout)) {
+        fprintf(stderr, "%s: error writing standard output\n", progname);
+        return CTDCLI_EXIT_FAIL;
+    }
+    return status;
+}

@@ -1,0 +1,457 @@
+"""End-to-end tests of ctdgen's exports (--format exr, hdf5, header).
+
+Every export is checked by a reader that shares no code with ctdgen:
+  * EXR: `exrheader` (OpenEXR's own tool) for the attributes, and a small
+    reader of ZIP-compressed scanline EXR written here from the OpenEXR file
+    layout document (magic, attributes, offset tables, zlib + predictor +
+    byte interleave) for the pixels;
+  * HDF5: h5py and h5dump;
+  * C header: compiled by the system C and C++ compilers, its arrays printed;
+and compared with the table values as libctd itself loads them from the
+.ctd file (a tiny C program linked with libctd dumps them).
+"""
+import math
+import os
+import shutil
+import struct
+import subprocess
+import zlib
+
+import numpy as np
+import pytest
+
+REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+CTDGEN = os.environ.get("CTDGEN", os.path.join(REPO, "build", "ctdgen"))
+CTD_LIB = os.environ.get("CTD_LIB", os.path.join(REPO, "build", "libctd.so"))
+CC = os.environ.get("CC", "cc")
+CXX = os.environ.get("CXX", "c++")
+
+# A small renorm table (rank 3) that generates in well under a second.
+SMALL_RENORM = ["--table", "renorm", "--range", "compact",
+                "--axis", "sin_theta:n=5", "--axis", "b:n=6", "--axis", "c:n=4"]
+# A small conv table (rank 4) and g1 (rank 2, t axis up to +inf).
+SMALL_CONV = ["--axis", "conv.p:n=2", "--axis", "beta:n=3", "--axis", "conv.c:n=2",
+              "--axis", "u:n=3"]
+SMALL_G1 = ["--axis", "g1.p:n=4", "--axis", "t:n=9"]
+
+
+def run(args, cwd, check=True):
+    r = subprocess.run([CTDGEN] + args, cwd=cwd, capture_output=True, text=True)
+    if check and r.returncode != 0:
+        raise AssertionError("ctdgen %s failed (%d): %s" % (args, r.returncode, r.stderr))
+    return r
+
+
+# ---- reference values straight from libctd ---------------------------------
+
+DUMP_C = r"""
+#include <stdio.h>
+#include "ctd.h"
+/* Prints every table of a ctd file: id, rank, node counts, channels, nodes
+ * and values (%.17g), one item per line. */
+int main(int argc, char **argv)
+{
+    ctd_file *f = ctd_file_new();
+    size_t k, i;
+    int d;
+    if (argc != 2 || f == NULL || ctd_file_read(f, argv[1]) != CTD_OK)
+        return 1;
+    for (k = 0; k < ctd_file_count(f); k++) {
+        const ctd_table *t = ctd_file_at(f, k);
+        printf("table %s %d %d\n", ctd_table_id(t), ctd_table_rank(t), ctd_table_nchannels(t));
+        for (d = 0; d < ctd_table_nchannels(t); d++)
+            printf("channel %s\n", ctd_table_channel(t, d));
+        for (d = 0; d < ctd_table_rank(t); d++) {
+            ctd_axis a;
+            ctd_table_axis(t, d, &a);
+            printf("axis %s %lu", a.name, (unsigned long)a.n);
+            for (i = 0; i < a.n; i++)
+                printf(" %.17g", a.nodes[i]);
+            printf("\n");
+        }
+        printf("values %lu", (unsigned long)ctd_table_value_count(t));
+        for (i = 0; i < ctd_table_value_count(t); i++)
+            printf(" %.17g", ctd_table_values_const(t)[i]);
+        printf("\n");
+    }
+    ctd_file_free(f);
+    return 0;
+}
+"""
+
+
+@pytest.fixture(scope="session")
+def dumper(tmp_path_factory):
+    d = tmp_path_factory.mktemp("dump")
+    src = d / "dump.c"
+    src.write_text(DUMP_C)
+    exe = d / "dump"
+    # Link the static library next to CTD_LIB (the shared one is named by its
+    # soname libctd.so.0 at run time, which the build tree does not have).
+    lib = os.path.join(os.path.dirname(os.path.abspath(CTD_LIB)), "libctd.a")
+    subprocess.run([CC, "-std=c99", "-I", os.path.join(REPO, "src"), "-o", str(exe), str(src),
+                    lib, "-lm", "-lpthread"], check=True)
+    return str(exe)
+
+
+def load_ref(dumper, path):
+    """{id: {"axes": [(name, nodes)], "channels": [...], "values": ndarray}}"""
+    out = subprocess.run([dumper, str(path)], capture_output=True, text=True, check=True).stdout
+    tables, cur = {}, None
+    for line in out.splitlines():
+        w = line.split()
+        if w[0] == "table":
+            cur = {"axes": [], "channels": [], "rank": int(w[2]), "nch": int(w[3])}
+            tables[w[1]] = cur
+        elif w[0] == "channel":
+            cur["channels"].append(w[1])
+        elif w[0] == "axis":
+            cur["axes"].append((w[1], np.array([float(x) for x in w[3:]])))
+        elif w[0] == "values":
+            v = np.array([float(x) for x in w[2:]])
+            shape = [len(n) for _, n in cur["axes"]] + [cur["nch"]]
+            cur["values"] = v.reshape(shape)
+    return tables
+
+
+# ---- an EXR reader written from the file layout specification --------------
+
+def _cstr(buf, pos):
+    end = buf.index(b"\0", pos)
+    return buf[pos:end].decode(), end + 1
+
+
+def _read_header(buf, pos):
+    attrs = {}
+    while buf[pos] != 0:
+        name, pos = _cstr(buf, pos)
+        typ, pos = _cstr(buf, pos)
+        (size,) = struct.unpack_from("<i", buf, pos)
+        pos += 4
+        attrs[name] = (typ, buf[pos:pos + size])
+        pos += size
+    return attrs, pos + 1
+
+
+def _chlist(raw):
+    chans, pos = [], 0
+    while raw[pos] != 0:
+        name, pos = _cstr(raw, pos)
+        ptype, _plin, xs, ys = struct.unpack_from("<iB3xii", raw, pos)
+        pos += 16
+        chans.append((name, ptype, xs, ys))
+    return chans
+
+
+def _unzip(data, expected):
+    if len(data) == expected:        # stored uncompressed when that is smaller
+        return data
+    t = bytearray(zlib.decompress(data))
+    assert len(t) == expected
+    for i in range(1, len(t)):       # undo the predictor
+        t[i] = (t[i - 1] + t[i] - 128) & 0xFF
+    half = (len(t) + 1) // 2         # undo the byte interleave
+    out = bytearray(len(t))
+    out[0::2] = t[:half]
+    out[1::2] = t[half:]
+    return bytes(out)
+
+
+def read_exr(path):
+    """Returns [(attrs, {channel: 2-D array})] for every part."""
+    buf = open(path, "rb").read()
+    assert buf[:4] == b"\x76\x2f\x31\x01", "EXR magic"
+    (ver,) = struct.unpack_from("<I", buf, 4)
+    assert ver & 0xFF == 2
+    multipart = bool(ver & 0x1000)
+    assert not ver & 0x200 and not ver & 0x800, "scanline, not tiled or deep"
+    pos, headers = 8, []
+    while True:
+        attrs, pos = _read_header(buf, pos)
+        headers.append(attrs)
+        if not multipart or buf[pos] == 0:
+            break
+    if multipart:
+        pos += 1
+    parts = []
+    tables = []
+    for attrs in headers:
+        x0, y0, x1, y1 = struct.unpack("<iiii", attrs["dataWindow"][1])
+        w, h = x1 - x0 + 1, y1 - y0 + 1
+        comp = attrs["compression"][1][0]
+        assert comp == 3, "ZIP compression (16 scanlines per block)"
+        nchunks = (h + 15) // 16
+        offs = struct.unpack_from("<%dQ" % nchunks, buf, pos)
+        pos += 8 * nchunks
+        tables.append((attrs, w, h, offs))
+    for pi, (attrs, w, h, offs) in enumerate(tables):
+        chans = _chlist(attrs["channels"][1])
+        size = {1: 2, 2: 4}
+        planes = {c[0]: np.zeros((h, w), dtype=np.float64) for c in chans}
+        for off in offs:
+            p = off
+            if multipart:
+                (part,) = struct.unpack_from("<i", buf, p)
+                assert part == pi
+                p += 4
+            y, n = struct.unpack_from("<ii", buf, p)
+            p += 8
+            lines = min(16, h - (y - y0))
+            expected = lines * w * sum(size[c[1]] for c in chans)
+            raw = _unzip(buf[p:p + n], expected)
+            q = 0
+            for li in range(lines):
+                for name, ptype, _, _ in chans:
+                    dt = "<f2" if ptype == 1 else "<f4"
+                    nb = size[ptype] * w
+                    planes[name][y - y0 + li] = np.frombuffer(raw[q:q + nb], dtype=dt)
+                    q += nb
+        parts.append((attrs, planes))
+    return parts
+
+
+def exr_string(attrs, name):
+    typ, raw = attrs[name]
+    assert typ == "string"
+    return raw.decode()
+
+
+def atlas_xy(shape, idx):
+    """The documented atlas position of node index tuple idx (docs/ctdgen.md)."""
+    n = shape
+    if len(n) == 1:
+        return idx[0], 0
+    if len(n) == 2:
+        return idx[1], idx[0]
+    if len(n) == 3:
+        return idx[2], idx[0] * n[1] + idx[1]
+    return idx[1] * n[3] + idx[3], idx[0] * n[2] + idx[2]
+
+
+# ---- fixtures ------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def renorm_ctd(tmp_path_factory):
+    d = tmp_path_factory.mktemp("renorm")
+    run(["-q"] + SMALL_RENORM + ["-o", "r.ctd"], cwd=d)
+    return d / "r.ctd"
+
+
+@pytest.fixture(scope="module")
+def all_ctd(tmp_path_factory):
+    d = tmp_path_factory.mktemp("all")
+    run(["-q", "--table", "all", "--range", "compact", "-o", "all.ctd"] + SMALL_CONV + SMALL_G1
+        + ["--axis", "sin_theta:n=5", "--axis", "b:n=6", "--axis", "renorm.c:n=4"], cwd=d)
+    return d / "all.ctd"
+
+
+# ---- EXR -------------------------------------------------------------------------
+
+def check_exr_values(parts, ref, dtype):
+    assert sorted(exr_string(p[0], "ctd.id") for p in parts) == sorted(ref)
+    for attrs, planes in parts:
+        tid = exr_string(attrs, "ctd.id")
+        t = ref[tid]
+        assert exr_string(attrs, "ctd.axes") == ",".join(a for a, _ in t["axes"])
+        assert exr_string(attrs, "ctd.channels") == ",".join(t["channels"])
+        assert sorted(planes) == sorted(t["channels"])
+        shape = t["values"].shape[:-1]
+        # Every node is where the documented atlas formula says.
+        for idx in np.ndindex(*shape):
+            x, y = atlas_xy(shape, idx)
+            for ci, ch in enumerate(t["channels"]):
+                want = np.asarray(t["values"][idx + (ci,)]).astype(dtype)
+                assert planes[ch][y, x] == want, (tid, ch, idx)
+        # Node positions are exact (%.17g) in the attributes.
+        for name, nodes in t["axes"]:
+            got = [float(s) for s in exr_string(attrs, "ctd.nodes." + name).split(",")]
+            assert got == list(nodes)
+
+
+def test_exr_rank3_f32(renorm_ctd, dumper, tmp_path):
+    run(["-q", "--input", str(renorm_ctd), "--format", "exr", "-o", "r.exr"], cwd=tmp_path)
+    ref = load_ref(dumper, renorm_ctd)
+    parts = read_exr(tmp_path / "r.exr")
+    assert len(parts) == 1
+    check_exr_values(parts, ref, np.float32)
+    attrs = parts[0][0]
+    assert "top" in exr_string(attrs, "ctd.row_origin")
+    assert exr_string(attrs, "ctd.atlas").startswith("x = i2, y = i0*6 + i1")
+    assert exr_string(attrs, "ctd.meta.range") == "compact"
+    assert "--axis" in exr_string(attrs, "ctd.meta.command")
+    # OpenEXR's own tool reads it and sees the same things.
+    h = subprocess.run(["exrheader", str(tmp_path / "r.exr")], capture_output=True,
+                       text=True, check=True).stdout
+    assert "sigma_rel2, 32-bit floating-point" in h
+    assert "compression (type compression): zip" in h
+    assert 'ctd.axes (type string): "sin_theta,b,c"' in h
+    assert "dataWindow (type box2i): (0 0) - (3 29)" in h   # 4 wide, 5*6 high
+    assert not [f for f in os.listdir(tmp_path) if ".tmp." in f]
+
+
+def test_exr_half(renorm_ctd, dumper, tmp_path):
+    run(["-q", "--input", str(renorm_ctd), "--format", "exr", "--dtype", "half",
+         "-o", "h.exr"], cwd=tmp_path)
+    parts = read_exr(tmp_path / "h.exr")
+    check_exr_values(parts, load_ref(dumper, renorm_ctd), np.float16)
+    h = subprocess.run(["exrheader", str(tmp_path / "h.exr")], capture_output=True,
+                       text=True, check=True).stdout
+    assert "sigma_rel2, 16-bit floating-point" in h
+
+
+def test_exr_multipart_all_ranks(all_ctd, dumper, tmp_path):
+    run(["-q", "--input", str(all_ctd), "--format", "exr", "-o", "all.exr"], cwd=tmp_path)
+    ref = load_ref(dumper, all_ctd)
+    assert sorted(ref) == ["conv", "g1", "renorm"]
+    parts = read_exr(tmp_path / "all.exr")
+    assert len(parts) == 3
+    check_exr_values(parts, ref, np.float32)
+    conv = [a for a, _ in parts if exr_string(a, "ctd.id") == "conv"][0]
+    n = [len(x) for _, x in ref["conv"]["axes"]]
+    assert exr_string(conv, "ctd.atlas").startswith(
+        "x = i1*%d + i3, y = i0*%d + i2" % (n[3], n[2]))
+    h = subprocess.run(["exrheader", str(tmp_path / "all.exr")], capture_output=True,
+                       text=True, check=True).stdout
+    assert "uprime, 32-bit floating-point" in h
+    assert 'name (type string): "g1"' in h and 'name (type string): "conv"' in h
+
+
+def test_exr_generated_directly_matches_conversion(tmp_path):
+    """Generating with --format exr and converting a generated f32 .ctd give the
+    same pixels."""
+    run(["-q"] + SMALL_RENORM + ["--format", "exr", "-o", "a.exr"], cwd=tmp_path)
+    run(["-q"] + SMALL_RENORM + ["--dtype", "f32", "-o", "a.ctd"], cwd=tmp_path)
+    run(["-q", "--input", "a.ctd", "--format", "exr", "-o", "b.exr"], cwd=tmp_path)
+    pa, pb = read_exr(tmp_path / "a.exr"), read_exr(tmp_path / "b.exr")
+    for ch in pa[0][1]:
+        assert np.array_equal(pa[0][1][ch], pb[0][1][ch])
+
+
+# ---- HDF5 ------------------------------------------------------------------------
+
+def test_hdf5(all_ctd, dumper, tmp_path):
+    h5py = pytest.importorskip("h5py")
+    run(["-q", "--input", str(all_ctd), "--format", "hdf5", "-o", "all.h5"], cwd=tmp_path)
+    ref = load_ref(dumper, all_ctd)
+    path = tmp_path / "all.h5"
+    # Superblock version 0: what HDF5 1.8 (and older) readers expect.
+    raw = open(path, "rb").read(9)
+    assert raw[:8] == b"\x89HDF\r\n\x1a\n" and raw[8] == 0
+    with h5py.File(path, "r") as f:
+        assert sorted(f.keys()) == sorted(ref)
+        assert list(f.attrs["tables"]) == list(ref)
+        for tid, t in ref.items():
+            g = f[tid]
+            names = [a for a, _ in t["axes"]]
+            assert list(g.attrs["axes"]) == names
+            assert list(g.attrs["channels"]) == t["channels"]
+            v = g["values"]
+            assert v.shape == t["values"].shape
+            assert v.dtype == np.float64
+            assert np.array_equal(v[()], t["values"])
+            for d, (name, nodes) in enumerate(t["axes"]):
+                ax = g["axes"][name]
+                assert np.array_equal(ax[()], nodes)
+                # attached as the dimension scale of dimension d
+                assert v.dims[d][0].name == "/%s/axes/%s" % (tid, name)
+                assert ax.attrs["warp"] in ("linear", "log", "reciprocal", "rational",
+                                            "expinvpow", "pow")
+                assert "unit" in ax.attrs
+            assert g.attrs["range"] == "compact"
+            assert "command" in g.attrs
+            assert any(k.startswith("error.max_abs.") for k in g.attrs)
+    # h5dump (the HDF5 tools) reads it too.
+    out = subprocess.run(["h5dump", "-H", str(path)], capture_output=True, text=True, check=True)
+    assert 'DATASET "values"' in out.stdout
+
+
+def test_hdf5_f32_and_deterministic(renorm_ctd, dumper, tmp_path):
+    h5py = pytest.importorskip("h5py")
+    run(["-q", "--input", str(renorm_ctd), "--format", "hdf5", "--dtype", "f32", "-o", "a.h5"],
+        cwd=tmp_path)
+    run(["-q", "--input", str(renorm_ctd), "--format", "hdf5", "--dtype", "f32", "-o", "b.h5"],
+        cwd=tmp_path)
+    ref = load_ref(dumper, renorm_ctd)
+    with h5py.File(tmp_path / "a.h5", "r") as f:
+        v = f["renorm"]["values"]
+        assert v.dtype == np.float32
+        assert np.array_equal(v[()], ref["renorm"]["values"].astype(np.float32))
+    # No time stamps: same tables, same bytes (up to the recorded output name).
+    a = open(tmp_path / "a.h5", "rb").read()
+    b = open(tmp_path / "b.h5", "rb").read()
+    assert len(a) == len(b)
+    assert a.replace(b"a.h5", b"b.h5") == b
+
+
+# ---- C header --------------------------------------------------------------------
+
+HEADER_MAIN = r"""
+#include <stdio.h>
+#include "%s"
+int main(void)
+{
+    size_t i;
+    for (i = 0; i < CTD_%s_NVALUES; i++)
+        printf("%%.17g\n", (double)ctd_%s_values[i]);
+    for (i = 0; i < CTD_%s_N_%s; i++)
+        printf("%%.17g\n", ctd_%s_%s_nodes[i]);
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("dtype", ["f32", "f64"])
+def test_header(all_ctd, dumper, tmp_path, dtype):
+    run(["-q", "--input", str(all_ctd), "--format", "header", "--dtype", dtype, "-o",
+         "tables.h"], cwd=tmp_path)
+    text = (tmp_path / "tables.h").read_text()
+    assert "DO NOT EDIT" in text
+    assert "ctdgen --input" in text
+    ref = load_ref(dumper, all_ctd)
+    for tid, axis in [("g1", "t"), ("conv", "u"), ("renorm", "b")]:
+        main = tmp_path / ("m_%s.c" % tid)
+        main.write_text(HEADER_MAIN % ("tables.h", tid.upper(), tid, tid.upper(), axis.upper(),
+                                       tid, axis))
+        exe = tmp_path / ("m_%s" % tid)
+        subprocess.run([CC, "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror",
+                        "-Wno-unused-const-variable", "-Wno-unused-variable",
+                        "-o", str(exe), str(main), "-lm"], cwd=tmp_path, check=True)
+        out = [float(x) for x in subprocess.run([str(exe)], capture_output=True, text=True,
+                                                check=True).stdout.split()]
+        vals = ref[tid]["values"].ravel()
+        nodes = dict(ref[tid]["axes"])[axis]
+        want = vals.astype(np.float32).astype(np.float64) if dtype == "f32" else vals
+        assert np.array_equal(np.array(out[:len(vals)]), want)
+        assert out[len(vals):] == list(nodes)
+    # ... and as C++.
+    cpp = tmp_path / "m.cpp"
+    cpp.write_text('#include "tables.h"\nint main() { return ctd_g1_values[0] < 0; }\n')
+    if shutil.which(CXX):
+        subprocess.run([CXX, "-std=c++11", "-Wall", "-Werror", "-Wno-unused-variable",
+                        "-o", str(tmp_path / "mcpp"), str(cpp)], cwd=tmp_path, check=True)
+
+
+def test_g1_inf_node_in_exports(all_ctd, tmp_path):
+    """t runs to +inf: written as inf / HUGE_VAL, never as a bogus number."""
+    run(["-q", "--input", str(all_ctd), "--format", "header", "-o", "t.h"], cwd=tmp_path)
+    text = (tmp_path / "t.h").read_text()
+    if "HUGE_VAL" in text:
+        assert "#include <math.h>" in text
+    run(["-q", "--input", str(all_ctd), "--format", "exr", "-o", "t.exr"], cwd=tmp_path)
+    for attrs, _ in read_exr(tmp_path / "t.exr"):
+        for k in attrs:
+            if k.startswith("ctd.nodes."):
+                assert "nan" not in exr_string(attrs, k)
+
+
+def test_export_failures_leave_nothing(renorm_ctd, tmp_path):
+    for fmt in ["exr", "hdf5", "header"]:
+        r = run(["-q", "--input", str(renorm_ctd), "--format", fmt, "-o",
+                 str(tmp_path / "missing-dir" / ("x." + fmt))], cwd=tmp_path, check=False)
+        assert r.returncode == 1
+        assert r.stderr.count("\n") == 1 and r.stderr.startswith("ctdgen: ")
+    assert os.listdir(tmp_path) == []
+    # f64 pixels do not exist in EXR: a usage error.
+    r = run(["--input", str(renorm_ctd), "--format", "exr", "--dtype", "f64"], cwd=tmp_path,
+            check=False)
+    assert r.returncode == 2

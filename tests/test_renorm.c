@@ -1,0 +1,467 @@
+/*
+ * test_renorm.c - ctd_sigma_rel2, ctd_renorm_eval and the renorm generator.
+ *
+ * Independent checks of the direct evaluator:
+ *  - PHYSICS.md 5 reference values;
+ *  - s = 0 closed form T = 1 - (1 + B^2)^(-k), k = (c-1)/2;
+ *  - c = 3 closed form for every s: (1 + B^2 |g|^2)^(-2) is the area element
+ *    of the unit sphere under stereographic projection of z = B g (times
+ *    1/4), discs map to spherical caps, so T = sin^2(alpha/2) with the cap's
+ *    angular radius alpha = atan(B(1+s)) + atan(B(1-s));
+ *  - small-B expansion T = k B^2 [1 - (c+1)/2 B^2 (s^2 + 1/2)] + O(B^6);
+ *  - the shell (radial) form T = f(B(1-s)) + (1/pi) int_{1-s}^{1+s} f'(r)
+ *    theta(r) dr, theta(r) = acos((r^2 + s^2 - 1)/(2 r s)), a different
+ *    reduction of the disc integral, by brute-force composite Simpson.
+ */
+#include "ctd_test.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+static const double PI = 3.14159265358979323846;
+
+static double direct(double s, double b, double c, double tol)
+{
+    double v = -1.0;
+    int rc = ctd_sigma_rel2(s, b, c, tol, &v);
+    if (rc != CTD_OK) {
+        print_error("ctd_sigma_rel2(%.17g, %.17g, %.17g) = %d\n", s, b, c, rc);
+        fail();
+    }
+    return v;
+}
+
+/* Deterministic uniform in [0, 1). */
+static double urand(uint64_t *st)
+{
+    uint64_t z = (*st += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    return (double)(z >> 11) * (1.0 / 9007199254740992.0);
+}
+
+static void test_reference_values(void **state)
+{
+    (void)state;
+    assert_close(direct(0, 1, 2, 0), 0.292893218813, 0, 1e-11);
+    assert_close(direct(0.5, 1, 2, 0), 0.260553122232, 0, 1e-11);
+    assert_close(direct(0.5, 10, 1.5, 0), 0.655314542343, 0, 1e-11);
+    assert_close(direct(0.9, 100, 3, 0), 0.997249856143, 0, 1e-11);
+    assert_close(direct(0.3, 0.1, 5, 0), 0.0196521477187, 0, 1e-11);
+    assert_close(direct(0.99, 1000, 1.01, 0), 0.0480805259344, 0, 1e-11);
+}
+
+static void test_s0_closed_form(void **state)
+{
+    static const double bs[] = {0.01, 0.37, 1.0, 13.0, 1e4};
+    static const double cs[] = {1.0 + 1e-9, 1.001, 2.5, 60.0, 200.0};
+    size_t i, j;
+    (void)state;
+    for (i = 0; i < 5; i++)
+        for (j = 0; j < 5; j++) {
+            double k = 0.5 * (cs[j] - 1.0), L = log1p(bs[i] * bs[i]);
+            /* -expm1(-k L) by its series when k L is tiny, else directly. */
+            double want = k * L < 1e-6 ? k * L * (1.0 - 0.5 * k * L) : 1.0 - exp(-k * L);
+            assert_close(direct(0.0, bs[i], cs[j], 0), want, 0, 1e-12);
+        }
+}
+
+/* T at c = 3 from the stereographic cap (header comment). */
+static double cap_c3(double s, double b)
+{
+    double alpha = atan(b * (1.0 + s)) + atan(b * (1.0 - s));
+    double h = sin(0.5 * alpha);
+    return h * h;
+}
+
+static void test_c3_closed_form(void **state)
+{
+    uint64_t st = 11;
+    int i;
+    (void)state;
+    for (i = 0; i < 400; i++) {
+        double r = urand(&st), s;
+        double b = pow(10.0, -2.0 + 6.0 * urand(&st));
+        if (r < 0.4)
+            s = urand(&st);
+        else if (r < 0.9)
+            s = 1.0 - pow(10.0, -15.0 * urand(&st)); /* the hard corner */
+        else
+            s = 1.0;
+        assert_close(direct(s, b, 3.0, 0), cap_c3(s, b), 0, 2e-12);
+    }
+    /* s = 1: T = (1 - 1/sqrt(1 + 4 B^2))/2 -> 1/2. */
+    assert_close(direct(1.0, 1e4, 3.0, 0), 0.5 - 0.5 / sqrt(1.0 + 4e8), 0, 1e-12);
+}
+
+static void test_small_b_expansion(void **state)
+{
+    static const double ss[] = {0.0, 0.31, 0.77, 0.95, 0.999999, 1.0};
+    static const double cs[] = {1.001, 1.7, 7.0, 150.0};
+    size_t i, j;
+    (void)state;
+    for (i = 0; i < 6; i++)
+        for (j = 0; j < 4; j++) {
+            double b = 1e-3, c = cs[j], k = 0.5 * (c - 1.0), s = ss[i];
+            double want = k * b * b * (1.0 - 0.5 * (c + 1.0) * b * b * (s * s + 0.5));
+            /* Neglected O(B^4) relative terms: ~ (c+1)^2 B^4 ~ 2e-8 at c = 150. */
+            assert_close(direct(s, b, c, 0), want, 0, 1e-12 + 1.2 * (c + 1) * (c + 1) * 1e-12);
+        }
+}
+
+/* Shell form by composite Simpson in t, r = 1 - s cos t (smooth ends). */
+static double shell_form(double s, double b, double c)
+{
+    const int n = 20000; /* even */
+    double k = 0.5 * (c - 1.0), sum = 0.0, h = PI / n;
+    double r0 = b * (1.0 - s);
+    int i;
+    for (i = 0; i <= n; i++) {
+        double t = i * h, r = 1.0 - s * cos(t), g;
+        double x = (r * r + s * s - 1.0) / (2.0 * r * s);
+        double th = x >= 1.0 ? 0.0 : x <= -1.0 ? PI : acos(x);
+        double fp = 2.0 * k * b * b * r * pow(1.0 + b * b * r * r, -k - 1.0);
+        g = fp * th * s * sin(t);
+        sum += (i == 0 || i == n ? 1.0 : (i % 2 ? 4.0 : 2.0)) * g;
+    }
+    return -expm1(-k * log1p(r0 * r0)) + sum * h / 3.0 / PI;
+}
+
+static void test_shell_form(void **state)
+{
+    static const double pts[][3] = {
+        {0.13, 0.6, 1.3}, {0.42, 2.2, 1.05}, {0.66, 0.07, 9.0}, {0.81, 5.5, 2.2},
+        {0.93, 1.9, 4.4}, {0.71, 17.0, 1.6}, {0.25, 33.0, 1.2}, {0.97, 0.9, 20.0},
+    };
+    size_t i;
+    (void)state;
+    for (i = 0; i < sizeof pts / sizeof pts[0]; i++)
+        assert_close(direct(pts[i][0], pts[i][1], pts[i][2], 0),
+                     shell_form(pts[i][0], pts[i][1], pts[i][2]), 0, 1e-10);
+}
+
+/* A much finer run of the evaluator agrees over the whole stated domain. */
+static void test_refined_self_consistency(void **state)
+{
+    uint64_t st = 5;
+    int i;
+    (void)state;
+    for (i = 0; i < 600; i++) {
+        double r = urand(&st), s;
+        double b = pow(10.0, -2.0 + 6.0 * urand(&st));
+        double c = 1.0 + pow(10.0, -3.0 + 5.3 * urand(&st));
+        if (r < 0.4)
+            s = urand(&st);
+        else if (r < 0.9)
+            s = 1.0 - pow(10.0, -15.0 * urand(&st));
+        else
+            s = 1.0;
+        assert_close(direct(s, b, c, 0), direct(s, b, c, 1e-15), 0, 2e-12);
+        assert_close(direct(s, b, c, 1e-6), direct(s, b, c, 1e-15), 0, 1e-6);
+    }
+}
+
+static void test_continuity(void **state)
+{
+    double sw = 1.0 / cosh(0.5); /* where the rule switches */
+    (void)state;
+    assert_close(direct(nextafter(sw, 0.0), 3.0, 1.4, 0), direct(nextafter(sw, 1.0), 3.0, 1.4, 0),
+                 0, 2e-12);
+    assert_close(direct(nextafter(1.0, 0.0), 250.0, 80.0, 0), direct(1.0, 250.0, 80.0, 0), 0, 1e-6);
+    assert_close(direct(1e-300, 2.0, 2.0, 0), direct(0.0, 2.0, 2.0, 0), 0, 1e-15);
+    /* Tiny B switches to the series at (c+1) B^2 = 1e-8. */
+    {
+        /* T ~ B^2 here, so scale the lower side by ((1+e)/(1-e))^2. */
+        double b = sqrt(1e-8 / 3.0), e = 1e-9, r = (1 + e) / (1 - e);
+        assert_close(direct(0.6, b * (1 - e), 2.0, 0) * r * r, direct(0.6, b * (1 + e), 2.0, 0), 0,
+                     1e-12);
+        assert_close(direct(1.0, b * (1 - e), 2.0, 0) * r * r, direct(1.0, b * (1 + e), 2.0, 0), 0,
+                     1e-12);
+    }
+}
+
+static void test_bad_input(void **state)
+{
+    double v = 7.0;
+    (void)state;
+    assert_int_equal(ctd_sigma_rel2(NAN, 1, 2, 0, &v), CTD_E_INVAL);
+    assert_true(v == 0.0);
+    v = 7.0;
+    assert_int_equal(ctd_sigma_rel2(0.5, NAN, 2, 0, &v), CTD_E_INVAL);
+    assert_true(v == 0.0);
+    assert_int_equal(ctd_sigma_rel2(0.5, 1, NAN, 0, &v), CTD_E_INVAL);
+    assert_int_equal(ctd_sigma_rel2(-0.1, 1, 2, 0, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_sigma_rel2(1.0000001, 1, 2, 0, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_sigma_rel2(0.5, 0.0, 2, 0, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_sigma_rel2(0.5, -1.0, 2, 0, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_sigma_rel2(0.5, INFINITY, 2, 0, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_sigma_rel2(0.5, 1, 1.0, 0, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_sigma_rel2(0.5, 1, 0.5, 0, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_sigma_rel2(0.5, 1, 2, -1.0, &v), CTD_E_INVAL);
+    assert_int_equal(ctd_sigma_rel2(0.5, 1, 2, 0, NULL), CTD_E_INVAL);
+    assert_true(v == 0.0);
+}
+
+/* ---- tables ------------------------------------------------------------ */
+
+static ctd_table *gen(const char *range, int threads, double tol, size_t nov,
+                      const ctd_axis_override *ov)
+{
+    ctd_gen_opts o;
+    ctd_table *t = NULL;
+    ctd_gen_opts_init(&o);
+    o.range = range;
+    o.threads = threads;
+    o.tol = tol;
+    o.n_overrides = nov;
+    o.overrides = ov;
+    assert_ok(ctd_generate("renorm", &o, &t));
+    assert_non_null(t);
+    return t;
+}
+
+static void axis(const ctd_table *t, int i, ctd_axis *a)
+{
+    assert_ok(ctd_table_axis(t, i, a));
+}
+
+static void test_hp17_nodes(void **state)
+{
+    ctd_table *t = gen("hp17", 0, 0, 0, NULL);
+    ctd_axis s, b, c;
+    const double *v = ctd_table_values_const(t);
+    uint64_t st = 3;
+    int i;
+    (void)state;
+    assert_string_equal(ctd_table_id(t), "renorm");
+    assert_int_equal(ctd_table_rank(t), 3);
+    assert_string_equal(ctd_table_channel(t, 0), "sigma_rel2");
+    axis(t, 0, &s);
+    axis(t, 1, &b);
+    axis(t, 2, &c);
+    assert_string_equal(s.name, "sin_theta");
+    assert_string_equal(b.name, "b");
+    assert_string_equal(c.name, "c");
+    assert_int_equal(s.n, 100);
+    assert_int_equal(b.n, 100);
+    assert_int_equal(c.n, 100);
+    assert_int_equal(b.warp, CTD_WARP_RECIPROCAL);
+    assert_close(b.warp_a, 10.0, 0, 0);
+    assert_int_equal(c.warp, CTD_WARP_RECIPROCAL);
+    for (i = 0; i < 100; i++) {
+        int kb = 99 - i;
+        assert_close(s.nodes[i], i / 100.0, 0, 1e-15);
+        assert_close(b.nodes[i], 10.0 * (100 - kb) / (kb + 1.0), 0, 1e-15);
+        assert_close(c.nodes[i], 101.0 / (100 - i), 0, 1e-15);
+    }
+    for (i = 0; i < 300; i++) {
+        size_t is = (size_t)(urand(&st) * 100), ib = (size_t)(urand(&st) * 100),
+               ic = (size_t)(urand(&st) * 100);
+        double got = v[(is * 100 + ib) * 100 + ic];
+        assert_close(got, direct(s.nodes[is], b.nodes[ib], c.nodes[ic], 1e-15), 0, 1e-12);
+    }
+    assert_non_null(ctd_table_meta_get(t, "error.max_abs.sigma_rel2"));
+    assert_non_null(ctd_table_meta_get(t, "quadrature"));
+    assert_non_null(ctd_table_meta_get(t, "tolerance"));
+    ctd_table_free(t);
+}
+
+static void test_compact(void **state)
+{
+    ctd_table *t = gen("compact", 0, 0, 0, NULL), *t1;
+    ctd_axis a[3];
+    uint64_t st = 9;
+    double emax = 0.0, recorded;
+    size_t n = 1, i;
+    int d;
+    (void)state;
+    for (d = 0; d < 3; d++) {
+        axis(t, d, &a[d]);
+        n *= a[d].n;
+    }
+    /* At most 1/50 of hp17's 10^6 values, all angles, c up to 3.1. */
+    assert_true(n * 50 <= 1000000);
+    assert_close(a[0].nodes[0], 0.0, 0, 0);
+    assert_close(a[0].nodes[a[0].n - 1], 1.0, 0, 0);
+    assert_close(a[1].nodes[0], 0.05, 0, 0);
+    assert_close(a[2].nodes[a[2].n - 1], 3.1, 0, 0);
+    recorded = atof(ctd_table_meta_get(t, "error.max_abs.sigma_rel2"));
+    /* Interpolation error at random interior points, against the direct
+     * evaluator; it must not exceed what the metadata claims by much (the
+     * recorded value is a max over a finite sample). */
+    for (i = 0; i < 3000; i++) {
+        double s = urand(&st), b = 0.05 * pow(6000.0, urand(&st)),
+               c = 1.01 + 2.09 * urand(&st), got;
+        unsigned bits = 1;
+        assert_ok(ctd_renorm_eval(t, s, b, c, 0, &got, &bits));
+        assert_int_equal(bits, 0);
+        if (fabs(got - direct(s, b, c, 0)) > emax)
+            emax = fabs(got - direct(s, b, c, 0));
+    }
+    assert_true(recorded > 0.0);
+    assert_true(emax <= 1.5 * recorded);
+    /* Exact at the nodes. */
+    assert_close(ctd_table_values_const(t)[((5 * a[1].n) + 7) * a[2].n + 3],
+                 direct(a[0].nodes[5], a[1].nodes[7], a[2].nodes[3], 0), 0, 1e-12);
+    /* Bytes independent of the thread count. */
+    t1 = gen("compact", 1, 0, 0, NULL);
+    assert_memory_equal(ctd_table_values_const(t), ctd_table_values_const(t1), n * sizeof(double));
+    ctd_table_free(t1);
+    ctd_table_free(t);
+}
+
+static void test_eval_clamp_fallback(void **state)
+{
+    ctd_table *t = gen("compact", 0, 0, 0, NULL);
+    double v, w;
+    unsigned bits;
+    (void)state;
+    /* c = 10 is outside [1.01, 3.1]: clamped (bit 2) unless falling back. */
+    assert_ok(ctd_renorm_eval(t, 0.4, 2.0, 10.0, 0, &v, &bits));
+    assert_int_equal(bits, 4u);
+    assert_ok(ctd_renorm_eval(t, 0.4, 2.0, 3.1, 0, &w, NULL));
+    assert_close(v, w, 0, 1e-15);
+    assert_ok(ctd_renorm_eval(t, 0.4, 2.0, 10.0, CTD_FALLBACK_DIRECT, &v, &bits));
+    assert_int_equal(bits, 4u);
+    assert_close(v, direct(0.4, 2.0, 10.0, 0), 0, 1e-15);
+    /* B below the range, bit 1. */
+    assert_ok(ctd_renorm_eval(t, 0.4, 0.001, 2.0, CTD_FALLBACK_DIRECT, &v, &bits));
+    assert_int_equal(bits, 2u);
+    assert_close(v, direct(0.4, 0.001, 2.0, 0), 0, 1e-15);
+    /* In range: the table value, no flag. */
+    assert_ok(ctd_renorm_eval(t, 0.4, 2.0, 2.0, CTD_FALLBACK_DIRECT, &v, &bits));
+    assert_int_equal(bits, 0u);
+    assert_close(v, direct(0.4, 2.0, 2.0, 0), 2e-2, 0);
+    /* Bad input. */
+    assert_int_equal(ctd_renorm_eval(t, NAN, 2.0, 2.0, 0, &v, &bits), CTD_E_INVAL);
+    assert_true(v == 0.0);
+    assert_int_equal(ctd_renorm_eval(NULL, 0.4, 2.0, 2.0, 0, &v, &bits), CTD_E_INVAL);
+    assert_int_equal(ctd_renorm_eval(t, 0.4, 2.0, 2.0, 0, NULL, &bits), CTD_E_INVAL);
+    {
+        /* A rank-3 table that is not "renorm". */
+        static const double nodes[2] = {0.0, 1.0};
+        static const char *const ch[1] = {"x"};
+        ctd_axis ax[3];
+        ctd_table *o = NULL;
+        int d;
+        memset(ax, 0, sizeof ax);
+        for (d = 0; d < 3; d++) {
+            ax[d].name = d == 0 ? "p" : d == 1 ? "q" : "r";
+            ax[d].unit = "1";
+            ax[d].n = 2;
+            ax[d].nodes = nodes;
+            ax[d].clamp_lo = ax[d].clamp_hi = NAN;
+            ax[d].rel_axis = -1;
+        }
+        assert_ok(ctd_table_create(&o, "other", CTD_F64, 3, ax, 1, ch));
+        assert_int_equal(ctd_renorm_eval(o, 0.4, 0.5, 0.5, 0, &v, &bits), CTD_E_INVAL);
+        ctd_table_free(o);
+    }
+    /* s > 1 with fallback: clamped, and the direct evaluator refuses it. */
+    assert_int_equal(ctd_renorm_eval(t, 1.5, 2.0, 2.0, CTD_FALLBACK_DIRECT, &v, &bits),
+                     CTD_E_DOMAIN);
+    assert_int_equal(bits, 1u);
+    assert_true(v == 0.0);
+    ctd_table_free(t);
+}
+
+static void test_overrides_and_tol(void **state)
+{
+    ctd_axis_override ov[3];
+    ctd_table *t;
+    ctd_axis a;
+    const char *e;
+    (void)state;
+    memset(ov, 0, sizeof ov);
+    ov[0].name = "b";
+    ov[0].lo = 0.5;
+    ov[0].hi = 50.0;
+    ov[0].n = 9;
+    ov[0].warp = CTD_WARP_LOG;
+    ov[0].warp_a = 0.0;
+    ov[1].name = "c";
+    ov[1].lo = NAN;
+    ov[1].hi = NAN;
+    ov[1].n = 5;
+    ov[1].warp = -1;
+    ov[2].name = "sin_theta";
+    ov[2].lo = NAN;
+    ov[2].hi = 0.9;
+    ov[2].n = 12;
+    ov[2].warp = CTD_WARP_LINEAR;
+    t = gen("compact", 0, 0, 3, ov);
+    axis(t, 1, &a);
+    assert_int_equal(a.n, 9);
+    assert_int_equal(a.warp, CTD_WARP_LOG);
+    assert_close(a.nodes[0], 0.5, 0, 0);
+    assert_close(a.nodes[8], 50.0, 0, 1e-15);
+    assert_close(a.nodes[4], 5.0, 0, 1e-13); /* geometric mean: uniform in ln b */
+    axis(t, 2, &a);
+    assert_int_equal(a.n, 5);
+    assert_close(a.nodes[4], 3.1, 0, 0);
+    axis(t, 0, &a);
+    assert_int_equal(a.n, 12);
+    assert_close(a.nodes[11], 0.9, 0, 0);
+    assert_close(a.nodes[1], 0.9 / 11, 0, 1e-15);
+    ctd_table_free(t);
+
+    /* A tolerance refines the counts until the measured error meets it. */
+    ov[0].lo = NAN;
+    ov[0].hi = NAN;
+    ov[0].n = 6;
+    ov[0].warp = -1;
+    ov[1].n = 4;
+    ov[2].hi = NAN;
+    ov[2].n = 8;
+    ov[2].warp = -1;
+    t = gen("compact", 0, 2e-2, 3, ov);
+    e = ctd_table_meta_get(t, "error.max_abs.sigma_rel2");
+    assert_non_null(e);
+    assert_true(atof(e) <= 2e-2);
+    assert_close(atof(ctd_table_meta_get(t, "tolerance")), 2e-2, 0, 1e-12);
+    axis(t, 1, &a);
+    assert_true(a.n > 6);
+    ctd_table_free(t);
+}
+
+static void test_f32(void **state)
+{
+    ctd_gen_opts o;
+    ctd_table *t = NULL;
+    const double *v;
+    size_t i;
+    (void)state;
+    ctd_gen_opts_init(&o);
+    o.range = "compact";
+    o.dtype = CTD_F32;
+    assert_ok(ctd_generate("renorm", &o, &t));
+    v = ctd_table_values_const(t);
+    for (i = 0; i < ctd_table_value_count(t); i++) {
+        assert_true(v[i] == (double)(float)v[i]);
+        assert_true(v[i] >= 0.0 && v[i] <= 1.0);
+    }
+    ctd_table_free(t);
+    o.method = "hp17";
+    assert_int_equal(ctd_generate("renorm", &o, &t), CTD_E_UNSUPPORTED);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_reference_values),
+        cmocka_unit_test(test_s0_closed_form),
+        cmocka_unit_test(test_c3_closed_form),
+        cmocka_unit_test(test_small_b_expansion),
+        cmocka_unit_test(test_shell_form),
+        cmocka_unit_test(test_refined_self_consistency),
+        cmocka_unit_test(test_continuity),
+        cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_hp17_nodes),
+        cmocka_unit_test(test_compact),
+        cmocka_unit_test(test_eval_clamp_fallback),
+        cmocka_unit_test(test_overrides_and_tol),
+        cmocka_unit_test(test_f32),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,1210 @@
+/*
+ * test_table.c - tests of the in-memory table (src/table.c): creation and
+ * validation of a description, accessors, sorted metadata, the axis warps
+ * and their inverses, and the multilinear lookup.
+ *
+ * The lookup is checked against what it must reproduce exactly (functions
+ * that are multilinear in the warped coordinates, on ranks 1..4, with warped,
+ * relative and 1-node axes) and against analytic functions with the known
+ * bound of linear interpolation, |f - I f| <= h^2/8 max|f''| per axis (h the
+ * cell width in the warped coordinate).  Warped coordinates are computed here
+ * from their closed forms, independently of ctd__warp.
+ */
+#include "ctd_test.h"
+#include "table_impl.h" /* internal: ctd__table_create, ctd__warp */
+
+#include <float.h>
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ---- helpers ------------------------------------------------------------ */
+
+static uint64_t rng_state = 0x9E3779B97F4A7C15ull;
+
+static double urand(void) /* xorshift64*, uniform in [0, 1) */
+{
+    rng_state ^= rng_state >> 12;
+    rng_state ^= rng_state << 25;
+    rng_state ^= rng_state >> 27;
+    return (double)((rng_state * 0x2545F4914F6CDD1Dull) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* The warps of ctd.h, written from their definitions. */
+static double my_warp(int warp, double a, double x)
+{
+    switch (warp) {
+    case CTD_WARP_LINEAR: return x;
+    case CTD_WARP_LOG: return log(x + a);
+    case CTD_WARP_RECIPROCAL: return -1.0 / (x + a);
+    case CTD_WARP_RATIONAL: return isinf(x) ? 1.0 : x / (x + a);
+    case CTD_WARP_EXPINVPOW: return x == 0.0 ? 0.0 : isinf(x) ? 1.0 : exp(-pow(x, -1.0 / a));
+    case CTD_WARP_POW: return pow(x, a);
+    default: return NAN;
+    }
+}
+
+static ctd_axis axis_of(const char *name, int warp, double a, size_t n, const double *nodes)
+{
+    ctd_axis ax;
+    memset(&ax, 0, sizeof ax);
+    ax.name = name;
+    ax.unit = "1";
+    ax.warp = warp;
+    ax.warp_a = a;
+    ax.n = n;
+    ax.nodes = nodes;
+    ax.clamp_lo = NAN;
+    ax.clamp_hi = NAN;
+    ax.rel_axis = -1;
+    return ax;
+}
+
+static const char *const CH1[] = {"v"};
+static const char *const CH3[] = {"a", "b", "c"};
+
+/* ---- creation ------------------------------------------------------------ */
+
+static void test_create_validation(void **state)
+{
+    static const double good[] = {0.0, 1.0, 2.0};
+    static const double dup[] = {0.0, 1.0, 1.0};
+    static const double down[] = {0.0, 2.0, 1.0};
+    double nan_nodes[] = {0.0, 0.0, 2.0};
+    double inf_last[] = {0.0, 1.0, 0.0};
+    static const double neg[] = {-1.0, 0.0, 1.0};
+    ctd_table *t = (ctd_table *)1;
+    ctd_axis ax[5];
+    int i;
+    (void)state;
+    nan_nodes[1] = NAN;
+    inf_last[2] = INFINITY;
+    for (i = 0; i < 5; i++)
+        ax[i] = axis_of("x", CTD_WARP_LINEAR, 0.0, 3, good);
+
+    assert_int_equal(ctd_table_create(NULL, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_INVAL);
+    assert_int_equal(ctd_table_create(&t, NULL, CTD_F64, 1, ax, 1, CH1), CTD_E_INVAL);
+    assert_null(t); /* *out cleared on failure */
+    assert_int_equal(ctd_table_create(&t, "", CTD_F64, 1, ax, 1, CH1), CTD_E_INVAL);
+    assert_int_equal(ctd_table_create(&t, "a b", CTD_F64, 1, ax, 1, CH1), CTD_E_INVAL);
+    assert_int_equal(ctd_table_create(&t, "x", 3, 1, ax, 1, CH1), CTD_E_FORMAT);
+    assert_int_equal(ctd_table_create(&t, "x", 0, 1, ax, 1, CH1), CTD_E_FORMAT);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 0, ax, 1, CH1), CTD_E_FORMAT);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 5, ax, 1, CH1), CTD_E_FORMAT);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, NULL, 1, CH1), CTD_E_FORMAT);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 0, CH1), CTD_E_FORMAT);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, CTD_MAX_CHANNELS + 1, CH1),
+                     CTD_E_FORMAT);
+    {
+        static const char *const dupch[] = {"a", "a"};
+        static const char *const badch[] = {"a", "b\n"};
+        assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 2, dupch), CTD_E_FORMAT);
+        assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 2, badch), CTD_E_INVAL);
+    }
+    /* Axis descriptions. */
+    ax[0].name = NULL;
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_INVAL);
+    ax[0] = axis_of("x", CTD_WARP_LINEAR, 0.0, 0, good);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_FORMAT);
+    ax[0] = axis_of("x", CTD_WARP_LINEAR, 0.0, 3, dup);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_NODES);
+    ax[0] = axis_of("x", CTD_WARP_LINEAR, 0.0, 3, down);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_NODES);
+    ax[0] = axis_of("x", CTD_WARP_LINEAR, 0.0, 3, nan_nodes);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_NODES);
+    /* +inf as last node only where the warp maps it to a finite value. */
+    ax[0] = axis_of("x", CTD_WARP_LINEAR, 0.0, 3, inf_last);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_NODES);
+    ax[0] = axis_of("x", CTD_WARP_POW, 2.0, 3, inf_last);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_NODES);
+    ax[0] = axis_of("x", CTD_WARP_RATIONAL, 1.0, 3, inf_last);
+    assert_ok(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1));
+    ctd_table_free(t);
+    ax[0] = axis_of("x", CTD_WARP_EXPINVPOW, 3.0, 3, inf_last);
+    assert_ok(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1));
+    ctd_table_free(t);
+    /* Nodes outside the warp's domain. */
+    ax[0] = axis_of("x", CTD_WARP_LOG, 0.5, 3, neg);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_NODES);
+    ax[0] = axis_of("x", CTD_WARP_LOG, 1.5, 3, neg);
+    assert_ok(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1));
+    ctd_table_free(t);
+    ax[0] = axis_of("x", CTD_WARP_POW, 0.5, 3, neg);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_NODES);
+    /* Bad warp ids / parameters. */
+    ax[0] = axis_of("x", 6, 1.0, 3, good);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_FORMAT);
+    ax[0] = axis_of("x", CTD_WARP_RATIONAL, -1.0, 3, good);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_FORMAT);
+    ax[0] = axis_of("x", CTD_WARP_LINEAR, 1.0, 3, good);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_FORMAT);
+    ax[0] = axis_of("x", CTD_WARP_POW, NAN, 3, good);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_FORMAT);
+    /* Clamp range must lie inside the node range. */
+    ax[0] = axis_of("x", CTD_WARP_LINEAR, 0.0, 3, good);
+    ax[0].clamp_lo = -0.5;
+    ax[0].clamp_hi = 1.0;
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_FORMAT);
+    ax[0].clamp_lo = 1.5;
+    ax[0].clamp_hi = 1.0;
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_FORMAT);
+    ax[0].clamp_lo = 0.5;
+    ax[0].clamp_hi = 2.5;
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_FORMAT);
+    /* Relative axes. */
+    {
+        static const double kx[] = {0.0, 1.0}, ky[] = {1.0, 2.0}, kbad[] = {1.0, 0.0};
+        static const double kdown[] = {1.0, 0.0};
+        ax[0] = axis_of("p", CTD_WARP_LINEAR, 0.0, 3, good);
+        ax[1] = axis_of("r", CTD_WARP_LINEAR, 0.0, 3, good);
+        ax[1].rel_n = 2;
+        ax[1].rel_x = kx;
+        ax[1].rel_y = ky;
+        ax[1].rel_axis = 1; /* itself */
+        assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 2, ax, 1, CH1), CTD_E_FORMAT);
+        ax[1].rel_axis = 2; /* outside the rank */
+        assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 2, ax, 1, CH1), CTD_E_FORMAT);
+        ax[1].rel_axis = 0;
+        ax[1].rel_y = kbad;
+        assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 2, ax, 1, CH1), CTD_E_NODES);
+        ax[1].rel_y = ky;
+        ax[1].rel_x = kdown;
+        assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 2, ax, 1, CH1), CTD_E_NODES);
+        ax[1].rel_x = kx;
+        assert_ok(ctd_table_create(&t, "x", CTD_F64, 2, ax, 1, CH1));
+        ctd_table_free(t);
+    }
+    ctd_table_free(NULL); /* accepts NULL */
+}
+
+/* Shapes whose product exceeds the value limit or overflows 64 bits are
+ * rejected before anything of that size is allocated. */
+static void test_create_limits(void **state)
+{
+    const size_t n = (size_t)1 << 16;
+    double *nodes = malloc(n * sizeof *nodes);
+    ctd_axis ax[4];
+    ctd_table *t = NULL;
+    size_t i;
+    int d;
+    (void)state;
+    assert_non_null(nodes);
+    for (i = 0; i < n; i++)
+        nodes[i] = (double)i;
+    for (d = 0; d < 4; d++)
+        ax[d] = axis_of("x", CTD_WARP_LINEAR, 0.0, n, nodes);
+    /* 2^64 values: the product overflows uint64. */
+    assert_int_equal(ctd_table_create(&t, "big", CTD_F64, 4, ax, 1, CH1), CTD_E_LIMIT);
+    assert_null(t);
+    /* 2^32 values: above the default limit 2^31. */
+    for (d = 0; d < 4; d++)
+        ax[d].n = 256;
+    assert_int_equal(ctd_table_create(&t, "big", CTD_F64, 4, ax, 1, CH1), CTD_E_LIMIT);
+    /* 2^31 = 2^16 * 2^15 exactly is not above the limit, but we only check
+     * the boundary through the internal call with an explicit limit. */
+    ax[0].n = 10;
+    ax[1].n = 10;
+    assert_int_equal(ctd__table_create(&t, "x", CTD_F64, 2, ax, 3, CH3, 299, NULL, 0), CTD_E_LIMIT);
+    assert_ok(ctd__table_create(&t, "x", CTD_F64, 2, ax, 3, CH3, 300, NULL, 0));
+    assert_int_equal(ctd_table_value_count(t), 300);
+    ctd_table_free(t);
+    free(nodes);
+}
+
+/* ---- accessors ------------------------------------------------------------ */
+
+static void test_accessors(void **state)
+{
+    static const double n0[] = {0.5, 1.0, 2.0, 4.0};
+    static const double n1[] = {0.0, 1.0, 3.0};
+    ctd_axis ax[2], got;
+    ctd_table *t;
+    const double *v;
+    size_t i;
+    (void)state;
+    ax[0] = axis_of("p", CTD_WARP_LOG, 0.0, 4, n0);
+    ax[0].unit = "um";
+    ax[1] = axis_of("t", CTD_WARP_POW, 0.5, 3, n1);
+    ax[1].clamp_lo = 0.0; /* both 0 means the node range */
+    ax[1].clamp_hi = 0.0;
+    assert_ok(ctd_table_create(&t, "tab", CTD_F32, 2, ax, 3, CH3));
+    assert_string_equal(ctd_table_id(t), "tab");
+    assert_int_equal(ctd_table_dtype(t), CTD_F32);
+    assert_int_equal(ctd_table_rank(t), 2);
+    assert_int_equal(ctd_table_nchannels(t), 3);
+    assert_int_equal(ctd_table_value_count(t), 4 * 3 * 3);
+    assert_string_equal(ctd_table_channel(t, 0), "a");
+    assert_string_equal(ctd_table_channel(t, 2), "c");
+    assert_null(ctd_table_channel(t, 3));
+    assert_null(ctd_table_channel(t, -1));
+    assert_int_equal(ctd_table_channel_index(t, "b"), 1);
+    assert_int_equal(ctd_table_channel_index(t, "z"), CTD_E_NOTFOUND);
+    assert_int_equal(ctd_table_channel_index(t, NULL), CTD_E_INVAL);
+    v = ctd_table_values_const(t);
+    assert_ptr_equal(v, ctd_table_values(t));
+    for (i = 0; i < ctd_table_value_count(t); i++)
+        assert_true(v[i] == 0.0);
+
+    assert_ok(ctd_table_axis(t, 0, &got));
+    assert_string_equal(got.name, "p");
+    assert_string_equal(got.unit, "um");
+    assert_int_equal(got.warp, CTD_WARP_LOG);
+    assert_true(got.warp_a == 0.0);
+    assert_int_equal(got.n, 4);
+    assert_memory_equal(got.nodes, n0, sizeof n0);
+    assert_ptr_not_equal(got.nodes, n0); /* copied */
+    assert_true(got.clamp_lo == 0.5 && got.clamp_hi == 4.0);
+    assert_int_equal(got.rel_n, 0);
+    assert_int_equal(got.rel_axis, -1);
+    assert_ok(ctd_table_axis(t, 1, &got));
+    assert_true(got.warp_a == 0.5);
+    assert_true(got.clamp_lo == 0.0 && got.clamp_hi == 3.0);
+    assert_int_equal(ctd_table_axis(t, 2, &got), CTD_E_INVAL);
+    assert_int_equal(ctd_table_axis(t, -1, &got), CTD_E_INVAL);
+    assert_int_equal(ctd_table_axis(t, 0, NULL), CTD_E_INVAL);
+    ctd_table_free(t);
+
+    /* NULL handles. */
+    assert_null(ctd_table_id(NULL));
+    assert_int_equal(ctd_table_value_count(NULL), 0);
+    assert_null(ctd_table_values(NULL));
+    assert_int_equal(ctd_table_rank(NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_table_meta_count(NULL), 0);
+    assert_null(ctd_table_meta_get(NULL, "a"));
+
+    /* ctd_strerror names every pinned code and survives anything else. */
+    for (i = 0; i <= 15; i++) {
+        const char *s = ctd_strerror(-(int)i);
+        assert_non_null(s);
+        assert_true(strcmp(s, "unknown status") != 0);
+    }
+    assert_string_equal(ctd_strerror(-999), "unknown status");
+    assert_string_equal(ctd_strerror(5), "unknown status");
+    assert_string_equal(ctd_version(), CTD_VERSION_STRING);
+}
+
+/* ---- metadata --------------------------------------------------------------- */
+
+static void test_metadata(void **state)
+{
+    static const double n0[] = {0.0, 1.0};
+    static const char *const keys[] = {"zeta", "a.b", "Z", "a", "ab", "writer", "a.a", "0"};
+    static const char *const sorted[] = {"0", "Z", "a", "a.a", "a.b", "ab", "writer", "zeta"};
+    ctd_axis ax = axis_of("x", CTD_WARP_LINEAR, 0.0, 2, n0);
+    ctd_table *t;
+    const char *k, *v;
+    char key[32];
+    size_t i;
+    int rc;
+    (void)state;
+    assert_ok(ctd_table_create(&t, "m", CTD_F64, 1, &ax, 1, CH1));
+    assert_int_equal(ctd_table_meta_count(t), 0);
+    for (i = 0; i < 8; i++) {
+        char val[32];
+        snprintf(val, sizeof val, "value of %s", keys[i]);
+        assert_ok(ctd_table_meta_set(t, keys[i], val));
+    }
+    assert_int_equal(ctd_table_meta_count(t), 8);
+    for (i = 0; i < 8; i++) {
+        char val[32];
+        assert_ok(ctd_table_meta_at(t, i, &k, &v));
+        assert_string_equal(k, sorted[i]);
+        snprintf(val, sizeof val, "value of %s", sorted[i]);
+        assert_string_equal(v, val);
+    }
+    assert_int_equal(ctd_table_meta_at(t, 8, &k, &v), CTD_E_INVAL);
+    /* Replace keeps the count and the order. */
+    assert_ok(ctd_table_meta_set(t, "a.a", "new"));
+    assert_int_equal(ctd_table_meta_count(t), 8);
+    assert_string_equal(ctd_table_meta_get(t, "a.a"), "new");
+    assert_ok(ctd_table_meta_at(t, 3, &k, &v));
+    assert_string_equal(k, "a.a");
+    assert_string_equal(v, "new");
+    assert_null(ctd_table_meta_get(t, "absent"));
+    assert_null(ctd_table_meta_get(t, "a.c"));
+    /* Empty and multi-byte UTF-8 values are fine; keys are printable ASCII. */
+    assert_ok(ctd_table_meta_set(t, "empty", ""));
+    assert_string_equal(ctd_table_meta_get(t, "empty"), "");
+    assert_ok(ctd_table_meta_set(t, "utf8", "\xce\xb2 = 0.1 \xe2\x80\x94 \xf0\x9f\x99\x82"));
+    assert_int_equal(ctd_table_meta_set(t, "", "x"), CTD_E_INVAL);
+    assert_int_equal(ctd_table_meta_set(t, "a b", "x"), CTD_E_INVAL);
+    assert_int_equal(ctd_table_meta_set(t, "k\xce\xb2", "x"), CTD_E_INVAL);
+    assert_int_equal(ctd_table_meta_set(t, "k", "\xc0\x80"), CTD_E_INVAL);     /* overlong NUL */
+    assert_int_equal(ctd_table_meta_set(t, "k", "\xed\xa0\x80"), CTD_E_INVAL); /* surrogate */
+    assert_int_equal(ctd_table_meta_set(t, "k", "\xce"), CTD_E_INVAL);         /* truncated */
+    assert_int_equal(ctd_table_meta_set(t, "k", NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_table_meta_set(NULL, "k", "v"), CTD_E_INVAL);
+    assert_int_equal(ctd_table_meta_count(t), 10);
+    /* A key of 255 bytes is allowed, 256 is not. */
+    {
+        char longkey[257];
+        memset(longkey, 'k', 256);
+        longkey[256] = '\0';
+        assert_int_equal(ctd_table_meta_set(t, longkey, "x"), CTD_E_INVAL);
+        longkey[255] = '\0';
+        assert_ok(ctd_table_meta_set(t, longkey, "x"));
+    }
+    ctd_table_free(t);
+
+    /* The entry limit. */
+    assert_ok(ctd_table_create(&t, "m", CTD_F64, 1, &ax, 1, CH1));
+    for (i = 0; i < 4096; i++) {
+        snprintf(key, sizeof key, "k%05lu", (unsigned long)(4095 - i));
+        assert_ok(ctd_table_meta_set(t, key, "v"));
+    }
+    rc = ctd_table_meta_set(t, "one.more", "v");
+    assert_int_equal(rc, CTD_E_LIMIT);
+    assert_ok(ctd_table_meta_set(t, "k00007", "replaced")); /* replacing is still fine */
+    for (i = 1; i < 4096; i++) {
+        const char *k0;
+        assert_ok(ctd_table_meta_at(t, i - 1, &k0, NULL));
+        assert_ok(ctd_table_meta_at(t, i, &k, NULL));
+        assert_true(strcmp(k0, k) < 0);
+    }
+    ctd_table_free(t);
+}
+
+/* ---- warps ---------------------------------------------------------------------- */
+
+static void test_warps(void **state)
+{
+    static const struct { int warp; double a; double x[4]; } cases[] = {
+        {CTD_WARP_LINEAR, 0.0, {-3.0, 0.0, 0.7, 1e6}},
+        {CTD_WARP_LOG, 0.0, {1e-6, 0.5, 1.0, 1e5}},
+        {CTD_WARP_LOG, 2.5, {-2.0, 0.0, 3.0, 40.0}},
+        {CTD_WARP_RECIPROCAL, 0.1, {0.0, 0.3, 7.0, 1e4}},
+        {CTD_WARP_RECIPROCAL, -1.0, {1.5, 2.0, 10.0, 1e3}},
+        {CTD_WARP_RATIONAL, 0.7, {0.0, 0.01, 2.0, 1e5}},
+        {CTD_WARP_EXPINVPOW, 20.0, {1e-3, 0.2, 1.0, 50.0}},
+        {CTD_WARP_EXPINVPOW, 0.5, {0.05, 0.3, 1.0, 4.0}},
+        {CTD_WARP_POW, 0.25, {0.0, 1e-4, 1.0, 81.0}},
+        {CTD_WARP_POW, 3.0, {0.0, 0.5, 2.0, 10.0}},
+    };
+    size_t c, i;
+    (void)state;
+    for (c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        for (i = 0; i < 4; i++) {
+            double x = cases[c].x[i];
+            double w = ctd__warp(cases[c].warp, cases[c].a, x);
+            double back = ctd__warp_inv(cases[c].warp, cases[c].a, w);
+            assert_close(w, my_warp(cases[c].warp, cases[c].a, x), 1e-300, 1e-14);
+            assert_close(back, x, 1e-14, 1e-9);
+        }
+    }
+    /* Closed-form values and the points at infinity. */
+    assert_close(ctd__warp(CTD_WARP_RATIONAL, 2.0, 2.0), 0.5, 0, 1e-15);
+    assert_true(ctd__warp(CTD_WARP_RATIONAL, 2.0, INFINITY) == 1.0);
+    assert_true(isinf(ctd__warp_inv(CTD_WARP_RATIONAL, 2.0, 1.0)));
+    assert_close(ctd__warp(CTD_WARP_EXPINVPOW, 2.0, 4.0), exp(-0.5), 0, 1e-15);
+    assert_true(ctd__warp(CTD_WARP_EXPINVPOW, 2.0, 0.0) == 0.0);
+    assert_true(ctd__warp(CTD_WARP_EXPINVPOW, 2.0, INFINITY) == 1.0);
+    assert_true(ctd__warp_inv(CTD_WARP_EXPINVPOW, 2.0, 0.0) == 0.0);
+    assert_true(isinf(ctd__warp_inv(CTD_WARP_EXPINVPOW, 2.0, 1.0)));
+    assert_close(ctd__warp(CTD_WARP_RECIPROCAL, 1.0, 3.0), -0.25, 0, 1e-15);
+    assert_close(ctd__warp(CTD_WARP_POW, 0.5, 9.0), 3.0, 0, 1e-15);
+    assert_true(isnan(ctd__warp(99, 1.0, 1.0)));
+    assert_true(isnan(ctd__warp_inv(99, 1.0, 1.0)));
+    /* Each warp is strictly increasing on its domain. */
+    for (c = 0; c < sizeof cases / sizeof cases[0]; c++)
+        for (i = 1; i < 4; i++)
+            assert_true(ctd__warp(cases[c].warp, cases[c].a, cases[c].x[i]) >
+                        ctd__warp(cases[c].warp, cases[c].a, cases[c].x[i - 1]));
+}
+
+/* ---- multilinear exactness ---------------------------------------------------------- */
+
+/* A function multilinear in the warped coordinates w_d:
+ *   f_ch(w) = sum over subsets S of axes of coef[ch][S] * prod_{d in S} w_d. */
+typedef struct mlfun {
+    int rank, nch;
+    double coef[3][1 << CTD_MAX_RANK];
+    int warp[CTD_MAX_RANK];
+    double a[CTD_MAX_RANK];
+} mlfun;
+
+static void ml_eval(const mlfun *f, const double *w, double *out)
+{
+    int ch;
+    unsigned s;
+    for (ch = 0; ch < f->nch; ch++) {
+        double sum = 0.0;
+        for (s = 0; s < (1u << f->rank); s++) {
+            double term = f->coef[ch][s];
+            int d;
+            for (d = 0; d < f->rank; d++)
+                if (s & (1u << d))
+                    term *= w[d];
+            sum += term;
+        }
+        out[ch] = sum;
+    }
+}
+
+/* Fills t's values from f at the nodes. */
+static void fill_from(ctd_table *t, const mlfun *f, const double *const *nodes,
+                      const size_t *n)
+{
+    double *v = ctd_table_values(t);
+    size_t total = 1, k;
+    int d;
+    for (d = 0; d < f->rank; d++)
+        total *= n[d];
+    for (k = 0; k < total; k++) {
+        size_t rem = k, idx[CTD_MAX_RANK];
+        double w[CTD_MAX_RANK];
+        for (d = f->rank - 1; d >= 0; d--) {
+            idx[d] = rem % n[d];
+            rem /= n[d];
+        }
+        for (d = 0; d < f->rank; d++)
+            w[d] = my_warp(f->warp[d], f->a[d], nodes[d][idx[d]]);
+        ml_eval(f, w, v + k * (size_t)f->nch);
+    }
+}
+
+static void check_multilinear_rank(int rank)
+{
+    /* Per axis: a warp and nodes; axis 3 (when present) has a single node for
+     * rank 4, and the warps cover every kind. */
+    static const double nl[] = {-1.0, -0.3, 0.2, 1.5, 2.0};
+    static const double nlog[] = {0.1, 0.25, 1.0, 3.0, 10.0, 30.0};
+    static const double nrat[] = {0.0, 0.5, 2.0, 8.0, 0.0};
+    static const double npow[] = {0.0, 0.1, 0.9, 2.5};
+    static const double nrec[] = {0.2, 0.4, 1.1};
+    static const double nexp[] = {0.5, 1.0, 2.0, 6.0};
+    static const double none[] = {0.75};
+    double nratx[5];
+    const double *nodes[CTD_MAX_RANK];
+    size_t n[CTD_MAX_RANK];
+    ctd_axis ax[CTD_MAX_RANK];
+    mlfun f;
+    ctd_table *t;
+    int d, ch, trial, layout;
+    memcpy(nratx, nrat, sizeof nratx);
+    nratx[4] = INFINITY;
+
+    for (layout = 0; layout < 2; layout++) {
+        memset(&f, 0, sizeof f);
+        f.rank = rank;
+        f.nch = 3;
+        for (d = 0; d < rank; d++) {
+            int kind = (d + layout * 3) % 6;
+            if (rank == 4 && d == 3 && layout == 1)
+                kind = 6;
+            switch (kind) {
+            case 0: f.warp[d] = CTD_WARP_LINEAR; f.a[d] = 0.0; nodes[d] = nl; n[d] = 5; break;
+            case 1: f.warp[d] = CTD_WARP_LOG; f.a[d] = 0.0; nodes[d] = nlog; n[d] = 6; break;
+            case 2: f.warp[d] = CTD_WARP_RATIONAL; f.a[d] = 1.5; nodes[d] = nratx; n[d] = 5; break;
+            case 3: f.warp[d] = CTD_WARP_POW; f.a[d] = 0.5; nodes[d] = npow; n[d] = 4; break;
+            case 4: f.warp[d] = CTD_WARP_RECIPROCAL; f.a[d] = 0.05; nodes[d] = nrec; n[d] = 3; break;
+            case 5: f.warp[d] = CTD_WARP_EXPINVPOW; f.a[d] = 2.0; nodes[d] = nexp; n[d] = 4; break;
+            default: f.warp[d] = CTD_WARP_LINEAR; f.a[d] = 0.0; nodes[d] = none; n[d] = 1; break;
+            }
+            ax[d] = axis_of("x", f.warp[d], f.a[d], n[d], nodes[d]);
+        }
+        for (ch = 0; ch < 3; ch++) {
+            unsigned s;
+            for (s = 0; s < (1u << rank); s++)
+                f.coef[ch][s] = 4.0 * urand() - 2.0;
+        }
+        /* Along a 1-node axis the function must be constant. */
+        for (d = 0; d < rank; d++)
+            if (n[d] == 1)
+                for (ch = 0; ch < 3; ch++) {
+                    unsigned s;
+                    for (s = 0; s < (1u << rank); s++)
+                        if (s & (1u << d))
+                            f.coef[ch][s] = 0.0;
+                }
+        assert_ok(ctd_table_create(&t, "ml", CTD_F64, rank, ax, 3, CH3));
+        fill_from(t, &f, nodes, n);
+        for (trial = 0; trial < 400; trial++) {
+            double x[CTD_MAX_RANK], w[CTD_MAX_RANK], want[3], got[3], scale = 0.0;
+            unsigned clamped = 99;
+            for (d = 0; d < rank; d++) {
+                /* A point uniform in w between the end nodes (finite ones). */
+                double lo = my_warp(f.warp[d], f.a[d], nodes[d][0]);
+                double hi = my_warp(f.warp[d], f.a[d], nodes[d][n[d] - 1]);
+                double ww = lo + (hi - lo) * urand();
+                if (n[d] == 1) {
+                    x[d] = nodes[d][0];
+                } else {
+                    switch (f.warp[d]) {
+                    case CTD_WARP_LINEAR: x[d] = ww; break;
+                    case CTD_WARP_LOG: x[d] = exp(ww) - f.a[d]; break;
+                    case CTD_WARP_RATIONAL: x[d] = f.a[d] * ww / (1.0 - ww); break;
+                    case CTD_WARP_POW: x[d] = pow(ww, 1.0 / f.a[d]); break;
+                    case CTD_WARP_RECIPROCAL: x[d] = -1.0 / ww - f.a[d]; break;
+                    default: x[d] = ww > 0.0 ? pow(-log(ww), -f.a[d]) : 0.0; break;
+                    }
+                    if (x[d] < nodes[d][0])
+                        x[d] = nodes[d][0];
+                }
+                w[d] = my_warp(f.warp[d], f.a[d], x[d]);
+            }
+            ml_eval(&f, w, want);
+            assert_ok(ctd_table_eval(t, x, got, &clamped));
+            assert_int_equal(clamped, 0);
+            for (ch = 0; ch < 3; ch++) {
+                unsigned s;
+                for (s = 0; s < (1u << rank); s++)
+                    scale += fabs(f.coef[ch][s]);
+            }
+            /* w reaches ~30 on the log axis... scale by the largest |w| too. */
+            for (d = 0; d < rank; d++)
+                scale *= 1.0 + fabs(w[d]);
+            for (ch = 0; ch < 3; ch++)
+                assert_close(got[ch], want[ch], 1e-13 * scale, 0.0);
+        }
+        /* At every node the stored value comes back, to rounding: the lerp
+         * v0 + s (v1 - v0) at s = 1 may differ from v1 by an ulp of the
+         * corner values. */
+        {
+            const double *v = ctd_table_values_const(t);
+            size_t k, total = ctd_table_value_count(t) / 3;
+            double vmax = 0.0;
+            for (k = 0; k < 3 * total; k++)
+                vmax = fmax(vmax, fabs(v[k]));
+            for (k = 0; k < total; k++) {
+                size_t rem = k, idx[CTD_MAX_RANK];
+                double x[CTD_MAX_RANK], got[3];
+                unsigned cl;
+                for (d = rank - 1; d >= 0; d--) {
+                    idx[d] = rem % n[d];
+                    rem /= n[d];
+                }
+                for (d = 0; d < rank; d++)
+                    x[d] = nodes[d][idx[d]];
+                assert_ok(ctd_table_eval(t, x, got, &cl));
+                assert_int_equal(cl, 0);
+                for (ch = 0; ch < 3; ch++)
+                    assert_close(got[ch], v[3 * k + ch], 4.0 * rank * DBL_EPSILON * vmax, 0.0);
+            }
+        }
+        ctd_table_free(t);
+    }
+}
+
+static void test_multilinear_rank1(void **state) { (void)state; check_multilinear_rank(1); }
+static void test_multilinear_rank2(void **state) { (void)state; check_multilinear_rank(2); }
+static void test_multilinear_rank3(void **state) { (void)state; check_multilinear_rank(3); }
+static void test_multilinear_rank4(void **state) { (void)state; check_multilinear_rank(4); }
+
+/* A 1-node axis: constant along it; any other coordinate is a clamp. */
+static void test_one_node_axis(void **state)
+{
+    static const double n0[] = {2.0}, n1[] = {0.0, 1.0};
+    ctd_axis ax[2];
+    ctd_table *t;
+    double x[2], out[1];
+    unsigned cl;
+    (void)state;
+    ax[0] = axis_of("a", CTD_WARP_LOG, 0.0, 1, n0);
+    ax[1] = axis_of("b", CTD_WARP_LINEAR, 0.0, 2, n1);
+    assert_ok(ctd_table_create(&t, "one", CTD_F64, 2, ax, 1, CH1));
+    ctd_table_values(t)[0] = 3.0;
+    ctd_table_values(t)[1] = 5.0;
+    x[0] = 2.0;
+    x[1] = 0.25;
+    assert_ok(ctd_table_eval(t, x, out, &cl));
+    assert_int_equal(cl, 0);
+    assert_close(out[0], 3.5, 0, 1e-15);
+    x[0] = 7.0;
+    assert_ok(ctd_table_eval(t, x, out, &cl));
+    assert_int_equal(cl, 1);
+    assert_close(out[0], 3.5, 0, 1e-15);
+    x[0] = -7.0; /* outside the log warp's domain: still just clamped */
+    assert_ok(ctd_table_eval(t, x, out, &cl));
+    assert_int_equal(cl, 1);
+    assert_close(out[0], 3.5, 0, 1e-15);
+    ctd_table_free(t);
+}
+
+/* ---- analytic functions and the interpolation error bound ------------------------- */
+
+/* Rank 1, nodes uneven in w = ln x: f(x) = sin(3 ln x) = g(w), g'' = -9 sin(3w).
+ * On a cell of width h, |f - If| <= h^2/8 max|g''| <= 9 h^2 / 8.  The bound
+ * must hold at every point, and be nearly attained at the cell centres of
+ * the widest cell where |g''| is near its maximum. */
+static void test_analytic_rank1(void **state)
+{
+    enum { N = 41 };
+    double nodes[N];
+    ctd_axis ax;
+    ctd_table *t;
+    size_t i, k;
+    double worst_ratio = 0.0;
+    (void)state;
+    for (i = 0; i < N; i++) {
+        double s = (double)i / (N - 1);
+        nodes[i] = exp(-2.0 + 4.0 * (s + 0.05 * sin(6.0 * s))); /* uneven in w */
+    }
+    ax = axis_of("x", CTD_WARP_LOG, 0.0, N, nodes);
+    assert_ok(ctd_table_create(&t, "sin", CTD_F64, 1, &ax, 1, CH1));
+    for (i = 0; i < N; i++)
+        ctd_table_values(t)[i] = sin(3.0 * log(nodes[i]));
+    for (i = 0; i + 1 < N; i++) {
+        double w0 = log(nodes[i]), w1 = log(nodes[i + 1]), h = w1 - w0;
+        /* Local bound: max |g''| on the cell (sin is bounded by 1; refine with
+         * the cell maximum of |sin(3w)| sampled densely plus a margin). */
+        double gmax = 0.0;
+        for (k = 0; k <= 64; k++) {
+            double s = fabs(sin(3.0 * (w0 + h * (double)k / 64.0)));
+            if (s > gmax)
+                gmax = s;
+        }
+        gmax = 9.0 * fmin(1.0, gmax + 1.5 * 3.0 * h / 64.0);
+        for (k = 1; k < 16; k++) {
+            double w = w0 + h * (double)k / 16.0, x = exp(w), got, err, bound;
+            assert_ok(ctd_table_eval(t, &x, &got, NULL));
+            err = fabs(got - sin(3.0 * w));
+            bound = h * h / 8.0 * gmax;
+            assert_true(err <= bound * (1.0 + 1e-9) + 1e-15);
+            if (k == 8 && err / bound > worst_ratio)
+                worst_ratio = err / bound;
+        }
+    }
+    /* The bound is tight (the test could not pass with a much worse lookup). */
+    assert_true(worst_ratio > 0.9);
+    ctd_table_free(t);
+}
+
+/* Rank 3: f = sin(x) cos(2y) exp(z/2) on a linear, a pow (w = y^0.5, so f is
+ * cos(2 w^2) in w) and a rational axis.  Bound: sum over axes of
+ * h_d^2/8 max|d^2 f/dw_d^2| over the box. */
+static double f3(double x, double y, double z) { return sin(x) * cos(2.0 * y) * exp(z / 2.0); }
+
+static void test_analytic_rank3(void **state)
+{
+    enum { NX = 17, NY = 21, NZ = 13 };
+    double nx[NX], ny[NY], nz[NZ];
+    ctd_axis ax[3];
+    ctd_table *t;
+    double hx, hy, hz, bx, by, bz, bound, maxerr = 0.0;
+    size_t i, j, k;
+    int trial;
+    (void)state;
+    for (i = 0; i < NX; i++)
+        nx[i] = -1.0 + 3.0 * (double)i / (NX - 1);
+    for (j = 0; j < NY; j++) {
+        double w = 1.2 * (double)j / (NY - 1); /* uniform in w = sqrt(y) */
+        ny[j] = w * w;
+    }
+    for (k = 0; k < NZ; k++) {
+        double w = 0.6 * (double)k / (NZ - 1); /* w = z/(z+1) */
+        nz[k] = w / (1.0 - w);
+    }
+    ax[0] = axis_of("x", CTD_WARP_LINEAR, 0.0, NX, nx);
+    ax[1] = axis_of("y", CTD_WARP_POW, 0.5, NY, ny);
+    ax[2] = axis_of("z", CTD_WARP_RATIONAL, 1.0, NZ, nz);
+    assert_ok(ctd_table_create(&t, "f3", CTD_F64, 3, ax, 1, CH1));
+    for (i = 0; i < NX; i++)
+        for (j = 0; j < NY; j++)
+            for (k = 0; k < NZ; k++)
+                ctd_table_values(t)[(i * NY + j) * NZ + k] = f3(nx[i], ny[j], nz[k]);
+    hx = 3.0 / (NX - 1);
+    hy = 1.2 / (NY - 1);
+    hz = 0.6 / (NZ - 1);
+    /* z = w/(1-w), z in [0, 1.5]: exp(z/2) <= exp(0.75).
+     * d2/dx2: |sin x| <= 1 -> 1 * exp(0.75).
+     * d2/dw2 cos(2 w^2) = -4 sin(2w^2) - 16 w^2 cos(2w^2): <= 4 + 16*1.44.
+     * d2/dw2 exp(z(w)/2), z' = 1/(1-w)^2, z'' = 2/(1-w)^3:
+     *   exp(z/2) (z'^2/4 + z''/2) <= exp(0.75) (1/(4*0.4^4) + 1/0.4^3). */
+    bx = exp(0.75);
+    by = (4.0 + 16.0 * 1.44) * exp(0.75);
+    bz = exp(0.75) * (1.0 / (4.0 * pow(0.4, 4)) + 1.0 / pow(0.4, 3));
+    bound = (hx * hx * bx + hy * hy * by + hz * hz * bz) / 8.0;
+    for (trial = 0; trial < 3000; trial++) {
+        double wy = 1.2 * urand(), wz = 0.6 * urand();
+        double x[3], got;
+        x[0] = -1.0 + 3.0 * urand();
+        x[1] = wy * wy;
+        x[2] = wz / (1.0 - wz);
+        assert_ok(ctd_table_eval(t, x, &got, NULL));
+        maxerr = fmax(maxerr, fabs(got - f3(x[0], x[1], x[2])));
+    }
+    assert_true(maxerr <= bound);
+    assert_true(maxerr > 0.02 * bound); /* but it is a real interpolation */
+    ctd_table_free(t);
+}
+
+/* ---- clamping ------------------------------------------------------------------------ */
+
+static void test_clamp_flags(void **state)
+{
+    static const double n0[] = {0.0, 1.0, 2.0}, n1[] = {1.0, 2.0, 4.0}, n2[] = {-1.0, 1.0};
+    ctd_axis ax[3];
+    ctd_table *t;
+    double *v;
+    size_t i;
+    (void)state;
+    ax[0] = axis_of("a", CTD_WARP_LINEAR, 0.0, 3, n0);
+    ax[1] = axis_of("b", CTD_WARP_LOG, 0.0, 3, n1);
+    ax[2] = axis_of("c", CTD_WARP_LINEAR, 0.0, 2, n2);
+    assert_ok(ctd_table_create(&t, "cl", CTD_F64, 3, ax, 1, CH1));
+    v = ctd_table_values(t);
+    for (i = 0; i < 18; i++)
+        v[i] = (double)(i * i % 7) - 2.5;
+    {
+        /* Each axis below and above its range, alone and combined. */
+        static const double lo[3] = {0.0, 1.0, -1.0}, hi[3] = {2.0, 4.0, 1.0};
+        static const double in[3] = {0.6, 2.5, 0.2};
+        unsigned mask;
+        for (mask = 0; mask < 27; mask++) {
+            double x[3], xc[3], got, want;
+            unsigned cl, expect = 0, m = mask;
+            int d;
+            for (d = 0; d < 3; d++, m /= 3) {
+                int side = (int)(m % 3);
+                if (side == 0) {
+                    x[d] = xc[d] = in[d];
+                } else if (side == 1) {
+                    x[d] = d == 1 ? 0.5 : lo[d] - 0.75;
+                    xc[d] = lo[d];
+                    expect |= 1u << d;
+                } else {
+                    x[d] = d == 2 ? INFINITY : hi[d] * 3.0;
+                    xc[d] = hi[d];
+                    expect |= 1u << d;
+                }
+            }
+            assert_ok(ctd_table_eval(t, x, &got, &cl));
+            assert_int_equal(cl, expect);
+            assert_ok(ctd_table_eval(t, xc, &want, &cl));
+            assert_int_equal(cl, 0);
+            assert_true(got == want);
+        }
+    }
+    {
+        /* -inf and a log axis's out-of-domain values are clamped, not NaN. */
+        double x[3] = {-INFINITY, -5.0, 0.0}, got;
+        unsigned cl;
+        assert_ok(ctd_table_eval(t, x, &got, &cl));
+        assert_int_equal(cl, 3);
+        assert_true(isfinite(got));
+    }
+    ctd_table_free(t);
+}
+
+/* u-style clamp: queries clamp to [clamp_lo, clamp_hi] strictly inside the
+ * node range, the stored nodes outside it still define the interpolant. */
+static void test_inner_clamp_range(void **state)
+{
+    static const double n0[] = {0.0, 1.0, 2.0, 3.0, 4.0};
+    ctd_axis ax = axis_of("u", CTD_WARP_LINEAR, 0.0, 5, n0);
+    ctd_table *t;
+    double x, got;
+    unsigned cl;
+    size_t i;
+    ctd_axis back;
+    (void)state;
+    ax.clamp_lo = 0.5;
+    ax.clamp_hi = 3.25;
+    assert_ok(ctd_table_create(&t, "u", CTD_F64, 1, &ax, 1, CH1));
+    for (i = 0; i < 5; i++)
+        ctd_table_values(t)[i] = (double)(i * i); /* 0 1 4 9 16 */
+    assert_ok(ctd_table_axis(t, 0, &back));
+    assert_true(back.clamp_lo == 0.5 && back.clamp_hi == 3.25);
+    x = 0.2;
+    assert_ok(ctd_table_eval(t, &x, &got, &cl));
+    assert_int_equal(cl, 1);
+    assert_close(got, 0.5, 0, 1e-15);
+    x = 0.0; /* a node, but outside the clamp range */
+    assert_ok(ctd_table_eval(t, &x, &got, &cl));
+    assert_int_equal(cl, 1);
+    assert_close(got, 0.5, 0, 1e-15);
+    x = 3.9;
+    assert_ok(ctd_table_eval(t, &x, &got, &cl));
+    assert_int_equal(cl, 1);
+    assert_close(got, 9.0 + 0.25 * 7.0, 0, 1e-15);
+    x = 3.25;
+    assert_ok(ctd_table_eval(t, &x, &got, &cl));
+    assert_int_equal(cl, 0);
+    x = 2.5;
+    assert_ok(ctd_table_eval(t, &x, &got, &cl));
+    assert_int_equal(cl, 0);
+    assert_close(got, 6.5, 0, 1e-15);
+    ctd_table_free(t);
+}
+
+/* +inf is a valid query on an axis whose last node is +inf. */
+static void test_infinite_node(void **state)
+{
+    static const double n1[] = {0.0, 1.0};
+    double n0[] = {0.0, 1.0, 3.0, 0.0};
+    ctd_axis ax[2];
+    ctd_table *t;
+    double x[2], got;
+    unsigned cl;
+    int warp;
+    (void)state;
+    n0[3] = INFINITY;
+    for (warp = CTD_WARP_RATIONAL; warp <= CTD_WARP_EXPINVPOW; warp++) {
+        double a = warp == CTD_WARP_RATIONAL ? 2.0 : 1.5;
+        size_t i;
+        ax[0] = axis_of("t", warp, a, 4, n0);
+        ax[1] = axis_of("p", CTD_WARP_LINEAR, 0.0, 2, n1);
+        assert_ok(ctd_table_create(&t, "inf", CTD_F64, 2, ax, 1, CH1));
+        for (i = 0; i < 8; i++)
+            ctd_table_values(t)[i] = (double)(i + 1); /* v[i][j] = 2i + j + 1 */
+        x[0] = INFINITY;
+        x[1] = 0.5;
+        assert_ok(ctd_table_eval(t, x, &got, &cl));
+        assert_int_equal(cl, 0);
+        assert_close(got, 7.5, 0, 1e-15);
+        /* A large finite t sits between the last two nodes, in w. */
+        x[0] = 1e6;
+        assert_ok(ctd_table_eval(t, x, &got, &cl));
+        assert_int_equal(cl, 0);
+        {
+            double w2 = my_warp(warp, a, 3.0), wx = my_warp(warp, a, 1e6);
+            double s = (wx - w2) / (1.0 - w2);
+            assert_close(got, 5.5 + 2.0 * s, 0, 1e-12);
+        }
+        x[0] = -INFINITY;
+        assert_ok(ctd_table_eval(t, x, &got, &cl));
+        assert_int_equal(cl, 1);
+        assert_close(got, 1.5, 0, 1e-15);
+        ctd_table_free(t);
+    }
+    /* On an ordinary axis +inf is clamped to the last node. */
+    ax[0] = axis_of("t", CTD_WARP_LINEAR, 0.0, 2, n1);
+    assert_ok(ctd_table_create(&t, "lin", CTD_F64, 1, ax, 1, CH1));
+    ctd_table_values(t)[0] = 1.0;
+    ctd_table_values(t)[1] = 2.0;
+    x[0] = INFINITY;
+    assert_ok(ctd_table_eval(t, x, &got, &cl));
+    assert_int_equal(cl, 1);
+    assert_true(got == 2.0);
+    ctd_table_free(t);
+}
+
+/* ---- NaN coordinates ---------------------------------------------------------------------- */
+
+static void test_nan_coords(void **state)
+{
+    static const double n0[] = {0.0, 1.0}, n1[] = {0.0, 2.0};
+    ctd_axis ax[2];
+    ctd_table *t;
+    double x[2], out[3] = {7, 7, 7};
+    double pts[8], outs[12];
+    unsigned cl = 0, cls[4];
+    int d;
+    (void)state;
+    ax[0] = axis_of("a", CTD_WARP_LINEAR, 0.0, 2, n0);
+    ax[1] = axis_of("b", CTD_WARP_LINEAR, 0.0, 2, n1);
+    assert_ok(ctd_table_create(&t, "nan", CTD_F64, 2, ax, 3, CH3));
+    {
+        double *v = ctd_table_values(t);
+        size_t i;
+        for (i = 0; i < 12; i++)
+            v[i] = 1.0 + (double)i;
+    }
+    for (d = 0; d < 2; d++) {
+        x[0] = 0.5;
+        x[1] = 0.5;
+        x[d] = NAN;
+        out[0] = out[1] = out[2] = 7.0;
+        assert_int_equal(ctd_table_eval(t, x, out, &cl), CTD_E_INVAL);
+        assert_int_equal(cl, CTD_CLAMP_INVALID);
+        assert_true(out[0] == 0.0 && out[1] == 0.0 && out[2] == 0.0);
+        assert_int_equal(ctd_table_eval(t, x, out, NULL), CTD_E_INVAL);
+    }
+    /* Batch: every point processed, bad ones zeroed and flagged. */
+    pts[0] = 0.5; pts[1] = 1.0;
+    pts[2] = NAN; pts[3] = 1.0;
+    pts[4] = 2.0; pts[5] = 1.0;
+    pts[6] = 0.0; pts[7] = NAN;
+    memset(outs, 0x55, sizeof outs);
+    assert_int_equal(ctd_table_eval_batch(t, 4, pts, outs, cls), CTD_E_INVAL);
+    assert_int_equal(cls[0], 0);
+    assert_int_equal(cls[1], CTD_CLAMP_INVALID);
+    assert_int_equal(cls[2], 1);
+    assert_int_equal(cls[3], CTD_CLAMP_INVALID);
+    assert_ok(ctd_table_eval(t, pts, out, NULL));
+    assert_memory_equal(outs, out, sizeof out);
+    assert_true(outs[3] == 0.0 && outs[4] == 0.0 && outs[5] == 0.0);
+    assert_ok(ctd_table_eval(t, pts + 4, out, NULL));
+    assert_memory_equal(outs + 6, out, sizeof out);
+    assert_true(outs[9] == 0.0 && outs[10] == 0.0 && outs[11] == 0.0);
+    assert_int_equal(ctd_table_eval_batch(t, 4, pts, outs, NULL), CTD_E_INVAL);
+    /* Bad arguments. */
+    assert_int_equal(ctd_table_eval(NULL, x, out, NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_table_eval(t, NULL, out, NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_table_eval(t, x, NULL, NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_table_eval_batch(NULL, 1, pts, outs, NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_table_eval_batch(t, 1, NULL, outs, NULL), CTD_E_INVAL);
+    assert_ok(ctd_table_eval_batch(t, 0, NULL, NULL, NULL));
+    ctd_table_free(t);
+}
+
+/* ---- relative axes ------------------------------------------------------------------- */
+
+/* beta_rel style: axis 1 stores r = beta / f(p), f piecewise linear through
+ * knots; lookups take absolute beta.  The stored function is bilinear in
+ * (p, r), so evaluating at beta = r f(p) must give it back exactly. */
+static double my_rel(const double *kx, const double *ky, size_t n, double y)
+{
+    size_t j;
+    if (y <= kx[0])
+        return ky[0];
+    if (y >= kx[n - 1])
+        return ky[n - 1];
+    for (j = 0; j + 1 < n; j++)
+        if (y <= kx[j + 1])
+            return ky[j] + (ky[j + 1] - ky[j]) * (y - kx[j]) / (kx[j + 1] - kx[j]);
+    return ky[n - 1];
+}
+
+static void test_relative_axis(void **state)
+{
+    static const double np[] = {0.2, 0.5, 1.0, 2.0, 5.0};
+    static const double nr[] = {0.0, 0.25, 0.6, 1.0};
+    static const double kx[] = {0.3, 1.0, 1.5, 4.0};
+    static const double ky[] = {0.9, 0.5, 0.45, 0.06};
+    ctd_axis ax[2], back;
+    ctd_table *t;
+    double *v;
+    size_t i, j;
+    int trial;
+    (void)state;
+    ax[0] = axis_of("p", CTD_WARP_LOG, 0.0, 5, np);
+    ax[1] = axis_of("beta_rel", CTD_WARP_LINEAR, 0.0, 4, nr);
+    ax[1].rel_axis = 0;
+    ax[1].rel_n = 4;
+    ax[1].rel_x = kx;
+    ax[1].rel_y = ky;
+    assert_ok(ctd_table_create(&t, "conv", CTD_F64, 2, ax, 1, CH1));
+    assert_ok(ctd_table_axis(t, 1, &back));
+    assert_int_equal(back.rel_axis, 0);
+    assert_int_equal(back.rel_n, 4);
+    assert_memory_equal(back.rel_x, kx, sizeof kx);
+    assert_memory_equal(back.rel_y, ky, sizeof ky);
+    v = ctd_table_values(t);
+    /* g(p, r) = 1 + 2 ln p - 3 r + 0.5 r ln p */
+    for (i = 0; i < 5; i++)
+        for (j = 0; j < 4; j++)
+            v[i * 4 + j] = 1.0 + 2.0 * log(np[i]) - 3.0 * nr[j] + 0.5 * nr[j] * log(np[i]);
+    for (trial = 0; trial < 500; trial++) {
+        double p = exp(log(0.2) + (log(5.0) - log(0.2)) * urand());
+        double r = urand();
+        double x[2], got, want;
+        unsigned cl;
+        x[0] = p;
+        x[1] = r * my_rel(kx, ky, 4, p); /* absolute beta */
+        want = 1.0 + 2.0 * log(p) - 3.0 * r + 0.5 * r * log(p);
+        assert_ok(ctd_table_eval(t, x, &got, &cl));
+        assert_int_equal(cl, 0);
+        assert_close(got, want, 1e-12, 1e-12);
+        /* beta above betamax(p): clamped to r = 1 on axis 1 only. */
+        x[1] = 1.5 * my_rel(kx, ky, 4, p);
+        assert_ok(ctd_table_eval(t, x, &got, &cl));
+        assert_int_equal(cl, 2);
+        assert_close(got, 1.0 + 2.0 * log(p) - 3.0 + 0.5 * log(p), 1e-12, 1e-12);
+    }
+    {
+        /* p below the first knot (0.2 < 0.3): f constant = 0.9. */
+        double x[2] = {0.2, 0.45}, got;
+        unsigned cl;
+        assert_ok(ctd_table_eval(t, x, &got, &cl));
+        assert_int_equal(cl, 0);
+        assert_close(got, 1.0 + 2.0 * log(0.2) - 1.5 + 0.25 * log(0.2), 1e-12, 1e-12);
+        /* p above the last knot but inside the axis (5 > 4): f = 0.06. */
+        x[0] = 5.0;
+        x[1] = 0.03;
+        assert_ok(ctd_table_eval(t, x, &got, &cl));
+        assert_int_equal(cl, 0);
+        assert_close(got, 1.0 + 2.0 * log(5.0) - 1.5 + 0.25 * log(5.0), 1e-12, 1e-12);
+        /* Knot interior: p = 1.25 halfway between knots 1.0 and 1.5. */
+        x[0] = 1.25;
+        x[1] = 0.475 * 0.6;
+        assert_ok(ctd_table_eval(t, x, &got, &cl));
+        assert_close(got, 1.0 + 2.0 * log(1.25) - 1.8 + 0.3 * log(1.25), 1e-12, 1e-12);
+        /* Infinite beta: clamped, finite. */
+        x[1] = INFINITY;
+        assert_ok(ctd_table_eval(t, x, &got, &cl));
+        assert_int_equal(cl, 2);
+        assert_true(isfinite(got));
+    }
+    ctd_table_free(t);
+}
+
+/* ---- batch and threads ------------------------------------------------------------- */
+
+static ctd_table *make_rank4(void)
+{
+    static const double n0[] = {0.1, 0.3, 1.0, 3.0};
+    static const double n1[] = {0.0, 0.5, 1.0, 2.0, 0.0};
+    static const double n2[] = {1.5, 2.0, 4.0};
+    static const double n3[] = {0.0, 0.01, 0.1, 1.0, 10.0, 100.0};
+    static const double kx[] = {0.1, 3.0}, ky[] = {1.0, 0.5};
+    double n1x[5];
+    ctd_axis ax[4];
+    ctd_table *t;
+    size_t i;
+    memcpy(n1x, n1, sizeof n1x);
+    n1x[4] = INFINITY;
+    ax[0] = axis_of("p", CTD_WARP_LOG, 0.0, 4, n0);
+    ax[1] = axis_of("t", CTD_WARP_RATIONAL, 1.0, 5, n1x);
+    ax[2] = axis_of("c", CTD_WARP_RECIPROCAL, 0.0, 3, n2);
+    ax[3] = axis_of("u", CTD_WARP_POW, 0.25, 6, n3);
+    ax[3].clamp_lo = 0.001;
+    ax[3].clamp_hi = 50.0;
+    ax[1].rel_axis = 0;
+    ax[1].rel_n = 2;
+    ax[1].rel_x = kx;
+    ax[1].rel_y = ky;
+    if (ctd_table_create(&t, "r4", CTD_F64, 4, ax, 3, CH3) != CTD_OK)
+        return NULL;
+    for (i = 0; i < ctd_table_value_count(t); i++)
+        ctd_table_values(t)[i] = sin(0.37 * (double)i) + 0.01 * (double)i;
+    return t;
+}
+
+#define NPTS 3000
+static double g_pts[NPTS * 4];
+
+static void make_points(void)
+{
+    size_t k;
+    for (k = 0; k < NPTS; k++) {
+        g_pts[4 * k + 0] = 0.05 + 3.2 * urand();
+        g_pts[4 * k + 1] = k % 97 == 0 ? INFINITY : 3.0 * urand() * urand();
+        g_pts[4 * k + 2] = 1.0 + 3.5 * urand();
+        g_pts[4 * k + 3] = k % 13 == 0 ? 0.0 : pow(10.0, -3.5 + 6.0 * urand());
+        if (k % 211 == 5)
+            g_pts[4 * k + 2] = NAN;
+    }
+}
+
+static void test_batch_equals_single(void **state)
+{
+    ctd_table *t = make_rank4();
+    double *out = malloc(NPTS * 3 * sizeof *out);
+    unsigned *cl = malloc(NPTS * sizeof *cl);
+    size_t k;
+    int rc, any_clamped = 0, any_bad = 0;
+    (void)state;
+    assert_non_null(t);
+    assert_non_null(out);
+    assert_non_null(cl);
+    make_points();
+    rc = ctd_table_eval_batch(t, NPTS, g_pts, out, cl);
+    assert_int_equal(rc, CTD_E_INVAL); /* some points carry NaN */
+    for (k = 0; k < NPTS; k++) {
+        double one[3];
+        unsigned c1;
+        int r1 = ctd_table_eval(t, g_pts + 4 * k, one, &c1);
+        assert_int_equal(c1, cl[k]);
+        assert_memory_equal(one, out + 3 * k, sizeof one);
+        assert_int_equal(r1, cl[k] == CTD_CLAMP_INVALID ? CTD_E_INVAL : CTD_OK);
+        assert_true(isfinite(one[0]) && isfinite(one[1]) && isfinite(one[2]));
+        any_clamped |= cl[k] != 0 && cl[k] != CTD_CLAMP_INVALID;
+        any_bad |= cl[k] == CTD_CLAMP_INVALID;
+    }
+    assert_true(any_clamped && any_bad);
+    free(out);
+    free(cl);
+    ctd_table_free(t);
+}
+
+typedef struct worker {
+    const ctd_table *t;
+    double *out;
+    unsigned *cl;
+    int start;
+} worker;
+
+static void *work(void *arg)
+{
+    worker *w = arg;
+    int rep;
+    size_t k;
+    for (rep = 0; rep < 4; rep++)
+        for (k = 0; k < NPTS; k++) {
+            size_t j = (k + (size_t)w->start * 977u) % NPTS; /* different orders */
+            ctd_table_eval(w->t, g_pts + 4 * j, w->out + 3 * j, &w->cl[j]);
+        }
+    return NULL;
+}
+
+static void test_threads(void **state)
+{
+    enum { NT = 6 };
+    ctd_table *t = make_rank4();
+    double *ref = malloc(NPTS * 3 * sizeof *ref);
+    unsigned *refc = malloc(NPTS * sizeof *refc);
+    pthread_t th[NT];
+    worker w[NT];
+    int i;
+    (void)state;
+    assert_non_null(t);
+    make_points();
+    ctd_table_eval_batch(t, NPTS, g_pts, ref, refc);
+    for (i = 0; i < NT; i++) {
+        w[i].t = t;
+        w[i].out = malloc(NPTS * 3 * sizeof(double));
+        w[i].cl = malloc(NPTS * sizeof(unsigned));
+        w[i].start = i;
+        assert_non_null(w[i].out);
+        assert_non_null(w[i].cl);
+        assert_int_equal(pthread_create(&th[i], NULL, work, &w[i]), 0);
+    }
+    for (i = 0; i < NT; i++) {
+        assert_int_equal(pthread_join(th[i], NULL), 0);
+        assert_memory_equal(w[i].out, ref, NPTS * 3 * sizeof(double));
+        assert_memory_equal(w[i].cl, refc, NPTS * sizeof(unsigned));
+        free(w[i].out);
+        free(w[i].cl);
+    }
+    free(ref);
+    free(refc);
+    ctd_table_free(t);
+}
+
+/* f32 tables hold float-rounded doubles once quantised. */
+static void test_quantize(void **state)
+{
+    static const double n0[] = {0.0, 1.0, 2.0};
+    ctd_axis ax = axis_of("x", CTD_WARP_LINEAR, 0.0, 3, n0);
+    ctd_table *t;
+    double *v;
+    (void)state;
+    assert_ok(ctd_table_create(&t, "q", CTD_F32, 1, &ax, 1, CH1));
+    v = ctd_table_values(t);
+    v[0] = 0.1;
+    v[1] = 1.0 / 3.0;
+    v[2] = -2.5;
+    ctd__table_quantize(t);
+    assert_true(v[0] == (double)0.1f);
+    assert_true(v[1] == (double)(float)(1.0 / 3.0));
+    assert_true(v[2] == -2.5);
+    ctd_table_free(t);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_create_validation),
+        cmocka_unit_test(test_create_limits),
+        cmocka_unit_test(test_accessors),
+        cmocka_unit_test(test_metadata),
+        cmocka_unit_test(test_warps),
+        cmocka_unit_test(test_multilinear_rank1),
+        cmocka_unit_test(test_multilinear_rank2),
+        cmocka_unit_test(test_multilinear_rank3),
+        cmocka_unit_test(test_multilinear_rank4),
+        cmocka_unit_test(test_one_node_axis),
+        cmocka_unit_test(test_analytic_rank1),
+        cmocka_unit_test(test_analytic_rank3),
+        cmocka_unit_test(test_clamp_flags),
+        cmocka_unit_test(test_inner_clamp_range),
+        cmocka_unit_test(test_infinite_node),
+        cmocka_unit_test(test_nan_coords),
+        cmocka_unit_test(test_relative_axis),
+        cmocka_unit_test(test_batch_equals_single),
+        cmocka_unit_test(test_threads),
+        cmocka_unit_test(test_quantize),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
