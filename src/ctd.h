@@ -89,6 +89,17 @@ enum ctd_warp {
     CTD_WARP_POW = 5         /* w = x^a,              a > 0, x >= 0           */
 };
 
+/* Channel encodings: how a stored value v relates to the channel value x.
+ * Lookups interpolate v multilinearly and return x = decode(v), so a
+ * quantity that is far from multilinear (a saturating 1 - e^-y, or a value
+ * spanning decades) can be stored in a form that interpolates well.  At the
+ * nodes the decoded values are exact. */
+enum ctd_encoding {
+    CTD_ENC_IDENTITY = 0, /* x = v                                   */
+    CTD_ENC_LOG1M = 1,    /* x = 1 - exp(-v),  v = -ln(1 - x), x < 1  */
+    CTD_ENC_LOG = 2       /* x = exp(v),       v = ln x,       x > 0  */
+};
+
 #define CTD_MAX_RANK 4
 #define CTD_MAX_CHANNELS 16
 
@@ -129,9 +140,19 @@ int ctd_table_create(ctd_table **out, const char *id, int dtype,
                      int nchannels, const char *const *channels);
 void ctd_table_free(ctd_table *t);
 
+/* Sets the encoding of channel ch (default CTD_ENC_IDENTITY).  The values
+ * array then holds encoded values v; use ctd_encode_value() to fill it. */
+int ctd_table_set_encoding(ctd_table *t, int ch, int encoding);
+int ctd_table_encoding(const ctd_table *t, int ch); /* <0 on a bad argument */
+/* v for a channel value x under an encoding; CTD_E_DOMAIN when x is outside
+ * the encoding's domain (x >= 1 for LOG1M is stored as the largest v whose
+ * decoding rounds to 1, x <= 0 for LOG is a domain error). */
+int ctd_encode_value(int encoding, double x, double *v);
+
 /* Values in row-major order: axis 0 slowest, channel fastest, i.e. index
  * ((i0 * n1 + i1) * n2 + i2 ...) * nchannels + ch.  Mutable access is for
- * generators, before the table is shared. */
+ * generators, before the table is shared.  These are the stored (encoded)
+ * values; they equal the channel values for CTD_ENC_IDENTITY. */
 double *ctd_table_values(ctd_table *t);
 const double *ctd_table_values_const(const ctd_table *t);
 size_t ctd_table_value_count(const ctd_table *t); /* nodes product * channels */

@@ -217,7 +217,7 @@ static size_t desc_size(const ctd_table *t)
     size_t s = 16 + str_size(t->id), k;
     int i;
     for (i = 0; i < t->nch; i++)
-        s += str_size(t->channels[i]);
+        s += str_size(t->channels[i]) + 1;
     for (i = 0; i < t->rank; i++) {
         const ctd__axis_impl *a = &t->axes[i];
         s += str_size(a->name) + str_size(a->unit) + 8 + 24 + 8 * a->n;
@@ -250,8 +250,10 @@ static void put_desc(unsigned char *p0, const ctd_table *t, size_t size)
     wr32(p + 4, (uint32_t)t->nmeta);
     wr64(p + 8, (uint64_t)t->nvalues);
     p = put_str(p + 16, t->id);
-    for (i = 0; i < t->nch; i++)
+    for (i = 0; i < t->nch; i++) {
         p = put_str(p, t->channels[i]);
+        *p++ = (unsigned char)t->enc[i];
+    }
     for (i = 0; i < t->rank; i++) {
         const ctd__axis_impl *a = &t->axes[i];
         p = put_str(p, a->name);
@@ -474,6 +476,7 @@ static int decode_table(const unsigned char *file, size_t doff, size_t dsz,
     char chname[CTD_MAX_CHANNELS][CTD__MAX_NAME + 1];
     char axname[CTD_MAX_RANK][CTD__MAX_NAME + 1], axunit[CTD_MAX_RANK][CTD__MAX_NAME + 1];
     const char *chptr[CTD_MAX_CHANNELS];
+    int enc[CTD_MAX_CHANNELS];
     ctd_axis axes[CTD_MAX_RANK];
     double *nodebuf[CTD_MAX_RANK] = {0}, *relbuf[CTD_MAX_RANK] = {0};
     ctd_table *t = NULL;
@@ -516,6 +519,10 @@ static int decode_table(const unsigned char *file, size_t doff, size_t dsz,
             FAIL(CTD_E_FORMAT, "table '%s': bad channel %d name at 0x%lx", id, i,
                  (unsigned long)(doff + r.pos));
         chptr[i] = chname[i];
+        if (!need(&r, 1) || r.p[r.pos] > CTD_ENC_LOG)
+            FAIL(CTD_E_FORMAT, "table '%s': channel %d encoding at 0x%lx missing or unknown",
+                 id, i, (unsigned long)(doff + r.pos));
+        enc[i] = r.p[r.pos++];
     }
     for (i = 0; i < rank; i++) {
         ctd_axis *a = &axes[i];
@@ -602,6 +609,8 @@ static int decode_table(const unsigned char *file, size_t doff, size_t dsz,
     rc = ctd__table_create(&t, id, dtype, rank, axes, nch, chptr, nvalues, sub, sizeof sub);
     if (rc != CTD_OK)
         FAIL(rc, "table '%s': %s", id, sub);
+    for (i = 0; i < nch; i++)
+        t->enc[i] = enc[i];
     /* ctd_axis treats a NaN or 0/0 clamp as "the node range"; in the file the
      * range is explicit (spec 5.3), so take it verbatim and check it. */
     for (i = 0; i < rank; i++) {

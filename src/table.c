@@ -65,7 +65,8 @@ double ctd__warp(int warp, double a, double x)
             return 0.0;
         return isinf(x) && x > 0 ? 1.0 : exp(-pow(x, -1.0 / a));
     case CTD_WARP_POW:
-        return pow(x, a);
+        /* The common squares and square roots without pow(). */
+        return a == 2.0 ? x * x : a == 0.5 ? sqrt(x) : pow(x, a);
     default:
         return NAN;
     }
@@ -450,6 +451,69 @@ void ctd__table_quantize(const ctd_table *t)
     }
 }
 
+/* ---- channel encodings --------------------------------------------------- */
+
+/* Largest v with 1 - exp(-v) != 1 is about 36.7; past it x rounds to 1.  A
+ * saturated channel stores this cap, so the decoded value is 1 to rounding. */
+#define LOG1M_CAP 40.0
+
+int ctd_encode_value(int encoding, double x, double *v)
+{
+    if (v == NULL)
+        return CTD_E_INVAL;
+    *v = 0.0;
+    if (isnan(x))
+        return CTD_E_INVAL;
+    switch (encoding) {
+    case CTD_ENC_IDENTITY:
+        if (!isfinite(x))
+            return CTD_E_DOMAIN;
+        *v = x;
+        return CTD_OK;
+    case CTD_ENC_LOG1M:
+        if (x >= 1.0) {
+            *v = LOG1M_CAP;
+            return x == 1.0 ? CTD_OK : CTD_E_DOMAIN;
+        }
+        *v = -log1p(-x);
+        if (*v > LOG1M_CAP)
+            *v = LOG1M_CAP;
+        return isfinite(*v) ? CTD_OK : (*v = 0.0, CTD_E_DOMAIN);
+    case CTD_ENC_LOG:
+        if (!(x > 0.0) || !isfinite(x))
+            return CTD_E_DOMAIN;
+        *v = log(x);
+        return CTD_OK;
+    default:
+        return CTD_E_INVAL;
+    }
+}
+
+static double decode_value(int encoding, double v)
+{
+    switch (encoding) {
+    case CTD_ENC_LOG1M: return -expm1(-v);
+    case CTD_ENC_LOG: return exp(v);
+    default: return v;
+    }
+}
+
+int ctd_table_set_encoding(ctd_table *t, int ch, int encoding)
+{
+    if (t == NULL || ch < 0 || ch >= t->nch || encoding < CTD_ENC_IDENTITY ||
+        encoding > CTD_ENC_LOG)
+        return CTD_E_INVAL;
+    t->enc[ch] = encoding;
+    return CTD_OK;
+}
+
+int ctd_table_encoding(const ctd_table *t, int ch)
+{
+    if (t == NULL || ch < 0 || ch >= t->nch)
+        return CTD_E_INVAL;
+    return t->enc[ch];
+}
+
 /* ---- accessors ------------------------------------------------------------ */
 
 double *ctd_table_values(ctd_table *t) { return t ? t->values : NULL; }
@@ -720,6 +784,8 @@ static CTD__INLINE int eval_rank(const ctd_table *t, const double *coords, doubl
         const double *vb = t->values + base + c;
         double r;
         r = reduce(vb, t->coff, s, rank, v);
+        if (t->enc[c] != CTD_ENC_IDENTITY)
+            r = decode_value(t->enc[c], r);
         out[c] = isfinite(r) ? r : 0.0;
     }
     if (clamped)

@@ -36,6 +36,7 @@ struct ctd_table {
     char *id;
     int dtype, rank, nch;
     char *channels[CTD_MAX_CHANNELS];
+    int enc[CTD_MAX_CHANNELS]; /* enum ctd_encoding per channel */
     ctd__axis_impl axes[CTD_MAX_RANK];
     size_t stride[CTD_MAX_RANK]; /* in doubles, channel stride 1 */
     size_t coff[1u << CTD_MAX_RANK]; /* offset of cell corner k: bit d = axis d (0 for 1-node axes) */
