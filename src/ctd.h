@@ -86,7 +86,9 @@ enum ctd_warp {
     CTD_WARP_RECIPROCAL = 2, /* w = -1 / (x + a),     x + a > 0              */
     CTD_WARP_RATIONAL = 3,   /* w = x / (x + a),      a > 0, x >= 0, w(inf)=1 */
     CTD_WARP_EXPINVPOW = 4,  /* w = exp(-x^(-1/a)),   a > 0, x >= 0, w(0)=0, w(inf)=1 */
-    CTD_WARP_POW = 5         /* w = x^a,              a > 0, x >= 0           */
+    CTD_WARP_POW = 5,        /* w = x^a,              a > 0, x >= 0           */
+    CTD_WARP_LOG1PSQ = 6,    /* w = ln(1 + (x/a)^2),  a > 0, x >= 0           */
+    CTD_WARP_NEGLOG = 7      /* w = -ln(a - x),       x < a (dense near a)    */
 };
 
 /* Channel encodings: how a stored value v relates to the channel value x.

@@ -67,6 +67,10 @@ double ctd__warp(int warp, double a, double x)
     case CTD_WARP_POW:
         /* The common squares and square roots without pow(). */
         return a == 2.0 ? x * x : a == 0.5 ? sqrt(x) : pow(x, a);
+    case CTD_WARP_LOG1PSQ:
+        return log1p((x / a) * (x / a));
+    case CTD_WARP_NEGLOG:
+        return -log(a - x);
     default:
         return NAN;
     }
@@ -89,6 +93,10 @@ double ctd__warp_inv(int warp, double a, double w)
         return w >= 1.0 ? INFINITY : pow(-log(w), -a);
     case CTD_WARP_POW:
         return pow(w, 1.0 / a);
+    case CTD_WARP_LOG1PSQ:
+        return w <= 0.0 ? 0.0 : a * sqrt(expm1(w));
+    case CTD_WARP_NEGLOG:
+        return a - exp(-w);
     default:
         return NAN;
     }
@@ -111,7 +119,9 @@ static int warp_param_ok(int warp, double a)
     case CTD_WARP_RECIPROCAL: return 1;
     case CTD_WARP_RATIONAL:
     case CTD_WARP_EXPINVPOW:
-    case CTD_WARP_POW: return a > 0.0;
+    case CTD_WARP_POW:
+    case CTD_WARP_LOG1PSQ: return a > 0.0;
+    case CTD_WARP_NEGLOG: return 1;
     default: return 0;
     }
 }
@@ -124,7 +134,9 @@ static int warp_arg_ok(int warp, double a, double x)
     case CTD_WARP_RECIPROCAL: return isfinite(x) && x + a > 0.0;
     case CTD_WARP_RATIONAL:
     case CTD_WARP_EXPINVPOW: return x >= 0.0;
-    case CTD_WARP_POW: return isfinite(x) && x >= 0.0;
+    case CTD_WARP_POW:
+    case CTD_WARP_LOG1PSQ: return isfinite(x) && x >= 0.0;
+    case CTD_WARP_NEGLOG: return isfinite(x) && x < a;
     default: return 0;
     }
 }
