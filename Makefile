@@ -66,6 +66,7 @@ $(B)/libctd.a: $(LIB_OBJ)
 
 $(B)/libctd.so: $(LIB_OBJ)
 	$(CC) -shared -Wl,-soname,libctd.so.0 $(LDFLAGS) -o $@ $^ $(LDLIBS_CORE)
+	ln -sf libctd.so $(B)/libctd.so.0
 
 $(B)/ctdgen: $(B)/obj/cli/ctdgen.o $(CLI_OBJ) $(B)/libctd.a
 	$(CC) $(LDFLAGS) -o $@ $^ $(CLI_LIBS) $(LDLIBS_CORE)

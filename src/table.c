@@ -218,6 +218,7 @@ void ctd_table_free(ctd_table *t)
         free(a->wnodes);
         free(a->rel_x);
         free(a->rel_y);
+        free(a->rel_bucket);
     }
     for (k = 0; k < t->nmeta; k++) {
         free(t->meta[k].key);
@@ -405,6 +406,23 @@ int ctd__table_create(ctd_table **out, const char *id, int dtype, int rank,
                 goto nomem;
             memcpy(ai->rel_x, a->rel_x, a->rel_n * sizeof(double));
             memcpy(ai->rel_y, a->rel_y, a->rel_n * sizeof(double));
+            if (a->rel_n >= 2) {
+                size_t nb = 4 * a->rel_n, b, j = 0;
+                double x0 = a->rel_x[0], span = a->rel_x[a->rel_n - 1] - x0;
+                if (nb > ((size_t)1 << 18))
+                    nb = (size_t)1 << 18;
+                ai->rel_bucket = malloc((nb + 1) * sizeof *ai->rel_bucket);
+                if (ai->rel_bucket == NULL)
+                    goto nomem;
+                ai->rel_nb = nb;
+                ai->rel_inv_bw = (double)nb / span;
+                for (b = 0; b <= nb; b++) {
+                    double xb = x0 + span * (double)b / (double)nb;
+                    while (j + 2 < a->rel_n && a->rel_x[j + 1] <= xb)
+                        j++;
+                    ai->rel_bucket[b] = (uint32_t)j;
+                }
+            }
         }
         /* Uniform spacing in w allows a direct cell index instead of a search. */
         ai->uniform = 0;
@@ -684,6 +702,22 @@ static double rel_factor(const ctd__axis_impl *a, double y)
         return a->rel_y[0];
     if (y >= a->rel_x[hi])
         return a->rel_y[hi];
+    {
+        /* The bucket of y bounds the knot interval: bucket b starts in
+         * interval rel_bucket[b] and ends in rel_bucket[b + 1]. */
+        size_t b = (size_t)((y - a->rel_x[0]) * a->rel_inv_bw);
+        if (b >= a->rel_nb)
+            b = a->rel_nb - 1;
+        lo = a->rel_bucket[b];
+        hi = (size_t)a->rel_bucket[b + 1] + 1;
+        if (hi > a->rel_n - 1)
+            hi = a->rel_n - 1;
+        /* Guard rounding of the bucket index at bucket edges. */
+        while (lo > 0 && a->rel_x[lo] > y)
+            lo--;
+        while (hi < a->rel_n - 1 && a->rel_x[hi] < y)
+            hi++;
+    }
     while (hi - lo > 1) {
         size_t mid = lo + (hi - lo) / 2;
         if (a->rel_x[mid] <= y)

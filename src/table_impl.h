@@ -24,6 +24,11 @@ typedef struct ctd__axis_impl {
     int rel_axis;    /* -1 when absolute                          */
     size_t rel_n;
     double *rel_x, *rel_y;
+    /* Knot search accelerator: bucket b of width 1/rel_inv_bw from rel_x[0]
+     * starts in knot interval rel_bucket[b]; rel_nb buckets. */
+    uint32_t *rel_bucket;
+    size_t rel_nb;
+    double rel_inv_bw;
     int uniform;     /* wnodes equally spaced: direct cell index  */
     double w0, inv_dw, gmax; /* gmax = n - 1 */
 } ctd__axis_impl;
