@@ -238,14 +238,17 @@ int ctd_file_write(const ctd_file *f, const char *path);
 /* Direct evaluators (physics; PHYSICS.md)                             */
 /* ------------------------------------------------------------------ */
 
-/* EPD normalisation N(p) = p / (pi Gamma(1/p)); p > 0, computed in logs. */
+/* EPD normalisation N(p) = p / (pi Gamma(1/p)), computed in logs; p > 0
+ * finite, CTD_E_DOMAIN below p ~ 0.0033 where N would be subnormal. */
 int ctd_epd_norm(double p, double *out);
-/* ln N(p), finite for every p > 0. */
+/* ln N(p), finite for p > ~1e-306. */
 int ctd_epd_log_norm(double p, double *out);
 
-/* Smith Lambda and G1 of the EPD at t = beta tan(theta) >= 0 (t = +inf
- * allowed: G1 = 0), shape p in [0.05, 5] (wider p may return CTD_E_DOMAIN).
- * Relative error <= 1e-12. */
+/* Smith Lambda and G1 of the EPD at t = beta tan(theta) >= 0, shape p in
+ * [0.05, 5] (else CTD_E_DOMAIN).  Relative error <= 1e-12 where Lambda is a
+ * normal double (Lambda < DBL_MIN returns 0).  t = +inf: ctd_g1_direct
+ * gives 0, ctd_g1_lambda gives CTD_E_DOMAIN with out 0, as for finite t
+ * with Lambda > DBL_MAX.  NaN or negative t, p <= 0 or NaN: CTD_E_INVAL. */
 int ctd_g1_lambda(double t, double p, double *out);
 int ctd_g1_direct(double t, double p, double *out);
 
