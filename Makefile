@@ -86,16 +86,16 @@ test-cxx: $(B)/tests/cxx_header
 	$(B)/tests/cxx_header
 
 test-c: all $(TEST_BIN) $(B)/fuzz_replay
-	@set -e; for t in $(TEST_BIN); do echo "== $$t"; $$t; done
-	$(B)/fuzz_replay tests/hostile tests/golden tests/fuzz-corpus
+	@fail=""; for t in $(TEST_BIN); do echo "== $$t"; $$t || fail="$$fail $$(basename $$t)"; done; \
+	    echo "== $(B)/fuzz_replay"; $(B)/fuzz_replay tests/hostile tests/golden tests/fuzz-corpus || fail="$$fail fuzz_replay"; \
+	    if [ -n "$$fail" ]; then echo "C tests FAILED:$$fail"; exit 1; fi; echo "C tests: all passed"
 
 test-python: $(B)/libctd.so $(B)/ctdgen
 	CTD_LIB=$(CURDIR)/$(B)/libctd.so CTDGEN=$(CURDIR)/$(B)/ctdgen \
 	    PYTHONPATH=$(CURDIR)/bindings/python $(PYTHON) -m pytest -q tests/python
 
 test: deps
-	$(MAKE) test-c test-cxx
-	$(MAKE) test-python
+	@rc=0; $(MAKE) test-c test-cxx || rc=1; $(MAKE) test-python || rc=1; exit $$rc
 
 # --- fuzzing -----------------------------------------------------------
 $(B)/fuzz_replay: tests/fuzz/fuzz_load.c tests/fuzz/replay.c $(B)/libctd.a
