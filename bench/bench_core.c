@@ -27,7 +27,7 @@
  * draws them in a box of 1/16 of every axis range around the middle (what a
  * renderer sees from neighbouring pixels on one material).  Printed: the
  * median ns per lookup, and the spread as (min..max) over the R runs.
- * Timing: CLOCK_MONOTONIC.
+ * Timing: CLOCK_THREAD_CPUTIME_ID (thread CPU time; see now_s).
  */
 #include "ctd.h"
 
@@ -40,10 +40,12 @@
 #define NPTS (1u << 15)
 #define MAXREPS 101
 
+/* CPU time of this thread: the lookups are single-threaded, and on a shared
+ * machine wall time mostly measures the other processes. */
 static double now_s(void)
 {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
@@ -254,7 +256,7 @@ int main(void)
         reps = 1;
     if (reps > MAXREPS)
         reps = MAXREPS;
-    printf("# bench_core: ns per lookup, median (min..max) of %d runs over %u points\n",
+    printf("# bench_core: CPU ns per lookup, median (min..max) of %d runs over %u points\n",
            reps, NPTS);
     printf("# %-2s %-12s %-2s %-9s %-3s %-6s %26s %26s  %s\n", "rank", "shape", "ch", "axes", "dt",
            "access", "single ns", "batch ns", "check");

@@ -6,6 +6,8 @@
  * bench_g1 --sweep RANGE NP NT [threads] generates table g1 of RANGE with
  * NP p nodes and NT t nodes and prints its measured interpolation error
  * (how the presets in src/g1.c were chosen; docs/g1.md).
+ * bench_g1 --lookup RANGE only times lookups (for a profiler:
+ * perf record build/bench/bench_g1 --lookup compact).
  */
 #define _POSIX_C_SOURCE 200809L
 #include "ctd.h"
@@ -106,11 +108,69 @@ int main(int argc, char **argv)
     double ps[NQ], ts[NQ], times[REPS], sink = 0.0;
     unsigned long long seed = 12345;
     int i, r;
-    const char *ranges[2] = {"default", "compact"};
+    const char *ranges[2];
 
+    ranges[0] = "default";
+    ranges[1] = "compact";
     if (argc > 1 && strcmp(argv[1], "--sweep") == 0)
         return sweep(argc, argv);
-    threads = argc > 1 ? atoi(argv[1]) : 2;
+    if (argc > 2 && strcmp(argv[1], "--lookup") == 0) {
+        ranges[0] = argv[2];
+        ranges[1] = NULL;
+        threads = 2;
+    } else {
+        threads = argc > 1 ? atoi(argv[1]) : 2;
+    }
+
+    if (ranges[1] == NULL)
+        goto lookups;
+    /* Calibration of the machine: one libm exp, and a lookup from an
+     * all-linear 100 x 100 table (the floor set by ctd_table_eval). */
+    for (i = 0; i < NQ; i++)
+        ps[i] = rnd(&seed);
+    for (r = 0; r < REPS; r++) {
+        double t0 = cpu();
+        int k;
+        for (k = 0; k < 200; k++)
+            for (i = 0; i < NQ; i++)
+                sink += exp(ps[i] + (double)k * 1e-3);
+        times[r] = (cpu() - t0) / (200.0 * NQ);
+    }
+    printf("calibration: libm exp median %.1f ns\n", median(times, REPS) * 1e9);
+    {
+        double n0[100], x[2], v;
+        const char *ch[1] = {"c"};
+        ctd_axis ax[2];
+        ctd_table *lt = NULL;
+        memset(ax, 0, sizeof ax);
+        for (i = 0; i < 100; i++)
+            n0[i] = (double)i;
+        ax[0].name = "a";
+        ax[0].unit = "1";
+        ax[0].warp = CTD_WARP_LINEAR;
+        ax[0].n = 100;
+        ax[0].nodes = n0;
+        ax[0].clamp_lo = ax[0].clamp_hi = NAN;
+        ax[1] = ax[0];
+        ax[1].name = "b";
+        if (ctd_table_create(&lt, "lin", CTD_F64, 2, ax, 1, ch) == CTD_OK) {
+            for (r = 0; r < REPS; r++) {
+                double t0 = cpu();
+                int k;
+                for (k = 0; k < 100; k++)
+                    for (i = 0; i < NQ; i++) {
+                        x[0] = 99.0 * ps[i];
+                        x[1] = 99.0 * ps[(i + 1) % NQ];
+                        ctd_table_eval(lt, x, &v, NULL);
+                        sink += v;
+                    }
+                times[r] = (cpu() - t0) / (100.0 * NQ);
+            }
+            printf("calibration: ctd_table_eval on a linear 100 x 100 table median %.1f ns\n",
+                   median(times, REPS) * 1e9);
+            ctd_table_free(lt);
+        }
+    }
 
     /* Direct evaluation on random (p, t): p log-uniform in [0.05, 5],
      * t log-uniform in [1e-3, 1e9] (covers the quadrature, small-t and
@@ -166,7 +226,12 @@ int main(int argc, char **argv)
     printf("hp17 generation incl. error measurement (2e5 direct evaluations), %d threads: "
            "median wall %.3f s, CPU %.3f s\n", threads, median(times, 3), median(times + 3, 3));
 
-    for (i = 0; i < 2; i++) {
+lookups:
+    for (i = 0; i < NQ; i++) { /* the same kind of points as above */
+        ps[i] = 0.05 * exp(rnd(&seed) * log(100.0));
+        ts[i] = 1e-3 * exp(rnd(&seed) * log(1e12));
+    }
+    for (i = 0; i < 2 && ranges[i] != NULL; i++) {
         ctd_gen_opts o;
         ctd_table *t = NULL;
         double t0;

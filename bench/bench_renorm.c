@@ -5,7 +5,9 @@
  * 1e-12 (random points of the HP17 domain, and the hard corner s -> 1).
  * Every number is the median of repeated runs; "cpu" is process CPU time,
  * which a busy machine inflates far less than wall time.  Usage:
- * bench_renorm [reps]
+ * bench_renorm [reps]; bench_renorm reps warps instead prints the warp study
+ * of issue 4's third pass (3-D errors of presets with the LOG1PSQ, NEGLOG
+ * and linear warps, and the node counts each axis needs alone).
  */
 #include "ctd.h"
 
@@ -133,6 +135,193 @@ static double direct_us(double tol, int reps, size_t n)
     return median(r, reps);
 }
 
+/* ---- warp study (bench_renorm REPS warps) ------------------------------ */
+
+/* The warps of enum ctd_warp used below, with their inverses (the bench
+ * uses the public API only, so it carries its own copies). */
+static double warp_f(int w, double a, double x)
+{
+    switch (w) {
+    case CTD_WARP_LOG: return log(x + a);
+    case CTD_WARP_POW: return pow(x, a);
+    case CTD_WARP_LOG1PSQ: return log1p((x / a) * (x / a));
+    case CTD_WARP_NEGLOG: return -log(a - x);
+    default: return x;
+    }
+}
+
+static double warp_inv(int w, double a, double y)
+{
+    switch (w) {
+    case CTD_WARP_LOG: return exp(y) - a;
+    case CTD_WARP_POW: return pow(y, 1.0 / a);
+    case CTD_WARP_LOG1PSQ: return a * sqrt(expm1(y));
+    case CTD_WARP_NEGLOG: return a - exp(-y);
+    default: return y;
+    }
+}
+
+/* Node counts one axis needs, alone, for a maximum interpolation error tol:
+ * along the axis, linear interpolation in the warped coordinate w with
+ * spacing h errs by h^2/8 |v_ww| in the stored value v, i.e. by
+ * g(w) h^2 with g = |dT/dv| |v_ww| / 8 in T (dT/dv = 1 - T for LOG1M).
+ * With g the maximum over many (other-axis) points, uniform nodes need
+ * (w1 - w0) sqrt(max g / tol) cells and optimally placed (equidistributed)
+ * nodes int sqrt(g / tol) dw.  Any tensor grid needs at least these counts
+ * on that axis, whatever it does on the others. */
+#define ST_OTHERS 48
+static void axis_study(const char *table, int ax, int warp, double a, double lo, double hi,
+                       const double dom[3][2], int log1m, double tol, int nf)
+{
+    static double v[4096], g[4096];
+    double w0 = warp_f(warp, a, lo), w1 = warp_f(warp, a, hi), h = (w1 - w0) / (nf - 1);
+    double gmax = 0.0, neq = 0.0, xmax = lo;
+    uint64_t keep = rng;
+    int i, m;
+    rng = 777; /* the same other-axis points for every warp */
+    for (i = 1; i < nf - 1; i++)
+        g[i] = 0.0;
+    for (m = 0; m < ST_OTHERS; m++) {
+        double q[3];
+        /* s: half uniform, half 1 - s log-uniform down to 1e-8 (capped at
+         * the axis range); b log-uniform; c half uniform, half c - 1
+         * log-uniform. */
+        double u = urand(), sl = dom[0][1] >= 1.0 ? 1e-8 : 1.0 - dom[0][1];
+        q[0] = m % 2 ? dom[0][0] + (dom[0][1] - dom[0][0]) * u : 1.0 - pow(sl, u);
+        if (q[0] < dom[0][0])
+            q[0] = dom[0][0];
+        q[1] = dom[1][0] * pow(dom[1][1] / dom[1][0], urand());
+        u = urand();
+        q[2] = m % 4 < 2 ? dom[2][0] + (dom[2][1] - dom[2][0]) * u
+                         : 1.0 + (dom[2][0] - 1.0) * pow((dom[2][1] - 1.0) / (dom[2][0] - 1.0), u);
+        for (i = 0; i < nf; i++) {
+            double x = i == 0 ? lo : i == nf - 1 ? hi : warp_inv(warp, a, w0 + h * i), t;
+            q[ax] = x;
+            ctd_sigma_rel2(q[0], q[1], q[2], 1e-12, &t);
+            v[i] = log1m ? -log1p(-(t < 1.0 - 1e-16 ? t : 1.0 - 1e-16)) : t;
+        }
+        for (i = 1; i < nf - 1; i++) {
+            double d2 = fabs(v[i + 1] - 2.0 * v[i] + v[i - 1]) / (h * h) / 8.0;
+            if (log1m)
+                d2 *= exp(-v[i]);
+            if (d2 > g[i])
+                g[i] = d2;
+        }
+    }
+    for (i = 1; i < nf - 1; i++) {
+        neq += sqrt(g[i] / tol) * h;
+        if (g[i] > gmax) {
+            gmax = g[i];
+            xmax = warp_inv(warp, a, w0 + h * i);
+        }
+    }
+    rng = keep;
+    printf("  %-10s %-9s %-8s a=%-11.10g: uniform nodes %7.0f, optimal nodes %5.0f "
+           "(max curvature at %.6g)\n", table, ax == 0 ? "sin_theta" : ax == 1 ? "b" : "c",
+           warp == CTD_WARP_LOG ? "LOG" : warp == CTD_WARP_POW ? "POW" :
+           warp == CTD_WARP_LOG1PSQ ? "LOG1PSQ" : warp == CTD_WARP_NEGLOG ? "NEGLOG" : "LINEAR",
+           a, (w1 - w0) * sqrt(gmax / tol), neq, xmax);
+}
+
+/* A preset with some axes overridden (NULL name = keep). */
+static void variant(const char *range, const char *label, const ctd_axis_override *ov3)
+{
+    ctd_axis_override ov[3];
+    ctd_gen_opts o;
+    ctd_table *t = NULL;
+    size_t n = 0;
+    int d, rc;
+    for (d = 0; d < 3; d++)
+        if (ov3[d].name != NULL)
+            ov[n++] = ov3[d];
+    ctd_gen_opts_init(&o);
+    o.range = range;
+    o.overrides = ov;
+    o.n_overrides = n;
+    rc = ctd_generate("renorm", &o, &t);
+    if (rc == CTD_OK)
+        printf("  %-7s %-44s %8zu values: max abs error %s\n", range, label,
+               ctd_table_value_count(t), ctd_table_meta_get(t, "error.max_abs.sigma_rel2"));
+    else
+        printf("  %-7s %-44s: %s\n", range, label, ctd_strerror(rc));
+    ctd_table_free(t);
+}
+
+static ctd_axis_override ovr(const char *name, size_t n, int warp, double a)
+{
+    ctd_axis_override o;
+    o.name = name;
+    o.lo = o.hi = NAN;
+    o.n = n;
+    o.warp = warp;
+    o.warp_a = a;
+    return o;
+}
+
+static void warp_study(void)
+{
+    static const double dc[3][2] = {{0.0, 1.0}, {0.05, 300.0}, {1.01, 3.1}};
+    static const double dd[3][2] = {{0.0, 0.99}, {0.1, 1000.0}, {1.01, 101.0}};
+    const ctd_axis_override keep = {NULL, NAN, NAN, 0, -1, 0.0};
+    ctd_axis_override v[3];
+    int e;
+    printf("warp study: 3-D tables, nodes uniform in the overriding warp\n");
+    v[0] = v[1] = v[2] = keep;
+    variant("compact", "preset", v);
+    v[1] = ovr("b", 39, CTD_WARP_LOG1PSQ, 1.0);
+    variant("compact", "b LOG1PSQ a=1", v);
+    v[1] = ovr("b", 39, CTD_WARP_LOG1PSQ, 0.5);
+    variant("compact", "b LOG1PSQ a=0.5", v);
+    v[1] = keep;
+    v[0] = ovr("sin_theta", 32, CTD_WARP_NEGLOG, 1.0 + 1e-8);
+    variant("compact", "sin_theta NEGLOG a=1+1e-8", v);
+    v[0] = ovr("sin_theta", 32, CTD_WARP_NEGLOG, 1.0 + 1e-5);
+    variant("compact", "sin_theta NEGLOG a=1+1e-5", v);
+    v[0] = keep;
+    v[2] = ovr("c", 16, CTD_WARP_LINEAR, 0.0);
+    variant("compact", "c linear", v);
+    v[0] = ovr("sin_theta", 48, -1, 0.0);
+    v[1] = ovr("b", 52, CTD_WARP_LOG1PSQ, 1.0);
+    v[2] = ovr("c", 8, CTD_WARP_LINEAR, 0.0);
+    variant("compact", "48 s, b 52 LOG1PSQ a=1, c 8 linear", v);
+    v[0] = v[1] = v[2] = keep;
+    variant("default", "preset", v);
+    v[1] = ovr("b", 128, CTD_WARP_LOG1PSQ, 1.0);
+    variant("default", "b LOG1PSQ a=1", v);
+    v[1] = keep;
+    v[0] = ovr("sin_theta", 80, CTD_WARP_NEGLOG, 1.0);
+    variant("default", "sin_theta NEGLOG a=1", v);
+    v[0] = keep;
+    v[2] = ovr("c", 96, CTD_WARP_LINEAR, 0.0);
+    variant("default", "c linear", v);
+    v[0] = ovr("sin_theta", 128, -1, 0.0);
+    v[1] = ovr("b", 204, -1, 0.0);
+    v[2] = ovr("c", 153, -1, 0.0);
+    variant("default", "preset warps, counts x1.6 (32 MB in f64)", v);
+
+    printf("warp study: node counts each axis needs alone (48 other-axis points)\n");
+    for (e = 1; e >= 0; e--) {
+        const char *tc = e ? "compact" : "compact-id";
+        axis_study(tc, 0, CTD_WARP_POW, 2.0, 0.0, 1.0, dc, e, 1e-5, 4000);
+        axis_study(tc, 0, CTD_WARP_NEGLOG, 1.0 + 1e-8, 0.0, 1.0, dc, e, 1e-5, 3000);
+        axis_study(tc, 1, CTD_WARP_LOG, 0.0, 0.05, 300.0, dc, e, 1e-5, 1500);
+        axis_study(tc, 1, CTD_WARP_LOG1PSQ, 1.0, 0.05, 300.0, dc, e, 1e-5, 1500);
+        axis_study(tc, 1, CTD_WARP_LOG1PSQ, 0.5, 0.05, 300.0, dc, e, 1e-5, 1500);
+        axis_study(tc, 2, CTD_WARP_LINEAR, 0.0, 1.01, 3.1, dc, e, 1e-5, 300);
+        axis_study(tc, 2, CTD_WARP_LOG, -0.5, 1.01, 3.1, dc, e, 1e-5, 300);
+        axis_study(tc, 2, CTD_WARP_LOG, -1.0, 1.01, 3.1, dc, e, 1e-5, 300);
+    }
+    for (e = 0; e <= 1; e++) {
+        const char *td = e ? "dflt-l1m" : "default";
+        axis_study(td, 0, CTD_WARP_POW, 2.0, 0.0, 0.99, dd, e, 1e-6, 3000);
+        axis_study(td, 0, CTD_WARP_NEGLOG, 1.0, 0.0, 0.99, dd, e, 1e-6, 3000);
+        axis_study(td, 1, CTD_WARP_LOG, 0.0, 0.1, 1000.0, dd, e, 1e-6, 1500);
+        axis_study(td, 1, CTD_WARP_LOG1PSQ, 1.0, 0.1, 1000.0, dd, e, 1e-6, 1500);
+        axis_study(td, 2, CTD_WARP_LINEAR, 0.0, 1.01, 101.0, dd, e, 1e-6, 800);
+        axis_study(td, 2, CTD_WARP_LOG, -1.0, 1.01, 101.0, dd, e, 1e-6, 800);
+    }
+}
+
 int main(int argc, char **argv)
 {
     int reps = argc > 1 ? atoi(argv[1]) : 5, k, th;
@@ -142,6 +331,10 @@ int main(int argc, char **argv)
 
     if (reps < 1 || reps > 63)
         reps = 5;
+    if (argc > 2 && strcmp(argv[2], "warps") == 0) {
+        warp_study();
+        return 0;
+    }
     printf("bench_renorm: medians of %d runs\n", reps);
     for (th = 1; th <= 2; th++) {
         double rc[64];
@@ -199,6 +392,33 @@ int main(int argc, char **argv)
         if (ctd_generate("renorm", &o, &t) == CTD_OK)
             printf("compact x%.1f per axis (%zu x %zu x %zu = %zu values): max abs error %s\n",
                    f[k], ov[0].n, ov[1].n, ov[2].n, ctd_table_value_count(t),
+                   ctd_table_meta_get(t, "error.max_abs.sigma_rel2"));
+        ctd_table_free(t);
+    }
+    /* The f32 budget (1/50 of hp17's 8 MB is 40,000 floats): compact's
+     * layout at 40 x 50 x 20 values, stored as float. */
+    {
+        static const char *const names[3] = {"sin_theta", "b", "c"};
+        static const size_t counts[3] = {40, 50, 20};
+        ctd_axis_override ov[3];
+        ctd_gen_opts o;
+        ctd_table *t = NULL;
+        int d;
+        ctd_gen_opts_init(&o);
+        o.range = "compact";
+        o.dtype = CTD_F32;
+        for (d = 0; d < 3; d++) {
+            ov[d].name = names[d];
+            ov[d].lo = ov[d].hi = NAN;
+            ov[d].n = counts[d];
+            ov[d].warp = -1;
+            ov[d].warp_a = 0.0;
+        }
+        o.overrides = ov;
+        o.n_overrides = 3;
+        if (ctd_generate("renorm", &o, &t) == CTD_OK)
+            printf("compact f32 40 x 50 x 20 = %zu values (%zu bytes): max abs error %s\n",
+                   ctd_table_value_count(t), 4 * ctd_table_value_count(t),
                    ctd_table_meta_get(t, "error.max_abs.sigma_rel2"));
         ctd_table_free(t);
     }

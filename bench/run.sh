@@ -2,7 +2,8 @@
 # bench/run.sh - runs every benchmark of ctd and records the results.
 #
 # Called by `make bench` after every bench/*.c has been built as build/bench/<name>.
-# Runs, in order: each build/bench/* program, then the Python benchmarks
+# Runs, in order: each build/bench/* program, `ctdgen --dry-run` for every table and
+# range (its size and time estimates), then the Python benchmarks
 # (bench/bench_python.py, bench/gen_tradeoff.py if present, bench/baseline_scipy.py),
 # then bench/plot.py, which draws the PNGs in docs/ from the results.
 # Each output goes to bench/results/<name>.txt, headed by the machine, the date and
@@ -83,6 +84,17 @@ for exe in "$B"/bench/*; do
     [ -f "$exe" ] && [ -x "$exe" ] || continue
     step "$(basename "$exe")" "$exe"
 done
+
+# ctdgen's own size and time estimate for every preset (it times a few probe cells).
+dryrun() {
+    for t in g1 renorm conv; do
+        for r in compact default hp17; do
+            echo "## ctdgen --table $t --range $r --dry-run"
+            "$CTDGEN" --table "$t" --range "$r" --dry-run 2>&1 || return 1
+        done
+    done
+}
+[ -x "$CTDGEN" ] && step ctdgen_dryrun dryrun
 
 for py in bench_python gen_tradeoff baseline_scipy; do
     [ -f "bench/$py.py" ] && step "$py" "$PYTHON" "bench/$py.py"

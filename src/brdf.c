@@ -159,6 +159,7 @@ typedef struct prep {
     double norm;     /* N(p) / beta^2                        */
     double ln_norm;  /* ln(N(p) / beta^2)                     */
     double q;        /* q_scale                              */
+    double beta2;    /* beta^2                               */
     size_t nw;
     const double *wl;
     unsigned lobes;
@@ -188,6 +189,7 @@ static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *m
     if (!fin(s->norm))
         return CTD_E_DOMAIN;
     s->q = s->m.q_scale > 0.0 ? s->m.q_scale : 1.0;
+    s->beta2 = s->m.beta * s->m.beta;
     s->nw = nw;
     s->wl = wl;
     s->lobes = lobes;
@@ -287,11 +289,18 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
             f_d = fresnel(cd, m->eta, m->k);
     }
     if ((s->lobes & CTD_LOBE_SPECULAR) && G > 0.0) {
-        /* ln D = ln(N/beta^2) - (tan^2/beta^2)^p - 4 ln cos theta_h */
-        double lnd = s->ln_norm - 4.0 * log(ch);
-        if (sh2 > 0.0)
-            lnd -= exp(m->p * (log(sh2 / (ch * ch)) - 2.0 * log(m->beta)));
-        D = exp(lnd);
+        if (ch >= 1e-3) {
+            /* D = N/beta^2 exp(-(tan^2/beta^2)^p) / cos^4: no overflow here */
+            double c2 = ch * ch;
+            D = s->norm * exp(-pow(sh2 / (c2 * s->beta2), m->p)) / (c2 * c2);
+        } else {
+            /* ln D = ln(N/beta^2) - (tan^2/beta^2)^p - 4 ln cos theta_h, so
+             * that tiny cosines give exp(-huge) = 0 rather than 0/0 */
+            double lnd = s->ln_norm - 4.0 * log(ch);
+            if (sh2 > 0.0)
+                lnd -= exp(m->p * (log(sh2 / (ch * ch)) - 2.0 * log(m->beta)));
+            D = exp(lnd);
+        }
         ct_geom = D * G / (4.0 * ci * co);
         if (!fin(ct_geom))
             ct_geom = 0.0;
@@ -327,8 +336,8 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
                 return rc;
             x = 4.0 * PI * m->sigma_s * cd / lambda;
             x = x * x * T;
-            A = exp(-x);
             one_minus_a = -expm1(-x);
+            A = 1.0 - one_minus_a;
         }
         if (s->lobes & CTD_LOBE_SPECULAR)
             v += A * F * ct_geom;

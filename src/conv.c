@@ -18,12 +18,17 @@
  *    beta (D's peak, a cusp for p < 1), geometric about t = theta_h at the
  *    scale 1/(2u) (S's peak), the clip onset t = pi/2 - theta_h, and in phi
  *    geometric from 0 at the scale sqrt((1/(4u^2) + (t-theta_h)^2) / B).
- *    Every panel is bisected until its 16-point GL value changes by less
- *    than 1e-12 of the whole integral (positive integrands, so the estimate
- *    from the initial panels is a safe scale).  The accepted value is the
- *    finer of the two, whose error is far below the test quantity.
+ *    Every panel is bisected until its 16-point GL value changes by at most
+ *    1e-13 of the whole integral (positive integrands, so the estimate from
+ *    the initial panels is a safe scale) or 1e-14 of itself (the rounding
+ *    floor).  The accepted value is the finer of the two, whose error is far
+ *    below the test quantity.  Observed agreement with the zonal path and
+ *    closed forms: 1e-12 relative or better; the contract is 1e-8.
  *  - the zonal path (Funk-Hecke, zonal.c) with coefficients computed to the
- *    degree at which they have decayed (up to CTD__CONV_LCAP).
+ *    degree at which they have decayed (up to CTD__CONV_LCAP; LFIT for fits).
+ *    This is what the tables use: the projections of every D (p, beta) and
+ *    S (c, u) are computed once per table, and C at the 1000 fit samples is
+ *    a dot product with a precomputed table of P_l(cos theta_q).
  * The tests check one against the other, against closed forms at p = 1,
  * u = 0, and against scipy (tests/python/test_conv_reference.py).
  *
@@ -108,9 +113,11 @@ static int cmp_double(const void *a, const void *b)
 
 /* Integral of a non-negative f over [brk[0], brk[n-1]] (brk sorted; equal
  * neighbours skipped).  Each panel is bisected until the GL value changes
- * by <= rtol * (estimate of the whole integral). */
+ * by <= rtol * (estimate of the whole integral), or by <= 1e-14 of the
+ * panel's own value (the rounding floor of f), with at most max_evals
+ * evaluations of f (CTD_E_NOCONV beyond). */
 static int aq_integrate(const aq_rule *r, aq_fn f, void *ctx, const double *brk,
-                        size_t nbrk, double rtol, double *out)
+                        size_t nbrk, double rtol, long max_evals, double *out)
 {
     double sa[AQ_STACK], sb[AQ_STACK], si[AQ_STACK];
     double est = 0.0, sum = 0.0;
@@ -142,11 +149,12 @@ static int aq_integrate(const aq_rule *r, aq_fn f, void *ctx, const double *brk,
         il = aq_panel(r, f, ctx, a, m);
         ir = aq_panel(r, f, ctx, m, b);
         evals += 2 * AQ_N;
-        if (fabs(il + ir - iw) <= rtol * est || !(m > a && b > m)) {
+        if (fabs(il + ir - iw) <= rtol * est ||
+            fabs(il + ir - iw) <= 1e-14 * (fabs(il) + fabs(ir)) || !(m > a && b > m)) {
             sum += il + ir;
             continue;
         }
-        if (top + 2 > AQ_STACK || evals > 4000000L)
+        if (top + 2 > AQ_STACK || evals > max_evals)
             return CTD_E_NOCONV;
         sa[top] = m; sb[top] = b; si[top] = ir; top++;
         sa[top] = a; sb[top] = m; si[top] = il; top++;
@@ -170,16 +178,25 @@ typedef struct direct_ctx {
     int status;
 } direct_ctx;
 
-/* S(A + B cos phi), with 1 - x = 2 sin^2((t - th)/2) + 2 B sin^2(phi/2). */
+/* S(A + B cos phi); near x = 1 the form 1 - x = 2 sin^2((t - th)/2) +
+ * 2 B sin^2(phi/2) keeps sin^2 accurate for narrow lobes, elsewhere the
+ * direct form keeps x accurate near the clip x = 0. */
 static double inner_fn(void *vctx, double phi)
 {
     direct_ctx *d = vctx;
-    double sp = sin(0.5 * phi);
-    double omx = d->dd + 2.0 * d->B * sp * sp;
-    double x = 1.0 - omx;
-    if (!(x > 0.0))
-        return 0.0;
-    return x * x * exp(-0.5 * (d->c + 1.0) * log1p(4.0 * d->u * d->u * omx * (1.0 + x)));
+    double x = d->A + d->B * cos(phi), s2;
+    if (x > 0.5) {
+        /* near the peak: 1 - x without cancellation */
+        double sp = sin(0.5 * phi);
+        double omx = d->dd + 2.0 * d->B * sp * sp;
+        x = 1.0 - omx;
+        s2 = omx * (1.0 + x);
+    } else {
+        if (!(x > 0.0))
+            return 0.0;
+        s2 = (1.0 - x) * (1.0 + x);
+    }
+    return x * x * exp(-0.5 * (d->c + 1.0) * log1p(4.0 * d->u * d->u * s2));
 }
 
 static double outer_fn(void *vctx, double t)
@@ -219,7 +236,7 @@ static double outer_fn(void *vctx, double t)
         }
     }
     brk[nb++] = phimax;
-    rc = aq_integrate(&d->rule, inner_fn, d, brk, nb, 1e-13, &val);
+    rc = aq_integrate(&d->rule, inner_fn, d, brk, nb, 1e-13, 100000L, &val);
     if (rc != CTD_OK) {
         d->status = rc;
         return 0.0;
@@ -282,7 +299,7 @@ int ctd_conv_direct(double theta_h, double p, double beta, double c, double u,
             brk[k] = HALF_PI;
     }
     qsort(brk, nb, sizeof brk[0], cmp_double);
-    rc = aq_integrate(&d.rule, outer_fn, &d, brk, nb, 1e-13, &v);
+    rc = aq_integrate(&d.rule, outer_fn, &d, brk, nb, 1e-13, 100000L, &v);
     if (rc == CTD_OK && d.status != CTD_OK)
         rc = d.status;
     if (rc != CTD_OK)
@@ -647,9 +664,9 @@ static double betamax_at(double p)
 #define HP17_NQ 600000
 
 /* Degree cap of the exact fits (table cells, ctd_conv_fit).  Raising it to
- * CTD__CONV_LCAP = 8192 changes fitted scale/uprime by < 3e-10 relative at
- * the narrowest cells (p = 5, beta = 0.0029, c = 3.02, u = 100) and by
- * ~1e-15 elsewhere (tests/test_conv.c, test_fit_degree_cap). */
+ * CTD__CONV_LCAP = 8192 changes fitted scale/uprime by < 1e-9 relative at
+ * the narrowest cell (p = 5, beta = 0.0029, c = 3.02, u = 100; asserted by
+ * tests/test_conv.c test_fit_degree_cap), far below interpolation error. */
 #define LFIT 4096
 
 static void fit_abscissae(double *sh, double *ch)
@@ -804,9 +821,20 @@ int ctd_conv_eval(const ctd_table *conv, double p, double beta, double c,
     if (conv == NULL || (id = ctd_table_id(conv)) == NULL || strcmp(id, "conv") != 0 ||
         ctd_table_rank(conv) != 4)
         return CTD_E_INVAL;
-    is = ctd_table_channel_index(conv, "scale");
-    iu = ctd_table_channel_index(conv, "uprime");
-    ir = ctd_table_channel_index(conv, "resid");
+    /* Fast path for the layout ctd writes (scale, uprime, resid). */
+    {
+        const char *c0 = ctd_table_channel(conv, 0), *c1 = ctd_table_channel(conv, 1);
+        const char *c2 = ctd_table_channel(conv, 2);
+        if (c0 != NULL && c1 != NULL && strcmp(c0, "scale") == 0 && strcmp(c1, "uprime") == 0) {
+            is = 0;
+            iu = 1;
+            ir = c2 != NULL && strcmp(c2, "resid") == 0 ? 2 : ctd_table_channel_index(conv, "resid");
+        } else {
+            is = ctd_table_channel_index(conv, "scale");
+            iu = ctd_table_channel_index(conv, "uprime");
+            ir = ctd_table_channel_index(conv, "resid");
+        }
+    }
     if (is < 0 || iu < 0)
         return CTD_E_NOTFOUND;
     x[0] = p;
@@ -896,45 +924,58 @@ static int gen_s_item(void *vctx, size_t i)
 }
 
 /* Item (p, beta, c): all u of one row.  C_q = sum_l t_l P_l(cos theta_q),
- * t_l = (2l+1)/(4 pi) S_l D_l, then the fit; a pure function of the index. */
+ * t_l = (2l+1)/(4 pi) S_l D_l, then the fit; a pure function of the index.
+ * The sample loop is outermost so that each row P_l(cos theta_q) is read
+ * once for all u of the item (the table is up to 1000 x 4097 doubles). */
 static int gen_cell_item(void *vctx, size_t i)
 {
     conv_gen *g = vctx;
     size_t ic = i % g->n[2], ipb = i / g->n[2];
-    size_t ip = ipb / g->n[1], ib = ipb % g->n[1], iu;
+    size_t ip = ipb / g->n[1], ib = ipb % g->n[1], iu, nu = g->n[3], q;
     double p = g->ax[0][ip], beta = gen_beta(g, ip, ib), c = g->ax[2][ic];
     const double *d = g->dco + ipb * g->ls;
     double dscale = g->hp17 ? exp(log_norm(p)) / (beta * beta) : 1.0;
-    double *t, C[CTD__CONV_NFIT];
-    int rc = CTD_OK, deg = 0;
+    double *t, *C;
+    int rc = CTD_OK, deg = 0, *L;
 
-    t = malloc(g->ls * sizeof(double));
+    t = malloc(nu * (g->ls + CTD__CONV_NFIT) * sizeof(double) + nu * sizeof(int));
     if (t == NULL)
         return CTD_E_NOMEM;
-    for (iu = 0; iu < g->n[3] && rc == CTD_OK; iu++) {
-        size_t is = ic * g->n[3] + iu, q;
+    C = t + nu * g->ls;
+    L = (int *)(void *)(C + nu * CTD__CONV_NFIT);
+    for (iu = 0; iu < nu; iu++) {
+        size_t is = ic * nu + iu;
         const double *s = g->sco + is * g->ls;
-        int L = g->hp17 ? HP17_L : product_degree(s, g->sl[is], d, g->dl[ipb]), l;
-        if (L > g->lf)
-            L = g->lf;
-        if (L > deg)
-            deg = L;
-        for (l = 0; l <= L; l++)
-            t[l] = (double)(2 * l + 1) / (4.0 * PI) * s[l] * d[l];
-        for (q = 0; q < CTD__CONV_NFIT; q++) {
-            const double *row = g->pf + q * g->pfs;
-            double acc0 = 0.0, acc1 = 0.0;
-            for (l = 0; l + 1 <= L; l += 2) {
-                acc0 += t[l] * row[l];
-                acc1 += t[l + 1] * row[l + 1];
-            }
-            if (l <= L)
-                acc0 += t[l] * row[l];
-            C[q] = acc0 + acc1;
-        }
-        rc = fit_from_samples(g->hp17, g->ax[3][iu], c, dscale, g->sh, C,
-                              g->val + ((ipb * g->n[2] + ic) * g->n[3] + iu) * 3);
+        double *tu = t + iu * g->ls;
+        int l, Lu = g->hp17 ? HP17_L : product_degree(s, g->sl[is], d, g->dl[ipb]);
+        if (Lu > g->lf)
+            Lu = g->lf;
+        if (Lu > deg)
+            deg = Lu;
+        for (l = 0; l <= Lu; l++)
+            tu[l] = (double)(2 * l + 1) / (4.0 * PI) * s[l] * d[l];
+        for (; l < (int)g->ls && l < ((Lu + 8) & ~7); l++)
+            tu[l] = 0.0; /* pad to a multiple of 8 for the dot product */
+        L[iu] = Lu;
     }
+    for (q = 0; q < CTD__CONV_NFIT; q++) {
+        const double *row = g->pf + q * g->pfs;
+        for (iu = 0; iu < nu; iu++) {
+            const double *tu = t + iu * g->ls;
+            double acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+            int l, n8 = (L[iu] + 1) / 8 * 8, k;
+            for (l = 0; l < n8; l += 8)
+                for (k = 0; k < 8; k++)
+                    acc[k] += tu[l + k] * row[l + k];
+            for (; l <= L[iu]; l++)
+                acc[0] += tu[l] * row[l];
+            C[iu * CTD__CONV_NFIT + q] = ((acc[0] + acc[1]) + (acc[2] + acc[3])) +
+                                         ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+        }
+    }
+    for (iu = 0; iu < nu && rc == CTD_OK; iu++)
+        rc = fit_from_samples(g->hp17, g->ax[3][iu], c, dscale, g->sh, C + iu * CTD__CONV_NFIT,
+                              g->val + ((ipb * g->n[2] + ic) * nu + iu) * 3);
     g->celldeg[i] = deg;
     free(t);
     return rc;
@@ -1077,9 +1118,9 @@ static void preset(const char *range, conv_preset *ps)
 {
     int compact = range != NULL && strcmp(range, "compact") == 0;
     ctd__axis_plan p = {0.2, 5.0, 25, CTD_WARP_LINEAR, 0.0};
-    ctd__axis_plan b = {0.002, 0.5, 24, CTD_WARP_LOG, 0.0};
+    ctd__axis_plan b = {0.002, 0.5, 20, CTD_WARP_LOG, 0.0};
     ctd__axis_plan c = {1.02, 3.02, 11, CTD_WARP_LINEAR, 0.0};
-    ctd__axis_plan u = {0.0, 100.0, 40, CTD_WARP_LOG, 0.5};
+    ctd__axis_plan u = {0.0, 100.0, 32, CTD_WARP_LOG, 0.5};
     if (compact) {
         p.n = 13;
         b.n = 12;

@@ -4,23 +4,19 @@
  * and the generator of table "g1" (ctd__gen_g1).  PHYSICS.md section 2.
  *
  * Lambda(t, p) = (2k/mu) int_mu^inf exp(-r^(2p)) r (sqrt(r^2-mu^2) - mu acos(mu/r)) dr,
- * k = N(p), mu = 1/t.  With w = r^(2p), w0 = mu^(2p), x = w - w0 and
- * r = mu (1 + q), 1 + q = (1 + x/w0)^(1/(2p)), tau = sqrt(q (q + 2))
- * (so that sqrt(r^2 - mu^2) = mu tau and acos(mu/r) = atan(tau)):
+ * k = N(p), mu = 1/t.  With w = r^(2p), w0 = mu^(2p), l = ln(w/w0) and
+ * r = mu (1 + q), so that (1 + q)^2 = e^(l/p) and tau = sqrt(expm1(l/p))
+ * gives sqrt(r^2 - mu^2) = mu tau and acos(mu/r) = atan(tau):
  *
- *   Lambda = (k mu^2 e^(-w0) / (p w0)) int_0^inf J(x) dx,
- *   J(x)   = exp(-x) (1 + x/w0)^(1/p - 1) (tau - atan(tau)).
+ *   Lambda = (k mu^2 e^(-w0) / p) int_0^L exp(l/p - w0 expm1(l)) (tau - atan tau) dl.
  *
- * The cancelling difference sqrt(r^2-mu^2) - mu acos(mu/r) becomes
- * tau - atan(tau), taken from its Taylor series below tau = 0.3, and
- * q = expm1(log1p(x/w0) / (2p)) keeps r - mu exact near r = mu.  The
- * prefactor is combined in logs (it over/underflows on its own).
- *
- *  - w0 >= 1 (t <= 1): J is smooth on the scale 1 with a x^(3/2) endpoint;
- *    one exp-sinh rule on [0, inf).
- *  - w0 < 1: J has structure at x ~ w0 and its bulk at x ~ 3/(2p): a
- *    tanh-sinh rule on [0, w0] and one in y = ln(w0 + x) from ln(2 w0) to
- *    ln(45 + 3.75/p), past which exp(-x) x^(3/(2p)) < 1e-18 of its peak.
+ *  - The cancelling difference sqrt(r^2-mu^2) - mu acos(mu/r) becomes
+ *    tau - atan(tau), from its Taylor series below tau = 0.3; r - mu is never
+ *    formed: near the singular endpoint l = 0 (behaviour l^(3/2)) the
+ *    tanh-sinh rule hands the integrand l exactly.
+ *  - L = ln(1 + (45 + 3.75/p)/w0): beyond x = w - w0 = 45 + 3.75/p the
+ *    integrand (exp(-x) x^(3/(2p)) in x) is below 1e-18 of its peak.
+ *  - The prefactor is formed in logs (it over/underflows on its own).
  *  - t >= 1e8: Lambda = t M1 - 1/2 + O(1/t), M1 = Gamma(3/(2p)) / (pi
  *    Gamma(1/p)); the O(1/t) term is P2(0)/(2t) < 1e-16 relative there.
  *  - Lambda(0) = 0; Lambda below DBL_MIN underflows to 0 (G1 = 1).
@@ -38,36 +34,42 @@
 #define G1_P_MAX 5.0
 #define G1_T_ASYM 1e8
 
-/* Table presets (chosen with bench/bench_g1.c --sweep; see docs/g1.md). */
+/* Table presets (chosen with build/bench/bench_g1 --sweep; docs/g1.md). */
 #define G1_RATIONAL_A 1.0
+/* Stored encoding of G1: identity.  LOG1M (v = -ln(1 - G1)) was tried and
+ * moved the worst cells without lowering the maximum error. */
+#define G1_ENCODING CTD_ENC_IDENTITY
 #define G1_DEFAULT_NP 320
 #define G1_DEFAULT_NT 2560
 #define G1_DEFAULT_KNOTS 16384
-#ifndef G1_COMPACT_NP /* (overridable for the preset sweep) */
 #define G1_COMPACT_NP 32
 #define G1_COMPACT_NT 192
 #define G1_COMPACT_KNOTS 1024
-#endif
 
 /* tau - atan(tau) without cancellation: tau^3/3 - tau^5/5 + ... below 0.3
- * (|term 16| < 1e-19 relative there), else directly (cancellation costs
- * at most a factor 3/0.09 ~ 33 ulp at tau = 0.3, far less above). */
+ * (the 17th term is < 1e-18 of the sum there), else directly (cancellation
+ * costs at most a factor 3/0.09 ~ 33 ulp at tau = 0.3, far less above). */
 static double tau_minus_atan(double t)
 {
+    /* 1/(2k+1), k = 1..17 */
+    static const double c[17] = {
+        1.0 / 3.0,  1.0 / 5.0,  1.0 / 7.0,  1.0 / 9.0,  1.0 / 11.0, 1.0 / 13.0,
+        1.0 / 15.0, 1.0 / 17.0, 1.0 / 19.0, 1.0 / 21.0, 1.0 / 23.0, 1.0 / 25.0,
+        1.0 / 27.0, 1.0 / 29.0, 1.0 / 31.0, 1.0 / 33.0, 1.0 / 35.0};
     if (t < 0.3) {
         double t2 = t * t, s = 0.0;
-        int n;
+        /* terms needed for t^(2K) < 1e-17 */
+        int k = t < 1e-3 ? 2 : t < 1e-2 ? 4 : t < 0.03 ? 5 : t < 0.1 ? 8 : 16;
         /* Horner: t^3 (1/3 - t2 (1/5 - t2 (1/7 - ...))) */
-        s = 0.0;
-        for (n = 35; n >= 3; n -= 2)
-            s = 1.0 / (double)n - t2 * s;
+        for (; k >= 0; k--)
+            s = c[k] - t2 * s;
         return t * t2 * s;
     }
     return t - atan(t);
 }
 
 typedef struct lam_ctx {
-    double w0, p;
+    double w0, inv_p;
 } lam_ctx;
 
 /* Integrand in l = ln(w / w0) = ln(1 + x/w0):  with dx = w0 e^l dl,
@@ -81,8 +83,8 @@ static double lam_f(void *vctx, double l, double d)
     double tau;
     if (d >= 0.0)
         l = d;
-    tau = sqrt(expm1(l / c->p));
-    return exp(l / c->p - c->w0 * expm1(l)) * tau_minus_atan(tau);
+    tau = sqrt(expm1(l * c->inv_p));
+    return exp(l * c->inv_p - c->w0 * expm1(l)) * tau_minus_atan(tau);
 }
 
 /* ln M1 = lgamma(3/(2p)) - ln pi - lgamma(1/p). */
@@ -107,25 +109,25 @@ static int check_args(double t, double p, double *out)
  *   Lambda = (k mu^2 e^(-w0) / p) int_0^L exp(l/p - w0 expm1(l)) (tau - atan tau) dl
  * with L = ln(1 + X/w0), X = 45 + 3.75/p: beyond x = X the integrand
  * exp(-x) x^(3/(2p) - 1) is below 1e-18 of its peak.  tanh-sinh handles the
- * l^(3/2) endpoint; its estimates converge quadratically in the number of
- * levels, so successive estimates agreeing to G1_QTOL = 1e-8 leave an error
- * ~1e-16 (checked against mpmath in tests/python/test_g1_reference.py and
- * tests/test_g1.c). */
+ * l^(3/2) endpoint; its estimates converge roughly quadratically in the
+ * number of levels, so successive estimates agreeing to G1_QTOL = 1e-8 leave
+ * an error far below that (checked to 1e-12 against mpmath in
+ * tests/test_g1.c and tests/python/test_g1_reference.py). */
 #define G1_QTOL 1e-8
 static int lambda_quad(double t, double p, double *out, ctd__quad_stat *st)
 {
     lam_ctx c;
     double lnmu = -log(t), lnw0 = 2.0 * p * lnmu, ln_k, upper, integral = 0.0;
-    /* w0 enters as exp(-w0), so its relative error is multiplied by w0 (up
-     * to ~700 where Lambda is representable): pow(t, -2p) is within an ulp,
-     * exp(2p ln(1/t)) would not be. */
     int rc;
     if (lnw0 > log(1e6)) { /* Lambda < exp(-1e6 + 20 ln 1e6): underflows */
         *out = 0.0;
         return CTD_OK;
     }
+    /* w0 enters as exp(-w0), so its relative error is multiplied by w0 (up
+     * to ~700 where Lambda is representable): pow(t, -2p) is within an ulp,
+     * exp(2p ln(1/t)) would not be. */
     c.w0 = pow(t, -2.0 * p);
-    c.p = p;
+    c.inv_p = 1.0 / p;
     if ((rc = ctd_epd_log_norm(p, &ln_k)) != CTD_OK)
         return rc;
     upper = log1p((45.0 + 3.75 / p) / c.w0);
@@ -150,10 +152,10 @@ int ctd_g1_lambda(double t, double p, double *out)
     if (isinf(t))
         return CTD_E_DOMAIN; /* Lambda(+inf) = +inf: not representable */
     if (t >= G1_T_ASYM) {
-        double lm = ln_m1(p) + log(t);
-        if (lm > log(DBL_MAX) - 1.0)
-            return CTD_E_DOMAIN;
-        *out = exp(lm) - 0.5;
+        double m1 = exp(ln_m1(p));
+        if (t > DBL_MAX / m1)
+            return CTD_E_DOMAIN; /* Lambda itself overflows */
+        *out = t * m1 - 0.5;
         return CTD_OK;
     }
     return lambda_quad(t, p, out, NULL);
@@ -183,22 +185,26 @@ int ctd_g1_direct(double t, double p, double *out)
 int ctd_g1_eval(const ctd_table *g1, double p, double t, unsigned flags,
                 double *out, unsigned *clamped)
 {
-    double x[2];
+    double x[2], v[CTD_MAX_CHANNELS];
     unsigned cl = 0;
-    int rc;
+    int rc, ch;
     if (out != NULL)
         *out = 0.0;
     if (clamped != NULL)
         *clamped = 0;
-    if (g1 == NULL || out == NULL || ctd_table_rank(g1) != 2 || ctd_table_nchannels(g1) < 1)
+    if (g1 == NULL || out == NULL || ctd_table_rank(g1) != 2 ||
+        ctd_table_id(g1) == NULL || strcmp(ctd_table_id(g1), "g1") != 0)
         return CTD_E_INVAL;
+    if ((ch = ctd_table_channel_index(g1, "g1")) < 0)
+        return CTD_E_NOTFOUND;
     x[0] = p;
     x[1] = t;
-    rc = ctd_table_eval(g1, x, out, &cl);
+    rc = ctd_table_eval(g1, x, v, &cl);
     if (clamped != NULL)
         *clamped = cl;
     if (rc != CTD_OK)
         return rc;
+    *out = v[ch];
     if ((flags & CTD_FALLBACK_DIRECT) && cl != 0) {
         rc = ctd_g1_direct(t, p, out);
         if (rc != CTD_OK)
@@ -219,11 +225,13 @@ typedef struct g1_layout {
     ctd__axis_plan p, t;
     int hp17_p, hp17_t; /* nodes by HP17's formulas (no override given) */
     size_t knots;
+    int encoding;       /* of channel g1 (enum ctd_encoding) */
 } g1_layout;
 
 typedef struct g1_fill {
     const double *p, *t, *f; /* nodes, and f(p_i) (NULL: absolute t) */
     size_t nt;
+    int encoding;
     double *values;
 } g1_fill;
 
@@ -236,8 +244,14 @@ static int g1_fill_item(void *vctx, size_t i)
     if (c->f != NULL && isfinite(t))
         t *= c->f[ip];
     rc = ctd_g1_direct(t, c->p[ip], &v);
-    c->values[i] = v;
-    return rc;
+    if (rc != CTD_OK)
+        return rc;
+    if (c->encoding == CTD_ENC_IDENTITY) {
+        c->values[i] = v;
+        return CTD_OK;
+    }
+    rc = ctd_encode_value(c->encoding, v, &c->values[i]);
+    return rc == CTD_E_DOMAIN ? CTD_OK : rc; /* G1 = 1: stored as the cap */
 }
 
 static int g1_point(void *ctx, const double *coords, double *values)
@@ -266,6 +280,7 @@ static double knot_eval(const double *kx, const double *ky, size_t n, double y)
 
 #define G1_MAX_POINTS 200000
 #define G1_MAX_VALUES 50000000u
+#define G1_MAX_KNOTS 65536u /* the format's limit on a relative axis */
 
 static int g1_build(const g1_layout *L, const ctd_gen_opts *o, ctd_table **out,
                     double *max_err, double *worst, size_t *npts)
@@ -347,6 +362,10 @@ static int g1_build(const g1_layout *L, const ctd_gen_opts *o, ctd_table **out,
     }
     if ((rc = ctd_table_create(&t, "g1", o->dtype ? o->dtype : CTD_F64, 2, ax, 1, chan)) != CTD_OK)
         goto done;
+    if (L->encoding != CTD_ENC_IDENTITY &&
+        (rc = ctd_table_set_encoding(t, 0, L->encoding)) != CTD_OK)
+        goto done;
+    fill.encoding = L->encoding;
     fill.p = pn;
     fill.t = tn;
     fill.f = fp;
@@ -394,6 +413,7 @@ static void g1_preset(const char *range, g1_layout *L)
         L->t.warp = CTD_WARP_RATIONAL;
         L->t.warp_a = G1_RATIONAL_A;
         L->knots = G1_COMPACT_KNOTS;
+        L->encoding = G1_ENCODING;
     } else {
         L->p.warp = CTD_WARP_LOG;
         L->p.n = G1_DEFAULT_NP;
@@ -401,6 +421,7 @@ static void g1_preset(const char *range, g1_layout *L)
         L->t.warp = CTD_WARP_RATIONAL;
         L->t.warp_a = G1_RATIONAL_A;
         L->knots = G1_DEFAULT_KNOTS;
+        L->encoding = G1_ENCODING;
     }
 }
 
@@ -446,8 +467,11 @@ int ctd__gen_g1(const ctd_gen_opts *o, ctd_table **out)
             grow = 4.0;
         L.p.n = (size_t)ceil((double)(L.p.n - 1) * grow) + 1;
         L.t.n = (size_t)ceil((double)(L.t.n - 1) * grow) + 1;
-        if (L.knots > 0 && L.knots < 4 * L.p.n)
-            L.knots = 4 * L.p.n;
+        /* the knots' share of the error also falls like 1/knots^2 */
+        if (L.knots > 0) {
+            double k = ceil((double)L.knots * grow);
+            L.knots = k < (double)G1_MAX_KNOTS ? (size_t)k : G1_MAX_KNOTS;
+        }
         L.hp17_p = L.hp17_t = 0;
         ctd_table_free(t);
         t = NULL;

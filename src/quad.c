@@ -372,7 +372,7 @@ static double de_side(de_rule *r, int k0, int step, int sign, double ref)
     for (k = k0; k < DE_TAB_N; k += step) {
         double t = de_term(r, k, sign);
         s += t;
-        if (fabs(t) <= 1e-18 * (fabs(ref) + fabs(s)) && k > 512) {
+        if (fabs(t) <= 1e-17 * (fabs(ref) + fabs(s)) && k > 256) {
             if (++small >= 2)
                 break;
         } else {

@@ -392,7 +392,8 @@ static int exact_point(void *ctx, const double *coords, double *values)
 }
 
 /* Builds and fills the table for the current plans. */
-static int build(const axis_lay lay[3], const ctd_gen_opts *o, ctd_table **out)
+static int build(const axis_lay lay[3], int encoding, const ctd_gen_opts *o,
+                 ctd_table **out)
 {
     static const char *const units[3] = {"1", "1", "1"};
     static const char *const chan[1] = {"sigma_rel2"};
@@ -442,6 +443,17 @@ static int build(const axis_lay lay[3], const ctd_gen_opts *o, ctd_table **out)
         rc = ctd__parallel_for(g.n[0] * g.n[1], o->threads, gen_item, &g,
                                o->progress, o->progress_user, "renorm");
     }
+    /* Encode in place: v = -ln(1 - T) for LOG1M.  An absolute error e in T
+     * becomes e / (1 - T) in v and decodes back to e, so the decoded T keeps
+     * the 1e-12 accuracy of the stored T; a T that rounds to 1 stores the
+     * encoder's cap (decoding to 1). */
+    if (rc == CTD_OK && encoding != CTD_ENC_IDENTITY) {
+        size_t i, nv = ctd_table_value_count(t);
+        double *v = ctd_table_values(t);
+        rc = ctd_table_set_encoding(t, 0, encoding);
+        for (i = 0; i < nv && rc == CTD_OK; i++)
+            rc = ctd_encode_value(encoding, v[i], &v[i]);
+    }
     for (d = 0; d < 3; d++)
         free(nodes[d]);
     if (rc != CTD_OK) {
@@ -459,6 +471,16 @@ static uint64_t probe_mix(uint64_t *s)
     z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
     z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
     return z ^ (z >> 31);
+}
+
+/* Channel value x of a stored value v (the inverse of ctd_encode_value). */
+static double decode(int encoding, double v)
+{
+    if (encoding == CTD_ENC_LOG1M)
+        return -expm1(-v);
+    if (encoding == CTD_ENC_LOG)
+        return exp(v);
+    return v;
 }
 
 /* Error of linear interpolation along axis d alone: at the warped midpoint
@@ -496,7 +518,7 @@ static int axis_error(const ctd_table *t, int d, double *err)
         x[d] = ctd__warp_inv(a[d].warp, a[d].warp_a, 0.5 * (w0 + w1));
         if ((rc = ctd_sigma_rel2(x[0], x[1], x[2], GEN_TOL, &ref)) != CTD_OK)
             return rc;
-        lin = 0.5 * (v[off] + v[off + stride[d]]);
+        lin = decode(ctd_table_encoding(t, 0), 0.5 * (v[off] + v[off + stride[d]]));
         if (fabs(lin - ref) > *err)
             *err = fabs(lin - ref);
     }
@@ -505,8 +527,9 @@ static int axis_error(const ctd_table *t, int d, double *err)
 
 /* Presets.  hp17: HP17's nodes.  default: HP17's domain.  compact: the
  * range of real materials (docs/renorm.md), <= 1/50 of hp17's values. */
-static void preset(const char *range, axis_lay lay[3], size_t *max_points)
+static void preset(const char *range, axis_lay lay[3], int *encoding, size_t *max_points)
 {
+    *encoding = CTD_ENC_IDENTITY;
     memset(lay, 0, 3 * sizeof *lay);
     lay[0].name = "sin_theta";
     lay[1].name = "b";
@@ -518,12 +541,17 @@ static void preset(const char *range, axis_lay lay[3], size_t *max_points)
         lay[0].layout = lay[1].layout = lay[2].layout = LAY_HP17;
         *max_points = 20000;
     } else if (strcmp(range, "compact") == 0) {
-        lay[0].plan = (ctd__axis_plan){0.0, 1.0, 46, CTD_WARP_POW, 2.0};
+        /* T stored as v = -ln(1 - T) (LOG1M): at s = 0, v = (c-1)/2 ln(1 + B^2)
+         * exactly, and for large B, v ~ (c-1) ln B - ln(mean R^-(c-1)).  The
+         * counts balance the three axes' errors at <= 20,000 values; the sweep
+         * that chose them is in docs/renorm.md. */
+        *encoding = CTD_ENC_LOG1M;
+        lay[0].plan = (ctd__axis_plan){0.0, 1.0, 32, CTD_WARP_POW, 2.0};
         lay[0].layout = LAY_ZETA;
         lay[0].zeta_top = 16.0; /* 1 - s = 5.6e-8: past both transitions at B = 300 */
         lay[0].lam = 0.3;
-        lay[1].plan = (ctd__axis_plan){0.05, 300.0, 26, CTD_WARP_LOG, 0.0};
-        lay[2].plan = (ctd__axis_plan){1.01, 3.1, 16, CTD_WARP_LOG, -1.0};
+        lay[1].plan = (ctd__axis_plan){0.05, 300.0, 39, CTD_WARP_LOG, 0.0};
+        lay[2].plan = (ctd__axis_plan){1.01, 3.1, 16, CTD_WARP_LOG, -0.5};
         *max_points = 100000;
     } else {
         lay[0].plan = (ctd__axis_plan){0.0, 0.99, 80, CTD_WARP_POW, 2.0};
@@ -540,6 +568,7 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
     const char *range = o->range != NULL ? o->range : "default";
     axis_lay lay[3];
     size_t max_points, npts = 0;
+    int encoding;
     double err = 0.0, worst[3] = {0.0, 0.0, 0.0};
     ctd_table *t = NULL;
     int d, iter, rc;
@@ -549,7 +578,7 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
     *out = NULL;
     if (o->method != NULL && strcmp(o->method, "exact") != 0)
         return CTD_E_UNSUPPORTED;
-    preset(range, lay, &max_points);
+    preset(range, lay, &encoding, &max_points);
     for (d = 0; d < 3; d++) {
         const ctd_axis_override *ov = ctd__override(o, lay[d].name);
         if (ov == NULL)
@@ -564,7 +593,7 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
     for (iter = 0;; iter++) {
         double ed[3];
         size_t total = 1;
-        if ((rc = build(lay, o, &t)) != CTD_OK)
+        if ((rc = build(lay, encoding, o, &t)) != CTD_OK)
             return rc;
         rc = ctd__measure_error(t, exact_point, NULL, o->threads, max_points, &err,
                                 worst, &npts);
@@ -612,6 +641,12 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
                             "(c+1) B^2 <= 1e-8 small-B series; "
                             "relative tolerance %.0e per value",
                             A_SWITCH, GEN_TOL);
+    if (rc == CTD_OK)
+        rc = ctd_table_meta_set(t, "encoding",
+                                encoding == CTD_ENC_LOG1M
+                                    ? "sigma_rel2 stored as v = -ln(1 - T) (LOG1M), "
+                                      "interpolated in v"
+                                    : "sigma_rel2 stored as T (identity)");
     if (rc == CTD_OK)
         rc = o->tol > 0.0 ? ctd__meta_setf(t, "tolerance", "%.3e", o->tol)
                           : ctd_table_meta_set(t, "tolerance", "none (preset counts)");

@@ -4,10 +4,11 @@
  *
  * Legendre: P_0 = 1, P_1 = x,
  *     P_{l+1}(x) = ((2l+1) x P_l(x) - l P_{l-1}(x)) / (l+1).
- * For |x| <= 1 P_l is the dominant (minimal-growth-free) solution of this
- * recurrence, so forward evaluation is stable: the absolute error stays a
- * small multiple of l * eps (checked in tests/test_zonal.c against the
- * asymptotic and closed forms up to degree 8192).
+ * For |x| <= 1 the recurrence has no minimal solution that P_l could lose
+ * itself in, so forward evaluation is stable: the absolute error grows only
+ * like a small multiple of l * eps (tests/test_zonal.c checks P_l(+-1) and
+ * the closed form of P_l(0) up to degree 8192, and orthogonality under
+ * Gauss-Legendre up to degree 1500).
  *
  * Projection: for a zonal f, f_l = 2 pi int_0^1 f(x) P_l(x) dx
  *     = 2 pi int_0^{pi/2} f(cos t) P_l(cos t) sin t dt.

@@ -208,6 +208,45 @@ static void test_errors(void **state)
     expect_error("[material m]\nbeta =\n", 2, "beta");
 }
 
+/* Mutated scene texts (fixed-seed byte flips, truncations, insertions)
+ * must either parse or fail with a "bad.scene:LINE:" message; never crash
+ * or leak (run under make asan). */
+static void test_mutations(void **state)
+{
+    uint64_t seed = 0x5EED5CE7Eull;
+    char buf[sizeof good + 64];
+    int k;
+    (void)state;
+    for (k = 0; k < 3000; k++) {
+        ctdcli_scene sc;
+        char err[512];
+        size_t len = sizeof good - 1, i, nmut;
+        memcpy(buf, good, len);
+        seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+        nmut = 1 + (size_t)(seed >> 60);
+        for (i = 0; i < nmut; i++) {
+            size_t pos;
+            seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+            pos = (size_t)(seed >> 33) % len;
+            switch ((seed >> 20) % 4) {
+            case 0: buf[pos] = (char)(seed >> 8); break;           /* any byte, NUL too */
+            case 1: len = pos; break;                               /* truncate */
+            case 2: buf[pos] = "=.,[]#\n 0e-"[(seed >> 12) % 12]; break;
+            default: buf[pos] = '\n'; break;
+            }
+            if (len == 0)
+                break;
+        }
+        if (ctdcli_scene_parse(buf, len, "bad.scene", &sc, err, sizeof err) == 0) {
+            assert_true(sc.n_mat > 0);
+            ctdcli_scene_free(&sc);
+        } else {
+            assert_int_equal(sc.n_mat, 0);
+            assert_true(strncmp(err, "bad.scene:", 10) == 0);
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -215,6 +254,7 @@ int main(void)
         cmocka_unit_test(test_ranges),
         cmocka_unit_test(test_no_diffraction),
         cmocka_unit_test(test_errors),
+        cmocka_unit_test(test_mutations),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

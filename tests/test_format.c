@@ -152,7 +152,8 @@ static ctd_file *make_file(void)
     ax[3].unit = "um";
     ax[3].clamp_lo = 0.05;
     ax[3].clamp_hi = 50.0;
-    if (ctd_table_create(&t, "conv", CTD_F32, 4, ax, 2, ch2) != CTD_OK)
+    if (ctd_table_create(&t, "conv", CTD_F32, 4, ax, 2, ch2) != CTD_OK ||
+        ctd_table_set_encoding(t, 1, CTD_ENC_LOG) != CTD_OK)
         return NULL;
     for (i = 0; i < ctd_table_value_count(t); i++)
         ctd_table_values(t)[i] = 10.0 * urand() - 5.0; /* not float-representable */
@@ -163,7 +164,8 @@ static ctd_file *make_file(void)
         return NULL;
     ax[0] = axis_of("p", CTD_WARP_LINEAR, 0.0, 4, p);
     ax[1] = axis_of("t", CTD_WARP_EXPINVPOW, 20.0, 5, t_nodes);
-    if (ctd_table_create(&t, "g1", CTD_F64, 2, ax, 1, ch1) != CTD_OK)
+    if (ctd_table_create(&t, "g1", CTD_F64, 2, ax, 1, ch1) != CTD_OK ||
+        ctd_table_set_encoding(t, 0, CTD_ENC_LOG1M) != CTD_OK)
         return NULL;
     for (i = 0; i < ctd_table_value_count(t); i++)
         ctd_table_values(t)[i] = urand();
@@ -189,8 +191,10 @@ static void assert_same_table(const ctd_table *a, const ctd_table *b)
     assert_int_equal(ctd_table_dtype(a), ctd_table_dtype(b));
     assert_int_equal(ctd_table_rank(a), ctd_table_rank(b));
     assert_int_equal(ctd_table_nchannels(a), ctd_table_nchannels(b));
-    for (c = 0; c < ctd_table_nchannels(a); c++)
+    for (c = 0; c < ctd_table_nchannels(a); c++) {
         assert_string_equal(ctd_table_channel(a, c), ctd_table_channel(b, c));
+        assert_int_equal(ctd_table_encoding(a, c), ctd_table_encoding(b, c));
+    }
     for (d = 0; d < ctd_table_rank(a); d++) {
         ctd_axis x, y;
         assert_ok(ctd_table_axis(a, d, &x));
@@ -502,7 +506,7 @@ static void test_shape_overflow(void **state)
     ctd_file *f = ctd_file_new();
     int rc;
     (void)state;
-    dsize += 16 * (2 + 2);           /* 16 channel names "cN" / "cNN" -> up to 3 bytes */
+    dsize += 16 * (2 + 3 + 1);       /* 16 channels: name "c?z" and an encoding byte */
     dsize += 4 * (2 + 1 + 2 + 1 + 32 + 8 * nn);
     total = 128 + dsize + 64 + 64;
     b = calloc(total, 1);
@@ -515,7 +519,9 @@ static void test_shape_overflow(void **state)
     p += 16;
     p[0] = 1; p[1] = 0; p[2] = 'x'; p += 3;
     for (c = 0; c < 16; c++) {
-        p[0] = 3; p[1] = 0; p[2] = 'c'; p[3] = (unsigned char)('a' + c); p[4] = 'z'; p += 5;
+        p[0] = 3; p[1] = 0; p[2] = 'c'; p[3] = (unsigned char)('a' + c); p[4] = 'z';
+        p[5] = CTD_ENC_IDENTITY;
+        p += 6;
     }
     for (d = 0; d < 4; d++) {
         p[0] = 1; p[1] = 0; p[2] = (unsigned char)('p' + d);
@@ -806,6 +812,7 @@ static void test_golden_small(void **state)
     assert_int_equal(ctd_table_dtype(t), CTD_F64);
     assert_int_equal(ctd_table_rank(t), 2);
     assert_string_equal(ctd_table_channel(t, 0), "g1");
+    assert_int_equal(ctd_table_encoding(t, 0), CTD_ENC_IDENTITY);
     assert_ok(ctd_table_axis(t, 0, &ax));
     assert_string_equal(ax.name, "p");
     assert_int_equal(ax.warp, CTD_WARP_LOG);
@@ -846,6 +853,8 @@ static void test_golden_small(void **state)
     assert_int_equal(ctd_table_rank(t), 4);
     assert_int_equal(ctd_table_nchannels(t), 2);
     assert_string_equal(ctd_table_channel(t, 1), "uprime");
+    assert_int_equal(ctd_table_encoding(t, 0), CTD_ENC_IDENTITY);
+    assert_int_equal(ctd_table_encoding(t, 1), CTD_ENC_LOG);
     assert_ok(ctd_table_axis(t, 1, &ax));
     assert_string_equal(ax.name, "beta_rel");
     assert_int_equal(ax.rel_axis, 0);
@@ -876,7 +885,8 @@ static void test_golden_small(void **state)
         assert_ok(ctd_table_eval(t, x, got, &cl));
         assert_int_equal(cl, 8);
         assert_close(got[0], want, 1e-12, 0);
-        assert_close(got[1], want + 0.5, 1e-12, 0);
+        /* uprime is log-encoded: the stored values interpolate, then exp. */
+        assert_close(got[1], exp(want + 0.5), 0, 1e-12);
     }
 
     t = ctd_file_at(f, 2);
@@ -886,7 +896,13 @@ static void test_golden_small(void **state)
     assert_string_equal(ax.unit, "um");
     assert_int_equal(ax.warp, CTD_WARP_EXPINVPOW);
     assert_true(ax.warp_a == 20.0 && ax.n == 1 && ax.nodes[0] == 0.5);
-    assert_true(ctd_table_values_const(t)[0] == 42.5);
+    assert_int_equal(ctd_table_encoding(t, 0), CTD_ENC_LOG1M);
+    assert_true(ctd_table_values_const(t)[0] == 0.5);
+    {
+        double x = 0.5, got;
+        assert_ok(ctd_table_eval(t, &x, &got, NULL));
+        assert_close(got, 1.0 - exp(-0.5), 0, 1e-15);
+    }
 
     assert_ok(ctd_file_encode(f, &re, &nre));
     assert_int_equal(nre, n);

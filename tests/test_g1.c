@@ -338,6 +338,25 @@ static void test_gen_compact(void **state)
         assert_int_equal(ctd_g1_eval(t1, NAN, 1.0, 0, &g, &cl), CTD_E_INVAL);
         assert_int_equal(ctd_g1_eval(NULL, 1.0, 1.0, 0, &g, &cl), CTD_E_INVAL);
     }
+    /* a table that is not g1 is refused */
+    {
+        double n0[2] = {0.05, 5.0}, n1[2] = {0.0, 1.0}, g;
+        const char *ch[1] = {"g1"};
+        ctd_axis ax[2];
+        ctd_table *other = NULL;
+        memset(ax, 0, sizeof ax);
+        ax[0].name = "p";
+        ax[0].unit = "1";
+        ax[0].n = 2;
+        ax[0].nodes = n0;
+        ax[0].clamp_lo = ax[0].clamp_hi = NAN;
+        ax[1] = ax[0];
+        ax[1].name = "t";
+        ax[1].nodes = n1;
+        assert_ok(ctd_table_create(&other, "renorm", CTD_F64, 2, ax, 1, ch));
+        assert_int_equal(ctd_g1_eval(other, 1.0, 0.5, 0, &g, NULL), CTD_E_INVAL);
+        ctd_table_free(other);
+    }
     /* bytes independent of the thread count (the files take ownership) */
     assert_true(encode_equal(t1, t2));
 }

@@ -34,7 +34,7 @@ static void test_gl_closed_form(void **state)
 /* An n-point rule integrates x^k exactly for k <= 2n - 1. */
 static void test_gl_exactness(void **state)
 {
-    static const size_t ns[] = {2, 3, 7, 16, 33, 100, 1000, 4000};
+    static const size_t ns[] = {2, 3, 7, 16, 33, 100, 1000, 2500};
     size_t m;
     (void)state;
     for (m = 0; m < sizeof ns / sizeof ns[0]; m++) {

@@ -286,7 +286,12 @@ static void test_compact(void **state)
     assert_close(a[0].nodes[a[0].n - 1], 1.0, 0, 0);
     assert_close(a[1].nodes[0], 0.05, 0, 0);
     assert_close(a[2].nodes[a[2].n - 1], 3.1, 0, 0);
+    /* Stored as v = -ln(1 - T) (docs/renorm.md: halves the error at this size). */
+    assert_int_equal(ctd_table_encoding(t, 0), CTD_ENC_LOG1M);
     recorded = atof(ctd_table_meta_get(t, "error.max_abs.sigma_rel2"));
+    /* The measured error of this preset is 4.27e-3 (docs/renorm.md); the
+     * 1e-5 target of issue 4 is not met, see there. */
+    assert_true(recorded <= 5e-3);
     /* Interpolation error at random interior points, against the direct
      * evaluator; it must not exceed what the metadata claims by much (the
      * recorded value is a max over a finite sample). */
@@ -301,9 +306,23 @@ static void test_compact(void **state)
     }
     assert_true(recorded > 0.0);
     assert_true(emax <= 1.5 * recorded);
-    /* Exact at the nodes. */
-    assert_close(ctd_table_values_const(t)[((5 * a[1].n) + 7) * a[2].n + 3],
-                 direct(a[0].nodes[5], a[1].nodes[7], a[2].nodes[3], 0), 0, 1e-12);
+    assert_true(emax <= 5e-3);
+    /* Exact at the nodes: the stored v decodes to T, and lookups there
+     * return it. */
+    {
+        size_t is = 5, ib = 7, ic = 3;
+        double v = ctd_table_values_const(t)[((is * a[1].n) + ib) * a[2].n + ic], got;
+        double want = direct(a[0].nodes[is], a[1].nodes[ib], a[2].nodes[ic], 0);
+        assert_close(v, -log1p(-want), 0, 1e-12);
+        assert_close(-expm1(-v), want, 0, 1e-12);
+        assert_ok(ctd_renorm_eval(t, a[0].nodes[is], a[1].nodes[ib], a[2].nodes[ic], 0, &got,
+                                  NULL));
+        assert_close(got, want, 0, 1e-12);
+        /* Near saturation (T ~ 1 - 1e-6 at s = 0, B = 300, c = 3.1) the
+         * decoded value keeps its absolute accuracy. */
+        assert_ok(ctd_renorm_eval(t, 0.0, a[1].nodes[a[1].n - 1], 3.1, 0, &got, NULL));
+        assert_close(got, direct(0.0, a[1].nodes[a[1].n - 1], 3.1, 0), 1e-13, 0);
+    }
     /* Bytes independent of the thread count. */
     t1 = gen("compact", 1, 0, 0, NULL);
     assert_memory_equal(ctd_table_values_const(t), ctd_table_values_const(t1), n * sizeof(double));
@@ -425,6 +444,95 @@ static void test_overrides_and_tol(void **state)
     ctd_table_free(t);
 }
 
+/* The warps of the third pass (issue 4).  With LOG1M, v = -ln(1 - T) at
+ * s = 0 is k ln(1 + B^2), k = (c-1)/2: exactly bilinear in the LOG1PSQ
+ * (a = 1) coordinate w = ln(1 + B^2) and in linear c.  A table with one
+ * sin_theta node (s = 0), a coarse b axis in that warp and a linear c axis
+ * must therefore reproduce the closed form everywhere between its nodes, to
+ * rounding; any other warp of b or c (or a wrong decode) leaves errors of
+ * order 1e-2 at these counts.  Also checks NEGLOG node placement. */
+static void test_new_warps(void **state)
+{
+    ctd_axis_override ov[3];
+    ctd_table *t;
+    ctd_axis a;
+    uint64_t st = 0x4e455757ull;
+    double worst = 0.0;
+    int i;
+    (void)state;
+    memset(ov, 0, sizeof ov);
+    ov[0].name = "sin_theta";
+    ov[0].lo = 0.0;
+    ov[0].hi = 0.0;
+    ov[0].n = 1;
+    ov[0].warp = -1;
+    ov[1].name = "b";
+    ov[1].lo = 0.05;
+    ov[1].hi = 300.0;
+    ov[1].n = 5;
+    ov[1].warp = CTD_WARP_LOG1PSQ;
+    ov[1].warp_a = 1.0;
+    ov[2].name = "c";
+    ov[2].lo = NAN;
+    ov[2].hi = NAN;
+    ov[2].n = 2;
+    ov[2].warp = CTD_WARP_LINEAR;
+    t = gen("compact", 1, 0, 3, ov);
+    assert_int_equal(ctd_table_encoding(t, 0), CTD_ENC_LOG1M);
+    for (i = 0; i < 300; i++) {
+        double b = 0.05 * pow(6000.0, urand(&st)), c = 1.01 + 2.09 * urand(&st), v = -1;
+        double want = -expm1(-0.5 * (c - 1.0) * log1p(b * b));
+        unsigned clamp = 99;
+        assert_ok(ctd_renorm_eval(t, 0.0, b, c, 0, &v, &clamp));
+        assert_int_equal(clamp, 0);
+        if (fabs(v - want) > worst)
+            worst = fabs(v - want);
+    }
+    assert_true(worst < 1e-12);
+    ctd_table_free(t);
+
+    /* Control: the same counts with b on the log warp are far from exact. */
+    ov[1].warp = CTD_WARP_LOG;
+    ov[1].warp_a = 0.0;
+    t = gen("compact", 1, 0, 3, ov);
+    assert_true(atof(ctd_table_meta_get(t, "error.max_abs.sigma_rel2")) > 1e-3);
+    ctd_table_free(t);
+
+    /* NEGLOG on sin_theta, a = 1 + 1e-8: nodes uniform in -ln(a - s), the
+     * last one s = 1, so half the nodes sit within sqrt(1e-8 (1 + 1e-8))
+     * of 1 (the geometric mean of a - 0 and a - 1). */
+    memset(ov, 0, sizeof ov);
+    ov[0].name = "sin_theta";
+    ov[0].lo = NAN;
+    ov[0].hi = NAN;
+    ov[0].n = 9;
+    ov[0].warp = CTD_WARP_NEGLOG;
+    ov[0].warp_a = 1.0 + 1e-8;
+    ov[1].name = "b";
+    ov[1].lo = 0.1;
+    ov[1].hi = 10.0;
+    ov[1].n = 3;
+    ov[1].warp = -1;
+    ov[2].name = "c";
+    ov[2].lo = NAN;
+    ov[2].hi = NAN;
+    ov[2].n = 2;
+    ov[2].warp = -1;
+    t = gen("compact", 1, 0, 3, ov);
+    axis(t, 0, &a);
+    assert_int_equal(a.warp, CTD_WARP_NEGLOG);
+    assert_int_equal(a.n, 9);
+    assert_close(a.nodes[0], 0.0, 1e-15, 0);
+    assert_close(a.nodes[8], 1.0, 1e-15, 0);
+    assert_close(1.0 + 1e-8 - a.nodes[4], sqrt(1e-8 * (1.0 + 1e-8)), 0, 1e-6);
+    for (i = 0; i < 9; i++) { /* at the nodes the table is the exact value */
+        double v = -1;
+        assert_ok(ctd_renorm_eval(t, a.nodes[i], 10.0, 3.1, 0, &v, NULL));
+        assert_close(v, direct(a.nodes[i], 10.0, 3.1, 1e-13), 1e-11, 0);
+    }
+    ctd_table_free(t);
+}
+
 static void test_f32(void **state)
 {
     ctd_gen_opts o;
@@ -437,10 +545,15 @@ static void test_f32(void **state)
     o.dtype = CTD_F32;
     assert_ok(ctd_generate("renorm", &o, &t));
     v = ctd_table_values_const(t);
+    /* Stored v = -ln(1 - T) is rounded to float; it decodes into [0, 1]. */
     for (i = 0; i < ctd_table_value_count(t); i++) {
         assert_true(v[i] == (double)(float)v[i]);
-        assert_true(v[i] >= 0.0 && v[i] <= 1.0);
+        assert_true(v[i] >= 0.0 && -expm1(-v[i]) <= 1.0);
     }
+    /* Float rounding of v (relative 6e-8, v <= ~12 here) moves T by at most
+     * 6e-8 v (1 - T) <= 3e-8: the recorded error is that of the f64 table to
+     * a few digits. */
+    assert_true(atof(ctd_table_meta_get(t, "error.max_abs.sigma_rel2")) <= 5e-3);
     ctd_table_free(t);
     o.method = "hp17";
     assert_int_equal(ctd_generate("renorm", &o, &t), CTD_E_UNSUPPORTED);
@@ -461,6 +574,7 @@ int main(void)
         cmocka_unit_test(test_compact),
         cmocka_unit_test(test_eval_clamp_fallback),
         cmocka_unit_test(test_overrides_and_tol),
+        cmocka_unit_test(test_new_warps),
         cmocka_unit_test(test_f32),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

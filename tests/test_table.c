@@ -40,6 +40,8 @@ static double my_warp(int warp, double a, double x)
     case CTD_WARP_RATIONAL: return isinf(x) ? 1.0 : x / (x + a);
     case CTD_WARP_EXPINVPOW: return x == 0.0 ? 0.0 : isinf(x) ? 1.0 : exp(-pow(x, -1.0 / a));
     case CTD_WARP_POW: return pow(x, a);
+    case CTD_WARP_LOG1PSQ: return log1p((x / a) * (x / a));
+    case CTD_WARP_NEGLOG: return -log(a - x);
     default: return NAN;
     }
 }
@@ -132,8 +134,19 @@ static void test_create_validation(void **state)
     ax[0] = axis_of("x", CTD_WARP_POW, 0.5, 3, neg);
     assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_NODES);
     /* Bad warp ids / parameters. */
-    ax[0] = axis_of("x", 6, 1.0, 3, good);
+    ax[0] = axis_of("x", 8, 1.0, 3, good);
     assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_FORMAT);
+    ax[0] = axis_of("x", -1, 0.0, 3, good);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_FORMAT);
+    ax[0] = axis_of("x", CTD_WARP_LOG1PSQ, 0.0, 3, good);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_FORMAT);
+    ax[0] = axis_of("x", CTD_WARP_LOG1PSQ, 1.0, 3, neg); /* x >= 0 */
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_NODES);
+    ax[0] = axis_of("x", CTD_WARP_NEGLOG, 2.0, 3, good); /* x < a */
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_NODES);
+    ax[0] = axis_of("x", CTD_WARP_NEGLOG, 2.5, 3, good);
+    assert_ok(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1));
+    ctd_table_free(t);
     ax[0] = axis_of("x", CTD_WARP_RATIONAL, -1.0, 3, good);
     assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_FORMAT);
     ax[0] = axis_of("x", CTD_WARP_LINEAR, 1.0, 3, good);
@@ -200,8 +213,8 @@ static void test_create_limits(void **state)
     for (d = 0; d < 4; d++)
         ax[d].n = 256;
     assert_int_equal(ctd_table_create(&t, "big", CTD_F64, 4, ax, 1, CH1), CTD_E_LIMIT);
-    /* 2^31 = 2^16 * 2^15 exactly is not above the limit, but we only check
-     * the boundary through the internal call with an explicit limit. */
+    /* The boundary, through the internal call with an explicit limit:
+     * 10 x 10 nodes x 3 channels = 300 values. */
     ax[0].n = 10;
     ax[1].n = 10;
     assert_int_equal(ctd__table_create(&t, "x", CTD_F64, 2, ax, 3, CH3, 299, NULL, 0), CTD_E_LIMIT);
@@ -379,6 +392,10 @@ static void test_warps(void **state)
         {CTD_WARP_EXPINVPOW, 0.5, {0.05, 0.3, 1.0, 4.0}},
         {CTD_WARP_POW, 0.25, {0.0, 1e-4, 1.0, 81.0}},
         {CTD_WARP_POW, 3.0, {0.0, 0.5, 2.0, 10.0}},
+        {CTD_WARP_POW, 2.0, {0.0, 0.5, 2.0, 10.0}},
+        {CTD_WARP_POW, 0.5, {0.0, 0.5, 2.0, 10.0}},
+        {CTD_WARP_LOG1PSQ, 0.3, {0.0, 0.01, 1.0, 30.0}},
+        {CTD_WARP_NEGLOG, 1.0, {-5.0, 0.0, 0.9, 0.999}},
     };
     size_t c, i;
     (void)state;
@@ -473,6 +490,8 @@ static void check_multilinear_rank(int rank)
     static const double nrec[] = {0.2, 0.4, 1.1};
     static const double nexp[] = {0.5, 1.0, 2.0, 6.0};
     static const double none[] = {0.75};
+    static const double nsq[] = {0.0, 0.2, 0.7, 2.0};
+    static const double nneg[] = {-1.0, 0.5, 0.9, 0.99};
     double nratx[5];
     const double *nodes[CTD_MAX_RANK];
     size_t n[CTD_MAX_RANK];
@@ -483,14 +502,14 @@ static void check_multilinear_rank(int rank)
     memcpy(nratx, nrat, sizeof nratx);
     nratx[4] = INFINITY;
 
-    for (layout = 0; layout < 2; layout++) {
+    for (layout = 0; layout < 3; layout++) {
         memset(&f, 0, sizeof f);
         f.rank = rank;
         f.nch = 3;
         for (d = 0; d < rank; d++) {
-            int kind = (d + layout * 3) % 6;
+            int kind = (d + (layout == 2 ? 6 : layout * 3)) % 8;
             if (rank == 4 && d == 3 && layout == 1)
-                kind = 6;
+                kind = 8;
             switch (kind) {
             case 0: f.warp[d] = CTD_WARP_LINEAR; f.a[d] = 0.0; nodes[d] = nl; n[d] = 5; break;
             case 1: f.warp[d] = CTD_WARP_LOG; f.a[d] = 0.0; nodes[d] = nlog; n[d] = 6; break;
@@ -498,6 +517,8 @@ static void check_multilinear_rank(int rank)
             case 3: f.warp[d] = CTD_WARP_POW; f.a[d] = 0.5; nodes[d] = npow; n[d] = 4; break;
             case 4: f.warp[d] = CTD_WARP_RECIPROCAL; f.a[d] = 0.05; nodes[d] = nrec; n[d] = 3; break;
             case 5: f.warp[d] = CTD_WARP_EXPINVPOW; f.a[d] = 2.0; nodes[d] = nexp; n[d] = 4; break;
+            case 6: f.warp[d] = CTD_WARP_LOG1PSQ; f.a[d] = 0.5; nodes[d] = nsq; n[d] = 4; break;
+            case 7: f.warp[d] = CTD_WARP_NEGLOG; f.a[d] = 1.0; nodes[d] = nneg; n[d] = 4; break;
             default: f.warp[d] = CTD_WARP_LINEAR; f.a[d] = 0.0; nodes[d] = none; n[d] = 1; break;
             }
             ax[d] = axis_of("x", f.warp[d], f.a[d], n[d], nodes[d]);
@@ -535,6 +556,8 @@ static void check_multilinear_rank(int rank)
                     case CTD_WARP_RATIONAL: x[d] = f.a[d] * ww / (1.0 - ww); break;
                     case CTD_WARP_POW: x[d] = pow(ww, 1.0 / f.a[d]); break;
                     case CTD_WARP_RECIPROCAL: x[d] = -1.0 / ww - f.a[d]; break;
+                    case CTD_WARP_LOG1PSQ: x[d] = f.a[d] * sqrt(expm1(ww)); break;
+                    case CTD_WARP_NEGLOG: x[d] = f.a[d] - exp(-ww); break;
                     default: x[d] = ww > 0.0 ? pow(-log(ww), -f.a[d]) : 0.0; break;
                     }
                     if (x[d] < nodes[d][0])
@@ -550,7 +573,7 @@ static void check_multilinear_rank(int rank)
                 for (s = 0; s < (1u << rank); s++)
                     scale += fabs(f.coef[ch][s]);
             }
-            /* w reaches ~30 on the log axis... scale by the largest |w| too. */
+            /* Rounding grows with the size of the terms: scale by the |w| too. */
             for (d = 0; d < rank; d++)
                 scale *= 1.0 + fabs(w[d]);
             for (ch = 0; ch < 3; ch++)
@@ -1182,6 +1205,85 @@ static void test_quantize(void **state)
     ctd_table_free(t);
 }
 
+/* ---- channel encodings ------------------------------------------------------- */
+
+static void test_encodings(void **state)
+{
+    static const double n0[] = {0.0, 1.0, 2.0};
+    ctd_axis ax = axis_of("x", CTD_WARP_LINEAR, 0.0, 3, n0);
+    ctd_table *t;
+    double v, *vals, x, out[3];
+    unsigned cl;
+    size_t i;
+    (void)state;
+    /* ctd_encode_value: v = x, -ln(1 - x), ln x, with their domains. */
+    assert_ok(ctd_encode_value(CTD_ENC_IDENTITY, -2.5, &v));
+    assert_true(v == -2.5);
+    assert_int_equal(ctd_encode_value(CTD_ENC_IDENTITY, INFINITY, &v), CTD_E_DOMAIN);
+    assert_ok(ctd_encode_value(CTD_ENC_LOG1M, 0.3, &v));
+    assert_close(v, -log(0.7), 0, 1e-15);
+    assert_ok(ctd_encode_value(CTD_ENC_LOG1M, -3.0, &v));
+    assert_close(v, -log(4.0), 0, 1e-15);
+    assert_ok(ctd_encode_value(CTD_ENC_LOG1M, 1.0, &v)); /* saturated: the cap */
+    assert_true(v == 40.0);
+    assert_int_equal(ctd_encode_value(CTD_ENC_LOG1M, 1.5, &v), CTD_E_DOMAIN);
+    assert_ok(ctd_encode_value(CTD_ENC_LOG, 8.0, &v));
+    assert_close(v, 3.0 * log(2.0), 0, 1e-15);
+    assert_int_equal(ctd_encode_value(CTD_ENC_LOG, 0.0, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_encode_value(CTD_ENC_LOG, -1.0, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_encode_value(CTD_ENC_LOG, NAN, &v), CTD_E_INVAL);
+    assert_int_equal(ctd_encode_value(3, 1.0, &v), CTD_E_INVAL);
+    assert_int_equal(ctd_encode_value(CTD_ENC_LOG, 1.0, NULL), CTD_E_INVAL);
+
+    assert_ok(ctd_table_create(&t, "enc", CTD_F64, 1, &ax, 3, CH3));
+    for (i = 0; i < 3; i++)
+        assert_int_equal(ctd_table_encoding(t, (int)i), CTD_ENC_IDENTITY);
+    assert_ok(ctd_table_set_encoding(t, 1, CTD_ENC_LOG1M));
+    assert_ok(ctd_table_set_encoding(t, 2, CTD_ENC_LOG));
+    assert_int_equal(ctd_table_set_encoding(t, 3, CTD_ENC_LOG), CTD_E_INVAL);
+    assert_int_equal(ctd_table_set_encoding(t, -1, CTD_ENC_LOG), CTD_E_INVAL);
+    assert_int_equal(ctd_table_set_encoding(t, 0, 3), CTD_E_INVAL);
+    assert_int_equal(ctd_table_encoding(t, 3), CTD_E_INVAL);
+    assert_int_equal(ctd_table_encoding(NULL, 0), CTD_E_INVAL);
+    assert_int_equal(ctd_table_encoding(t, 1), CTD_ENC_LOG1M);
+    /* Channel values a: 1, 3, 5 (identity); b: 1 - e^-y with y = 0.5, 2, 3.5
+     * (log1m); c: 2, 8, 32 (log). */
+    vals = ctd_table_values(t);
+    for (i = 0; i < 3; i++) {
+        double y = 0.5 + 1.5 * (double)i;
+        vals[3 * i + 0] = 1.0 + 2.0 * (double)i;
+        assert_ok(ctd_encode_value(CTD_ENC_LOG1M, -expm1(-y), &vals[3 * i + 1]));
+        assert_ok(ctd_encode_value(CTD_ENC_LOG, pow(2.0, 1.0 + 2.0 * (double)i), &vals[3 * i + 2]));
+    }
+    for (i = 0; i < 3; i++) {
+        /* At the nodes the decoded values come back (to rounding). */
+        double y = 0.5 + 1.5 * (double)i;
+        x = (double)i;
+        assert_ok(ctd_table_eval(t, &x, out, &cl));
+        assert_close(out[0], 1.0 + 2.0 * (double)i, 0, 4 * DBL_EPSILON);
+        assert_close(out[1], -expm1(-y), 0, 4 * DBL_EPSILON);
+        assert_close(out[2], pow(2.0, 1.0 + 2.0 * (double)i), 0, 8 * DBL_EPSILON);
+    }
+    /* Between nodes the stored values interpolate, then decode: log1m of a
+     * linear y is exact for 1 - e^-y, log gives the geometric mean. */
+    x = 0.25;
+    assert_ok(ctd_table_eval(t, &x, out, &cl));
+    assert_int_equal(cl, 0);
+    assert_close(out[0], 1.5, 0, 1e-15);
+    assert_close(out[1], -expm1(-(0.5 + 1.5 * 0.25)), 0, 1e-14);
+    assert_close(out[2], pow(2.0, 1.5), 0, 1e-14);
+    x = 1.7;
+    assert_ok(ctd_table_eval(t, &x, out, &cl));
+    assert_close(out[2], pow(2.0, 1.0 + 2.0 * 1.7), 0, 1e-13);
+    /* A stored value whose decoding overflows still gives a finite result. */
+    vals[2] = 800.0;
+    vals[1] = -800.0;
+    x = 0.0;
+    assert_ok(ctd_table_eval(t, &x, out, &cl));
+    assert_true(isfinite(out[1]) && isfinite(out[2]));
+    ctd_table_free(t);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1205,6 +1307,7 @@ int main(void)
         cmocka_unit_test(test_batch_equals_single),
         cmocka_unit_test(test_threads),
         cmocka_unit_test(test_quantize),
+        cmocka_unit_test(test_encodings),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

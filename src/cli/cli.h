@@ -117,6 +117,17 @@ int ctdcli_scene_ranges_of(const ctdcli_scene *sc, ctdcli_scene_ranges *r);
 size_t ctdcli_scene_overrides(const ctdcli_scene_ranges *r, const char *id,
                               ctdcli_axis_opt *out, size_t max);
 
+/* ---- channel values (inspect.c) ------------------------------------- */
+
+/* The channel value x of a stored value v under a channel encoding of
+ * ctd.h (identity x = v, log1m x = 1 - exp(-v), log x = exp(v)). */
+double ctdcli_decode(int encoding, double v);
+const char *ctdcli_encoding_name(int encoding);
+/* The table's channel values at its nodes (stored values decoded), in the
+ * layout of ctd_table_values(): malloc'd, caller frees; NULL when out of
+ * memory. */
+double *ctdcli_channel_values(const ctd_table *t);
+
 /* ---- inspect.c ------------------------------------------------------ */
 
 /* Prints what the file at path holds to out.  Returns 0, or 1 after

@@ -9,9 +9,11 @@
  * 0 success, 1 failure (I/O, generation, bad input file, bad scene file),
  * 2 usage error (one line on stderr).
  */
+#define _GNU_SOURCE 1 /* sched_getaffinity, for the CPU count of --dry-run */
 #include "cli.h"
 
 #include <math.h>
+#include <sched.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
@@ -198,7 +200,7 @@ static void progress_cb(void *user, const char *stage, double fraction)
 {
     progress *pr = user;
     double t = now_s(), elapsed;
-    char bar[31], el[32], left[32];
+    char bar[21], el[32], left[32];
     int i, fill;
     if (!pr->enabled)
         return;
@@ -217,13 +219,13 @@ static void progress_cb(void *user, const char *stage, double fraction)
         return;
     pr->t_last = t;
     elapsed = t - pr->t_stage;
-    fill = (int)(fraction * 30.0);
-    for (i = 0; i < 30; i++)
+    fill = (int)(fraction * 20.0);
+    for (i = 0; i < 20; i++)
         bar[i] = i < fill ? '#' : '.';
-    bar[30] = '\0';
+    bar[20] = '\0';
     fmt_time(el, sizeof el, elapsed);
     fmt_time(left, sizeof left, fraction > 0.0 ? elapsed * (1.0 - fraction) / fraction : -1.0);
-    fprintf(stderr, "\r%s %-14.14s [%s] %3d%%  %s done, %s left \033[K", pr->label, stage, bar,
+    fprintf(stderr, "\r%s %-26.26s [%s] %3d%%  %s done, %s left \033[K", pr->label, stage, bar,
             (int)(fraction * 100.0), el, left);
     fflush(stderr);
     pr->drawn = 1;
@@ -594,6 +596,20 @@ static int probe(const options *o, const plan *pl, int gen_dtype, int keep, cons
     return rc;
 }
 
+/* The CPUs this process may use (what --threads 0 means to libctd). */
+static int cpu_count(void)
+{
+#if defined(__linux__) && defined(CPU_COUNT)
+    cpu_set_t set;
+    if (sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) > 0)
+        return CPU_COUNT(&set);
+#endif
+    {
+        long n = sysconf(_SC_NPROCESSORS_ONLN);
+        return n > 0 ? (int)n : 1;
+    }
+}
+
 /* What probing revealed about a table's plan. */
 typedef struct axis_info {
     char name[32];
@@ -664,7 +680,8 @@ static int learn(const options *o, const plan *pl, int gen_dtype, table_info *ti
                     if (strcmp(known_tables[pl->ti].axes[ke], a0.name) == 0) {
                         size_t m = a0.n > 1 ? (a0.n - 1) / 2 : 0;
                         pin[2 * ke] = a0.nodes[m];
-                        pin[2 * ke + 1] = attempt == 0 ? a0.nodes[m] : a0.nodes[a0.n > 1 ? m + 1 : 0];
+                        pin[2 * ke + 1] =
+                            attempt == 0 ? a0.nodes[m] : a0.nodes[a0.n > 1 ? m + 1 : 0];
                     }
             }
             rc = probe(o, pl, gen_dtype, kd, attempt < 2 ? pin : NULL, &t1, &ti->pcells,
@@ -761,9 +778,7 @@ static int dry_run(const options *o, plan *plans, size_t nplans, int gen_dtype, 
 {
     size_t k;
     double total_s = 0.0, total_bytes = 0.0, total_mem = 0.0;
-    int th = o->threads > 0 ? o->threads : (int)sysconf(_SC_NPROCESSORS_ONLN);
-    if (th < 1)
-        th = 1;
+    int th = o->threads > 0 ? o->threads : cpu_count();
     printf("dry run: nothing is written\n");
     printf("output: %s (format %s)\n", out_path, fmt_names[o->format]);
     for (k = 0; k < nplans; k++) {

@@ -12,6 +12,9 @@
  *   rank 4: x = i1*n3 + i3,       y = i0*n2 + i2   (n0 rows x n1 columns of n2 x n3 tiles)
  * Row origin: y = 0 is the first scanline of the data window (the top of
  * the image as viewers show it) and holds index 0 of the row axes.
+ * Pixels hold the channel values (a channel stored with a ctd encoding is
+ * decoded; ctd.encodings names the encodings, so that a reader can encode
+ * before interpolating to reproduce ctd's lookups between nodes).
  * Everything needed to use the pixels is in string attributes (prefix
  * "ctd."): axes, channels, per-axis records with units, warps, clamp
  * ranges, relative-axis knots and the exact node positions (%.17g), the
@@ -220,6 +223,11 @@ static int define_part(exr_context_t f, const ctd_table *t, int ptype, const cha
     if (r == EXR_ERR_SUCCESS && !b.oom)
         r = set_str(f, part, "ctd.channels", b.s);
     b.len = 0;
+    for (c = 0; c < nch; c++)
+        sb_add(&b, "%s%s", c ? "," : "", ctdcli_encoding_name(ctd_table_encoding(t, c)));
+    if (r == EXR_ERR_SUCCESS && !b.oom)
+        r = set_str(f, part, "ctd.encodings", b.s);
+    b.len = 0;
     switch (rank) {
     case 1: sb_add(&b, "x = i0, y = 0"); break;
     case 2: sb_add(&b, "x = i1, y = i0"); break;
@@ -311,27 +319,110 @@ static int define_part(exr_context_t f, const ctd_table *t, int ptype, const cha
     return 0;
 }
 
-static int write_part(exr_context_t f, int part, const ctd_table *t)
+/* IEEE binary16 bits of x (|x| <= 65504 checked by the caller), rounded to
+ * nearest, ties to even, directly from double (no double rounding through
+ * float).  The pixels are converted here rather than by OpenEXRCore's
+ * default packer, which in 3.1 does not convert float input to half
+ * output. */
+static uint16_t half_bits(double x)
+{
+    uint16_t sign = (uint16_t)(signbit(x) ? 0x8000u : 0u);
+    double a = fabs(x), m;
+    int e;
+    if (a == 0.0)
+        return sign;
+    (void)frexp(a, &e); /* a = f 2^e, f in [0.5, 1): a in [2^(e-1), 2^e) */
+    if (e - 1 < -14) {
+        /* Subnormal: k 2^-24, k in [0, 1024]; k = 1024 is the smallest normal. */
+        m = nearbyint(ldexp(a, 24));
+        return (uint16_t)(sign | (uint16_t)m);
+    }
+    m = nearbyint(ldexp(a, 10 - (e - 1))); /* in [1024, 2048] */
+    if (m >= 2048.0) {
+        m = 1024.0;
+        e++;
+    }
+    if (e - 1 > 15)
+        return (uint16_t)(sign | 0x7bffu); /* unreachable for |x| <= 65504 */
+    return (uint16_t)(sign | (uint16_t)((unsigned)(e - 1 + 15) << 10) |
+                      (uint16_t)((unsigned)m - 1024u));
+}
+
+/* OpenEXRCore 3.1's ZIP compressor transforms the packed buffer in place
+ * (byte interleave + predictor) and, when deflate does not make a chunk
+ * smaller, stores that transformed buffer as if it were the raw pixels
+ * (the format says an incompressible chunk is stored raw).  Small or noisy
+ * chunks hit this, so the raw pixels are saved first and put back when the
+ * chunk ends up stored uncompressed. */
+typedef struct zip_fix {
+    exr_result_t (*compress)(exr_encode_pipeline_t *);
+    void *saved;
+    size_t cap;
+} zip_fix;
+
+static exr_result_t compress_keep_raw(exr_encode_pipeline_t *enc)
+{
+    zip_fix *z = enc->encoding_user_data;
+    exr_result_t r;
+    size_t n = (size_t)enc->packed_bytes;
+    if (n > z->cap) {
+        void *ns = realloc(z->saved, n);
+        if (ns == NULL)
+            return EXR_ERR_OUT_OF_MEMORY;
+        z->saved = ns;
+        z->cap = n;
+    }
+    memcpy(z->saved, enc->packed_buffer, n);
+    r = z->compress(enc);
+    if (r == EXR_ERR_SUCCESS && enc->compressed_bytes == n && enc->compressed_buffer != NULL)
+        memcpy(enc->compressed_buffer, z->saved, n);
+    return r;
+}
+
+static int write_part(exr_context_t f, int part, const ctd_table *t, int ptype, exr_user *user)
 {
     atlas a;
     int nch = ctd_table_nchannels(t), c, first = 1, rc = -1;
     size_t npts, k;
     float *planes;
-    const double *v = ctd_table_values_const(t);
+    uint16_t *hplanes;
+    size_t esize = ptype == EXR_PIXEL_HALF ? 2 : 4;
+    double *v = ctdcli_channel_values(t); /* decoded channel values */
     int32_t lines = 1, y;
     exr_encode_pipeline_t enc;
+    zip_fix zf;
 
     memset(&enc, 0, sizeof enc);
+    memset(&zf, 0, sizeof zf);
     atlas_of(t, &a);
     npts = a.width * a.height;
-    planes = malloc(npts * (size_t)nch * sizeof *planes);
-    if (planes == NULL)
+    planes = malloc(npts * (size_t)nch * esize);
+    hplanes = (uint16_t *)(void *)planes;
+    if (planes == NULL || v == NULL) {
+        free(planes);
+        free(v);
         return -1;
+    }
     for (k = 0; k < npts; k++) {
         size_t x, yy;
         atlas_pixel(&a, k, &x, &yy);
-        for (c = 0; c < nch; c++)
-            planes[(size_t)c * npts + yy * a.width + x] = (float)v[k * (size_t)nch + (size_t)c];
+        for (c = 0; c < nch; c++) {
+            double val = v[k * (size_t)nch + (size_t)c];
+            /* Pixels are never Inf: refuse values outside the pixel type. */
+            double big = ptype == EXR_PIXEL_HALF ? 65504.0 : 3.4028234663852886e38;
+            if (!(fabs(val) <= big)) {
+                snprintf(user->msg, sizeof user->msg,
+                         "table %s channel %s holds %g, beyond the range of %s pixels "
+                         "(use %s)", ctd_table_id(t), ctd_table_channel(t, c), val,
+                         ptype == EXR_PIXEL_HALF ? "half" : "f32",
+                         ptype == EXR_PIXEL_HALF ? "--dtype f32" : "--format hdf5");
+                goto out;
+            }
+            if (ptype == EXR_PIXEL_HALF)
+                hplanes[(size_t)c * npts + yy * a.width + x] = half_bits(val);
+            else
+                planes[(size_t)c * npts + yy * a.width + x] = (float)val;
+        }
     }
     if (exr_get_scanlines_per_chunk(f, part, &lines) != EXR_ERR_SUCCESS || lines < 1)
         goto out;
@@ -351,14 +442,22 @@ static int write_part(exr_context_t f, int part, const ctd_table *t)
             if (ch < 0)
                 goto out;
             enc.channels[e].encode_from_ptr =
-                (const uint8_t *)(planes + (size_t)ch * npts + (size_t)ci.start_y * a.width);
-            enc.channels[e].user_pixel_stride = (int32_t)sizeof(float);
-            enc.channels[e].user_line_stride = (int32_t)(sizeof(float) * a.width);
-            enc.channels[e].user_data_type = EXR_PIXEL_FLOAT;
-            enc.channels[e].user_bytes_per_element = (int16_t)sizeof(float);
+                (const uint8_t *)planes +
+                ((size_t)ch * npts + (size_t)ci.start_y * a.width) * esize;
+            enc.channels[e].user_pixel_stride = (int32_t)esize;
+            enc.channels[e].user_line_stride = (int32_t)(esize * a.width);
+            enc.channels[e].user_data_type = (uint16_t)ptype;
+            enc.channels[e].user_bytes_per_element = (int16_t)esize;
         }
-        if (first && exr_encoding_choose_default_routines(f, part, &enc) != EXR_ERR_SUCCESS)
-            goto out;
+        if (first) {
+            if (exr_encoding_choose_default_routines(f, part, &enc) != EXR_ERR_SUCCESS)
+                goto out;
+            if (enc.compress_fn != NULL) {
+                zf.compress = enc.compress_fn;
+                enc.compress_fn = compress_keep_raw;
+                enc.encoding_user_data = &zf;
+            }
+        }
         first = 0;
         if (exr_encoding_run(f, part, &enc) != EXR_ERR_SUCCESS)
             goto out;
@@ -368,6 +467,8 @@ out:
     if (!first)
         exr_encoding_destroy(f, &enc);
     free(planes);
+    free(v);
+    free(zf.saved);
     return rc;
 }
 
@@ -426,7 +527,7 @@ int ctdcli_export_exr(const ctd_file *cf, const char *path, int dtype,
     if (exr_write_header(f) != EXR_ERR_SUCCESS)
         goto out;
     for (k = 0; k < n; k++)
-        if (write_part(f, parts[k], ctd_file_at(cf, k)) != 0)
+        if (write_part(f, parts[k], ctd_file_at(cf, k), ptype, &user) != 0)
             goto out;
     ok = 1;
 out:

@@ -5,7 +5,9 @@
  *   /                      attributes writer, command, tables (ids, ordered)
  *   /<id>/                 one group per table, attributes:
  *                            id, axes (ordered axis names), channels (ordered
- *                            channel names), dtype, layout, and every metadata
+ *                            channel names), encodings (the ctd encoding each
+ *                            channel is stored with in the .ctd file; values
+ *                            here are decoded), dtype, layout, and every metadata
  *                            entry of the table as a string attribute named by
  *                            its key (provenance, method, error.*)
  *   /<id>/values           dataset of shape (n_axis0, ..., n_axisR-1, n_channels)
@@ -13,7 +15,8 @@
  *   /<id>/axes/<name>      1-D f64 node positions, a dimension scale (H5DS) attached
  *                            to dimension d of values; attributes unit, warp,
  *                            warp_a, clamp_lo, clamp_hi, and for a relative axis
- *                            relative_to, rel_x, rel_y
+ *                            relative_to, relative (the rule) and knots (a path)
+ *   /<id>/knots/<name>/x,y the knots of a relative axis (f64 datasets)
  * The file is created with library version bounds (earliest, 1.8) so HDF5 1.8
  * readers open it, without object time stamps so the bytes depend only on the
  * tables, and is written to a temporary name and renamed.
@@ -87,9 +90,51 @@ static int attr_dbl(h5ctx *c, hid_t obj, const char *name, const double *v, size
     return rc;
 }
 
+static int dset_dbl(h5ctx *c, hid_t loc, const char *name, const double *v, size_t n,
+                    hid_t dcpl)
+{
+    hsize_t dim = (hsize_t)n;
+    hid_t sp = H5Screate_simple(1, &dim, NULL), ds;
+    int rc = 0;
+    if (sp < 0)
+        return h5fail(c, "H5Screate_simple", name);
+    ds = H5Dcreate2(loc, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+    if (ds < 0 || H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v) < 0)
+        rc = h5fail(c, "writing dataset", name);
+    if (ds >= 0)
+        H5Dclose(ds);
+    H5Sclose(sp);
+    return rc;
+}
+
+/* The knots of a relative axis: /<id>/knots/<axis>/x and .../y (datasets,
+ * since they can exceed the 64 KiB an HDF5 1.8 attribute may hold). */
+static int write_knots(h5ctx *c, hid_t g, hid_t gcpl, hid_t dcpl, const ctd_axis *a)
+{
+    hid_t gk, ga;
+    int rc = -1;
+    H5E_BEGIN_TRY { gk = H5Gopen2(g, "knots", H5P_DEFAULT); } H5E_END_TRY;
+    if (gk < 0)
+        gk = H5Gcreate2(g, "knots", H5P_DEFAULT, gcpl, H5P_DEFAULT);
+    if (gk < 0)
+        return h5fail(c, "creating group knots", a->name);
+    ga = H5Gcreate2(gk, a->name, H5P_DEFAULT, gcpl, H5P_DEFAULT);
+    if (ga < 0) {
+        h5fail(c, "creating knots group", a->name);
+    } else {
+        rc = dset_dbl(c, ga, "x", a->rel_x, a->rel_n, dcpl);
+        if (rc == 0)
+            rc = dset_dbl(c, ga, "y", a->rel_y, a->rel_n, dcpl);
+        H5Gclose(ga);
+    }
+    H5Gclose(gk);
+    return rc;
+}
+
 static int reserved_attr(const char *key)
 {
-    static const char *const names[] = {"id", "axes", "channels", "dtype", "layout", NULL};
+    static const char *const names[] = {"id", "axes", "channels", "encodings", "dtype",
+                                        "layout", NULL};
     int i;
     for (i = 0; names[i] != NULL; i++)
         if (strcmp(key, names[i]) == 0)
@@ -105,6 +150,8 @@ static int write_table(h5ctx *c, hid_t file, const ctd_table *t, int dtype, hid_
     const char *axnames[CTD_MAX_RANK], *chnames[CTD_MAX_CHANNELS];
     ctd_axis ax[CTD_MAX_RANK];
     hid_t g = -1, ga = -1, sp = -1, vals = -1, scales[CTD_MAX_RANK];
+    const char *encs[CTD_MAX_CHANNELS];
+    double *x = NULL;
     size_t k;
 
     for (d = 0; d < CTD_MAX_RANK; d++)
@@ -115,8 +162,10 @@ static int write_table(h5ctx *c, hid_t file, const ctd_table *t, int dtype, hid_
         dims[d] = (hsize_t)ax[d].n;
     }
     dims[rank] = (hsize_t)nch;
-    for (d = 0; d < nch; d++)
+    for (d = 0; d < nch; d++) {
         chnames[d] = ctd_table_channel(t, d);
+        encs[d] = ctdcli_encoding_name(ctd_table_encoding(t, d));
+    }
 
     g = H5Gcreate2(file, ctd_table_id(t), H5P_DEFAULT, gcpl, H5P_DEFAULT);
     if (g < 0) {
@@ -125,6 +174,7 @@ static int write_table(h5ctx *c, hid_t file, const ctd_table *t, int dtype, hid_
     }
     if (attr_str(c, g, "id", ctd_table_id(t)) || attr_strv(c, g, "axes", axnames, (size_t)rank) ||
         attr_strv(c, g, "channels", chnames, (size_t)nch) ||
+        attr_strv(c, g, "encodings", encs, (size_t)nch) ||
         attr_str(c, g, "dtype", dtype == CTD_F32 ? "f32" : "f64") ||
         attr_str(c, g, "layout",
                  "values[i_0, ..., i_{rank-1}, channel]; dimension d is axis d of attribute "
@@ -157,7 +207,8 @@ static int write_table(h5ctx *c, hid_t file, const ctd_table *t, int dtype, hid_
                                H5P_DEFAULT);
         H5Sclose(asp);
         if (scales[d] < 0 ||
-            H5Dwrite(scales[d], H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, ax[d].nodes) < 0) {
+            H5Dwrite(scales[d], H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                     ax[d].nodes) < 0) {
             h5fail(c, "writing axis", ax[d].name);
             goto out;
         }
@@ -172,12 +223,15 @@ static int write_table(h5ctx *c, hid_t file, const ctd_table *t, int dtype, hid_
             attr_dbl(c, scales[d], "clamp_hi", &ax[d].clamp_hi, 1))
             goto out;
         if (ax[d].rel_n > 0) {
+            char path[300];
+            snprintf(path, sizeof path, "knots/%s", ax[d].name);
             if (attr_str(c, scales[d], "relative_to", ax[ax[d].rel_axis].name) ||
+                attr_str(c, scales[d], "knots", path) ||
                 attr_str(c, scales[d], "relative",
                          "stored node = absolute value / f(relative_to), f piecewise linear "
-                         "through (rel_x, rel_y), constant beyond the end knots") ||
-                attr_dbl(c, scales[d], "rel_x", ax[d].rel_x, ax[d].rel_n) ||
-                attr_dbl(c, scales[d], "rel_y", ax[d].rel_y, ax[d].rel_n))
+                         "through the knots (x, y) in the group named by attribute knots, "
+                         "constant beyond the end knots") ||
+                write_knots(c, g, gcpl, dcpl, &ax[d]) != 0)
                 goto out;
         }
     }
@@ -189,8 +243,9 @@ static int write_table(h5ctx *c, hid_t file, const ctd_table *t, int dtype, hid_
     }
     vals = H5Dcreate2(g, "values", dtype == CTD_F32 ? H5T_IEEE_F32LE : H5T_IEEE_F64LE, sp,
                       H5P_DEFAULT, dcpl, H5P_DEFAULT);
-    if (vals < 0 || H5Dwrite(vals, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
-                             ctd_table_values_const(t)) < 0) {
+    x = ctdcli_channel_values(t); /* decoded channel values */
+    if (vals < 0 || x == NULL ||
+        H5Dwrite(vals, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, x) < 0) {
         h5fail(c, "writing values", ctd_table_id(t));
         goto out;
     }
@@ -201,6 +256,7 @@ static int write_table(h5ctx *c, hid_t file, const ctd_table *t, int dtype, hid_
         }
     rc = 0;
 out:
+    free(x);
     if (vals >= 0)
         H5Dclose(vals);
     if (sp >= 0)

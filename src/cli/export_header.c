@@ -123,7 +123,7 @@ static int uses_inf(const ctd_file *f)
     return 0;
 }
 
-static void write_table(FILE *fp, const ctd_table *t, int is_float)
+static int write_table(FILE *fp, const ctd_table *t, int is_float)
 {
     char id[64], ID[64], an[64], AN[64], name[160];
     const char *ctype = is_float ? "float" : "double";
@@ -146,11 +146,13 @@ static void write_table(FILE *fp, const ctd_table *t, int is_float)
     fprintf(fp, "; channels (fastest):");
     for (c = 0; c < nch; c++)
         fprintf(fp, " %s", ctd_table_channel(t, c));
-    fprintf(fp, "\n * values[((i0 * N1 + i1) * N2 + ...) * NCHANNELS + channel], Nd = CTD_%s_N_<axis d>\n",
+    fprintf(fp, "\n * values[((i0 * N1 + i1) * N2 + ...) * NCHANNELS + channel],"
+                " Nd = CTD_%s_N_<axis d>\n",
             ID);
     fprintf(fp, " * Lookups are multilinear in the warped coordinate w(x) of each axis:\n"
                 " * linear w=x, log w=ln(x+a), reciprocal w=-1/(x+a), rational w=x/(x+a),\n"
-                " * expinvpow w=exp(-x^(-1/a)), pow w=x^a; clamp queries to [clamp_lo, clamp_hi].\n");
+                " * expinvpow w=exp(-x^(-1/a)), pow w=x^a; clamp queries to\n"
+                " * [clamp_lo, clamp_hi].\n");
     for (k = 0; k < ctd_table_meta_count(t); k++) {
         const char *key, *val;
         if (ctd_table_meta_at(t, k, &key, &val) != CTD_OK)
@@ -221,8 +223,26 @@ static void write_table(FILE *fp, const ctd_table *t, int is_float)
             doubles(fp, "double", name, ax[d].rel_y, ax[d].rel_n, 0);
         }
     }
+    fprintf(fp, "/* ctd encodings the .ctd file stores the channels with (values below are\n"
+                " * decoded channel values): ");
+    for (c = 0; c < nch; c++)
+        fprintf(fp, "%s%s", c ? ", " : "", ctdcli_encoding_name(ctd_table_encoding(t, c)));
+    fprintf(fp, " */\n");
     snprintf(name, sizeof name, "ctd_%s_values", id);
-    doubles(fp, ctype, name, ctd_table_values_const(t), ctd_table_value_count(t), is_float);
+    {
+        double *x = ctdcli_channel_values(t);
+        if (x == NULL)
+            return -1;
+        if (is_float)
+            for (k = 0; k < ctd_table_value_count(t); k++)
+                if (!(fabs(x[k]) <= 3.4028234663852886e38)) {
+                    free(x);
+                    return -2; /* would be an infinite float */
+                }
+        doubles(fp, ctype, name, x, ctd_table_value_count(t), is_float);
+        free(x);
+    }
+    return 0;
 }
 
 int ctdcli_export_header(const ctd_file *f, const char *path, int dtype,
@@ -258,10 +278,22 @@ int ctdcli_export_header(const ctd_file *f, const char *path, int dtype,
     fprintf(fp, "\n#define CTD_GENERATED_COMMAND ");
     cstring(fp, command ? command : "ctdgen");
     fprintf(fp, "\n#define CTD_GENERATED_NTABLES %lu\n", (unsigned long)ctd_file_count(f));
-    for (k = 0; k < ctd_file_count(f); k++)
-        write_table(fp, ctd_file_at(f, k), is_float);
+    bad = 0;
+    for (k = 0; k < ctd_file_count(f) && !bad; k++) {
+        int r = write_table(fp, ctd_file_at(f, k), is_float);
+        if (r == -2) {
+            snprintf(err, errlen, "table %s has values beyond the float range (use --dtype f64)",
+                     ctd_table_id(ctd_file_at(f, k)));
+            fclose(fp);
+            remove(tmp);
+            free(tmp);
+            return -1;
+        }
+        bad = r != 0;
+    }
     fprintf(fp, "\n#endif /* CTD_GENERATED_%s */\n", guard);
-    bad = ferror(fp);
+    if (ferror(fp))
+        bad = 1;
     if (fclose(fp) != 0)
         bad = 1;
     if (bad || rename(tmp, path) != 0) {

@@ -20,6 +20,40 @@
 #include <string.h>
 #include <sys/stat.h>
 
+double ctdcli_decode(int encoding, double v)
+{
+    switch (encoding) {
+    case CTD_ENC_LOG1M: return -expm1(-v);
+    case CTD_ENC_LOG: return exp(v);
+    default: return v;
+    }
+}
+
+const char *ctdcli_encoding_name(int encoding)
+{
+    switch (encoding) {
+    case CTD_ENC_IDENTITY: return "identity";
+    case CTD_ENC_LOG1M: return "log1m";
+    case CTD_ENC_LOG: return "log";
+    default: return "unknown";
+    }
+}
+
+double *ctdcli_channel_values(const ctd_table *t)
+{
+    size_t n = ctd_table_value_count(t), k;
+    int nch = ctd_table_nchannels(t), c;
+    const double *v = ctd_table_values_const(t);
+    double *x = malloc((n ? n : 1) * sizeof *x);
+    if (x == NULL)
+        return NULL;
+    for (k = 0; k < n; k++) {
+        c = (int)(k % (size_t)nch);
+        x[k] = ctdcli_decode(ctd_table_encoding(t, c), v[k]);
+    }
+    return x;
+}
+
 static const char *dtype_name(int dt)
 {
     return dt == CTD_F32 ? "f32" : dt == CTD_F64 ? "f64" : "?";
@@ -114,7 +148,7 @@ int ctdcli_info(const char *path, FILE *out, FILE *err)
         const ctd_table *t = ctd_file_at(f, i);
         int d, c, rank = ctd_table_rank(t), nch = ctd_table_nchannels(t);
         size_t k, nval = ctd_table_value_count(t), npts = nval / (size_t)nch;
-        const double *v = ctd_table_values_const(t);
+        double *v = ctdcli_channel_values(t);
         size_t elem = ctd_table_dtype(t) == CTD_F32 ? 4 : 8;
         fprintf(out, "\ntable %s: rank %d, %d channel%s, %s, %lu values (%lu bytes of payload)\n",
                 ctd_table_id(t), rank, nch, nch == 1 ? "" : "s", dtype_name(ctd_table_dtype(t)),
@@ -127,15 +161,20 @@ int ctdcli_info(const char *path, FILE *out, FILE *err)
         for (c = 0; c < nch; c++) {
             double mn = HUGE_VAL, mx = -HUGE_VAL;
             for (k = 0; k < npts; k++) {
-                double x = v[k * (size_t)nch + (size_t)c];
+                double x = v != NULL ? v[k * (size_t)nch + (size_t)c] : 0.0;
                 if (x < mn)
                     mn = x;
                 if (x > mx)
                     mx = x;
             }
-            fprintf(out, "  channel %d %-10s values [%.9g, %.9g]\n", c, ctd_table_channel(t, c),
+            fprintf(out, "  channel %d %-10s values [%.9g, %.9g]", c, ctd_table_channel(t, c),
                     mn, mx);
+            if (ctd_table_encoding(t, c) != CTD_ENC_IDENTITY)
+                fprintf(out, "  stored with encoding %s",
+                        ctdcli_encoding_name(ctd_table_encoding(t, c)));
+            fputc('\n', out);
         }
+        free(v);
         fprintf(out, "  metadata (%lu entries):\n", (unsigned long)ctd_table_meta_count(t));
         for (k = 0; k < ctd_table_meta_count(t); k++) {
             const char *key, *val;
@@ -206,7 +245,7 @@ static int compare_table(const ctd_table *a, const ctd_table *b, FILE *out, FILE
     int map[CTD_MAX_CHANNELS];
     double *maxd, *sum2;
     size_t *argmax;
-    const double *va = ctd_table_values_const(a), *vb = ctd_table_values_const(b);
+    double *va = NULL, *vb = NULL;
 
     if (!grid) {
         if (ctd_table_rank(b) != rank) {
@@ -227,11 +266,16 @@ static int compare_table(const ctd_table *a, const ctd_table *b, FILE *out, FILE
     }
     for (c = 0; c < nca; c++)
         map[c] = ctd_table_channel_index(b, ctd_table_channel(a, c));
+    /* Channel values, decoded: the files may store them differently. */
+    va = ctdcli_channel_values(a);
+    vb = ctdcli_channel_values(b);
     maxd = calloc((size_t)nca * 3, sizeof(double));
     argmax = calloc((size_t)nca, sizeof(size_t));
-    if (maxd == NULL || argmax == NULL) {
+    if (maxd == NULL || argmax == NULL || va == NULL || vb == NULL) {
         free(maxd);
         free(argmax);
+        free(va);
+        free(vb);
         fprintf(err, "ctdgen: out of memory\n");
         return 1;
     }
@@ -311,6 +355,8 @@ static int compare_table(const ctd_table *a, const ctd_table *b, FILE *out, FILE
                 (unsigned long)nclamped);
     free(maxd);
     free(argmax);
+    free(va);
+    free(vb);
     return 0;
 }
 

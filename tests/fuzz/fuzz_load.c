@@ -57,10 +57,13 @@ static void probe(const ctd_table *t)
     check(ctd_table_value_count(t) == prod * (size_t)nch, "value count");
     for (k = 0; k < ctd_table_value_count(t); k++)
         check(isfinite(ctd_table_values_const(t)[k]), "stored value not finite");
-    for (c = 0; c < nch; c++)
+    for (c = 0; c < nch; c++) {
+        int e = ctd_table_encoding(t, c);
         check(ctd_table_channel(t, c) != NULL &&
                   ctd_table_channel_index(t, ctd_table_channel(t, c)) == c,
               "channel names");
+        check(e == CTD_ENC_IDENTITY || e == CTD_ENC_LOG1M || e == CTD_ENC_LOG, "encoding");
+    }
     allowed = (1u << rank) - 1u;
     for (k = 0; k < MAXPTS; k++) {
         for (d = 0; d < rank; d++) {
@@ -110,6 +113,8 @@ static void same_table(const ctd_table *a, const ctd_table *b)
     check(ctd_table_dtype(a) == ctd_table_dtype(b), "dtype");
     check(ctd_table_rank(a) == ctd_table_rank(b), "rank");
     check(ctd_table_nchannels(a) == ctd_table_nchannels(b), "channels");
+    for (d = 0; d < ctd_table_nchannels(a); d++)
+        check(ctd_table_encoding(a, d) == ctd_table_encoding(b, d), "encodings");
     check(ctd_table_value_count(a) == ctd_table_value_count(b), "value count");
     check(memcmp(ctd_table_values_const(a), ctd_table_values_const(b),
                  ctd_table_value_count(a) * sizeof(double)) == 0, "values");

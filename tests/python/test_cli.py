@@ -294,3 +294,68 @@ def test_scene_without_diffraction_makes_only_g1(tmp_path):
     r = run(["--scene", "plain.scene", "--dry-run"], tmp_path, check=0)
     assert "tables: g1\n" in r.stderr
     assert "table renorm" not in r.stdout and "table conv" not in r.stdout
+
+
+def test_scene_generation_single_value(tmp_path):
+    """One material, no diffraction: only g1 is written; its single p becomes
+    the 2-node interval [p, p (1 + 1e-6)] because g1 needs two nodes."""
+    (tmp_path / "one.scene").write_text(
+        "[material a]\nbeta = 0.2\np = 1.5\nsigma_s = 0\nalbedo = 0.5\n")
+    r = run(["--scene", "one.scene", "--axis", "t:n=5"], tmp_path, check=0)
+    assert "widened" in r.stderr
+    assert sorted(os.listdir(tmp_path)) == ["ctd-scene-one.ctd", "one.scene"]
+    info = run(["--info", "ctd-scene-one.ctd"], tmp_path, check=0).stdout
+    assert "1 table\n" in info and "\ntable g1:" in info
+    block, meta = info_meta(info, "g1")
+    assert re.search(r"axis 0 p\s+unit \S+\s+n 2\s+nodes \[1\.5, 1\.5000015\]", block)
+    assert meta["scene"] == "one.scene"
+    assert meta["command"] == "ctdgen --scene one.scene --axis t:n=5"
+
+
+def test_tol_is_met_and_recorded(tmp_path):
+    """--tol reaches the generator: the recorded measured error meets it."""
+    tol = 0.02
+    run(["-q", "--table", "renorm", "--range", "compact", "--tol", str(tol), "-o", "t.ctd"],
+        tmp_path, check=0)
+    _, meta = info_meta(run(["--info", "t.ctd"], tmp_path, check=0).stdout, "renorm")
+    assert 0.0 < float(meta["error.max_abs.sigma_rel2"]) <= tol
+    assert "--tol 0.02" in meta["command"]
+
+
+def _run_with_tty_stderr(args, cwd):
+    import pty
+    master, slave = pty.openpty()
+    p = subprocess.Popen([CTDGEN] + args, cwd=cwd, stdout=subprocess.PIPE, stderr=slave)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:          # EIO once the child has closed the pty
+            break
+        if not data:
+            break
+        chunks.append(data)
+    p.wait()
+    os.close(master)
+    return p.returncode, b"".join(chunks).decode(errors="replace")
+
+
+def test_progress_bar_only_on_a_terminal(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    rc, err = _run_with_tty_stderr(SMALL_RENORM + ["-o", "t.ctd"], tmp_path / "a")
+    assert rc == 0
+    assert "\r" in err and "renorm (1/1)" in err and "100%" in err and "left" in err
+    rc, err = _run_with_tty_stderr(SMALL_RENORM + ["-q", "-o", "t.ctd"], tmp_path / "b")
+    assert rc == 0 and err == ""
+    # Neither the bar nor --quiet changes the bytes.
+    assert (tmp_path / "a" / "t.ctd").read_bytes() == (tmp_path / "b" / "t.ctd").read_bytes()
+
+
+def test_default_output_names_per_format(tmp_path):
+    run(SMALL_RENORM + ["-q", "--format", "hdf5"], tmp_path, check=0)
+    run(SMALL_RENORM + ["-q", "--format", "header"], tmp_path, check=0)
+    run(SMALL_RENORM + ["-q", "--format", "exr"], tmp_path, check=0)
+    assert sorted(os.listdir(tmp_path)) == ["ctd-renorm-compact.exr", "ctd-renorm-compact.h",
+                                            "ctd-renorm-compact.h5"]

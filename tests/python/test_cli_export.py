@@ -12,6 +12,7 @@ and compared with the table values as libctd itself loads them from the
 """
 import math
 import os
+import re
 import shutil
 import struct
 import subprocess
@@ -60,7 +61,7 @@ int main(int argc, char **argv)
         const ctd_table *t = ctd_file_at(f, k);
         printf("table %s %d %d\n", ctd_table_id(t), ctd_table_rank(t), ctd_table_nchannels(t));
         for (d = 0; d < ctd_table_nchannels(t); d++)
-            printf("channel %s\n", ctd_table_channel(t, d));
+            printf("channel %s %d\n", ctd_table_channel(t, d), ctd_table_encoding(t, d));
         for (d = 0; d < ctd_table_rank(t); d++) {
             ctd_axis a;
             ctd_table_axis(t, d, &a);
@@ -68,6 +69,14 @@ int main(int argc, char **argv)
             for (i = 0; i < a.n; i++)
                 printf(" %.17g", a.nodes[i]);
             printf("\n");
+            if (a.rel_n > 0) {
+                printf("rel %s %d %lu", a.name, a.rel_axis, (unsigned long)a.rel_n);
+                for (i = 0; i < a.rel_n; i++)
+                    printf(" %.17g", a.rel_x[i]);
+                for (i = 0; i < a.rel_n; i++)
+                    printf(" %.17g", a.rel_y[i]);
+                printf("\n");
+            }
         }
         printf("values %lu", (unsigned long)ctd_table_value_count(t));
         for (i = 0; i < ctd_table_value_count(t); i++)
@@ -105,12 +114,26 @@ def load_ref(dumper, path):
             tables[w[1]] = cur
         elif w[0] == "channel":
             cur["channels"].append(w[1])
+            cur.setdefault("enc", []).append(int(w[2]))
         elif w[0] == "axis":
             cur["axes"].append((w[1], np.array([float(x) for x in w[3:]])))
+        elif w[0] == "rel":
+            n = int(w[3])
+            v = [float(x) for x in w[4:]]
+            cur.setdefault("rel", {})[w[1]] = (int(w[2]), np.array(v[:n]), np.array(v[n:]))
         elif w[0] == "values":
             v = np.array([float(x) for x in w[2:]])
             shape = [len(n) for _, n in cur["axes"]] + [cur["nch"]]
-            cur["values"] = v.reshape(shape)
+            cur["stored"] = v.reshape(shape)
+            # Channel values: decode the stored ones (ctd.h: log1m x = 1 - e^-v,
+            # log x = e^v).
+            x = cur["stored"].copy()
+            for ch, enc in enumerate(cur["enc"]):
+                if enc == 1:
+                    x[..., ch] = -np.expm1(-x[..., ch])
+                elif enc == 2:
+                    x[..., ch] = np.exp(x[..., ch])
+            cur["values"] = x
     return tables
 
 
@@ -247,7 +270,7 @@ def all_ctd(tmp_path_factory):
 
 # ---- EXR -------------------------------------------------------------------------
 
-def check_exr_values(parts, ref, dtype):
+def check_exr_values(parts, ref, dtype, rtol=0.0):
     assert sorted(exr_string(p[0], "ctd.id") for p in parts) == sorted(ref)
     for attrs, planes in parts:
         tid = exr_string(attrs, "ctd.id")
@@ -261,7 +284,16 @@ def check_exr_values(parts, ref, dtype):
             x, y = atlas_xy(shape, idx)
             for ci, ch in enumerate(t["channels"]):
                 want = np.asarray(t["values"][idx + (ci,)]).astype(dtype)
-                assert planes[ch][y, x] == want, (tid, ch, idx)
+                assert abs(planes[ch][y, x] - want) <= rtol * abs(want), (tid, ch, idx)
+        # Relative axes carry their reference axis and knots.
+        for d, (name, _) in enumerate(t["axes"]):
+            rec = exr_string(attrs, "ctd.axis%d" % d)
+            assert rec.startswith("name=%s " % name)
+            if name in t.get("rel", {}):
+                ref_axis, kx, ky = t["rel"][name]
+                assert "relative_to=%s " % t["axes"][ref_axis][0] in rec
+                got_x = [float(v) for v in rec.split(" rel_x=")[1].split(" ")[0].split(",")]
+                assert got_x == list(kx)
         # Node positions are exact (%.17g) in the attributes.
         for name, nodes in t["axes"]:
             got = [float(s) for s in exr_string(attrs, "ctd.nodes." + name).split(",")]
@@ -289,11 +321,58 @@ def test_exr_rank3_f32(renorm_ctd, dumper, tmp_path):
     assert not [f for f in os.listdir(tmp_path) if ".tmp." in f]
 
 
+IMF_READER = r"""
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+#include <cstdio>
+#include <vector>
+// OpenEXR's own C++ reader: prints every pixel of one channel as float.
+int main(int argc, char **argv)
+{
+    if (argc != 3)
+        return 2;
+    Imf::InputFile f(argv[1]);
+    Imath::Box2i dw = f.header().dataWindow();
+    int w = dw.max.x - dw.min.x + 1, h = dw.max.y - dw.min.y + 1;
+    std::vector<float> px((size_t)w * h);
+    Imf::FrameBuffer fb;
+    fb.insert(argv[2], Imf::Slice(Imf::FLOAT, (char *)px.data(), sizeof(float), sizeof(float) * w));
+    f.setFrameBuffer(fb);
+    f.readPixels(dw.min.y, dw.max.y);
+    std::printf("%d %d\n", w, h);
+    for (size_t i = 0; i < px.size(); i++)
+        std::printf("%.9g\n", px[i]);
+    return 0;
+}
+"""
+
+
+def imf_read(tmp_path, path, channel):
+    exe = tmp_path / "imf_read"
+    if not exe.exists():
+        (tmp_path / "imf_read.cpp").write_text(IMF_READER)
+        subprocess.run([CXX, "-std=c++11", "-I/usr/include/OpenEXR", "-I/usr/include/Imath",
+                        "-o", str(exe), str(tmp_path / "imf_read.cpp"), "-lOpenEXR", "-lImath"],
+                       check=True)
+    out = subprocess.run([str(exe), str(path), channel], capture_output=True, text=True,
+                         check=True).stdout.split()
+    w, h = int(out[0]), int(out[1])
+    # %.9g round-trips binary32: parse back to float32, then widen exactly
+    px = np.array([float(x) for x in out[2:]], dtype=np.float32)
+    return px.astype(np.float64).reshape(h, w)
+
+
 def test_exr_half(renorm_ctd, dumper, tmp_path):
     run(["-q", "--input", str(renorm_ctd), "--format", "exr", "--dtype", "half",
          "-o", "h.exr"], cwd=tmp_path)
     parts = read_exr(tmp_path / "h.exr")
     check_exr_values(parts, load_ref(dumper, renorm_ctd), np.float16)
+    # OpenEXR's own library sees the same pixels (this once caught OpenEXRCore
+    # 3.1 storing the ZIP-transformed bytes of an incompressible chunk).
+    assert np.array_equal(imf_read(tmp_path, tmp_path / "h.exr", "sigma_rel2"),
+                          parts[0][1]["sigma_rel2"])
     h = subprocess.run(["exrheader", str(tmp_path / "h.exr")], capture_output=True,
                        text=True, check=True).stdout
     assert "sigma_rel2, 16-bit floating-point" in h
@@ -357,6 +436,11 @@ def test_hdf5(all_ctd, dumper, tmp_path):
                 assert ax.attrs["warp"] in ("linear", "log", "reciprocal", "rational",
                                             "expinvpow", "pow")
                 assert "unit" in ax.attrs
+            for name, (ref_axis, kx, ky) in t.get("rel", {}).items():
+                ax = g["axes"][name]
+                assert ax.attrs["relative_to"] == t["axes"][ref_axis][0]
+                assert np.array_equal(g[ax.attrs["knots"]]["x"][()], kx)
+                assert np.array_equal(g[ax.attrs["knots"]]["y"][()], ky)
             assert g.attrs["range"] == "compact"
             assert "command" in g.attrs
             assert any(k.startswith("error.max_abs.") for k in g.attrs)
@@ -423,6 +507,8 @@ def test_header(all_ctd, dumper, tmp_path, dtype):
         want = vals.astype(np.float32).astype(np.float64) if dtype == "f32" else vals
         assert np.array_equal(np.array(out[:len(vals)]), want)
         assert out[len(vals):] == list(nodes)
+        for name, (_, kx, _) in ref[tid].get("rel", {}).items():
+            assert "ctd_%s_%s_rel_x[%d]" % (tid, name, len(kx)) in text
     # ... and as C++.
     cpp = tmp_path / "m.cpp"
     cpp.write_text('#include "tables.h"\nint main() { return ctd_g1_values[0] < 0; }\n')
@@ -455,3 +541,83 @@ def test_export_failures_leave_nothing(renorm_ctd, tmp_path):
     r = run(["--input", str(renorm_ctd), "--format", "exr", "--dtype", "f64"], cwd=tmp_path,
             check=False)
     assert r.returncode == 2
+
+
+ENCODED_C = r"""
+#include <math.h>
+#include <stdio.h>
+#include "ctd.h"
+/* A 2-D table with channels stored as log1m and log (ctd.h encodings):
+ * a(x, y) = 1 - exp(-(x + 3 y)), b(x, y) = 10^(x/2 - y), on 4 x 3 nodes. */
+int main(int argc, char **argv)
+{
+    static const double xs[4] = {0.0, 1.0, 5.0, 40.0}, ys[3] = {0.0, 0.5, 2.0};
+    static const char *const ch[2] = {"a", "b"};
+    ctd_axis ax[2] = {{0}, {0}};
+    ctd_table *t;
+    ctd_file *f = ctd_file_new();
+    double *v;
+    int i, j;
+    ax[0].name = "x"; ax[0].unit = "1"; ax[0].n = 4; ax[0].nodes = xs;
+    ax[1].name = "y"; ax[1].unit = "1"; ax[1].n = 3; ax[1].nodes = ys;
+    ax[0].clamp_lo = ax[0].clamp_hi = ax[1].clamp_lo = ax[1].clamp_hi = NAN;
+    if (argc != 2 || f == NULL || ctd_table_create(&t, "enc", CTD_F64, 2, ax, 2, ch) != CTD_OK ||
+        ctd_table_set_encoding(t, 0, CTD_ENC_LOG1M) != CTD_OK ||
+        ctd_table_set_encoding(t, 1, CTD_ENC_LOG) != CTD_OK)
+        return 1;
+    v = ctd_table_values(t);
+    for (i = 0; i < 4; i++)
+        for (j = 0; j < 3; j++) {
+            if (ctd_encode_value(CTD_ENC_LOG1M, 1.0 - exp(-(xs[i] + 3.0 * ys[j])), &v[(i * 3 + j) * 2]) != CTD_OK ||
+                ctd_encode_value(CTD_ENC_LOG, pow(10.0, 0.5 * xs[i] - ys[j]), &v[(i * 3 + j) * 2 + 1]) != CTD_OK)
+                return 2;
+        }
+    if (ctd_file_add(f, t) != CTD_OK || ctd_file_write(f, argv[1]) != CTD_OK)
+        return 3;
+    ctd_file_free(f);
+    return 0;
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def encoded_ctd(tmp_path_factory):
+    d = tmp_path_factory.mktemp("enc")
+    (d / "mk.c").write_text(ENCODED_C)
+    lib = os.path.join(os.path.dirname(os.path.abspath(CTD_LIB)), "libctd.a")
+    subprocess.run([CC, "-std=c99", "-I", os.path.join(REPO, "src"), "-o", str(d / "mk"),
+                    str(d / "mk.c"), lib, "-lm", "-lpthread"], check=True)
+    subprocess.run([str(d / "mk"), str(d / "enc.ctd")], check=True)
+    return d / "enc.ctd"
+
+
+def test_encoded_channels_are_exported_decoded(encoded_ctd, dumper, tmp_path):
+    ref = load_ref(dumper, encoded_ctd)
+    assert ref["enc"]["enc"] == [1, 2]
+    x = ref["enc"]["values"]
+    # The decoded reference is the function the table was built from.
+    xs, ys = np.array([0.0, 1.0, 5.0, 40.0]), np.array([0.0, 0.5, 2.0])
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    assert np.allclose(x[..., 0], 1 - np.exp(-(X + 3 * Y)), rtol=1e-15, atol=0)
+    assert np.allclose(x[..., 1], 10.0 ** (X / 2 - Y), rtol=1e-14, atol=0)
+    # --info shows decoded ranges and the encodings.
+    info = run(["--info", str(encoded_ctd)], cwd=tmp_path).stdout
+    assert "stored with encoding log1m" in info and "stored with encoding log" in info
+    assert re.search(r"channel 1 b\s+values \[0\.01, 1e\+20\]", info), info
+    # EXR, HDF5 and the header hold channel values, not stored ones.
+    run(["-q", "--input", str(encoded_ctd), "--format", "exr", "-o", "e.exr"], cwd=tmp_path)
+    parts = read_exr(tmp_path / "e.exr")
+    check_exr_values(parts, ref, np.float32, rtol=1.2e-7)
+    assert exr_string(parts[0][0], "ctd.encodings") == "log1m,log"
+    h5py = pytest.importorskip("h5py")
+    run(["-q", "--input", str(encoded_ctd), "--format", "hdf5", "-o", "e.h5"], cwd=tmp_path)
+    with h5py.File(tmp_path / "e.h5", "r") as f:
+        assert np.allclose(f["enc/values"][()], x, rtol=1e-15, atol=0)
+        assert list(f["enc"].attrs["encodings"]) == ["log1m", "log"]
+    # 1e20 does not fit in half: refused, not written as inf.
+    r = run(["-q", "--input", str(encoded_ctd), "--format", "exr", "--dtype", "half", "-o",
+             "h.exr"], cwd=tmp_path, check=False)
+    assert r.returncode == 1 and "half" in r.stderr and not os.path.exists(tmp_path / "h.exr")
+    # --compare decodes too: a file against itself is exact.
+    r = run(["--compare", str(encoded_ctd), str(encoded_ctd)], cwd=tmp_path)
+    assert r.stdout.count("max |A-B| 0.000000e+00") == 2

@@ -53,6 +53,7 @@ def lib():
         "ctd_table_value_count": (S, [P]), "ctd_table_id": (ctypes.c_char_p, [P]),
         "ctd_table_dtype": (I, [P]), "ctd_table_rank": (I, [P]),
         "ctd_table_nchannels": (I, [P]), "ctd_table_channel": (ctypes.c_char_p, [P, I]),
+        "ctd_table_encoding": (I, [P, I]), "ctd_table_set_encoding": (I, [P, I, I]),
         "ctd_table_axis": (I, [P, I, ctypes.POINTER(CAxis)]),
         "ctd_table_meta_set": (I, [P, ctypes.c_char_p, ctypes.c_char_p]),
         "ctd_table_meta_count": (S, [P]),
@@ -108,15 +109,17 @@ def lib_tables(L, f):
             assert L.ctd_table_meta_at(t, k, ctypes.byref(key), ctypes.byref(val)) == 0
             meta.append((key.value.decode(), val.value.decode("utf-8")))
         v = L.ctd_table_values_const(t)
+        nch = L.ctd_table_nchannels(t)
         out.append(cr.Table(L.ctd_table_id(t).decode(), L.ctd_table_dtype(t), axes,
-                            [L.ctd_table_channel(t, c).decode()
-                             for c in range(L.ctd_table_nchannels(t))],
-                            [v[k] for k in range(L.ctd_table_value_count(t))], meta))
+                            [L.ctd_table_channel(t, c).decode() for c in range(nch)],
+                            [v[k] for k in range(L.ctd_table_value_count(t))], meta,
+                            [L.ctd_table_encoding(t, c) for c in range(nch)]))
     return out
 
 
 def assert_same(a, b):
-    assert (a.id, a.dtype, a.channels, a.meta) == (b.id, b.dtype, b.channels, b.meta)
+    assert (a.id, a.dtype, a.channels, a.meta, a.encodings) == \
+        (b.id, b.dtype, b.channels, b.meta, b.encodings)
     assert len(a.axes) == len(b.axes)
     for x, y in zip(a.axes, b.axes):
         assert (x.name, x.unit, x.warp, x.rel_axis) == (y.name, y.unit, y.warp, y.rel_axis)
@@ -153,7 +156,14 @@ def test_golden_small_contents():
     assert (conv.axes[3].clamp_lo, conv.axes[3].clamp_hi) == (0.5, 8.0)
     assert g1.axes[1].nodes[-1] == math.inf
     assert dict(g1.meta)["utf8"] == "\u03b2 \u2264 1 \u2014 \u2713"
-    assert const.values == [42.5] and const.axes[0].unit == "um"
+    assert const.values == [0.5] and const.axes[0].unit == "um"
+    assert [t.encodings for t in f.tables] == [[cr.ENC_IDENTITY],
+                                               [cr.ENC_IDENTITY, cr.ENC_LOG], [cr.ENC_LOG1M]]
+    # The log-encoded uprime decodes to exp(stored) at a node.
+    vals, flags = cr.evaluate(conv, [1.0, 0.5 * (0.2 - 0.1 / 3), 3.0, 1.0])  # node (1,1,1,1)
+    assert flags == 0
+    stored = 1 + 1 / 4 + 1 / 16 + 1 / 64
+    assert abs(vals[0] - stored) < 1e-12 and abs(vals[1] - math.exp(stored + 0.5)) < 1e-11
 
 
 def test_hostile_rejected_by_second_reader():
@@ -212,7 +222,7 @@ def check_eval(L, f, tables, npts=300):
     for ti, t in enumerate(tables):
         h = L.ctd_file_at(f, ti)
         nch = len(t.channels)
-        vmax = max(abs(v) for v in t.values) + 1.0
+        vmax = max(abs(v) for v in t.values) + 1.0  # of the stored values
         for _ in range(npts):
             x = []
             for a in t.axes:
@@ -229,7 +239,10 @@ def check_eval(L, f, tables, npts=300):
             assert L.ctd_table_eval(h, cx, out, ctypes.byref(fl)) == 0
             assert fl.value == wflags, (t.id, x)
             for c in range(nch):
-                assert abs(out[c] - want[c]) <= 1e-12 * vmax, (t.id, x, c, out[c], want[c])
+                # Stored values agree to 1e-12 vmax; decoding by exp scales
+                # that by |x| (log) or 1 - x <= 1 (log1m).
+                tol = 1e-12 * vmax * (abs(want[c]) if t.encodings[c] == cr.ENC_LOG else 1.0)
+                assert abs(out[c] - want[c]) <= tol, (t.id, x, c, out[c], want[c])
 
 
 def build_lib_file(L):
@@ -258,6 +271,8 @@ def build_lib_file(L):
         rc = L.ctd_table_create(ctypes.byref(t), spec["id"].encode(), spec["dtype"],
                                 len(spec["axes"]), axes, len(spec["channels"]), chans)
         assert rc == 0
+        for c, e in enumerate(spec["encodings"]):
+            assert L.ctd_table_set_encoding(t, c, e) == 0
         v = L.ctd_table_values(t)
         n = L.ctd_table_value_count(t)
         vals = [rng.uniform(-3, 3) for _ in range(n)]
@@ -278,19 +293,24 @@ def table_specs():
          "axes": [A("p", "1", cr.LOG, 0.0, [0.05, 0.2, 1.0, 5.0]),
                   A("t", "1", cr.EXPINVPOW, 20.0, [0.0, 0.01, 0.5, 3.0, inf])],
          "meta": [("writer", "test_second_reader"), ("command", "ctdgen g1"),
-                  ("note", "\u03b2 \u2248 0.3")]},
+                  ("note", "\u03b2 \u2248 0.3")], "encodings": [cr.ENC_LOG1M]},
         {"id": "renorm", "dtype": cr.F32, "channels": ["sigma_rel2"],
          "axes": [A("sin_theta", "1", cr.LINEAR, 0.0, [0.0, 0.33, 0.66, 0.99]),
                   A("b", "1", cr.RECIPROCAL, 10.0, [0.1, 1.0, 10.0, 1000.0]),
                   A("c", "1", cr.RECIPROCAL, 0.0, [1.01, 2.0, 101.0])],
-         "meta": [("method", "exact")]},
+         "meta": [("method", "exact")], "encodings": [cr.ENC_IDENTITY]},
         {"id": "conv", "dtype": cr.F32, "channels": ["scale", "uprime", "resid"],
          "axes": [A("p", "1", cr.LINEAR, 0.0, [0.5, 1.0, 2.0, 5.0]),
                   A("beta_rel", "1", cr.POW, 0.5, [0.0, 0.1, 0.5, 1.0], rel_axis=0,
                     knot_x=[0.5, 2.0, 5.0], knot_y=[0.4, 0.2, 0.058]),
                   A("c", "1", cr.LOG, 0.0, [1.5, 3.0, 10.0]),
                   A("u", "um", cr.RATIONAL, 2.0, [0.0, 0.5, 5.0, 50.0, inf], 0.1, 40.0)],
-         "meta": [("error.max_abs.scale", "2e-7"), ("range", "hp17")]},
+         "meta": [("error.max_abs.scale", "2e-7"), ("range", "hp17")],
+         "encodings": [cr.ENC_LOG, cr.ENC_IDENTITY, cr.ENC_LOG1M]},
+        {"id": "warps", "dtype": cr.F64, "channels": ["v"],
+         "axes": [A("s", "1", cr.LOG1PSQ, 0.5, [0.0, 0.1, 1.0, 4.0]),
+                  A("q", "1", cr.NEGLOG, 1.0, [0.0, 0.9, 0.99, 0.999])],
+         "meta": [], "encodings": [cr.ENC_IDENTITY]},
     ]
 
 
@@ -301,7 +321,8 @@ def build_model(specs):
         if s["dtype"] == cr.F32:
             vals = [struct.unpack("<f", struct.pack("<f", v))[0] for v in vals]
         tables.append(cr.Table(s["id"], s["dtype"], s["axes"], s["channels"], vals,
-                               sorted(s["meta"], key=lambda kv: kv[0].encode())))
+                               sorted(s["meta"], key=lambda kv: kv[0].encode()),
+                               s["encodings"]))
     return cr.CtdFile(tables)
 
 
@@ -310,7 +331,7 @@ def test_libctd_file_agrees_with_second_reader(lib):
     try:
         data = lib_encode(lib, f)
         ours = cr.decode(data)
-        assert [t.id for t in ours.tables] == ["g1", "renorm", "conv"]
+        assert [t.id for t in ours.tables] == ["g1", "renorm", "conv", "warps"]
         # Same content as what libctd holds (f32 values as libctd rounds them).
         for a, b in zip(ours.tables, lib_tables(lib, f)):
             if b.dtype == cr.F32:

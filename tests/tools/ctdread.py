@@ -28,7 +28,8 @@ ALIGN = 64
 MAJOR, MINOR = 1, 0
 F32, F64 = 1, 2
 ESIZE = {F32: 4, F64: 8}
-LINEAR, LOG, RECIPROCAL, RATIONAL, EXPINVPOW, POW = range(6)
+LINEAR, LOG, RECIPROCAL, RATIONAL, EXPINVPOW, POW, LOG1PSQ, NEGLOG = range(8)
+ENC_IDENTITY, ENC_LOG1M, ENC_LOG = range(3)   # channel encodings (section 5.6)
 
 # libctd's pinned status codes (src/ctd.h), so results can be compared.
 CODES = {
@@ -64,11 +65,13 @@ class Axis:
 
 
 class Table:
-    def __init__(self, id, dtype, axes, channels, values, meta=()):
+    def __init__(self, id, dtype, axes, channels, values, meta=(), encodings=None):
         self.id, self.dtype = id, dtype
         self.axes, self.channels = list(axes), list(channels)
-        self.values = list(values)        # row-major, channel fastest
+        self.values = list(values)        # stored (encoded) values, row-major, channel fastest
         self.meta = list(meta)            # [(key, value)] in file order
+        self.encodings = [ENC_IDENTITY] * len(self.channels) if encodings is None \
+            else list(encodings)
         # Overrides for building hostile files; None means "derive".
         self.value_count = None
         self.rank = None
@@ -102,6 +105,10 @@ def warp(code, a, x):
         return 1.0 if x == math.inf else math.exp(-x ** (-1.0 / a))
     if code == POW:
         return x ** a
+    if code == LOG1PSQ:
+        return math.log1p((x / a) * (x / a))
+    if code == NEGLOG:
+        return -math.log(a - x)
     raise ValueError(code)
 
 
@@ -112,8 +119,10 @@ def warp_param_ok(code, a):
         return a == 0.0
     if code in (LOG, RECIPROCAL):
         return True
-    if code in (RATIONAL, EXPINVPOW, POW):
+    if code in (RATIONAL, EXPINVPOW, POW, LOG1PSQ):
         return a > 0.0
+    if code == NEGLOG:
+        return True
     return False
 
 
@@ -124,8 +133,10 @@ def in_domain(code, a, x):
         return math.isfinite(x) and x + a > 0.0
     if code in (RATIONAL, EXPINVPOW):
         return x >= 0.0            # +inf handled by the caller
-    if code == POW:
+    if code in (POW, LOG1PSQ):
         return math.isfinite(x) and x >= 0.0
+    if code == NEGLOG:
+        return math.isfinite(x) and x < a
     return False
 
 
@@ -303,13 +314,18 @@ def _decode_table(b, ti, o1, s1, o2, s2, lim, mark):
     mark(r.pos, "%s.id" % where)
     tid = r.string("id")
     where = "table %r" % tid
-    channels = []
+    channels, encodings = [], []
     for c in range(nch):
         mark(r.pos, "%s.channel[%d]" % (where, c))
         ch = r.string("channel %d" % c)
         if ch in channels:
             raise CtdError("CTD_E_FORMAT", "%s: duplicate channel %r" % (where, ch))
         channels.append(ch)
+        mark(r.pos, "%s.channel[%d].encoding" % (where, c))
+        enc = r.u8("channel %d encoding" % c)
+        if enc > ENC_LOG:
+            raise CtdError("CTD_E_FORMAT", "%s: channel %d encoding %d unknown" % (where, c, enc))
+        encodings.append(enc)
     axes = []
     for d in range(rank):
         aw = "%s axis %d" % (where, d)
@@ -341,7 +357,7 @@ def _decode_table(b, ti, o1, s1, o2, s2, lim, mark):
         axes.append(Axis(name, unit, wcode, wa, nodes, lo, hi,
                          rel if flags & 1 else None, kx, ky))
         a = axes[-1]
-        if wcode > POW or not warp_param_ok(wcode, wa):
+        if wcode > NEGLOG or not warp_param_ok(wcode, wa):
             raise CtdError("CTD_E_FORMAT", "%s: warp %d with parameter %r" % (aw, wcode, wa))
     # Semantic checks after the records are parsed (the spec does not order
     # them against each other; each hostile file breaks exactly one rule).
@@ -386,7 +402,7 @@ def _decode_table(b, ti, o1, s1, o2, s2, lim, mark):
     for k, v in enumerate(values):
         if not math.isfinite(v):
             raise CtdError("CTD_E_VALUE", "%s: value %d is %r" % (where, k, v))
-    return Table(tid, dtype, axes, channels, values, meta)
+    return Table(tid, dtype, axes, channels, values, meta, encodings)
 
 
 # ---- writer (section 9) ----------------------------------------------------------
@@ -402,7 +418,8 @@ def encode_descriptor(t):
     nmeta = len(t.meta) if t.meta_count is None else t.meta_count
     nvalues = len(t.values) if t.value_count is None else t.value_count
     out = [struct.pack("<BBHIQ", t.dtype, rank, nch, nmeta, nvalues), _str(t.id)]
-    out += [_str(c) for c in t.channels]
+    for c, ch in enumerate(t.channels):
+        out += [_str(ch), struct.pack("<B", t.encodings[c] if c < len(t.encodings) else 0)]
     for a in t.axes:
         rel = a.rel_axis is not None
         out += [_str(a.name), _str(a.unit),
@@ -463,8 +480,17 @@ def _rel_factor(a, y):
     return ky[j] + (ky[j + 1] - ky[j]) * (y - kx[j]) / (kx[j + 1] - kx[j])
 
 
+def decode_value(enc, v):
+    if enc == ENC_LOG1M:
+        return -math.expm1(-v)
+    if enc == ENC_LOG:
+        return math.exp(v)
+    return v
+
+
 def evaluate(t, coords):
-    """Returns (values per channel, clamp bit mask) at absolute coordinates."""
+    """Returns (channel values, clamp bit mask) at absolute coordinates: the
+    stored values interpolated, then decoded by each channel's encoding."""
     flags, cells = 0, []
     for d, a in enumerate(t.axes):
         x = coords[d]
@@ -498,14 +524,16 @@ def evaluate(t, coords):
         if wgt:
             for c in range(nch):
                 out[c] += wgt * t.values[idx * nch + c]
-    return out, flags
+    return [decode_value(t.encodings[c], out[c]) for c in range(nch)], flags
 
 
 def summary(f):
     lines = []
     for t in f.tables:
+        enc = ["", "(log1m)", "(log)"]
         lines.append("table %s: %s, %d values, channels %s" % (
-            t.id, "f32" if t.dtype == F32 else "f64", len(t.values), ",".join(t.channels)))
+            t.id, "f32" if t.dtype == F32 else "f64", len(t.values),
+            ",".join(c + enc[e] for c, e in zip(t.channels, t.encodings))))
         for a in t.axes:
             rel = " relative to axis %d (%d knots)" % (a.rel_axis, len(a.knot_x)) \
                 if a.rel_axis is not None else ""

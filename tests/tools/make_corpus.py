@@ -41,7 +41,7 @@ def seeds():
     t = cr.Table("g1", cr.F64, [A("p", "1", cr.LOG, 0.0, [0.05, 0.5, 5.0]),
                                 A("t", "1", cr.EXPINVPOW, 20.0, [0.0, 0.1, 1.0, 10.0, inf])],
                  ["g1"], grid([3, 5], 1, lambda i, c: 1.0 / (1 + i[0] + i[1])),
-                 [("method", "exact"), ("writer", "seed")])
+                 [("method", "exact"), ("writer", "seed")], encodings=[cr.ENC_LOG1M])
     s["g1-f64.ctd"] = cr.CtdFile([t])
     t = cr.Table("renorm", cr.F32,
                  [A("sin_theta", "1", cr.LINEAR, 0.0, [0.0, 0.5, 0.99]),
@@ -57,10 +57,16 @@ def seeds():
                   A("u", "um", cr.RATIONAL, 1.0, [0.0, 1.0, 100.0, inf], 0.1, 50.0)],
                  ["scale", "uprime", "resid"],
                  grid([3, 3, 2, 4], 3, lambda i, c: i[0] - i[1] + 0.5 * i[2] * i[3] + c),
-                 [("command", "seed"), ("error.max_abs.scale", "1e-6"), ("range", "hp17")])
+                 [("command", "seed"), ("error.max_abs.scale", "1e-6"), ("range", "hp17")],
+                 encodings=[cr.ENC_LOG, cr.ENC_IDENTITY, cr.ENC_LOG1M])
     s["conv-rel-f32.ctd"] = cr.CtdFile([t])
     s["three-tables.ctd"] = cr.CtdFile([s["g1-f64.ctd"].tables[0], s["renorm-f32.ctd"].tables[0],
                                        s["conv-rel-f32.ctd"].tables[0]])
+    t = cr.Table("warps", cr.F64, [A("s", "1", cr.LOG1PSQ, 0.5, [0.0, 0.1, 1.0, 4.0]),
+                                   A("q", "1", cr.NEGLOG, 1.0, [0.0, 0.9, 0.99, 0.999])],
+                 ["v", "w"], grid([4, 4], 2, lambda i, c: i[0] * 0.25 - i[1] + c),
+                 encodings=[cr.ENC_IDENTITY, cr.ENC_LOG])
+    s["warps-6-7.ctd"] = cr.CtdFile([t])
     t = cr.Table("one", cr.F64, [A("x", "1", cr.LINEAR, 0.0, [1.0])], ["v"], [2.0])
     s["one-node.ctd"] = cr.CtdFile([t], minor=3)
     return s

@@ -86,8 +86,9 @@ int main(int argc, char **argv)
         return 1;
 
     /* Table "conv": f32, rank 4, axis beta_rel relative to p through the
-     * knots (0.5, 0.2), (2, 0.1); axis u clamped to [0.5, 8].  Value
-     * i + j/4 + k/16 + l/64 + c/2 at node (i, j, k, l), channel c. */
+     * knots (0.5, 0.2), (2, 0.1); axis u clamped to [0.5, 8].  Stored value
+     * i + j/4 + k/16 + l/64 + c/2 at node (i, j, k, l), channel c; channel 1
+     * ("uprime") has the log encoding, so its value is exp(stored). */
     ax[0] = axis("p", "1", CTD_WARP_LINEAR, 0.0, 3, p_cv);
     ax[1] = axis("beta_rel", "1", CTD_WARP_LINEAR, 0.0, 3, br_cv);
     ax[1].rel_axis = 0;
@@ -98,7 +99,8 @@ int main(int argc, char **argv)
     ax[3] = axis("u", "1", CTD_WARP_POW, 0.5, 4, u_cv);
     ax[3].clamp_lo = 0.5;
     ax[3].clamp_hi = 8.0;
-    if (check(ctd_table_create(&t, "conv", CTD_F32, 4, ax, 2, ch_cv), "conv"))
+    if (check(ctd_table_create(&t, "conv", CTD_F32, 4, ax, 2, ch_cv), "conv") ||
+        check(ctd_table_set_encoding(t, 1, CTD_ENC_LOG), "encoding"))
         return 1;
     v = ctd_table_values(t);
     for (i = 0; i < 3; i++)
@@ -114,11 +116,13 @@ int main(int argc, char **argv)
         check(ctd_file_add(f, t), "add conv"))
         return 1;
 
-    /* Table "const": f64, one axis with a single node, no metadata. */
+    /* Table "const": f64, one axis with a single node, no metadata; its
+     * channel has the log1m encoding: stored 0.5, value 1 - exp(-0.5). */
     ax[0] = axis("k", "um", CTD_WARP_EXPINVPOW, 20.0, 1, k_one);
-    if (check(ctd_table_create(&t, "const", CTD_F64, 1, ax, 1, ch_one), "const"))
+    if (check(ctd_table_create(&t, "const", CTD_F64, 1, ax, 1, ch_one), "const") ||
+        check(ctd_table_set_encoding(t, 0, CTD_ENC_LOG1M), "encoding"))
         return 1;
-    ctd_table_values(t)[0] = 42.5;
+    ctd_table_values(t)[0] = 0.5;
     if (check(ctd_file_add(f, t), "add const"))
         return 1;
 

@@ -357,7 +357,11 @@ def build(g):
         a.clamp_hi = math.inf
     mut("nodes-warp-flat.ctd", "CTD_E_NODES",
         "nodes 1e17 < 1e18 on a rational warp: equal w(x) in binary64", w_flat)
-    mut("warp-6.ctd", "CTD_E_FORMAT", "warp code 6 (unknown in 1.0)", ax(0, 0, warp=6))
+    mut("warp-8.ctd", "CTD_E_FORMAT", "warp code 8 (unknown in 1.0)", ax(0, 0, warp=8))
+    mut("warp-log1psq-a0.ctd", "CTD_E_FORMAT", "log1psq warp with a = 0",
+        ax(1, 3, warp=cr.LOG1PSQ, warp_a=0.0))
+    mut("nodes-neglog-domain.ctd", "CTD_E_NODES",
+        "neglog warp with a = 9 on nodes up to 9 (needs x < a)", ax(1, 3, warp=cr.NEGLOG, warp_a=9.0))
     mut("warp-255.ctd", "CTD_E_FORMAT", "warp code 255", ax(1, 1, warp=255))
     mut("warp-linear-a.ctd", "CTD_E_FORMAT", "linear warp with a = 1", ax(1, 0, warp_a=1.0))
     mut("warp-rational-a0.ctd", "CTD_E_FORMAT", "rational warp with a = 0", ax(0, 1, warp_a=0.0))
@@ -423,6 +427,10 @@ def build(g):
         lambda f: setattr(f.tables[1], "id", "g1"))
     mut("duplicate-ids-last.ctd", "CTD_E_FORMAT", "tables 0 and 2 both have id g1",
         lambda f: setattr(f.tables[2], "id", "g1"))
+    mut("encoding-3.ctd", "CTD_E_FORMAT", "channel encoding 3 (unknown in 1.0)",
+        lambda f: setattr(f.tables[1], "encodings", [3, 2]))
+    mut("encoding-255.ctd", "CTD_E_FORMAT", "channel encoding 255",
+        lambda f: setattr(f.tables[2], "encodings", [255]))
     mut("duplicate-channels.ctd", "CTD_E_FORMAT", "conv has two channels named scale",
         lambda f: setattr(f.tables[1], "channels", ["scale", "scale"]))
     mut("name-space.ctd", "CTD_E_FORMAT", "table id 'g 1' contains a space",

@@ -25,7 +25,7 @@ def as_real(x, name, copy=True):
     if copy:
         a = np.array(a, dtype=np.float64, order="C", copy=True)
     else:
-        a = np.ascontiguousarray(a, dtype=np.float64)
+        a = np.asarray(a, dtype=np.float64, order="C")  # keeps 0-d shape
     if not np.isfinite(a).all():
         raise ValueError("%s: contains NaN or infinity" % name)
     return a

@@ -1,0 +1,144 @@
+"""ctd.brdf / ctd.Material over numpy arrays, against an independent numpy
+Beckmann Cook-Torrance, closed forms, reciprocity and the C tables."""
+import numpy as np
+import pytest
+from scipy import special
+
+import ctd
+
+WL = np.array([0.645, 0.526, 0.444])
+
+
+@pytest.fixture(scope="module")
+def tables():
+    # small tables around p = 1.5, c = 2.5 (a conv table of the full range takes minutes)
+    return {
+        "g1": ctd.generate("g1", range="compact", overrides={"p": (1.4, 1.6, 3)}, threads=2),
+        "renorm": ctd.generate("renorm", range="compact",
+                               overrides={"sin_theta": {"n": 24}, "b": (1.5, 7.0, 8),
+                                          "c": (2.4, 2.6, 2)}, threads=2),
+        "conv": ctd.generate("conv", range="compact",
+                             overrides={"p": (1.5, 1.5, 1), "beta": (0.15, 0.2, 2),
+                                        "c": (2.5, 2.5, 1), "u": (0.0, 7.0, 6)}, threads=2),
+    }
+
+
+def dirs(rng, n):
+    ct = rng.uniform(0.05, 1.0, n)
+    ph = rng.uniform(0, 2 * np.pi, n)
+    st = np.sqrt(1 - ct * ct)
+    return np.stack([st * np.cos(ph), st * np.sin(ph), ct], axis=-1)
+
+
+def fresnel_ref(c, n):
+    nct = np.sqrt(n * n - (1 - c * c) + 0j)
+    rs = (c - nct) / (c + nct)
+    rp = (n * n * c - nct) / (n * n * c + nct)
+    return 0.5 * (abs(rs) ** 2 + abs(rp) ** 2)
+
+
+def beckmann_ref(wi, wo, alpha, n):
+    h = wi + wo
+    h /= np.linalg.norm(h, axis=-1, keepdims=True)
+    ch = h[..., 2]
+    tan2 = (1 - ch * ch) / (ch * ch)
+    D = np.exp(-tan2 / alpha ** 2) / (np.pi * alpha ** 2 * ch ** 4)
+
+    def lam(w):
+        c = w[..., 2]
+        nu = c / (np.sqrt(1 - c * c) * alpha)
+        return -special.erfc(nu) / 2 + np.exp(-nu * nu) / (2 * nu * np.sqrt(np.pi))
+    li, lo = lam(wi), lam(wo)
+    phi = np.abs(np.angle(np.exp(1j * (np.arctan2(wi[..., 1], wi[..., 0]) -
+                                        np.arctan2(wo[..., 1], wo[..., 0])))))
+    lm = 4.41 * phi / (4.41 * phi + 1)
+    G = 1 / (1 + np.maximum(li, lo) + lm * np.minimum(li, lo))
+    cd = np.sum(wi * h, axis=-1)
+    return fresnel_ref(cd, n) * D * G / (4 * wi[..., 2] * wo[..., 2])
+
+
+def test_beckmann_p1():
+    rng = np.random.default_rng(3)
+    wi, wo = dirs(rng, 500), dirs(rng, 500)
+    m = ctd.Material(beta=0.3, p=1.0, eta=1.98, k=3.74)
+    got = ctd.brdf(None, m, wi, wo, WL)
+    assert got.shape == (500, 3)
+    want = beckmann_ref(wi, wo, 0.3, 1.98 + 3.74j)
+    np.testing.assert_allclose(got, np.repeat(want[:, None], 3, axis=1), rtol=1e-9)
+
+
+def test_shapes_broadcast_and_lobes(tables):
+    m = ctd.Material(beta=0.17, p=1.5, sigma_s=0.03, b=1.2, c=2.5, eta=1.98, k=3.74)
+    rng = np.random.default_rng(5)
+    wo = dirs(rng, 12).reshape(3, 4, 3)
+    wi = np.array([0.3, 0.1, 0.9])
+    out = ctd.brdf(tables, m, wi, wo, WL)
+    assert out.shape == (3, 4, 3)
+    one = ctd.brdf(tables, m, wi, wo, 0.5)
+    assert one.shape == (3, 4, 1)
+    parts = [ctd.brdf(tables, m, wi, wo, WL, lobes=x) for x in ("specular", "diffraction", "diffuse")]
+    np.testing.assert_allclose(out, parts[0] + parts[1] + parts[2], rtol=1e-14)
+    assert np.all(parts[2] == 0) and np.all(parts[1] > 0)
+    np.testing.assert_allclose(ctd.brdf(tables, m, wi, wo, WL, lobes="specular+diffraction"),
+                               parts[0] + parts[1], rtol=1e-14)
+    # reciprocity, with tables
+    np.testing.assert_allclose(ctd.brdf(tables, m, wo, wi, WL), out, rtol=1e-12)
+    # below the horizon: zero
+    assert np.all(ctd.brdf(tables, m, [0.6, 0, -0.8], wo, WL) == 0)
+    _, cl = ctd.brdf(tables, m, wi, wo, WL, return_clamped=True)
+    assert cl.shape == (3, 4)
+
+
+def test_spectral_material_and_plastic(tables):
+    eta = np.array([1.98, 1.76, 1.66])
+    k = np.array([3.74, 3.29, 2.87])
+    m = ctd.Material(beta=0.2, p=1.5, eta=eta, k=k)
+    wi = np.array([0.0, 0.0, 1.0])
+    out = ctd.brdf(tables, m, wi, wi, WL)
+    for j in range(3):
+        mj = ctd.Material(beta=0.2, p=1.5, eta=eta[j], k=k[j])
+        assert out[j] == pytest.approx(ctd.brdf(tables, mj, wi, wi, WL[j])[0], rel=1e-14)
+    with pytest.raises(ValueError):
+        ctd.brdf(tables, m, wi, wi, [0.5, 0.6])           # 3 indices for 2 wavelengths
+    # plastic: diffuse lobe = albedo/pi (1 - F(cos i)) (1 - F(cos o))
+    p = ctd.Material(beta=0.2, p=1.5, eta=1.5, albedo=0.7)
+    wo = np.array([0.6, 0.0, 0.8])
+    d = ctd.brdf(tables, p, wi, wo, WL, lobes="diffuse")
+    want = 0.7 / np.pi * (1 - fresnel_ref(1.0, 1.5)) * (1 - fresnel_ref(0.8, 1.5))
+    np.testing.assert_allclose(d, want, rtol=1e-13)
+
+
+def test_table_matches_direct_specular(tables):
+    """Specular lobe (g1 + renorm tables) against the direct evaluators:
+    g1 and T enter through smooth maps, so a few times the recorded errors."""
+    m = ctd.Material(beta=0.17, p=1.5, sigma_s=0.03, b=1.2, c=2.5, eta=1.98, k=3.74)
+    rng = np.random.default_rng(11)
+    wi, wo = dirs(rng, 50), dirs(rng, 50)
+    a = ctd.brdf(tables, m, wi, wo, WL, lobes="specular")
+    b = ctd.brdf({}, m, wi, wo, WL, lobes="specular")
+    eg = float(tables["g1"].meta["error.max_abs.g1"])
+    et = float(tables["renorm"].meta["error.max_abs.sigma_rel2"])
+    assert np.all(np.abs(a - b) <= b * (40 * eg + 4 * et) + 1e-300)
+
+
+def test_material_errors():
+    with pytest.raises(ctd.CtdError) as e:
+        ctd.Material(beta=0.1, p=1.0, sigma_s=0.1, b=1.0, c=1.0, eta=1.5)
+    assert e.value.name == "CTD_E_INVAL"
+    with pytest.raises(ValueError):
+        ctd.Material(beta=0.1, p=1.0, sigma_s=0.1, eta=1.5)     # b, c missing
+    with pytest.raises(ValueError):
+        ctd.Material(beta=np.nan, p=1.0)
+    with pytest.raises(TypeError):
+        ctd.Material(beta=0.1, p=1.0, eta=1.5 + 3j)
+    m = ctd.Material(beta=0.1, p=1.0, eta=1.5)
+    with pytest.raises(ValueError):
+        ctd.brdf(None, m, [0, 0, 1], [0, 1], 0.5)               # not (..., 3)
+    with pytest.raises(ValueError):
+        ctd.brdf(None, m, [0, 0, 1], [0, 0, np.nan], 0.5)
+    with pytest.raises(ValueError):
+        ctd.brdf(None, m, [0, 0, 0], [0, 0, 1], 0.5)
+    with pytest.raises(ValueError):
+        ctd.brdf(None, m, [0, 0, 1], [0, 0, 1], -0.5)
+    with pytest.raises(ValueError):
+        ctd.brdf(None, m, [0, 0, 1], [0, 0, 1], 0.5, lobes="glossy")

@@ -1,0 +1,372 @@
+/*
+ * test_conv.c - the conv table (src/conv.c): the direct quadrature against
+ * closed forms and against the independent zonal (Funk-Hecke) path, the fit
+ * against synthetic data and a brute-force scan, HP17's recipe against a
+ * plain re-implementation in this file, and the generator and lookup.
+ */
+#include "ctd_test.h"
+#include "conv.h"
+#include "internal.h"
+#include "zonal.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#define PI 3.14159265358979323846
+
+/* p = 1, u = 0: S = (h.m)^2.  With D inside the hemisphere about h,
+ *   C(th) = cos^2 th Mzz + sin^2 th (Tot - Mzz) / 2,
+ *   Mzz = int cos^2 t Dn = pi^(3/2) beta erfcx(1/beta),
+ *   Tot = int Dn = pi beta^2 (1 + sqrt(pi)/2 beta erfcx(1/beta))
+ * (t = tan theta turns both into Laplace transforms of (1+s)^(+-1/2)). */
+static void test_direct_closed_form_beckmann(void **state)
+{
+    static const double betas[] = {0.1, 0.2};
+    static const double ths[] = {0.0, 0.3, 0.7};
+    size_t i, j;
+    (void)state;
+    for (i = 0; i < 2; i++) {
+        double b = betas[i], ex = exp(1.0 / (b * b)) * erfc(1.0 / b);
+        double mzz = pow(PI, 1.5) * b * ex;
+        double tot = PI * b * b * (1.0 + 0.5 * sqrt(PI) * b * ex);
+        for (j = 0; j < 3; j++) {
+            double th = ths[j], got, want;
+            if (b > 0.15 && th > 0.5)
+                continue; /* D reaches past the clip at h.m = 0 */
+            want = cos(th) * cos(th) * mzz + sin(th) * sin(th) * 0.5 * (tot - mzz);
+            assert_ok(ctd_conv_direct(th, 1.0, b, 2.0, 0.0, &got));
+            assert_close(got, want, 0, 1e-10);
+        }
+    }
+}
+
+/* int Dn(m) (m.n) d omega = beta^2 / N(p) (the normalisation of D), so with
+ * u = 0 and theta_h = 0, where S = x^2, C(0) = int x^2 Dn; we instead use
+ * the narrow limit: C(th) -> S(cos th) int Dn as beta -> 0, with relative
+ * corrections O(beta^2 u^2); int Dn = beta^2/N(p) (1 + O(beta^2)). */
+static void test_direct_narrow_limit(void **state)
+{
+    const double b = 2e-4, p = 2.0, c = 2.5, u = 1.0, th = 0.4;
+    double got, np = p / (PI * tgamma(1.0 / p));
+    double want = ctd__conv_S(c, u, cos(th), sin(th)) * b * b / np;
+    (void)state;
+    assert_ok(ctd_conv_direct(th, p, b, c, u, &got));
+    assert_close(got, want, 0, 1e-5);
+}
+
+/* Direct quadrature vs Funk-Hecke with exact coefficients, both narrow lobes
+ * included (beta = 0.003, u = 100): two independent algorithms. */
+static void test_direct_vs_zonal(void **state)
+{
+    static const double cells[][4] = {
+        {5.0, 0.0029, 3.02, 100.0}, {0.2, 0.003, 1.02, 100.0}, {1.0, 0.003, 2.0, 100.0},
+        {0.6, 0.4, 3.02, 0.5},      {1.7, 0.05, 1.42, 10.0},   {0.2, 0.01, 1.02, 0.0},
+        {3.3, 0.2, 2.5, 0.0}};
+    static const double ths[] = {0.0, 0.002, 0.01, 0.3, 1.2, 1.5707963267948966};
+    double *s = malloc(2 * ((size_t)CTD__CONV_LCAP + 1) * sizeof(double)), *d;
+    size_t i, j;
+    (void)state;
+    assert_non_null(s);
+    d = s + CTD__CONV_LCAP + 1;
+    for (i = 0; i < sizeof cells / sizeof cells[0]; i++) {
+        const double *x = cells[i];
+        int ls, ld, L;
+        double peak = 0.0;
+        assert_ok(ctd__conv_coefs_S(x[2], x[3], CTD__CONV_LCAP, s, &ls));
+        assert_ok(ctd__conv_coefs_D(x[0], x[1], CTD__CONV_LCAP, d, &ld));
+        L = ls < ld ? ls : ld;
+        for (j = 0; j < sizeof ths / sizeof ths[0]; j++) {
+            double zc = ctd__zonal_conv(s, d, L, cos(ths[j])), dc;
+            assert_ok(ctd_conv_direct(ths[j], x[0], x[1], x[2], x[3], &dc));
+            if (j == 0)
+                peak = dc;
+            /* 1e-9 relative, or 1e-12 of the peak far out in the tails */
+            assert_close(zc, dc, 1e-12 * peak, 1e-9);
+        }
+    }
+    free(s);
+}
+
+static void test_direct_bad_input(void **state)
+{
+    double v = 1.0;
+    (void)state;
+    assert_int_equal(ctd_conv_direct(0.1, 1, 0.1, 2, 1, NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_conv_direct(NAN, 1, 0.1, 2, 1, &v), CTD_E_INVAL);
+    assert_close(v, 0.0, 0, 0);
+    assert_int_equal(ctd_conv_direct(0.1, 0.0, 0.1, 2, 1, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_conv_direct(0.1, 1, -0.1, 2, 1, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_conv_direct(0.1, 1, 0.1, 1.0, 1, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_conv_direct(0.1, 1, 0.1, 2, -1, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_conv_direct(2.0, 1, 0.1, 2, 1, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_conv_direct(0.1, 1, 0.1, 2, INFINITY, &v), CTD_E_DOMAIN);
+    assert_int_equal(ctd_conv_fit(1, 0.1, 2, 1, "nope", &v, &v, NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_conv_fit(1, 0.1, 2, 1, NULL, NULL, &v, NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_conv_fit(1, NAN, 2, 1, NULL, &v, &v, NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_conv_fit(1, 0.1, 0.5, 1, NULL, &v, &v, NULL), CTD_E_DOMAIN);
+}
+
+/* The fit recovers exact model data, including uprime = 0 and tiny uprime
+ * where the objective is flat. */
+static void test_fit_synthetic(void **state)
+{
+    static const double ups[] = {0.0, 0.004, 0.3, 1.7, 23.0, 180.0};
+    double sh[CTD__CONV_NFIT], C[CTD__CONV_NFIT];
+    const double c = 2.3, a = 0.5 * (c + 1.0), s0 = 0.37;
+    size_t i;
+    int q;
+    (void)state;
+    for (q = 0; q < CTD__CONV_NFIT; q++)
+        sh[q] = 1.0 - q / 1000.0;
+    for (i = 0; i < sizeof ups / sizeof ups[0]; i++) {
+        double sc, up, r;
+        for (q = 0; q < CTD__CONV_NFIT; q++)
+            C[q] = s0 * pow(1.0 + 4.0 * ups[i] * ups[i] * sh[q] * sh[q], -a);
+        assert_ok(ctd__conv_fit_samples(CTD__CONV_NFIT, sh, C, c, &sc, &up, &r));
+        assert_close(sc, s0, 0, 1e-9);
+        assert_close(up, ups[i], 1e-6, 1e-8);
+        assert_true(r < 1e-9);
+    }
+}
+
+/* Exact C of one cell at the fit samples, from exact coefficients. */
+static void exact_samples(double p, double b, double c, double u, int lcap, double *sh,
+                          double *C)
+{
+    double *s = malloc(2 * ((size_t)lcap + 1) * sizeof(double)), *d;
+    int ls, ld, L, q;
+    assert_non_null(s);
+    d = s + lcap + 1;
+    assert_ok(ctd__conv_coefs_S(c, u, lcap, s, &ls));
+    assert_ok(ctd__conv_coefs_D(p, b, lcap, d, &ld));
+    L = ls < ld ? ls : ld;
+    for (q = 0; q < CTD__CONV_NFIT; q++) {
+        double dd = q / 1000.0;
+        sh[q] = 1.0 - dd;
+        C[q] = ctd__zonal_conv(s, d, L, sqrt(dd * (2.0 - dd)));
+    }
+    free(s);
+}
+
+/* The fit of real data against a dense brute-force scan of E(uprime) with
+ * the closed-form scale; also the known cell p=5, beta=0.0029, c=3.02,
+ * u=100 (see docs/conv-report.md: the exact fit gives 84.7, not ~98). */
+static void test_fit_vs_scan(void **state)
+{
+    static const double cells[][4] = {{5.0, 0.0029, 3.02, 100.0}, {1.0, 0.1, 2.02, 0.35},
+                                      {0.4, 0.2, 1.42, 3.0}};
+    double sh[CTD__CONV_NFIT], C[CTD__CONV_NFIT];
+    size_t i;
+    (void)state;
+    for (i = 0; i < sizeof cells / sizeof cells[0]; i++) {
+        const double *x = cells[i];
+        double a = 0.5 * (x[2] + 1.0), sc, up, r, e_fit = 0.0, best = HUGE_VAL, ubest = 0.0;
+        int q, k;
+        exact_samples(x[0], x[1], x[2], x[3], 4096, sh, C);
+        assert_ok(ctd__conv_fit_samples(CTD__CONV_NFIT, sh, C, x[2], &sc, &up, &r));
+        for (q = 0; q < CTD__CONV_NFIT; q++) {
+            double e = sc * pow(1 + 4 * up * up * sh[q] * sh[q], -a) - C[q];
+            e_fit += e * e;
+        }
+        /* scan uprime on a fine grid around [0, 2 max(u, 1)] */
+        for (k = 0; k <= 4000; k++) {
+            double v = 2.0 * (x[3] > 1 ? x[3] : 1.0) * k / 4000.0, sg = 0, gg = 0, e = 0, s;
+            for (q = 0; q < CTD__CONV_NFIT; q++) {
+                double g = pow(1 + 4 * v * v * sh[q] * sh[q], -a);
+                sg += g * C[q];
+                gg += g * g;
+            }
+            s = sg / gg;
+            for (q = 0; q < CTD__CONV_NFIT; q++) {
+                double g = pow(1 + 4 * v * v * sh[q] * sh[q], -a);
+                e += (s * g - C[q]) * (s * g - C[q]);
+            }
+            if (e < best) {
+                best = e;
+                ubest = v;
+            }
+        }
+        assert_true(e_fit <= best * (1 + 1e-12));
+        assert_close(up, ubest, 2.0 * (x[3] > 1 ? x[3] : 1.0) / 4000.0, 0);
+        if (i == 0)
+            assert_close(up, 84.717, 0.01, 0);
+    }
+}
+
+/* Degree cap of the exact fits: 4096 vs 8192 at the narrowest cell. */
+static void test_fit_degree_cap(void **state)
+{
+    double sh[CTD__CONV_NFIT], C[CTD__CONV_NFIT], a[3], b[3];
+    (void)state;
+    exact_samples(5.0, 0.0029, 3.02, 100.0, 8192, sh, C);
+    assert_ok(ctd__conv_fit_samples(CTD__CONV_NFIT, sh, C, 3.02, &a[0], &a[1], &a[2]));
+    assert_ok(ctd_conv_fit(5.0, 0.0029, 3.02, 100.0, "exact", &b[0], &b[1], &b[2]));
+    assert_close(b[0], a[0], 0, 1e-9);
+    assert_close(b[1], a[1], 0, 1e-9);
+}
+
+/* HP17's recipe written out plainly (one accumulator per degree, P_l by
+ * the recurrence at each x_q, then Funk-Hecke at the samples): must equal
+ * ctd_conv_fit(..., "hp17"), whose projections are blocked and vectorised. */
+static void plain_hp17(double p, double b, double c, double u, double *sc, double *up)
+{
+    enum { L = 99, NQ = 600000 };
+    double S[L + 1], D[L + 1], P[L + 1], sh[CTD__CONV_NFIT], C[CTD__CONV_NFIT], r;
+    double np = p / (PI * tgamma(1.0 / p)), nb = np / (b * b);
+    int q, l;
+    memset(S, 0, sizeof S);
+    memset(D, 0, sizeof D);
+    for (q = 0; q < NQ; q++) {
+        double x = 1.0 - (double)q / NQ, s2 = 1.0 - x * x;
+        double fs = pow(1 + 4 * u * u * s2, -(c + 1) / 2) * x * x;
+        double fd = nb * exp(-pow(s2 / (x * x) / (b * b), p)) / (x * x * x * x);
+        ctd__legendre_all(x, L, P);
+        for (l = 0; l <= L; l++) {
+            S[l] += fs * P[l];
+            D[l] += fd * P[l];
+        }
+    }
+    for (l = 0; l <= L; l++) {
+        S[l] *= 2 * PI / NQ;
+        D[l] *= 2 * PI / NQ;
+    }
+    for (q = 0; q < CTD__CONV_NFIT; q++) {
+        double s = 1.0 - q / 1000.0, sum = 0.0;
+        sh[q] = s;
+        ctd__legendre_all(sqrt(1 - s * s), L, P);
+        for (l = 0; l <= L; l++)
+            sum += (2 * l + 1) / (4 * PI) * S[l] * D[l] * P[l];
+        C[q] = sum;
+    }
+    if (u == 0.0) {
+        double m = 0.0;
+        for (q = 0; q < CTD__CONV_NFIT; q++)
+            m += C[q];
+        *sc = m / CTD__CONV_NFIT / nb;
+        *up = 0.0;
+        return;
+    }
+    assert_ok(ctd__conv_fit_samples(CTD__CONV_NFIT, sh, C, c, sc, up, &r));
+    *sc /= nb;
+}
+
+static void test_hp17_recipe(void **state)
+{
+    static const double cells[][4] = {{5.0, 0.0029, 3.02, 100.0}, {0.6, 0.448 * 0.35, 1.62, 0.0}};
+    size_t i;
+    (void)state;
+    for (i = 0; i < 2; i++) {
+        const double *x = cells[i];
+        double a0, a1, b0, b1, r;
+        plain_hp17(x[0], x[1], x[2], x[3], &a0, &a1);
+        assert_ok(ctd_conv_fit(x[0], x[1], x[2], x[3], "hp17", &b0, &b1, &r));
+        assert_close(b0, a0, 0, 1e-9);
+        assert_close(b1, a1, 1e-12, 1e-9);
+        if (i == 0) /* HP17's shipped table holds ~18 here (PHYSICS.md 4.1) */
+            assert_true(b1 > 17.0 && b1 < 19.0);
+        else
+            assert_close(b1, 0.0, 0, 0);
+    }
+}
+
+static ctd_table *gen_small(int threads)
+{
+    ctd_axis_override ov[4];
+    ctd_gen_opts o;
+    ctd_table *t = NULL;
+    static const char *names[4] = {"p", "beta", "c", "u"};
+    static const double lo[4] = {0.8, 0.05, 1.5, 0.0}, hi[4] = {2.0, 0.2, 2.5, 4.0};
+    int a;
+    for (a = 0; a < 4; a++) {
+        ov[a].name = names[a];
+        ov[a].lo = lo[a];
+        ov[a].hi = hi[a];
+        ov[a].n = a == 3 ? 3 : 2;
+        ov[a].warp = -1;
+        ov[a].warp_a = 0;
+    }
+    ctd_gen_opts_init(&o);
+    o.range = "compact";
+    o.threads = threads;
+    o.n_overrides = 4;
+    o.overrides = ov;
+    assert_ok(ctd_generate("conv", &o, &t));
+    return t;
+}
+
+/* A tiny exact table: node values equal ctd_conv_fit, bytes do not depend
+ * on the thread count, lookups return the channels, out-of-range flagged. */
+static void test_generate_small(void **state)
+{
+    ctd_table *t1 = gen_small(1), *t2 = gen_small(2);
+    ctd_axis ax[4];
+    const double *v;
+    double out[3];
+    unsigned cl;
+    size_t i0, i3;
+    int a;
+    (void)state;
+    assert_int_equal(ctd_table_rank(t1), 4);
+    assert_int_equal(ctd_table_nchannels(t1), 3);
+    assert_string_equal(ctd_table_channel(t1, 2), "resid");
+    assert_int_equal(ctd_table_value_count(t1), ctd_table_value_count(t2));
+    assert_memory_equal(ctd_table_values_const(t1), ctd_table_values_const(t2),
+                        ctd_table_value_count(t1) * sizeof(double));
+    for (a = 0; a < 4; a++)
+        assert_ok(ctd_table_axis(t1, a, &ax[a]));
+    assert_string_equal(ax[1].name, "beta");
+    v = ctd_table_values_const(t1);
+    for (i0 = 0; i0 < 2; i0++)
+        for (i3 = 0; i3 < 3; i3 += 2) {
+            double sc, up, r;
+            size_t idx = (((i0 * 2 + 1) * 2 + 0) * 3 + i3) * 3;
+            assert_ok(ctd_conv_fit(ax[0].nodes[i0], ax[1].nodes[1], ax[2].nodes[0],
+                                   ax[3].nodes[i3], "exact", &sc, &up, &r));
+            assert_close(v[idx], sc, 0, 1e-12);
+            assert_close(v[idx + 1], up, 1e-12, 1e-12);
+            assert_close(v[idx + 2], r, 1e-12, 1e-9);
+            assert_ok(ctd_conv_eval(t1, ax[0].nodes[i0], ax[1].nodes[1], ax[2].nodes[0],
+                                    ax[3].nodes[i3], 0, out, &cl));
+            assert_int_equal(cl, 0);
+            assert_close(out[0], sc, 0, 1e-12);
+            assert_close(out[1], up, 1e-12, 1e-12);
+        }
+    assert_non_null(ctd_table_meta_get(t1, "zonal_degrees"));
+    assert_non_null(ctd_table_meta_get(t1, "quadrature"));
+    assert_non_null(ctd_table_meta_get(t1, "fit"));
+    assert_non_null(ctd_table_meta_get(t1, "tolerance"));
+    assert_non_null(ctd_table_meta_get(t1, "error.max_abs.uprime"));
+    assert_string_equal(ctd_table_meta_get(t1, "method"), "exact");
+    /* u = 6 is beyond the last node 4: clamped (bit 3); the fallback
+     * answers with the exact fit at u = 6 instead. */
+    assert_ok(ctd_conv_eval(t1, 1.0, 0.1, 2.0, 6.0, 0, out, &cl));
+    assert_int_equal(cl, 1u << 3);
+    {
+        double sc, up;
+        assert_ok(ctd_conv_eval(t1, 1.0, 0.1, 2.0, 6.0, CTD_FALLBACK_DIRECT, out, &cl));
+        assert_int_equal(cl, 1u << 3);
+        assert_ok(ctd_conv_fit(1.0, 0.1, 2.0, 6.0, NULL, &sc, &up, NULL));
+        assert_close(out[0], sc, 0, 1e-14);
+        assert_close(out[1], up, 0, 1e-14);
+    }
+    assert_int_equal(ctd_conv_eval(t1, 1.0, NAN, 2.0, 1.0, 0, out, &cl), CTD_E_INVAL);
+    assert_int_equal(ctd_conv_eval(NULL, 1.0, 0.1, 2.0, 1.0, 0, out, &cl), CTD_E_INVAL);
+    ctd_table_free(t1);
+    ctd_table_free(t2);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_direct_closed_form_beckmann),
+        cmocka_unit_test(test_direct_narrow_limit),
+        cmocka_unit_test(test_direct_vs_zonal),
+        cmocka_unit_test(test_direct_bad_input),
+        cmocka_unit_test(test_fit_synthetic),
+        cmocka_unit_test(test_fit_vs_scan),
+        cmocka_unit_test(test_fit_degree_cap),
+        cmocka_unit_test(test_hp17_recipe),
+        cmocka_unit_test(test_generate_small),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
