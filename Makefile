@@ -34,7 +34,7 @@ TEST_BIN = $(TEST_SRC:tests/%.c=$(B)/tests/%)
 BENCH_SRC = $(wildcard bench/*.c)
 BENCH_BIN = $(BENCH_SRC:bench/%.c=$(B)/bench/%)
 
-.PHONY: all deps test test-c test-python test-cxx asan fuzz fuzz-run tables \
+.PHONY: golden all deps test test-c test-python test-cxx asan fuzz fuzz-run tables \
         install uninstall clean bench help
 
 all: $(B)/libctd.a $(B)/libctd.so $(B)/ctdgen
@@ -110,8 +110,17 @@ fuzz:
 	@echo "run: $(B)/fuzz/fuzz_load -max_total_time=600 tests/fuzz-corpus"
 
 fuzz-run: fuzz
-	$(B)/fuzz/fuzz_load -max_total_time=$${FUZZ_SECONDS:-300} -print_final_stats=1 \
+	$(B)/fuzz/fuzz_load -max_total_time=$${FUZZ_SECONDS:-300} -max_len=8192 -print_final_stats=1 \
 	    $(B)/fuzz/corpus tests/fuzz-corpus tests/golden tests/hostile
+
+# Regenerates the golden, hostile and seed files after a format change.
+$(B)/make_golden: tests/tools/make_golden.c $(B)/libctd.a
+	$(CC) $(ALL_CFLAGS) -o $@ $< $(B)/libctd.a $(LDLIBS_CORE)
+
+golden: $(B)/make_golden
+	$(B)/make_golden tests/golden/v1.0-small.ctd
+	$(PYTHON) tests/tools/make_hostile.py
+	$(PYTHON) tests/tools/make_corpus.py
 
 # --- sanitizers --------------------------------------------------------
 asan:

@@ -356,7 +356,10 @@ static void bench_conv_probe(const char *method, int quick)
         int hp = strcmp(method, "hp17") == 0;
         if (hp != (ri == 2))
             continue; /* the hp17 recipe on the hp17 range, exact on the others */
-        for (n = 3; n <= (quick ? 3 : 5); n++) {
+        /* With the hp17 recipe the generator keeps HP17's grid whatever the
+         * count overrides say (the recorded run shows 354750 values at
+         * n = 3), so one run is the full grid: n = 3 only. */
+        for (n = 3; n <= (quick || hp ? 3 : 5); n++) {
             ctd_axis_override ov[4];
             result r1, r2;
             const char *same = "-";

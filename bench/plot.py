@@ -97,8 +97,9 @@ def plot_time(rows, base, res, out):
         for b in base:
             if b[1] == tab:
                 ax.axvline(float(b[5]), color="tab:red", ls="--", lw=1)
-                ax.text(float(b[5]), ax.get_ylim()[1] if ax.has_data() else 1, " scipy quad\n"
-                        " (HP17 grid,\n extrapolated)", color="tab:red", fontsize=7, va="top")
+                ax.text(float(b[5]), 0.97, " scipy quad\n (HP17 grid,\n extrapolated)",
+                        color="tab:red", fontsize=7, va="top",
+                        transform=ax.get_xaxis_transform())
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_title(f"{tab}")
@@ -127,7 +128,8 @@ def plot_size(rows, res, out):
             for dt, ls in (("f64", "-"), ("f32", ":")):
                 pts = sorted((r["bytes"], err_of(r)) for r in sub
                              if r["range"] == rng and r["dtype"] == dt and
-                             r["knob"] in ("preset", "nodes") and r["method"] != "hp17" and
+                             r["knob"] in ("preset", "nodes", "n_axis") and
+                             r["method"] != "hp17" and
                              math.isfinite(err_of(r)) and err_of(r) > 0)
                 if not pts:
                     continue
@@ -136,8 +138,8 @@ def plot_size(rows, res, out):
                         label=f"{rng} {dt}")
         if tab == "renorm":
             ax.axvline(8.9e6, color="tab:red", ls="--", lw=1)
-            ax.text(8.9e6, ax.get_ylim()[0] if ax.has_data() else 1e-6,
-                    " HP17 text header\n 8.9 MB (quoted)", color="tab:red", fontsize=7)
+            ax.text(8.9e6, 0.03, " HP17 text header\n 8.9 MB (quoted)", color="tab:red",
+                    fontsize=7, transform=ax.get_xaxis_transform())
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_title(tab)

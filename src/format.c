@@ -23,6 +23,9 @@
 #define HEADER_SIZE 64u
 #define DIRENT_SIZE 48u
 #define ALIGN 64u
+/* Stored values of an encoded channel must decode to finite numbers:
+ * |v| <= ln(DBL_MAX) (spec 5.6). */
+#define ENC_MAX_ABS 709.78
 
 static const unsigned char MAGIC[8] = {0x89, 'C', 'T', 'D', 0x0D, 0x0A, 0x1A, 0x0A};
 
@@ -301,7 +304,9 @@ int ctd_file_encode(const ctd_file *f, void **bufp, size_t *lenp)
         size_t k;
         for (k = 0; k < t->nvalues; k++)
             if (!isfinite(t->values[k]) ||
-                (t->dtype == CTD_F32 && !isfinite((float)t->values[k])))
+                (t->dtype == CTD_F32 && !isfinite((float)t->values[k])) ||
+                (t->enc[k % (size_t)t->nch] != CTD_ENC_IDENTITY &&
+                 !(fabs(t->values[k]) <= ENC_MAX_ABS)))
                 return CTD_E_VALUE;
     }
     doff = calloc(4 * f->count, sizeof(size_t));
@@ -671,6 +676,10 @@ static int decode_table(const unsigned char *file, size_t doff, size_t dsz,
         if (!isfinite(v))
             FAIL(CTD_E_VALUE, "table '%s': value %lu (offset 0x%lx) is not finite", id,
                  (unsigned long)k, (unsigned long)(poff + esize * k));
+        if (enc[k % (size_t)nch] != CTD_ENC_IDENTITY && !(fabs(v) <= ENC_MAX_ABS))
+            FAIL(CTD_E_VALUE, "table '%s': value %lu (offset 0x%lx) outside +-%.2f, where its "
+                 "encoding would overflow", id, (unsigned long)k,
+                 (unsigned long)(poff + esize * k), ENC_MAX_ABS);
         t->values[k] = v;
     }
 out:

@@ -783,7 +783,7 @@ static CTD__INLINE double reduce(const double *vb, const size_t *coff, const dou
         v[k] = vb[coff[k]];
     for (d = rank - 1, half = n >> 1; d >= 0; d--, half >>= 1)
         for (k = 0; k < half; k++)
-            v[k] += s[d] * (v[k + half] - v[k]);
+            v[k] = (1.0 - s[d]) * v[k] + s[d] * v[k + half]; /* exact at s = 0 and 1 */
     return v[0];
 }
 

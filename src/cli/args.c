@@ -68,8 +68,9 @@ int ctdcli_parse_size(const char *s, size_t *out)
     return 0;
 }
 
-static const char *const warp_names[] = {"linear", "log", "reciprocal",
-                                         "rational", "expinvpow", "pow"};
+/* Indexed by enum ctd_warp. */
+static const char *const warp_names[] = {"linear",    "log", "reciprocal", "rational",
+                                         "expinvpow", "pow", "log1psq",    "neglog"};
 
 const char *ctdcli_warp_name(int warp)
 {
@@ -105,7 +106,8 @@ int ctdcli_parse_warp(const char *s, int *warp, double *a)
         if (colon == NULL || ctdcli_parse_double(colon + 1, a) != 0 || !isfinite(*a))
             return -1;
         /* Domain of the parameter (ctd.h): rational, expinvpow, pow need a > 0. */
-        if ((i == CTD_WARP_RATIONAL || i == CTD_WARP_EXPINVPOW || i == CTD_WARP_POW) &&
+        if ((i == CTD_WARP_RATIONAL || i == CTD_WARP_EXPINVPOW || i == CTD_WARP_POW ||
+             i == CTD_WARP_LOG1PSQ) &&
             !(*a > 0.0))
             return -1;
         *warp = i;
@@ -221,7 +223,7 @@ int ctdcli_parse_axis(const char *spec, ctdcli_axis_opt *out, char *err, size_t 
             if (ctdcli_parse_warp(val, &o.warp, &o.warp_a) != 0) {
                 errf(err, errlen,
                      "--axis %s: bad warp '%s' (linear, log:A, reciprocal:A, rational:A, "
-                     "expinvpow:A, pow:A)", o.name, val);
+                     "expinvpow:A, pow:A, log1psq:A, neglog:A)", o.name, val);
                 return -1;
             }
         } else {

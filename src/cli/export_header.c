@@ -151,7 +151,8 @@ static int write_table(FILE *fp, const ctd_table *t, int is_float)
             ID);
     fprintf(fp, " * Lookups are multilinear in the warped coordinate w(x) of each axis:\n"
                 " * linear w=x, log w=ln(x+a), reciprocal w=-1/(x+a), rational w=x/(x+a),\n"
-                " * expinvpow w=exp(-x^(-1/a)), pow w=x^a; clamp queries to\n"
+                " * expinvpow w=exp(-x^(-1/a)), pow w=x^a, log1psq w=ln(1+(x/a)^2),\n"
+                " * neglog w=-ln(a-x); clamp queries to\n"
                 " * [clamp_lo, clamp_hi].\n");
     for (k = 0; k < ctd_table_meta_count(t); k++) {
         const char *key, *val;
@@ -181,7 +182,7 @@ static int write_table(FILE *fp, const ctd_table *t, int is_float)
         fprintf(fp, "%s", d ? ", " : "");
         cstring(fp, ax[d].unit);
     }
-    fprintf(fp, "};\n/* warps: 0 linear, 1 log, 2 reciprocal, 3 rational, 4 expinvpow, 5 pow */\n");
+    fprintf(fp, "};\n/* warps: 0 linear, 1 log, 2 reciprocal, 3 rational, 4 expinvpow, 5 pow, 6 log1psq, 7 neglog */\n");
     fprintf(fp, "static const int ctd_%s_axis_warps[%d] = {", id, rank);
     for (d = 0; d < rank; d++)
         fprintf(fp, "%s%d", d ? ", " : "", ax[d].warp);
