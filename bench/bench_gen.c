@@ -343,7 +343,7 @@ static void bench_table(const char *id, const char *method, int quick, double bu
     }
 }
 
-/* conv costs ~0.1 s of CPU per node (ctdgen --dry-run estimates ~1e3 s for
+/* conv costs ~0.1 s of CPU per node (ctdgen --dry-run estimated 338 s for
  * the compact preset on this machine), so by default it is measured on
  * small grids over each preset's ranges: every axis at n = 3, 4, 5 nodes.
  * CTD_BENCH_CONV_FULL=1 runs the presets as for the other tables. */

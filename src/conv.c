@@ -175,8 +175,14 @@ typedef struct direct_ctx {
     double ch, sh;
     /* inner state for the current t */
     double A, B, dd;
+    long calls; /* outer integrand evaluations, bounded by DIRECT_MAX_OUTER */
     int status;
 } direct_ctx;
+
+/* Work bound of the nested quadrature: a call that has not converged after
+ * this many outer evaluations (each an inner adaptive integral) fails with
+ * CTD_E_NOCONV instead of running for minutes. */
+#define DIRECT_MAX_OUTER 20000L
 
 /* S(A + B cos phi); near x = 1 the form 1 - x = 2 sin^2((t - th)/2) +
  * 2 B sin^2(phi/2) keeps sin^2 accurate for narrow lobes, elsewhere the
@@ -206,6 +212,12 @@ static double outer_fn(void *vctx, double t)
     size_t nb = 0;
     int rc;
 
+    if (d->status != CTD_OK)
+        return 0.0; /* already failed: finish the outer pass cheaply */
+    if (++d->calls > DIRECT_MAX_OUTER) {
+        d->status = CTD_E_NOCONV;
+        return 0.0;
+    }
     dn = ctd__conv_Dn(d->p, d->beta, ct, st);
     if (dn == 0.0 || st == 0.0)
         return 0.0;

@@ -135,8 +135,10 @@ typedef struct ctd_table ctd_table;
 /* Creates an empty table (values all 0) with the given id, element type on
  * disk, axes and channel names.  Copies everything it is given.  The caller
  * owns *out and frees it with ctd_table_free() unless it is handed to
- * ctd_file_add().  Returns CTD_E_INVAL / CTD_E_NODES / CTD_E_LIMIT on a bad
- * description. */
+ * ctd_file_add().  On a bad description returns CTD_E_INVAL (NULL or
+ * malformed names), CTD_E_FORMAT (dtype, rank, channel count, warp, clamp or
+ * relative-axis fields out of range: the codes a reader gives for the same
+ * faults in a file), CTD_E_NODES (nodes or knots) or CTD_E_LIMIT (size). */
 int ctd_table_create(ctd_table **out, const char *id, int dtype,
                      int rank, const ctd_axis *axes,
                      int nchannels, const char *const *channels);

@@ -384,11 +384,10 @@ static void test_conv_sweep(void **state)
         double p = cases[i][0], b = cases[i][1], c = cases[i][2], u = cases[i][3];
         double prev = INFINITY, c0 = 0.0;
         int mono = dn_monotone(p, b);
-        for (k = 0; k <= 12; k++) {
+        for (k = 0; k <= 13; k++) {
             /* theta_h from 0 to pi/2 - 1e-3, denser near 0 where narrow lobes
-             * live.  Not pi/2 itself: ctd_conv_direct does not return there
-             * (its cost grows without bound as theta_h -> pi/2; reported). */
-            double th = (0.5 * PI - 1e-3) * pow((double)k / 12.0, 3.0), v;
+             * live, then pi/2 itself (k = 13). */
+            double th = k == 13 ? 0.5 * PI : (0.5 * PI - 1e-3) * pow((double)k / 12.0, 3.0), v;
             assert_ok(ctd_conv_direct(th, p, b, c, u, &v));
             assert_finite(v);
             assert_true(v >= 0.0);
