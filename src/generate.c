@@ -140,7 +140,7 @@ int ctd__meta_common(ctd_table *t, const ctd_gen_opts *o, const char *range,
 }
 
 /* splitmix64: the fixed-seed generator for sample points. */
-static uint64_t mix64(uint64_t *s)
+uint64_t ctd__splitmix64(uint64_t *s)
 {
     uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
     z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
@@ -150,7 +150,7 @@ static uint64_t mix64(uint64_t *s)
 
 static double unit01(uint64_t *s)
 {
-    return (double)(mix64(s) >> 11) * (1.0 / 9007199254740992.0);
+    return (double)(ctd__splitmix64(s) >> 11) * (1.0 / 9007199254740992.0);
 }
 
 typedef struct err_ctx {
@@ -173,7 +173,7 @@ static int err_item(void *vctx, size_t k)
     int d, c, rc;
 
     if (e->npts < e->cells)
-        cell = (size_t)(mix64(&seed) % e->cells);
+        cell = (size_t)(ctd__splitmix64(&seed) % e->cells);
     else
         cell = k;
     for (d = e->rank - 1; d >= 0; d--) {

@@ -81,6 +81,9 @@ int ctd__measure_error(const ctd_table *t, ctd__point_fn fn, void *ctx,
                        int threads, size_t max_points, double *max_abs,
                        double *worst, size_t *n_points);
 
+/* splitmix64 step: the fixed-seed generator of every sampled point. */
+uint64_t ctd__splitmix64(uint64_t *state);
+
 /* Records the result of ctd__measure_error in the standard metadata keys
  * error.max_abs.<channel>, error.points, error.method. */
 int ctd__meta_error(ctd_table *t, const double *max_abs, size_t n_points,

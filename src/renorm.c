@@ -464,15 +464,6 @@ static int build(const axis_lay lay[3], int encoding, const ctd_gen_opts *o,
     return CTD_OK;
 }
 
-/* splitmix64, for the per-axis error probes. */
-static uint64_t probe_mix(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
-
 /* Channel value x of a stored value v (the inverse of ctd_encode_value). */
 static double decode(int encoding, double v)
 {
@@ -509,7 +500,7 @@ static int axis_error(const ctd_table *t, int d, double *err)
         size_t off = 0;
         for (e = 0; e < 3; e++) {
             size_t m = e == d ? a[e].n - 1 : a[e].n;
-            idx[e] = (size_t)(probe_mix(&seed) % m);
+            idx[e] = (size_t)(ctd__splitmix64(&seed) % m);
             x[e] = a[e].nodes[idx[e]];
             off += idx[e] * stride[e];
         }
