@@ -752,8 +752,9 @@ static CTD__INLINE void locate(const ctd__axis_impl *a, double x, size_t *idx, d
         i = (long)g;
         if (i > last)
             i = last;
-        s = g - (double)i;
         *idx = (size_t)i;
+        *frac = g - (double)i; /* in [0, 1]: g was limited to [0, n - 1] */
+        return;
     } else {
         size_t lo = 0, hi = n - 1;
         while (hi - lo > 1) {
@@ -802,24 +803,23 @@ static CTD__INLINE int eval_rank(const ctd_table *t, const double *coords, doubl
         const ctd__axis_impl *a = &t->axes[d];
         double x = coords[d];
         size_t i;
-        if (isnan(x)) {
-            for (c = 0; c < nch; c++)
-                out[c] = 0.0;
-            if (clamped)
-                *clamped = CTD_CLAMP_INVALID;
-            return CTD_E_INVAL;
-        }
         if (a->rel_n > 0) {
             double y = coords[a->rel_axis];
             x = isnan(y) ? x / a->rel_y[0] : x / rel_factor(a, y);
         }
-        if (x < a->clamp_lo) {
-            x = a->clamp_lo;
+        /* One comparison in the common case; NaN fails it too. */
+        if (!(x >= a->clamp_lo)) {
+            if (isnan(coords[d])) {
+                for (c = 0; c < nch; c++)
+                    out[c] = 0.0;
+                if (clamped)
+                    *clamped = CTD_CLAMP_INVALID;
+                return CTD_E_INVAL;
+            }
+            /* below the range, or inf/inf from a relative axis */
+            x = isnan(x) ? a->clamp_hi : a->clamp_lo;
             flags |= 1u << d;
         } else if (x > a->clamp_hi) {
-            x = a->clamp_hi;
-            flags |= 1u << d;
-        } else if (isnan(x)) { /* inf/inf from a relative axis */
             x = a->clamp_hi;
             flags |= 1u << d;
         }
@@ -840,8 +840,8 @@ static CTD__INLINE int eval_rank(const ctd_table *t, const double *coords, doubl
 }
 
 /* One instance per rank, so that the loops over axes and corners unroll. */
-static int eval_one(const ctd_table *t, const double *coords, double *out,
-                    unsigned *clamped)
+static CTD__INLINE int eval_one(const ctd_table *t, const double *coords, double *out,
+                                unsigned *clamped)
 {
     switch (t->rank) {
     case 1: return eval_rank(t, coords, out, clamped, 1);
