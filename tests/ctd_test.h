@@ -12,6 +12,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <string.h>
 #include <cmocka.h>
 
 #include "ctd.h"
@@ -35,5 +36,41 @@
             fail();                                                                  \
         }                                                                            \
     } while (0)
+
+/* An absolute axis of unit "1" whose clamp range is the node range. */
+static inline ctd_axis axis_of(const char *name, int warp, double a, size_t n,
+                               const double *nodes)
+{
+    ctd_axis ax;
+    memset(&ax, 0, sizeof ax);
+    ax.name = name;
+    ax.unit = "1";
+    ax.warp = warp;
+    ax.warp_a = a;
+    ax.n = n;
+    ax.nodes = nodes;
+    ax.clamp_lo = NAN;
+    ax.clamp_hi = NAN;
+    ax.rel_axis = -1;
+    return ax;
+}
+
+/* Generates table id with the given range, threads, tolerance and overrides;
+ * fails the test unless that succeeds. */
+static inline ctd_table *gen_table(const char *id, const char *range, int threads, double tol,
+                                   size_t nov, const ctd_axis_override *ov)
+{
+    ctd_gen_opts o;
+    ctd_table *t = NULL;
+    ctd_gen_opts_init(&o);
+    o.range = range;
+    o.threads = threads;
+    o.tol = tol;
+    o.n_overrides = nov;
+    o.overrides = ov;
+    assert_ok(ctd_generate(id, &o, &t));
+    assert_non_null(t);
+    return t;
+}
 
 #endif

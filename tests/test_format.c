@@ -97,22 +97,6 @@ static void fix_crcs(unsigned char *b)
     put32(b + 60, crc32_bits(b, 60));
 }
 
-static ctd_axis axis_of(const char *name, int warp, double a, size_t n, const double *nodes)
-{
-    ctd_axis ax;
-    memset(&ax, 0, sizeof ax);
-    ax.name = name;
-    ax.unit = "1";
-    ax.warp = warp;
-    ax.warp_a = a;
-    ax.n = n;
-    ax.nodes = nodes;
-    ax.clamp_lo = NAN;
-    ax.clamp_hi = NAN;
-    ax.rel_axis = -1;
-    return ax;
-}
-
 static uint64_t rng = 12345;
 static double urand(void)
 {

@@ -196,22 +196,6 @@ static void test_bad_input(void **state)
 
 /* ---- generator ---- */
 
-static ctd_table *gen(const char *range, int threads, double tol, size_t nov,
-                      const ctd_axis_override *ov)
-{
-    ctd_gen_opts o;
-    ctd_table *t = NULL;
-    ctd_gen_opts_init(&o);
-    o.range = range;
-    o.threads = threads;
-    o.tol = tol;
-    o.n_overrides = nov;
-    o.overrides = ov;
-    assert_ok(ctd_generate("g1", &o, &t));
-    assert_non_null(t);
-    return t;
-}
-
 static double meta_num(const ctd_table *t, const char *key)
 {
     const char *s = ctd_table_meta_get(t, key);
@@ -221,7 +205,7 @@ static double meta_num(const ctd_table *t, const char *key)
 
 static void test_gen_hp17(void **state)
 {
-    ctd_table *t = gen("hp17", 2, 0.0, 0, NULL);
+    ctd_table *t = gen_table("g1", "hp17", 2, 0.0, 0, NULL);
     ctd_axis ap, at;
     const double *v = ctd_table_values_const(t);
     size_t r, s;
@@ -296,7 +280,7 @@ static int encode_equal(ctd_table *a, ctd_table *b)
 
 static void test_gen_compact(void **state)
 {
-    ctd_table *t1 = gen("compact", 1, 0.0, 0, NULL), *t2 = gen("compact", 2, 0.0, 0, NULL);
+    ctd_table *t1 = gen_table("g1", "compact", 1, 0.0, 0, NULL), *t2 = gen_table("g1", "compact", 2, 0.0, 0, NULL);
     ctd_axis at;
     double err;
     unsigned long long seed = 7;
@@ -369,7 +353,7 @@ static void test_gen_tol_and_overrides(void **state)
     ctd_gen_opts o;
     (void)state;
     /* tol mode: compact misses 4e-5, so the counts grow until it is met */
-    t = gen("compact", 0, 4e-5, 0, NULL);
+    t = gen_table("g1", "compact", 0, 4e-5, 0, NULL);
     assert_true(meta_num(t, "error.max_abs.g1") <= 4e-5);
     assert_close(meta_num(t, "tolerance"), 4e-5, 0, 1e-12);
     assert_ok(ctd_table_axis(t, 0, &ap));
@@ -387,7 +371,7 @@ static void test_gen_tol_and_overrides(void **state)
     ov[1].hi = NAN;
     ov[1].n = 17;
     ov[1].warp = -1;
-    t = gen("default", 2, 0.0, 2, ov);
+    t = gen_table("g1", "default", 2, 0.0, 2, ov);
     assert_ok(ctd_table_axis(t, 0, &ap));
     assert_ok(ctd_table_axis(t, 1, &at));
     assert_int_equal(ap.n, 9);

@@ -205,22 +205,6 @@ static void test_bad_input(void **state)
 
 /* ---- tables ------------------------------------------------------------ */
 
-static ctd_table *gen(const char *range, int threads, double tol, size_t nov,
-                      const ctd_axis_override *ov)
-{
-    ctd_gen_opts o;
-    ctd_table *t = NULL;
-    ctd_gen_opts_init(&o);
-    o.range = range;
-    o.threads = threads;
-    o.tol = tol;
-    o.n_overrides = nov;
-    o.overrides = ov;
-    assert_ok(ctd_generate("renorm", &o, &t));
-    assert_non_null(t);
-    return t;
-}
-
 static void axis(const ctd_table *t, int i, ctd_axis *a)
 {
     assert_ok(ctd_table_axis(t, i, a));
@@ -228,7 +212,7 @@ static void axis(const ctd_table *t, int i, ctd_axis *a)
 
 static void test_hp17_nodes(void **state)
 {
-    ctd_table *t = gen("hp17", 0, 0, 0, NULL);
+    ctd_table *t = gen_table("renorm", "hp17", 0, 0, 0, NULL);
     ctd_axis s, b, c;
     const double *v = ctd_table_values_const(t);
     uint64_t st = 3;
@@ -269,7 +253,7 @@ static void test_hp17_nodes(void **state)
 
 static void test_compact(void **state)
 {
-    ctd_table *t = gen("compact", 0, 0, 0, NULL), *t1;
+    ctd_table *t = gen_table("renorm", "compact", 0, 0, 0, NULL), *t1;
     ctd_axis a[3];
     uint64_t st = 9;
     double emax = 0.0, recorded;
@@ -324,7 +308,7 @@ static void test_compact(void **state)
         assert_close(got, direct(0.0, a[1].nodes[a[1].n - 1], 3.1, 0), 1e-13, 0);
     }
     /* Bytes independent of the thread count. */
-    t1 = gen("compact", 1, 0, 0, NULL);
+    t1 = gen_table("renorm", "compact", 1, 0, 0, NULL);
     assert_memory_equal(ctd_table_values_const(t), ctd_table_values_const(t1), n * sizeof(double));
     ctd_table_free(t1);
     ctd_table_free(t);
@@ -332,7 +316,7 @@ static void test_compact(void **state)
 
 static void test_eval_clamp_fallback(void **state)
 {
-    ctd_table *t = gen("compact", 0, 0, 0, NULL);
+    ctd_table *t = gen_table("renorm", "compact", 0, 0, 0, NULL);
     double v, w;
     unsigned bits;
     (void)state;
@@ -409,7 +393,7 @@ static void test_overrides_and_tol(void **state)
     ov[2].hi = 0.9;
     ov[2].n = 12;
     ov[2].warp = CTD_WARP_LINEAR;
-    t = gen("compact", 0, 0, 3, ov);
+    t = gen_table("renorm", "compact", 0, 0, 3, ov);
     axis(t, 1, &a);
     assert_int_equal(a.n, 9);
     assert_int_equal(a.warp, CTD_WARP_LOG);
@@ -434,7 +418,7 @@ static void test_overrides_and_tol(void **state)
     ov[2].hi = NAN;
     ov[2].n = 8;
     ov[2].warp = -1;
-    t = gen("compact", 0, 2e-2, 3, ov);
+    t = gen_table("renorm", "compact", 0, 2e-2, 3, ov);
     e = ctd_table_meta_get(t, "error.max_abs.sigma_rel2");
     assert_non_null(e);
     assert_true(atof(e) <= 2e-2);
@@ -477,7 +461,7 @@ static void test_new_warps(void **state)
     ov[2].hi = NAN;
     ov[2].n = 2;
     ov[2].warp = CTD_WARP_LINEAR;
-    t = gen("compact", 1, 0, 3, ov);
+    t = gen_table("renorm", "compact", 1, 0, 3, ov);
     assert_int_equal(ctd_table_encoding(t, 0), CTD_ENC_LOG1M);
     for (i = 0; i < 300; i++) {
         double b = 0.05 * pow(6000.0, urand(&st)), c = 1.01 + 2.09 * urand(&st), v = -1;
@@ -494,7 +478,7 @@ static void test_new_warps(void **state)
     /* Control: the same counts with b on the log warp are far from exact. */
     ov[1].warp = CTD_WARP_LOG;
     ov[1].warp_a = 0.0;
-    t = gen("compact", 1, 0, 3, ov);
+    t = gen_table("renorm", "compact", 1, 0, 3, ov);
     assert_true(atof(ctd_table_meta_get(t, "error.max_abs.sigma_rel2")) > 1e-3);
     ctd_table_free(t);
 
@@ -518,7 +502,7 @@ static void test_new_warps(void **state)
     ov[2].hi = NAN;
     ov[2].n = 2;
     ov[2].warp = -1;
-    t = gen("compact", 1, 0, 3, ov);
+    t = gen_table("renorm", "compact", 1, 0, 3, ov);
     axis(t, 0, &a);
     assert_int_equal(a.warp, CTD_WARP_NEGLOG);
     assert_int_equal(a.n, 9);

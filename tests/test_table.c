@@ -46,22 +46,6 @@ static double my_warp(int warp, double a, double x)
     }
 }
 
-static ctd_axis axis_of(const char *name, int warp, double a, size_t n, const double *nodes)
-{
-    ctd_axis ax;
-    memset(&ax, 0, sizeof ax);
-    ax.name = name;
-    ax.unit = "1";
-    ax.warp = warp;
-    ax.warp_a = a;
-    ax.n = n;
-    ax.nodes = nodes;
-    ax.clamp_lo = NAN;
-    ax.clamp_hi = NAN;
-    ax.rel_axis = -1;
-    return ax;
-}
-
 static const char *const CH1[] = {"v"};
 static const char *const CH3[] = {"a", "b", "c"};
 
