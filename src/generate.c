@@ -195,24 +195,9 @@ static int err_item(void *vctx, size_t k)
         }
     }
     /* Relative axes: the table takes absolute coordinates. */
-    for (d = 0; d < e->rank; d++) {
-        const ctd_axis *a = &e->ax[d];
-        if (a->rel_n > 0) {
-            double px = x[a->rel_axis], f;
-            size_t j = 0;
-            if (px <= a->rel_x[0])
-                f = a->rel_y[0];
-            else if (px >= a->rel_x[a->rel_n - 1])
-                f = a->rel_y[a->rel_n - 1];
-            else {
-                while (j + 1 < a->rel_n && a->rel_x[j + 1] < px)
-                    j++;
-                f = a->rel_y[j] + (a->rel_y[j + 1] - a->rel_y[j]) *
-                                      (px - a->rel_x[j]) / (a->rel_x[j + 1] - a->rel_x[j]);
-            }
-            x[d] *= f;
-        }
-    }
+    for (d = 0; d < e->rank; d++)
+        if (e->ax[d].rel_n > 0)
+            x[d] *= ctd__rel_factor(&e->t->axes[d], x[e->ax[d].rel_axis]);
     if ((rc = e->fn(e->ctx, x, ref)) != CTD_OK)
         return rc;
     if ((rc = ctd_table_eval(e->t, x, got, NULL)) != CTD_OK)

@@ -695,7 +695,7 @@ int ctd_table_meta_at(const ctd_table *t, size_t i, const char **key, const char
 /* ---- lookup --------------------------------------------------------------------- */
 
 /* Piecewise-linear f through the knots, constant beyond the ends. */
-static double rel_factor(const ctd__axis_impl *a, double y)
+double ctd__rel_factor(const ctd__axis_impl *a, double y)
 {
     size_t lo = 0, hi = a->rel_n - 1;
     if (!(y > a->rel_x[0]))
@@ -805,7 +805,7 @@ static CTD__INLINE int eval_rank(const ctd_table *t, const double *coords, doubl
         size_t i;
         if (a->rel_n > 0) {
             double y = coords[a->rel_axis];
-            x = isnan(y) ? x / a->rel_y[0] : x / rel_factor(a, y);
+            x = isnan(y) ? x / a->rel_y[0] : x / ctd__rel_factor(a, y);
         }
         /* One comparison in the common case; NaN fails it too. */
         if (!(x >= a->clamp_lo)) {

@@ -69,6 +69,10 @@ int ctd__table_create(ctd_table **out, const char *id, int dtype, int rank,
  * only generators, before sharing, call it. */
 void ctd__table_quantize(const ctd_table *t);
 
+/* The factor f(y) of a relative axis (rel_n > 0): piecewise linear through
+ * its knots, constant beyond the ends; O(1) through the knot buckets. */
+double ctd__rel_factor(const ctd__axis_impl *a, double y);
+
 int ctd__name_ok(const char *s, size_t len);
 int ctd__utf8_ok(const char *s, size_t len);
 
