@@ -710,7 +710,6 @@ static int decode(ctd_file *f, const unsigned char *b, size_t len)
     uint64_t fsize, doff, maxb;
     ctd_table **tabs = NULL;
     int rc = CTD_OK;
-    size_t ntab = 0;
 
     maxb = lim->max_file_bytes ? lim->max_file_bytes : ((uint64_t)4 << 30);
     if (len > maxb)
@@ -792,7 +791,6 @@ static int decode(ctd_file *f, const unsigned char *b, size_t len)
                           &tabs[i], why, whylen);
         if (rc != CTD_OK)
             goto out;
-        ntab++;
         for (j = 0; j < i; j++)
             if (strcmp(tabs[j]->id, tabs[i]->id) == 0)
                 FAIL(CTD_E_FORMAT, "tables %lu and %u share the id '%s'", (unsigned long)j, i,
@@ -810,7 +808,6 @@ out:
             ctd_table_free(tabs[j]);
         free(tabs);
     }
-    (void)ntab;
     return rc;
 }
 
