@@ -1,11 +1,26 @@
 /*
  * bench_brdf.c - time of one two-scale BRDF evaluation (3 wavelengths,
  * all lobes, a nickel-like material with diffraction) with tables, through
- * ctd_brdf_eval and ctd_brdf_eval_batch.  Prints the median over repeats of
- * this thread's CPU time per evaluation (robust on a loaded machine).
- * Target: < 300 ns.  Usage: bench_brdf [file.ctd]  (a file with g1, renorm
- * and conv; default: small tables generated here, around the material; the
- * lookup cost does not depend on the table size).
+ * every entry point: ctd_brdf_eval (stateless: validates the material and
+ * derives its constants on every call, then 2 g1 + 3 renorm + 3 conv typed
+ * lookups), ctd_brdf_plan_eval (a plan: constants and one-dimensional table
+ * slices made once), and the batch forms.  Target: < 300 ns.
+ *
+ * Then the budget:
+ *  - the 8 typed lookups of a stateless evaluation alone, at the same
+ *    arguments the BRDF passes them (t_i, t_o; sin theta_d, b/lambda_j, c;
+ *    p, beta, c, u_j), so "stateless minus lookups" is everything else;
+ *  - the plan path with parts switched off: diffuse only (normalisation,
+ *    Fresnel), sigma_s = 0 specular (+ G1 twice, G, D), specular (+ renorm
+ *    and A_spec per wavelength), diffraction (+ conv per wavelength), all.
+ *
+ * Every figure is the median over REPS repeats (CTD_BENCH_REPS, default 9)
+ * of this thread's CPU time per evaluation over NPAIR random direction
+ * pairs (robust on a loaded machine), with min and max; checksums show the
+ * work was done and that the paths agree.
+ * Usage: bench_brdf [file.ctd]  (a file with g1, renorm and conv; default:
+ * the compact g1 and renorm and a small conv generated here, around the
+ * material; lookup cost does not depend much on table size).
  */
 #define _POSIX_C_SOURCE 200809L
 #include "ctd.h"
@@ -17,7 +32,12 @@
 #include <time.h>
 
 #define NPAIR 100000
-#define REPS 9
+#define NW 3
+#define MAXREPS 64
+
+static const double WL[NW] = {0.645, 0.526, 0.444};
+static int reps = 9;
+static double *wi, *wo, *out;
 
 static double cpu(void)
 {
@@ -32,21 +52,143 @@ static int cmp_double(const void *a, const void *b)
     return x < y ? -1 : x > y;
 }
 
+typedef struct stat3 {
+    double med, lo, hi, sum;
+} stat3;
+
+static stat3 summarise(double *t, double sum)
+{
+    stat3 s;
+    qsort(t, (size_t)reps, sizeof(double), cmp_double);
+    s.med = t[reps / 2];
+    s.lo = t[0];
+    s.hi = t[reps - 1];
+    s.sum = sum;
+    return s;
+}
+
+static void line(const char *name, stat3 s, const char *note)
+{
+    printf("  %-34s median %7.1f ns  (min %7.1f, max %7.1f)  checksum %.9g%s\n", name,
+           s.med * 1e9, s.lo * 1e9, s.hi * 1e9, s.sum, note);
+}
+
+/* What one repetition runs; returns a checksum of the outputs. */
+enum { STATELESS, PLAN_ONE, BATCH, PLAN_BATCH };
+
+static int run(int mode, const ctd_brdf_tables *tabs, const ctd_material *m, unsigned lobes,
+               size_t nw, stat3 *res)
+{
+    double t[MAXREPS], sum = 0.0;
+    ctd_brdf_plan *plan = NULL;
+    int r, i;
+    if (mode == PLAN_ONE || mode == PLAN_BATCH)
+        if (ctd_brdf_plan_create(&plan, tabs, m, nw, WL, lobes) != CTD_OK)
+            return 1;
+    for (r = 0; r < reps; r++) {
+        double t0 = cpu();
+        switch (mode) {
+        case STATELESS:
+            for (i = 0; i < NPAIR; i++)
+                if (ctd_brdf_eval(tabs, m, wi + 3 * i, wo + 3 * i, nw, WL, lobes, out + nw * i,
+                                  NULL) != CTD_OK)
+                    return 1;
+            break;
+        case PLAN_ONE:
+            for (i = 0; i < NPAIR; i++)
+                if (ctd_brdf_plan_eval(plan, wi + 3 * i, wo + 3 * i, out + nw * i, NULL) != CTD_OK)
+                    return 1;
+            break;
+        case BATCH:
+            if (ctd_brdf_eval_batch(tabs, m, NPAIR, wi, wo, nw, WL, lobes, out, NULL) != CTD_OK)
+                return 1;
+            break;
+        default:
+            if (ctd_brdf_plan_eval_batch(plan, NPAIR, wi, wo, out, NULL) != CTD_OK)
+                return 1;
+            break;
+        }
+        t[r] = (cpu() - t0) / NPAIR;
+    }
+    for (i = 0; i < NPAIR * (int)nw; i++)
+        sum += out[i];
+    ctd_brdf_plan_free(plan);
+    *res = summarise(t, sum);
+    return 0;
+}
+
+/* The typed lookups of a stateless evaluation, at its arguments. */
+typedef struct lk_args {
+    double ti, to, sd, u[NW];
+    int has_ti, has_to;
+} lk_args;
+
+static stat3 lookups_only(const ctd_brdf_tables *tabs, const ctd_material *m,
+                          const lk_args *a)
+{
+    double t[MAXREPS], sum = 0.0;
+    int r, i, j;
+    for (r = 0; r < reps; r++) {
+        double t0 = cpu();
+        sum = 0.0;
+        for (i = 0; i < NPAIR; i++) {
+            double g, T, c[3];
+            if (a[i].has_ti && ctd_g1_eval(tabs->g1, m->p, a[i].ti, 0, &g, NULL) == CTD_OK)
+                sum += g;
+            if (a[i].has_to && ctd_g1_eval(tabs->g1, m->p, a[i].to, 0, &g, NULL) == CTD_OK)
+                sum += g;
+            for (j = 0; j < NW; j++) {
+                if (ctd_renorm_eval(tabs->renorm, a[i].sd, m->b / WL[j], m->c, 0, &T, NULL) ==
+                    CTD_OK)
+                    sum += T;
+                if (ctd_conv_eval(tabs->conv, m->p, m->beta, m->c, a[i].u[j], 0, c, NULL) ==
+                    CTD_OK)
+                    sum += c[0];
+            }
+        }
+        t[r] = (cpu() - t0) / NPAIR;
+    }
+    return summarise(t, sum);
+}
+
+static stat3 plan_create_time(const ctd_brdf_tables *tabs, const ctd_material *m)
+{
+    double t[MAXREPS];
+    int r, k, nk = 200;
+    for (r = 0; r < reps; r++) {
+        double t0 = cpu();
+        for (k = 0; k < nk; k++) {
+            ctd_brdf_plan *p = NULL;
+            if (ctd_brdf_plan_create(&p, tabs, m, NW, WL, CTD_LOBE_ALL) != CTD_OK)
+                exit(1);
+            ctd_brdf_plan_free(p);
+        }
+        t[r] = (cpu() - t0) / nk;
+    }
+    return summarise(t, 0.0);
+}
+
 int main(int argc, char **argv)
 {
-    static const double wl[3] = {0.645, 0.526, 0.444};
-    ctd_axis_override cv[4] = {{"p", 1.4, 1.6, 2, -1, 0.0}, {"beta", 0.1, 0.2, 2, -1, 0.0},
-                               {"c", 2.4, 2.6, 2, -1, 0.0}, {"u", 0.0, 10.0, 8, -1, 0.0}};
+    ctd_axis_override cv[4] = {{"p", 1.4, 1.6, 2, -1, 0.0, 0}, {"beta", 0.1, 0.2, 2, -1, 0.0, 0},
+                               {"c", 2.4, 2.6, 2, -1, 0.0, 0}, {"u", 0.0, 10.0, 8, -1, 0.0, 0}};
     ctd_file *f = NULL;
     ctd_table *own[3] = {NULL, NULL, NULL};
     ctd_brdf_tables tabs;
-    ctd_material m;
-    double *wi = malloc(sizeof(double) * 3 * NPAIR), *wo = malloc(sizeof(double) * 3 * NPAIR);
-    double *out = malloc(sizeof(double) * 3 * NPAIR), t1[REPS], tb[REPS], sink = 0.0;
-    unsigned long long s = 88172645463325252ull;
-    int i, r, rc;
+    ctd_material m, m0;
+    lk_args *la;
+    stat3 s, st, sp;
+    unsigned long long seed = 88172645463325252ull;
+    const char *env = getenv("CTD_BENCH_REPS");
+    int i, j, rc;
 
-    if (wi == NULL || wo == NULL || out == NULL)
+    if (env != NULL && atoi(env) >= 1)
+        reps = atoi(env) < MAXREPS ? atoi(env) : MAXREPS;
+    wi = malloc(sizeof(double) * 3 * NPAIR);
+    wo = malloc(sizeof(double) * 3 * NPAIR);
+    out = malloc(sizeof(double) * NW * NPAIR);
+    la = malloc(sizeof(lk_args) * NPAIR);
+    if (wi == NULL || wo == NULL || out == NULL || la == NULL)
         return 1;
     memset(&tabs, 0, sizeof tabs);
     tabs.size = sizeof tabs;
@@ -86,48 +228,85 @@ int main(int argc, char **argv)
     m.eta = 1.98;
     m.k = 3.74;
     for (i = 0; i < 2 * NPAIR; i++) {
-        double u[2], ct, st;
+        double u[2], ct, sn, *v = i < NPAIR ? wi + 3 * i : wo + 3 * (i - NPAIR);
         int k;
         for (k = 0; k < 2; k++) {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            u[k] = (double)(s >> 11) / 9007199254740992.0;
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            u[k] = (double)(seed >> 11) / 9007199254740992.0;
         }
         ct = 0.05 + 0.95 * u[0];
-        st = sqrt(1 - ct * ct);
-        (i < NPAIR ? wi + 3 * i : wo + 3 * (i - NPAIR))[0] = st * cos(6.283185307 * u[1]);
-        (i < NPAIR ? wi + 3 * i : wo + 3 * (i - NPAIR))[1] = st * sin(6.283185307 * u[1]);
-        (i < NPAIR ? wi + 3 * i : wo + 3 * (i - NPAIR))[2] = ct;
+        sn = sqrt(1 - ct * ct);
+        v[0] = sn * cos(6.283185307179586 * u[1]);
+        v[1] = sn * sin(6.283185307179586 * u[1]);
+        v[2] = ct;
     }
-    for (r = 0; r < REPS; r++) {
-        double t0 = cpu();
-        for (i = 0; i < NPAIR; i++) {
-            if (ctd_brdf_eval(&tabs, &m, wi + 3 * i, wo + 3 * i, 3, wl, CTD_LOBE_ALL, out, NULL))
-                return 1;
-            sink += out[0];
-        }
-        t1[r] = (cpu() - t0) / NPAIR;
-        t0 = cpu();
-        if (ctd_brdf_eval_batch(&tabs, &m, NPAIR, wi, wo, 3, wl, CTD_LOBE_ALL, out, NULL))
-            return 1;
-        tb[r] = (cpu() - t0) / NPAIR;
-        sink += out[1];
+    /* the lookup arguments of each pair, as src/brdf.c forms them */
+    for (i = 0; i < NPAIR; i++) {
+        const double *a = wi + 3 * i, *b = wo + 3 * i;
+        double h[3] = {a[0] + b[0], a[1] + b[1], a[2] + b[2]};
+        double hl = sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
+        double cd = (a[0] * h[0] + a[1] * h[1] + a[2] * h[2]) / hl;
+        double si = sqrt(a[0] * a[0] + a[1] * a[1]), so = sqrt(b[0] * b[0] + b[1] * b[1]);
+        la[i].has_ti = si > 0.0;
+        la[i].has_to = so > 0.0;
+        la[i].ti = m.beta * si / a[2];
+        la[i].to = m.beta * so / b[2];
+        la[i].sd = sqrt(fmax(0.0, 1.0 - cd * cd));
+        for (j = 0; j < NW; j++)
+            la[i].u[j] = m.b / WL[j] * cd;
     }
-    qsort(t1, REPS, sizeof(double), cmp_double);
-    qsort(tb, REPS, sizeof(double), cmp_double);
-    printf("bench_brdf: %d pairs x %d repeats, 3 wavelengths, all lobes, tables %s\n", NPAIR,
-           REPS, argc > 1 ? argv[1] : "(generated: compact g1, renorm; small conv)");
-    printf("ctd_brdf_eval        median %.1f ns/eval  (min %.1f, max %.1f)  target < 300\n",
-           t1[REPS / 2] * 1e9, t1[0] * 1e9, t1[REPS - 1] * 1e9);
-    printf("ctd_brdf_eval_batch  median %.1f ns/eval  (min %.1f, max %.1f)\n", tb[REPS / 2] * 1e9,
-           tb[0] * 1e9, tb[REPS - 1] * 1e9);
-    printf("(checksum %.6g)\n", sink);
+
+    printf("bench_brdf: %d pairs x %d repeats (median of per-repeat CPU time per evaluation),\n"
+           "  3 wavelengths, all lobes unless noted; nickel-like material with diffraction;\n"
+           "  tables %s\n", NPAIR, reps,
+           argc > 1 ? argv[1] : "generated: compact g1, renorm; small conv");
+    printf("entry points (target < 300 ns):\n");
+    if (run(STATELESS, &tabs, &m, CTD_LOBE_ALL, NW, &st))
+        return 1;
+    line("ctd_brdf_eval (stateless)", st, "");
+    if (run(PLAN_ONE, &tabs, &m, CTD_LOBE_ALL, NW, &sp))
+        return 1;
+    line("ctd_brdf_plan_eval", sp, "");
+    if (run(BATCH, &tabs, &m, CTD_LOBE_ALL, NW, &s))
+        return 1;
+    line("ctd_brdf_eval_batch (plans inside)", s, "");
+    if (run(PLAN_BATCH, &tabs, &m, CTD_LOBE_ALL, NW, &s))
+        return 1;
+    line("ctd_brdf_plan_eval_batch", s, "");
+    s = plan_create_time(&tabs, &m);
+    printf("  %-34s median %7.2f us  (min %7.2f, max %7.2f)\n", "ctd_brdf_plan_create + free",
+           s.med * 1e6, s.lo * 1e6, s.hi * 1e6);
+
+    printf("budget of the stateless path:\n");
+    s = lookups_only(&tabs, &m, la);
+    line("its 8 typed lookups alone", s, "");
+    printf("  %-34s median %7.1f ns\n", "everything else (difference)", (st.med - s.med) * 1e9);
+
+    printf("budget of the plan path (ctd_brdf_plan_eval, parts switched off):\n");
+    if (run(PLAN_ONE, &tabs, &m, CTD_LOBE_DIFFUSE, NW, &s))
+        return 1;
+    line("diffuse lobe of albedo 0 (normalise)", s, "");
+    m0 = m;
+    m0.sigma_s = 0.0;
+    if (run(PLAN_ONE, &tabs, &m0, CTD_LOBE_SPECULAR, 1, &s))
+        return 1;
+    line("sigma_s=0 specular, 1 wl (+G1 x2, D)", s, "");
+    if (run(PLAN_ONE, &tabs, &m, CTD_LOBE_SPECULAR, NW, &s))
+        return 1;
+    line("specular (+3 renorm, A_spec)", s, "");
+    if (run(PLAN_ONE, &tabs, &m, CTD_LOBE_DIFFRACTION, NW, &s))
+        return 1;
+    line("diffraction (+3 conv, lobe shape)", s, "");
+    line("all lobes", sp, "");
+
     ctd_file_free(f);
     for (i = 0; i < 3; i++)
         ctd_table_free(own[i]);
     free(wi);
     free(wo);
     free(out);
+    free(la);
     return 0;
 }

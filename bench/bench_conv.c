@@ -9,6 +9,8 @@
  *         thread's CPU clock, so a loaded machine does not inflate it.
  * hp17:   wall time of `--method hp17 --range hp17` (one run: it is long).
  * exact:  wall time of `--method exact --range hp17` (one run).
+ * Both print process CPU time, split by generator stage (the progress
+ * callback marks where each stage starts; the last one runs to the end).
  * Also prints the peak resident set size.  Default: lookup only.
  */
 #define _POSIX_C_SOURCE 200809L
@@ -113,8 +115,36 @@ static void bench_lookup(int threads)
     ctd_table_free(t);
 }
 
+static double proc_cpu(void)
+{
+    struct timespec pc;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &pc);
+    return (double)pc.tv_sec + 1e-9 * (double)pc.tv_nsec;
+}
+
+/* Per-stage process CPU time, from the progress callback (which runs on the
+ * calling thread): a stage ends when the next one reports. */
+typedef struct stage_log {
+    const char *name[16];
+    double cpu0[16], wall0[16];
+    int n;
+} stage_log;
+
+static void on_progress(void *user, const char *stage, double fraction)
+{
+    stage_log *s = user;
+    (void)fraction;
+    if (stage == NULL || (s->n > 0 && strcmp(s->name[s->n - 1], stage) == 0) || s->n >= 15)
+        return;
+    s->name[s->n] = stage;
+    s->cpu0[s->n] = proc_cpu();
+    s->wall0[s->n] = now();
+    s->n++;
+}
+
 static void bench_gen(const char *method, int threads)
 {
+    stage_log sl;
     ctd_gen_opts o;
     ctd_table *t = NULL;
     double t0;
@@ -123,17 +153,22 @@ static void bench_gen(const char *method, int threads)
     o.range = "hp17";
     o.method = method;
     o.threads = threads;
+    sl.n = 0;
+    o.progress = on_progress;
+    o.progress_user = &sl;
     {
-        double c0;
-        struct timespec pc;
-        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &pc);
-        c0 = (double)pc.tv_sec + 1e-9 * (double)pc.tv_nsec;
+        double c0 = proc_cpu(), c1, t1;
+        int k;
         t0 = now();
         rc = ctd_generate("conv", &o, &t);
-        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &pc);
+        c1 = proc_cpu();
+        t1 = now();
         printf("generate conv --method %s --range hp17, threads %d: %s, %.1f s wall, "
-               "%.1f s CPU\n", method, threads, ctd_strerror(rc), now() - t0,
-               (double)pc.tv_sec + 1e-9 * (double)pc.tv_nsec - c0);
+               "%.1f s CPU\n", method, threads, ctd_strerror(rc), t1 - t0, c1 - c0);
+        for (k = 0; k < sl.n; k++)
+            printf("  stage %-40s %6.1f s CPU %6.1f s wall\n", sl.name[k],
+                   (k + 1 < sl.n ? sl.cpu0[k + 1] : c1) - sl.cpu0[k],
+                   (k + 1 < sl.n ? sl.wall0[k + 1] : t1) - sl.wall0[k]);
     }
     if (rc == CTD_OK)
         printf("  zonal_degrees: %s\n  error.max_abs.uprime: %s\n",

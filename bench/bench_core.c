@@ -240,6 +240,134 @@ done:
     return rc;
 }
 
+/* The floor of this machine for a g1-like lookup: a bilinear lookup over an
+ * np x nt array written inline with no checks at all (no clamping, NaN or
+ * flag handling, no relative axis): p's cell from w = p/(p + 0.2), t's cell
+ * from w = t/(t + 1), one division each.  Any lookup with the library's
+ * guarantees costs more; this says what a target below it would mean here. */
+static double bare_floor(size_t np, size_t nt, int reps)
+{
+    double *v = malloc(np * nt * sizeof *v), *pp = malloc(NPTS * sizeof *pp);
+    double *tt = malloc(NPTS * sizeof *tt), runs[MAXREPS], med, sum = 0.0;
+    double w0 = 0.05 / 0.25, dw = (5.0 / 5.2 - w0) / (double)(np - 1);
+    size_t i;
+    int r;
+    if (v == NULL || pp == NULL || tt == NULL) {
+        free(v);
+        free(pp);
+        free(tt);
+        return NAN;
+    }
+    for (i = 0; i < np * nt; i++)
+        v[i] = urand();
+    for (i = 0; i < NPTS; i++) {
+        pp[i] = 0.05 + 4.95 * urand();
+        tt[i] = pow(10.0, -3.0 + 12.0 * urand());
+    }
+    for (r = 0; r < reps; r++) {
+        double t0 = now_s();
+        int k;
+        for (k = 0; k < 8; k++)
+            for (i = 0; i < NPTS; i++) {
+                double p = pp[i], t = tt[i];
+                double g = (p / (p + 0.2) - w0) / dw, h = t / (t + 1.0) * (double)(nt - 1);
+                size_t a = (size_t)g, b = (size_t)h;
+                double s0, s1;
+                const double *c;
+                a = a > np - 2 ? np - 2 : a;
+                b = b > nt - 2 ? nt - 2 : b;
+                s0 = g - (double)a;
+                s1 = h - (double)b;
+                c = v + a * nt + b;
+                sum += (1.0 - s0) * ((1.0 - s1) * c[0] + s1 * c[1]) +
+                       s0 * ((1.0 - s1) * c[nt] + s1 * c[nt + 1]);
+            }
+        runs[r] = (now_s() - t0) / (8.0 * NPTS) * 1e9;
+    }
+    med = median_of(runs, reps);
+    printf("# floor: bare inline bilinear, %zu x %zu f64, no checks: %.2f ns (checksum %.6g)\n",
+           np, nt, med, sum);
+    free(v);
+    free(pp);
+    free(tt);
+    return med;
+}
+
+/* The same floor for rank 3 (one channel) and rank 4 (three channels, as
+ * conv): multilinear over an array of the given shape, coordinates already
+ * in cell units (no warp, no clamping, no checks). */
+static double bare_floor_nd(int rank, const size_t *shape, int nch, int reps)
+{
+    size_t tot = (size_t)nch, st[4], co[8], i;
+    double *v, *q, runs[MAXREPS], med, sum = 0.0;
+    int d, r;
+    for (d = rank - 1; d >= 0; d--) {
+        st[d] = tot;
+        tot *= shape[d];
+    }
+    v = malloc(tot * sizeof *v);
+    q = malloc((size_t)rank * NPTS * sizeof *q);
+    if (v == NULL || q == NULL) {
+        free(v);
+        free(q);
+        return NAN;
+    }
+    for (i = 0; i < 8; i++) /* corner offsets over the first three axes */
+        co[i] = (i & 1 ? st[0] : 0) + (i & 2 ? st[1] : 0) + (i & 4 && rank > 2 ? st[2] : 0);
+    for (i = 0; i < tot; i++)
+        v[i] = urand();
+    for (i = 0; i < (size_t)rank * NPTS; i++)
+        q[i] = urand() * (double)(shape[i % (size_t)rank] - 1) * 0.999999;
+    for (r = 0; r < reps; r++) {
+        double t0 = now_s();
+        int k;
+        for (k = 0; k < 8; k++)
+            for (i = 0; i < NPTS; i++) {
+                const double *x = q + (size_t)rank * i;
+                double f[4];
+                size_t base = 0;
+                int c;
+                for (d = 0; d < rank; d++) {
+                    size_t j = (size_t)x[d];
+                    f[d] = x[d] - (double)j;
+                    base += j * st[d];
+                }
+                for (c = 0; c < nch; c++) {
+                    const double *b = v + base + c;
+                    double a0, a1, a2, a3;
+                    if (rank == 3) {
+                        a0 = b[0] + f[2] * (b[st[2]] - b[0]);
+                        a1 = b[st[1]] + f[2] * (b[st[1] + st[2]] - b[st[1]]);
+                        a2 = b[st[0]] + f[2] * (b[st[0] + st[2]] - b[st[0]]);
+                        a3 = b[st[0] + st[1]] + f[2] * (b[st[0] + st[1] + st[2]] - b[st[0] + st[1]]);
+                        a0 += f[1] * (a1 - a0);
+                        a2 += f[1] * (a3 - a2);
+                        sum += a0 + f[0] * (a2 - a0);
+                    } else {
+                        double e[8];
+                        unsigned m;
+                        for (m = 0; m < 8; m++)
+                            e[m] = b[co[m]] + f[3] * (b[co[m] + st[3]] - b[co[m]]);
+                        for (m = 0; m < 4; m++)
+                            e[m] += f[2] * (e[m + 4] - e[m]);
+                        a0 = e[0] + f[1] * (e[2] - e[0]);
+                        a1 = e[1] + f[1] * (e[3] - e[1]);
+                        sum += a0 + f[0] * (a1 - a0);
+                    }
+                }
+            }
+        runs[r] = (now_s() - t0) / (8.0 * NPTS) * 1e9;
+    }
+    med = median_of(runs, reps);
+    printf("# floor: bare inline multilinear, rank %d", rank);
+    for (d = 0; d < rank; d++)
+        printf("%s%zu", d ? "x" : " ", shape[d]);
+    printf(" x %d ch f64, no warps or checks: %.2f ns (checksum %.6g)\n", nch, med, sum);
+    free(v);
+    free(q);
+    return med;
+}
+
 int main(void)
 {
     static const bcase cases[] = {
@@ -267,6 +395,13 @@ int main(void)
             for (dt = CTD_F32; dt <= CTD_F64; dt++)
                 for (loc = 0; loc <= 1; loc++)
                     fail |= run_case(&cases[c], (enum kind)k, dt, loc, reps);
+    }
+    bare_floor(38, 192, reps);
+    bare_floor(360, 2560, reps);
+    {
+        static const size_t rn[3] = {44, 50, 20}, cv[4] = {25, 20, 11, 32};
+        bare_floor_nd(3, rn, 1, reps);
+        bare_floor_nd(4, cv, 3, reps);
     }
     return fail;
 }

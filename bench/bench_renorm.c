@@ -1,10 +1,13 @@
 /*
  * bench_renorm.c - speed of table renorm: generation of the hp17 grid
  * (10^6 exact values) on 1 and 2 threads, lookups in the hp17, default and
- * compact tables, and the direct evaluator ctd_sigma_rel2 at tol 1e-6 and
- * 1e-12 (random points of the HP17 domain, and the hard corner s -> 1).
- * Every number is the median of repeated runs; "cpu" is process CPU time,
- * which a busy machine inflates far less than wall time.  Usage:
+ * compact tables (cubic, format 1.1) next to linear tables on the same
+ * nodes, the error of each table (recorded, and an independent random
+ * check), and the direct evaluator ctd_sigma_rel2 at tol 1e-6 and 1e-12
+ * (random points of the HP17 domain, and the hard corner s -> 1).  Every
+ * number is the median of repeated runs; "cpu" is process CPU time for
+ * generation (all threads) and thread CPU time for lookups and direct
+ * evaluation, which a busy machine inflates far less than wall time.  Usage:
  * bench_renorm [reps]; bench_renorm reps warps instead prints the warp study
  * of issue 4's third pass (3-D errors of presets with the LOG1PSQ, NEGLOG
  * and linear warps, and the node counts each axis needs alone).
@@ -55,7 +58,17 @@ static double urand(void)
     return (double)(z >> 11) * (1.0 / 9007199254740992.0);
 }
 
+/* CPU time of the calling thread: lookups and direct evaluation. */
+static double tcpu(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
 static double last_cpu;
+
+static int gen_dtype = CTD_F64;
 
 static ctd_table *generate(const char *range, int threads, double *seconds)
 {
@@ -66,6 +79,7 @@ static ctd_table *generate(const char *range, int threads, double *seconds)
     ctd_gen_opts_init(&o);
     o.range = range;
     o.threads = threads;
+    o.dtype = gen_dtype;
     t0 = now();
     c0 = cpu();
     rc = ctd_generate("renorm", &o, &t);
@@ -84,11 +98,19 @@ static double pts[NPTS][3];
 static volatile double sink;
 
 /* Points: s uniform in [0, 0.99], b log-uniform in [0.1, 1000], c
- * reciprocal-uniform in [1.01, 101] (HP17's spacing), or the corner. */
+ * reciprocal-uniform in [1.01, 101] (HP17's spacing), or the corner; or
+ * (corner = 2) the compact range: s uniform in [0, 1], b log-uniform in
+ * [0.05, 300], c uniform in [1.01, 3.1]. */
 static void make_points(int corner)
 {
     size_t i;
     for (i = 0; i < NPTS; i++) {
+        if (corner == 2) {
+            pts[i][0] = urand();
+            pts[i][1] = 0.05 * pow(6000.0, urand());
+            pts[i][2] = 1.01 + 2.09 * urand();
+            continue;
+        }
         pts[i][0] = corner ? 1.0 - pow(10.0, -2.0 - 10.0 * urand()) : 0.99 * urand();
         pts[i][1] = 0.1 * pow(1e4, urand());
         pts[i][2] = 1.0 / (1.0 / 1.01 - urand() * (1.0 / 1.01 - 1.0 / 101.0));
@@ -102,14 +124,14 @@ static double lookup_ns(const ctd_table *t, int reps)
     double r[64], rc[64], acc = 0.0;
     int k;
     for (k = 0; k < reps; k++) {
-        double t0 = now(), c0 = cpu(), v;
+        double t0 = now(), c0 = tcpu(), v;
         size_t i;
         for (i = 0; i < NPTS; i++) {
             ctd_renorm_eval(t, pts[i][0], pts[i][1], pts[i][2], 0, &v, NULL);
             acc += v;
         }
         r[k] = (now() - t0) / NPTS * 1e9;
-        rc[k] = (cpu() - c0) / NPTS * 1e9;
+        rc[k] = (tcpu() - c0) / NPTS * 1e9;
     }
     sink = acc;
     med_cpu = median(rc, reps);
@@ -121,14 +143,14 @@ static double direct_us(double tol, int reps, size_t n)
     double r[64], rc[64], acc = 0.0;
     int k;
     for (k = 0; k < reps; k++) {
-        double t0 = now(), c0 = cpu(), v;
+        double t0 = now(), c0 = tcpu(), v;
         size_t i;
         for (i = 0; i < n; i++) {
             ctd_sigma_rel2(pts[i][0], pts[i][1], pts[i][2], tol, &v);
             acc += v;
         }
         r[k] = (now() - t0) / (double)n * 1e6;
-        rc[k] = (cpu() - c0) / (double)n * 1e6;
+        rc[k] = (tcpu() - c0) / (double)n * 1e6;
     }
     sink = acc;
     med_cpu = median(rc, reps);
@@ -255,6 +277,7 @@ static ctd_axis_override ovr(const char *name, size_t n, int warp, double a)
     o.n = n;
     o.warp = warp;
     o.warp_a = a;
+    o.interp = 0;
     return o;
 }
 
@@ -262,7 +285,7 @@ static void warp_study(void)
 {
     static const double dc[3][2] = {{0.0, 1.0}, {0.05, 300.0}, {1.01, 3.1}};
     static const double dd[3][2] = {{0.0, 0.99}, {0.1, 1000.0}, {1.01, 101.0}};
-    const ctd_axis_override keep = {NULL, NAN, NAN, 0, -1, 0.0};
+    const ctd_axis_override keep = {NULL, NAN, NAN, 0, -1, 0.0, 0};
     ctd_axis_override v[3];
     int e;
     printf("warp study: 3-D tables, nodes uniform in the overriding warp\n");
@@ -322,12 +345,78 @@ static void warp_study(void)
     }
 }
 
+/* The same table (nodes, values, encoding) with every axis linear. */
+static ctd_table *linear_copy(const ctd_table *t)
+{
+    ctd_axis ax[3];
+    const char *ch[1] = {"sigma_rel2"};
+    ctd_table *l = NULL;
+    int d;
+    for (d = 0; d < 3; d++) {
+        ctd_table_axis(t, d, &ax[d]);
+        ax[d].interp = 1;
+    }
+    if (ctd_table_create(&l, "renorm", ctd_table_dtype(t), 3, ax, 1, ch) != CTD_OK) {
+        fprintf(stderr, "linear_copy failed\n");
+        exit(1);
+    }
+    ctd_table_set_encoding(l, 0, ctd_table_encoding(t, 0));
+    memcpy(ctd_table_values(l), ctd_table_values_const(t),
+           ctd_table_value_count(t) * sizeof(double));
+    return l;
+}
+
+/* Independent error check at n random points of a table's range (not the
+ * generator's cell centres): 35 % s uniform, 45 % 1 - s log-uniform from
+ * 1e-1 down to the range's end (1e-9 when it reaches s = 1), 10 % at the
+ * upper s end, 10 % at s = 0; b log-uniform; c half uniform, half c - 1
+ * log-uniform; 1 point in 7 at a b end, 1 in 5 at a c end. */
+static double random_check(const ctd_table *t, size_t n)
+{
+    ctd_axis a[3];
+    double emax = 0.0;
+    uint64_t keep = rng;
+    size_t i;
+    int d;
+    for (d = 0; d < 3; d++)
+        ctd_table_axis(t, d, &a[d]);
+    rng = 4242;
+    for (i = 0; i < n; i++) {
+        double s0 = a[0].nodes[0], s1 = a[0].nodes[a[0].n - 1];
+        double b0 = a[1].nodes[0], b1 = a[1].nodes[a[1].n - 1];
+        double c0 = a[2].nodes[0], c1 = a[2].nodes[a[2].n - 1];
+        double u = urand(), s, b, c, got, want;
+        double lo = s1 >= 1.0 ? 1e-9 : 1.0 - s1;
+        if (u < 0.35)
+            s = s0 + (s1 - s0) * urand();
+        else if (u < 0.8)
+            s = 1.0 - lo * pow(0.1 / lo, urand());
+        else
+            s = u < 0.9 ? s1 : s0;
+        if (s < s0)
+            s = s0;
+        if (s > s1)
+            s = s1;
+        b = i % 7 == 0 ? (i % 2 ? b0 : b1) : b0 * pow(b1 / b0, urand());
+        u = urand();
+        c = i % 5 == 0 ? (i % 3 ? c1 : c0)
+                       : i % 2 ? c0 + (c1 - c0) * u
+                               : 1.0 + (c0 - 1.0) * pow((c1 - 1.0) / (c0 - 1.0), u);
+        ctd_renorm_eval(t, s, b, c, 0, &got, NULL);
+        ctd_sigma_rel2(s, b, c, 1e-12, &want);
+        if (fabs(got - want) > emax)
+            emax = fabs(got - want);
+    }
+    rng = keep;
+    return emax;
+}
+
 int main(int argc, char **argv)
 {
     int reps = argc > 1 ? atoi(argv[1]) : 5, k, th;
-    const char *ranges[3] = {"hp17", "default", "compact"};
-    ctd_table *tab[3];
-    double gen[3], r[64];
+    const char *ranges[4] = {"hp17", "default", "compact", "compact"};
+    ctd_table *tab[4];
+    double gen[4], r[64];
 
     if (reps < 1 || reps > 63)
         reps = 5;
@@ -346,18 +435,32 @@ int main(int argc, char **argv)
         printf("generate hp17 (10^6 values, tol 1e-12), %d thread%s: %.3f s wall, "
                "%.3f s cpu\n", th, th > 1 ? "s" : "", median(r, reps), median(rc, reps));
     }
-    for (k = 0; k < 3; k++) {
+    for (k = 0; k < 4; k++) {
+        gen_dtype = k == 3 ? CTD_F32 : CTD_F64;
         tab[k] = generate(ranges[k], 0, &gen[k]);
-        printf("generate %-7s (%zu values, all CPUs): %.3f s, max abs error %s\n", ranges[k],
-               ctd_table_value_count(tab[k]), gen[k],
-               ctd_table_meta_get(tab[k], "error.max_abs.sigma_rel2"));
+        printf("generate %-7s %s (%zu values, %zu bytes, all CPUs): %.3f s wall, %.3f s cpu, "
+               "max abs error %s recorded, %.3e random check (200,000 points)\n",
+               ranges[k], k == 3 ? "f32" : "f64", ctd_table_value_count(tab[k]),
+               ctd_table_value_count(tab[k]) * (k == 3 ? 4 : 8), gen[k], last_cpu,
+               ctd_table_meta_get(tab[k], "error.max_abs.sigma_rel2"),
+               random_check(tab[k], 200000));
+    }
+    gen_dtype = CTD_F64;
+    for (k = 0; k < 4; k++) {
+        ctd_table *lin = linear_copy(tab[k]);
+        double w, wc, wl, wlc;
+        make_points(k >= 2 ? 2 : 0);
+        w = lookup_ns(tab[k], reps);
+        wc = med_cpu;
+        wl = lookup_ns(lin, reps);
+        wlc = med_cpu;
+        printf("lookup %-7s %s: %s %.1f ns wall, %.1f ns cpu; same nodes linear %.1f ns wall, "
+               "%.1f ns cpu, error %.3e (random points of the %s range)\n", ranges[k],
+               k == 3 ? "f32" : "f64", k == 0 ? "linear (preset)" : "cubic", w, wc, wl, wlc,
+               random_check(lin, 20000), k >= 2 ? "compact" : "HP17");
+        ctd_table_free(lin);
     }
     make_points(0);
-    for (k = 0; k < 3; k++) {
-        double w = lookup_ns(tab[k], reps);
-        printf("lookup %-7s: %.1f ns wall, %.1f ns cpu (random points of the HP17 domain)\n",
-               ranges[k], w, med_cpu);
-    }
     for (k = 0; k < 2; k++) {
         double tol = k ? 1e-12 : 1e-6, w = direct_us(tol, reps, NPTS / 10);
         printf("direct tol %-5g: %.3f us wall, %.3f us cpu (same points)\n", tol, w, med_cpu);
@@ -368,8 +471,8 @@ int main(int argc, char **argv)
         printf("direct tol %-5g: %.3f us wall, %.3f us cpu (corner: 1 - s in [1e-12, 1e-2])\n",
                tol, w, med_cpu);
     }
-    /* Error against size: the compact preset's counts scaled by f on every
-     * axis (multilinear error ~ f^-2, size ~ f^3). */
+    /* Error against size: the compact f64 preset's counts scaled by f on
+     * every axis (cubic error ~ f^-4, size ~ f^3). */
     for (k = 0; k < 3; k++) {
         static const double f[3] = {1.0, 1.5, 2.0};
         ctd_axis_override ov[3];
@@ -386,43 +489,17 @@ int main(int argc, char **argv)
             ov[d].n = (size_t)ceil((double)(a.n - 1) * f[k]) + 1;
             ov[d].warp = -1;
             ov[d].warp_a = 0.0;
+            ov[d].interp = 0;
         }
         o.overrides = ov;
         o.n_overrides = 3;
         if (ctd_generate("renorm", &o, &t) == CTD_OK)
-            printf("compact x%.1f per axis (%zu x %zu x %zu = %zu values): max abs error %s\n",
+            printf("compact f64 x%.1f per axis (%zu x %zu x %zu = %zu values): max abs error %s\n",
                    f[k], ov[0].n, ov[1].n, ov[2].n, ctd_table_value_count(t),
                    ctd_table_meta_get(t, "error.max_abs.sigma_rel2"));
         ctd_table_free(t);
     }
-    /* The f32 budget (1/50 of hp17's 8 MB is 40,000 floats): compact's
-     * layout at 40 x 50 x 20 values, stored as float. */
-    {
-        static const char *const names[3] = {"sin_theta", "b", "c"};
-        static const size_t counts[3] = {40, 50, 20};
-        ctd_axis_override ov[3];
-        ctd_gen_opts o;
-        ctd_table *t = NULL;
-        int d;
-        ctd_gen_opts_init(&o);
-        o.range = "compact";
-        o.dtype = CTD_F32;
-        for (d = 0; d < 3; d++) {
-            ov[d].name = names[d];
-            ov[d].lo = ov[d].hi = NAN;
-            ov[d].n = counts[d];
-            ov[d].warp = -1;
-            ov[d].warp_a = 0.0;
-        }
-        o.overrides = ov;
-        o.n_overrides = 3;
-        if (ctd_generate("renorm", &o, &t) == CTD_OK)
-            printf("compact f32 40 x 50 x 20 = %zu values (%zu bytes): max abs error %s\n",
-                   ctd_table_value_count(t), 4 * ctd_table_value_count(t),
-                   ctd_table_meta_get(t, "error.max_abs.sigma_rel2"));
-        ctd_table_free(t);
-    }
-    for (k = 0; k < 3; k++)
+    for (k = 0; k < 4; k++)
         ctd_table_free(tab[k]);
     return 0;
 }

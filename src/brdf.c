@@ -25,14 +25,41 @@
  * = 1 the lobe carries the energy the specular lobe loses.  The diffuse base
  * of a plastic is the light the interface transmits twice.
  *
- * D is computed in logarithms so that tiny cosines near the horizon neither
+ * Cost.  Per direction pair the model needs G1 at wi and at wo (independent
+ * of the wavelength), and per wavelength one renorm lookup (b/lambda
+ * changes) and one conv lookup (u = b/lambda cos theta_d changes), each only
+ * when a selected lobe uses it.  Everything that depends on the material,
+ * the wavelengths and the lobes alone (N(p)/beta^2, b/lambda,
+ * (4 pi sigma_s/lambda)^2, the diffraction constant
+ * q_scale N(p)/beta^2 B^2 (c-1)/(2 pi), the Fresnel constants eta^2 - k^2 and
+ * 4 eta^2 k^2) is computed once per call, or once per plan.
+ *
+ * Plans (ctd_brdf_plan_create) also reduce each table lookup to one
+ * dimension.  A multilinear table with all axes but one held fixed is
+ * piecewise linear in the warped coordinate w of the free axis, with node
+ * values V_k = sum over the corners of the fixed axes' cells of the product
+ * of their weights times the stored value (spec/ctd-format.md 7), then
+ * decoded.  So g1 at the material's p is a slice along t, renorm at
+ * (b/lambda_j, c) one slice along sin theta per wavelength, and conv at the
+ * material's (p, beta, c) one slice along u; a lookup is then one warp, one
+ * cell index and one linear interpolation.  In exact arithmetic a slice
+ * returns what ctd_table_eval returns; in floating point the sums are taken
+ * in another order, so the two agree to rounding (tests/test_brdf.c checks
+ * 1e-12).  Tables that are not purely multilinear (an axis with cubic
+ * interpolation, whose stencil limiting does not factor) and queries that
+ * clamp under CTD_FALLBACK_DIRECT go through the typed lookups instead.
+ *
+ * D is computed in logarithms near the horizon so that tiny cosines neither
  * overflow nor produce 0/0; every output is checked to be finite.  The
- * evaluation path allocates nothing and is thread safe.
+ * evaluation path allocates nothing and is thread safe; a plan is immutable
+ * once created.
  */
 #include "ctd.h"
+#include "internal.h" /* ctd__warp: the axis warps, shared with table.c */
 
 #include <math.h>
 #include <stddef.h>
+#include <stdlib.h>
 #include <string.h>
 
 #define PI 3.14159265358979323846
@@ -40,29 +67,32 @@
 /* ---- Fresnel ------------------------------------------------------------ */
 
 /* Unpolarised reflectance of the complex index eta + i k from a medium of
- * index 1.  With a^2 + b^2 = sqrt((eta^2 - k^2 - sin^2)^2 + 4 eta^2 k^2) and
- * a = sqrt((a^2 + b^2 + eta^2 - k^2 - sin^2) / 2):
+ * index 1, in real arithmetic.  With e = eta^2 - k^2 and f = 4 eta^2 k^2
+ * (constants of the material), a^2 + b^2 = sqrt((e - sin^2)^2 + f) and
+ * a = sqrt((a^2 + b^2 + e - sin^2) / 2):
  *   Rs = (a2b2 + cos^2 - 2 a cos) / (a2b2 + cos^2 + 2 a cos)
  *   Rp = Rs (cos^2 a2b2 + sin^4 - 2 a cos sin^2) / (cos^2 a2b2 + sin^4 + 2 a cos sin^2)
  * F = (Rs + Rp) / 2.  Total internal reflection (k = 0, eta < sin) gives a = 0,
  * so Rs = Rp = 1. */
-static double fresnel(double c, double eta, double k)
+static double fresnel_ef(double c, double e, double f4)
 {
-    double s2, t0, a2b2, a, rs, rp, num, den, t3, t4, f;
+    double c2, s2, t0, a2b2, a, ac2, rs, rp, num, den, t3, t4, f;
     if (c > 1.0)
         c = 1.0;
     if (!(c > 0.0))
         return 1.0;
-    s2 = 1.0 - c * c;
-    t0 = eta * eta - k * k - s2;
-    a2b2 = sqrt(t0 * t0 + 4.0 * eta * eta * k * k);
+    c2 = c * c;
+    s2 = 1.0 - c2;
+    t0 = e - s2;
+    a2b2 = sqrt(t0 * t0 + f4);
     a = (a2b2 + t0) * 0.5;
     a = a > 0.0 ? sqrt(a) : 0.0;
-    num = a2b2 + c * c - 2.0 * a * c;
-    den = a2b2 + c * c + 2.0 * a * c;
+    ac2 = 2.0 * a * c;
+    num = a2b2 + c2 - ac2;
+    den = a2b2 + c2 + ac2;
     rs = den > 0.0 ? num / den : 1.0;
-    t3 = c * c * a2b2 + s2 * s2;
-    t4 = 2.0 * a * c * s2;
+    t3 = c2 * a2b2 + s2 * s2;
+    t4 = ac2 * s2;
     rp = (t3 + t4) > 0.0 ? rs * (t3 - t4) / (t3 + t4) : rs;
     f = 0.5 * (rs + rp);
     if (!(f >= 0.0))
@@ -72,6 +102,9 @@ static double fresnel(double c, double eta, double k)
     return f;
 }
 
+static double fresnel_e(double eta, double k) { return eta * eta - k * k; }
+static double fresnel_f4(double eta, double k) { return 4.0 * eta * eta * k * k; }
+
 int ctd_fresnel(double cos_theta, double eta, double k, double *out)
 {
     if (out == NULL)
@@ -80,7 +113,7 @@ int ctd_fresnel(double cos_theta, double eta, double k, double *out)
     if (!(cos_theta >= 0.0 && cos_theta <= 1.0) || !(eta > 0.0) || !isfinite(eta) ||
         !(k >= 0.0) || !isfinite(k))
         return CTD_E_INVAL;
-    *out = fresnel(cos_theta, eta, k);
+    *out = fresnel_ef(cos_theta, fresnel_e(eta, k), fresnel_f4(eta, k));
     return CTD_OK;
 }
 
@@ -93,10 +126,31 @@ int ctd_fresnel(double cos_theta, double eta, double k, double *out)
 
 static int fin(double x) { return isfinite(x) != 0; }
 
+/* Elementary functions on the evaluation path. */
+
+/* 1 - e^-x for x >= 0.  For x >= ln 2, u = e^-x <= 1/2 and 1 - u is
+ * exact (Sterbenz), so the error is that of u, relative to 1 - u >= 1/2:
+ * within an ulp, and glibc's exp costs less than half its expm1 there. */
+static inline double one_minus_exp_neg(double x)
+{
+    return x >= 0.6931471805599453 ? 1.0 - exp(-x) : -expm1(-x);
+}
+
+/* x^e for x >= 0 as e^(e ln x): relative error a few ulps times
+ * max(1, |e ln x|) (pow is within 1 ulp). */
+static inline double pow_el(double x, double e)
+{
+    return exp(e * log(x));
+}
+
 static int load_material(const ctd_material *src, ctd_material *m)
 {
     if (src == NULL || src->size < MAT_MIN_SIZE || src->size > sizeof *m)
         return CTD_E_INVAL;
+    if (src->size == sizeof *m) {
+        *m = *src;
+        return CTD_OK;
+    }
     memset(m, 0, sizeof *m);
     memcpy(m, src, src->size);
     return CTD_OK;
@@ -152,17 +206,488 @@ static int load_tables(const ctd_brdf_tables *src, ctd_brdf_tables *t)
     return CTD_OK;
 }
 
+/* ---- one-dimensional slices of a table ------------------------------------ */
+
+/* The free axis of a slice: clamp range, warp, warped nodes, stencils. */
+typedef struct sax {
+    size_t n;
+    int warp;
+    double warp_a;
+    double lo, hi;     /* clamp range of the stored coordinate          */
+    int rel;           /* relative axis: stored coordinate = x / f      */
+    double inv_rel_f;  /* 1 / f                                         */
+    int uniform;       /* wn equally spaced (to 1e-6 of a step)         */
+    double w0, inv_dw;
+    unsigned bit;      /* clamp bit of this axis in the table           */
+    int cubic;         /* interpolation order 3 with n >= 4 nodes       */
+    double *wn;        /* n warped nodes                                */
+    double *iw;        /* n - 1 inverse cell widths 1 / (wn[i+1] - wn[i]) */
+    double *ild;       /* cubic: 4 (n - 1) inverse Lagrange denominators */
+    size_t nb;         /* non-uniform axes: nb buckets uniform in w, each */
+    size_t *bucket;    /* holding the cell of its lower edge              */
+} sax;
+
+/* Position on a slice's axis: stencil of m nodes from j0 with weights wt,
+ * in cell i. */
+typedef struct sloc {
+    size_t i, j0;
+    int m;
+    double wt[4];
+} sloc;
+
+typedef struct slice {
+    sax ax;
+    int nch;           /* channels kept (1 or 2)                        */
+    int enc[2];        /* their encodings                               */
+    unsigned fixed_bits; /* clamp bits of the fixed coordinates         */
+    double *v;         /* n x nch stored (encoded) node values          */
+    int limit;         /* a table with a cubic axis: ctd__eval_cubic's  */
+    double *clo, *chi; /* limiter, per cell x channel: min / max stored
+                          value over the cell's full stencil            */
+} slice;
+
+/* f(y) of a relative axis: piecewise linear through its knots, constant
+ * beyond the first and last (spec 5.5). */
+static double rel_factor(const ctd_axis *ax, double y)
+{
+    size_t lo = 0, hi = ax->rel_n - 1;
+    if (!(y > ax->rel_x[0]))
+        return ax->rel_y[0];
+    if (y >= ax->rel_x[hi])
+        return ax->rel_y[hi];
+    while (hi - lo > 1) {
+        size_t mid = lo + (hi - lo) / 2;
+        if (ax->rel_x[mid] <= y)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return ax->rel_y[lo] + (ax->rel_y[hi] - ax->rel_y[lo]) * (y - ax->rel_x[lo]) /
+                               (ax->rel_x[hi] - ax->rel_x[lo]);
+}
+
+/* The stencil of one axis at (clamped) x, as spec 7 and 7.2 define it: one
+ * node with weight 1 on a one-node axis; the four-node Lagrange stencil
+ * j0 = min(max(i - 1, 0), n - 4) on a cubic axis with n >= 4; else the two
+ * nodes of cell i with weights 1 - s, s. */
+static void fixed_stencil(const ctd_axis *a, double x, sloc *st)
+{
+    size_t lo = 0, hi = a->n - 1, n = a->n;
+    double w, w0, w1;
+    int j, k;
+    if (n == 1) {
+        st->i = st->j0 = 0;
+        st->m = 1;
+        st->wt[0] = 1.0;
+        return;
+    }
+    while (hi - lo > 1) {
+        size_t mid = lo + (hi - lo) / 2;
+        if (a->nodes[mid] <= x)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    st->i = lo;
+    w = ctd__warp(a->warp, a->warp_a, x);
+    if (a->interp == 3 && n >= 4) {
+        double wn[4];
+        size_t j0 = lo >= 1 ? lo - 1 : 0;
+        if (j0 > n - 4)
+            j0 = n - 4;
+        for (j = 0; j < 4; j++)
+            wn[j] = ctd__warp(a->warp, a->warp_a, a->nodes[j0 + (size_t)j]);
+        if (w < ctd__warp(a->warp, a->warp_a, a->nodes[0]))
+            w = ctd__warp(a->warp, a->warp_a, a->nodes[0]);
+        if (w > ctd__warp(a->warp, a->warp_a, a->nodes[n - 1]))
+            w = ctd__warp(a->warp, a->warp_a, a->nodes[n - 1]);
+        for (j = 0; j < 4; j++) {
+            double num = 1.0, den = 1.0;
+            for (k = 0; k < 4; k++)
+                if (k != j) {
+                    num *= w - wn[k];
+                    den *= wn[j] - wn[k];
+                }
+            st->wt[j] = num / den;
+        }
+        st->j0 = j0;
+        st->m = 4;
+        return;
+    }
+    w0 = ctd__warp(a->warp, a->warp_a, a->nodes[lo]);
+    w1 = ctd__warp(a->warp, a->warp_a, a->nodes[lo + 1]);
+    w = (w - w0) / (w1 - w0);
+    if (!(w >= 0.0))
+        w = 0.0;
+    if (w > 1.0)
+        w = 1.0;
+    st->j0 = lo;
+    st->m = 2;
+    st->wt[0] = 1.0 - w;
+    st->wt[1] = w;
+}
+
+/* Builds the slice of table t along axis sd with every other axis d at
+ * coords[d] (absolute coordinates, as for ctd_table_eval), keeping the
+ * channels ch[0..nch-1].  CTD_E_UNSUPPORTED when the table is not one the
+ * slice reproduces (a fixed axis relative to the free one). */
+#define MAX_COMBOS 64 /* 4^3 stencil points of three fixed cubic axes */
+static int slice_build(slice *s, const ctd_table *t, int sd, const double *coords,
+                       const int *ch, int nch)
+{
+    ctd_axis ax[CTD_MAX_RANK];
+    sloc st[CTD_MAX_RANK];
+    size_t stride[CTD_MAX_RANK], coff[MAX_COMBOS], n, k, ncell, q, nc = 1;
+    double cw[MAX_COMBOS], *cmin, *cmax;
+    const double *vals = ctd_table_values_const(t);
+    int rank = ctd_table_rank(t), tnch = ctd_table_nchannels(t), d, c;
+    sax *a = &s->ax;
+
+    memset(s, 0, sizeof *s);
+    if (rank < 1 || rank > CTD_MAX_RANK || sd < 0 || sd >= rank || tnch < 1 ||
+        vals == NULL || nch < 1 || nch > 2)
+        return CTD_E_UNSUPPORTED;
+    for (d = 0; d < rank; d++) {
+        if (ctd_table_axis(t, d, &ax[d]) != CTD_OK || ax[d].n < 1)
+            return CTD_E_UNSUPPORTED;
+        if (ax[d].interp == 3)
+            s->limit = 1;
+        if (ax[d].rel_n > 0 && (ax[d].rel_axis < 0 || ax[d].rel_axis >= rank ||
+                                ax[d].rel_axis == d || (d != sd && ax[d].rel_axis == sd)))
+            return CTD_E_UNSUPPORTED;
+    }
+    for (c = 0; c < nch; c++) {
+        if (ch[c] < 0 || ch[c] >= tnch || (s->enc[c] = ctd_table_encoding(t, ch[c])) < 0)
+            return CTD_E_UNSUPPORTED;
+    }
+    stride[rank - 1] = (size_t)tnch;
+    for (d = rank - 2; d >= 0; d--)
+        stride[d] = stride[d + 1] * ax[d + 1].n;
+
+    /* The stencil of every fixed coordinate, clamped as in a lookup. */
+    for (d = 0; d < rank; d++) {
+        double x = coords[d];
+        if (d == sd)
+            continue;
+        if (ax[d].rel_n > 0)
+            x /= rel_factor(&ax[d], coords[ax[d].rel_axis]);
+        if (!(x >= ax[d].clamp_lo)) {
+            x = ax[d].clamp_lo;
+            s->fixed_bits |= 1u << d;
+        } else if (x > ax[d].clamp_hi) {
+            x = ax[d].clamp_hi;
+            s->fixed_bits |= 1u << d;
+        }
+        fixed_stencil(&ax[d], x, &st[d]);
+        nc *= (size_t)st[d].m;
+    }
+    if (nc > MAX_COMBOS)
+        return CTD_E_UNSUPPORTED;
+    /* Every combination of the fixed stencils: weight and offset. */
+    for (q = 0; q < nc; q++) {
+        size_t r = q, off = 0;
+        double w = 1.0;
+        for (d = rank - 1; d >= 0; d--) {
+            size_t e;
+            if (d == sd)
+                continue;
+            e = r % (size_t)st[d].m;
+            r /= (size_t)st[d].m;
+            w *= st[d].wt[e];
+            off += (st[d].j0 + e) * stride[d];
+        }
+        cw[q] = w;
+        coff[q] = off;
+    }
+
+    n = ax[sd].n;
+    ncell = n > 1 ? n - 1 : 1;
+    a->cubic = ax[sd].interp == 3 && n >= 4;
+    /* wn[n], iw[n], v[n nch], clo/chi[n nch] each (per node, then per
+     * cell), ild[4 ncell] */
+    a->wn = malloc(sizeof(double) * (2 * n + 3 * n * (size_t)nch + 4 * ncell));
+    cmin = malloc(sizeof(double) * 2 * ncell * (size_t)nch);
+    if (a->wn == NULL || cmin == NULL) {
+        free(cmin);
+        return CTD_E_NOMEM;
+    }
+    cmax = cmin + ncell * (size_t)nch;
+    a->iw = a->wn + n;
+    s->v = a->iw + n;
+    s->clo = s->v + n * (size_t)nch;
+    s->chi = s->clo + n * (size_t)nch;
+    a->ild = s->chi + n * (size_t)nch;
+    s->nch = nch;
+    a->n = n;
+    a->warp = ax[sd].warp;
+    a->warp_a = ax[sd].warp_a;
+    a->lo = ax[sd].clamp_lo;
+    a->hi = ax[sd].clamp_hi;
+    a->bit = 1u << sd;
+    a->rel = ax[sd].rel_n > 0;
+    a->inv_rel_f = a->rel ? 1.0 / rel_factor(&ax[sd], coords[ax[sd].rel_axis]) : 1.0;
+    for (k = 0; k < n; k++) {
+        a->wn[k] = ctd__warp(a->warp, a->warp_a, ax[sd].nodes[k]);
+        for (c = 0; c < nch; c++) {
+            double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
+            for (q = 0; q < nc; q++) {
+                double v = vals[coff[q] + k * stride[sd] + (size_t)ch[c]];
+                sum += cw[q] * v;
+                lo = v < lo ? v : lo;
+                hi = v > hi ? v : hi;
+            }
+            s->v[k * (size_t)nch + (size_t)c] = sum;
+            s->clo[k * (size_t)nch + (size_t)c] = lo; /* min / max over the fixed stencil */
+            s->chi[k * (size_t)nch + (size_t)c] = hi;
+        }
+    }
+    for (k = 0; k + 1 < n; k++) {
+        double dw = a->wn[k + 1] - a->wn[k];
+        a->iw[k] = dw > 0.0 ? 1.0 / dw : 0.0; /* 0: a cell that rounding collapsed */
+    }
+    /* Per cell: the stencil along the free axis, its Lagrange denominators
+     * and the limiter range over the whole stencil (free x fixed). */
+    for (k = 0; k < ncell; k++) {
+        size_t j0 = k, m = n > 1 ? 2 : 1, j, e;
+        if (a->cubic) {
+            j0 = k >= 1 ? k - 1 : 0;
+            if (j0 > n - 4)
+                j0 = n - 4;
+            m = 4;
+            for (j = 0; j < 4; j++) {
+                double den = 1.0;
+                for (e = 0; e < 4; e++)
+                    if (e != j)
+                        den *= a->wn[j0 + j] - a->wn[j0 + e];
+                a->ild[4 * k + j] = 1.0 / den;
+            }
+        }
+        for (c = 0; c < nch; c++) {
+            double lo = HUGE_VAL, hi = -HUGE_VAL;
+            for (j = j0; j < j0 + m; j++) {
+                size_t at = j * (size_t)nch + (size_t)c;
+                lo = s->clo[at] < lo ? s->clo[at] : lo;
+                hi = s->chi[at] > hi ? s->chi[at] : hi;
+            }
+            cmin[k * (size_t)nch + (size_t)c] = lo;
+            cmax[k * (size_t)nch + (size_t)c] = hi;
+        }
+    }
+    memcpy(s->clo, cmin, sizeof(double) * ncell * (size_t)nch);
+    memcpy(s->chi, cmax, sizeof(double) * ncell * (size_t)nch);
+    free(cmin);
+    if (n >= 2) {
+        double dw = (a->wn[n - 1] - a->wn[0]) / (double)(n - 1);
+        a->uniform = dw > 0.0 && fin(dw);
+        for (k = 0; k < n && a->uniform; k++)
+            if (!(fabs(a->wn[k] - (a->wn[0] + (double)k * dw)) <= 1e-6 * dw))
+                a->uniform = 0;
+        a->w0 = a->wn[0];
+        a->inv_dw = a->uniform ? 1.0 / dw : 0.0;
+        if (!a->uniform && dw > 0.0 && fin(dw)) {
+            /* Cell search without a data-dependent binary search: 4n
+             * buckets of width bw in w; bucket b starts in cell bucket[b],
+             * and a short forward scan finds the cell. */
+            size_t b, cell = 0, nb = 4 * n;
+            double bw = (a->wn[n - 1] - a->wn[0]) / (double)nb;
+            a->bucket = malloc(sizeof(size_t) * (nb + 1));
+            if (a->bucket == NULL)
+                return CTD_E_NOMEM;
+            for (b = 0; b <= nb; b++) {
+                double lo = a->wn[0] + (double)b * bw;
+                while (cell + 2 < n && a->wn[cell + 1] <= lo)
+                    cell++;
+                a->bucket[b] = cell;
+            }
+            a->nb = nb;
+            a->inv_dw = 1.0 / bw;
+        }
+    }
+    return CTD_OK;
+}
+
+static void slice_free(slice *s)
+{
+    if (s != NULL) {
+        free(s->ax.bucket);
+        s->ax.bucket = NULL;
+        free(s->ax.wn);
+        s->ax.wn = s->ax.iw = s->ax.ild = s->v = s->clo = s->chi = NULL;
+    }
+}
+
+/* w(x): the warps a generated table uses inline, the others through
+ * ctd__warp (the same expressions, so the same values). */
+static inline double warp_of(int warp, double a, double x)
+{
+    switch (warp) {
+    case CTD_WARP_LINEAR:
+        return x;
+    case CTD_WARP_LOG:
+        return log(x + a);
+    case CTD_WARP_RATIONAL:
+        if (x < HUGE_VAL)
+            return x / (x + a);
+        break;
+    case CTD_WARP_POW:
+        if (a == 2.0)
+            return x * x;
+        break;
+    default:
+        break;
+    }
+    return ctd__warp(warp, a, x);
+}
+
+/* Stencil of absolute coordinate x on a slice's axis; sets the axis's clamp
+ * bit in *bits when x was clamped. */
+static inline void sax_locate(const sax *a, double x, sloc *L, unsigned *bits)
+{
+    size_t n = a->n, i;
+    double w, f;
+    if (a->rel)
+        x *= a->inv_rel_f;
+    if (!(x >= a->lo)) {
+        x = a->lo;
+        *bits |= a->bit;
+    } else if (x > a->hi) {
+        x = a->hi;
+        *bits |= a->bit;
+    }
+    if (n == 1) {
+        L->i = L->j0 = 0;
+        L->m = 1;
+        L->wt[0] = 1.0;
+        return;
+    }
+    w = warp_of(a->warp, a->warp_a, x);
+    if (a->uniform) {
+        double g = (w - a->w0) * a->inv_dw;
+        /* via long: x86-64 has no direct double -> unsigned conversion */
+        i = g > 0.0 ? (g < (double)(n - 2) ? (size_t)(long)g : n - 2) : 0;
+        if (i > 0 && w < a->wn[i])
+            i--;
+        else if (i + 2 < n && w >= a->wn[i + 1])
+            i++;
+    } else if (a->bucket != NULL) {
+        double g = (w - a->w0) * a->inv_dw;
+        size_t b = g > 0.0 ? (g < (double)a->nb ? (size_t)(long)g : a->nb) : 0;
+        i = a->bucket[b];
+        while (i > 0 && w < a->wn[i]) /* rounding of g at a bucket edge */
+            i--;
+        while (i + 2 < n && w >= a->wn[i + 1])
+            i++;
+    } else {
+        size_t lo = 0, hi = n - 1;
+        while (hi - lo > 1) {
+            size_t mid = lo + (hi - lo) / 2;
+            if (a->wn[mid] <= w)
+                lo = mid;
+            else
+                hi = mid;
+        }
+        i = lo;
+    }
+    L->i = i;
+    if (a->cubic) {
+        /* Lagrange weights prod_{k != j} (w - w_k) / prod_{k != j} (w_j - w_k) */
+        const double *wn, *ild = a->ild + 4 * i;
+        double d0, d1, d2, d3;
+        size_t j0 = i >= 1 ? i - 1 : 0;
+        if (j0 > n - 4)
+            j0 = n - 4;
+        if (w < a->wn[0])
+            w = a->wn[0];
+        if (w > a->wn[n - 1])
+            w = a->wn[n - 1];
+        wn = a->wn + j0;
+        d0 = w - wn[0];
+        d1 = w - wn[1];
+        d2 = w - wn[2];
+        d3 = w - wn[3];
+        L->j0 = j0;
+        L->m = 4;
+        L->wt[0] = d1 * d2 * d3 * ild[0];
+        L->wt[1] = d0 * d2 * d3 * ild[1];
+        L->wt[2] = d0 * d1 * d3 * ild[2];
+        L->wt[3] = d0 * d1 * d2 * ild[3];
+        return;
+    }
+    f = (w - a->wn[i]) * a->iw[i];
+    if (!(f >= 0.0))
+        f = 0.0;
+    if (f > 1.0)
+        f = 1.0;
+    L->j0 = i;
+    L->m = 2;
+    L->wt[0] = 1.0 - f;
+    L->wt[1] = f;
+}
+
+static inline double decode(int enc, double r)
+{
+    if (enc == CTD_ENC_LOG1M)
+        r = one_minus_exp_neg(r);
+    else if (enc == CTD_ENC_LOG)
+        r = exp(r);
+    return fin(r) ? r : 0.0;
+}
+
+/* Channel c of a slice at a located stencil: interpolate, limit (tables
+ * with a cubic axis), decode.  Stored values are finite and linear weights
+ * convex, so only the limiter (cubic) and the decoding can leave the range
+ * of the data; the decoded value is checked. */
+static inline double slice_value(const slice *s, const sloc *L, int c)
+{
+    const double *v = s->v + L->j0 * (size_t)s->nch + c;
+    double r;
+    if (L->m == 2) {
+        r = L->wt[0] * v[0] + L->wt[1] * v[s->nch];
+    } else if (L->m == 4) {
+        int k = s->nch;
+        r = L->wt[0] * v[0] + L->wt[1] * v[k] + L->wt[2] * v[2 * k] + L->wt[3] * v[3 * k];
+    } else {
+        r = v[0];
+    }
+    if (s->limit) {
+        size_t cell = L->i * (size_t)s->nch + c;
+        if (!(r >= s->clo[cell]))
+            r = s->clo[cell];
+        if (r > s->chi[cell])
+            r = s->chi[cell];
+    }
+    return s->enc[c] == CTD_ENC_IDENTITY ? r : decode(s->enc[c], r);
+}
+
+/* ---- per-call / per-plan state ------------------------------------------------ */
+
+/* Constants of one wavelength. */
+typedef struct wlc {
+    double B;      /* b / lambda                                        */
+    double kx;     /* (4 pi sigma_s / lambda)^2                         */
+    double kd;     /* q N(p)/beta^2 B^2 (c - 1) / (2 pi)                */
+    double fe, f4; /* Fresnel constants eta^2 - k^2, 4 eta^2 k^2        */
+    double alb;    /* diffuse albedo                                    */
+} wlc;
+
 /* Everything that does not change from one direction pair to the next. */
 typedef struct prep {
     ctd_material m;
     ctd_brdf_tables t;
-    double norm;     /* N(p) / beta^2                        */
-    double ln_norm;  /* ln(N(p) / beta^2)                     */
-    double q;        /* q_scale                              */
-    double beta2;    /* beta^2                               */
+    double norm;      /* N(p) / beta^2                                  */
+    double ln_norm;   /* ln(N(p) / beta^2)                              */
+    double q;         /* q_scale (0 means 1)                            */
+    double inv_beta2; /* 1 / beta^2                                     */
+    double cexp;      /* -(c + 1) / 2                                   */
+    double fe, f4;    /* Fresnel constants of the scalar eta + i k      */
     size_t nw;
     const double *wl;
+    const wlc *wc;    /* per-wavelength constants (plans), else NULL    */
     unsigned lobes;
+    int need_g, need_t, need_conv, need_diffuse, spectral_ior;
+    const slice *g1s; /* plans: 1-D slices, or NULL for typed lookups   */
+    const slice *rns; /* nw slices                                      */
+    const slice *cvs;
 } prep;
 
 static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *mat,
@@ -189,110 +714,239 @@ static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *m
     if (!fin(s->norm))
         return CTD_E_DOMAIN;
     s->q = s->m.q_scale > 0.0 ? s->m.q_scale : 1.0;
-    s->beta2 = s->m.beta * s->m.beta;
+    s->inv_beta2 = 1.0 / (s->m.beta * s->m.beta);
+    s->cexp = -0.5 * (s->m.c + 1.0);
+    s->fe = fresnel_e(s->m.eta, s->m.k);
+    s->f4 = fresnel_f4(s->m.eta, s->m.k);
     s->nw = nw;
     s->wl = wl;
+    s->wc = NULL;
     s->lobes = lobes;
+    s->need_g = (lobes & (CTD_LOBE_SPECULAR | CTD_LOBE_DIFFRACTION)) != 0;
+    s->need_t = s->need_g && s->m.sigma_s > 0.0;
+    s->need_conv = (lobes & CTD_LOBE_DIFFRACTION) != 0 && s->m.sigma_s > 0.0;
+    s->need_diffuse = (lobes & CTD_LOBE_DIFFUSE) != 0 &&
+                      (s->m.albedo_wl != NULL || s->m.albedo > 0.0);
+    s->spectral_ior = s->m.eta_wl != NULL || s->m.k_wl != NULL;
+    s->g1s = s->rns = s->cvs = NULL;
     return CTD_OK;
+}
+
+static void wl_const(const prep *s, size_t j, wlc *w)
+{
+    const ctd_material *m = &s->m;
+    double lambda = s->wl[j], x;
+    w->B = m->b / lambda;
+    x = 4.0 * PI * m->sigma_s / lambda;
+    w->kx = x * x;
+    w->kd = s->q * s->norm * w->B * w->B * (m->c - 1.0) / (2.0 * PI);
+    if (s->spectral_ior) {
+        double eta = m->eta_wl ? m->eta_wl[j] : m->eta;
+        double k = m->k_wl ? m->k_wl[j] : m->k;
+        w->fe = fresnel_e(eta, k);
+        w->f4 = fresnel_f4(eta, k);
+    } else {
+        w->fe = s->fe;
+        w->f4 = s->f4;
+    }
+    w->alb = m->albedo_wl ? m->albedo_wl[j] : m->albedo;
 }
 
 /* ---- the pieces ------------------------------------------------------------- */
 
-/* Lambda(beta tan theta, p) for a direction with cos theta = c > 0 and
- * sin theta = sn, from the g1 table (Lambda = 1/G1 - 1) or directly. */
-static int lambda_of(const prep *s, double c, double sn, double *lam, unsigned *cl)
+/* G1(beta tan theta, p) in [0, 1] for a direction with cos theta = c > 0
+ * and sin theta = sn, from the g1 table or as 1 / (1 + Lambda) directly. */
+static int g1_of(const prep *s, double c, double sn, double *g1, unsigned *cl)
 {
     double t, g;
     unsigned bits = 0;
     int rc;
-    *lam = 0.0;
+    *g1 = 1.0;
     if (sn <= 0.0)
         return CTD_OK;                     /* t = 0: no masking at all */
     t = s->m.beta * sn / c;
     if (!fin(t)) {
-        *lam = HUGE_VAL;                   /* at the horizon: G1 = 0, so G = 0 */
+        *g1 = 0.0;                         /* at the horizon: G1 = 0, so G = 0 */
         return CTD_OK;
     }
-    if (s->t.g1 == NULL)
-        return ctd_g1_lambda(t, s->m.p, lam);
+    if (s->t.g1 == NULL) {
+        double lam;
+        if ((rc = ctd_g1_lambda(t, s->m.p, &lam)) != CTD_OK)
+            return rc;
+        *g1 = 1.0 / (1.0 + lam);
+        return CTD_OK;
+    }
+    if (s->g1s != NULL) {
+        sloc L;
+        sax_locate(&s->g1s->ax, t, &L, &bits);
+        bits |= s->g1s->fixed_bits;
+        if (bits == 0 || !(s->t.flags & CTD_FALLBACK_DIRECT)) {
+            g = slice_value(s->g1s, &L, 0);
+            goto have_g;
+        }
+        bits = 0;
+    }
     rc = ctd_g1_eval(s->t.g1, s->m.p, t, s->t.flags, &g, &bits);
     if (rc != CTD_OK)
         return rc;
+have_g:
     if (bits != 0)
         *cl |= CTD_BRDF_G1;
-    *lam = g > 0.0 ? 1.0 / g - 1.0 : HUGE_VAL;
-    if (*lam < 0.0)
-        *lam = 0.0;                        /* interpolated G1 slightly above 1 */
+    /* an interpolated G1 slightly above 1 is 1 (Lambda >= 0) */
+    *g1 = g > 1.0 ? 1.0 : (g > 0.0 ? g : 0.0);
     return CTD_OK;
 }
+
+/* T at (sin theta_d = sd, B, c) for wavelength j; *loc caches the cell of sd
+ * on the renorm slices (shared by every wavelength). */
+typedef struct rloc {
+    int done;
+    sloc L;
+    unsigned bits;
+} rloc;
+
+static int renorm_of(const prep *s, size_t j, double sd, double B, rloc *loc, double *T,
+                     unsigned *cl)
+{
+    unsigned bits = 0;
+    int rc;
+    if (s->t.renorm == NULL)
+        return ctd_sigma_rel2(sd, B, s->m.c, 0.0, T);
+    if (s->rns != NULL) {
+        const slice *r = &s->rns[j];
+        if (!loc->done) {
+            loc->bits = 0;
+            sax_locate(&r->ax, sd, &loc->L, &loc->bits);
+            loc->done = 1;
+        }
+        bits = loc->bits | r->fixed_bits;
+        if (bits == 0 || !(s->t.flags & CTD_FALLBACK_DIRECT)) {
+            *T = slice_value(r, &loc->L, 0);
+            if (bits != 0)
+                *cl |= CTD_BRDF_RENORM;
+            return CTD_OK;
+        }
+        bits = 0;
+    }
+    rc = ctd_renorm_eval(s->t.renorm, sd, B, s->m.c, s->t.flags, T, &bits);
+    if (bits != 0)
+        *cl |= CTD_BRDF_RENORM;
+    return rc;
+}
+
+/* The conv table's (scale, uprime) at u = B cos theta_d; without a table
+ * C(theta_h) itself from the direct convolution, flagged by *direct. */
+static int conv_pair(const prep *s, double u, double sh2, double ch, double *r0, double *r1,
+                     int *direct, unsigned *cl)
+{
+    unsigned bits = 0;
+    int rc;
+    *direct = 0;
+    if (s->t.conv == NULL) {
+        *direct = 1;
+        *r1 = 0.0;
+        return ctd_conv_direct(atan2(sqrt(sh2), ch), s->m.p, s->m.beta, s->m.c, u, r0);
+    }
+    if (s->cvs != NULL) {
+        sloc L;
+        sax_locate(&s->cvs->ax, u, &L, &bits);
+        bits |= s->cvs->fixed_bits;
+        if (bits == 0 || !(s->t.flags & CTD_FALLBACK_DIRECT)) {
+            *r0 = slice_value(s->cvs, &L, 0);
+            *r1 = slice_value(s->cvs, &L, 1);
+            goto have_r;
+        }
+        bits = 0;
+    }
+    {
+        double r[3];
+        rc = ctd_conv_eval(s->t.conv, s->m.p, s->m.beta, s->m.c, u, s->t.flags, r, &bits);
+        if (rc != CTD_OK)
+            return rc;
+        *r0 = r[0];
+        *r1 = r[1];
+    }
+have_r:
+    if (bits != 0)
+        *cl |= CTD_BRDF_CONV;
+    return CTD_OK;
+}
+
+/* (tan^2 theta / beta^2)^p with the common shapes p = 1, 2, 1/2 spelled out. */
+static double epd_pow(double x, double p)
+{
+    if (p == 1.0)
+        return x;
+    if (p == 2.0)
+        return x * x;
+    if (p == 0.5)
+        return sqrt(x);
+    return pow_el(x, p);
+}
+
+/* Wavelengths per block of the per-wavelength phases. */
+#define WB 8
 
 /* One direction pair: out[nw].  wi, wo already unit vectors above the horizon. */
 static int eval_one(const prep *s, const double *wi, const double *wo, double *out,
                     unsigned *clamped)
 {
     const ctd_material *m = &s->m;
-    double h[3], hl, ci = wi[2], co = wo[2], si, so, ch, sh2, sh, cd, sd;
-    double G = 0.0, D = 0.0, ct_geom = 0.0;
+    double hx, hy, hz, ihl, ci = wi[2], co = wo[2], si, so, ch, sh2, cd, sd;
+    double G = 0.0, ct_geom = 0.0;
     double f_d = 0.0, f_i = 0.0, f_o = 0.0;
     unsigned cl = 0;
-    int need_g = (s->lobes & (CTD_LOBE_SPECULAR | CTD_LOBE_DIFFRACTION)) != 0;
-    int need_t = need_g && m->sigma_s > 0.0;
-    int need_conv = (s->lobes & CTD_LOBE_DIFFRACTION) && m->sigma_s > 0.0;
-    int need_diffuse = (s->lobes & CTD_LOBE_DIFFUSE) != 0 &&
-                       (m->albedo_wl != NULL || m->albedo > 0.0);
-    int spectral_ior = m->eta_wl != NULL || m->k_wl != NULL;
-    size_t j;
+    rloc loc;
+    size_t j0;
     int rc;
 
-    for (j = 0; j < s->nw; j++)
-        out[j] = 0.0;
+    loc.done = 0;
     si = sqrt(wi[0] * wi[0] + wi[1] * wi[1]);
     so = sqrt(wo[0] * wo[0] + wo[1] * wo[1]);
-    h[0] = wi[0] + wo[0];
-    h[1] = wi[1] + wo[1];
-    h[2] = ci + co;
-    hl = sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]); /* > 0: both above horizon */
-    h[0] /= hl;
-    h[1] /= hl;
-    h[2] /= hl;
-    ch = h[2];
-    sh2 = h[0] * h[0] + h[1] * h[1];
-    sh = sqrt(sh2);
-    cd = wi[0] * h[0] + wi[1] * h[1] + wi[2] * h[2];
+    hx = wi[0] + wo[0];
+    hy = wi[1] + wo[1];
+    hz = ci + co;
+    ihl = 1.0 / sqrt(hx * hx + hy * hy + hz * hz); /* finite: both above horizon */
+    ch = hz * ihl;
+    sh2 = (hx * hx + hy * hy) * (ihl * ihl);
+    cd = (wi[0] * hx + wi[1] * hy + wi[2] * hz) * ihl;
     if (cd > 1.0)
         cd = 1.0;
     if (cd < 0.0)
         cd = 0.0;
     sd = sqrt(fmax(0.0, (1.0 - cd) * (1.0 + cd)));
 
-    if (need_g) {
-        double li, lo, lmax, lmin, cphi, phi, lam;
-        if ((rc = lambda_of(s, ci, si, &li, &cl)) != CTD_OK)
+    if (s->need_g) {
+        /* G = 1 / (1 + La + lam Lb) with La = 1/ga - 1 >= Lb = 1/gb - 1,
+         *   = ga gb / (gb + lam ga (1 - gb)): one division. */
+        double gi, go, ga, gb, lam = 0.0;
+        if ((rc = g1_of(s, ci, si, &gi, &cl)) != CTD_OK)
             return rc;
-        if ((rc = lambda_of(s, co, so, &lo, &cl)) != CTD_OK)
+        if ((rc = g1_of(s, co, so, &go, &cl)) != CTD_OK)
             return rc;
-        lmax = li > lo ? li : lo;
-        lmin = li > lo ? lo : li;
-        if (lmin > 0.0) {
-            /* Both tilted (si, so > 0): phi = angle between the azimuths. */
-            cphi = (wi[0] * wo[0] + wi[1] * wo[1]) / (si * so);
+        ga = gi < go ? gi : go;
+        gb = gi < go ? go : gi;
+        if (gb < 1.0 && ga > 0.0) {
+            /* Both masked (so both tilted): phi = angle between the azimuths. */
+            double cphi = (wi[0] * wo[0] + wi[1] * wo[1]) / (si * so), phi;
             cphi = cphi > 1.0 ? 1.0 : (cphi < -1.0 ? -1.0 : cphi);
             phi = acos(cphi);
             lam = 4.41 * phi / (4.41 * phi + 1.0);
-        } else {
-            lam = 0.0;
         }
-        G = 1.0 / (1.0 + lmax + lam * lmin);  /* lmax = inf gives 0 */
+        G = ga > 0.0 ? ga * gb / (gb + lam * ga * (1.0 - gb)) : 0.0;
         if (!fin(G))
             G = 0.0;
-        if (!spectral_ior)
-            f_d = fresnel(cd, m->eta, m->k);
+        if (!s->spectral_ior)
+            f_d = fresnel_ef(cd, s->fe, s->f4);
     }
     if ((s->lobes & CTD_LOBE_SPECULAR) && G > 0.0) {
+        double D;
         if (ch >= 1e-3) {
             /* D = N/beta^2 exp(-(tan^2/beta^2)^p) / cos^4: no overflow here */
-            double c2 = ch * ch;
-            D = s->norm * exp(-pow(sh2 / (c2 * s->beta2), m->p)) / (c2 * c2);
+            double ic2 = 1.0 / (ch * ch), y = epd_pow(sh2 * ic2 * s->inv_beta2, m->p);
+            /* e^-y is 0 beyond y = 745.2; skipping exp there avoids its slow
+             * underflow path (far lobe tails, most random directions) */
+            D = y < 746.0 ? s->norm * exp(-y) * (ic2 * ic2) : 0.0;
         } else {
             /* ln D = ln(N/beta^2) - (tan^2/beta^2)^p - 4 ln cos theta_h, so
              * that tiny cosines give exp(-huge) = 0 rather than 0/0 */
@@ -305,70 +959,69 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
         if (!fin(ct_geom))
             ct_geom = 0.0;
     }
-    if (need_diffuse && !spectral_ior) {
-        f_i = fresnel(ci, m->eta, m->k);
-        f_o = fresnel(co, m->eta, m->k);
+    if (s->need_diffuse && !s->spectral_ior) {
+        f_i = fresnel_ef(ci, s->fe, s->f4);
+        f_o = fresnel_ef(co, s->fe, s->f4);
     }
 
-    for (j = 0; j < s->nw; j++) {
-        double lambda = s->wl[j], A = 1.0, one_minus_a = 0.0, T = 1.0, v = 0.0, F = f_d;
-        double B = m->b / lambda;
-        if (spectral_ior && (need_g || need_diffuse)) {
-            double eta = m->eta_wl ? m->eta_wl[j] : m->eta;
-            double k = m->k_wl ? m->k_wl[j] : m->k;
-            F = fresnel(cd, eta, k);
-            if (need_diffuse) {
-                f_i = fresnel(ci, eta, k);
-                f_o = fresnel(co, eta, k);
-            }
+    /* Per wavelength, in blocks and in phases (all renorm lookups, then
+     * all A_spec, then all conv lookups, then all lobe shapes), so that
+     * the independent chains of the wavelengths overlap in the CPU. */
+    for (j0 = 0; j0 < s->nw; j0 += WB) {
+        size_t nb = s->nw - j0 < WB ? s->nw - j0 : WB, q;
+        double T[WB], oma[WB], F[WB], fi[WB], fo[WB], r0[WB], r1[WB], C[WB];
+        int direct[WB], dif[WB];
+        const wlc *w[WB];
+        wlc wtmp[WB];
+        for (q = 0; q < nb; q++) {
+            w[q] = s->wc != NULL ? &s->wc[j0 + q] : (wl_const(s, j0 + q, &wtmp[q]), &wtmp[q]);
+            T[q] = 1.0;
+            oma[q] = 0.0;
+            C[q] = 0.0;
+            F[q] = f_d;
+            fi[q] = f_i;
+            fo[q] = f_o;
         }
-        if (need_t) {
-            double x;
-            unsigned bits = 0;
-            if (s->t.renorm != NULL) {
-                rc = ctd_renorm_eval(s->t.renorm, sd, B, m->c, s->t.flags, &T, &bits);
-                if (bits != 0)
-                    cl |= CTD_BRDF_RENORM;
-            } else {
-                rc = ctd_sigma_rel2(sd, B, m->c, 0.0, &T);
+        if (s->spectral_ior && (s->need_g || s->need_diffuse))
+            for (q = 0; q < nb; q++) {
+                F[q] = fresnel_ef(cd, w[q]->fe, w[q]->f4);
+                if (s->need_diffuse) {
+                    fi[q] = fresnel_ef(ci, w[q]->fe, w[q]->f4);
+                    fo[q] = fresnel_ef(co, w[q]->fe, w[q]->f4);
+                }
             }
-            if (rc != CTD_OK)
-                return rc;
-            x = 4.0 * PI * m->sigma_s * cd / lambda;
-            x = x * x * T;
-            one_minus_a = -expm1(-x);
-            A = 1.0 - one_minus_a;
-        }
-        if (s->lobes & CTD_LOBE_SPECULAR)
-            v += A * F * ct_geom;
-        if (need_conv && one_minus_a > 0.0 && G > 0.0 && T > 0.0) {
-            double C, u = B * cd;
-            if (s->t.conv != NULL) {
-                double r[3];
-                unsigned bits = 0;
-                rc = ctd_conv_eval(s->t.conv, m->p, m->beta, m->c, u, s->t.flags, r, &bits);
-                if (rc != CTD_OK)
+        if (s->need_t) {
+            for (q = 0; q < nb; q++)
+                if ((rc = renorm_of(s, j0 + q, sd, w[q]->B, &loc, &T[q], &cl)) != CTD_OK)
                     return rc;
-                if (bits != 0)
-                    cl |= CTD_BRDF_CONV;
-                C = r[0] * pow(1.0 + 4.0 * r[1] * r[1] * sh2, -0.5 * (m->c + 1.0));
-            } else {
-                rc = ctd_conv_direct(atan2(sh, ch), m->p, m->beta, m->c, u, &C);
-                if (rc != CTD_OK)
+            for (q = 0; q < nb; q++)
+                oma[q] = one_minus_exp_neg((w[q]->kx * cd * cd) * T[q]);
+        }
+        if (s->need_conv && G > 0.0) {
+            for (q = 0; q < nb; q++) {
+                dif[q] = oma[q] > 0.0 && T[q] > 0.0;
+                if (dif[q] && (rc = conv_pair(s, w[q]->B * cd, sh2, ch, &r0[q], &r1[q],
+                                              &direct[q], &cl)) != CTD_OK)
                     return rc;
             }
-            if (C > 0.0) {
-                double dif = one_minus_a * s->q * F * G * s->norm * C * B * B *
-                             (m->c - 1.0) / (2.0 * PI) / T;
-                if (fin(dif))
-                    v += dif;
+            for (q = 0; q < nb; q++)
+                if (dif[q])
+                    C[q] = direct[q] ? r0[q]
+                                     : r0[q] * pow_el(1.0 + 4.0 * r1[q] * r1[q] * sh2, s->cexp);
+        }
+        for (q = 0; q < nb; q++) {
+            double v = 0.0;
+            if (s->lobes & CTD_LOBE_SPECULAR)
+                v += (1.0 - oma[q]) * F[q] * ct_geom;
+            if (C[q] > 0.0) {
+                double d = oma[q] * F[q] * G * C[q] * w[q]->kd / T[q];
+                if (fin(d))
+                    v += d;
             }
+            if (s->need_diffuse)
+                v += w[q]->alb / PI * (1.0 - fi[q]) * (1.0 - fo[q]);
+            out[j0 + q] = fin(v) && v > 0.0 ? v : 0.0;
         }
-        if (need_diffuse) {
-            double alb = m->albedo_wl ? m->albedo_wl[j] : m->albedo;
-            v += alb / PI * (1.0 - f_i) * (1.0 - f_o);
-        }
-        out[j] = fin(v) && v > 0.0 ? v : 0.0;
     }
     if (clamped != NULL)
         *clamped = cl;
@@ -378,12 +1031,12 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
 /* Normalises v into u; returns 0 for a zero, NaN or infinite vector. */
 static int unit(const double *v, double *u)
 {
-    double l;
+    double l, il;
     if (!fin(v[0]) || !fin(v[1]) || !fin(v[2]))
         return 0;
     l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    if (!(l > 0.0) || !fin(l)) {
-        /* Rescale tiny or huge vectors before giving up. */
+    if (!(l > 0.0) || !fin(l) || l < 1e-150) {
+        /* Rescale tiny or huge vectors before normalising. */
         double mx = fmax(fabs(v[0]), fmax(fabs(v[1]), fabs(v[2])));
         if (!(mx > 0.0))
             return 0;
@@ -396,9 +1049,10 @@ static int unit(const double *v, double *u)
         u[2] /= l;
         return 1;
     }
-    u[0] = v[0] / l;
-    u[1] = v[1] / l;
-    u[2] = v[2] / l;
+    il = 1.0 / l;
+    u[0] = v[0] * il;
+    u[1] = v[1] * il;
+    u[2] = v[2] * il;
     return 1;
 }
 
@@ -410,16 +1064,23 @@ static int eval_point(const prep *s, const double *wi_raw, const double *wo_raw,
     int rc;
     if (clamped != NULL)
         *clamped = 0;
-    for (j = 0; j < s->nw; j++)
-        out[j] = 0.0;
-    if (!unit(wi_raw, wi) || !unit(wo_raw, wo))
-        return CTD_E_INVAL;
-    if (!(wi[2] > 0.0) || !(wo[2] > 0.0))
-        return CTD_OK;                 /* at or below the horizon */
-    rc = eval_one(s, wi, wo, out, clamped);
-    if (rc != CTD_OK)
+    if (!unit(wi_raw, wi) || !unit(wo_raw, wo)) {
         for (j = 0; j < s->nw; j++)
             out[j] = 0.0;
+        return CTD_E_INVAL;
+    }
+    if (!(wi[2] > 0.0) || !(wo[2] > 0.0)) {
+        for (j = 0; j < s->nw; j++)
+            out[j] = 0.0;
+        return CTD_OK;                 /* at or below the horizon */
+    }
+    rc = eval_one(s, wi, wo, out, clamped);
+    if (rc != CTD_OK) {
+        for (j = 0; j < s->nw; j++)
+            out[j] = 0.0;
+        if (clamped != NULL)
+            *clamped = 0;
+    }
     return rc;
 }
 
@@ -437,13 +1098,226 @@ int ctd_brdf_eval(const ctd_brdf_tables *tables, const ctd_material *m,
         *clamped = 0;
     if (n_wavelengths == 0)
         return CTD_E_INVAL;
-    for (j = 0; j < n_wavelengths; j++)
-        out[j] = 0.0;
     if (wi == NULL || wo == NULL)
-        return CTD_E_INVAL;
-    if ((rc = prepare(&s, tables, m, n_wavelengths, wavelengths_um, lobes)) != CTD_OK)
+        rc = CTD_E_INVAL;
+    else
+        rc = prepare(&s, tables, m, n_wavelengths, wavelengths_um, lobes);
+    if (rc != CTD_OK) {
+        for (j = 0; j < n_wavelengths; j++)
+            out[j] = 0.0;
         return rc;
+    }
     return eval_point(&s, wi, wo, out, clamped);
+}
+
+/* ---- plans ------------------------------------------------------------------ */
+
+struct ctd_brdf_plan {
+    prep s;
+    double *wl;          /* copies: wavelengths, spectral arrays         */
+    double *eta_wl, *k_wl, *albedo_wl;
+    wlc *wc;
+    slice g1s, *rns, cvs;
+    size_t n_rns;        /* renorm slices built                          */
+    int have_g1s, have_cvs;
+};
+
+void ctd_brdf_plan_free(ctd_brdf_plan *p)
+{
+    size_t j;
+    if (p == NULL)
+        return;
+    slice_free(&p->g1s);
+    slice_free(&p->cvs);
+    for (j = 0; j < p->n_rns; j++)
+        slice_free(&p->rns[j]);
+    free(p->rns);
+    free(p->wc);
+    free(p->wl);
+    free(p->eta_wl);
+    free(p->k_wl);
+    free(p->albedo_wl);
+    free(p);
+}
+
+static double *dup_doubles(const double *src, size_t n, int *fail)
+{
+    double *d;
+    if (src == NULL)
+        return NULL;
+    d = malloc(sizeof(double) * n);
+    if (d == NULL) {
+        *fail = 1;
+        return NULL;
+    }
+    memcpy(d, src, sizeof(double) * n);
+    return d;
+}
+
+/* A slice, or none (typed lookups) when the table is not one a slice
+ * reproduces; only allocation failure is an error. */
+static int try_slice(slice *s, int *have, const ctd_table *t, int sd, const double *coords,
+                     const int *ch, int nch)
+{
+    int rc = slice_build(s, t, sd, coords, ch, nch);
+    *have = rc == CTD_OK;
+    if (rc != CTD_OK)
+        slice_free(s);
+    return rc == CTD_E_NOMEM ? rc : CTD_OK;
+}
+
+int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
+                         const ctd_material *m, size_t n_wavelengths,
+                         const double *wavelengths_um, unsigned lobes)
+{
+    ctd_brdf_plan *p;
+    prep *s;
+    size_t j, nw = n_wavelengths;
+    int rc, fail = 0;
+
+    if (out == NULL)
+        return CTD_E_INVAL;
+    *out = NULL;
+    if (nw == 0 || nw > (size_t)-1 / sizeof(wlc))
+        return CTD_E_INVAL;
+    p = calloc(1, sizeof *p);
+    if (p == NULL)
+        return CTD_E_NOMEM;
+    s = &p->s;
+    if ((rc = prepare(s, tables, m, nw, wavelengths_um, lobes)) != CTD_OK)
+        goto fail;
+    /* Own copies of everything the caller's pointers refer to. */
+    p->wl = dup_doubles(wavelengths_um, nw, &fail);
+    p->eta_wl = dup_doubles(s->m.eta_wl, nw, &fail);
+    p->k_wl = dup_doubles(s->m.k_wl, nw, &fail);
+    p->albedo_wl = dup_doubles(s->m.albedo_wl, nw, &fail);
+    p->wc = malloc(sizeof(wlc) * nw);
+    if (fail || p->wc == NULL) {
+        rc = CTD_E_NOMEM;
+        goto fail;
+    }
+    s->wl = p->wl;
+    s->m.eta_wl = p->eta_wl;
+    s->m.k_wl = p->k_wl;
+    s->m.albedo_wl = p->albedo_wl;
+    for (j = 0; j < nw; j++)
+        wl_const(s, j, &p->wc[j]);
+    s->wc = p->wc;
+
+    /* Check once that every table the lobes use answers a lookup (same
+     * statuses as ctd_brdf_eval would return per point), then slice it. */
+    if (s->need_g && s->t.g1 != NULL) {
+        double g, x[2];
+        int ch;
+        if ((rc = ctd_g1_eval(s->t.g1, s->m.p, 1.0, 0, &g, NULL)) != CTD_OK)
+            goto fail;
+        ch = ctd_table_channel_index(s->t.g1, "g1");
+        x[0] = s->m.p;
+        x[1] = 0.0;
+        if (ch >= 0 && (rc = try_slice(&p->g1s, &p->have_g1s, s->t.g1, 1, x, &ch, 1)) != CTD_OK)
+            goto fail;
+        if (p->have_g1s)
+            s->g1s = &p->g1s;
+    }
+    if (s->need_t && s->t.renorm != NULL) {
+        double T, x[3];
+        int ch = 0, ok = 1;
+        if ((rc = ctd_renorm_eval(s->t.renorm, 0.5, p->wc[0].B, s->m.c, 0, &T, NULL)) != CTD_OK)
+            goto fail;
+        if (ctd_table_nchannels(s->t.renorm) > 1)
+            ch = ctd_table_channel_index(s->t.renorm, "sigma_rel2");
+        p->rns = calloc(nw, sizeof(slice));
+        if (p->rns == NULL) {
+            rc = CTD_E_NOMEM;
+            goto fail;
+        }
+        for (j = 0; j < nw && ok && ch >= 0; j++) {
+            int have = 0;
+            x[0] = 0.0;
+            x[1] = p->wc[j].B;
+            x[2] = s->m.c;
+            if ((rc = try_slice(&p->rns[j], &have, s->t.renorm, 0, x, &ch, 1)) != CTD_OK)
+                goto fail;
+            if (have)
+                p->n_rns = j + 1;
+            ok = have;
+        }
+        if (ok && ch >= 0)
+            s->rns = p->rns;
+    }
+    if (s->need_conv && s->t.conv != NULL) {
+        double r[3], x[4];
+        int ch[2];
+        if ((rc = ctd_conv_eval(s->t.conv, s->m.p, s->m.beta, s->m.c, 1.0, 0, r, NULL)) !=
+            CTD_OK)
+            goto fail;
+        ch[0] = ctd_table_channel_index(s->t.conv, "scale");
+        ch[1] = ctd_table_channel_index(s->t.conv, "uprime");
+        x[0] = s->m.p;
+        x[1] = s->m.beta;
+        x[2] = s->m.c;
+        x[3] = 0.0;
+        if (ch[0] >= 0 && ch[1] >= 0 &&
+            (rc = try_slice(&p->cvs, &p->have_cvs, s->t.conv, 3, x, ch, 2)) != CTD_OK)
+            goto fail;
+        if (p->have_cvs)
+            s->cvs = &p->cvs;
+    }
+    *out = p;
+    return CTD_OK;
+fail:
+    ctd_brdf_plan_free(p);
+    return rc;
+}
+
+size_t ctd_brdf_plan_wavelengths(const ctd_brdf_plan *plan)
+{
+    return plan != NULL ? plan->s.nw : 0;
+}
+
+int ctd_brdf_plan_eval(const ctd_brdf_plan *plan, const double wi[3], const double wo[3],
+                       double *out, unsigned *clamped)
+{
+    size_t j;
+    if (clamped != NULL)
+        *clamped = 0;
+    if (plan == NULL || out == NULL)
+        return CTD_E_INVAL;
+    if (wi == NULL || wo == NULL) {
+        for (j = 0; j < plan->s.nw; j++)
+            out[j] = 0.0;
+        return CTD_E_INVAL;
+    }
+    return eval_point(&plan->s, wi, wo, out, clamped);
+}
+
+int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const double *wi,
+                             const double *wo, double *out, unsigned *clamped)
+{
+    size_t i, nw;
+    int rc, first = CTD_OK;
+    if (n == 0)
+        return CTD_OK;
+    if (plan == NULL || out == NULL)
+        return CTD_E_INVAL;
+    nw = plan->s.nw;
+    if (n > (size_t)-1 / nw)
+        return CTD_E_INVAL;
+    if (wi == NULL || wo == NULL) {
+        for (i = 0; i < n * nw; i++)
+            out[i] = 0.0;
+        if (clamped != NULL)
+            for (i = 0; i < n; i++)
+                clamped[i] = 0;
+        return CTD_E_INVAL;
+    }
+    for (i = 0; i < n; i++) {
+        rc = eval_point(&plan->s, wi + 3 * i, wo + 3 * i, out + i * nw,
+                        clamped != NULL ? clamped + i : NULL);
+        if (rc != CTD_OK && first == CTD_OK)
+            first = rc;
+    }
+    return first;
 }
 
 int ctd_brdf_eval_batch(const ctd_brdf_tables *tables, const ctd_material *m,
@@ -451,6 +1325,7 @@ int ctd_brdf_eval_batch(const ctd_brdf_tables *tables, const ctd_material *m,
                         size_t n_wavelengths, const double *wavelengths_um,
                         unsigned lobes, double *out, unsigned *clamped)
 {
+    ctd_brdf_plan *plan = NULL;
     prep s;
     size_t i;
     int rc, first = CTD_OK;
@@ -465,6 +1340,15 @@ int ctd_brdf_eval_batch(const ctd_brdf_tables *tables, const ctd_material *m,
             clamped[i] = 0;
     if (wi == NULL || wo == NULL)
         return CTD_E_INVAL;
+    rc = ctd_brdf_plan_create(&plan, tables, m, n_wavelengths, wavelengths_um, lobes);
+    if (rc == CTD_OK) {
+        rc = ctd_brdf_plan_eval_batch(plan, n, wi, wo, out, clamped);
+        ctd_brdf_plan_free(plan);
+        return rc;
+    }
+    if (rc != CTD_E_NOMEM)
+        return rc;
+    /* No memory for a plan: the same values (to rounding) point by point. */
     if ((rc = prepare(&s, tables, m, n_wavelengths, wavelengths_um, lobes)) != CTD_OK)
         return rc;
     for (i = 0; i < n; i++) {

@@ -27,8 +27,11 @@
  *  - the zonal path (Funk-Hecke, zonal.c) with coefficients computed to the
  *    degree at which they have decayed (up to CTD__CONV_LCAP; LFIT for fits).
  *    This is what the tables use: the projections of every D (p, beta) and
- *    S (c, u) are computed once per table, and C at the 1000 fit samples is
- *    a dot product with a precomputed table of P_l(cos theta_q).
+ *    S (c, u) are computed once per table (the S of one u for all c on one
+ *    mesh, sharing the Legendre recurrence), and C at the 1000 fit samples
+ *    is a blocked matrix product with P_l(cos theta_q) generated on the fly,
+ *    each sample summed only to the degree Bernstein's bound on |P_l| says
+ *    it needs (series_at_samples).
  * The tests check one against the other, against closed forms at p = 1,
  * u = 0, and against scipy (tests/python/test_conv_reference.py).
  *
@@ -37,9 +40,10 @@
  * so the fit is a 1-D minimisation of E(v) = sum (scale g - C)^2.  It scans
  * uprime on a fixed log grid (0 and 10^(-3 + k/3), k = 0..24) on every 8th
  * sample, then polishes the best grid minimum (and the runner-up local
- * minimum when the scan cannot separate them within 25%) on all samples by
- * safeguarded Newton on dE/dv (envelope theorem: dE/dv = 2 scale sum r g_v),
- * and keeps the lower.  Nothing depends on neighbouring cells.
+ * minimum when the scan cannot separate them within 25%) by safeguarded
+ * Newton on dE/dv (envelope theorem: dE/dv = 2 scale sum r g_v), first on the
+ * scan's samples to 1e-6, then on all samples to 1e-13, and keeps the lower.
+ * Nothing depends on neighbouring cells.
  */
 #include "conv.h"
 #include "internal.h"
@@ -377,6 +381,64 @@ static int coefs_adaptive(ctd__zonal_fn fn, void *ctx, double width, int lcap,
     }
 }
 
+/* coefs_adaptive for nf functions with one width (one mesh), sharing the
+ * Legendre recurrence (ctd__zonal_project_multi): each function leaves the
+ * doubling sequence at the degree coefs_adaptive would stop it at alone, with
+ * the same coefficients.  Function i: coef + i cs (cs >= lcap + 1), lused[i]. */
+static int coefs_adaptive_multi(ctd__zonal_fn fn, void *const *ctx, size_t nf, double width,
+                                int lcap, double *coef, size_t cs, int *lused)
+{
+    int L = 64, rc = CTD_OK, l;
+    size_t *act, nact = nf, i, k;
+    void **actx;
+    double *tmp;
+    while (L < lcap && (double)L * width < 12.0)
+        L *= 2;
+    if (L > lcap)
+        L = lcap;
+    tmp = malloc(nf * ((size_t)lcap + 1) * sizeof(double) + nf * (sizeof(size_t) + sizeof(void *)));
+    if (tmp == NULL)
+        return CTD_E_NOMEM;
+    act = (size_t *)(void *)(tmp + nf * ((size_t)lcap + 1));
+    actx = (void **)(void *)(act + nf);
+    for (i = 0; i < nf; i++)
+        act[i] = i;
+    while (nact > 0) {
+        size_t keep = 0;
+        for (k = 0; k < nact; k++)
+            actx[k] = ctx[act[k]];
+        if ((rc = ctd__zonal_project_multi(fn, actx, nact, width, L, tmp, (size_t)L + 1)) !=
+            CTD_OK)
+            break;
+        for (k = 0; k < nact; k++) {
+            const double *c = tmp + k * ((size_t)L + 1);
+            double m = 0.0, tail = 0.0;
+            for (l = 0; l <= L; l++) {
+                double v = fabs(c[l]);
+                if (v > m)
+                    m = v;
+                if (l > 3 * L / 4 && v > tail)
+                    tail = v;
+            }
+            if (tail <= 1e-13 * m || L >= lcap) {
+                int last = L;
+                if (tail <= 1e-13 * m)
+                    while (last > 0 && fabs(c[last]) <= 1e-15 * m)
+                        last--;
+                for (l = 0; l <= L; l++)
+                    coef[act[k] * cs + (size_t)l] = c[l];
+                lused[act[k]] = last;
+            } else {
+                act[keep++] = act[k];
+            }
+        }
+        nact = keep;
+        L = 2 * L > lcap ? lcap : 2 * L;
+    }
+    free(tmp);
+    return rc;
+}
+
 static double width_S(double u)
 {
     return u > 0.0 ? 0.5 / u : 1.0;
@@ -513,7 +575,7 @@ static void fit_eval(const fit_prob *f, double v, int derivs, fit_val *o)
  * E'' > 0 and the step stays inside the shrinking bracket, else bisection
  * (geometric when the bracket spans more than a factor 4).  Returns the
  * stationary point, or a bracket end when E is monotone there. */
-static double fit_polish(const fit_prob *f, double lo, double hi, double v)
+static double fit_polish(const fit_prob *f, double lo, double hi, double v, double rtol)
 {
     fit_val m;
     int it;
@@ -531,7 +593,7 @@ static double fit_polish(const fit_prob *f, double lo, double hi, double v)
         nv = m.d2 > 0.0 ? v - m.d1 / m.d2 : -1.0;
         if (!(nv > lo && nv < hi))
             nv = lo > 0.0 && hi / lo > 4.0 ? sqrt(lo * hi) : 0.5 * (lo + hi);
-        if (fabs(nv - v) <= 1e-13 * v || hi - lo <= 1e-15 * hi)
+        if (fabs(nv - v) <= rtol * v || hi - lo <= 1e-15 * hi)
             return nv;
         v = nv;
     }
@@ -591,7 +653,6 @@ int ctd__conv_fit_samples(size_t n, const double *sh, const double *C, double c,
             cand[1] = k;
         }
     }
-    f.stride = 1;
     for (j = 0; j < 2; j++) {
         int kk = cand[j];
         double lo, hi, v;
@@ -601,7 +662,15 @@ int ctd__conv_fit_samples(size_t n, const double *sh, const double *C, double c,
             continue;
         lo = kk > 0 ? grid[kk - 1] : 0.0;
         hi = kk < FIT_NGRID - 1 ? grid[kk + 1] : grid[kk];
-        v = fit_polish(&f, lo * lo, hi * hi, grid[kk] * grid[kk]);
+        /* Newton on the scan's subset of samples first (cheap; its minimum
+         * is within a few 1e-3 of the full one), then on all samples from
+         * there, where it converges in a few quadratic steps. */
+        v = grid[kk] * grid[kk];
+        f.stride = n >= 256 ? 8 : 1;
+        if (f.stride > 1)
+            v = fit_polish(&f, lo * lo, hi * hi, v, 1e-6);
+        f.stride = 1;
+        v = fit_polish(&f, lo * lo, hi * hi, v, 1e-13);
         if (j == 0) {
             best_v = v;
         } else {
@@ -904,8 +973,6 @@ struct conv_gen {
     size_t ls;              /* coefficient stride, lcap + 1 */
     double *dco, *sco;      /* n0*n1 and n2*n3 coefficient rows */
     int *dl, *sl;           /* degrees available per row */
-    double *pf;             /* P_l(cos theta_q), [q][pfs] */
-    size_t pfs;
     int lf;
     double sh[CTD__CONV_NFIT], ch[CTD__CONV_NFIT];
     double *val;
@@ -928,22 +995,313 @@ static int gen_d_item(void *vctx, size_t i)
                      &g->dl[i]);
 }
 
+/* Exact method: item iu projects S (c, u) for every c of the grid at once
+ * (one mesh per u, coefs_adaptive_multi); HP17's recipe: item (c, u). */
 static int gen_s_item(void *vctx, size_t i)
 {
     conv_gen *g = vctx;
-    size_t ic = i / g->n[3], iu = i % g->n[3];
-    return project_S(g->hp17, g->ax[2][ic], g->ax[3][iu], g->sco + i * g->ls, &g->sl[i]);
+    size_t ic, iu, nc = g->n[2], nu = g->n[3];
+    fn_par *fp;
+    void **ctx;
+    int rc, *lu;
+    if (g->hp17) {
+        ic = i / nu;
+        iu = i % nu;
+        return project_S(1, g->ax[2][ic], g->ax[3][iu], g->sco + i * g->ls, &g->sl[i]);
+    }
+    iu = i;
+    fp = malloc(nc * (sizeof *fp + sizeof *ctx + sizeof *lu));
+    if (fp == NULL)
+        return CTD_E_NOMEM;
+    ctx = (void **)(void *)(fp + nc);
+    lu = (int *)(void *)(ctx + nc);
+    for (ic = 0; ic < nc; ic++) {
+        fp[ic].a = g->ax[2][ic];
+        fp[ic].b = g->ax[3][iu];
+        fp[ic].scale = 1.0;
+        ctx[ic] = &fp[ic];
+    }
+    rc = coefs_adaptive_multi(zs_fn, ctx, nc, width_S(g->ax[3][iu]), LFIT, g->sco + iu * g->ls,
+                              nu * g->ls, lu);
+    for (ic = 0; ic < nc && rc == CTD_OK; ic++)
+        g->sl[ic * nu + iu] = lu[ic];
+    free(fp);
+    return rc;
+}
+
+/* ------------------------------------------------------------------ */
+/* C at the fit samples: many truncated Legendre series at once        */
+/* ------------------------------------------------------------------ */
+
+/* The series of one item, C_{u,q} = sum_{l <= L_{u,q}} t_{u,l} P_l(x_q), is
+ * a product of a (u x l) and an (l x q) matrix.  P_l(x_q) is generated by
+ * the three-term recurrence on the fly (SR_QB samples at a time, SR_LC
+ * degrees per chunk) instead of being read from a 1000 x 4097 table, and
+ * used for SR_G series at once from registers: per degree 16 multiply-adds
+ * for 4 vector loads.  Every (u, q) is summed in one accumulator in
+ * increasing l, so the result is a fixed function of the inputs (blocking
+ * and threads do not change the bytes; the SSE2 and the plain C kernel do
+ * the same operations in the same order, and ISO C mode does not contract
+ * them into FMAs).
+ *
+ * Degree per sample.  Bernstein's inequality |P_l(cos th)| <= sqrt(2 / (pi l
+ * sin th)) (l >= 1, 0 < th < pi) bounds the terms beyond a degree L:
+ *     |sum_{l > L} t_l P_l(x_q)| <= min(A(L), sqrt(2 / (pi sin th_q)) R(L)),
+ *     A(L) = sum_{l > L} |t_l|,  R(L) = sum_{l > L} |t_l| / sqrt(l),
+ * so sample q stops at the smallest L for which this bound is <= SR_TOL
+ * |C(0)|, |C(0)| = |sum_l t_l| (the budget product_degree uses for the whole
+ * series).  A narrow lobe needs its high degrees only near theta_h = 0
+ * (small sin th); at the samples away from the pole P_l is small and the
+ * series stops much earlier. */
+
+#define SR_LC 64 /* degrees per chunk */
+#define SR_QB 4  /* samples per block */
+#define SR_SB 32 /* samples whose recurrences advance together (8 blocks) */
+#define SR_G 4   /* series per register block */
+#define SR_TOL 1e-14
+
+#if defined(__SSE2__) && !defined(CTD_NO_SIMD)
+#include <emmintrin.h>
+/* acc[4k + j] += sum_{l < n} t[8l + 2k] P[ps l + j], k < 4 series, j < 4
+ * samples (each t stored twice, so that a vector load broadcasts it). */
+static void sr_kernel(const double *t, const double *P, size_t ps, int n, double *acc)
+{
+    __m128d c00 = _mm_loadu_pd(acc + 0), c01 = _mm_loadu_pd(acc + 2);
+    __m128d c10 = _mm_loadu_pd(acc + 4), c11 = _mm_loadu_pd(acc + 6);
+    __m128d c20 = _mm_loadu_pd(acc + 8), c21 = _mm_loadu_pd(acc + 10);
+    __m128d c30 = _mm_loadu_pd(acc + 12), c31 = _mm_loadu_pd(acc + 14);
+    int l;
+    for (l = 0; l < n; l++) {
+        __m128d p0 = _mm_loadu_pd(P + ps * (size_t)l), p1 = _mm_loadu_pd(P + ps * (size_t)l + 2);
+        __m128d t0 = _mm_loadu_pd(t + 8 * l), t1 = _mm_loadu_pd(t + 8 * l + 2);
+        __m128d t2 = _mm_loadu_pd(t + 8 * l + 4), t3 = _mm_loadu_pd(t + 8 * l + 6);
+        c00 = _mm_add_pd(c00, _mm_mul_pd(t0, p0));
+        c01 = _mm_add_pd(c01, _mm_mul_pd(t0, p1));
+        c10 = _mm_add_pd(c10, _mm_mul_pd(t1, p0));
+        c11 = _mm_add_pd(c11, _mm_mul_pd(t1, p1));
+        c20 = _mm_add_pd(c20, _mm_mul_pd(t2, p0));
+        c21 = _mm_add_pd(c21, _mm_mul_pd(t2, p1));
+        c30 = _mm_add_pd(c30, _mm_mul_pd(t3, p0));
+        c31 = _mm_add_pd(c31, _mm_mul_pd(t3, p1));
+    }
+    _mm_storeu_pd(acc + 0, c00);
+    _mm_storeu_pd(acc + 2, c01);
+    _mm_storeu_pd(acc + 4, c10);
+    _mm_storeu_pd(acc + 6, c11);
+    _mm_storeu_pd(acc + 8, c20);
+    _mm_storeu_pd(acc + 10, c21);
+    _mm_storeu_pd(acc + 12, c30);
+    _mm_storeu_pd(acc + 14, c31);
+}
+/* One step of the recurrence for SR_SB samples:
+ * v = a x P_l - b P_{l-1};  s0, s1 <- s1, v;  pr = v. */
+static void sr_step(double a, double b, const double *xs, double *s0, double *s1, double *pr)
+{
+    __m128d va = _mm_set1_pd(a), vb = _mm_set1_pd(b);
+    int j;
+    for (j = 0; j < SR_SB; j += 2) {
+        __m128d x = _mm_loadu_pd(xs + j), p0 = _mm_loadu_pd(s0 + j), p1 = _mm_loadu_pd(s1 + j);
+        __m128d v = _mm_sub_pd(_mm_mul_pd(_mm_mul_pd(va, x), p1), _mm_mul_pd(vb, p0));
+        _mm_storeu_pd(s0 + j, p1);
+        _mm_storeu_pd(s1 + j, v);
+        _mm_storeu_pd(pr + j, v);
+    }
+}
+#else
+static void sr_step(double a, double b, const double *xs, double *s0, double *s1, double *pr)
+{
+    int j;
+    for (j = 0; j < SR_SB; j++) {
+        double v = a * xs[j] * s1[j] - b * s0[j];
+        s0[j] = s1[j];
+        s1[j] = v;
+        pr[j] = v;
+    }
+}
+
+static void sr_kernel(const double *t, const double *P, size_t ps, int n, double *acc)
+{
+    double c[16];
+    int l, k, j;
+    for (k = 0; k < 16; k++)
+        c[k] = acc[k];
+    for (l = 0; l < n; l++)
+        for (k = 0; k < SR_G; k++)
+            for (j = 0; j < SR_QB; j++)
+                c[k * SR_QB + j] += t[8 * l + 2 * k] * P[ps * (size_t)l + (size_t)j];
+    for (k = 0; k < 16; k++)
+        acc[k] = c[k];
+}
+#endif
+
+/* Per-sample degree of one series t[0..L] (see above) at the last sample of
+ * each block, lq[b] (samples q = 4b..4b+3; sin th_q = sh[q] decreases with
+ * q, so the last sample of a block needs the most); blocks past nq up to
+ * nbt get -1.  cum: scratch for
+ * 2 (L + 2) doubles.  exact = 0 (the HP17 recipe): lq[b] = L. */
+static void sr_degrees(const double *t, int L, int exact, const double *sh, size_t nq,
+                       size_t nbt, double *cum, int *lq)
+{
+    double *A = cum, *R = cum + L + 2, tol = 0.0;
+    size_t nb = (nq + SR_QB - 1) / SR_QB, b;
+    int l, Lq = L;
+    if (exact) {
+        for (l = 0; l <= L; l++)
+            tol += t[l];
+        tol = SR_TOL * fabs(tol);
+        A[L + 1] = R[L + 1] = 0.0;
+        for (l = L; l >= 1; l--) {
+            A[l] = A[l + 1] + fabs(t[l]);
+            R[l] = R[l + 1] + fabs(t[l]) / sqrt((double)l);
+        }
+    }
+    for (b = nb; b < nbt; b++)
+        lq[b] = -1; /* padding */
+    for (b = nb; b-- > 0;) {
+        size_t q = b * SR_QB + SR_QB - 1 < nq ? b * SR_QB + SR_QB - 1 : nq - 1;
+        if (exact && sh[q] > 0.0) {
+            /* keeping degrees < Lq drops the terms l >= Lq */
+            double f = sqrt(2.0 / (PI * sh[q]));
+            while (Lq > 0) {
+                double e = A[Lq], e2 = f * R[Lq];
+                if ((e2 < e ? e2 : e) > tol)
+                    break;
+                Lq--;
+            }
+        }
+        lq[b] = Lq;
+    }
+}
+
+/* C[u nq + q] (u < nu, q < nq) = sum_{l <= L_{u,q}} t[u ts + l] P_l(x[q]),
+ * with degrees L[u] and, when exact, the per-sample degrees of sr_degrees
+ * (sh[q] = sin th_q decreasing in q).  Returns CTD_OK or CTD_E_NOMEM. */
+static int series_at_samples(size_t nu, const double *t, size_t ts, const int *L, int exact,
+                             size_t nq, const double *x, const double *sh, double *C)
+{
+    size_t ng = (nu + SR_G - 1) / SR_G, nsb = (nq + SR_SB - 1) / SR_SB;
+    size_t nb = nsb * (SR_SB / SR_QB), gi, b, u, ntg, nl;
+    int lmax = 0, l0, l, k, j, *need, *bneed, *lq;
+    double *tg, *acc, *st, *Pb, *ra, *rb, *cum, *xb;
+
+    for (u = 0; u < nu; u++)
+        if (L[u] > lmax)
+            lmax = L[u];
+    nl = (size_t)lmax + 2;
+    ntg = ng * nl * 2 * SR_G;
+    tg = malloc((ntg + ng * nb * 16 + 3 * nb * SR_QB + SR_LC * SR_SB + 4 * nl) * sizeof(double) +
+                (ng * nb + 2 * nb) * sizeof(int));
+    if (tg == NULL)
+        return CTD_E_NOMEM;
+    acc = tg + ntg;
+    st = acc + ng * nb * 16;
+    xb = st + 2 * nb * SR_QB;
+    Pb = xb + nb * SR_QB;
+    ra = Pb + SR_LC * SR_SB;
+    rb = ra + nl;
+    cum = rb + nl;
+    need = (int *)(void *)(cum + 2 * nl);
+    bneed = need + ng * nb;
+    lq = bneed + nb;
+
+    /* SR_G series interleaved per group, each value twice, zero beyond each
+     * one's degree (adding an exact zero leaves a sum unchanged). */
+    for (gi = 0; gi < ng; gi++)
+        for (l = 0; l <= lmax; l++)
+            for (k = 0; k < SR_G; k++) {
+                size_t uu = gi * SR_G + (size_t)k, o = (gi * nl + (size_t)l) * 2 * SR_G;
+                tg[o + 2 * (size_t)k] = tg[o + 2 * (size_t)k + 1] =
+                    uu < nu && l <= L[uu] ? t[uu * ts + (size_t)l] : 0.0;
+            }
+    for (b = 0; b < nb; b++)
+        bneed[b] = -1;
+    for (gi = 0; gi < ng; gi++) {
+        for (b = 0; b < nb; b++)
+            need[gi * nb + b] = -1;
+        for (k = 0; k < SR_G && gi * SR_G + (size_t)k < nu; k++) {
+            size_t uu = gi * SR_G + (size_t)k;
+            sr_degrees(t + uu * ts, L[uu], exact, sh, nq, nb, cum, lq);
+            for (b = 0; b < nb; b++)
+                if (lq[b] > need[gi * nb + b])
+                    need[gi * nb + b] = lq[b];
+        }
+        for (b = 0; b < nb; b++)
+            if (need[gi * nb + b] > bneed[b])
+                bneed[b] = need[gi * nb + b];
+    }
+    for (l = 0; l <= lmax; l++) {
+        ra[l] = (double)(2 * l + 1) / (double)(l + 1);
+        rb[l] = (double)l / (double)(l + 1);
+    }
+    for (b = 0; b < nb * SR_QB; b++)
+        xb[b] = b < nq ? x[b] : 0.0;
+    for (b = 0; b < ng * nb * 16; b++)
+        acc[b] = 0.0;
+
+    /* Chunks of degrees outermost: the SR_LC-degree slice of tg stays in
+     * cache while every block of samples advances its recurrence through it;
+     * SR_SB independent recurrences at a time hide their latency. */
+    for (l0 = 0; l0 <= lmax; l0 += SR_LC) {
+        size_t sb;
+        for (sb = 0; sb < nsb; sb++) {
+            double *restrict s0 = st + sb * 2 * SR_SB, *restrict s1 = s0 + SR_SB;
+            const double *restrict xs = xb + sb * SR_SB;
+            int lend = -1;
+            for (b = sb * (SR_SB / SR_QB); b < (sb + 1) * (SR_SB / SR_QB); b++)
+                if (bneed[b] > lend)
+                    lend = bneed[b];
+            if (lend > l0 + SR_LC - 1)
+                lend = l0 + SR_LC - 1;
+            if (lend < l0)
+                continue; /* these samples are done */
+            /* Pb[(l - l0) SR_SB + j] = P_l(xs[j]), l = l0..lend; s0, s1 = P_{l-1}, P_l. */
+            for (l = l0; l <= lend; l++) {
+                double *restrict pr = Pb + (size_t)(l - l0) * SR_SB;
+                if (l == 0) {
+                    for (j = 0; j < SR_SB; j++)
+                        pr[j] = s1[j] = 1.0;
+                } else if (l == 1) {
+                    for (j = 0; j < SR_SB; j++) {
+                        s0[j] = s1[j];
+                        pr[j] = s1[j] = xs[j];
+                    }
+                } else {
+                    sr_step(ra[l - 1], rb[l - 1], xs, s0, s1, pr);
+                }
+            }
+            for (b = sb * (SR_SB / SR_QB); b < (sb + 1) * (SR_SB / SR_QB); b++) {
+                const double *pb = Pb + (b - sb * (SR_SB / SR_QB)) * SR_QB;
+                if (bneed[b] < l0)
+                    continue;
+                for (gi = 0; gi < ng; gi++) {
+                    int nd = need[gi * nb + b], le = nd < lend ? nd : lend;
+                    if (le < l0)
+                        continue;
+                    sr_kernel(tg + (gi * nl + (size_t)l0) * 2 * SR_G, pb, SR_SB, le - l0 + 1,
+                              acc + (gi * nb + b) * 16);
+                }
+            }
+        }
+    }
+    for (u = 0; u < nu; u++) {
+        size_t q;
+        gi = u / SR_G;
+        k = (int)(u % SR_G);
+        for (q = 0; q < nq; q++)
+            C[u * nq + q] = acc[(gi * nb + q / SR_QB) * 16 + (size_t)k * SR_QB + q % SR_QB];
+    }
+    free(tg);
+    return CTD_OK;
 }
 
 /* Item (p, beta, c): all u of one row.  C_q = sum_l t_l P_l(cos theta_q),
- * t_l = (2l+1)/(4 pi) S_l D_l, then the fit; a pure function of the index.
- * The sample loop is outermost so that each row P_l(cos theta_q) is read
- * once for all u of the item (the table is up to 1000 x 4097 doubles). */
+ * t_l = (2l+1)/(4 pi) S_l D_l (series_at_samples), then the fit; a pure
+ * function of the index. */
 static int gen_cell_item(void *vctx, size_t i)
 {
     conv_gen *g = vctx;
     size_t ic = i % g->n[2], ipb = i / g->n[2];
-    size_t ip = ipb / g->n[1], ib = ipb % g->n[1], iu, nu = g->n[3], q;
+    size_t ip = ipb / g->n[1], ib = ipb % g->n[1], iu, nu = g->n[3];
     double p = g->ax[0][ip], beta = gen_beta(g, ip, ib), c = g->ax[2][ic];
     const double *d = g->dco + ipb * g->ls;
     double dscale = g->hp17 ? exp(log_norm(p)) / (beta * beta) : 1.0;
@@ -966,25 +1324,9 @@ static int gen_cell_item(void *vctx, size_t i)
             deg = Lu;
         for (l = 0; l <= Lu; l++)
             tu[l] = (double)(2 * l + 1) / (4.0 * PI) * s[l] * d[l];
-        for (; l < (int)g->ls && l < ((Lu + 8) & ~7); l++)
-            tu[l] = 0.0; /* pad to a multiple of 8 for the dot product */
         L[iu] = Lu;
     }
-    for (q = 0; q < CTD__CONV_NFIT; q++) {
-        const double *row = g->pf + q * g->pfs;
-        for (iu = 0; iu < nu; iu++) {
-            const double *tu = t + iu * g->ls;
-            double acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-            int l, n8 = (L[iu] + 1) / 8 * 8, k;
-            for (l = 0; l < n8; l += 8)
-                for (k = 0; k < 8; k++)
-                    acc[k] += tu[l + k] * row[l + k];
-            for (; l <= L[iu]; l++)
-                acc[0] += tu[l] * row[l];
-            C[iu * CTD__CONV_NFIT + q] = ((acc[0] + acc[1]) + (acc[2] + acc[3])) +
-                                         ((acc[4] + acc[5]) + (acc[6] + acc[7]));
-        }
-    }
+    rc = series_at_samples(nu, t, g->ls, L, !g->hp17, CTD__CONV_NFIT, g->ch, g->sh, C);
     for (iu = 0; iu < nu && rc == CTD_OK; iu++)
         rc = fit_from_samples(g->hp17, g->ax[3][iu], c, dscale, g->sh, C + iu * CTD__CONV_NFIT,
                               g->val + ((ipb * g->n[2] + ic) * nu + iu) * 3);
@@ -1245,7 +1587,7 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
         if ((rc = ctd__parallel_for(g.n[0] * g.n[1], o->threads, gen_d_item, &g, o->progress,
                                     o->progress_user, "conv: D projections")) != CTD_OK)
             goto done;
-        if ((rc = ctd__parallel_for(g.n[2] * g.n[3], o->threads, gen_s_item, &g, o->progress,
+        if ((rc = ctd__parallel_for(g.n[3], o->threads, gen_s_item, &g, o->progress,
                                     o->progress_user, "conv: S projections")) != CTD_OK)
             goto done;
     }
@@ -1256,13 +1598,7 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
         if (g.sl[k] > maxs)
             maxs = g.sl[k];
     g.lf = maxd < maxs ? maxd : maxs;
-    g.pfs = (size_t)g.lf + 1;
     fit_abscissae(g.sh, g.ch);
-    rc = CTD_E_NOMEM;
-    if ((g.pf = malloc(CTD__CONV_NFIT * g.pfs * sizeof(double))) == NULL)
-        goto done;
-    for (k = 0; k < CTD__CONV_NFIT; k++)
-        ctd__legendre_all(g.ch[k], g.lf, g.pf + k * g.pfs);
     if ((rc = ctd__parallel_for(nitems, o->threads, gen_cell_item, &g, o->progress,
                                 o->progress_user, "conv: convolution and fit")) != CTD_OK)
         goto done;
@@ -1284,7 +1620,8 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
                             "composite 20-point Gauss-Legendre in theta, geometric towards 0 "
                             "below the lobe width, panels <= 6 pi/(L+1); degree doubled until "
                             "|f_l| < 1e-13 max|f_l| (cap %d); product truncated where the "
-                            "tail sum of |(2l+1) S_l D_l| < 1e-14 C(0)",
+                            "tail sum of |(2l+1) S_l D_l| < 1e-14 C(0), and at each fit sample "
+                            "where Bernstein's bound on that tail < 1e-14 C(0)",
                             LFIT);
     if (rc != CTD_OK)
         goto done;
@@ -1330,7 +1667,6 @@ done:
     free(g.sco);
     free(g.dl);
     free(g.sl);
-    free(g.pf);
     free(g.celldeg);
     if (rc != CTD_OK) {
         ctd_table_free(t);

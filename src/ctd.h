@@ -41,9 +41,11 @@ extern "C" {
 #define CTD_VERSION_PATCH 0
 #define CTD_VERSION_STRING "0.1.0"
 
-/* Format version written by this library (spec/ctd-format.md). */
+/* Format version (spec/ctd-format.md): the newest this library reads and
+ * writes.  A file is written with the lowest minor its features need (1.0
+ * unless some axis is cubic, 1.1), so older readers keep reading it. */
 #define CTD_FORMAT_MAJOR 1
-#define CTD_FORMAT_MINOR 0
+#define CTD_FORMAT_MINOR 1
 
 /* Pinned status codes.  New codes are only ever appended. */
 enum ctd_status {
@@ -128,6 +130,9 @@ typedef struct ctd_axis {
     size_t rel_n;
     const double *rel_x;
     const double *rel_y;
+    /* Interpolation order along this axis (format 1.1): 0 or 1 = linear
+     * in the warped coordinate, 3 = cubic (spec/ctd-format.md). */
+    int interp;
 } ctd_axis;
 
 typedef struct ctd_table ctd_table;
@@ -192,6 +197,13 @@ int ctd_table_eval(const ctd_table *t, const double *coords, double *out,
 #define CTD_CLAMP_INVALID 0x80000000u
 int ctd_table_eval_batch(const ctd_table *t, size_t n, const double *coords,
                          double *out, unsigned *clamped);
+
+/* The same with the coordinates as columns: cols[d] points to n contiguous
+ * values of axis d (what numpy callers hold without a copy).  out is
+ * n x nchannels row-major, clamped (may be NULL) has n entries; statuses as
+ * ctd_table_eval_batch. */
+int ctd_table_eval_columns(const ctd_table *t, size_t n, const double *const *cols,
+                           double *out, unsigned *clamped);
 
 /* ------------------------------------------------------------------ */
 /* Files: a set of tables with distinct ids                            */
@@ -362,11 +374,42 @@ int ctd_brdf_eval(const ctd_brdf_tables *tables, const ctd_material *m,
 
 /* Batch form: wi and wo are n x 3 row-major, out is n x n_wavelengths,
  * clamped (may be NULL) has n entries.  Every point is evaluated; a point
- * that fails gets zeros and the call returns the first failure. */
+ * that fails gets zeros and the call returns the first failure.  It builds
+ * a ctd_brdf_plan for the call (so its values equal ctd_brdf_eval's to
+ * rounding, see below), and when that allocation fails evaluates point by
+ * point as ctd_brdf_eval does; it never returns CTD_E_NOMEM. */
 int ctd_brdf_eval_batch(const ctd_brdf_tables *tables, const ctd_material *m,
                         size_t n, const double *wi, const double *wo,
                         size_t n_wavelengths, const double *wavelengths_um,
                         unsigned lobes, double *out, unsigned *clamped);
+
+/* A plan: everything ctd_brdf_eval derives from (tables, material,
+ * wavelengths, lobes) alone, computed once.  Besides the per-material and
+ * per-wavelength constants it holds, for each table a lobe uses, the
+ * one-dimensional slice of the table at the material's fixed coordinates
+ * (g1 along t at p; renorm along sin_theta at each b/lambda and c; conv
+ * along u at p, beta, c), so that a lookup costs one cell search and one
+ * linear interpolation.  Values equal ctd_brdf_eval's to rounding (the
+ * multilinear sums are taken in another order); a table with a cubic axis
+ * is looked up as in ctd_brdf_eval.  The plan copies the material's
+ * spectral arrays and the wavelengths, but refers to the tables, which must
+ * outlive it.  Creation allocates (O(nodes of the sliced axes x
+ * n_wavelengths) doubles) and returns the statuses of ctd_brdf_eval for bad
+ * arguments or tables, or CTD_E_NOMEM.  A plan is immutable: evaluation
+ * allocates nothing and may run from any number of threads at once. */
+typedef struct ctd_brdf_plan ctd_brdf_plan;
+int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
+                         const ctd_material *m, size_t n_wavelengths,
+                         const double *wavelengths_um, unsigned lobes);
+void ctd_brdf_plan_free(ctd_brdf_plan *plan);
+/* Number of wavelengths of the plan (the length of out per point); 0 for NULL. */
+size_t ctd_brdf_plan_wavelengths(const ctd_brdf_plan *plan);
+/* As ctd_brdf_eval / ctd_brdf_eval_batch with the plan's tables, material,
+ * wavelengths and lobes. */
+int ctd_brdf_plan_eval(const ctd_brdf_plan *plan, const double wi[3], const double wo[3],
+                       double *out, unsigned *clamped);
+int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const double *wi,
+                             const double *wo, double *out, unsigned *clamped);
 
 /* Unpolarised Fresnel reflectance at cos_theta in [0, 1] for the complex
  * index eta + i k (k = 0: dielectric, with total internal reflection when
@@ -386,6 +429,7 @@ typedef struct ctd_axis_override {
     size_t n;
     int warp;
     double warp_a;
+    int interp;           /* 0 = preset, 1 = linear, 3 = cubic           */
 } ctd_axis_override;
 
 typedef void (*ctd_progress_fn)(void *user, const char *stage, double fraction);

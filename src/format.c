@@ -1,5 +1,5 @@
 /*
- * format.c - the ctd file format v1.0 (spec/ctd-format.md): encoding,
+ * format.c - the ctd file format v1.1 (spec/ctd-format.md): encoding,
  * validating decoding, and atomic writing of a set of tables.
  *
  * Every field is read and written byte by byte in little-endian order, so
@@ -26,6 +26,12 @@
 /* Stored values of an encoded channel must decode to finite numbers:
  * |v| <= ln(DBL_MAX) (spec 5.6). */
 #define ENC_MAX_ABS 709.78
+/* Axis record flags (spec 5.3): bit 0 relative axis, bit 1 cubic (1.1). */
+#define AXF_RELATIVE 1u
+#define AXF_CUBIC 2u
+/* The minor version that introduced cubic axes; a writer emits it only for
+ * files that use them, so files without cubic axes stay 1.0 byte for byte. */
+#define MINOR_CUBIC 1u
 
 static const unsigned char MAGIC[8] = {0x89, 'C', 'T', 'D', 0x0D, 0x0A, 0x1A, 0x0A};
 
@@ -262,7 +268,8 @@ static void put_desc(unsigned char *p0, const ctd_table *t, size_t size)
         p = put_str(p, a->name);
         p = put_str(p, a->unit);
         p[0] = (unsigned char)a->warp;
-        p[1] = a->rel_n > 0 ? 1 : 0;
+        p[1] = (unsigned char)((a->rel_n > 0 ? AXF_RELATIVE : 0u) |
+                               (a->interp == 3 ? AXF_CUBIC : 0u));
         wr16(p + 2, a->rel_n > 0 ? (uint32_t)a->rel_axis : 0);
         wr32(p + 4, (uint32_t)a->n);
         wrf64(p + 8, a->warp_a);
@@ -292,6 +299,7 @@ int ctd_file_encode(const ctd_file *f, void **bufp, size_t *lenp)
     size_t pos, i, total, dir_end;
     size_t *doff, *dsz, *poff, *psz;
     unsigned char *buf;
+    unsigned minor = 0; /* raised to what the tables need */
 
     if (f == NULL || bufp == NULL || lenp == NULL)
         return CTD_E_INVAL;
@@ -302,6 +310,8 @@ int ctd_file_encode(const ctd_file *f, void **bufp, size_t *lenp)
     for (i = 0; i < f->count; i++) {
         const ctd_table *t = f->tables[i];
         size_t k;
+        if (t->any_cubic && minor < MINOR_CUBIC)
+            minor = MINOR_CUBIC;
         for (k = 0; k < t->nvalues; k++)
             if (!isfinite(t->values[k]) ||
                 (t->dtype == CTD_F32 && !isfinite((float)t->values[k])) ||
@@ -353,7 +363,7 @@ int ctd_file_encode(const ctd_file *f, void **bufp, size_t *lenp)
     }
     memcpy(buf, MAGIC, 8);
     wr16(buf + 8, CTD_FORMAT_MAJOR);
-    wr16(buf + 10, CTD_FORMAT_MINOR);
+    wr16(buf + 10, minor);
     wr32(buf + 12, HEADER_SIZE);
     wr64(buf + 16, total);
     wr32(buf + 24, (uint32_t)f->count);
@@ -474,7 +484,7 @@ static int get_str(reader *r, char *dst, size_t cap, int utf8, const char **star
 /* Parses one descriptor + payload into a new table. */
 static int decode_table(const unsigned char *file, size_t doff, size_t dsz,
                         size_t poff, size_t psz, const ctd_limits *lim, int ti,
-                        ctd_table **out, char *why, size_t whylen)
+                        unsigned minor, ctd_table **out, char *why, size_t whylen)
 {
     reader r;
     char id[CTD__MAX_NAME + 1];
@@ -545,11 +555,18 @@ static int decode_table(const unsigned char *file, size_t doff, size_t dsz,
                  id, i, (unsigned long)(doff + r.pos));
         q = r.p + r.pos;
         a->warp = q[0];
-        if (q[1] > 1)
-            FAIL(CTD_E_FORMAT, "table '%s': axis %d flags 0x%02x at 0x%lx (only bit 0 defined)",
-                 id, i, q[1], (unsigned long)(doff + r.pos + 1));
-        a->rel_axis = q[1] ? rd16(q + 2) : -1;
-        if (!q[1] && rd16(q + 2) != 0)
+        if ((q[1] & ~(AXF_RELATIVE | AXF_CUBIC)) != 0)
+            FAIL(CTD_E_FORMAT, "table '%s': axis %d flags 0x%02x at 0x%lx (only bits 0, 1 "
+                 "defined)", id, i, q[1], (unsigned long)(doff + r.pos + 1));
+        /* Cubic axes are a 1.1 feature: a file claiming minor 0 that uses
+         * them is inconsistent (spec 11), whatever a newer reader could do. */
+        if ((q[1] & AXF_CUBIC) != 0 && minor < MINOR_CUBIC)
+            FAIL(CTD_E_FORMAT, "table '%s': axis %d flags 0x%02x at 0x%lx: cubic axis in a "
+                 "file of minor version %u (needs 1.%u)", id, i, q[1],
+                 (unsigned long)(doff + r.pos + 1), minor, MINOR_CUBIC);
+        a->interp = (q[1] & AXF_CUBIC) != 0 ? 3 : 1;
+        a->rel_axis = (q[1] & AXF_RELATIVE) ? rd16(q + 2) : -1;
+        if (!(q[1] & AXF_RELATIVE) && rd16(q + 2) != 0)
             FAIL(CTD_E_FORMAT, "table '%s': axis %d reserved field not zero at 0x%lx", id, i,
                  (unsigned long)(doff + r.pos + 2));
         n = rd32(q + 4);
@@ -571,7 +588,7 @@ static int decode_table(const unsigned char *file, size_t doff, size_t dsz,
         r.pos += 8 * (size_t)n;
         a->n = n;
         a->nodes = nodebuf[i];
-        if (q[1]) {
+        if (q[1] & AXF_RELATIVE) {
             uint32_t kn;
             if (!need(&r, 4))
                 FAIL(CTD_E_FORMAT, "table '%s': axis %d knot count overruns the descriptor", id, i);
@@ -788,7 +805,7 @@ static int decode(ctd_file *f, const unsigned char *b, size_t len)
             FAIL(CTD_E_CRC, "table %u payload CRC (entry at 0x%lx) does not match", i,
                  (unsigned long)eoff);
         rc = decode_table(b, (size_t)o1, (size_t)s1, (size_t)o2, (size_t)s2, lim, (int)i,
-                          &tabs[i], why, whylen);
+                          minor, &tabs[i], why, whylen);
         if (rc != CTD_OK)
             goto out;
         for (j = 0; j < i; j++)

@@ -36,13 +36,18 @@
 
 /* Table presets (chosen with build/bench/bench_g1 --sweep; docs/g1.md). */
 #define G1_RATIONAL_A 1.0
+/* The p axis of default and compact: rational, w = p/(p + 0.2), dense at
+ * small p like a log (node spacing ~ (p + 0.2)^2 instead of ~ p) but one
+ * division instead of a log() per lookup.  With knots uniform in -1/p the
+ * knot interval costs one more division (table.c, rel_uniform). */
+#define G1_P_WARP_A 0.2
 /* Stored encoding of G1: identity.  LOG1M (v = -ln(1 - G1)) was tried and
  * moved the worst cells without lowering the maximum error. */
 #define G1_ENCODING CTD_ENC_IDENTITY
-#define G1_DEFAULT_NP 320
+#define G1_DEFAULT_NP 360
 #define G1_DEFAULT_NT 2560
 #define G1_DEFAULT_KNOTS 16384
-#define G1_COMPACT_NP 32
+#define G1_COMPACT_NP 38
 #define G1_COMPACT_NT 192
 #define G1_COMPACT_KNOTS 1024
 
@@ -185,27 +190,22 @@ int ctd_g1_direct(double t, double p, double *out)
 int ctd_g1_eval(const ctd_table *g1, double p, double t, unsigned flags,
                 double *out, unsigned *clamped)
 {
-    double x[2], v[CTD_MAX_CHANNELS];
-    unsigned cl = 0;
-    int rc, ch;
-    if (out != NULL)
-        *out = 0.0;
-    if (clamped != NULL)
-        *clamped = 0;
-    if (g1 == NULL || out == NULL || ctd_table_rank(g1) != 2 ||
-        ctd_table_id(g1) == NULL || strcmp(ctd_table_id(g1), "g1") != 0)
+    double x[2];
+    unsigned cl;
+    int rc;
+    if (out == NULL) {
+        if (clamped != NULL)
+            *clamped = 0;
         return CTD_E_INVAL;
-    if ((ch = ctd_table_channel_index(g1, "g1")) < 0)
-        return CTD_E_NOTFOUND;
+    }
     x[0] = p;
     x[1] = t;
-    rc = ctd_table_eval(g1, x, v, &cl);
+    if (!(flags & CTD_FALLBACK_DIRECT))
+        return ctd__typed_eval(g1, CTD__KIND_G1, x, out, clamped);
+    rc = ctd__typed_eval(g1, CTD__KIND_G1, x, out, &cl);
     if (clamped != NULL)
         *clamped = cl;
-    if (rc != CTD_OK)
-        return rc;
-    *out = v[ch];
-    if ((flags & CTD_FALLBACK_DIRECT) && cl != 0) {
+    if (cl != 0 && rc == CTD_OK && (flags & CTD_FALLBACK_DIRECT)) {
         rc = ctd_g1_direct(t, p, out);
         if (rc != CTD_OK)
             *out = 0.0;
@@ -332,6 +332,7 @@ static int g1_build(const g1_layout *L, const ctd_gen_opts *o, ctd_table **out,
     ax[0].n = L->p.n;
     ax[0].nodes = pn;
     ax[0].clamp_lo = ax[0].clamp_hi = NAN;
+    ax[0].interp = ctd__plan_interp(o, "p", 1);
     ax[1].name = "t";
     ax[1].unit = "1";
     ax[1].warp = L->t.warp;
@@ -339,6 +340,7 @@ static int g1_build(const g1_layout *L, const ctd_gen_opts *o, ctd_table **out,
     ax[1].n = L->t.n;
     ax[1].nodes = tn;
     ax[1].clamp_lo = ax[1].clamp_hi = NAN;
+    ax[1].interp = ctd__plan_interp(o, "t", 1);
     if (L->knots >= 2) {
         double w0 = -1.0 / pn[0], w1 = -1.0 / pn[L->p.n - 1];
         kx = malloc(L->knots * sizeof *kx);
@@ -407,7 +409,8 @@ static void g1_preset(const char *range, g1_layout *L)
         L->t.lo = exp(-20.0 * log(-log1p(-0.999)));
         L->hp17_p = L->hp17_t = 1;
     } else if (strcmp(range, "compact") == 0) {
-        L->p.warp = CTD_WARP_LOG;
+        L->p.warp = CTD_WARP_RATIONAL;
+        L->p.warp_a = G1_P_WARP_A;
         L->p.n = G1_COMPACT_NP;
         L->t.n = G1_COMPACT_NT;
         L->t.warp = CTD_WARP_RATIONAL;
@@ -415,7 +418,8 @@ static void g1_preset(const char *range, g1_layout *L)
         L->knots = G1_COMPACT_KNOTS;
         L->encoding = G1_ENCODING;
     } else {
-        L->p.warp = CTD_WARP_LOG;
+        L->p.warp = CTD_WARP_RATIONAL;
+        L->p.warp_a = G1_P_WARP_A;
         L->p.n = G1_DEFAULT_NP;
         L->t.n = G1_DEFAULT_NT;
         L->t.warp = CTD_WARP_RATIONAL;

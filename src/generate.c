@@ -80,6 +80,12 @@ void ctd__plan_apply(ctd__axis_plan *plan, const ctd_gen_opts *o, const char *na
     }
 }
 
+int ctd__plan_interp(const ctd_gen_opts *o, const char *name, int preset)
+{
+    const ctd_axis_override *ov = ctd__override(o, name);
+    return ov != NULL && ov->interp != 0 ? ov->interp : preset;
+}
+
 int ctd__plan_nodes(const ctd__axis_plan *plan, double *nodes)
 {
     double w0, w1;

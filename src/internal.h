@@ -47,6 +47,9 @@ typedef struct ctd__axis_plan {
     double warp_a;
 } ctd__axis_plan;
 void ctd__plan_apply(ctd__axis_plan *plan, const ctd_gen_opts *o, const char *name);
+/* The interpolation order an override asks for on axis name (its interp,
+ * when nonzero), else preset. */
+int ctd__plan_interp(const ctd_gen_opts *o, const char *name, int preset);
 
 /* Fills nodes[plan->n] uniformly in the warped coordinate between lo and hi
  * (hi may be +inf for warps that map it to a finite value). */
@@ -93,5 +96,15 @@ int ctd__meta_error(ctd_table *t, const double *max_abs, size_t n_points,
 int ctd__gen_g1(const ctd_gen_opts *o, ctd_table **out);
 int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out);
 int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out);
+
+/* The typed lookup behind ctd_g1_eval, ctd_renorm_eval and ctd_conv_eval.
+ * A table has a kind when its id and rank are those of the typed lookup
+ * ("g1" rank 2, "renorm" rank 3, "conv" rank 4).  Returns CTD_E_INVAL
+ * unless the table has this kind, CTD_E_NOTFOUND without the channels it
+ * needs; out[] receives the kind's channels in its order (g1; sigma_rel2;
+ * scale, uprime, resid or 0), zeroed on failure. */
+enum { CTD__KIND_NONE = 0, CTD__KIND_G1, CTD__KIND_RENORM, CTD__KIND_CONV };
+int ctd__typed_eval(const ctd_table *t, int kind, const double *coords, double *out,
+                    unsigned *clamped);
 
 #endif

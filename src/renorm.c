@@ -245,35 +245,23 @@ int ctd_renorm_eval(const ctd_table *renorm, double sin_theta,
                     double b_over_lambda, double c, unsigned flags,
                     double *out, unsigned *clamped)
 {
-    double x[3], v[CTD_MAX_CHANNELS];
+    double x[3];
     unsigned bits = 0;
-    int ch = 0, rc;
+    int rc;
 
     if (clamped != NULL)
         *clamped = 0;
     if (out == NULL)
         return CTD_E_INVAL;
-    *out = 0.0;
-    if (renorm == NULL || ctd_table_rank(renorm) != 3 ||
-        strcmp(ctd_table_id(renorm), "renorm") != 0)
-        return CTD_E_INVAL;
-    if (ctd_table_nchannels(renorm) > 1) {
-        ch = ctd_table_channel_index(renorm, "sigma_rel2");
-        if (ch < 0)
-            return ch;
-    }
     x[0] = sin_theta;
     x[1] = b_over_lambda;
     x[2] = c;
-    rc = ctd_table_eval(renorm, x, v, &bits);
+    rc = ctd__typed_eval(renorm, CTD__KIND_RENORM, x, out, &bits);
     if (clamped != NULL)
         *clamped = bits;
-    if (rc != CTD_OK)
-        return rc;
-    if (bits != 0 && (flags & CTD_FALLBACK_DIRECT) != 0)
+    if (rc == CTD_OK && bits != 0 && (flags & CTD_FALLBACK_DIRECT) != 0)
         return ctd_sigma_rel2(sin_theta, b_over_lambda, c, 0.0, out);
-    *out = v[ch];
-    return CTD_OK;
+    return rc;
 }
 
 /* ------------------------------------------------------------------ */
@@ -284,15 +272,21 @@ int ctd_renorm_eval(const ctd_table *renorm, double sin_theta,
 enum {
     LAY_WARP = 0, /* uniform in the warped coordinate (ctd__plan_nodes) */
     LAY_HP17,     /* HP17's exact node formulas (uniform in their warps) */
-    LAY_ZETA      /* sin_theta uniform in zeta = -ln(1 - s^2), see below */
+    LAY_ZETA,     /* sin_theta uniform in v = s^2 + lam zeta, see below */
+    LAY_PLACE     /* uniform in a placement warp other than the axis's warp */
 };
 
 typedef struct axis_lay {
     const char *name;
     ctd__axis_plan plan;
     int layout;
-    double zeta_top; /* LAY_ZETA with hi = 1: zeta of the last node below 1 */
+    double zeta_top; /* LAY_ZETA with hi = 1: zeta where the uniform part ends */
     double lam;      /* LAY_ZETA: weight of zeta against s^2                 */
+    double zeta_end; /* LAY_ZETA with hi = 1: tail nodes after zeta_top ... */
+    double ratio;    /* ... reach zeta_end with steps growing by this factor */
+    int place_warp;  /* LAY_PLACE: nodes uniform in this warp ...           */
+    double place_a;  /* ... with this parameter                             */
+    int interp;      /* 1 linear, 3 cubic (format 1.1)                      */
 } axis_lay;
 
 /* Quadrature tolerance of every stored value. */
@@ -321,9 +315,37 @@ static double s_of_v(double v, double lam)
     return sqrt(0.5 * (lo + hi));
 }
 
-/* Nodes of one axis.  LAY_ZETA: uniform in v_of_s (above) on [lo, hi]; when
- * hi = 1 the last node is s = 1 and the others end at zeta = zeta_top.  The
- * axis's warp is POW 2, so lookups interpolate linearly in s^2. */
+/* Number of tail nodes of a LAY_ZETA axis of n nodes ending at s = 1: the
+ * fewest whose zeta steps, growing `ratio` times from the last step of the
+ * uniform part, reach zeta_end (0 when there is no tail or too few nodes). */
+static size_t tail_count(const axis_lay *a, double v0, double v1, size_t n)
+{
+    size_t t;
+    if (!(a->zeta_end > a->zeta_top) || !(a->ratio > 1.0))
+        return 0;
+    for (t = 1; t <= 16 && n >= t + 5; t++) {
+        size_t m = n - 1 - t, k;
+        double dv = (v1 - v0) / (double)(m - 1);
+        double sa = s_of_v(v1 - dv, a->lam), sb = s_of_v(v1, a->lam);
+        double dz = log1p(-sa * sa) - log1p(-sb * sb), z = a->zeta_top;
+        for (k = 0; k < t; k++) {
+            dz *= a->ratio;
+            z += dz;
+        }
+        if (z >= a->zeta_end)
+            return z < 30.0 ? t : 0; /* s = sqrt(1 - e^-z) < 1 in binary64 */
+    }
+    return 0;
+}
+
+/* Nodes of one axis.  LAY_ZETA: uniform in v_of_s (above) on [lo, hi].  When
+ * hi = 1 the last node is s = 1; the uniform part ends at zeta = zeta_top,
+ * and tail nodes follow whose steps in zeta grow geometrically, the first
+ * being `ratio` times the last uniform step, until zeta_end is reached (see
+ * tail_count; finer axes get more tail nodes).  The axis's warp is POW 2, so
+ * lookups interpolate in s^2 whatever the layout.  LAY_PLACE: nodes uniform
+ * in (place_warp, place_a), while lookups interpolate in the axis's own warp:
+ * node density and interpolation coordinate are chosen separately. */
 static int axis_nodes(const axis_lay *a, int ax, double *x)
 {
     const ctd__axis_plan *p = &a->plan;
@@ -342,11 +364,12 @@ static int axis_nodes(const axis_lay *a, int ax, double *x)
     }
     if (a->layout == LAY_ZETA && n >= 2 && p->lo >= 0.0 && p->lo < p->hi && p->hi <= 1.0) {
         double lam = a->lam, v0 = v_of_s(p->lo, lam), v1;
-        size_t m = n;
+        size_t m = n, tail = 0;
         if (p->hi >= 1.0) {
-            m = n - 1;
-            x[n - 1] = 1.0;
             v1 = 1.0 + lam * a->zeta_top;
+            tail = tail_count(a, v0, v1, n);
+            m = n - 1 - tail;
+            x[n - 1] = 1.0;
         } else {
             v1 = v_of_s(p->hi, lam);
         }
@@ -357,10 +380,30 @@ static int axis_nodes(const axis_lay *a, int ax, double *x)
         x[0] = p->lo;
         if (p->hi < 1.0)
             x[m - 1] = p->hi;
+        if (tail > 0) {
+            /* zeta steps dz r, dz r^2, ... after the last uniform step dz */
+            double z = -log1p(-x[m - 1] * x[m - 1]);
+            double dz = z + log1p(-x[m - 2] * x[m - 2]);
+            for (i = 0; i < tail; i++) {
+                dz *= a->ratio;
+                z += dz;
+                x[m + i] = sqrt(-expm1(-z));
+            }
+        }
         for (i = 1; i < n; i++)
             if (!(x[i] > x[i - 1]))
                 return CTD_E_NODES;
         return CTD_OK;
+    }
+    if (a->layout == LAY_PLACE && n >= 2) {
+        ctd__axis_plan q = *p;
+        int rc;
+        q.warp = a->place_warp;
+        q.warp_a = a->place_a;
+        rc = ctd__plan_nodes(&q, x);
+        if (rc != CTD_E_DOMAIN)
+            return rc;
+        /* an overridden range outside the placement warp's domain */
     }
     return ctd__plan_nodes(p, x);
 }
@@ -425,6 +468,7 @@ static int build(const axis_lay lay[3], int encoding, const ctd_gen_opts *o,
         ax[d].clamp_lo = NAN;
         ax[d].clamp_hi = NAN;
         ax[d].rel_axis = -1;
+        ax[d].interp = lay[d].interp;
     }
     if (rc == CTD_OK && (nodes[0][0] < 0.0 || nodes[0][lay[0].plan.n - 1] > 1.0 ||
                          !(nodes[1][0] > 0.0) || !(nodes[2][0] > 1.0)))
@@ -464,27 +508,16 @@ static int build(const axis_lay lay[3], int encoding, const ctd_gen_opts *o,
     return CTD_OK;
 }
 
-/* Channel value x of a stored value v (the inverse of ctd_encode_value). */
-static double decode(int encoding, double v)
-{
-    if (encoding == CTD_ENC_LOG1M)
-        return -expm1(-v);
-    if (encoding == CTD_ENC_LOG)
-        return exp(v);
-    return v;
-}
-
-/* Error of linear interpolation along axis d alone: at the warped midpoint
- * of a cell of axis d, the other coordinates on nodes, against the exact
- * value.  Deterministic (fixed seed); used to split a tolerance between
- * the axes. */
+/* Error of the table's interpolation (linear or cubic) along axis d
+ * alone: at the warped midpoint of a cell of axis d, the other coordinates
+ * on nodes, against the exact value.  Deterministic (fixed seed); used to
+ * split a tolerance between the axes. */
 #define PROBES 4000
 static int axis_error(const ctd_table *t, int d, double *err)
 {
     ctd_axis a[3];
-    const double *v = ctd_table_values_const(t);
     uint64_t seed = 0x52454e4full + (uint64_t)d;
-    size_t k, idx[3], stride[3];
+    size_t k, idx[3];
     int e, rc;
     *err = 0.0;
     for (e = 0; e < 3; e++)
@@ -492,24 +525,20 @@ static int axis_error(const ctd_table *t, int d, double *err)
             return rc;
     if (a[d].n < 2)
         return CTD_OK;
-    stride[2] = 1;
-    stride[1] = a[2].n;
-    stride[0] = a[1].n * a[2].n;
     for (k = 0; k < PROBES; k++) {
         double x[3], w0, w1, ref, lin;
-        size_t off = 0;
         for (e = 0; e < 3; e++) {
             size_t m = e == d ? a[e].n - 1 : a[e].n;
             idx[e] = (size_t)(ctd__splitmix64(&seed) % m);
             x[e] = a[e].nodes[idx[e]];
-            off += idx[e] * stride[e];
         }
         w0 = ctd__warp(a[d].warp, a[d].warp_a, a[d].nodes[idx[d]]);
         w1 = ctd__warp(a[d].warp, a[d].warp_a, a[d].nodes[idx[d] + 1]);
         x[d] = ctd__warp_inv(a[d].warp, a[d].warp_a, 0.5 * (w0 + w1));
         if ((rc = ctd_sigma_rel2(x[0], x[1], x[2], GEN_TOL, &ref)) != CTD_OK)
             return rc;
-        lin = decode(ctd_table_encoding(t, 0), 0.5 * (v[off] + v[off + stride[d]]));
+        if ((rc = ctd_table_eval(t, x, &lin, NULL)) != CTD_OK)
+            return rc;
         if (fabs(lin - ref) > *err)
             *err = fabs(lin - ref);
     }
@@ -518,7 +547,8 @@ static int axis_error(const ctd_table *t, int d, double *err)
 
 /* Presets.  hp17: HP17's nodes.  default: HP17's domain.  compact: the
  * range of real materials (docs/renorm.md), <= 1/50 of hp17's values. */
-static void preset(const char *range, axis_lay lay[3], int *encoding, size_t *max_points)
+static void preset(const char *range, int o_dtype, axis_lay lay[3], int *encoding,
+                   size_t *max_points)
 {
     *encoding = CTD_ENC_IDENTITY;
     memset(lay, 0, 3 * sizeof *lay);
@@ -533,23 +563,54 @@ static void preset(const char *range, axis_lay lay[3], int *encoding, size_t *ma
         *max_points = 20000;
     } else if (strcmp(range, "compact") == 0) {
         /* T stored as v = -ln(1 - T) (LOG1M): at s = 0, v = (c-1)/2 ln(1 + B^2)
-         * exactly, and for large B, v ~ (c-1) ln B - ln(mean R^-(c-1)).  The
-         * counts balance the three axes' errors at <= 20,000 values; the sweep
-         * that chose them is in docs/renorm.md. */
+         * exactly, and for large B, v ~ (c-1) ln B - ln(mean R^-(c-1)).  Cubic
+         * on every axis (format 1.1).  The payload budget is 1/50 of HP17's
+         * 8.9 MB, 178,000 bytes: 44,352 values in f32 (measured 9.3e-6) or
+         * 22,032 in f64 (2.6e-5); the sweep that chose warps, layouts and
+         * counts is in docs/renorm.md.
+         * sin_theta: nodes uniform in s^2 + zeta up to zeta = 5.5
+         * (1 - s = 2e-3), where the error of the diagonal feature
+         * B (1 - s) ~ 1 peaks for B ~ 300; then nodes whose zeta steps grow
+         * 1.6 times each until zeta >= 7.7 (4 of them at the preset counts,
+         * the last below 1 at 1 - s = 2.1e-4 in f32), and s = 1: beyond, the
+         * grazing corner is smooth enough in s^2 for one cubic cell.
+         * b and c: the nodes are denser towards the low end (uniform in
+         * LOG1PSQ a = 0.3 and in log(c - 0.8)) than the interpolation
+         * coordinates (LOG1PSQ a = 0.5, log(c - 0.4)) would place them. */
+        int f32 = o_dtype == CTD_F32;
         *encoding = CTD_ENC_LOG1M;
-        lay[0].plan = (ctd__axis_plan){0.0, 1.0, 32, CTD_WARP_POW, 2.0};
+        lay[0].plan = (ctd__axis_plan){0.0, 1.0, f32 ? 48 : 36, CTD_WARP_POW, 2.0};
         lay[0].layout = LAY_ZETA;
-        lay[0].zeta_top = 16.0; /* 1 - s = 5.6e-8: past both transitions at B = 300 */
-        lay[0].lam = 0.3;
-        lay[1].plan = (ctd__axis_plan){0.05, 300.0, 39, CTD_WARP_LOG, 0.0};
-        lay[2].plan = (ctd__axis_plan){1.01, 3.1, 16, CTD_WARP_LOG, -0.5};
+        lay[0].zeta_top = 5.5;
+        lay[0].lam = 1.0;
+        lay[0].zeta_end = 7.7;
+        lay[0].ratio = 1.6;
+        lay[1].plan = (ctd__axis_plan){0.05, 300.0, f32 ? 44 : 36, CTD_WARP_LOG1PSQ, 0.5};
+        lay[1].layout = LAY_PLACE;
+        lay[1].place_warp = CTD_WARP_LOG1PSQ;
+        lay[1].place_a = 0.3;
+        lay[2].plan = (ctd__axis_plan){1.01, 3.1, f32 ? 21 : 17, CTD_WARP_LOG, -0.4};
+        lay[2].layout = LAY_PLACE;
+        lay[2].place_warp = CTD_WARP_LOG;
+        lay[2].place_a = -0.8;
+        lay[0].interp = lay[1].interp = lay[2].interp = 3;
         *max_points = 100000;
     } else {
-        lay[0].plan = (ctd__axis_plan){0.0, 0.99, 80, CTD_WARP_POW, 2.0};
+        /* HP17's domain at 1e-6, cubic: 110 x 260 x 116 = 3.32e6 values
+         * (26.5 MB f64, 13.3 MB f32), measured 6.4e-7 (docs/renorm.md).
+         * sin_theta uniform in s^2 + 2 zeta; b interpolated in ln b with nodes
+         * uniform in ln(b - 0.08), denser where the large-c rows bend
+         * (T ~ 1 - (1 + B^2)^(-k) at small B); c in ln(c - 0.9).  Linear
+         * interpolation would need ~8e8 values for the same target. */
+        lay[0].plan = (ctd__axis_plan){0.0, 0.99, 110, CTD_WARP_POW, 2.0};
         lay[0].layout = LAY_ZETA;
-        lay[0].lam = 0.3;
-        lay[1].plan = (ctd__axis_plan){0.1, 1000.0, 128, CTD_WARP_LOG, 0.0};
-        lay[2].plan = (ctd__axis_plan){1.01, 101.0, 96, CTD_WARP_LOG, -1.0};
+        lay[0].lam = 2.0;
+        lay[1].plan = (ctd__axis_plan){0.1, 1000.0, 260, CTD_WARP_LOG, 0.0};
+        lay[1].layout = LAY_PLACE;
+        lay[1].place_warp = CTD_WARP_LOG;
+        lay[1].place_a = -0.08;
+        lay[2].plan = (ctd__axis_plan){1.01, 101.0, 116, CTD_WARP_LOG, -0.9};
+        lay[0].interp = lay[1].interp = lay[2].interp = 3;
         *max_points = 100000;
     }
 }
@@ -569,12 +630,16 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
     *out = NULL;
     if (o->method != NULL && strcmp(o->method, "exact") != 0)
         return CTD_E_UNSUPPORTED;
-    preset(range, lay, &encoding, &max_points);
+    preset(range, o->dtype, lay, &encoding, &max_points);
     for (d = 0; d < 3; d++) {
         const ctd_axis_override *ov = ctd__override(o, lay[d].name);
         if (ov == NULL)
             continue;
         ctd__plan_apply(&lay[d].plan, o, lay[d].name);
+        if (ov->interp != 0 && ov->interp != 1 && ov->interp != 3)
+            return CTD_E_INVAL;
+        if (ov->interp != 0)
+            lay[d].interp = ov->interp;
         /* A new warp means nodes uniform in it; HP17's formulas only hold
          * for HP17's own range and count. */
         if (ov->warp >= 0 || (lay[d].layout == LAY_HP17 &&
@@ -592,8 +657,9 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
             break;
         if (!(o->tol > 0.0) || err <= o->tol)
             break;
-        /* Refine: multilinear error ~ h^2, so each axis gets its share
-         * tol/3 by scaling its cell count with sqrt(error/share). */
+        /* Refine: the error along an axis falls like h^2 (linear) or h^4
+         * (cubic), so each axis gets its share tol/3 by scaling its cell
+         * count with (error/share)^(1/2) or ^(1/4). */
         if (iter >= 6) {
             rc = CTD_E_NOCONV;
             break;
@@ -603,7 +669,7 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
         if (rc != CTD_OK)
             break;
         for (d = 0; d < 3; d++) {
-            double f = sqrt(ed[d] / (o->tol / 3.0)) * 1.1;
+            double f = pow(ed[d] / (o->tol / 3.0), lay[d].interp == 3 ? 0.25 : 0.5) * 1.1;
             size_t cells = lay[d].plan.n > 1 ? lay[d].plan.n - 1 : 1;
             if (ed[d] <= o->tol / 3.0)
                 f = 1.15; /* cross terms: a little more everywhere */

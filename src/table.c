@@ -201,6 +201,8 @@ static char *dup_n(const char *s, size_t n)
 
 /* ---- creation ------------------------------------------------------------ */
 
+static int prepare_lookup(ctd_table *t);
+
 void ctd_table_free(ctd_table *t)
 {
     int i;
@@ -219,6 +221,8 @@ void ctd_table_free(ctd_table *t)
         free(a->rel_x);
         free(a->rel_y);
         free(a->rel_bucket);
+        free(a->rel_slope);
+        free(a->cell_bucket);
     }
     for (k = 0; k < t->nmeta; k++) {
         free(t->meta[k].key);
@@ -273,6 +277,11 @@ static int axis_check(const ctd_axis *a, int d, int rank, char *why, size_t whyl
                 return CTD_E_NODES;
             }
         }
+    }
+    if (a->interp != 0 && a->interp != 1 && a->interp != 3) {
+        ctd__say(why, whylen, "axis %d (%s): interpolation order %d (0/1 linear, 3 cubic)", d,
+                 a->name, a->interp);
+        return CTD_E_FORMAT;
     }
     clamp_range(a, &lo, &hi);
     if (!(lo >= a->nodes[0]) || !(hi <= a->nodes[a->n - 1]) || !(lo <= hi)) {
@@ -393,6 +402,9 @@ int ctd__table_create(ctd_table **out, const char *id, int dtype, int rank,
         ai->warp = a->warp;
         ai->warp_a = a->warp_a;
         ai->n = a->n;
+        ai->interp = a->interp == 3 ? 3 : 1;
+        if (ai->interp == 3)
+            t->any_cubic = 1;
         memcpy(ai->nodes, a->nodes, a->n * sizeof(double));
         for (i = 0; i < a->n; i++)
             ai->wnodes[i] = ctd__warp(a->warp, a->warp_a, a->nodes[i]);
@@ -456,6 +468,8 @@ int ctd__table_create(ctd_table **out, const char *id, int dtype, int rank,
                     t->coff[k] += t->stride[d];
         }
     }
+    if (prepare_lookup(t) != CTD_OK)
+        goto nomem;
     *out = t;
     return CTD_OK;
 nomem:
@@ -588,6 +602,7 @@ int ctd_table_axis(const ctd_table *t, int i, ctd_axis *axis)
     axis->rel_n = a->rel_n;
     axis->rel_x = a->rel_x;
     axis->rel_y = a->rel_y;
+    axis->interp = a->interp;
     return CTD_OK;
 }
 
@@ -694,6 +709,178 @@ int ctd_table_meta_at(const ctd_table *t, size_t i, const char **key, const char
 
 /* ---- lookup --------------------------------------------------------------------- */
 
+/* Are x[0..n-1] equally spaced in the warp (warp, a)?  Then *u0 is the
+ * first warped knot and *inv the inverse spacing.  Only an index hint: the
+ * lookup checks the interval against the knots themselves. */
+static int uniform_in(const double *x, size_t n, int warp, double a, double *u0, double *inv)
+{
+    double w0, w1, du, dev = 0.0;
+    size_t i;
+    if (n < 2)
+        return 0;
+    for (i = 0; i < n; i++)
+        if (!isfinite(x[i]) || !warp_arg_ok(warp, a, x[i]))
+            return 0;
+    w0 = ctd__warp(warp, a, x[0]);
+    w1 = ctd__warp(warp, a, x[n - 1]);
+    if (!isfinite(w0) || !isfinite(w1) || !(w1 > w0))
+        return 0;
+    du = (w1 - w0) / (double)(n - 1);
+    for (i = 0; i < n; i++) {
+        double e = fabs(ctd__warp(warp, a, x[i]) - (w0 + du * (double)i));
+        if (e > dev)
+            dev = e;
+    }
+    if (!(dev <= 1e-9 * du))
+        return 0;
+    *u0 = w0;
+    *inv = 1.0 / du;
+    return 1;
+}
+
+/* Warps with an inline evaluation in the kernels below. */
+static int warp_cheap(int warp)
+{
+    return warp == CTD_WARP_LINEAR || warp == CTD_WARP_RATIONAL || warp == CTD_WARP_RECIPROCAL;
+}
+
+/* The layout of g1_fast: p uniform in a cheap warp; t uniform in the
+ * rational warp and relative to p through knots uniform in a cheap warp
+ * (or in p's own warp over p's range); g1 channel unencoded.  ctd's
+ * default and compact g1 tables have it. */
+static int g1_layout_fast(const ctd_table *t)
+{
+    const ctd__axis_impl *a = &t->axes[0], *b = &t->axes[1];
+    return t->kch[0] >= 0 && t->enc[t->kch[0]] == CTD_ENC_IDENTITY && a->rel_n == 0 &&
+           a->n >= 2 && a->uniform && warp_cheap(a->warp) && b->n >= 2 && b->uniform &&
+           b->warp == CTD_WARP_RATIONAL && b->rel_n >= 2 && b->rel_axis == 0 &&
+           (b->rel_share || (b->rel_uniform && warp_cheap(b->rel_warp)));
+}
+
+/* The layout of uniform_fast: every axis absolute, uniform, >= 2 nodes; the
+ * kind's channels adjacent and unencoded (ctd's renorm and conv presets,
+ * except HP17's conv with its relative beta axis). */
+static int uniform_layout_fast(const ctd_table *t, int nk)
+{
+    int d, k;
+    for (d = 0; d < t->rank; d++) {
+        const ctd__axis_impl *a = &t->axes[d];
+        if (a->rel_n != 0 || a->n < 2 || !a->uniform)
+            return 0;
+    }
+    for (k = 0; k < nk; k++)
+        if (t->kch[k] != t->kch[0] + k || t->enc[t->kch[k]] != CTD_ENC_IDENTITY)
+            return 0;
+    return t->kch[0] >= 0;
+}
+
+/* Lookup accelerators that depend only on the axes and channels: slopes and
+ * a direct interval index for relative knots, and the typed-lookup kind. */
+static int prepare_lookup(ctd_table *t)
+{
+    static const int try_warp[3] = {CTD_WARP_LINEAR, CTD_WARP_RECIPROCAL, CTD_WARP_LOG};
+    int d, k;
+    for (d = 0; d < t->rank; d++) {
+        ctd__axis_impl *a = &t->axes[d];
+        const ctd__axis_impl *r;
+        size_t j, n = a->rel_n;
+        if (n < 2)
+            continue;
+        r = &t->axes[a->rel_axis];
+        a->rel_slope = malloc((n - 1) * sizeof(double));
+        if (a->rel_slope == NULL)
+            return CTD_E_NOMEM;
+        for (j = 0; j + 1 < n; j++)
+            a->rel_slope[j] = (a->rel_y[j + 1] - a->rel_y[j]) / (a->rel_x[j + 1] - a->rel_x[j]);
+        if (uniform_in(a->rel_x, n, r->warp, r->warp_a, &a->rel_u0, &a->rel_inv_du)) {
+            a->rel_uniform = 1;
+            a->rel_warp = r->warp;
+            a->rel_warp_a = r->warp_a;
+            a->rel_share = a->rel_axis < d && r->n >= 2 && a->rel_x[0] == r->clamp_lo &&
+                           a->rel_x[n - 1] == r->clamp_hi;
+            continue;
+        }
+        for (k = 0; k < 3; k++)
+            if (uniform_in(a->rel_x, n, try_warp[k], 0.0, &a->rel_u0, &a->rel_inv_du)) {
+                a->rel_uniform = 1;
+                a->rel_warp = try_warp[k];
+                a->rel_warp_a = 0.0;
+                break;
+            }
+    }
+    for (d = 0; d < t->rank; d++) {
+        /* Cell buckets of non-uniform axes with finite warped ends. */
+        ctd__axis_impl *a = &t->axes[d];
+        size_t n = a->n, nb, b, i = 0;
+        double w0, span;
+        if (a->uniform || n < 3)
+            continue;
+        w0 = a->wnodes[0];
+        span = a->wnodes[n - 1] - w0;
+        if (!isfinite(span) || !(span > 0.0))
+            continue;
+        nb = 4 * n < ((size_t)1 << 20) ? 4 * n : (size_t)1 << 20;
+        a->cell_bucket = malloc(nb * sizeof *a->cell_bucket);
+        if (a->cell_bucket == NULL)
+            return CTD_E_NOMEM;
+        a->cell_nb = nb;
+        a->cell_inv_bw = (double)nb / span;
+        for (b = 0; b < nb; b++) {
+            double wb = w0 + span * (double)b / (double)nb;
+            while (i + 2 < n && a->wnodes[i + 1] <= wb)
+                i++;
+            a->cell_bucket[b] = (uint32_t)i;
+        }
+    }
+    t->kind = CTD__KIND_NONE;
+    t->kch[0] = t->kch[1] = t->kch[2] = -1;
+    if (strcmp(t->id, "g1") == 0 && t->rank == 2) {
+        t->kind = CTD__KIND_G1;
+        t->kch[0] = ctd_table_channel_index(t, "g1");
+    } else if (strcmp(t->id, "renorm") == 0 && t->rank == 3) {
+        t->kind = CTD__KIND_RENORM;
+        t->kch[0] = t->nch == 1 ? 0 : ctd_table_channel_index(t, "sigma_rel2");
+    } else if (strcmp(t->id, "conv") == 0 && t->rank == 4) {
+        t->kind = CTD__KIND_CONV;
+        t->kch[0] = ctd_table_channel_index(t, "scale");
+        t->kch[1] = ctd_table_channel_index(t, "uprime");
+        t->kch[2] = ctd_table_channel_index(t, "resid");
+    }
+    t->fast = 0;
+    if (t->any_cubic)
+        ; /* the kernels are multilinear */
+    else if (t->kind == CTD__KIND_G1 && g1_layout_fast(t))
+        t->fast = CTD__KIND_G1;
+    else if ((t->kind == CTD__KIND_RENORM && uniform_layout_fast(t, 1)) ||
+             (t->kind == CTD__KIND_CONV && uniform_layout_fast(t, 3)))
+        t->fast = t->kind;
+    {
+        int nk = t->kind == CTD__KIND_CONV ? 3 : 1;
+        t->fast_all = t->fast != 0 && t->nch == nk && t->kch[0] == 0 &&
+                      (nk == 1 || (t->kch[1] == 1 && t->kch[2] == 2));
+    }
+    return CTD_OK;
+}
+
+/* f on knot interval j of a relative axis found from u = rel_warp(y):
+ * x_0 < y < x_(n-1).  The computed index is corrected against the knots, so
+ * rounding in u never picks a wrong interval. */
+static CTD__INLINE double rel_on_interval(const ctd__axis_impl *a, double y, double u)
+{
+    long last = (long)a->rel_n - 2, j;
+    double g = (u - a->rel_u0) * a->rel_inv_du;
+    if (!(g > 0.0))
+        g = 0.0;
+    if (g > (double)last)
+        g = (double)last;
+    j = (long)g;
+    while (j > 0 && y < a->rel_x[j])
+        j--;
+    while (j < last && y >= a->rel_x[j + 1])
+        j++;
+    return a->rel_y[j] + a->rel_slope[j] * (y - a->rel_x[j]);
+}
+
 /* Piecewise-linear f through the knots, constant beyond the ends. */
 double ctd__rel_factor(const ctd__axis_impl *a, double y)
 {
@@ -702,6 +889,8 @@ double ctd__rel_factor(const ctd__axis_impl *a, double y)
         return a->rel_y[0];
     if (y >= a->rel_x[hi])
         return a->rel_y[hi];
+    if (a->rel_uniform)
+        return rel_on_interval(a, y, ctd__warp(a->rel_warp, a->rel_warp_a, y));
     {
         /* The bucket of y bounds the knot interval: bucket b starts in
          * interval rel_bucket[b] and ends in rel_bucket[b + 1]. */
@@ -725,38 +914,66 @@ double ctd__rel_factor(const ctd__axis_impl *a, double y)
         else
             hi = mid;
     }
-    return a->rel_y[lo] + (a->rel_y[hi] - a->rel_y[lo]) * (y - a->rel_x[lo]) /
-                              (a->rel_x[hi] - a->rel_x[lo]);
+    return a->rel_y[lo] + a->rel_slope[lo] * (y - a->rel_x[lo]);
 }
 
-/* Cell index i and fraction s for a clamped coordinate x on axis a.  On an
- * axis uniform in w the cell is computed, not searched: g = (w - w_0)/dw,
- * i = floor(g) limited to the last cell, s = g - i. */
-static CTD__INLINE void locate(const ctd__axis_impl *a, double x, size_t *idx, double *frac)
+/* The interpolation coordinate w(x), the common warps inline. */
+static CTD__INLINE double warp_fast(const ctd__axis_impl *a, double x)
 {
-    size_t n = a->n;
-    double w, s;
-    if (n == 1) {
-        *idx = 0;
-        *frac = 0.0;
-        return;
+    switch (a->warp) {
+    case CTD_WARP_LINEAR:
+        return x;
+    case CTD_WARP_RATIONAL:
+        return x < INFINITY ? x / (x + a->warp_a) : 1.0;
+    case CTD_WARP_RECIPROCAL:
+        return -1.0 / (x + a->warp_a);
+    case CTD_WARP_LOG:
+        return log(x + a->warp_a); /* x + a > 0 on the clamp range */
+    case CTD_WARP_POW:
+        if (a->warp_a == 2.0)
+            return x * x;
+        return ctd__warp(a->warp, a->warp_a, x);
+    default:
+        return ctd__warp(a->warp, a->warp_a, x);
     }
-    w = a->warp == CTD_WARP_LINEAR ? x : ctd__warp(a->warp, a->warp_a, x);
-    if (a->uniform) {
-        double g = (w - a->w0) * a->inv_dw;
-        long last = (long)n - 2, i;
-        if (!(g > 0.0))
-            g = 0.0;
-        if (g > a->gmax)
-            g = a->gmax;
-        i = (long)g;
-        if (i > last)
-            i = last;
-        *idx = (size_t)i;
-        *frac = g - (double)i; /* in [0, 1]: g was limited to [0, n - 1] */
-        return;
+}
+
+/* Cell and fraction on a uniform axis from the warped coordinate w:
+ * g = (w - w_0)/dw, i = floor(g) limited to the last cell, s = g - i. */
+static CTD__INLINE size_t uniform_cell(const ctd__axis_impl *a, double w, double *frac)
+{
+    double g = (w - a->w0) * a->inv_dw;
+    long last = (long)a->n - 2, i;
+    if (!(g > 0.0))
+        g = 0.0;
+    if (g > a->gmax)
+        g = a->gmax;
+    i = (long)g;
+    if (i > last)
+        i = last;
+    *frac = g - (double)i; /* in [0, 1]: g was limited to [0, n - 1] */
+    return (size_t)i;
+}
+
+/* The cell of x (warped: w) on an axis without uniform spacing: the last
+ * node <= x, limited to the last cell.  The bucket of w gives a first
+ * guess that a short walk over the nodes corrects, so the result is that
+ * of a bisection over the nodes, in O(1) for any node placement that a
+ * bucket of 1/(4n) of the warped range resolves. */
+static CTD__INLINE size_t search_cell(const ctd__axis_impl *a, double x, double w)
+{
+    size_t i, last = a->n - 2;
+    if (a->cell_nb > 0) {
+        double g = (w - a->wnodes[0]) * a->cell_inv_bw;
+        size_t b = !(g > 0.0) ? 0 : g >= (double)a->cell_nb ? a->cell_nb - 1 : (size_t)g;
+        i = a->cell_bucket[b];
+        while (i > 0 && a->nodes[i] > x)
+            i--;
+        while (i < last && a->nodes[i + 1] <= x)
+            i++;
+        return i;
     } else {
-        size_t lo = 0, hi = n - 1;
+        size_t lo = 0, hi = a->n - 1;
         while (hi - lo > 1) {
             size_t mid = lo + (hi - lo) / 2;
             if (a->nodes[mid] <= x)
@@ -764,9 +981,38 @@ static CTD__INLINE void locate(const ctd__axis_impl *a, double x, size_t *idx, d
             else
                 hi = mid;
         }
-        s = (w - a->wnodes[lo]) / (a->wnodes[lo + 1] - a->wnodes[lo]);
-        *idx = lo;
+        return lo;
     }
+}
+
+size_t ctd__axis_cell(const ctd__axis_impl *a, double x, double w)
+{
+    double s;
+    return a->uniform ? uniform_cell(a, w, &s) : search_cell(a, x, w);
+}
+
+/* Cell index i and fraction s for a clamped coordinate x on axis a, and its
+ * warped coordinate *wout.  On an axis uniform in w the cell is computed,
+ * not searched. */
+static CTD__INLINE void locate(const ctd__axis_impl *a, double x, size_t *idx, double *frac,
+                               double *wout)
+{
+    double w, s;
+    size_t lo;
+    if (a->n == 1) {
+        *idx = 0;
+        *frac = 0.0;
+        *wout = 0.0;
+        return;
+    }
+    *wout = w = warp_fast(a, x);
+    if (a->uniform) {
+        *idx = uniform_cell(a, w, frac);
+        return;
+    }
+    lo = search_cell(a, x, w);
+    s = (w - a->wnodes[lo]) / (a->wnodes[lo + 1] - a->wnodes[lo]);
+    *idx = lo;
     if (!(s >= 0.0))
         s = 0.0;
     if (s > 1.0)
@@ -774,64 +1020,263 @@ static CTD__INLINE void locate(const ctd__axis_impl *a, double x, size_t *idx, d
     *frac = s;
 }
 
-/* The multilinear value from the 2^rank corner values of a cell. */
-static CTD__INLINE double reduce(const double *vb, const size_t *coff, const double *s,
-                            int rank, double *v)
+/* w(x) of the knots' warp of a relative axis (rel_uniform). */
+static CTD__INLINE double rel_warp_fast(const ctd__axis_impl *a, double y)
 {
-    unsigned k, half, n = 1u << rank;
-    int d;
-    for (k = 0; k < n; k++)
-        v[k] = vb[coff[k]];
-    for (d = rank - 1, half = n >> 1; d >= 0; d--, half >>= 1)
-        for (k = 0; k < half; k++)
-            v[k] = (1.0 - s[d]) * v[k] + s[d] * v[k + half]; /* exact at s = 0 and 1 */
-    return v[0];
+    switch (a->rel_warp) {
+    case CTD_WARP_LINEAR:
+        return y;
+    case CTD_WARP_RECIPROCAL:
+        return -1.0 / (y + a->rel_warp_a);
+    default:
+        return ctd__warp(a->rel_warp, a->rel_warp_a, y);
+    }
 }
 
+/* lerp, exact at s = 0 and s = 1 */
+#define CTD__L(x, y, s) ((1.0 - (s)) * (x) + (s) * (y))
 
-static CTD__INLINE int eval_rank(const ctd_table *t, const double *coords, double *out,
-                            unsigned *clamped, const int rank)
+/* The multilinear value from the 2^rank corner values of a cell, written
+ * out per rank: along the last axis first (corner bit rank-1), then the
+ * one before, ...  coff[k] is the offset of corner k. */
+static CTD__INLINE double reduce(const double *vb, const size_t *coff, const double *s,
+                                 const int rank)
 {
-    /* Locate the cell on every axis, then reduce its 2^r corner values by
-     * linear interpolation along the last axis, the one before, ... */
-    double s[CTD_MAX_RANK], v[1u << CTD_MAX_RANK];
+    if (rank == 1)
+        return CTD__L(vb[0], vb[coff[1]], s[0]);
+    if (rank == 2) {
+        double a0 = CTD__L(vb[0], vb[coff[2]], s[1]);
+        double a1 = CTD__L(vb[coff[1]], vb[coff[3]], s[1]);
+        return CTD__L(a0, a1, s[0]);
+    }
+    if (rank == 3) {
+        double a0 = CTD__L(vb[0], vb[coff[4]], s[2]);
+        double a1 = CTD__L(vb[coff[1]], vb[coff[5]], s[2]);
+        double a2 = CTD__L(vb[coff[2]], vb[coff[6]], s[2]);
+        double a3 = CTD__L(vb[coff[3]], vb[coff[7]], s[2]);
+        double b0 = CTD__L(a0, a2, s[1]), b1 = CTD__L(a1, a3, s[1]);
+        return CTD__L(b0, b1, s[0]);
+    }
+    {
+        double a0 = CTD__L(vb[0], vb[coff[8]], s[3]);
+        double a1 = CTD__L(vb[coff[1]], vb[coff[9]], s[3]);
+        double a2 = CTD__L(vb[coff[2]], vb[coff[10]], s[3]);
+        double a3 = CTD__L(vb[coff[3]], vb[coff[11]], s[3]);
+        double a4 = CTD__L(vb[coff[4]], vb[coff[12]], s[3]);
+        double a5 = CTD__L(vb[coff[5]], vb[coff[13]], s[3]);
+        double a6 = CTD__L(vb[coff[6]], vb[coff[14]], s[3]);
+        double a7 = CTD__L(vb[coff[7]], vb[coff[15]], s[3]);
+        double b0 = CTD__L(a0, a4, s[2]), b1 = CTD__L(a1, a5, s[2]);
+        double b2 = CTD__L(a2, a6, s[2]), b3 = CTD__L(a3, a7, s[2]);
+        return CTD__L(CTD__L(b0, b2, s[1]), CTD__L(b1, b3, s[1]), s[0]);
+    }
+}
+
+/* Locates coordinate d: the clamp flag, the cell offset and fraction.
+ * Returns 0, or -1 for a NaN coordinate. */
+static CTD__INLINE int axis_cell(const ctd_table *t, int d, const double *coords, double *xc,
+                                 double *wv, size_t *base, double *s, unsigned *flags)
+{
+    const ctd__axis_impl *a = &t->axes[d];
+    double x = coords[d];
+    size_t i;
+    if (a->rel_n > 0) {
+        double f;
+        if (a->rel_share) {
+            /* The reference axis, already located, spans the knots:
+             * its clamped coordinate and warp give the interval. */
+            double y = xc[a->rel_axis];
+            f = !(y > a->rel_x[0])             ? a->rel_y[0]
+                : y >= a->rel_x[a->rel_n - 1] ? a->rel_y[a->rel_n - 1]
+                                               : rel_on_interval(a, y, wv[a->rel_axis]);
+        } else {
+            double y = coords[a->rel_axis];
+            if (isnan(y))
+                f = a->rel_y[0];
+            else if (!(y > a->rel_x[0]))
+                f = a->rel_y[0];
+            else if (y >= a->rel_x[a->rel_n - 1])
+                f = a->rel_y[a->rel_n - 1];
+            else if (a->rel_uniform)
+                f = rel_on_interval(a, y, rel_warp_fast(a, y));
+            else
+                f = ctd__rel_factor(a, y);
+        }
+        x /= f;
+    }
+    /* One comparison in the common case; NaN fails it too. */
+    if (!(x >= a->clamp_lo)) {
+        if (isnan(coords[d]))
+            return -1;
+        /* below the range, or inf/inf from a relative axis */
+        x = isnan(x) ? a->clamp_hi : a->clamp_lo;
+        *flags |= 1u << d;
+    } else if (x > a->clamp_hi) {
+        x = a->clamp_hi;
+        *flags |= 1u << d;
+    }
+    xc[d] = x;
+    locate(a, x, &i, &s[d], &wv[d]);
+    *base += i * t->stride[d];
+    return 0;
+}
+
+/* The lookup of channels ch[0..nk-1] (all channels when ch is NULL). */
+static CTD__INLINE int eval_rank(const ctd_table *t, const double *coords, double *out,
+                                 unsigned *clamped, const int rank, const int *ch, int nk)
+{
+    double s[CTD_MAX_RANK] = {0.0};
+    double xc[CTD_MAX_RANK] = {0.0}, wv[CTD_MAX_RANK] = {0.0}; /* read only when set */
     size_t base = 0;
     unsigned flags = 0;
-    int d, c, nch = t->nch;
+    int c, bad;
 
-    for (d = 0; d < rank; d++) {
-        const ctd__axis_impl *a = &t->axes[d];
-        double x = coords[d];
-        size_t i;
-        if (a->rel_n > 0) {
-            double y = coords[a->rel_axis];
-            x = isnan(y) ? x / a->rel_y[0] : x / ctd__rel_factor(a, y);
-        }
-        /* One comparison in the common case; NaN fails it too. */
-        if (!(x >= a->clamp_lo)) {
-            if (isnan(coords[d])) {
-                for (c = 0; c < nch; c++)
-                    out[c] = 0.0;
-                if (clamped)
-                    *clamped = CTD_CLAMP_INVALID;
-                return CTD_E_INVAL;
-            }
-            /* below the range, or inf/inf from a relative axis */
-            x = isnan(x) ? a->clamp_hi : a->clamp_lo;
-            flags |= 1u << d;
-        } else if (x > a->clamp_hi) {
-            x = a->clamp_hi;
-            flags |= 1u << d;
-        }
-        locate(a, x, &i, &s[d]);
-        base += i * t->stride[d];
+    bad = axis_cell(t, 0, coords, xc, wv, &base, s, &flags);
+    if (rank > 1)
+        bad |= axis_cell(t, 1, coords, xc, wv, &base, s, &flags);
+    if (rank > 2)
+        bad |= axis_cell(t, 2, coords, xc, wv, &base, s, &flags);
+    if (rank > 3)
+        bad |= axis_cell(t, 3, coords, xc, wv, &base, s, &flags);
+    if (bad) {
+        for (c = 0; c < nk; c++)
+            out[c] = 0.0;
+        if (clamped)
+            *clamped = CTD_CLAMP_INVALID;
+        return CTD_E_INVAL;
     }
-    for (c = 0; c < nch; c++) {
-        const double *vb = t->values + base + c;
+    for (c = 0; c < nk; c++) {
+        int k = ch != NULL ? ch[c] : c;
         double r;
-        r = reduce(vb, t->coff, s, rank, v);
-        if (t->enc[c] != CTD_ENC_IDENTITY)
-            r = decode_value(t->enc[c], r);
+        if (k < 0) {
+            out[c] = 0.0;
+            continue;
+        }
+        r = reduce(t->values + base + k, t->coff, s, rank);
+        if (t->enc[k] != CTD_ENC_IDENTITY)
+            r = decode_value(t->enc[k], r);
+        out[c] = isfinite(r) ? r : 0.0;
+    }
+    if (clamped)
+        *clamped = flags;
+    return CTD_OK;
+}
+
+/* A cheap warp inline (warp_cheap). */
+static CTD__INLINE double cheap_warp(int warp, double a, double x)
+{
+    if (warp == CTD_WARP_RATIONAL)
+        return x < INFINITY ? x / (x + a) : 1.0;
+    if (warp == CTD_WARP_RECIPROCAL)
+        return -1.0 / (x + a);
+    return x;
+}
+
+/* g1 on the layout g1_layout_fast accepts: the generic lookup written out
+ * for it, with the same arithmetic in the same order, so the two agree
+ * bit for bit (tests/test_table.c). */
+static CTD__INLINE int g1_fast(const ctd_table *t, const double *coords, double *out, unsigned *clamped)
+{
+    const ctd__axis_impl *A = &t->axes[0], *B = &t->axes[1];
+    double p = coords[0], x = coords[1], wp, f, s0, s1, r;
+    const double *vb;
+    size_t i, j;
+    unsigned flags = 0;
+
+    if (!(p >= A->clamp_lo)) {
+        if (isnan(p))
+            goto nan;
+        p = A->clamp_lo;
+        flags = 1u;
+    } else if (p > A->clamp_hi) {
+        p = A->clamp_hi;
+        flags = 1u;
+    }
+    wp = cheap_warp(A->warp, A->warp_a, p);
+    i = uniform_cell(A, wp, &s0);
+    if (B->rel_share) {
+        f = !(p > B->rel_x[0])             ? B->rel_y[0]
+            : p >= B->rel_x[B->rel_n - 1] ? B->rel_y[B->rel_n - 1]
+                                           : rel_on_interval(B, p, wp);
+    } else {
+        double y = coords[0];
+        f = !(y > B->rel_x[0])             ? B->rel_y[0]
+            : y >= B->rel_x[B->rel_n - 1] ? B->rel_y[B->rel_n - 1]
+                                           : rel_on_interval(B, y,
+                                                             cheap_warp(B->rel_warp,
+                                                                        B->rel_warp_a, y));
+    }
+    x /= f;
+    if (!(x >= B->clamp_lo)) {
+        if (isnan(coords[1]))
+            goto nan;
+        x = isnan(x) ? B->clamp_hi : B->clamp_lo;
+        flags |= 2u;
+    } else if (x > B->clamp_hi) {
+        x = B->clamp_hi;
+        flags |= 2u;
+    }
+    j = uniform_cell(B, x < INFINITY ? x / (x + B->warp_a) : 1.0, &s1);
+    vb = t->values + i * t->stride[0] + j * t->stride[1] + t->kch[0];
+    r = CTD__L(CTD__L(vb[0], vb[t->coff[2]], s1), CTD__L(vb[t->coff[1]], vb[t->coff[3]], s1),
+               s0);
+    *out = isfinite(r) ? r : 0.0;
+    if (clamped)
+        *clamped = flags;
+    return CTD_OK;
+nan:
+    *out = 0.0;
+    if (clamped)
+        *clamped = CTD_CLAMP_INVALID;
+    return CTD_E_INVAL;
+}
+
+/* Coordinate d of uniform_fast's layout: clamp flag, cell offset, fraction.
+ * 0, or -1 for NaN. */
+static CTD__INLINE int uniform_axis(const ctd_table *t, int d, double x, size_t *base,
+                                    double *s, unsigned *flags)
+{
+    const ctd__axis_impl *a = &t->axes[d];
+    if (!(x >= a->clamp_lo)) {
+        if (isnan(x))
+            return -1;
+        x = a->clamp_lo;
+        *flags |= 1u << d;
+    } else if (x > a->clamp_hi) {
+        x = a->clamp_hi;
+        *flags |= 1u << d;
+    }
+    *base += uniform_cell(a, warp_fast(a, x), s) * t->stride[d];
+    return 0;
+}
+
+/* renorm (rank 3, one channel) and conv (rank 4, three adjacent channels)
+ * on uniform absolute layouts: eval_rank's arithmetic in its order, the
+ * channels of a corner read together. */
+static CTD__INLINE int uniform_fast(const ctd_table *t, const double *coords, double *out,
+                                    unsigned *clamped, const int rank, const int nk)
+{
+    double s[4] = {0.0, 0.0, 0.0, 0.0};
+    size_t base = 0;
+    unsigned flags = 0;
+    const size_t *co = t->coff;
+    const double *vb;
+    int bad, c;
+    bad = uniform_axis(t, 0, coords[0], &base, &s[0], &flags);
+    bad |= uniform_axis(t, 1, coords[1], &base, &s[1], &flags);
+    bad |= uniform_axis(t, 2, coords[2], &base, &s[2], &flags);
+    if (rank > 3)
+        bad |= uniform_axis(t, 3, coords[3], &base, &s[3], &flags);
+    if (bad) {
+        for (c = 0; c < nk; c++)
+            out[c] = 0.0;
+        if (clamped)
+            *clamped = CTD_CLAMP_INVALID;
+        return CTD_E_INVAL;
+    }
+    vb = t->values + base + t->kch[0];
+    for (c = 0; c < nk; c++) {
+        double r = reduce(vb + c, co, s, rank);
         out[c] = isfinite(r) ? r : 0.0;
     }
     if (clamped)
@@ -843,11 +1288,20 @@ static CTD__INLINE int eval_rank(const ctd_table *t, const double *coords, doubl
 static CTD__INLINE int eval_one(const ctd_table *t, const double *coords, double *out,
                                 unsigned *clamped)
 {
+    if (t->any_cubic) return ctd__eval_cubic(t, coords, out, clamped);
+    if (t->fast_all) {
+        /* a kernel whose channels are all the table's, in order */
+        if (t->fast == CTD__KIND_G1)
+            return g1_fast(t, coords, out, clamped);
+        if (t->fast == CTD__KIND_RENORM)
+            return uniform_fast(t, coords, out, clamped, 3, 1);
+        return uniform_fast(t, coords, out, clamped, 4, 3);
+    }
     switch (t->rank) {
-    case 1: return eval_rank(t, coords, out, clamped, 1);
-    case 2: return eval_rank(t, coords, out, clamped, 2);
-    case 3: return eval_rank(t, coords, out, clamped, 3);
-    default: return eval_rank(t, coords, out, clamped, 4);
+    case 1: return eval_rank(t, coords, out, clamped, 1, NULL, t->nch);
+    case 2: return eval_rank(t, coords, out, clamped, 2, NULL, t->nch);
+    case 3: return eval_rank(t, coords, out, clamped, 3, NULL, t->nch);
+    default: return eval_rank(t, coords, out, clamped, 4, NULL, t->nch);
     }
 }
 
@@ -874,4 +1328,76 @@ int ctd_table_eval_batch(const ctd_table *t, size_t n, const double *coords,
             clamped[k] = f;
     }
     return status;
+}
+
+int ctd_table_eval_columns(const ctd_table *t, size_t n, const double *const *cols,
+                           double *out, unsigned *clamped)
+{
+    size_t k;
+    int d, rank, status = CTD_OK;
+    if (t == NULL || (n > 0 && (cols == NULL || out == NULL)))
+        return CTD_E_INVAL;
+    rank = t->rank;
+    for (d = 0; d < rank && n > 0; d++)
+        if (cols[d] == NULL)
+            return CTD_E_INVAL;
+    for (k = 0; k < n; k++) {
+        double x[CTD_MAX_RANK];
+        unsigned f;
+        for (d = 0; d < rank; d++)
+            x[d] = cols[d][k];
+        if (eval_one(t, x, out + k * (size_t)t->nch, &f) != CTD_OK)
+            status = CTD_E_INVAL;
+        if (clamped)
+            clamped[k] = f;
+    }
+    return status;
+}
+
+/* The typed lookups that no kernel covers. */
+static int typed_slow(const ctd_table *t, int kind, const double *coords, double *out,
+                      unsigned *clamped)
+{
+    int k, nk = kind == CTD__KIND_CONV ? 3 : 1;
+    if (t == NULL || t->kind != kind || t->kch[0] < 0 ||
+        (kind == CTD__KIND_CONV && t->kch[1] < 0)) {
+        for (k = 0; k < nk; k++)
+            out[k] = 0.0;
+        if (clamped)
+            *clamped = 0;
+        return t == NULL || t->kind != kind ? CTD_E_INVAL : CTD_E_NOTFOUND;
+    }
+    if (t->any_cubic) {
+        double v[CTD_MAX_CHANNELS];
+        int rc = eval_one(t, coords, v, clamped);
+        for (k = 0; k < nk; k++)
+            out[k] = rc == CTD_OK && t->kch[k] >= 0 ? v[t->kch[k]] : 0.0;
+        return rc;
+    }
+    /* The kinds fix the rank: one specialised instance each. */
+    if (kind == CTD__KIND_G1)
+        return eval_rank(t, coords, out, clamped, 2, t->kch, 1);
+    if (kind == CTD__KIND_RENORM)
+        return eval_rank(t, coords, out, clamped, 3, t->kch, 1);
+    return eval_rank(t, coords, out, clamped, 4, t->kch, 3);
+}
+
+int ctd__typed_eval(const ctd_table *t, int kind, const double *coords, double *out,
+                    unsigned *clamped)
+{
+    if (t != NULL && t->fast == kind) {
+        if (kind == CTD__KIND_G1)
+            return g1_fast(t, coords, out, clamped);
+        if (kind == CTD__KIND_RENORM)
+            return uniform_fast(t, coords, out, clamped, 3, 1);
+        if (t->kch[2] == t->kch[0] + 2)
+            return uniform_fast(t, coords, out, clamped, 4, 3);
+        {
+            /* conv without resid: two channels, resid reads 0 */
+            int rc = uniform_fast(t, coords, out, clamped, 4, 2);
+            out[2] = 0.0;
+            return rc;
+        }
+    }
+    return typed_slow(t, kind, coords, out, clamped);
 }

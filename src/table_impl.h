@@ -29,6 +29,19 @@ typedef struct ctd__axis_impl {
     uint32_t *rel_bucket;
     size_t rel_nb;
     double rel_inv_bw;
+    /* Knots uniform in rel_warp (rel_uniform = 1): the knot interval is
+     * computed from u = warp(y), (u - rel_u0) * rel_inv_du; rel_share = 1
+     * when that warp and range are those of the reference axis, so that its
+     * warped coordinate is reused.  rel_slope[j] = dy/dx on interval j. */
+    int rel_uniform, rel_share, rel_warp;
+    double rel_warp_a, rel_u0, rel_inv_du;
+    double *rel_slope;
+    /* Non-uniform axes (n >= 3): bucket b of width 1/cell_inv_bw in w from
+     * wnodes[0] starts in cell cell_bucket[b]; cell_nb buckets (table.c). */
+    uint32_t *cell_bucket;
+    size_t cell_nb;
+    double cell_inv_bw;
+    int interp;      /* 1 linear, 3 cubic (format 1.1)            */
     int uniform;     /* wnodes equally spaced: direct cell index  */
     double w0, inv_dw, gmax; /* gmax = n - 1 */
 } ctd__axis_impl;
@@ -42,6 +55,15 @@ struct ctd_table {
     int dtype, rank, nch;
     char *channels[CTD_MAX_CHANNELS];
     int enc[CTD_MAX_CHANNELS]; /* enum ctd_encoding per channel */
+    int any_cubic;   /* some axis has interp 3: ctd__eval_cubic */
+    /* Typed lookups (ctd_g1_eval, ...): kind is CTD__KIND_* when the id,
+     * rank and channels are those the typed lookup needs; kch[] are the
+     * channels it returns, in its order (-1: absent, reads 0). */
+    int kind;
+    int kch[3];
+    int fast;        /* CTD__KIND_* of the hand-written kernel for the layout, or 0 */
+    int fast_all;    /* ... and it returns every channel in order: generic
+                        lookups (ctd_table_eval, batch, columns) use it too */
     ctd__axis_impl axes[CTD_MAX_RANK];
     size_t stride[CTD_MAX_RANK]; /* in doubles, channel stride 1 */
     size_t coff[1u << CTD_MAX_RANK]; /* offset of cell corner k: bit d = axis d (0 for 1-node axes) */
@@ -72,6 +94,15 @@ void ctd__table_quantize(const ctd_table *t);
 /* The factor f(y) of a relative axis (rel_n > 0): piecewise linear through
  * its knots, constant beyond the ends; O(1) through the knot buckets. */
 double ctd__rel_factor(const ctd__axis_impl *a, double y);
+
+/* The cell [node i, node i+1] holding clamped coordinate x (warped: w) on
+ * an axis of n >= 2 nodes: computed on uniform axes, else bisected. */
+size_t ctd__axis_cell(const ctd__axis_impl *a, double x, double w);
+
+/* The lookup of a table with some cubic axis (any_cubic), src/interp.c:
+ * same contract, clamping, flags and NaN handling as the multilinear one. */
+int ctd__eval_cubic(const ctd_table *t, const double *coords, double *out,
+                    unsigned *clamped);
 
 int ctd__name_ok(const char *s, size_t len);
 int ctd__utf8_ok(const char *s, size_t len);

@@ -48,53 +48,62 @@ void ctd__legendre_all(double x, int lmax, double *p)
                    (double)(l + 1);
 }
 
-/* coef[l] += sum_k w[k] P_l(x[k]), l = 0..lmax, over n nodes (n a multiple
- * of ZN_BLK; padding nodes have w = 0).  The recurrence state of every node
- * is kept in p0/p1 (2n scratch doubles) and advanced ZN_CH degrees at a
- * time, so the per-degree partial sums acc[ZN_CH][ZN_BLK] stay in L1 and the
- * node lanes are independent (the inner loop vectorises).  The summation
- * order is fixed: the result does not depend on anything but the inputs. */
+/* coef[f cs + l] += sum_k w[f ws + k] P_l(x[k]), l = 0..lmax, f < nf, over
+ * n nodes (n a multiple of ZN_BLK; padding nodes have w = 0): nf functions
+ * sampled at the same nodes share the recurrence, which is most of the work
+ * for one function.  The recurrence state of every node is kept in p0/p1
+ * (2n scratch doubles) and advanced ch degrees at a time (ch = ZN_CH for one
+ * function, ZN_CHM for several), so the per-degree partial sums
+ * acc[nf][ch][ZN_BLK] stay in L1 and the node lanes are independent (the
+ * inner loops vectorise).  For each (f, l) the sum runs over the nodes in
+ * the same order whatever ch and nf are, so one function's coefficients do
+ * not depend on which others are projected with it. */
 #define ZN_CH 64
-static void project_nodes(const double *x, const double *w, size_t n, int lmax,
-                          const double *ra, const double *rb, double *p0,
-                          double *p1, double *coef)
+#define ZN_CHM 16
+static void project_nodes(const double *x, const double *w, size_t ws, size_t nf, size_t n,
+                          int lmax, const double *ra, const double *rb, double *p0,
+                          double *p1, double *accb, double *coef, size_t cs)
 {
-    double acc[ZN_CH][ZN_BLK];
-    size_t k;
-    int l0, l, j;
-    {
+    size_t k, f;
+    int l0, l, j, ch = nf > 1 ? ZN_CHM : ZN_CH;
+    for (f = 0; f < nf; f++) {
+        const double *wf = w + f * ws;
         double s0 = 0.0, s1 = 0.0;
         for (k = 0; k < n; k++) {
-            s0 += w[k];
-            s1 += w[k] * x[k];
-            p0[k] = 1.0;
-            p1[k] = x[k];
+            s0 += wf[k];
+            s1 += wf[k] * x[k];
         }
-        coef[0] += s0;
+        coef[f * cs] += s0;
         if (lmax >= 1)
-            coef[1] += s1;
+            coef[f * cs + 1] += s1;
     }
-    for (l0 = 1; l0 < lmax; l0 += ZN_CH) {
-        int lend = l0 + ZN_CH < lmax ? l0 + ZN_CH : lmax;
-        for (l = 0; l < lend - l0; l++)
-            for (j = 0; j < ZN_BLK; j++)
-                acc[l][j] = 0.0;
+    for (k = 0; k < n; k++) {
+        p0[k] = 1.0;
+        p1[k] = x[k];
+    }
+    for (l0 = 1; l0 < lmax; l0 += ch) {
+        int lend = l0 + ch < lmax ? l0 + ch : lmax;
+        for (k = 0; k < nf * (size_t)ch * ZN_BLK; k++)
+            accb[k] = 0.0;
         for (k = 0; k < n; k += ZN_BLK) {
-            double a0[ZN_BLK], a1[ZN_BLK], xs[ZN_BLK], ws[ZN_BLK];
+            double a0[ZN_BLK], a1[ZN_BLK], xs[ZN_BLK], p2[ZN_BLK];
             for (j = 0; j < ZN_BLK; j++) {
                 a0[j] = p0[k + j];
                 a1[j] = p1[k + j];
                 xs[j] = x[k + j];
-                ws[j] = w[k + j];
             }
             for (l = l0; l < lend; l++) {
                 double a = ra[l], b = rb[l];
-                double *out = acc[l - l0];
                 for (j = 0; j < ZN_BLK; j++) {
-                    double p2 = a * xs[j] * a1[j] - b * a0[j];
+                    p2[j] = a * xs[j] * a1[j] - b * a0[j];
                     a0[j] = a1[j];
-                    a1[j] = p2;
-                    out[j] += ws[j] * p2;
+                    a1[j] = p2[j];
+                }
+                for (f = 0; f < nf; f++) {
+                    const double *wf = w + f * ws + k;
+                    double *out = accb + (f * (size_t)ch + (size_t)(l - l0)) * ZN_BLK;
+                    for (j = 0; j < ZN_BLK; j++)
+                        out[j] += wf[j] * p2[j];
                 }
             }
             for (j = 0; j < ZN_BLK; j++) {
@@ -102,36 +111,41 @@ static void project_nodes(const double *x, const double *w, size_t n, int lmax,
                 p1[k + j] = a1[j];
             }
         }
-        for (l = l0; l < lend; l++) {
-            double s = 0.0;
-            for (j = 0; j < ZN_BLK; j++)
-                s += acc[l - l0][j];
-            coef[l + 1] += s;
-        }
+        for (f = 0; f < nf; f++)
+            for (l = l0; l < lend; l++) {
+                const double *acc = accb + (f * (size_t)ch + (size_t)(l - l0)) * ZN_BLK;
+                double sum = 0.0;
+                for (j = 0; j < ZN_BLK; j++)
+                    sum += acc[j];
+                coef[f * cs + (size_t)l + 1] += sum;
+            }
     }
 }
 
-/* Work arrays for up to cap nodes: x, w, p0, p1, and ra, rb of degree lmax. */
+/* Work arrays for up to cap nodes and nf functions: x, w[nf][cap], p0, p1,
+ * ra, rb of degree lmax, and the partial sums of project_nodes. */
 typedef struct zwork {
-    double *x, *w, *p0, *p1, *ra, *rb;
-    size_t n, cap;
+    double *x, *w, *p0, *p1, *ra, *rb, *acc;
+    size_t n, cap, nf;
 } zwork;
 
-static int zwork_init(zwork *z, size_t cap, int lmax)
+static int zwork_init(zwork *z, size_t cap, size_t nf, int lmax)
 {
     int l;
-    size_t nl = (size_t)lmax + 1;
+    size_t nl = (size_t)lmax + 1, na = nf * (nf > 1 ? ZN_CHM : ZN_CH) * ZN_BLK;
     cap = (cap + ZN_BLK - 1) / ZN_BLK * ZN_BLK;
-    z->x = malloc((4 * cap + 2 * nl) * sizeof(double));
+    z->x = malloc(((3 + nf) * cap + 2 * nl + na) * sizeof(double));
     if (z->x == NULL)
         return CTD_E_NOMEM;
     z->w = z->x + cap;
-    z->p0 = z->w + cap;
+    z->p0 = z->w + nf * cap;
     z->p1 = z->p0 + cap;
     z->ra = z->p1 + cap;
     z->rb = z->ra + nl;
+    z->acc = z->rb + nl;
     z->n = 0;
     z->cap = cap;
+    z->nf = nf;
     for (l = 0; l <= lmax; l++) {
         z->ra[l] = (double)(2 * l + 1) / (double)(l + 1);
         z->rb[l] = (double)l / (double)(l + 1);
@@ -139,30 +153,41 @@ static int zwork_init(zwork *z, size_t cap, int lmax)
     return CTD_OK;
 }
 
-/* Projects the buffered nodes (zero weights were never buffered) into coef. */
-static void zwork_flush(zwork *z, int lmax, double *coef)
+/* Projects the buffered nodes (nodes where every function is zero were
+ * never buffered) into coef (function f at coef + f cs). */
+static void zwork_flush(zwork *z, int lmax, double *coef, size_t cs)
 {
+    size_t f;
     while (z->n % ZN_BLK != 0) {
         z->x[z->n] = 0.0;
-        z->w[z->n] = 0.0;
+        for (f = 0; f < z->nf; f++)
+            z->w[f * z->cap + z->n] = 0.0;
         z->n++;
     }
     if (z->n > 0)
-        project_nodes(z->x, z->w, z->n, lmax, z->ra, z->rb, z->p0, z->p1, coef);
+        project_nodes(z->x, z->w, z->cap, z->nf, z->n, lmax, z->ra, z->rb, z->p0, z->p1,
+                      z->acc, coef, cs);
     z->n = 0;
 }
 
 int ctd__zonal_project(ctd__zonal_fn f, void *ctx, double width, int lmax,
                        double *coef)
 {
+    return ctd__zonal_project_multi(f, &ctx, 1, width, lmax, coef, 0);
+}
+
+int ctd__zonal_project_multi(ctd__zonal_fn f, void *const *ctx, size_t nf, double width,
+                             int lmax, double *coef, size_t cs)
+{
     const double half_pi = 1.57079632679489661923;
     double glx[ZN_GL], glw[ZN_GL];
     double *edges, hmax, w, w0;
     zwork z;
     size_t ne = 0, cap, k;
+    size_t fi;
     int rc, j, l;
 
-    if (f == NULL || coef == NULL || lmax < 0 || !(width > 0.0))
+    if (f == NULL || ctx == NULL || coef == NULL || lmax < 0 || !(width > 0.0) || nf == 0)
         return CTD_E_INVAL;
     if ((rc = ctd__gauss_legendre(ZN_GL, glx, glw)) != CTD_OK)
         return rc;
@@ -196,7 +221,7 @@ int ctd__zonal_project(ctd__zonal_fn f, void *ctx, double width, int lmax,
         free(edges);
         return CTD_E_NOMEM; /* cannot happen: cap bounds the panel count */
     }
-    if ((rc = zwork_init(&z, (ne - 1) * ZN_GL, lmax)) != CTD_OK) {
+    if ((rc = zwork_init(&z, (ne - 1) * ZN_GL, nf, lmax)) != CTD_OK) {
         free(edges);
         return rc;
     }
@@ -206,24 +231,30 @@ int ctd__zonal_project(ctd__zonal_fn f, void *ctx, double width, int lmax,
         for (j = 0; j < ZN_GL; j++) {
             double t = c + h * glx[j];
             double x = cos(t), s = sin(t);
-            double v = f(ctx, x, s);
-            if (!isfinite(v)) {
-                free(edges);
-                free(z.x);
-                return CTD_E_DOMAIN;
+            int any = 0;
+            for (fi = 0; fi < nf; fi++) {
+                double v = f(ctx[fi], x, s);
+                if (!isfinite(v)) {
+                    free(edges);
+                    free(z.x);
+                    return CTD_E_DOMAIN;
+                }
+                z.w[fi * z.cap + z.n] = v * s * h * glw[j];
+                any |= v != 0.0;
             }
-            if (v != 0.0) {
+            if (any) {
                 z.x[z.n] = x;
-                z.w[z.n] = v * s * h * glw[j];
                 z.n++;
             }
         }
     }
-    for (l = 0; l <= lmax; l++)
-        coef[l] = 0.0;
-    zwork_flush(&z, lmax, coef);
-    for (l = 0; l <= lmax; l++)
-        coef[l] *= 2.0 * 3.14159265358979323846;
+    for (fi = 0; fi < nf; fi++)
+        for (l = 0; l <= lmax; l++)
+            coef[fi * cs + (size_t)l] = 0.0;
+    zwork_flush(&z, lmax, coef, cs);
+    for (fi = 0; fi < nf; fi++)
+        for (l = 0; l <= lmax; l++)
+            coef[fi * cs + (size_t)l] *= 2.0 * 3.14159265358979323846;
     free(edges);
     free(z.x);
     return CTD_OK;
@@ -242,7 +273,7 @@ int ctd__zonal_project_riemann(ctd__zonal_fn f, void *ctx, size_t nq, int lmax,
     if (f == NULL || coef == NULL || lmax < 0 || nq == 0)
         return CTD_E_INVAL;
     inv = 1.0 / (double)nq;
-    if ((rc = zwork_init(&z, ZN_SEG, lmax)) != CTD_OK)
+    if ((rc = zwork_init(&z, ZN_SEG, 1, lmax)) != CTD_OK)
         return rc;
     for (l = 0; l <= lmax; l++)
         coef[l] = 0.0;
@@ -258,10 +289,10 @@ int ctd__zonal_project_riemann(ctd__zonal_fn f, void *ctx, size_t nq, int lmax,
             z.x[z.n] = x;
             z.w[z.n] = v;
             if (++z.n == z.cap)
-                zwork_flush(&z, lmax, coef);
+                zwork_flush(&z, lmax, coef, 0);
         }
     }
-    zwork_flush(&z, lmax, coef);
+    zwork_flush(&z, lmax, coef, 0);
     for (l = 0; l <= lmax; l++)
         coef[l] *= 2.0 * 3.14159265358979323846 * inv;
     free(z.x);

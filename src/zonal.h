@@ -26,6 +26,14 @@ void ctd__legendre_all(double x, int lmax, double *p);
 int ctd__zonal_project(ctd__zonal_fn f, void *ctx, double width, int lmax,
                        double *coef);
 
+/* The same for nf functions f(ctx[i], x, s) sharing one mesh (one width):
+ * function i's coefficients go to coef + i cs.  Each function gets exactly
+ * the coefficients ctd__zonal_project gives it alone where every function is
+ * non-zero at the same nodes (the mesh and the order of every sum are the
+ * same); the Legendre recurrence, most of the work, is shared. */
+int ctd__zonal_project_multi(ctd__zonal_fn f, void *const *ctx, size_t nf, double width,
+                             int lmax, double *coef, size_t cs);
+
 /* HP17's projection (PHYSICS.md 4.1): the left Riemann sum
  *     f_l = 2 pi / nq * sum_{q=0}^{nq-1} f(x_q) P_l(x_q),  x_q = 1 - q / nq. */
 int ctd__zonal_project_riemann(ctd__zonal_fn f, void *ctx, size_t nq, int lmax,

@@ -125,14 +125,14 @@ static ctd_table *T_G1, *T_RENORM, *T_CONV;
 static int setup_tables(void **state)
 {
     ctd_gen_opts o;
-    ctd_axis_override cv[4] = {{"p", 1.5, 1.5, 1, -1, 0.0},
-                               {"beta", 0.15, 0.2, 2, -1, 0.0},
-                               {"c", 2.5, 2.5, 1, -1, 0.0},
-                               {"u", 0.0, 7.0, 6, -1, 0.0}};
-    ctd_axis_override rn[3] = {{"sin_theta", NAN, NAN, 24, -1, 0.0},
-                               {"b", 1.5, 7.0, 8, -1, 0.0},
-                               {"c", 2.4, 2.6, 2, -1, 0.0}};
-    ctd_axis_override g1[2] = {{"p", 1.4, 1.6, 3, -1, 0.0}, {"t", NAN, NAN, 0, -1, 0.0}};
+    ctd_axis_override cv[4] = {{"p", 1.5, 1.5, 1, -1, 0.0, 0},
+                               {"beta", 0.15, 0.2, 2, -1, 0.0, 0},
+                               {"c", 2.5, 2.5, 1, -1, 0.0, 0},
+                               {"u", 0.0, 7.0, 6, -1, 0.0, 0}};
+    ctd_axis_override rn[3] = {{"sin_theta", NAN, NAN, 24, -1, 0.0, 0},
+                               {"b", 1.5, 7.0, 8, -1, 0.0, 0},
+                               {"c", 2.4, 2.6, 2, -1, 0.0, 0}};
+    ctd_axis_override g1[2] = {{"p", 1.4, 1.6, 3, -1, 0.0, 0}, {"t", NAN, NAN, 0, -1, 0.0, 0}};
     (void)state;
     ctd_gen_opts_init(&o);
     o.range = "compact";

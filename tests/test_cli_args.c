@@ -98,6 +98,13 @@ static void test_parse_axis(void **state)
     assert_int_equal(o.warp, -1);
 
     assert_int_equal(ctdcli_parse_axis("c:lo=2,hi=2,n=1", &o, err, sizeof err), 0);
+    assert_int_equal(o.interp, 0);
+    assert_int_equal(ctdcli_parse_axis("renorm.b:interp=cubic,n=40", &o, err, sizeof err), 0);
+    assert_int_equal(o.interp, 3);
+    assert_int_equal(ctdcli_parse_axis("b:interp=linear", &o, err, sizeof err), 0);
+    assert_int_equal(o.interp, 1);
+    assert_int_equal(ctdcli_parse_axis("b:interp=quintic", &o, err, sizeof err), -1);
+    assert_non_null(strstr(err, "interp"));
 
     /* Every kind of mistake is rejected with a reason. */
     err[0] = '\0';

@@ -355,6 +355,118 @@ static void test_generate_small(void **state)
     ctd_table_free(t2);
 }
 
+/* The per-sample truncation of the generator rests on Bernstein's
+ * inequality |P_l(cos th)| <= sqrt(2 / (pi l sin th)); check it (and our
+ * P_l) on a grid of degrees and angles, including near the pole where the
+ * bound exceeds 1 and at the horizon where it is tightest. */
+static void test_bernstein_bound(void **state)
+{
+    static const int ls[] = {1, 2, 3, 7, 40, 333, 1000, 4096};
+    double *P = malloc(4097 * sizeof(double));
+    int i, k;
+    double worst = 0.0;
+    (void)state;
+    assert_non_null(P);
+    for (k = 1; k <= 400; k++) {
+        double th = 1.5707963267948966 * (double)k / 400.0;
+        ctd__legendre_all(cos(th), 4096, P);
+        for (i = 0; i < (int)(sizeof ls / sizeof ls[0]); i++) {
+            int l = ls[i];
+            double r = fabs(P[l]) / sqrt(2.0 / (PI * (double)l * sin(th)));
+            assert_true(r <= 1.0);
+            if (r > worst)
+                worst = r;
+        }
+    }
+    /* the bound is sharp: attained to within a few per cent somewhere */
+    assert_true(worst > 0.8);
+    free(P);
+}
+
+/* Several functions on one mesh (the S projections of one u for every c)
+ * give each exactly what a projection of its own gives. */
+typedef struct s_par {
+    double c, u;
+} s_par;
+
+static double s_fn(void *ctx, double x, double s)
+{
+    const s_par *p = ctx;
+    return ctd__conv_S(p->c, p->u, x, s);
+}
+
+static void test_project_multi(void **state)
+{
+    enum { L = 700, NF = 3 };
+    s_par pr[NF] = {{1.02, 7.0}, {2.0, 7.0}, {3.02, 7.0}};
+    void *ctx[NF];
+    double *a = malloc(2 * NF * (L + 1) * sizeof(double)), *b;
+    int i;
+    (void)state;
+    assert_non_null(a);
+    b = a + NF * (L + 1);
+    for (i = 0; i < NF; i++) {
+        ctx[i] = &pr[i];
+        assert_ok(ctd__zonal_project(s_fn, &pr[i], 0.5 / 7.0, L, a + i * (L + 1)));
+    }
+    assert_ok(ctd__zonal_project_multi(s_fn, ctx, NF, 0.5 / 7.0, L, b, L + 1));
+    assert_memory_equal(a, b, NF * (L + 1) * sizeof(double));
+    assert_int_equal(ctd__zonal_project_multi(s_fn, ctx, 0, 0.1, L, b, L + 1), CTD_E_INVAL);
+    free(a);
+}
+
+/* Narrow lobes through the generator: beta = 0.003 and 0.01 with u = 30
+ * and 100, p = 0.3 (the cusp: algebraic series to the degree cap) and 5
+ * (flat top).  The table evaluates C at the samples by the blocked kernel
+ * with per-sample degrees (Bernstein); ctd_conv_fit sums every series to
+ * its full degree by the plain recurrence (ctd__zonal_conv).  Both then run
+ * the same fit, so the nodes must agree to the truncation budget. */
+static void test_generate_narrow(void **state)
+{
+    ctd_axis_override ov[4];
+    ctd_gen_opts o;
+    ctd_table *t = NULL;
+    static const char *names[4] = {"p", "beta", "c", "u"};
+    static const double lo[4] = {0.3, 0.003, 1.5, 30.0}, hi[4] = {5.0, 0.01, 3.02, 100.0};
+    ctd_axis ax[4];
+    const double *v;
+    size_t i0, i1, i2, i3;
+    int a;
+    (void)state;
+    for (a = 0; a < 4; a++) {
+        ov[a].name = names[a];
+        ov[a].lo = lo[a];
+        ov[a].hi = hi[a];
+        ov[a].n = 2;
+        ov[a].warp = a == 1 ? CTD_WARP_LOG : CTD_WARP_LINEAR;
+        ov[a].warp_a = 0;
+    }
+    ctd_gen_opts_init(&o);
+    o.range = "compact";
+    o.threads = 2;
+    o.n_overrides = 4;
+    o.overrides = ov;
+    assert_ok(ctd_generate("conv", &o, &t));
+    for (a = 0; a < 4; a++)
+        assert_ok(ctd_table_axis(t, a, &ax[a]));
+    v = ctd_table_values_const(t);
+    for (i0 = 0; i0 < 2; i0++)
+        for (i1 = 0; i1 < 2; i1++)
+            for (i2 = 0; i2 < 2; i2++)
+                for (i3 = 0; i3 < 2; i3++) {
+                    double sc, up, r;
+                    size_t idx = (((i0 * 2 + i1) * 2 + i2) * 2 + i3) * 3;
+                    if (i2 == 1 && i0 == 0)
+                        continue; /* keep the test short */
+                    assert_ok(ctd_conv_fit(ax[0].nodes[i0], ax[1].nodes[i1], ax[2].nodes[i2],
+                                           ax[3].nodes[i3], "exact", &sc, &up, &r));
+                    assert_close(v[idx], sc, 0, 1e-10);
+                    assert_close(v[idx + 1], up, 0, 1e-10);
+                    assert_close(v[idx + 2], r, 1e-11, 0);
+                }
+    ctd_table_free(t);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -367,6 +479,9 @@ int main(void)
         cmocka_unit_test(test_fit_degree_cap),
         cmocka_unit_test(test_hp17_recipe),
         cmocka_unit_test(test_generate_small),
+        cmocka_unit_test(test_bernstein_bound),
+        cmocka_unit_test(test_project_multi),
+        cmocka_unit_test(test_generate_narrow),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -192,6 +192,7 @@ static void assert_same_table(const ctd_table *a, const ctd_table *b)
         assert_memory_equal(&x.clamp_lo, &y.clamp_lo, sizeof(double));
         assert_memory_equal(&x.clamp_hi, &y.clamp_hi, sizeof(double));
         assert_int_equal(x.rel_axis, y.rel_axis);
+        assert_int_equal(x.interp, y.interp);
         assert_int_equal(x.rel_n, y.rel_n);
         if (x.rel_n) {
             assert_memory_equal(x.rel_x, y.rel_x, x.rel_n * sizeof(double));
@@ -256,7 +257,7 @@ static void test_round_trip(void **state)
         const unsigned char *b = b1;
         assert_memory_equal(b, "\x89" "CTD\r\n\x1a\n", 8);
         assert_int_equal(b[8] | b[9] << 8, CTD_FORMAT_MAJOR);
-        assert_int_equal(b[10] | b[11] << 8, CTD_FORMAT_MINOR);
+        assert_int_equal(b[10] | b[11] << 8, 0); /* no cubic axis: written as 1.0 */
         assert_int_equal(get64(b + 16), n1);
         assert_int_equal(b[24], 3);
         for (i = 0; i < 3; i++) {
@@ -337,6 +338,268 @@ static void test_minor_version(void **state)
     b[8] = 2;
     fix_crcs(b);
     assert_int_equal(ctd_file_read_mem(g, b, n), CTD_E_VERSION);
+    free(b);
+    ctd_file_free(f);
+    ctd_file_free(g);
+}
+
+
+/* ---- cubic axes (format 1.1) ------------------------------------------------ */
+
+/* Increasing cubics in the warped coordinate, so that every tensor-product
+ * sum of them is monotone in each coordinate and the stencil limiter (spec
+ * 7.3) can never be active: a lookup must then reproduce them exactly. */
+static double cub_a(double w) { return 0.3 + w + 0.5 * w * w + 0.2 * w * w * w; } /* w >= -1 */
+static double cub_b(double w) { return 2.0 - 0.1 * w + 0.25 * w * w * w; }        /* w >= 0.2 */
+static double cub_c(double w) { return 1.0 + w + w * w * w / 3.0; }               /* any w */
+
+/* Table over (p log, t pow 0.5, u linear) with p and t cubic, u linear:
+ * f = cub_a(w_p) cub_b(w_t) + cub_c(w_p) (1 + 0.5 u) + cub_b(w_t), a cubic
+ * in w_p and w_t and linear in u, monotone in each. */
+static double cubic_poly(double p, double t, double u)
+{
+    double wp = log(p), wt = sqrt(t);
+    return cub_a(wp) * cub_b(wt) + cub_c(wp) * (1.0 + 0.5 * u) + cub_b(wt);
+}
+
+static ctd_table *make_cubic_table(int dtype, int interp_p)
+{
+    /* Non-uniform in every warped coordinate (a shifted stencil at both ends). */
+    static const double p[] = {0.5, 0.6, 0.9, 1.3, 1.4, 2.2, 3.0};
+    static const double t[] = {0.25, 0.36, 0.81, 1.0, 1.69, 2.25};
+    static const double u[] = {0.0, 0.5, 2.0, 3.0};
+    static const char *const ch[] = {"f", "g"};
+    ctd_axis ax[3];
+    ctd_table *tb = NULL;
+    size_t i, j, k;
+    double *v;
+    ax[0] = axis_of("p", CTD_WARP_LOG, 0.0, 7, p);
+    ax[0].interp = interp_p;
+    ax[1] = axis_of("t", CTD_WARP_POW, 0.5, 6, t);
+    ax[1].interp = 3;
+    ax[2] = axis_of("u", CTD_WARP_LINEAR, 0.0, 4, u);
+    ax[2].interp = 1;
+    assert_ok(ctd_table_create(&tb, "cubic", dtype, 3, ax, 2, ch));
+    v = ctd_table_values(tb);
+    for (i = 0; i < 7; i++)
+        for (j = 0; j < 6; j++)
+            for (k = 0; k < 4; k++) {
+                size_t o = ((i * 6 + j) * 4 + k) * 2;
+                v[o] = cubic_poly(p[i], t[j], u[k]);
+                v[o + 1] = -v[o];
+            }
+    return tb;
+}
+
+static void test_cubic_exact(void **state)
+{
+    ctd_table *tb = make_cubic_table(CTD_F64, 3);
+    ctd_axis a;
+    int i;
+    (void)state;
+    assert_ok(ctd_table_axis(tb, 0, &a));
+    assert_int_equal(a.interp, 3);
+    assert_ok(ctd_table_axis(tb, 2, &a));
+    assert_int_equal(a.interp, 1);
+    rng = 777;
+    for (i = 0; i < 2000; i++) {
+        double x[3], out[2], want;
+        unsigned fl = 99;
+        x[0] = 0.5 * pow(6.0, urand());
+        x[1] = 0.25 + 2.0 * urand();
+        x[2] = 3.0 * urand();
+        if (i < 3) /* the range ends */
+            x[0] = i == 0 ? 0.5 : 3.0, x[1] = i == 1 ? 0.25 : 2.25, x[2] = i == 2 ? 3.0 : 0.0;
+        want = cubic_poly(x[0], x[1], x[2]);
+        assert_ok(ctd_table_eval(tb, x, out, &fl));
+        assert_int_equal(fl, 0);
+        assert_close(out[0], want, 0, 1e-13);
+        assert_close(out[1], -want, 0, 1e-13);
+    }
+    /* Exactly the stored value at a node. */
+    {
+        static const double x[3] = {1.3, 1.0, 2.0};
+        double out[2];
+        assert_ok(ctd_table_eval(tb, x, out, NULL));
+        assert_true(out[0] == ctd_table_values_const(tb)[((3 * 6 + 3) * 4 + 2) * 2]);
+    }
+    ctd_table_free(tb);
+
+    /* Control: the same data with p linear is not exact (1e-3 level). */
+    tb = make_cubic_table(CTD_F64, 1);
+    {
+        double x[3] = {0.75, 0.5, 1.0}, out[2];
+        assert_ok(ctd_table_eval(tb, x, out, NULL));
+        assert_true(fabs(out[0] - cubic_poly(x[0], x[1], x[2])) > 1e-4);
+    }
+    ctd_table_free(tb);
+}
+
+/* Clamping, flags and NaN as for multilinear tables; batch and columns
+ * agree with single lookups. */
+static void test_cubic_clamp_nan(void **state)
+{
+    ctd_table *tb = make_cubic_table(CTD_F64, 3);
+    double x[3] = {10.0, 0.1, 1.0}, y[3] = {3.0, 0.25, 1.0}, out[2], ref[2];
+    double cols0[2] = {10.0, NAN}, cols1[2] = {0.1, 1.0}, cols2[2] = {1.0, 1.0};
+    const double *cols[3] = {cols0, cols1, cols2};
+    double bo[4];
+    unsigned fl = 0, bf[2];
+    (void)state;
+    assert_ok(ctd_table_eval(tb, x, out, &fl));
+    assert_int_equal(fl, 3u);
+    assert_ok(ctd_table_eval(tb, y, ref, NULL));
+    assert_true(out[0] == ref[0] && out[1] == ref[1]);
+    x[0] = NAN;
+    assert_int_equal(ctd_table_eval(tb, x, out, &fl), CTD_E_INVAL);
+    assert_int_equal(fl, CTD_CLAMP_INVALID);
+    assert_true(out[0] == 0.0 && out[1] == 0.0);
+    assert_int_equal(ctd_table_eval_columns(tb, 2, cols, bo, bf), CTD_E_INVAL);
+    assert_int_equal(bf[0], 3u);
+    assert_int_equal(bf[1], CTD_CLAMP_INVALID);
+    assert_true(bo[0] == ref[0] && bo[2] == 0.0);
+    ctd_table_free(tb);
+}
+
+/* The limiter: a spike next to zeros makes the cubic undershoot; the
+ * lookup stays in [min, max] of its stencil, and is unchanged where the
+ * cubic does not overshoot.  A cubic axis with n < 4 is linear. */
+static void test_cubic_limiter(void **state)
+{
+    static const double x[] = {0.0, 1.0, 2.0, 3.0, 4.0, 5.0};
+    static const double x3[] = {0.0, 1.0, 3.0};
+    static const char *const ch[] = {"v"};
+    ctd_axis ax = axis_of("x", CTD_WARP_LINEAR, 0.0, 6, x);
+    ctd_table *tb = NULL, *lin = NULL;
+    double *v, q, out;
+    int i;
+    (void)state;
+    ax.interp = 3;
+    assert_ok(ctd_table_create(&tb, "spike", CTD_F64, 1, &ax, 1, ch));
+    v = ctd_table_values(tb);
+    memset(v, 0, 6 * sizeof *v);
+    v[2] = 1.0;
+    /* Cell [3, 4], stencil 2..5 = (1, 0, 0, 0): the unlimited cubic is
+     * L_2(w) = -(w-3)(w-4)(w-5)/6 < 0 at w = 3.5: limited to 0. */
+    q = 3.5;
+    assert_ok(ctd_table_eval(tb, &q, &out, NULL));
+    assert_true(-(q - 3) * (q - 4) * (q - 5) / 6.0 < 0.0);
+    assert_true(out == 0.0);
+    /* Cell [1, 2], stencil 0..3 = (0, 0, 1, 0): L_2 = w(w-1)(w-3)/(2*1*(-1))
+     * is positive inside (1, 2) and below 1: the limiter is inactive. */
+    q = 1.4;
+    assert_ok(ctd_table_eval(tb, &q, &out, NULL));
+    assert_close(out, q * (q - 1) * (q - 3) / -2.0, 1e-15, 0);
+    for (i = 0; i <= 500; i++) {
+        q = 5.0 * i / 500.0;
+        assert_ok(ctd_table_eval(tb, &q, &out, NULL));
+        assert_true(out >= 0.0 && out <= 1.0);
+    }
+    ctd_table_free(tb);
+    /* Encoded channel: LOG1M values stay >= 0 so the decoded T stays in [0, 1). */
+    assert_ok(ctd_table_create(&tb, "spike", CTD_F64, 1, &ax, 1, ch));
+    assert_ok(ctd_table_set_encoding(tb, 0, CTD_ENC_LOG1M));
+    v = ctd_table_values(tb);
+    memset(v, 0, 6 * sizeof *v);
+    v[2] = 5.0;
+    q = 3.5;
+    assert_ok(ctd_table_eval(tb, &q, &out, NULL));
+    assert_true(out == 0.0);
+    ctd_table_free(tb);
+    /* n = 3 with the cubic flag: the linear rule, bit for bit. */
+    ax = axis_of("x", CTD_WARP_LINEAR, 0.0, 3, x3);
+    ax.interp = 3;
+    assert_ok(ctd_table_create(&tb, "n3", CTD_F64, 1, &ax, 1, ch));
+    ax.interp = 0;
+    assert_ok(ctd_table_create(&lin, "n3", CTD_F64, 1, &ax, 1, ch));
+    for (i = 0; i < 3; i++)
+        ctd_table_values(tb)[i] = ctd_table_values(lin)[i] = 1.0 / (1.0 + i * i);
+    for (i = 0; i <= 30; i++) {
+        double o2;
+        q = 0.1 * i;
+        assert_ok(ctd_table_eval(tb, &q, &out, NULL));
+        assert_ok(ctd_table_eval(lin, &q, &o2, NULL));
+        assert_true(out == o2);
+    }
+    ctd_table_free(tb);
+    ctd_table_free(lin);
+    /* Bad interpolation orders are rejected at creation. */
+    ax.interp = 2;
+    assert_int_equal(ctd_table_create(&tb, "bad", CTD_F64, 1, &ax, 1, ch), CTD_E_FORMAT);
+    ax.interp = -1;
+    assert_int_equal(ctd_table_create(&tb, "bad", CTD_F64, 1, &ax, 1, ch), CTD_E_FORMAT);
+}
+
+/* Offset of the flags byte of axis `axis` in the single-table file of
+ * make_cubic_table, found by walking the descriptor (spec 5.2, 5.3). */
+static size_t axis_flags_offset(const unsigned char *b, int axis)
+{
+    size_t pos = (size_t)get64(b + 64), n;
+    int i, a, nch = b[pos + 2] | b[pos + 3] << 8;
+    pos += 16;
+    pos += 2 + (size_t)(b[pos] | b[pos + 1] << 8); /* id */
+    for (i = 0; i < nch; i++)
+        pos += 2 + (size_t)(b[pos] | b[pos + 1] << 8) + 1;
+    for (a = 0;; a++) {
+        pos += 2 + (size_t)(b[pos] | b[pos + 1] << 8); /* name */
+        pos += 2 + (size_t)(b[pos] | b[pos + 1] << 8); /* unit */
+        if (a == axis)
+            return pos + 1;
+        n = (size_t)b[pos + 4] | (size_t)b[pos + 5] << 8;
+        pos += 32 + 8 * n; /* no relative axes here */
+    }
+}
+
+static void test_cubic_round_trip(void **state)
+{
+    ctd_file *f = ctd_file_new(), *g = ctd_file_new();
+    ctd_table *tb = make_cubic_table(CTD_F32, 3);
+    unsigned char *b;
+    void *vb, *vb2;
+    size_t n, n2, off;
+    (void)state;
+    assert_ok(ctd_file_add(f, tb));
+    assert_ok(ctd_file_encode(f, &vb, &n));
+    b = vb;
+    assert_int_equal(b[10] | b[11] << 8, 1); /* a cubic axis: minor 1 */
+    assert_int_equal(b[axis_flags_offset(b, 0)], 2);
+    assert_int_equal(b[axis_flags_offset(b, 1)], 2);
+    assert_int_equal(b[axis_flags_offset(b, 2)], 0);
+    assert_ok(ctd_file_read_mem(g, b, n));
+    assert_same_table(ctd_file_at(f, 0), ctd_file_at(g, 0));
+    {
+        /* Lookups of the decoded table equal those of the original. */
+        double x[3] = {0.77, 1.3, 2.5}, o1[2], o2[2];
+        assert_ok(ctd_table_eval(ctd_file_at(g, 0), x, o2, NULL));
+        assert_ok(ctd_table_eval(ctd_file_at(f, 0), x, o1, NULL));
+        assert_close(o2[0], o1[0], 0, 1e-6); /* f32 rounding of the payload */
+    }
+    /* Re-encoding the decoded file gives the same bytes. */
+    assert_ok(ctd_file_encode(g, &vb2, &n2));
+    assert_int_equal(n, n2);
+    assert_memory_equal(vb, vb2, n);
+    free(vb2);
+    /* A cubic axis in a file that claims minor 0 is inconsistent. */
+    b[10] = 0;
+    fix_crcs(b);
+    assert_int_equal(ctd_file_read_mem(g, b, n), CTD_E_FORMAT);
+    assert_non_null(strstr(ctd_file_detail(g), "minor"));
+    /* Unknown flag bits are rejected whatever the minor. */
+    b[10] = 1;
+    off = axis_flags_offset(b, 2);
+    b[off] = 4;
+    fix_crcs(b);
+    assert_int_equal(ctd_file_read_mem(g, b, n), CTD_E_FORMAT);
+    b[off] = 0;
+    fix_crcs(b);
+    assert_ok(ctd_file_read_mem(g, b, n));
+    free(b);
+    ctd_file_free(f);
+    /* Without cubic axes the writer keeps minor 0. */
+    f = make_file();
+    assert_ok(ctd_file_encode(f, &vb, &n));
+    b = vb;
+    assert_int_equal(b[10] | b[11] << 8, 0);
     free(b);
     ctd_file_free(f);
     ctd_file_free(g);
@@ -942,6 +1205,10 @@ int main(void)
         cmocka_unit_test(test_round_trip),
         cmocka_unit_test(test_add_replace),
         cmocka_unit_test(test_minor_version),
+        cmocka_unit_test(test_cubic_exact),
+        cmocka_unit_test(test_cubic_clamp_nan),
+        cmocka_unit_test(test_cubic_limiter),
+        cmocka_unit_test(test_cubic_round_trip),
         cmocka_unit_test(test_write_atomic),
         cmocka_unit_test(test_limits),
         cmocka_unit_test(test_shape_overflow),

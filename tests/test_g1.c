@@ -357,7 +357,7 @@ static void test_gen_tol_and_overrides(void **state)
     assert_true(meta_num(t, "error.max_abs.g1") <= 4e-5);
     assert_close(meta_num(t, "tolerance"), 4e-5, 0, 1e-12);
     assert_ok(ctd_table_axis(t, 0, &ap));
-    assert_true(ap.n > 32);
+    assert_true(ap.n > 38);
     ctd_table_free(t);
     /* per-axis overrides on the default layout */
     memset(ov, 0, sizeof ov);
@@ -378,7 +378,7 @@ static void test_gen_tol_and_overrides(void **state)
     assert_int_equal(at.n, 17);
     assert_close(ap.nodes[0], 0.5, 0, 0);
     assert_close(ap.nodes[8], 2.0, 0, 0);
-    assert_int_equal(ap.warp, CTD_WARP_LOG);
+    assert_int_equal(ap.warp, CTD_WARP_RATIONAL); /* the preset warp, kept */
     assert_true(meta_num(t, "error.max_abs.g1") > 0.0);
     ctd_table_free(t);
     /* outside the direct evaluator's p range */

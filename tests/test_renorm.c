@@ -264,8 +264,11 @@ static void test_compact(void **state)
         axis(t, d, &a[d]);
         n *= a[d].n;
     }
-    /* At most 1/50 of hp17's 10^6 values, all angles, c up to 3.1. */
-    assert_true(n * 50 <= 1000000);
+    /* Payload at most 1/50 of HP17's 8.9 MB header (178 kB): f64 here. */
+    assert_true(n * 8 <= 178000);
+    assert_int_equal(a[0].interp, 3);
+    assert_int_equal(a[1].interp, 3);
+    assert_int_equal(a[2].interp, 3);
     assert_close(a[0].nodes[0], 0.0, 0, 0);
     assert_close(a[0].nodes[a[0].n - 1], 1.0, 0, 0);
     assert_close(a[1].nodes[0], 0.05, 0, 0);
@@ -273,9 +276,10 @@ static void test_compact(void **state)
     /* Stored as v = -ln(1 - T) (docs/renorm.md: halves the error at this size). */
     assert_int_equal(ctd_table_encoding(t, 0), CTD_ENC_LOG1M);
     recorded = atof(ctd_table_meta_get(t, "error.max_abs.sigma_rel2"));
-    /* The measured error of this preset is 4.27e-3 (docs/renorm.md); the
-     * 1e-5 target of issue 4 is not met, see there. */
-    assert_true(recorded <= 5e-3);
+    /* The measured error of the f64 preset (36 x 36 x 17 = 22,032 values,
+     * cubic) is 2.62e-5 (docs/renorm.md); the 1e-5 target of issue 4 is met
+     * by the f32 preset only (test_f32), which has twice the values. */
+    assert_true(recorded <= 2.8e-5);
     /* Interpolation error at random interior points, against the direct
      * evaluator; it must not exceed what the metadata claims by much (the
      * recorded value is a max over a finite sample). */
@@ -289,8 +293,8 @@ static void test_compact(void **state)
             emax = fabs(got - direct(s, b, c, 0));
     }
     assert_true(recorded > 0.0);
-    assert_true(emax <= 1.5 * recorded);
-    assert_true(emax <= 5e-3);
+    assert_true(emax <= 2.0 * recorded);
+    assert_true(emax <= 6e-5);
     /* Exact at the nodes: the stored v decodes to T, and lookups there
      * return it. */
     {
@@ -418,11 +422,11 @@ static void test_overrides_and_tol(void **state)
     ov[2].hi = NAN;
     ov[2].n = 8;
     ov[2].warp = -1;
-    t = gen_table("renorm", "compact", 0, 2e-2, 3, ov);
+    t = gen_table("renorm", "compact", 0, 3e-3, 3, ov);
     e = ctd_table_meta_get(t, "error.max_abs.sigma_rel2");
     assert_non_null(e);
-    assert_true(atof(e) <= 2e-2);
-    assert_close(atof(ctd_table_meta_get(t, "tolerance")), 2e-2, 0, 1e-12);
+    assert_true(atof(e) <= 3e-3);
+    assert_close(atof(ctd_table_meta_get(t, "tolerance")), 3e-3, 0, 1e-12);
     axis(t, 1, &a);
     assert_true(a.n > 6);
     ctd_table_free(t);
@@ -456,6 +460,7 @@ static void test_new_warps(void **state)
     ov[1].n = 5;
     ov[1].warp = CTD_WARP_LOG1PSQ;
     ov[1].warp_a = 1.0;
+    ov[1].interp = 1; /* the property is about linear interpolation */
     ov[2].name = "c";
     ov[2].lo = NAN;
     ov[2].hi = NAN;
@@ -535,12 +540,88 @@ static void test_f32(void **state)
         assert_true(v[i] >= 0.0 && -expm1(-v[i]) <= 1.0);
     }
     /* Float rounding of v (relative 6e-8, v <= ~12 here) moves T by at most
-     * 6e-8 v (1 - T) <= 3e-8: the recorded error is that of the f64 table to
-     * a few digits. */
-    assert_true(atof(ctd_table_meta_get(t, "error.max_abs.sigma_rel2")) <= 5e-3);
+     * 6e-8 v (1 - T) <= 3e-8.  The f32 preset has twice the values of the
+     * f64 one (48 x 44 x 21 = 44,352: 177,408 bytes, within 1/50 of HP17's
+     * 8.9 MB) and meets issue 4's 1e-5 between the nodes: measured 9.26e-6
+     * at the cell centres. */
+    assert_true(ctd_table_value_count(t) * 4 <= 178000);
+    assert_true(atof(ctd_table_meta_get(t, "error.max_abs.sigma_rel2")) <= 1e-5);
+    /* An independent check at points the generator never measured: random
+     * points (not cell centres), 40 % of them with 1 - s log-uniform in
+     * [1e-9, 1e-1], 10 % at s = 1, and the corners of the b and c ranges. */
+    {
+        uint64_t st = 77;
+        double emax = 0.0;
+        for (i = 0; i < 4000; i++) {
+            double u = urand(&st), s, b, c, got;
+            if (i % 10 == 0)
+                s = 1.0;
+            else if (u < 0.45)
+                s = 1.0 - pow(10.0, -1.0 - 8.0 * urand(&st));
+            else
+                s = urand(&st);
+            b = i % 7 == 0 ? (i % 2 ? 0.05 : 300.0) : 0.05 * pow(6000.0, urand(&st));
+            c = i % 5 == 0 ? (i % 3 ? 3.1 : 1.01) : 1.01 + 2.09 * urand(&st);
+            assert_ok(ctd_renorm_eval(t, s, b, c, 0, &got, NULL));
+            if (fabs(got - direct(s, b, c, 0)) > emax)
+                emax = fabs(got - direct(s, b, c, 0));
+        }
+        if (getenv("CTD_TEST_VERBOSE") != NULL)
+            fprintf(stderr, "compact f32: random check max %.3e\n", emax);
+        assert_true(emax <= 1e-5);
+    }
     ctd_table_free(t);
     o.method = "hp17";
     assert_int_equal(ctd_generate("renorm", &o, &t), CTD_E_UNSUPPORTED);
+}
+
+/* ctd_axis_override.interp: 1 forces linear, 3 cubic, 0 keeps the
+ * preset's; anything else is an invalid request.  Cubic beats linear on the
+ * same nodes by orders of magnitude (compact f64: 2.6e-5 against ~1e-3). */
+static void test_interp_override(void **state)
+{
+    ctd_axis_override ov[3];
+    ctd_gen_opts o;
+    ctd_table *t = NULL;
+    ctd_axis a;
+    double e1, e3;
+    int d;
+    (void)state;
+    memset(ov, 0, sizeof ov);
+    for (d = 0; d < 3; d++) {
+        ov[d].name = d == 0 ? "sin_theta" : d == 1 ? "b" : "c";
+        ov[d].lo = ov[d].hi = NAN;
+        ov[d].warp = -1;
+        ov[d].interp = 1;
+    }
+    t = gen_table("renorm", "compact", 0, 0, 3, ov);
+    for (d = 0; d < 3; d++) {
+        axis(t, d, &a);
+        assert_int_equal(a.interp, 1);
+    }
+    e1 = atof(ctd_table_meta_get(t, "error.max_abs.sigma_rel2"));
+    ctd_table_free(t);
+    t = gen_table("renorm", "compact", 0, 0, 0, NULL);
+    e3 = atof(ctd_table_meta_get(t, "error.max_abs.sigma_rel2"));
+    ctd_table_free(t);
+    assert_true(e1 > 10.0 * e3);
+    ov[0].interp = 3;
+    ov[1].interp = 0;
+    ov[2].interp = 1;
+    t = gen_table("renorm", "hp17", 0, 0, 3, ov);
+    axis(t, 0, &a);
+    assert_int_equal(a.interp, 3);
+    axis(t, 1, &a);
+    assert_int_equal(a.interp, 1); /* hp17 preset: linear */
+    ctd_table_free(t);
+    ov[2].interp = 2;
+    ctd_gen_opts_init(&o);
+    o.range = "compact";
+    o.n_overrides = 3;
+    o.overrides = ov;
+    t = NULL;
+    assert_int_equal(ctd_generate("renorm", &o, &t), CTD_E_INVAL);
+    assert_null(t);
 }
 
 int main(void)
@@ -560,6 +641,7 @@ int main(void)
         cmocka_unit_test(test_overrides_and_tol),
         cmocka_unit_test(test_new_warps),
         cmocka_unit_test(test_f32),
+        cmocka_unit_test(test_interp_override),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

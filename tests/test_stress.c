@@ -423,6 +423,7 @@ static ctd_table *small_table(const char *id)
         ov[i].n = 6;
         ov[i].warp = -1;
         ov[i].warp_a = 0.0;
+        ov[i].interp = 0;
     }
     ctd_gen_opts_init(&o);
     o.range = "compact";

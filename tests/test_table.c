@@ -1115,6 +1115,172 @@ static void test_batch_equals_single(void **state)
     ctd_table_free(t);
 }
 
+static void test_columns_equal_batch(void **state)
+{
+    ctd_table *t = make_rank4();
+    double *out = malloc(NPTS * 3 * sizeof *out), *out2 = malloc(NPTS * 3 * sizeof *out2);
+    double *col[4];
+    unsigned *cl = malloc(NPTS * sizeof *cl), *cl2 = malloc(NPTS * sizeof *cl2);
+    const double *ccol[4];
+    size_t k;
+    int d;
+    (void)state;
+    assert_non_null(t);
+    assert_true(out && out2 && cl && cl2);
+    make_points();
+    for (d = 0; d < 4; d++) {
+        col[d] = malloc(NPTS * sizeof(double));
+        assert_non_null(col[d]);
+        for (k = 0; k < NPTS; k++)
+            col[d][k] = g_pts[4 * k + (size_t)d];
+        ccol[d] = col[d];
+    }
+    assert_int_equal(ctd_table_eval_batch(t, NPTS, g_pts, out, cl), CTD_E_INVAL);
+    assert_int_equal(ctd_table_eval_columns(t, NPTS, ccol, out2, cl2), CTD_E_INVAL);
+    assert_memory_equal(out, out2, NPTS * 3 * sizeof *out);
+    assert_memory_equal(cl, cl2, NPTS * sizeof *cl);
+    /* clamped may be NULL; a NULL column is refused */
+    assert_int_equal(ctd_table_eval_columns(t, NPTS, ccol, out2, NULL), CTD_E_INVAL);
+    assert_memory_equal(out, out2, NPTS * 3 * sizeof *out);
+    ccol[2] = NULL;
+    assert_int_equal(ctd_table_eval_columns(t, 4, ccol, out2, cl2), CTD_E_INVAL);
+    assert_int_equal(ctd_table_eval_columns(t, 0, NULL, NULL, NULL), CTD_OK);
+    for (d = 0; d < 4; d++)
+        free(col[d]);
+    free(out);
+    free(out2);
+    free(cl);
+    free(cl2);
+    ctd_table_free(t);
+}
+
+/* The same table under another id: no typed kind, so no kernel. */
+static ctd_table *generic_copy(const ctd_table *t)
+{
+    ctd_axis ax[CTD_MAX_RANK];
+    const char *ch[CTD_MAX_CHANNELS];
+    ctd_table *c = NULL;
+    int d, k;
+    for (d = 0; d < ctd_table_rank(t); d++)
+        assert_ok(ctd_table_axis(t, d, &ax[d]));
+    for (k = 0; k < ctd_table_nchannels(t); k++)
+        ch[k] = ctd_table_channel(t, k);
+    assert_ok(ctd_table_create(&c, "generic", ctd_table_dtype(t), ctd_table_rank(t), ax,
+                               ctd_table_nchannels(t), ch));
+    memcpy(ctd_table_values(c), ctd_table_values_const(t),
+           ctd_table_value_count(t) * sizeof(double));
+    assert_int_equal(c->fast, 0);
+    return c;
+}
+
+/* ctd_g1_eval (and ctd_table_eval on the same table) take a hand-written
+ * kernel on ctd's g1 layouts: it must agree bit for bit with the generic
+ * lookup, flags and statuses included, also for points outside the range,
+ * at infinity and NaN. */
+static void test_typed_kernel_matches_generic(void **state)
+{
+    static const char *ranges[3] = {"compact", "hp17", "compact"};
+    ctd_axis_override cub[1] = {{"t", NAN, NAN, 0, -1, 0.0, 3}};
+    int r;
+    (void)state;
+    for (r = 0; r < 3; r++) {
+        /* the third: compact with a cubic t axis, which no kernel takes */
+        ctd_table *t = gen_table("g1", ranges[r], 0, 0.0, r == 2 ? 1 : 0, cub);
+        ctd_table *g = generic_copy(t);
+        uint64_t seed = 12345;
+        int k, nclamp = 0;
+        /* compact has the kernel's layout; hp17 (expinvpow t) does not */
+        assert_int_equal(t->fast, r == 0 ? CTD__KIND_G1 : 0);
+        assert_int_equal(t->any_cubic, r == 2);
+        for (k = 0; k < 20000; k++) {
+            double x[2], a, b;
+            unsigned ca = 7, cb = 9;
+            int ra, rb;
+            uint64_t z = (seed += 0x9E3779B97F4A7C15ull);
+            double u1 = (double)(z >> 11) * 0x1.0p-53;
+            z = (seed += 0x9E3779B97F4A7C15ull);
+            double u2 = (double)((z ^ (z >> 29)) >> 11) * 0x1.0p-53;
+            x[0] = -0.5 + 6.0 * u1;                /* p: beyond both ends */
+            x[1] = pow(10.0, -16.0 + 30.0 * u2);   /* t: 1e-16 .. 1e14 */
+            if (k % 97 == 0)
+                x[1] = INFINITY;
+            if (k % 89 == 0)
+                x[1] = -x[1];
+            if (k % 83 == 0)
+                x[k % 2] = NAN;
+            if (k % 79 == 0)
+                x[0] = k % 2 ? 0.05 : 5.0;        /* the ends themselves */
+            ra = ctd_table_eval(g, x, &a, &ca);
+            rb = ctd_g1_eval(t, x[0], x[1], 0, &b, &cb);
+            assert_int_equal(ra, rb);
+            assert_int_equal(ca, cb);
+            assert_memory_equal(&a, &b, sizeof a);
+            rb = ctd_table_eval(t, x, &b, &cb);
+            assert_int_equal(ra, rb);
+            assert_int_equal(ca, cb);
+            assert_memory_equal(&a, &b, sizeof a);
+            assert_true(isfinite(b) && b >= 0.0 && b <= 1.0);
+            nclamp += cb != 0;
+        }
+        assert_true(nclamp > 1000);
+        ctd_table_free(t);
+        ctd_table_free(g);
+    }
+}
+
+/* renorm and conv kernels (uniform_fast) against the generic lookup of a
+ * copy, bit for bit, on small tables with uniform linear-interpolated axes. */
+static void test_uniform_kernels_match_generic(void **state)
+{
+    ctd_axis_override rn[3] = {{"sin_theta", 0.0, 0.99, 7, CTD_WARP_POW, 2.0, 1},
+                               {"b", 0.2, 50.0, 6, CTD_WARP_LOG, 0.0, 1},
+                               {"c", 1.5, 3.0, 4, CTD_WARP_LOG, -1.0, 1}};
+    ctd_axis_override cv[4] = {{"p", 1.0, 2.0, 2, -1, 0.0, 0},
+                               {"beta", 0.15, 0.2, 2, -1, 0.0, 0},
+                               {"c", 2.5, 3.0, 2, -1, 0.0, 0},
+                               {"u", 0.0, 7.0, 5, -1, 0.0, 0}};
+    int which;
+    (void)state;
+    for (which = 0; which < 2; which++) {
+        ctd_table *t = which == 0 ? gen_table("renorm", "compact", 0, 0.0, 3, rn)
+                                  : gen_table("conv", "compact", 0, 0.0, 4, cv);
+        ctd_table *g = generic_copy(t);
+        uint64_t seed = 777;
+        int k, nbad = 0;
+        assert_int_equal(t->fast, which == 0 ? CTD__KIND_RENORM : CTD__KIND_CONV);
+        assert_int_equal(t->fast_all, 1);
+        for (k = 0; k < 5000; k++) {
+            double x[4], a[3] = {0, 0, 0}, b[3] = {0, 0, 0};
+            unsigned ca = 5, cb = 6;
+            int d, ra, rb;
+            for (d = 0; d < 4; d++) {
+                uint64_t z = (seed += 0x9E3779B97F4A7C15ull);
+                z = (z ^ (z >> 31)) * 0xBF58476D1CE4E5B9ull;
+                x[d] = -1.0 + 8.0 * (double)(z >> 11) * 0x1.0p-53; /* beyond the ends */
+            }
+            x[1] = which == 0 ? pow(10.0, x[1] - 1.0) : 0.1 + 0.02 * x[1];
+            if (k % 61 == 0)
+                x[k % 3] = NAN;
+            if (k % 67 == 0)
+                x[(k + 1) % 3] = k % 2 ? INFINITY : -INFINITY;
+            ra = ctd_table_eval(g, x, a, &ca);
+            rb = which == 0 ? ctd_renorm_eval(t, x[0], x[1], x[2], 0, b, &cb)
+                            : ctd_conv_eval(t, x[0], x[1], x[2], x[3], 0, b, &cb);
+            assert_int_equal(ra, rb);
+            assert_int_equal(ca, cb);
+            assert_memory_equal(a, b, sizeof a);
+            rb = ctd_table_eval(t, x, b, &cb);
+            assert_int_equal(ra, rb);
+            assert_int_equal(ca, cb);
+            assert_memory_equal(a, b, sizeof a);
+            nbad += ra != CTD_OK;
+        }
+        assert_true(nbad > 50);
+        ctd_table_free(t);
+        ctd_table_free(g);
+    }
+}
+
 typedef struct worker {
     const ctd_table *t;
     double *out;
@@ -1289,6 +1455,9 @@ int main(void)
         cmocka_unit_test(test_nan_coords),
         cmocka_unit_test(test_relative_axis),
         cmocka_unit_test(test_batch_equals_single),
+        cmocka_unit_test(test_columns_equal_batch),
+        cmocka_unit_test(test_typed_kernel_matches_generic),
+        cmocka_unit_test(test_uniform_kernels_match_generic),
         cmocka_unit_test(test_threads),
         cmocka_unit_test(test_quantize),
         cmocka_unit_test(test_encodings),

@@ -74,6 +74,19 @@ def main():
         ax.set_ylim(top * 1e-5, top)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
+    # Throughput on many points (one C call; plans are built once per call).
+    rng = np.random.default_rng(1)
+    n = 200_000
+    ct = rng.uniform(0.05, 1.0, (2, n))
+    ph = rng.uniform(0.0, 2 * np.pi, (2, n))
+    st = np.sqrt(1 - ct * ct)
+    w = np.stack([st * np.cos(ph), st * np.sin(ph), ct], axis=-1)
+    m = ctd.Material(**NICKEL)
+    t0 = time.perf_counter()
+    ctd.brdf(tabs, m, w[0], w[1], WL, threads=1)
+    dt = time.perf_counter() - t0
+    print("nickel-like: %d random pairs x 3 wavelengths, all lobes, 1 thread: %.1f ms "
+          "(%.0f ns each)" % (n, dt * 1e3, dt / n * 1e9))
     fig.tight_layout()
     out = os.path.normpath(os.path.join(HERE, "..", "lobes.png"))
     fig.savefig(out, dpi=110)

@@ -226,8 +226,18 @@ int ctdcli_parse_axis(const char *spec, ctdcli_axis_opt *out, char *err, size_t 
                      "expinvpow:A, pow:A, log1psq:A, neglog:A)", o.name, val);
                 return -1;
             }
+        } else if (strcmp(key, "interp") == 0) {
+            if (strcmp(val, "linear") == 0)
+                o.interp = 1;
+            else if (strcmp(val, "cubic") == 0)
+                o.interp = 3;
+            else {
+                errf(err, errlen, "--axis %s: interp='%s' (linear or cubic)", o.name, val);
+                return -1;
+            }
         } else {
-            errf(err, errlen, "--axis %s: unknown key '%s' (lo, hi, n, warp)", o.name, key);
+            errf(err, errlen, "--axis %s: unknown key '%s' (lo, hi, n, warp, interp)", o.name,
+                 key);
             return -1;
         }
         p = comma ? comma + 1 : eq + 1 + vlen;
@@ -264,6 +274,8 @@ void ctdcli_axis_merge(ctdcli_axis_opt *dst, const ctdcli_axis_opt *src)
         dst->warp = src->warp;
         dst->warp_a = src->warp_a;
     }
+    if (src->interp != 0)
+        dst->interp = src->interp;
 }
 
 static int append(char **buf, size_t *len, size_t *cap, const char *s, size_t n)

@@ -48,6 +48,7 @@ typedef struct ctdcli_axis_opt {
     size_t n;       /* 0 = keep */
     int warp;       /* -1 = keep */
     double warp_a;
+    int interp;     /* 0 = keep, 1 linear, 3 cubic */
 } ctdcli_axis_opt;
 
 /* Parses one --axis value into *out.  On failure returns -1 and writes a

@@ -453,6 +453,7 @@ static int build_plan(const options *o, const ctdcli_scene_ranges *sr, int ti, p
         pl->ov[j].n = a->n;
         pl->ov[j].warp = a->warp;
         pl->ov[j].warp_a = a->warp_a;
+        pl->ov[j].interp = a->interp;
     }
     for (i = 0; i < o->n_method; i++)
         if (o->method[i].table[0] == '\0' || strcmp(o->method[i].table, id) == 0)
@@ -566,6 +567,7 @@ static int probe(const options *o, const plan *pl, int gen_dtype, int keep, cons
             ov[n_ov].lo = ov[n_ov].hi = NAN;
             ov[n_ov].warp = -1;
             ov[n_ov].warp_a = 0.0;
+            ov[n_ov].interp = 0;
             ov[n_ov].n = 0;
             n_ov++;
         }

@@ -269,6 +269,8 @@ static int define_part(exr_context_t f, const ctd_table *t, int ptype, const cha
             sb_add(&b, ":");
             sb_num(&b, ax[d].warp_a);
         }
+        if (ax[d].interp == 3)
+            sb_add(&b, " interp=cubic");
         sb_add(&b, " lo=");
         sb_num(&b, ax[d].nodes[0]);
         sb_add(&b, " hi=");

@@ -14,7 +14,7 @@
  *                            in the file's axis order, IEEE f32 or f64 little endian
  *   /<id>/axes/<name>      1-D f64 node positions, a dimension scale (H5DS) attached
  *                            to dimension d of values; attributes unit, warp,
- *                            warp_a, clamp_lo, clamp_hi, and for a relative axis
+ *                            warp_a, interp, clamp_lo, clamp_hi, and for a relative axis
  *                            relative_to, relative (the rule) and knots (a path)
  *   /<id>/knots/<name>/x,y the knots of a relative axis (f64 datasets)
  * The file is created with library version bounds (earliest, 1.8) so HDF5 1.8
@@ -219,6 +219,7 @@ static int write_table(h5ctx *c, hid_t file, const ctd_table *t, int dtype, hid_
         if (attr_str(c, scales[d], "unit", ax[d].unit) ||
             attr_str(c, scales[d], "warp", ctdcli_warp_name(ax[d].warp)) ||
             attr_dbl(c, scales[d], "warp_a", &wa, 1) ||
+            attr_str(c, scales[d], "interp", ax[d].interp == 3 ? "cubic" : "linear") ||
             attr_dbl(c, scales[d], "clamp_lo", &ax[d].clamp_lo, 1) ||
             attr_dbl(c, scales[d], "clamp_hi", &ax[d].clamp_hi, 1))
             goto out;

@@ -7,7 +7,7 @@
  *   ctd_<id>_<axis>_nodes[]      node positions (double; +inf as HUGE_VAL)
  *   ctd_<id>_values[]            float or double, row-major: axis 0 slowest,
  *                                channel fastest (as in ctd_table_values())
- *   ctd_<id>_axis_names/units/warps/warp_a/clamp_lo/clamp_hi, channel names
+ *   ctd_<id>_axis_names/units/warps/warp_a/interp/clamp_lo/clamp_hi, channel names
  * and, for a relative axis, ctd_<id>_<axis>_rel_x/_rel_y knots with the
  * index of the axis they refer to.  The file says DO NOT EDIT and records
  * the command that made it.  Large tables make large headers: engines that
@@ -191,6 +191,10 @@ static int write_table(FILE *fp, const ctd_table *t, int is_float)
         literal(buf, sizeof buf, ax[d].warp_a, 0);
         fprintf(fp, "%s%s", d ? ", " : "", buf);
     }
+    fprintf(fp, "};\n/* interpolation order per axis: 1 linear, 3 cubic (spec 7) */\n");
+    fprintf(fp, "static const int ctd_%s_axis_interp[%d] = {", id, rank);
+    for (d = 0; d < rank; d++)
+        fprintf(fp, "%s%d", d ? ", " : "", ax[d].interp == 3 ? 3 : 1);
     fprintf(fp, "};\nstatic const double ctd_%s_axis_clamp_lo[%d] = {", id, rank);
     for (d = 0; d < rank; d++) {
         literal(buf, sizeof buf, ax[d].clamp_lo, 0);

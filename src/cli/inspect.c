@@ -119,7 +119,7 @@ static void print_axis(FILE *out, int d, const ctd_axis *a, const ctd_table *t)
             a->unit, (unsigned long)a->n, lo, hi, ctdcli_warp_name(a->warp));
     if (a->warp != CTD_WARP_LINEAR)
         fprintf(out, ":%.9g", a->warp_a);
-    fprintf(out, "  clamp [%s, %s]\n", clo, chi);
+    fprintf(out, "  clamp [%s, %s]%s\n", clo, chi, a->interp == 3 ? "  interp cubic" : "");
     if (a->rel_n > 0) {
         ctd_axis ref;
         const char *refname = "?";

@@ -434,7 +434,8 @@ def test_hdf5(all_ctd, dumper, tmp_path):
                 # attached as the dimension scale of dimension d
                 assert v.dims[d][0].name == "/%s/axes/%s" % (tid, name)
                 assert ax.attrs["warp"] in ("linear", "log", "reciprocal", "rational",
-                                            "expinvpow", "pow")
+                                            "expinvpow", "pow", "log1psq", "neglog")
+                assert ax.attrs["interp"] in ("linear", "cubic")
                 assert "unit" in ax.attrs
             for name, (ref_axis, kx, ky) in t.get("rel", {}).items():
                 ax = g["axes"][name]

@@ -30,7 +30,7 @@ class CAxis(ctypes.Structure):
                 ("nodes", ctypes.POINTER(ctypes.c_double)), ("clamp_lo", ctypes.c_double),
                 ("clamp_hi", ctypes.c_double), ("rel_axis", ctypes.c_int),
                 ("rel_n", ctypes.c_size_t), ("rel_x", ctypes.POINTER(ctypes.c_double)),
-                ("rel_y", ctypes.POINTER(ctypes.c_double))]
+                ("rel_y", ctypes.POINTER(ctypes.c_double)), ("interp", ctypes.c_int)]
 
 
 @pytest.fixture(scope="module")
@@ -102,7 +102,7 @@ def lib_tables(L, f):
             axes.append(cr.Axis(a.name.decode(), a.unit.decode(), a.warp, a.warp_a,
                                 [a.nodes[k] for k in range(a.n)], a.clamp_lo, a.clamp_hi, rel,
                                 [a.rel_x[k] for k in range(a.rel_n)],
-                                [a.rel_y[k] for k in range(a.rel_n)]))
+                                [a.rel_y[k] for k in range(a.rel_n)], cubic=a.interp == 3))
         meta = []
         for k in range(L.ctd_table_meta_count(t)):
             key, val = ctypes.c_char_p(), ctypes.c_char_p()
@@ -261,6 +261,7 @@ def build_lib_file(L):
                 len(a.nodes), nodes
             axes[d].clamp_lo, axes[d].clamp_hi = a.clamp_lo, a.clamp_hi
             axes[d].rel_axis = -1 if a.rel_axis is None else a.rel_axis
+            axes[d].interp = 3 if a.cubic else 0
             if a.rel_axis is not None:
                 kx = (ctypes.c_double * len(a.knot_x))(*a.knot_x)
                 ky = (ctypes.c_double * len(a.knot_y))(*a.knot_y)
@@ -311,6 +312,17 @@ def table_specs():
          "axes": [A("s", "1", cr.LOG1PSQ, 0.5, [0.0, 0.1, 1.0, 4.0]),
                   A("q", "1", cr.NEGLOG, 1.0, [0.0, 0.9, 0.99, 0.999])],
          "meta": [], "encodings": [cr.ENC_IDENTITY]},
+        # Format 1.1: cubic axes (uniform and non-uniform in w, a shifted
+        # stencil at the ends, n < 4 falling back to linear, a cubic
+        # relative axis) mixed with a linear one; random values, so the
+        # limiter of spec 7.3 is active at many points.
+        {"id": "cubic", "dtype": cr.F64, "channels": ["v", "w"],
+         "axes": [A("p", "1", cr.LOG, 0.0, [0.5, 0.7, 1.0, 1.6, 2.0, 4.0], cubic=True),
+                  A("r", "1", cr.POW, 2.0, [0.0, 0.2, 0.4, 0.6, 0.8], rel_axis=0,
+                    knot_x=[0.5, 4.0], knot_y=[1.0, 2.0], cubic=True),
+                  A("q", "1", cr.LINEAR, 0.0, [0.0, 1.0, 3.0], cubic=True),
+                  A("u", "1", cr.LINEAR, 0.0, [0.0, 0.5, 1.0, 2.0])],
+         "meta": [], "encodings": [cr.ENC_IDENTITY, cr.ENC_LOG1M]},
     ]
 
 
@@ -331,7 +343,7 @@ def test_libctd_file_agrees_with_second_reader(lib):
     try:
         data = lib_encode(lib, f)
         ours = cr.decode(data)
-        assert [t.id for t in ours.tables] == ["g1", "renorm", "conv", "warps"]
+        assert [t.id for t in ours.tables] == ["g1", "renorm", "conv", "warps", "cubic"]
         # Same content as what libctd holds (f32 values as libctd rounds them).
         for a, b in zip(ours.tables, lib_tables(lib, f)):
             if b.dtype == cr.F32:

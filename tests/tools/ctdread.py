@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""ctdread.py - a second reader and writer of the ctd table format 1.0.
+"""ctdread.py - a second reader and writer of the ctd table format 1.1.
 
 Written from spec/ctd-format.md alone (Python struct + zlib, no libctd), in
 the spirit of zstd's educational decoder: if this reader and libctd ever
@@ -10,7 +10,8 @@ disagree, the spec is ambiguous or one of them is wrong.
                                      the libctd status name, e.g. "CTD_E_CRC"
     encode(CtdFile) -> bytes         the canonical layout of section 2 (no
                                      validation, so tests can build hostile files)
-    evaluate(table, coords)          the multilinear lookup of section 7
+    evaluate(table, coords)          the lookup of section 7 (multilinear, or
+                                     cubic Lagrange with the stencil limiter)
 
 Run as a script: `ctdread.py FILE...` prints a summary of each file, or the
 error code and detail, and exits 1 if any file was rejected.
@@ -25,7 +26,8 @@ MAGIC = b"\x89CTD\r\n\x1a\n"
 HEADER_SIZE = 64
 DIRENT_SIZE = 48
 ALIGN = 64
-MAJOR, MINOR = 1, 0
+MAJOR, MINOR = 1, 1
+MINOR_CUBIC = 1                      # axis flag bit 1 exists since 1.1
 F32, F64 = 1, 2
 ESIZE = {F32: 4, F64: 8}
 LINEAR, LOG, RECIPROCAL, RATIONAL, EXPINVPOW, POW, LOG1PSQ, NEGLOG = range(8)
@@ -55,8 +57,9 @@ class CtdError(Exception):
 
 class Axis:
     def __init__(self, name, unit, warp, warp_a, nodes, clamp_lo=None, clamp_hi=None,
-                 rel_axis=None, knot_x=(), knot_y=()):
+                 rel_axis=None, knot_x=(), knot_y=(), cubic=False):
         self.name, self.unit, self.warp, self.warp_a = name, unit, warp, warp_a
+        self.cubic = bool(cubic)          # flag bit 1 (format 1.1)
         self.nodes = list(nodes)
         self.clamp_lo = self.nodes[0] if clamp_lo is None else clamp_lo
         self.clamp_hi = self.nodes[-1] if clamp_hi is None else clamp_hi
@@ -83,9 +86,9 @@ class Table:
 
 
 class CtdFile:
-    def __init__(self, tables, minor=MINOR):
+    def __init__(self, tables, minor=None):
         self.tables = list(tables)
-        self.minor = minor
+        self.minor = lowest_minor(self.tables) if minor is None else minor
 
 
 # ---- warps (section 5.4) -------------------------------------------------
@@ -289,14 +292,14 @@ def decode(data, limits=None, layout=None):
             raise CtdError("CTD_E_CRC", "table %d descriptor_crc" % ti)
         if crc32(b[o2:o2 + s2]) != c2:
             raise CtdError("CTD_E_CRC", "table %d payload_crc" % ti)
-        t = _decode_table(b, ti, o1, s1, o2, s2, lim, mark)
+        t = _decode_table(b, ti, o1, s1, o2, s2, lim, mark, minor)
         if any(u.id == t.id for u in tables):
             raise CtdError("CTD_E_FORMAT", "two tables share the id %r" % t.id)
         tables.append(t)
     return CtdFile(tables, minor)
 
 
-def _decode_table(b, ti, o1, s1, o2, s2, lim, mark):
+def _decode_table(b, ti, o1, s1, o2, s2, lim, mark, minor):
     where = "table %d" % ti
     if s1 < 16:
         raise CtdError("CTD_E_FORMAT", "%s: descriptor of %d bytes" % (where, s1))
@@ -338,9 +341,11 @@ def _decode_table(b, ti, o1, s1, o2, s2, lim, mark):
         rel = r.u16("rel_axis")
         nn = r.u32("node_count")
         wa, lo, hi = r.f64s(3, "warp_a/clamp")
-        if flags & ~1:
+        if flags & ~3:
             raise CtdError("CTD_E_FORMAT", "%s: flags 0x%x" % (aw, flags))
-        if not flags and rel != 0:
+        if flags & 2 and minor < MINOR_CUBIC:
+            raise CtdError("CTD_E_FORMAT", "%s: cubic flag in a file of minor %d" % (aw, minor))
+        if not flags & 1 and rel != 0:
             raise CtdError("CTD_E_FORMAT", "%s: rel_axis %d without the relative flag" % (aw, rel))
         if nn == 0:
             raise CtdError("CTD_E_FORMAT", "%s: node_count 0" % aw)
@@ -355,7 +360,7 @@ def _decode_table(b, ti, o1, s1, o2, s2, lim, mark):
             kx = r.f64s(nk, "knot_x")
             ky = r.f64s(nk, "knot_y")
         axes.append(Axis(name, unit, wcode, wa, nodes, lo, hi,
-                         rel if flags & 1 else None, kx, ky))
+                         rel if flags & 1 else None, kx, ky, cubic=flags & 2))
         a = axes[-1]
         if wcode > NEGLOG or not warp_param_ok(wcode, wa):
             raise CtdError("CTD_E_FORMAT", "%s: warp %d with parameter %r" % (aw, wcode, wa))
@@ -423,7 +428,8 @@ def encode_descriptor(t):
     for a in t.axes:
         rel = a.rel_axis is not None
         out += [_str(a.name), _str(a.unit),
-                struct.pack("<BBHIddd", a.warp, 1 if rel else 0, a.rel_axis if rel else 0,
+                struct.pack("<BBHIddd", a.warp, (1 if rel else 0) | (2 if a.cubic else 0),
+                            a.rel_axis if rel else 0,
                             len(a.nodes), a.warp_a, a.clamp_lo, a.clamp_hi),
                 struct.pack("<%dd" % len(a.nodes), *a.nodes)]
         if rel:
@@ -441,6 +447,11 @@ def encode_payload(t):
 
 def _align(x):
     return (x + ALIGN - 1) // ALIGN * ALIGN
+
+
+def lowest_minor(tables):
+    """The minor a writer must declare (section 11)."""
+    return MINOR_CUBIC if any(a.cubic for t in tables for a in t.axes) else 0
 
 
 def encode(f):
@@ -488,18 +499,39 @@ def decode_value(enc, v):
     return v
 
 
+def _stencil(a, x):
+    """Nodes and weights of one axis at the clamped x (sections 7.1, 7.2)."""
+    n = len(a.nodes)
+    if n == 1:
+        return [(0, 1.0)]
+    i = 0
+    while i < n - 2 and a.nodes[i + 1] <= x:
+        i += 1
+    wn = [warp(a.warp, a.warp_a, v) for v in a.nodes]
+    w = min(max(warp(a.warp, a.warp_a, x), wn[0]), wn[-1])
+    if a.cubic and n >= 4:
+        j0 = min(max(i - 1, 0), n - 4)
+        out = []
+        for j in range(j0, j0 + 4):
+            num = den = 1.0
+            for k in range(j0, j0 + 4):
+                if k != j:
+                    num *= w - wn[k]
+                    den *= wn[j] - wn[k]
+            out.append((j, num / den))
+        return out
+    s = min(max((w - wn[i]) / (wn[i + 1] - wn[i]), 0.0), 1.0)
+    return [(i, 1.0 - s), (i + 1, s)]
+
+
 def evaluate(t, coords):
     """Returns (channel values, clamp bit mask) at absolute coordinates: the
     stored values interpolated, then decoded by each channel's encoding."""
-    flags, cells = 0, []
-    for d, a in enumerate(t.axes):
-        x = coords[d]
-        if a.rel_axis is not None:
-            x = x / _rel_factor(a, coords[a.rel_axis])
-        if x < a.clamp_lo:
-            x, flags = a.clamp_lo, flags | 1 << d
-        elif x > a.clamp_hi or math.isnan(x):
-            x, flags = a.clamp_hi, flags | 1 << d
+    if any(a.cubic for a in t.axes):
+        return _evaluate_cubic(t, coords)
+    xs, flags = _clamped(t, coords)
+    cells = []
+    for a, x in zip(t.axes, xs):
         n = len(a.nodes)
         if n == 1:
             cells.append((0, 0.0))
@@ -527,6 +559,44 @@ def evaluate(t, coords):
     return [decode_value(t.encodings[c], out[c]) for c in range(nch)], flags
 
 
+def _clamped(t, coords):
+    flags, xs = 0, []
+    for d, a in enumerate(t.axes):
+        x = coords[d]
+        if a.rel_axis is not None:
+            x = x / _rel_factor(a, coords[a.rel_axis])
+        if x < a.clamp_lo:
+            x, flags = a.clamp_lo, flags | 1 << d
+        elif x > a.clamp_hi or math.isnan(x):
+            x, flags = a.clamp_hi, flags | 1 << d
+        xs.append(x)
+    return xs, flags
+
+
+def _evaluate_cubic(t, coords):
+    """Section 7.3: tensor product of the per-axis stencils, limited to the
+    stencil's [min, max] per channel, then decoded."""
+    xs, flags = _clamped(t, coords)
+    st = [_stencil(a, x) for a, x in zip(t.axes, xs)]
+    shape, nch = t.shape(), len(t.channels)
+    out = []
+    for c in range(nch):
+        total, vals = 0.0, []
+        stack = [(0, 1.0, 0)]            # (axis, weight so far, flat index so far)
+        while stack:
+            d, wgt, idx = stack.pop()
+            if d == len(st):
+                v = t.values[idx * nch + c]
+                vals.append(v)
+                total += wgt * v
+                continue
+            for j, l in st[d]:
+                stack.append((d + 1, wgt * l, idx * shape[d] + j))
+        total = min(max(total, min(vals)), max(vals))
+        out.append(decode_value(t.encodings[c], total))
+    return out, flags
+
+
 def summary(f):
     lines = []
     for t in f.tables:
@@ -535,8 +605,8 @@ def summary(f):
             t.id, "f32" if t.dtype == F32 else "f64", len(t.values),
             ",".join(c + enc[e] for c, e in zip(t.channels, t.encodings))))
         for a in t.axes:
-            rel = " relative to axis %d (%d knots)" % (a.rel_axis, len(a.knot_x)) \
-                if a.rel_axis is not None else ""
+            rel = (" cubic" if a.cubic else "") + (" relative to axis %d (%d knots)" % (a.rel_axis, len(a.knot_x)) \
+                if a.rel_axis is not None else "")
             lines.append("  axis %s [%s] warp %d a=%r: %d nodes %r..%r, clamp [%r, %r]%s" % (
                 a.name, a.unit, a.warp, a.warp_a, len(a.nodes), a.nodes[0], a.nodes[-1],
                 a.clamp_lo, a.clamp_hi, rel))

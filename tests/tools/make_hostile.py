@@ -387,8 +387,26 @@ def build(g):
                    if label == "table %r.axis[%d].fixed" % (tabs[t].id, d))
         g.add(name, code, what, fix_crcs(patch(G, off + field_off, data)))
 
-    raw_axis_field("axis-flags-2.ctd", "CTD_E_FORMAT", "axis flags 0x02 (undefined bit)",
+    raw_axis_field("axis-flags-2.ctd", "CTD_E_FORMAT",
+                   "axis flags 0x02 (cubic, format 1.1) in a file whose header says minor 0",
                    0, 0, 1, b"\x02")
+
+    def minor1_axis_flags(name, what, t, d, flags):
+        # The header says minor 1 (cubic axes allowed), so the file fails for
+        # its axis flags alone; CRCs fixed.
+        off = next(o for o, label in g.layout
+                   if label == "table %r.axis[%d].fixed" % (tabs[t].id, d))
+        g.add(name, "CTD_E_FORMAT", what,
+              fix_crcs(patch(patch(G, 10, u16(1)), off + 1, bytes([flags]))))
+
+    minor1_axis_flags("axis-flags-4-minor1.ctd",
+                      "axis flags 0x04 (undefined bit 2) in a minor-1 file", 0, 0, 0x04)
+    minor1_axis_flags("axis-flags-6-minor1.ctd",
+                      "axis flags 0x06 (cubic plus undefined bit 2) in a minor-1 file",
+                      1, 3, 0x06)
+    minor1_axis_flags("axis-flags-80-minor1.ctd",
+                      "axis flags 0x82 (cubic plus undefined bit 7) in a minor-1 file",
+                      0, 1, 0x82)
     raw_axis_field("axis-flags-80.ctd", "CTD_E_FORMAT", "axis flags 0x81 (undefined bit 7)",
                    1, 1, 1, b"\x81")
     raw_axis_field("axis-rel-without-flag.ctd", "CTD_E_FORMAT",

@@ -3,7 +3,9 @@
 ctd.brdf(tables, material, wi, wo, wavelength_um) evaluates rho(wi, wo) for
 wi, wo of shape (..., 3) (broadcast against each other; unit vectors in the
 local frame, normal +z; they are normalised in C) and returns
-(..., n_wavelengths).  The loop over points runs in C.
+(..., n_wavelengths).  The loop over points runs in C: ctd_brdf_eval_batch, which makes one
+ctd_brdf_plan (material constants, one-dimensional table slices) per call
+and thread chunk.
 """
 import ctypes
 import math
@@ -13,7 +15,7 @@ import numpy as np
 
 from . import _lib as L
 from ._tables import Table
-from ._util import as_real, run_chunked
+from ._util import as_real, column, run_chunked
 
 
 class Material:
@@ -148,12 +150,10 @@ def brdf(tables, material, wi, wo, wavelength_um, lobes="all", return_clamped=Fa
         raise ValueError("wavelength_um must be > 0")
     shape = np.broadcast_shapes(wi.shape[:-1], wo.shape[:-1])
     n = math.prod(shape)
-    a = np.ascontiguousarray(np.broadcast_to(wi, shape + (3,)).reshape(n, 3), dtype=np.float64)
-    b = np.ascontiguousarray(np.broadcast_to(wo, shape + (3,)).reshape(n, 3), dtype=np.float64)
-    if a is wi:
-        a = a.copy()
-    if b is wo:
-        b = b.copy()
+    # Read in place when already float64 C-contiguous of the full shape (C
+    # only reads them during the call); broadcast inputs are expanded.
+    a = column(wi, shape + (3,)).reshape(n, 3)
+    b = column(wo, shape + (3,)).reshape(n, 3)
     if n and not ((np.abs(a).max(axis=1) > 0).all() and (np.abs(b).max(axis=1) > 0).all()):
         raise ValueError("wi and wo must be non-zero vectors")
     nw = wl.size

@@ -1,7 +1,9 @@
 """The direct evaluators (PHYSICS.md sections 1-4), vectorised over numpy
 arrays.  libctd has no batch form for them, so they loop in Python over the
-broadcast arguments; each element is one C call."""
+broadcast arguments; each element is one C call (about 1.5 us of Python
+per element on top of the C work)."""
 import ctypes
+import math
 
 import numpy as np
 
@@ -12,18 +14,31 @@ from ._util import as_real
 def _loop(name, fname, nout, args, extra=()):
     arrs = [as_real(a, n) for n, a in args]
     shape = np.broadcast_shapes(*(a.shape for a in arrs))
-    flat = [np.broadcast_to(a, shape).reshape(-1) for a in arrs]
-    outs = [np.empty(flat[0].size if flat else 1, dtype=np.float64) for _ in range(nout)]
+    size = math.prod(shape)
+    # Python floats, broadcast, one list per argument: the loop below then
+    # costs one ctypes call per element and nothing else.
+    flat = [np.broadcast_to(a, shape).reshape(-1).tolist() for a in arrs]
+    outs = [np.empty(size, dtype=np.float64) for _ in range(nout)]
     f = L.fn(fname)
     cells = [ctypes.c_double() for _ in range(nout)]
     refs = [ctypes.byref(c) for c in cells]
-    for i in range(outs[0].size):
-        rc = f(*[float(a[i]) for a in flat], *extra, *refs)
-        if rc != 0:
-            raise L.CtdError(rc, "%s(%s)" % (name, ", ".join(
-                "%s=%r" % (n, float(a[i])) for (n, _), a in zip(args, flat))))
-        for o, c in zip(outs, cells):
-            o[i] = c.value
+    tail = tuple(extra) + tuple(refs)
+    if nout == 1:
+        o0, c0 = outs[0], cells[0]
+        for i, xs in enumerate(zip(*flat)):
+            rc = f(*xs, *tail)
+            if rc != 0:
+                raise L.CtdError(rc, "%s(%s)" % (name, ", ".join(
+                    "%s=%r" % (n, x) for (n, _), x in zip(args, xs))))
+            o0[i] = c0.value
+    else:
+        for i, xs in enumerate(zip(*flat)):
+            rc = f(*xs, *tail)
+            if rc != 0:
+                raise L.CtdError(rc, "%s(%s)" % (name, ", ".join(
+                    "%s=%r" % (n, x) for (n, _), x in zip(args, xs))))
+            for o, c in zip(outs, cells):
+                o[i] = c.value
     outs = [o.reshape(shape) for o in outs]
     return outs[0] if nout == 1 else tuple(outs)
 

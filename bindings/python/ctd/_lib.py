@@ -20,7 +20,8 @@ STATUS = {
     -12: "CTD_E_DOMAIN", -13: "CTD_E_UNSUPPORTED", -14: "CTD_E_NOCONV", -15: "CTD_E_VALUE",
 }
 CTD_F32, CTD_F64 = 1, 2
-WARPS = {"linear": 0, "log": 1, "reciprocal": 2, "rational": 3, "expinvpow": 4, "pow": 5}
+WARPS = {"linear": 0, "log": 1, "reciprocal": 2, "rational": 3, "expinvpow": 4, "pow": 5,
+         "log1psq": 6, "neglog": 7}
 WARP_NAMES = {v: k for k, v in WARPS.items()}
 CTD_CLAMP_INVALID = 0x80000000
 CTD_FALLBACK_DIRECT = 1
@@ -83,12 +84,14 @@ class Axis(ctypes.Structure):
                 ("n", ctypes.c_size_t), ("nodes", c_double_p),
                 ("clamp_lo", ctypes.c_double), ("clamp_hi", ctypes.c_double),
                 ("rel_axis", ctypes.c_int), ("rel_n", ctypes.c_size_t),
-                ("rel_x", c_double_p), ("rel_y", c_double_p)]
+                ("rel_x", c_double_p), ("rel_y", c_double_p),
+                ("interp", ctypes.c_int)]
 
 
 class AxisOverride(ctypes.Structure):
     _fields_ = [("name", ctypes.c_char_p), ("lo", ctypes.c_double), ("hi", ctypes.c_double),
-                ("n", ctypes.c_size_t), ("warp", ctypes.c_int), ("warp_a", ctypes.c_double)]
+                ("n", ctypes.c_size_t), ("warp", ctypes.c_int), ("warp_a", ctypes.c_double),
+                ("interp", ctypes.c_int)]
 
 
 PROGRESS_FN = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_double)
@@ -158,6 +161,13 @@ ctd_table_meta_count = _fn("ctd_table_meta_count", _SZ, [_VP])
 ctd_table_meta_at = _fn("ctd_table_meta_at", _INT,
                         [_VP, _SZ, ctypes.POINTER(_S), ctypes.POINTER(_S)])
 ctd_table_eval_batch = _fn("ctd_table_eval_batch", _INT, [_VP, _SZ, _VP, _VP, _VP])
+# Missing from libraries older than the column entry point: Table.eval then
+# packs the coordinates into rows for ctd_table_eval_batch.
+try:
+    ctd_table_eval_columns = _fn("ctd_table_eval_columns", _INT,
+                                 [_VP, _SZ, ctypes.POINTER(_VP), _VP, _VP])
+except AttributeError:
+    ctd_table_eval_columns = None
 ctd_epd_norm = _fn("ctd_epd_norm", _INT, [_D, _PD])
 ctd_gen_opts_init = _fn("ctd_gen_opts_init", None, [ctypes.POINTER(GenOpts)])
 ctd_generate = _fn("ctd_generate", _INT, [_S, ctypes.POINTER(GenOpts), ctypes.POINTER(_VP)])

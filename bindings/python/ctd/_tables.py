@@ -15,7 +15,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from . import _lib as L
-from ._util import as_real, run_chunked
+from ._util import as_real, column, out_array, run_chunked
 
 
 class _File:
@@ -132,38 +132,58 @@ class Table:
             self.id, dict(zip(self._axis_names, self.shape)), list(self.channels))
 
     # --- lookup --------------------------------------------------------------
-    def eval(self, return_clamped=False, threads=None, **coords):
+    def eval(self, return_clamped=False, threads=None, out=None, **coords):
         """Multilinear lookup.  Keyword arguments are the axis names (all of
         them), each an array broadcast against the others; returns float64
         of shape broadcast + (nchannels,).  return_clamped=True also returns
         a uint32 array (broadcast shape) with bit d set where coordinate d
-        was clamped to the table's range.  Runs ctd_table_eval_batch on up
-        to `threads` threads (None: the CPUs available)."""
+        was clamped to the table's range.  out: optional preallocated
+        C-contiguous float64 array of the result's shape, filled and
+        returned.  Inputs that are already float64 C-contiguous arrays of the
+        broadcast shape are read in place (no copy).  Runs
+        ctd_table_eval_columns on up to `threads` threads (None: the CPUs
+        available)."""
         names = self._axis_names
         extra = sorted(set(coords) - set(names))
         missing = [n for n in names if n not in coords]
         if extra or missing:
             raise TypeError("table %r takes the axes %s (missing %s, unknown %s)"
                             % (self.id, list(names), missing, extra))
-        arrays = [as_real(coords[n], n, copy=False) for n in names]  # copied into pts
+        arrays = [as_real(coords[n], n, copy=False) for n in names]
         shape = np.broadcast_shapes(*(a.shape for a in arrays))
         n = math.prod(shape)
-        pts = np.empty((n, self._rank), dtype=np.float64)
-        for d, a in enumerate(arrays):
-            pts[:, d] = np.broadcast_to(a, shape).reshape(-1)
-        out = np.empty((n, self._nch), dtype=np.float64)
-        clamped = np.empty(n, dtype=np.uint32)
-        pp, po, pc = pts.ctypes.data, out.ctypes.data, clamped.ctypes.data
         rank, nch, ptr = self._rank, self._nch, self._ptr
+        res = out_array(out, shape + (nch,))
+        clamped = np.empty(n, dtype=np.uint32) if return_clamped else None
+        po = res.ctypes.data
+        pc = clamped.ctypes.data if clamped is not None else None
+        if L.ctd_table_eval_columns is not None:
+            cols = [column(a, shape) for a in arrays]   # alive until the call returns
+            pcols = [c.ctypes.data for c in cols]
+            arr_t = ctypes.c_void_p * rank
+            f = L.ctd_table_eval_columns
 
-        def call(a, b):
-            return L.ctd_table_eval_batch(ptr, b - a, pp + 8 * a * rank, po + 8 * a * nch,
-                                          pc + 4 * a)
-        L.check(run_chunked(n, threads, call), "ctd_table_eval_batch")
-        out = out.reshape(shape + (self._nch,))
+            def call(a, b):
+                cp = arr_t(*[q + 8 * a for q in pcols])
+                return f(ptr, b - a, cp, po + 8 * a * nch,
+                         None if pc is None else pc + 4 * a)
+            where = "ctd_table_eval_columns"
+        else:
+            pts = np.empty((n, rank), dtype=np.float64)
+            for d, a in enumerate(arrays):
+                pts[:, d] = np.broadcast_to(a, shape).reshape(-1)
+            pp = pts.ctypes.data
+            f = L.ctd_table_eval_batch
+
+            def call(a, b):
+                return f(ptr, b - a, pp + 8 * a * rank, po + 8 * a * nch,
+                         None if pc is None else pc + 4 * a)
+            where = "ctd_table_eval_batch"
+        if n:
+            L.check(run_chunked(n, threads, call), where)
         if return_clamped:
-            return out, clamped.reshape(shape)
-        return out
+            return res, clamped.reshape(shape)
+        return res
 
 
 def _read(fill, where):

@@ -1,11 +1,13 @@
 """Input conversion and chunked (multi-threaded) calls into C.
 
-Every array handed to C is a fresh C-contiguous float64 copy made here
-(np.ascontiguousarray(..., dtype=np.float64) after a dtype check), so no
-caller memory is ever seen by the library, and nothing the library owns is
+Inputs: every array handed to C is C-contiguous float64, checked to be
+finite.  Arrays that already are (the common numpy case) are passed without
+a copy and only read by C during the call; anything else is converted into a
+fresh array here.  Outputs are fresh numpy arrays (or a caller's `out`
+array, checked for dtype, layout and shape).  Nothing the library owns is
 kept beyond a call.  ctypes releases the GIL around foreign calls, so large
-batches are split over a few Python threads, each running the thread-safe
-C batch function on its own slice.
+batches are split over a few Python threads, each running the thread-safe C
+batch function on its own slice.
 """
 import os
 import threading
@@ -26,9 +28,43 @@ def as_real(x, name, copy=True):
         a = np.array(a, dtype=np.float64, order="C", copy=True)
     else:
         a = np.asarray(a, dtype=np.float64, order="C")  # keeps 0-d shape
-    if not np.isfinite(a).all():
+    if not all_finite(a):
         raise ValueError("%s: contains NaN or infinity" % name)
     return a
+
+
+def all_finite(a):
+    """True when the float64 array a holds no NaN and no +-inf.  min() is
+    NaN as soon as one element is (numpy propagates NaN), and an infinity is
+    the min or the max; two passes without the temporary of np.isfinite."""
+    if a.size == 0:
+        return True
+    if a.size < 4096:
+        return bool(np.isfinite(a).all())
+    lo, hi = a.min(), a.max()
+    return bool(np.isfinite(lo) and np.isfinite(hi))
+
+
+def column(a, shape):
+    """a (float64, C-contiguous) broadcast to `shape` as a flat contiguous
+    array: a view of a when it already has that shape, else a copy."""
+    if a.shape == shape:
+        return a.reshape(-1)
+    return np.ascontiguousarray(np.broadcast_to(a, shape)).reshape(-1)
+
+
+def out_array(out, shape, name="out"):
+    """A fresh float64 array of `shape`, or the caller's `out` after checking
+    that C may write shape's elements into it in row-major order."""
+    if out is None:
+        return np.empty(shape, dtype=np.float64)
+    if not isinstance(out, np.ndarray):
+        raise TypeError("%s must be a numpy array" % name)
+    if out.dtype != np.float64 or not out.flags.c_contiguous or not out.flags.writeable:
+        raise ValueError("%s must be a writeable C-contiguous float64 array" % name)
+    if out.shape != tuple(shape):
+        raise ValueError("%s has shape %s, expected %s" % (name, out.shape, tuple(shape)))
+    return out
 
 
 def default_threads():

@@ -1,0 +1,390 @@
+/*
+ * test_brdf_plan.c - BRDF plans (ctd_brdf_plan_*, src/brdf.c) against the
+ * plain per-call path ctd_brdf_eval, which looks every table up through the
+ * typed lookups (ctd_g1_eval, ctd_renorm_eval, ctd_conv_eval): a plan
+ * replaces those lookups by one-dimensional slices, so the two must agree to
+ * rounding for linear tables, for tables with cubic axes (the limiter of
+ * spec 7.2 included), for queries outside the tables' ranges (same clamp
+ * bits), for spectral materials, every lobe subset and CTD_FALLBACK_DIRECT.
+ * Also: the batch entry points, ownership of the copied inputs, and the
+ * error statuses of plan creation.
+ */
+#include "ctd_test.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#define PI 3.14159265358979323846
+#define NW 3
+static const double WL[NW] = {0.645, 0.526, 0.444};
+
+static uint64_t rng_state = 0x2545F4914F6CDD1Dull;
+static double rnd(void)
+{
+    rng_state ^= rng_state << 13;
+    rng_state ^= rng_state >> 7;
+    rng_state ^= rng_state << 17;
+    return (double)(rng_state >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* Two table sets: [0] multilinear, [1] cubic along every axis with >= 4
+ * nodes (so slices must reproduce the Lagrange stencils and the limiter).
+ * Small ranges around the test materials, so that some queries clamp. */
+static ctd_table *TAB[2][3];
+static ctd_brdf_tables SET[2];
+
+static int gen(const char *id, int interp, size_t nov, ctd_axis_override *ov, ctd_table **out)
+{
+    ctd_gen_opts o;
+    size_t i;
+    for (i = 0; i < nov; i++)
+        ov[i].interp = interp;
+    ctd_gen_opts_init(&o);
+    o.range = "compact";
+    o.n_overrides = nov;
+    o.overrides = ov;
+    return ctd_generate(id, &o, out);
+}
+
+static int setup(void **state)
+{
+    int k;
+    (void)state;
+    for (k = 0; k < 2; k++) {
+        int interp = k == 0 ? 1 : 3;
+        ctd_axis_override g1[2] = {{"p", 1.2, 1.8, 5, -1, 0.0, 0}, {"t", NAN, NAN, 0, -1, 0.0, 0}};
+        ctd_axis_override rn[3] = {{"sin_theta", NAN, NAN, 12, -1, 0.0, 0},
+                                   {"b", 1.0, 6.0, 6, -1, 0.0, 0},
+                                   {"c", 2.2, 2.8, 4, -1, 0.0, 0}};
+        ctd_axis_override cv[4] = {{"p", 1.5, 1.5, 1, -1, 0.0, 0},
+                                   {"beta", 0.1, 0.25, 4, -1, 0.0, 0},
+                                   {"c", 2.5, 2.5, 1, -1, 0.0, 0},
+                                   {"u", 0.0, 6.0, 7, -1, 0.0, 0}};
+        if (gen("g1", interp, 2, g1, &TAB[k][0]) != CTD_OK ||
+            gen("renorm", interp, 3, rn, &TAB[k][1]) != CTD_OK ||
+            gen("conv", interp, 4, cv, &TAB[k][2]) != CTD_OK)
+            return -1;
+        memset(&SET[k], 0, sizeof SET[k]);
+        SET[k].size = sizeof SET[k];
+        SET[k].g1 = TAB[k][0];
+        SET[k].renorm = TAB[k][1];
+        SET[k].conv = TAB[k][2];
+    }
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    int k, i;
+    (void)state;
+    for (k = 0; k < 2; k++)
+        for (i = 0; i < 3; i++)
+            ctd_table_free(TAB[k][i]);
+    return 0;
+}
+
+static ctd_material base(double beta, double p, double sigma_s, double b, double c)
+{
+    ctd_material m;
+    memset(&m, 0, sizeof m);
+    m.size = sizeof m;
+    m.beta = beta;
+    m.p = p;
+    m.sigma_s = sigma_s;
+    m.b = b;
+    m.c = c;
+    m.eta = 1.98;
+    m.k = 3.74;
+    return m;
+}
+
+/* A direction with cos theta in [lo, 1], random azimuth. */
+static void dir(double lo, double *v)
+{
+    double ct = lo + (1.0 - lo) * rnd(), st = sqrt(1.0 - ct * ct), ph = 2.0 * PI * rnd();
+    v[0] = st * cos(ph);
+    v[1] = st * sin(ph);
+    v[2] = ct;
+}
+
+/* Plan vs ctd_brdf_eval at npts random pairs: values to 1e-11 relative,
+ * identical clamp bits; returns the union of the clamp bits seen. */
+static unsigned compare(const ctd_brdf_tables *tabs, const ctd_material *m, unsigned lobes,
+                        int npts)
+{
+    ctd_brdf_plan *plan = NULL;
+    unsigned seen = 0;
+    int n, j;
+    assert_ok(ctd_brdf_plan_create(&plan, tabs, m, NW, WL, lobes));
+    assert_int_equal(ctd_brdf_plan_wavelengths(plan), NW);
+    for (n = 0; n < npts; n++) {
+        double wi[3], wo[3], a[NW], b[NW];
+        unsigned ca = 0, cb = 0;
+        dir(n % 5 == 0 ? 0.002 : 0.05, wi);
+        dir(0.05, wo);
+        if (n % 7 == 0) { /* mirror direction: h = n, sin theta_h = 0 */
+            wo[0] = -wi[0];
+            wo[1] = -wi[1];
+            wo[2] = wi[2];
+        }
+        assert_ok(ctd_brdf_eval(tabs, m, wi, wo, NW, WL, lobes, a, &ca));
+        assert_ok(ctd_brdf_plan_eval(plan, wi, wo, b, &cb));
+        assert_int_equal(ca, cb);
+        seen |= ca;
+        for (j = 0; j < NW; j++) {
+            assert_close(b[j], a[j], 1e-300, 1e-11);
+        }
+    }
+    ctd_brdf_plan_free(plan);
+    return seen;
+}
+
+/* The premise of comparing a plan with ctd_brdf_eval: the typed lookups
+ * it calls return what ctd_table_eval returns for the table (for a cubic
+ * table, its cubic rule).  1 when they agree at random points in and
+ * around the ranges. */
+static int typed_match(int k, int verbose)
+{
+    int n, ok = 1;
+    for (n = 0; n < 300; n++) {
+        double x[4], v[CTD_MAX_CHANNELS], g, T, c3[3];
+        x[0] = 1.1 + 0.8 * rnd();
+        x[1] = 3.0 * rnd();
+        assert_ok(ctd_table_eval(TAB[k][0], x, v, NULL));
+        assert_ok(ctd_g1_eval(TAB[k][0], x[0], x[1], 0, &g, NULL));
+        if (fabs(g - v[0]) > 1e-13) {
+            if (verbose)
+                print_message("set %d: ctd_g1_eval(p %.6g, t %.6g) = %.17g, ctd_table_eval %.17g\n",
+                              k, x[0], x[1], g, v[0]);
+            ok = 0;
+            break;
+        }
+        x[0] = rnd();
+        x[1] = 0.5 + 7.0 * rnd();
+        x[2] = 2.1 + 0.8 * rnd();
+        assert_ok(ctd_table_eval(TAB[k][1], x, v, NULL));
+        assert_ok(ctd_renorm_eval(TAB[k][1], x[0], x[1], x[2], 0, &T, NULL));
+        if (fabs(T - v[0]) > 1e-13) {
+            if (verbose)
+                print_message("set %d: ctd_renorm_eval(%.6g, %.6g, %.6g) = %.17g, "
+                              "ctd_table_eval %.17g\n", k, x[0], x[1], x[2], T, v[0]);
+            ok = 0;
+            break;
+        }
+        x[0] = 1.5;
+        x[1] = 0.05 + 0.3 * rnd();
+        x[2] = 2.5;
+        x[3] = 7.0 * rnd();
+        assert_ok(ctd_table_eval(TAB[k][2], x, v, NULL));
+        assert_ok(ctd_conv_eval(TAB[k][2], x[0], x[1], x[2], x[3], 0, c3, NULL));
+        if (fabs(c3[0] - v[0]) > 1e-13 * fabs(v[0]) || fabs(c3[1] - v[1]) > 1e-13 * fabs(v[1])) {
+            if (verbose)
+                print_message("set %d: ctd_conv_eval disagrees with ctd_table_eval\n", k);
+            ok = 0;
+            break;
+        }
+    }
+    return ok;
+}
+
+static void test_typed_lookups_match_table_eval(void **state)
+{
+    (void)state;
+    assert_true(typed_match(0, 1));
+    assert_true(typed_match(1, 1));
+}
+
+static void test_plan_matches_eval(void **state)
+{
+    /* nickel-like inside every table range; plastic; rough and smooth;
+     * p = 1 and p = 2 (the special-cased powers); b/lambda and beta beyond
+     * the tables' ranges, so that renorm, conv and g1 clamp. */
+    ctd_material mats[6];
+    unsigned lobes[5] = {CTD_LOBE_ALL, CTD_LOBE_SPECULAR, CTD_LOBE_DIFFRACTION,
+                         CTD_LOBE_SPECULAR | CTD_LOBE_DIFFUSE, CTD_LOBE_DIFFUSE};
+    unsigned seen[2] = {0, 0};
+    int k, im, il;
+    (void)state;
+    mats[0] = base(0.15, 1.5, 0.02, 1.5, 2.5);
+    mats[1] = base(0.2, 1.5, 0.01, 2.0, 2.5);
+    mats[1].eta = 1.5;
+    mats[1].k = 0.0;
+    mats[1].albedo = 0.8;
+    mats[2] = base(0.12, 1.3, 0.05, 1.2, 2.3);
+    mats[3] = base(0.22, 1.7, 0.03, 1.8, 2.7);
+    mats[4] = base(0.3, 2.0, 0.04, 0.3, 3.5);   /* clamps: beta, p, b/lambda, c */
+    mats[5] = base(0.05, 1.0, 0.02, 4.0, 2.5);  /* clamps: beta, p, b/lambda */
+    for (k = 0; k < 2; k++) {
+        if (!typed_match(k, 0)) {
+            /* ctd_brdf_eval is then no reference for this set; the failure
+             * is reported by test_typed_lookups_match_table_eval. */
+            print_message("set %d skipped: typed lookups differ from ctd_table_eval\n", k);
+            continue;
+        }
+        for (im = 0; im < 6; im++)
+            for (il = 0; il < 5; il++)
+                seen[k] |= compare(&SET[k], &mats[im], lobes[il], il == 0 ? 120 : 25);
+        /* Every table clamped somewhere. */
+        assert_int_equal(seen[k], CTD_BRDF_G1 | CTD_BRDF_RENORM | CTD_BRDF_CONV);
+    }
+    assert_true(typed_match(0, 0)); /* the linear set is always compared */
+}
+
+static void test_plan_spectral(void **state)
+{
+    double eta[NW] = {1.98, 1.76, 1.66}, k[NW] = {3.74, 3.29, 2.87}, alb[NW] = {0.2, 0.5, 0.7};
+    ctd_material m = base(0.17, 1.45, 0.03, 1.6, 2.45);
+    int s;
+    (void)state;
+    m.eta_wl = eta;
+    m.k_wl = k;
+    for (s = 0; s < 2; s++)
+        if (typed_match(s, 0))
+            compare(&SET[s], &m, CTD_LOBE_ALL, 60);
+    m.eta_wl = NULL;
+    m.k = 0.0;
+    m.eta = 1.45;
+    m.albedo_wl = alb;
+    for (s = 0; s < 2; s++)
+        if (typed_match(s, 0))
+            compare(&SET[s], &m, CTD_LOBE_ALL, 60);
+}
+
+/* With CTD_FALLBACK_DIRECT a clamped lookup is answered by the direct
+ * evaluator in both paths: same values to rounding.  Only g1 and renorm
+ * clamp here (conv's direct fit costs too much for a unit test). */
+static void test_plan_fallback_direct(void **state)
+{
+    ctd_brdf_tables t = SET[typed_match(1, 0) ? 1 : 0];
+    ctd_material m = base(0.15, 1.9, 0.02, 0.5, 2.5); /* p beyond g1's nodes, B below renorm's */
+    (void)state;
+    t.flags = CTD_FALLBACK_DIRECT;
+    t.conv = NULL;
+    assert_int_equal(compare(&t, &m, CTD_LOBE_SPECULAR, 12), CTD_BRDF_G1 | CTD_BRDF_RENORM);
+}
+
+/* No tables: both paths call the same direct evaluators. */
+static void test_plan_no_tables(void **state)
+{
+    ctd_material m = base(0.15, 1.5, 0.02, 1.5, 2.5);
+    (void)state;
+    assert_int_equal(compare(NULL, &m, CTD_LOBE_SPECULAR, 6), 0);
+    m.sigma_s = 0.0;
+    assert_int_equal(compare(NULL, &m, CTD_LOBE_ALL, 6), 0);
+}
+
+/* Batch forms: ctd_brdf_eval_batch (which plans internally) and
+ * ctd_brdf_plan_eval_batch give the per-point plan values exactly, and
+ * zeros with CTD_E_INVAL for a zero direction, after every point. */
+static void test_batch(void **state)
+{
+    enum { N = 64 };
+    ctd_material m = base(0.15, 1.5, 0.02, 1.5, 2.5);
+    ctd_brdf_plan *plan = NULL;
+    double wi[3 * N], wo[3 * N], a[NW * N], b[NW * N], one[NW];
+    unsigned ca[N], cb[N], c1;
+    int i, j;
+    (void)state;
+    for (i = 0; i < N; i++) {
+        dir(0.01, wi + 3 * i);
+        dir(0.01, wo + 3 * i);
+    }
+    wo[3 * 5 + 2] = -0.3; /* below the horizon: zeros, OK */
+    assert_ok(ctd_brdf_plan_create(&plan, &SET[0], &m, NW, WL, CTD_LOBE_ALL));
+    assert_ok(ctd_brdf_plan_eval_batch(plan, N, wi, wo, a, ca));
+    assert_ok(ctd_brdf_eval_batch(&SET[0], &m, N, wi, wo, NW, WL, CTD_LOBE_ALL, b, cb));
+    for (i = 0; i < N; i++) {
+        assert_ok(ctd_brdf_plan_eval(plan, wi + 3 * i, wo + 3 * i, one, &c1));
+        assert_int_equal(ca[i], c1);
+        assert_int_equal(cb[i], c1);
+        for (j = 0; j < NW; j++) {
+            assert_true(a[NW * i + j] == one[j]);
+            assert_true(b[NW * i + j] == one[j]);
+        }
+    }
+    for (j = 0; j < NW; j++)
+        assert_true(a[NW * 5 + j] == 0.0);
+    assert_true(a[0] > 0.0);
+    wi[3 * 9] = wi[3 * 9 + 1] = wi[3 * 9 + 2] = 0.0;
+    assert_int_equal(ctd_brdf_plan_eval_batch(plan, N, wi, wo, a, ca), CTD_E_INVAL);
+    for (j = 0; j < NW; j++)
+        assert_true(a[NW * 9 + j] == 0.0);
+    assert_true(a[NW * 10] > 0.0);   /* points after the failure are evaluated */
+    assert_int_equal(ctd_brdf_plan_eval_batch(plan, 0, NULL, NULL, NULL, NULL), CTD_OK);
+    ctd_brdf_plan_free(plan);
+}
+
+/* The plan copies the wavelengths and spectral arrays it is given. */
+static void test_plan_owns_inputs(void **state)
+{
+    double wl[NW], eta[NW] = {1.9, 1.8, 1.7}, wi[3] = {0.3, 0.1, 0.9}, wo[3] = {-0.2, 0.3, 0.8};
+    double a[NW], b[NW];
+    ctd_material m = base(0.15, 1.5, 0.02, 1.5, 2.5);
+    ctd_brdf_plan *plan = NULL;
+    int j;
+    (void)state;
+    memcpy(wl, WL, sizeof wl);
+    m.eta_wl = eta;
+    assert_ok(ctd_brdf_plan_create(&plan, &SET[0], &m, NW, wl, CTD_LOBE_ALL));
+    assert_ok(ctd_brdf_plan_eval(plan, wi, wo, a, NULL));
+    for (j = 0; j < NW; j++) {
+        wl[j] = 0.9;
+        eta[j] = 0.3;
+    }
+    m.beta = 0.5;
+    assert_ok(ctd_brdf_plan_eval(plan, wi, wo, b, NULL));
+    for (j = 0; j < NW; j++)
+        assert_true(a[j] == b[j]);
+    ctd_brdf_plan_free(plan);
+}
+
+static void test_plan_errors(void **state)
+{
+    ctd_material m = base(0.15, 1.5, 0.02, 1.5, 2.5), bad = m;
+    ctd_brdf_tables wrong = SET[0];
+    ctd_brdf_plan *plan = (ctd_brdf_plan *)&m; /* must be reset to NULL */
+    double badwl[NW] = {0.5, -1.0, 0.4}, out[NW] = {1, 1, 1}, z[3] = {0, 0, 1};
+    double wi[3] = {0.3, 0.1, 0.9}, wo[3] = {-0.2, 0.3, 0.8};
+    unsigned cl = 7;
+    (void)state;
+    bad.beta = NAN;
+    assert_int_equal(ctd_brdf_plan_create(&plan, &SET[0], &bad, NW, WL, CTD_LOBE_ALL),
+                     CTD_E_INVAL);
+    assert_null(plan);
+    assert_int_equal(ctd_brdf_plan_create(&plan, &SET[0], &m, NW, badwl, CTD_LOBE_ALL),
+                     CTD_E_INVAL);
+    assert_int_equal(ctd_brdf_plan_create(&plan, &SET[0], &m, 0, WL, CTD_LOBE_ALL), CTD_E_INVAL);
+    assert_int_equal(ctd_brdf_plan_create(&plan, &SET[0], &m, NW, WL, 8u), CTD_E_INVAL);
+    assert_int_equal(ctd_brdf_plan_create(NULL, &SET[0], &m, NW, WL, CTD_LOBE_ALL), CTD_E_INVAL);
+    /* A renorm table passed as g1: the status ctd_brdf_eval gives. */
+    wrong.g1 = TAB[0][1];
+    assert_int_equal(ctd_brdf_plan_create(&plan, &wrong, &m, NW, WL, CTD_LOBE_ALL),
+                     ctd_brdf_eval(&wrong, &m, wi, wo, NW, WL, CTD_LOBE_ALL, out, NULL));
+    assert_int_equal(ctd_brdf_eval(&wrong, &m, wi, wo, NW, WL, CTD_LOBE_ALL, out, NULL),
+                     CTD_E_INVAL);
+    assert_null(plan);
+    /* ... but is not looked at when no lobe needs g1. */
+    assert_ok(ctd_brdf_plan_create(&plan, &wrong, &m, NW, WL, CTD_LOBE_DIFFUSE));
+    assert_int_equal(ctd_brdf_plan_eval(plan, z, NULL, out, &cl), CTD_E_INVAL);
+    assert_int_equal(cl, 0);
+    assert_true(out[0] == 0.0 && out[2] == 0.0);
+    assert_int_equal(ctd_brdf_plan_eval(NULL, z, z, out, NULL), CTD_E_INVAL);
+    ctd_brdf_plan_free(plan);
+    ctd_brdf_plan_free(NULL);
+    assert_int_equal(ctd_brdf_plan_wavelengths(NULL), 0);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_typed_lookups_match_table_eval),
+        cmocka_unit_test(test_plan_matches_eval),
+        cmocka_unit_test(test_plan_spectral),
+        cmocka_unit_test(test_plan_fallback_direct),
+        cmocka_unit_test(test_plan_no_tables),
+        cmocka_unit_test(test_batch),
+        cmocka_unit_test(test_plan_owns_inputs),
+        cmocka_unit_test(test_plan_errors),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
