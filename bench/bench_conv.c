@@ -1,7 +1,7 @@
 /*
  * bench_conv.c - speed of table conv.
  *
- *   build/bench/bench_conv [lookup] [hp17] [exact] [threads]
+ *   build/bench/bench_conv [lookup] [hp17] [exact] [fit] [threads]
  *
  * lookup: median over 7 runs of ns per ctd_conv_eval (1e6 pseudo-random
  *         points in a small exact table; the lookup cost does not depend on
@@ -9,12 +9,18 @@
  *         thread's CPU clock, so a loaded machine does not inflate it.
  * hp17:   wall time of `--method hp17 --range hp17` (one run: it is long).
  * exact:  wall time of `--method exact --range hp17` (one run).
+ * fit:    thread CPU time per call of the 1000-sample fit
+ *         (ctd__conv_fit_samples) on exact C of six cells, median of 7 x 50.
  * Both print process CPU time, split by generator stage (the progress
  * callback marks where each stage starts; the last one runs to the end).
  * Also prints the peak resident set size.  Default: lookup only.
  */
 #define _POSIX_C_SOURCE 200809L
+#include "conv.h"
 #include "ctd.h"
+#include "zonal.h"
+
+#include <math.h>
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -177,6 +183,52 @@ static void bench_gen(const char *method, int threads)
     ctd_table_free(t);
 }
 
+static void bench_fit(void)
+{
+    static const double cells[6][4] = {{5.0, 0.0029, 3.02, 100.0}, {1.0, 0.05, 2.0, 1.0},
+                                       {0.4, 0.1, 1.5, 0.2},       {2.0, 0.2, 3.0, 10.0},
+                                       {0.2, 0.01, 1.02, 0.05},    {1.4, 0.02, 1.22, 30.0}};
+    double *s = malloc(2 * 4097 * sizeof(double)), *d, sh[CTD__CONV_NFIT], ch[CTD__CONV_NFIT];
+    double *C = malloc(6 * CTD__CONV_NFIT * sizeof(double)), runs[7], sink = 0.0;
+    int i, q, r, k;
+    if (s == NULL || C == NULL) {
+        free(s);
+        free(C);
+        return;
+    }
+    d = s + 4097;
+    for (q = 0; q < CTD__CONV_NFIT; q++) {
+        double dd = (double)q / CTD__CONV_NFIT;
+        sh[q] = 1.0 - dd;
+        ch[q] = sqrt(dd * (2.0 - dd));
+    }
+    for (i = 0; i < 6; i++) {
+        int ls, ld;
+        if (ctd__conv_coefs_S(cells[i][2], cells[i][3], 4096, s, &ls) != CTD_OK ||
+            ctd__conv_coefs_D(cells[i][0], cells[i][1], 4096, d, &ld) != CTD_OK)
+            return;
+        for (q = 0; q < CTD__CONV_NFIT; q++)
+            C[i * CTD__CONV_NFIT + q] = ctd__zonal_conv(s, d, ls < ld ? ls : ld, ch[q]);
+    }
+    for (r = 0; r < 7; r++) {
+        double t0 = cpu_now();
+        for (k = 0; k < 50; k++)
+            for (i = 0; i < 6; i++) {
+                double sc, up, re;
+                ctd__conv_fit_samples(CTD__CONV_NFIT, sh, C + i * CTD__CONV_NFIT, cells[i][2], &sc,
+                                      &up, &re);
+                sink += up;
+            }
+        runs[r] = (cpu_now() - t0) / 300.0 * 1e6;
+    }
+    qsort(runs, 7, sizeof runs[0], cmp);
+    printf("fit: ctd__conv_fit_samples median %.1f us per call (thread CPU time; min %.1f, "
+           "max %.1f; checksum %.6g)\n",
+           runs[3], runs[0], runs[6], sink);
+    free(s);
+    free(C);
+}
+
 int main(int argc, char **argv)
 {
     int i, threads = 2, any = 0;
@@ -191,6 +243,8 @@ int main(int argc, char **argv)
             bench_gen("hp17", threads), any = 1;
         else if (strcmp(argv[i], "exact") == 0)
             bench_gen("exact", threads), any = 1;
+        else if (strcmp(argv[i], "fit") == 0)
+            bench_fit(), any = 1;
     }
     if (!any)
         bench_lookup(threads);

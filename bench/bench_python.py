@@ -10,8 +10,10 @@ of a parallel call; noisy when other jobs share the cores) and also shows the
 process CPU time.  min/max give the spread; a checksum of the results shows
 the work was done.  Target: >= 2e7 lookups/s per table.
 Usage: CTD_LIB=build/libctd.so PYTHONPATH=bindings/python python3 bench/bench_python.py [file.ctd|-] [repeats]
+(repeats default: $CTD_BENCH_REPS, else 7)
 (default: tables generated in-process: compact g1 and renorm, a small conv)."""
 import ctypes
+import os
 import statistics
 import sys
 import time
@@ -22,7 +24,7 @@ import ctd
 from ctd import _lib as L
 
 N = 1_000_000
-REPS = int(sys.argv[2]) if len(sys.argv) > 2 else 7
+REPS = int(sys.argv[2]) if len(sys.argv) > 2 else int(os.environ.get("CTD_BENCH_REPS", "7"))
 
 
 def tables():

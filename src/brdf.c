@@ -42,12 +42,22 @@
  * decoded.  So g1 at the material's p is a slice along t, renorm at
  * (b/lambda_j, c) one slice along sin theta per wavelength, and conv at the
  * material's (p, beta, c) one slice along u; a lookup is then one warp, one
- * cell index and one linear interpolation.  In exact arithmetic a slice
- * returns what ctd_table_eval returns; in floating point the sums are taken
- * in another order, so the two agree to rounding (tests/test_brdf.c checks
- * 1e-12).  Tables that are not purely multilinear (an axis with cubic
- * interpolation, whose stencil limiting does not factor) and queries that
- * clamp under CTD_FALLBACK_DIRECT go through the typed lookups instead.
+ * cell index and one interpolation.  The cubic rule of spec 7.2 factors the
+ * same way: the tensor sum over the fixed axes' Lagrange stencils gives V_k,
+ * the free axis keeps its four-node stencil, and the limiter's range (min
+ * and max of the stored values over the whole stencil) is precomputed per
+ * cell of the free axis.  In exact arithmetic a slice returns what
+ * ctd_table_eval returns; in floating point the sums are taken in another
+ * order, so the two agree to rounding (tests/test_brdf_plan.c checks 1e-11
+ * on whole BRDF values, linear and cubic tables).  Layouts a slice cannot
+ * reproduce (a fixed axis relative to the free one, more than 64 stencil
+ * points) and queries that clamp under CTD_FALLBACK_DIRECT go through the
+ * typed lookups instead.
+ *
+ * Elementary functions: x^p and the conv lobe's power are e^(p ln x) (a few
+ * ulps, cheaper than pow), 1 - e^-x is 1 - exp(-x) above ln 2 (exact
+ * subtraction) and -expm1(-x) below; so values differ from the previous
+ * implementation, and from pow()-based references, at rounding level only.
  *
  * D is computed in logarithms near the horizon so that tiny cosines neither
  * overflow nor produce 0/0; every output is checked to be finite.  The
@@ -797,6 +807,24 @@ have_g:
     return CTD_OK;
 }
 
+/* g1_of for a plan with a g1 slice and no CTD_FALLBACK_DIRECT. */
+static inline double g1_slice(const prep *s, double c, double sn, unsigned *cl)
+{
+    double t, g;
+    unsigned bits = s->g1s->fixed_bits;
+    sloc L;
+    if (sn <= 0.0)
+        return 1.0;
+    t = s->m.beta * sn / c;
+    if (!fin(t))
+        return 0.0;
+    sax_locate(&s->g1s->ax, t, &L, &bits);
+    if (bits != 0)
+        *cl |= CTD_BRDF_G1;
+    g = slice_value(s->g1s, &L, 0);
+    return g > 1.0 ? 1.0 : (g > 0.0 ? g : 0.0);
+}
+
 /* T at (sin theta_d = sd, B, c) for wavelength j; *loc caches the cell of sd
  * on the renorm slices (shared by every wavelength). */
 typedef struct rloc {
@@ -920,10 +948,15 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
         /* G = 1 / (1 + La + lam Lb) with La = 1/ga - 1 >= Lb = 1/gb - 1,
          *   = ga gb / (gb + lam ga (1 - gb)): one division. */
         double gi, go, ga, gb, lam = 0.0;
-        if ((rc = g1_of(s, ci, si, &gi, &cl)) != CTD_OK)
-            return rc;
-        if ((rc = g1_of(s, co, so, &go, &cl)) != CTD_OK)
-            return rc;
+        if (s->g1s != NULL && !(s->t.flags & CTD_FALLBACK_DIRECT)) {
+            gi = g1_slice(s, ci, si, &cl);
+            go = g1_slice(s, co, so, &cl);
+        } else {
+            if ((rc = g1_of(s, ci, si, &gi, &cl)) != CTD_OK)
+                return rc;
+            if ((rc = g1_of(s, co, so, &go, &cl)) != CTD_OK)
+                return rc;
+        }
         ga = gi < go ? gi : go;
         gb = gi < go ? go : gi;
         if (gb < 1.0 && ga > 0.0) {
@@ -991,13 +1024,45 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
                 }
             }
         if (s->need_t) {
-            for (q = 0; q < nb; q++)
-                if ((rc = renorm_of(s, j0 + q, sd, w[q]->B, &loc, &T[q], &cl)) != CTD_OK)
-                    return rc;
+            if (s->rns != NULL && !(s->t.flags & CTD_FALLBACK_DIRECT)) {
+                /* slices without fallback: the cell of sd once, then values */
+                if (!loc.done) {
+                    loc.bits = 0;
+                    sax_locate(&s->rns[0].ax, sd, &loc.L, &loc.bits);
+                    loc.done = 1;
+                }
+                for (q = 0; q < nb; q++) {
+                    const slice *r = &s->rns[j0 + q];
+                    T[q] = slice_value(r, &loc.L, 0);
+                    if ((loc.bits | r->fixed_bits) != 0)
+                        cl |= CTD_BRDF_RENORM;
+                }
+            } else {
+                for (q = 0; q < nb; q++)
+                    if ((rc = renorm_of(s, j0 + q, sd, w[q]->B, &loc, &T[q], &cl)) != CTD_OK)
+                        return rc;
+            }
             for (q = 0; q < nb; q++)
                 oma[q] = one_minus_exp_neg((w[q]->kx * cd * cd) * T[q]);
         }
-        if (s->need_conv && G > 0.0) {
+        if (s->need_conv && G > 0.0 && s->cvs != NULL && !(s->t.flags & CTD_FALLBACK_DIRECT)) {
+            const slice *cv = s->cvs;
+            for (q = 0; q < nb; q++) {
+                dif[q] = oma[q] > 0.0 && T[q] > 0.0;
+                if (dif[q]) {
+                    sloc L;
+                    unsigned bits = cv->fixed_bits;
+                    sax_locate(&cv->ax, w[q]->B * cd, &L, &bits);
+                    if (bits != 0)
+                        cl |= CTD_BRDF_CONV;
+                    r0[q] = slice_value(cv, &L, 0);
+                    r1[q] = slice_value(cv, &L, 1);
+                }
+            }
+            for (q = 0; q < nb; q++)
+                if (dif[q])
+                    C[q] = r0[q] * pow_el(1.0 + 4.0 * r1[q] * r1[q] * sh2, s->cexp);
+        } else if (s->need_conv && G > 0.0) {
             for (q = 0; q < nb; q++) {
                 dif[q] = oma[q] > 0.0 && T[q] > 0.0;
                 if (dif[q] && (rc = conv_pair(s, w[q]->B * cd, sh2, ch, &r0[q], &r1[q],

@@ -389,9 +389,11 @@ int ctd_brdf_eval_batch(const ctd_brdf_tables *tables, const ctd_material *m,
  * one-dimensional slice of the table at the material's fixed coordinates
  * (g1 along t at p; renorm along sin_theta at each b/lambda and c; conv
  * along u at p, beta, c), so that a lookup costs one cell search and one
- * linear interpolation.  Values equal ctd_brdf_eval's to rounding (the
- * multilinear sums are taken in another order); a table with a cubic axis
- * is looked up as in ctd_brdf_eval.  The plan copies the material's
+ * interpolation over 2 (linear) or 4 (cubic) nodes; tables with cubic axes
+ * keep their stencil limiter (spec 7.2).  Values equal ctd_brdf_eval's to
+ * rounding (the same sums taken in another order); layouts a slice cannot
+ * reproduce, and lookups clamped under CTD_FALLBACK_DIRECT, go through the
+ * typed lookups as in ctd_brdf_eval.  The plan copies the material's
  * spectral arrays and the wavelengths, but refers to the tables, which must
  * outlive it.  Creation allocates (O(nodes of the sliced axes x
  * n_wavelengths) doubles) and returns the statuses of ctd_brdf_eval for bad

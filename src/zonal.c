@@ -60,12 +60,122 @@ void ctd__legendre_all(double x, int lmax, double *p)
  * not depend on which others are projected with it. */
 #define ZN_CH 64
 #define ZN_CHM 16
+#define ZN_MAXF 16 /* functions per pass of project_nodes */
+
+/* One function: the partial sums of ZN_CH degrees in acc[ZN_CH][ZN_BLK]. */
+static void project_one(const double *x, const double *w, size_t n, int lmax,
+                        const double *ra, const double *rb, double *p0, double *p1,
+                        double *coef)
+{
+    double acc[ZN_CH][ZN_BLK];
+    size_t k;
+    int l0, l, j;
+    for (l0 = 1; l0 < lmax; l0 += ZN_CH) {
+        int lend = l0 + ZN_CH < lmax ? l0 + ZN_CH : lmax;
+        for (l = 0; l < lend - l0; l++)
+            for (j = 0; j < ZN_BLK; j++)
+                acc[l][j] = 0.0;
+        for (k = 0; k < n; k += ZN_BLK) {
+            double a0[ZN_BLK], a1[ZN_BLK], xs[ZN_BLK], ws[ZN_BLK];
+            for (j = 0; j < ZN_BLK; j++) {
+                a0[j] = p0[k + j];
+                a1[j] = p1[k + j];
+                xs[j] = x[k + j];
+                ws[j] = w[k + j];
+            }
+            for (l = l0; l < lend; l++) {
+                double a = ra[l], b = rb[l];
+                double *out = acc[l - l0];
+                for (j = 0; j < ZN_BLK; j++) {
+                    double p2 = a * xs[j] * a1[j] - b * a0[j];
+                    a0[j] = a1[j];
+                    a1[j] = p2;
+                    out[j] += ws[j] * p2;
+                }
+            }
+            for (j = 0; j < ZN_BLK; j++) {
+                p0[k + j] = a0[j];
+                p1[k + j] = a1[j];
+            }
+        }
+        for (l = l0; l < lend; l++) {
+            double sum = 0.0;
+            for (j = 0; j < ZN_BLK; j++)
+                sum += acc[l - l0][j];
+            coef[l + 1] += sum;
+        }
+    }
+}
+
+/* nf <= ZN_MAXF functions: acc[nf][ZN_CHM][ZN_BLK] in accb; the weights of
+ * the current nodes are copied to a local block so that the compiler sees
+ * no aliasing and keeps the inner loops in vector registers. */
+static void project_many(const double *x, const double *w, size_t ws, size_t nf, size_t n,
+                         int lmax, const double *ra, const double *rb, double *p0,
+                         double *p1, double *accb, double *coef, size_t cs)
+{
+    size_t k, f;
+    int l0, l, j;
+    for (l0 = 1; l0 < lmax; l0 += ZN_CHM) {
+        int lend = l0 + ZN_CHM < lmax ? l0 + ZN_CHM : lmax;
+        for (k = 0; k < nf * (size_t)ZN_CHM * ZN_BLK; k++)
+            accb[k] = 0.0;
+        for (k = 0; k < n; k += ZN_BLK) {
+            double a0[ZN_BLK], a1[ZN_BLK], xs[ZN_BLK], pc[ZN_CHM][ZN_BLK];
+            double wl[ZN_MAXF][ZN_BLK];
+            for (j = 0; j < ZN_BLK; j++) {
+                a0[j] = p0[k + j];
+                a1[j] = p1[k + j];
+                xs[j] = x[k + j];
+            }
+            for (f = 0; f < nf; f++)
+                for (j = 0; j < ZN_BLK; j++)
+                    wl[f][j] = w[f * ws + k + (size_t)j];
+            for (l = l0; l < lend; l++) {
+                double a = ra[l], b = rb[l];
+                for (j = 0; j < ZN_BLK; j++) {
+                    double p2 = a * xs[j] * a1[j] - b * a0[j];
+                    a0[j] = a1[j];
+                    a1[j] = p2;
+                    pc[l - l0][j] = p2;
+                }
+            }
+            for (f = 0; f < nf; f++) {
+                double *out = accb + f * (size_t)ZN_CHM * ZN_BLK;
+                for (l = 0; l < lend - l0; l++)
+                    for (j = 0; j < ZN_BLK; j++)
+                        out[l * ZN_BLK + j] += wl[f][j] * pc[l][j];
+            }
+            for (j = 0; j < ZN_BLK; j++) {
+                p0[k + j] = a0[j];
+                p1[k + j] = a1[j];
+            }
+        }
+        for (f = 0; f < nf; f++)
+            for (l = l0; l < lend; l++) {
+                const double *acc = accb + (f * (size_t)ZN_CHM + (size_t)(l - l0)) * ZN_BLK;
+                double sum = 0.0;
+                for (j = 0; j < ZN_BLK; j++)
+                    sum += acc[j];
+                coef[f * cs + (size_t)l + 1] += sum;
+            }
+    }
+}
+
+/* coef[f cs + l] += sum_k w[f ws + k] P_l(x[k]), l = 0..lmax, f < nf, over
+ * n nodes (n a multiple of ZN_BLK; padding nodes have w = 0).  Functions
+ * sampled at the same nodes share the recurrence, which is most of the work
+ * for one function.  The recurrence state of every node is kept in p0/p1
+ * (2n scratch doubles) and advanced a chunk of degrees at a time, so the
+ * per-degree partial sums stay in L1 and the node lanes are independent
+ * (the inner loops vectorise).  For each (f, l) the sum runs over the nodes
+ * in the same order whatever the chunk and nf, so one function's
+ * coefficients do not depend on which others are projected with it. */
 static void project_nodes(const double *x, const double *w, size_t ws, size_t nf, size_t n,
                           int lmax, const double *ra, const double *rb, double *p0,
                           double *p1, double *accb, double *coef, size_t cs)
 {
     size_t k, f;
-    int l0, l, j, ch = nf > 1 ? ZN_CHM : ZN_CH;
     for (f = 0; f < nf; f++) {
         const double *wf = w + f * ws;
         double s0 = 0.0, s1 = 0.0;
@@ -77,48 +187,16 @@ static void project_nodes(const double *x, const double *w, size_t ws, size_t nf
         if (lmax >= 1)
             coef[f * cs + 1] += s1;
     }
-    for (k = 0; k < n; k++) {
-        p0[k] = 1.0;
-        p1[k] = x[k];
-    }
-    for (l0 = 1; l0 < lmax; l0 += ch) {
-        int lend = l0 + ch < lmax ? l0 + ch : lmax;
-        for (k = 0; k < nf * (size_t)ch * ZN_BLK; k++)
-            accb[k] = 0.0;
-        for (k = 0; k < n; k += ZN_BLK) {
-            double a0[ZN_BLK], a1[ZN_BLK], xs[ZN_BLK], p2[ZN_BLK];
-            for (j = 0; j < ZN_BLK; j++) {
-                a0[j] = p0[k + j];
-                a1[j] = p1[k + j];
-                xs[j] = x[k + j];
-            }
-            for (l = l0; l < lend; l++) {
-                double a = ra[l], b = rb[l];
-                for (j = 0; j < ZN_BLK; j++) {
-                    p2[j] = a * xs[j] * a1[j] - b * a0[j];
-                    a0[j] = a1[j];
-                    a1[j] = p2[j];
-                }
-                for (f = 0; f < nf; f++) {
-                    const double *wf = w + f * ws + k;
-                    double *out = accb + (f * (size_t)ch + (size_t)(l - l0)) * ZN_BLK;
-                    for (j = 0; j < ZN_BLK; j++)
-                        out[j] += wf[j] * p2[j];
-                }
-            }
-            for (j = 0; j < ZN_BLK; j++) {
-                p0[k + j] = a0[j];
-                p1[k + j] = a1[j];
-            }
+    for (f = 0; f < nf; f += ZN_MAXF) {
+        size_t m = nf - f < ZN_MAXF ? nf - f : ZN_MAXF;
+        for (k = 0; k < n; k++) {
+            p0[k] = 1.0;
+            p1[k] = x[k];
         }
-        for (f = 0; f < nf; f++)
-            for (l = l0; l < lend; l++) {
-                const double *acc = accb + (f * (size_t)ch + (size_t)(l - l0)) * ZN_BLK;
-                double sum = 0.0;
-                for (j = 0; j < ZN_BLK; j++)
-                    sum += acc[j];
-                coef[f * cs + (size_t)l + 1] += sum;
-            }
+        if (m == 1)
+            project_one(x, w + f * ws, n, lmax, ra, rb, p0, p1, coef + f * cs);
+        else
+            project_many(x, w + f * ws, ws, m, n, lmax, ra, rb, p0, p1, accb, coef + f * cs, cs);
     }
 }
 
@@ -132,7 +210,7 @@ typedef struct zwork {
 static int zwork_init(zwork *z, size_t cap, size_t nf, int lmax)
 {
     int l;
-    size_t nl = (size_t)lmax + 1, na = nf * (nf > 1 ? ZN_CHM : ZN_CH) * ZN_BLK;
+    size_t nl = (size_t)lmax + 1, na = ZN_MAXF * ZN_CHM * ZN_BLK;
     cap = (cap + ZN_BLK - 1) / ZN_BLK * ZN_BLK;
     z->x = malloc(((3 + nf) * cap + 2 * nl + na) * sizeof(double));
     if (z->x == NULL)

@@ -5,7 +5,9 @@
 set -e
 CTDGEN=${1:-build/ctdgen}
 cd "$(dirname "$0")/.."
+# f32: the rounding (6e-8 relative) is far below every table's interpolation error,
+# and the generators measure that error on the rounded values (docs/accuracy.md).
 for range in default compact; do
-    echo "tables: ctdgen --table all --range $range -o tables/ctd-$range.ctd"
-    "$CTDGEN" --table all --range "$range" -o "tables/ctd-$range.ctd"
+    echo "tables: ctdgen --table all --range $range --dtype f32 -o tables/ctd-$range.ctd"
+    "$CTDGEN" --table all --range "$range" --dtype f32 -o "tables/ctd-$range.ctd"
 done

@@ -227,3 +227,42 @@ def test_brdf_threads_do_not_change_values(tables):
     c = ctd.brdf(tables, m, w[0, :1], w[1, :1000], 0.5)
     d = ctd.brdf(tables, m, np.repeat(w[0, :1], 1000, axis=0), w[1, :1000], 0.5)
     assert np.array_equal(c, d)
+
+
+def test_brdf_plan_object():
+    """ctd.BrdfPlan gives ctd.brdf's values, keeps its tables alive after
+    the caller dropped them, copies the material, and reports errors."""
+    import gc
+    tabs = {"g1": ctd.generate("g1", range="compact", overrides={"p": (1.3, 1.7, 4)}),
+            "renorm": ctd.generate("renorm", range="compact",
+                                   overrides={"b": (1.5, 7.0, 8), "c": (2.4, 2.6, 2)})}
+    eta = np.array([1.98, 1.76, 1.66])
+    m = ctd.Material(beta=0.15, p=1.5, sigma_s=0.02, b=1.5, c=2.5, eta=eta, k=3.74)
+    rng = np.random.default_rng(11)
+    ct = rng.uniform(0.05, 1, (2, 50))
+    ph = rng.uniform(0, 2 * np.pi, (2, 50))
+    st = np.sqrt(1 - ct * ct)
+    w = np.stack([st * np.cos(ph), st * np.sin(ph), ct], axis=-1)
+    wl = [0.645, 0.526, 0.444]
+    want = ctd.brdf(tabs, m, w[0], w[1], wl, lobes="specular")
+    plan = ctd.BrdfPlan(tabs, m, wl, lobes="specular")
+    assert plan.n_wavelengths == 3
+    del tabs
+    m.eta[:] = 0.5                       # the plan holds its own copy
+    gc.collect()
+    got, cl = plan(w[0], w[1], return_clamped=True)
+    assert np.array_equal(got, want)
+    assert cl.shape == (50,)
+    assert np.array_equal(plan(w[0, 3], w[1, 3]), want[3])
+    with pytest.raises(ValueError):
+        plan(w[0], np.zeros(3))
+    with pytest.raises(ValueError):
+        plan(w[0], w[1, :, :2])
+    with pytest.raises(ValueError):
+        ctd.BrdfPlan(None, m, [0.5, -1.0])
+    with pytest.raises(ValueError):
+        ctd.BrdfPlan(None, ctd.Material(beta=0.1, p=1.0, eta=[1.5, 1.4]), [0.5, 0.6, 0.7])
+    renorm = ctd.generate("renorm", range="compact", overrides={"b": 4, "c": 3, "sin_theta": 4})
+    with pytest.raises(ctd.CtdError) as e:              # a renorm table given as g1
+        ctd.BrdfPlan({"g1": renorm}, m, wl)
+    assert e.value.name == "CTD_E_INVAL"

@@ -3,9 +3,9 @@
 ctd.brdf(tables, material, wi, wo, wavelength_um) evaluates rho(wi, wo) for
 wi, wo of shape (..., 3) (broadcast against each other; unit vectors in the
 local frame, normal +z; they are normalised in C) and returns
-(..., n_wavelengths).  The loop over points runs in C: ctd_brdf_eval_batch, which makes one
-ctd_brdf_plan (material constants, one-dimensional table slices) per call
-and thread chunk.
+(..., n_wavelengths).  The loop over points runs in C (ctd_brdf_plan_eval_batch) on one
+ctd_brdf_plan (material constants, one-dimensional table slices) per call;
+ctd.BrdfPlan keeps one plan for many calls.
 """
 import ctypes
 import math
@@ -105,7 +105,9 @@ def _lobe_mask(lobes):
     return mask
 
 
-def _tables_struct(tables, fallback_direct):
+def _tables_struct(tables, fallback_direct, keep=None):
+    """BrdfTables for tables (see brdf); keep, when given, collects the
+    Table objects so that their C tables outlive a plan."""
     t = L.BrdfTables()
     t.size = ctypes.sizeof(L.BrdfTables)
     t.flags = L.CTD_FALLBACK_DIRECT if fallback_direct else 0
@@ -122,7 +124,86 @@ def _tables_struct(tables, fallback_direct):
         if not isinstance(x, Table):
             raise TypeError("tables[%r] is not a ctd.Table" % key)
         setattr(t, key, x._ptr)
+        if keep is not None:
+            keep.append(x)
     return t
+
+
+def _wavelengths(wavelength_um):
+    wl = np.atleast_1d(as_real(wavelength_um, "wavelength_um"))
+    if wl.ndim != 1 or wl.size == 0:
+        raise ValueError("wavelength_um must be a scalar or a non-empty 1-D array")
+    if not (wl > 0).all():
+        raise ValueError("wavelength_um must be > 0")
+    return wl
+
+
+class BrdfPlan:
+    """The BRDF of one material at fixed wavelengths and lobes with fixed
+    tables, prepared once (ctd_brdf_plan_create: the material's constants
+    and one-dimensional slices of the tables), then evaluated over arrays of
+    directions by calling it: plan(wi, wo) is ctd.brdf(tables, material, wi,
+    wo, wavelength_um, lobes) without the per-call set-up, which dominates
+    for small arrays (fitting loops).  The plan copies the material and the
+    wavelengths and keeps the Tables it uses alive; it is immutable and may
+    be called from several threads."""
+
+    def __init__(self, tables, material, wavelength_um, lobes="all", fallback_direct=False):
+        if not isinstance(material, Material):
+            raise TypeError("material must be a ctd.Material")
+        mask = _lobe_mask(lobes)
+        wl = _wavelengths(wavelength_um)
+        self._tables = []
+        m, keep = material._struct(wl.size)
+        t = _tables_struct(tables, fallback_direct, self._tables)
+        ptr = ctypes.c_void_p()
+        rc = L.fn("ctd_brdf_plan_create")(ctypes.byref(ptr), ctypes.byref(t), ctypes.byref(m),
+                                          wl.size, wl.ctypes.data, mask)
+        del keep                                  # copied by the plan
+        L.check(rc, "ctd_brdf_plan_create(%r)" % material)
+        self._ptr = ptr.value
+        self._free = L.fn("ctd_brdf_plan_free")
+        self._eval = L.fn("ctd_brdf_plan_eval_batch")
+        self.n_wavelengths = int(wl.size)
+        self.wavelength_um = wl.copy()
+
+    def __del__(self):
+        ptr, self._ptr = getattr(self, "_ptr", None), None
+        if ptr:
+            self._free(ptr)
+
+    def __call__(self, wi, wo, return_clamped=False, threads=None):
+        """rho(wi, wo) in 1/sr, shape broadcast(wi, wo)[:-1] + (n_wavelengths,);
+        see ctd.brdf for the arguments."""
+        wi = as_real(wi, "wi", copy=False)
+        wo = as_real(wo, "wo", copy=False)
+        if wi.ndim < 1 or wi.shape[-1] != 3 or wo.ndim < 1 or wo.shape[-1] != 3:
+            raise ValueError("wi and wo must have shape (..., 3)")
+        shape = np.broadcast_shapes(wi.shape[:-1], wo.shape[:-1])
+        n = math.prod(shape)
+        # Read in place when already float64 C-contiguous of the full shape (C
+        # only reads them during the call); broadcast inputs are expanded.
+        a = column(wi, shape + (3,)).reshape(n, 3)
+        b = column(wo, shape + (3,)).reshape(n, 3)
+        nw = self.n_wavelengths
+        out = np.empty((n, nw), dtype=np.float64)
+        cl = np.empty(n, dtype=np.uint32) if return_clamped else None
+        f, ptr = self._eval, self._ptr
+        pa, pb, po = a.ctypes.data, b.ctypes.data, out.ctypes.data
+        pc = cl.ctypes.data if cl is not None else None
+
+        def call(s, e):
+            return f(ptr, e - s, pa + 24 * s, pb + 24 * s, po + 8 * s * nw,
+                     None if pc is None else pc + 4 * s)
+        rc = run_chunked(n, threads, call) if n else 0
+        if rc != 0:
+            if not ((np.abs(a).max(axis=1) > 0).all() and (np.abs(b).max(axis=1) > 0).all()):
+                raise ValueError("wi and wo must be non-zero vectors")
+            L.check(rc, "ctd_brdf_plan_eval_batch")
+        out = out.reshape(shape + (nw,))
+        if return_clamped:
+            return out, cl.reshape(shape)
+        return out
 
 
 def brdf(tables, material, wi, wo, wavelength_um, lobes="all", return_clamped=False,
@@ -135,42 +216,7 @@ def brdf(tables, material, wi, wo, wavelength_um, lobes="all", return_clamped=Fa
     combination like "specular+diffraction".  return_clamped=True also
     returns per point the bits {g1: 1, renorm: 2, conv: 4} of tables whose
     lookups were clamped.  fallback_direct: answer out-of-range lookups with
-    the direct evaluator (CTD_FALLBACK_DIRECT)."""
-    if not isinstance(material, Material):
-        raise TypeError("material must be a ctd.Material")
-    mask = _lobe_mask(lobes)
-    wi = as_real(wi, "wi", copy=False)
-    wo = as_real(wo, "wo", copy=False)
-    if wi.ndim < 1 or wi.shape[-1] != 3 or wo.ndim < 1 or wo.shape[-1] != 3:
-        raise ValueError("wi and wo must have shape (..., 3)")
-    wl = np.atleast_1d(as_real(wavelength_um, "wavelength_um"))
-    if wl.ndim != 1 or wl.size == 0:
-        raise ValueError("wavelength_um must be a scalar or a non-empty 1-D array")
-    if not (wl > 0).all():
-        raise ValueError("wavelength_um must be > 0")
-    shape = np.broadcast_shapes(wi.shape[:-1], wo.shape[:-1])
-    n = math.prod(shape)
-    # Read in place when already float64 C-contiguous of the full shape (C
-    # only reads them during the call); broadcast inputs are expanded.
-    a = column(wi, shape + (3,)).reshape(n, 3)
-    b = column(wo, shape + (3,)).reshape(n, 3)
-    if n and not ((np.abs(a).max(axis=1) > 0).all() and (np.abs(b).max(axis=1) > 0).all()):
-        raise ValueError("wi and wo must be non-zero vectors")
-    nw = wl.size
-    m, keep = material._struct(nw)
-    t = _tables_struct(tables, fallback_direct)
-    out = np.empty((n, nw), dtype=np.float64)
-    cl = np.empty(n, dtype=np.uint32)
-    f = L.fn("ctd_brdf_eval_batch")
-    pa, pb, po, pc, pw = a.ctypes.data, b.ctypes.data, out.ctypes.data, cl.ctypes.data, wl.ctypes.data
-    mref, tref = ctypes.byref(m), ctypes.byref(t)
-
-    def call(s, e):
-        return f(tref, mref, e - s, pa + 24 * s, pb + 24 * s, nw, pw, mask,
-                 po + 8 * s * nw, pc + 4 * s)
-    L.check(run_chunked(n, threads, call), "ctd_brdf_eval_batch")
-    del keep
-    out = out.reshape(shape + (nw,))
-    if return_clamped:
-        return out, cl.reshape(shape)
-    return out
+    the direct evaluator (CTD_FALLBACK_DIRECT).  Calls over the same
+    material and wavelengths are cheaper through one ctd.BrdfPlan."""
+    return BrdfPlan(tables, material, wavelength_um, lobes, fallback_direct)(
+        wi, wo, return_clamped=return_clamped, threads=threads)

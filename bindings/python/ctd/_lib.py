@@ -183,6 +183,10 @@ _LAZY = {
     "ctd_fresnel": (_INT, [_D, _D, _D, _PD]),
     "ctd_brdf_eval_batch": (_INT, [ctypes.POINTER(BrdfTables), ctypes.POINTER(MaterialC), _SZ,
                                    _VP, _VP, _SZ, _VP, ctypes.c_uint, _VP, _VP]),
+    "ctd_brdf_plan_create": (_INT, [ctypes.POINTER(_VP), ctypes.POINTER(BrdfTables),
+                                    ctypes.POINTER(MaterialC), _SZ, _VP, ctypes.c_uint]),
+    "ctd_brdf_plan_free": (None, [_VP]),
+    "ctd_brdf_plan_eval_batch": (_INT, [_VP, _SZ, _VP, _VP, _VP, _VP]),
 }
 _lazy_cache = {}
 
