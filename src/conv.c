@@ -995,21 +995,15 @@ static int gen_d_item(void *vctx, size_t i)
                      &g->dl[i]);
 }
 
-/* Exact method: item iu projects S (c, u) for every c of the grid at once
- * (one mesh per u, coefs_adaptive_multi); HP17's recipe: item (c, u). */
+/* Exact method (HP17's recipe has hp17_project_all): item iu projects S (c, u)
+ * for every c of the grid at once (one mesh per u, coefs_adaptive_multi). */
 static int gen_s_item(void *vctx, size_t i)
 {
     conv_gen *g = vctx;
-    size_t ic, iu, nc = g->n[2], nu = g->n[3];
+    size_t ic, iu = i, nc = g->n[2], nu = g->n[3];
     fn_par *fp;
     void **ctx;
     int rc, *lu;
-    if (g->hp17) {
-        ic = i / nu;
-        iu = i % nu;
-        return project_S(1, g->ax[2][ic], g->ax[3][iu], g->sco + i * g->ls, &g->sl[i]);
-    }
-    iu = i;
     fp = malloc(nc * (sizeof *fp + sizeof *ctx + sizeof *lu));
     if (fp == NULL)
         return CTD_E_NOMEM;

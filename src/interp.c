@@ -110,14 +110,6 @@ static void axis_stencil(const ctd__axis_impl *a, double x, stencil *st)
     st->wt[1] = s;
 }
 
-static double decode(int encoding, double v)
-{
-    switch (encoding) {
-    case CTD_ENC_LOG1M: return -expm1(-v);
-    case CTD_ENC_LOG: return exp(v);
-    default: return v;
-    }
-}
 
 /* The limiter, the channel's decoding and the no-NaN rule. */
 static double finish(int encoding, double sum, double lo, double hi)
@@ -127,7 +119,7 @@ static double finish(int encoding, double sum, double lo, double hi)
         sum = lo;
     if (sum > hi)
         sum = hi;
-    r = encoding != CTD_ENC_IDENTITY ? decode(encoding, sum) : sum;
+    r = encoding != CTD_ENC_IDENTITY ? ctd__decode(encoding, sum) : sum;
     return isfinite(r) ? r : 0.0;
 }
 

@@ -68,7 +68,13 @@ double ctd__warp(int warp, double a, double x)
         /* The common squares and square roots without pow(). */
         return a == 2.0 ? x * x : a == 0.5 ? sqrt(x) : pow(x, a);
     case CTD_WARP_LOG1PSQ:
-        return log1p((x / a) * (x / a));
+    {
+        /* log1p costs 2.5 logs here; above y = 1, 1 + y rounds to within
+         * 2^-53 relative, so log(1 + y) is as accurate (<= 1.6e-16
+         * relative, the result being >= ln 2). */
+        double y = (x / a) * (x / a);
+        return y < 1.0 ? log1p(y) : log(1.0 + y);
+    }
     case CTD_WARP_NEGLOG:
         return -log(a - x);
     default:
@@ -533,14 +539,18 @@ int ctd_encode_value(int encoding, double x, double *v)
     }
 }
 
-static double decode_value(int encoding, double v)
+double ctd__decode(int encoding, double v)
 {
     switch (encoding) {
-    case CTD_ENC_LOG1M: return -expm1(-v);
+    case CTD_ENC_LOG1M:
+        /* 1 - e^-v.  For v >= ln 2, u = e^-v <= 1/2 and 1 - u is exact
+         * (Sterbenz): within an ulp, at less than half expm1's cost. */
+        return v >= 0.6931471805599453 ? 1.0 - exp(-v) : -expm1(-v);
     case CTD_ENC_LOG: return exp(v);
     default: return v;
     }
 }
+
 
 int ctd_table_set_encoding(ctd_table *t, int ch, int encoding)
 {
@@ -1154,7 +1164,7 @@ static CTD__INLINE int eval_rank(const ctd_table *t, const double *coords, doubl
         }
         r = reduce(t->values + base + k, t->coff, s, rank);
         if (t->enc[k] != CTD_ENC_IDENTITY)
-            r = decode_value(t->enc[k], r);
+            r = ctd__decode(t->enc[k], r);
         out[c] = isfinite(r) ? r : 0.0;
     }
     if (clamped)

@@ -95,6 +95,9 @@ void ctd__table_quantize(const ctd_table *t);
  * its knots, constant beyond the ends; O(1) through the knot buckets. */
 double ctd__rel_factor(const ctd__axis_impl *a, double y);
 
+/* The channel value of stored value v under an encoding (spec 5.6). */
+double ctd__decode(int encoding, double v);
+
 /* The cell [node i, node i+1] holding clamped coordinate x (warped: w) on
  * an axis of n >= 2 nodes: computed on uniform axes, else bisected. */
 size_t ctd__axis_cell(const ctd__axis_impl *a, double x, double w);
