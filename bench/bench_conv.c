@@ -68,6 +68,7 @@ static void bench_lookup(int threads)
         ov[a].hi = hi[a];
         ov[a].n = n[a];
         ov[a].warp = -1;
+        ov[a].interp = 0;
         ov[a].warp_a = 0.0;
     }
     ctd_gen_opts_init(&o);

@@ -264,6 +264,7 @@ static void bench_table(const char *id, const char *method, int quick, double bu
                 ov[d].n = a.n;
                 ov[d].warp = -1;
                 ov[d].warp_a = 0.0;
+                ov[d].interp = 0;
             }
             ctd_file_add(f, pre);
             ctd_file_encode(f, &r2.enc, &r2.bytes);
@@ -371,6 +372,7 @@ static void bench_conv_probe(const char *method, int quick)
                 ov[d].n = (size_t)n;
                 ov[d].warp = -1;
                 ov[d].warp_a = 0.0;
+                ov[d].interp = 0;
             }
             if (generate("conv", ranges[ri], method, 2, CTD_F64, 0.0, 4, ov,
                          ncheck_for("conv", quick), &r2, NULL) != CTD_OK)

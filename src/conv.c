@@ -889,58 +889,32 @@ int ctd_conv_fit(double p, double beta, double c, double u, const char *method,
 int ctd_conv_eval(const ctd_table *conv, double p, double beta, double c,
                   double u, unsigned flags, double out[3], unsigned *clamped)
 {
-    double x[4], v[CTD_MAX_CHANNELS];
-    const char *id;
+    double x[4];
     unsigned cl = 0;
-    int rc, is, iu, ir;
+    int rc;
 
     if (clamped != NULL)
         *clamped = 0;
     if (out == NULL)
         return CTD_E_INVAL;
-    out[0] = out[1] = out[2] = 0.0;
-    if (conv == NULL || (id = ctd_table_id(conv)) == NULL || strcmp(id, "conv") != 0 ||
-        ctd_table_rank(conv) != 4)
-        return CTD_E_INVAL;
-    /* Fast path for the layout ctd writes (scale, uprime, resid). */
-    {
-        const char *c0 = ctd_table_channel(conv, 0), *c1 = ctd_table_channel(conv, 1);
-        const char *c2 = ctd_table_channel(conv, 2);
-        if (c0 != NULL && c1 != NULL && strcmp(c0, "scale") == 0 && strcmp(c1, "uprime") == 0) {
-            is = 0;
-            iu = 1;
-            ir = c2 != NULL && strcmp(c2, "resid") == 0 ? 2 : ctd_table_channel_index(conv, "resid");
-        } else {
-            is = ctd_table_channel_index(conv, "scale");
-            iu = ctd_table_channel_index(conv, "uprime");
-            ir = ctd_table_channel_index(conv, "resid");
-        }
-    }
-    if (is < 0 || iu < 0)
-        return CTD_E_NOTFOUND;
     x[0] = p;
     x[1] = beta;
     x[2] = c;
     x[3] = u;
-    rc = ctd_table_eval(conv, x, v, &cl);
+    rc = ctd__typed_eval(conv, CTD__KIND_CONV, x, out, &cl);
     if (clamped != NULL)
         *clamped = cl;
-    if (rc != CTD_OK)
-        return rc;
-    if (cl != 0 && (flags & CTD_FALLBACK_DIRECT) != 0) {
+    if (rc == CTD_OK && cl != 0 && (flags & CTD_FALLBACK_DIRECT) != 0) {
         double r = 0.0;
+        int has_resid = ctd_table_channel_index(conv, "resid") >= 0;
         rc = ctd_conv_fit(p, beta, c, u, "exact", &out[0], &out[1], &r);
         if (rc != CTD_OK) {
             out[0] = out[1] = out[2] = 0.0;
             return rc;
         }
-        out[2] = ir >= 0 ? r : 0.0;
-        return CTD_OK;
+        out[2] = has_resid ? r : 0.0;
     }
-    out[0] = v[is];
-    out[1] = v[iu];
-    out[2] = ir >= 0 ? v[ir] : 0.0;
-    return CTD_OK;
+    return rc;
 }
 
 /* ------------------------------------------------------------------ */

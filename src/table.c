@@ -713,8 +713,10 @@ int ctd_table_meta_at(const ctd_table *t, size_t i, const char **key, const char
 
 #if defined(__GNUC__)
 #define CTD__INLINE __attribute__((always_inline)) inline
+#define CTD__NOINLINE __attribute__((noinline))
 #else
 #define CTD__INLINE inline
+#define CTD__NOINLINE
 #endif
 
 /* ---- lookup --------------------------------------------------------------------- */
@@ -1365,7 +1367,8 @@ int ctd_table_eval_columns(const ctd_table *t, size_t n, const double *const *co
 }
 
 /* The typed lookups that no kernel covers. */
-static int typed_slow(const ctd_table *t, int kind, const double *coords, double *out,
+/* Kept out of line: inlined, it would crowd the kernels' registers. */
+static CTD__NOINLINE int typed_slow(const ctd_table *t, int kind, const double *coords, double *out,
                       unsigned *clamped)
 {
     int k, nk = kind == CTD__KIND_CONV ? 3 : 1;

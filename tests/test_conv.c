@@ -283,6 +283,7 @@ static ctd_table *gen_small(int threads)
         ov[a].hi = hi[a];
         ov[a].n = a == 3 ? 3 : 2;
         ov[a].warp = -1;
+        ov[a].interp = 0;
         ov[a].warp_a = 0;
     }
     ctd_gen_opts_init(&o);

@@ -1083,6 +1083,7 @@ static void test_random_misc(void **state)
         ov.n = 1 + (size_t)(next64() % 4u);
         ov.warp = (int)(next64() % 8u) - 1;
         ov.warp_a = wild(-2.0, 2.0);
+        ov.interp = (int)(next64() % 5u) - 1; /* -1..3: 2 and -1 are invalid */
         /* the hostile override first (the first match wins), then small
          * counts for every axis so that an accepted request stays cheap */
         ovs[0] = ov;
