@@ -30,19 +30,17 @@ typedef struct stencil {
     double wt[4];
 } stencil;
 
-/* Lagrange weights at w for the nodes w[0..3]. */
-static void lagrange4(const double *wn, double w, double *wt)
+/* Lagrange weights at w for the nodes wn[0..3], with the denominators
+ * den[m] = prod_{k != m} (wn[m] - wn[k]) precomputed (table.c,
+ * prepare_lookup) in the order the numerators are multiplied, so that at a
+ * node the weight is exactly 1 (and the others exactly 0). */
+static void lagrange4_den(const double *wn, const double *den, double w, double *wt)
 {
-    int j, k;
-    for (j = 0; j < 4; j++) {
-        double num = 1.0, den = 1.0;
-        for (k = 0; k < 4; k++)
-            if (k != j) {
-                num *= w - wn[k];
-                den *= wn[j] - wn[k];
-            }
-        wt[j] = num / den;
-    }
+    double d0 = w - wn[0], d1 = w - wn[1], d2 = w - wn[2], d3 = w - wn[3];
+    wt[0] = d1 * d2 * d3 / den[0];
+    wt[1] = d0 * d2 * d3 / den[1];
+    wt[2] = d0 * d1 * d3 / den[2];
+    wt[3] = d0 * d1 * d2 / den[3];
 }
 
 /* The stencil of a clamped coordinate x on axis a (x within the nodes). */
@@ -94,7 +92,7 @@ static void axis_stencil(const ctd__axis_impl *a, double x, stencil *st)
             st->wt[2] = -(u * u1 * u3) * 0.5;
             st->wt[3] = u * u1 * u2 * (1.0 / 6.0);
         } else {
-            lagrange4(a->wnodes + j0, w, st->wt);
+            lagrange4_den(a->wnodes + j0, a->lag_den + 4 * j0, w, st->wt);
         }
         return;
     }
@@ -162,20 +160,29 @@ int ctd__eval_cubic(const ctd_table *t, const double *coords, double *out,
             const double *vb = t->values + base + (size_t)c;
             double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
             int i0, i1, i2;
-            for (i0 = 0; i0 < st[0].m; i0++) {
-                double a1 = 0.0;
-                for (i1 = 0; i1 < st[1].m; i1++) {
-                    const double *v = vb + (size_t)i0 * s0 + (size_t)i1 * s1;
-                    double a2 = 0.0;
-                    if (st[2].m == 4)
-                        a2 = st[2].wt[0] * v[0] + st[2].wt[1] * v[s2] +
-                             st[2].wt[2] * v[2 * s2] + st[2].wt[3] * v[3 * s2];
-                    else
+            if (st[0].m == 4 && st[1].m == 4 && st[2].m == 4) {
+                /* every axis cubic: the 64 terms with constant bounds */
+                const double *w1 = st[1].wt, *w2 = st[2].wt;
+                for (i0 = 0; i0 < 4; i0++) {
+                    const double *v = vb + (size_t)i0 * s0;
+                    double a1 = 0.0;
+                    for (i1 = 0; i1 < 4; i1++, v += s1)
+                        a1 += w1[i1] * (w2[0] * v[0] + w2[1] * v[s2] + w2[2] * v[2 * s2] +
+                                        w2[3] * v[3 * s2]);
+                    sum += st[0].wt[i0] * a1;
+                }
+            } else {
+                for (i0 = 0; i0 < st[0].m; i0++) {
+                    double a1 = 0.0;
+                    for (i1 = 0; i1 < st[1].m; i1++) {
+                        const double *v = vb + (size_t)i0 * s0 + (size_t)i1 * s1;
+                        double a2 = 0.0;
                         for (i2 = 0; i2 < st[2].m; i2++)
                             a2 += st[2].wt[i2] * v[(size_t)i2 * s2];
-                    a1 += st[1].wt[i1] * a2;
+                        a1 += st[1].wt[i1] * a2;
+                    }
+                    sum += st[0].wt[i0] * a1;
                 }
-                sum += st[0].wt[i0] * a1;
             }
             /* The limiter's range is that of all stencil values; the cell's
              * corners are among them, so a sum inside the corners' range is

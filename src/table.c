@@ -229,6 +229,7 @@ void ctd_table_free(ctd_table *t)
         free(a->rel_bucket);
         free(a->rel_slope);
         free(a->cell_bucket);
+        free(a->lag_den);
     }
     for (k = 0; k < t->nmeta; k++) {
         free(t->meta[k].key);
@@ -819,6 +820,29 @@ static int prepare_lookup(ctd_table *t)
                 a->rel_warp_a = 0.0;
                 break;
             }
+    }
+    for (d = 0; d < t->rank; d++) {
+        /* Lagrange denominators of cubic non-uniform axes, multiplied in
+         * the order interp.c multiplies the numerators (k ascending), so
+         * that a weight is exactly 1 at its node. */
+        ctd__axis_impl *a = &t->axes[d];
+        size_t j;
+        if (a->interp != 3 || a->uniform || a->n < 4)
+            continue;
+        a->lag_den = malloc(4 * (a->n - 3) * sizeof(double));
+        if (a->lag_den == NULL)
+            return CTD_E_NOMEM;
+        for (j = 0; j + 3 < a->n; j++) {
+            const double *w = a->wnodes + j;
+            int m, q;
+            for (m = 0; m < 4; m++) {
+                double den = 1.0;
+                for (q = 0; q < 4; q++)
+                    if (q != m)
+                        den *= w[m] - w[q];
+                a->lag_den[4 * j + (size_t)m] = den;
+            }
+        }
     }
     for (d = 0; d < t->rank; d++) {
         /* Cell buckets of non-uniform axes with finite warped ends. */

@@ -41,6 +41,10 @@ typedef struct ctd__axis_impl {
     uint32_t *cell_bucket;
     size_t cell_nb;
     double cell_inv_bw;
+    /* Cubic non-uniform axes: the Lagrange denominators of the stencil
+     * starting at node j, prod_{k != m} (w_m - w_k) for m = j..j+3, at
+     * lag_den[4 j + m - j] (src/interp.c); NULL otherwise. */
+    double *lag_den;
     int interp;      /* 1 linear, 3 cubic (format 1.1)            */
     int uniform;     /* wnodes equally spaced: direct cell index  */
     double w0, inv_dw, gmax; /* gmax = n - 1 */
