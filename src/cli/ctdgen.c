@@ -625,7 +625,50 @@ typedef struct table_info {
     int rank, nch;
     axis_info ax[CTD_MAX_RANK];
     double pcells, psecs; /* probe nodes and seconds, for the time estimate */
+    double pc[16], ps[16]; /* each probe's nodes and seconds */
+    int np;
 } table_info;
+
+/* Appends the last probe (the growth of the running sums) to ti's list. */
+static void note_probe(table_info *ti, double cells0, double secs0)
+{
+    if (ti->np < 16) {
+        ti->pc[ti->np] = ti->pcells - cells0;
+        ti->ps[ti->np] = ti->psecs - secs0;
+        ti->np++;
+    }
+}
+
+/* Seconds for `cells` nodes: the probes fitted by least squares to
+ * a + b cells (a: what a generation costs whatever its size, such as the
+ * error measurement's fixed sample or shared projections; b: per node),
+ * with a >= 0.  The probes ran on the same threads as the generation
+ * will.  Falls back to the mean cost per node over the threads (the
+ * estimate of earlier versions) when the probes' sizes or their timing
+ * noise do not separate a from b. */
+static double estimate_secs(const table_info *ti, double cells, int th)
+{
+    double sx = 0, sy = 0, sxx = 0, sxy = 0, n = ti->np, a, b, den;
+    int k;
+    for (k = 0; k < ti->np; k++) {
+        sx += ti->pc[k];
+        sy += ti->ps[k];
+        sxx += ti->pc[k] * ti->pc[k];
+        sxy += ti->pc[k] * ti->ps[k];
+    }
+    den = n * sxx - sx * sx;
+    if (ti->np < 2 || !(den > 1e-9 * n * sxx)) /* one size only */
+        return ti->psecs / (ti->pcells > 0 ? ti->pcells : 1.0) * cells / th;
+    b = (n * sxy - sx * sy) / den;
+    if (!(b > 0.0)) /* timing noise larger than the per-node cost */
+        return ti->psecs / (ti->pcells > 0 ? ti->pcells : 1.0) * cells / th;
+    a = (sy - b * sx) / n;
+    if (a < 0.0) { /* no fixed cost: a line through 0 */
+        a = 0.0;
+        b = sxy / sxx;
+    }
+    return a + b * cells;
+}
 
 /* Learns a table's axes (names, ranges, warps) and node counts without
  * generating it.  The library has no planning call, so the plan is
@@ -642,6 +685,7 @@ static int learn(const options *o, const plan *pl, int gen_dtype, table_info *ti
     size_t j;
     memset(ti, 0, sizeof *ti);
     rc = probe(o, pl, gen_dtype, -1, NULL, &t, &ti->pcells, &ti->psecs);
+    note_probe(ti, 0.0, 0.0);
     if (rc != CTD_OK)
         return failure("probing table %s failed: %s", known_tables[pl->ti].id, ctd_strerror(rc));
     ti->rank = ctd_table_rank(t);
@@ -687,8 +731,10 @@ static int learn(const options *o, const plan *pl, int gen_dtype, table_info *ti
                             attempt == 0 ? a0.nodes[m] : a0.nodes[a0.n > 1 ? m + 1 : 0];
                     }
             }
+            double c0 = ti->pcells, s0 = ti->psecs;
             rc = probe(o, pl, gen_dtype, kd, attempt < 2 ? pin : NULL, &t1, &ti->pcells,
                        &ti->psecs);
+            note_probe(ti, c0, s0);
             if (rc == CTD_OK)
                 for (e = 0; e < ctd_table_rank(t1); e++) {
                     ctd_axis a1;
@@ -808,7 +854,7 @@ static int dry_run(const options *o, plan *plans, size_t nplans, int gen_dtype, 
         bytes = cells * ti.nch *
                 (out_dtype == CTD_F32 ? 4.0 : out_dtype == CTDCLI_HALF ? 2.0 : 8.0);
         mem = cells * ti.nch * 8.0;
-        est = ti.psecs / (ti.pcells > 0 ? ti.pcells : 1.0) * cells / th;
+        est = estimate_secs(&ti, cells, th);
         printf("  %.0f nodes x %d channel%s: %.3g MB on disk, %.3g MB in memory\n", cells, ti.nch,
                ti.nch == 1 ? "" : "s", bytes / 1e6, mem / 1e6);
         printf("  estimated time %.3g s on %d thread%s (probes: %.0f nodes in %.3g s)%s\n", est,
