@@ -65,7 +65,7 @@
  * once created.
  */
 #include "ctd.h"
-#include "internal.h" /* ctd__warp: the axis warps, shared with table.c */
+#include "table_impl.h" /* ctd__warp, ctd__rel_factor, ctd__axis_stencil: the lookup's own */
 
 #include <math.h>
 #include <stddef.h>
@@ -256,87 +256,6 @@ typedef struct slice {
                           value over the cell's full stencil            */
 } slice;
 
-/* f(y) of a relative axis: piecewise linear through its knots, constant
- * beyond the first and last (spec 5.5). */
-static double rel_factor(const ctd_axis *ax, double y)
-{
-    size_t lo = 0, hi = ax->rel_n - 1;
-    if (!(y > ax->rel_x[0]))
-        return ax->rel_y[0];
-    if (y >= ax->rel_x[hi])
-        return ax->rel_y[hi];
-    while (hi - lo > 1) {
-        size_t mid = lo + (hi - lo) / 2;
-        if (ax->rel_x[mid] <= y)
-            lo = mid;
-        else
-            hi = mid;
-    }
-    return ax->rel_y[lo] + (ax->rel_y[hi] - ax->rel_y[lo]) * (y - ax->rel_x[lo]) /
-                               (ax->rel_x[hi] - ax->rel_x[lo]);
-}
-
-/* The stencil of one axis at (clamped) x, as spec 7 and 7.2 define it: one
- * node with weight 1 on a one-node axis; the four-node Lagrange stencil
- * j0 = min(max(i - 1, 0), n - 4) on a cubic axis with n >= 4; else the two
- * nodes of cell i with weights 1 - s, s. */
-static void fixed_stencil(const ctd_axis *a, double x, sloc *st)
-{
-    size_t lo = 0, hi = a->n - 1, n = a->n;
-    double w, w0, w1;
-    int j, k;
-    if (n == 1) {
-        st->i = st->j0 = 0;
-        st->m = 1;
-        st->wt[0] = 1.0;
-        return;
-    }
-    while (hi - lo > 1) {
-        size_t mid = lo + (hi - lo) / 2;
-        if (a->nodes[mid] <= x)
-            lo = mid;
-        else
-            hi = mid;
-    }
-    st->i = lo;
-    w = ctd__warp(a->warp, a->warp_a, x);
-    if (a->interp == 3 && n >= 4) {
-        double wn[4];
-        size_t j0 = lo >= 1 ? lo - 1 : 0;
-        if (j0 > n - 4)
-            j0 = n - 4;
-        for (j = 0; j < 4; j++)
-            wn[j] = ctd__warp(a->warp, a->warp_a, a->nodes[j0 + (size_t)j]);
-        if (w < ctd__warp(a->warp, a->warp_a, a->nodes[0]))
-            w = ctd__warp(a->warp, a->warp_a, a->nodes[0]);
-        if (w > ctd__warp(a->warp, a->warp_a, a->nodes[n - 1]))
-            w = ctd__warp(a->warp, a->warp_a, a->nodes[n - 1]);
-        for (j = 0; j < 4; j++) {
-            double num = 1.0, den = 1.0;
-            for (k = 0; k < 4; k++)
-                if (k != j) {
-                    num *= w - wn[k];
-                    den *= wn[j] - wn[k];
-                }
-            st->wt[j] = num / den;
-        }
-        st->j0 = j0;
-        st->m = 4;
-        return;
-    }
-    w0 = ctd__warp(a->warp, a->warp_a, a->nodes[lo]);
-    w1 = ctd__warp(a->warp, a->warp_a, a->nodes[lo + 1]);
-    w = (w - w0) / (w1 - w0);
-    if (!(w >= 0.0))
-        w = 0.0;
-    if (w > 1.0)
-        w = 1.0;
-    st->j0 = lo;
-    st->m = 2;
-    st->wt[0] = 1.0 - w;
-    st->wt[1] = w;
-}
-
 /* Builds the slice of table t along axis sd with every other axis d at
  * coords[d] (absolute coordinates, as for ctd_table_eval), keeping the
  * channels ch[0..nch-1].  CTD_E_UNSUPPORTED when the table is not one the
@@ -346,7 +265,7 @@ static int slice_build(slice *s, const ctd_table *t, int sd, const double *coord
                        const int *ch, int nch)
 {
     ctd_axis ax[CTD_MAX_RANK];
-    sloc st[CTD_MAX_RANK];
+    ctd__stencil st[CTD_MAX_RANK]; /* of the fixed axes, as ctd__eval_cubic builds them */
     size_t stride[CTD_MAX_RANK], coff[MAX_COMBOS], n, k, ncell, q, nc = 1;
     double cw[MAX_COMBOS], *cmin, *cmax;
     const double *vals = ctd_table_values_const(t);
@@ -380,7 +299,7 @@ static int slice_build(slice *s, const ctd_table *t, int sd, const double *coord
         if (d == sd)
             continue;
         if (ax[d].rel_n > 0)
-            x /= rel_factor(&ax[d], coords[ax[d].rel_axis]);
+            x /= ctd__rel_factor(&t->axes[d], coords[ax[d].rel_axis]);
         if (!(x >= ax[d].clamp_lo)) {
             x = ax[d].clamp_lo;
             s->fixed_bits |= 1u << d;
@@ -388,7 +307,7 @@ static int slice_build(slice *s, const ctd_table *t, int sd, const double *coord
             x = ax[d].clamp_hi;
             s->fixed_bits |= 1u << d;
         }
-        fixed_stencil(&ax[d], x, &st[d]);
+        ctd__axis_stencil(&t->axes[d], x, &st[d]);
         nc *= (size_t)st[d].m;
     }
     if (nc > MAX_COMBOS)
@@ -435,7 +354,7 @@ static int slice_build(slice *s, const ctd_table *t, int sd, const double *coord
     a->hi = ax[sd].clamp_hi;
     a->bit = 1u << sd;
     a->rel = ax[sd].rel_n > 0;
-    a->inv_rel_f = a->rel ? 1.0 / rel_factor(&ax[sd], coords[ax[sd].rel_axis]) : 1.0;
+    a->inv_rel_f = a->rel ? 1.0 / ctd__rel_factor(&t->axes[sd], coords[ax[sd].rel_axis]) : 1.0;
     for (k = 0; k < n; k++) {
         a->wn[k] = ctd__warp(a->warp, a->warp_a, ax[sd].nodes[k]);
         for (c = 0; c < nch; c++) {
@@ -634,12 +553,10 @@ static inline void sax_locate(const sax *a, double x, sloc *L, unsigned *bits)
     L->wt[1] = f;
 }
 
+/* The channel's decoding (the lookup's own, ctd__decode), finite. */
 static inline double decode(int enc, double r)
 {
-    if (enc == CTD_ENC_LOG1M)
-        r = one_minus_exp_neg(r);
-    else if (enc == CTD_ENC_LOG)
-        r = exp(r);
+    r = ctd__decode(enc, r);
     return fin(r) ? r : 0.0;
 }
 

@@ -347,36 +347,44 @@ static double zd_fn(void *ctx, double x, double s)
     return f->scale * ctd__conv_Dn(f->a, f->b, x, s);
 }
 
-/* Projects with doubling degree until max_{l > 3L/4} |f_l| <= 1e-13 max_l |f_l|
- * (rounding leaves |f_l| ~ 1e-16 max |f_l|), or L = lcap; then trims trailing
- * coefficients below 1e-15 max |f_l|. */
+/* The stopping rule of the doubling degree: coefficients c[0..L] are done
+ * when max_{l > 3L/4} |c_l| <= 1e-13 max_l |c_l| (rounding leaves |c_l| ~
+ * 1e-16 max |c_l|) or L = lcap.  Then *last is the degree kept: trailing
+ * coefficients below 1e-15 max |c_l| trimmed (none at the cap). */
+static int coefs_done(const double *c, int L, int lcap, int *last)
+{
+    double m = 0.0, tail = 0.0;
+    int l;
+    for (l = 0; l <= L; l++) {
+        double v = fabs(c[l]);
+        if (v > m)
+            m = v;
+        if (l > 3 * L / 4 && v > tail)
+            tail = v;
+    }
+    if (!(tail <= 1e-13 * m || L >= lcap))
+        return 0;
+    *last = L;
+    if (tail <= 1e-13 * m)
+        while (*last > 0 && fabs(c[*last]) <= 1e-15 * m)
+            (*last)--;
+    return 1;
+}
+
+/* Projects with doubling degree until coefs_done. */
 static int coefs_adaptive(ctd__zonal_fn fn, void *ctx, double width, int lcap,
                           double *coef, int *lused)
 {
-    int L = 64, rc, l;
+    int L = 64, rc;
     while (L < lcap && (double)L * width < 12.0)
         L *= 2;
     if (L > lcap)
         L = lcap;
     for (;;) {
-        double m = 0.0, tail = 0.0;
         if ((rc = ctd__zonal_project(fn, ctx, width, L, coef)) != CTD_OK)
             return rc;
-        for (l = 0; l <= L; l++) {
-            double v = fabs(coef[l]);
-            if (v > m)
-                m = v;
-            if (l > 3 * L / 4 && v > tail)
-                tail = v;
-        }
-        if (tail <= 1e-13 * m || L >= lcap) {
-            int last = L;
-            if (tail <= 1e-13 * m)
-                while (last > 0 && fabs(coef[last]) <= 1e-15 * m)
-                    last--;
-            *lused = last;
+        if (coefs_done(coef, L, lcap, lused))
             return CTD_OK;
-        }
         L = 2 * L > lcap ? lcap : 2 * L;
     }
 }
@@ -412,22 +420,9 @@ static int coefs_adaptive_multi(ctd__zonal_fn fn, void *const *ctx, size_t nf, d
             break;
         for (k = 0; k < nact; k++) {
             const double *c = tmp + k * ((size_t)L + 1);
-            double m = 0.0, tail = 0.0;
-            for (l = 0; l <= L; l++) {
-                double v = fabs(c[l]);
-                if (v > m)
-                    m = v;
-                if (l > 3 * L / 4 && v > tail)
-                    tail = v;
-            }
-            if (tail <= 1e-13 * m || L >= lcap) {
-                int last = L;
-                if (tail <= 1e-13 * m)
-                    while (last > 0 && fabs(c[last]) <= 1e-15 * m)
-                        last--;
+            if (coefs_done(c, L, lcap, &lused[act[k]])) {
                 for (l = 0; l <= L; l++)
                     coef[act[k] * cs + (size_t)l] = c[l];
-                lused[act[k]] = last;
             } else {
                 act[keep++] = act[k];
             }

@@ -22,13 +22,6 @@
 
 #include <math.h>
 
-/* Weights and first node of one axis's stencil. */
-typedef struct stencil {
-    size_t j0;     /* first node index */
-    int m;         /* 1, 2 or 4 nodes */
-    int cell;      /* stencil index of the cell's first node (m = 4: 0..2) */
-    double wt[4];
-} stencil;
 
 /* Lagrange weights at w for the nodes wn[0..3], with the denominators
  * den[m] = prod_{k != m} (wn[m] - wn[k]) precomputed (table.c,
@@ -44,7 +37,7 @@ static void lagrange4_den(const double *wn, const double *den, double w, double 
 }
 
 /* The stencil of a clamped coordinate x on axis a (x within the nodes). */
-static void axis_stencil(const ctd__axis_impl *a, double x, stencil *st)
+void ctd__axis_stencil(const ctd__axis_impl *a, double x, ctd__stencil *st)
 {
     size_t n = a->n, i;
     double w, s;
@@ -124,7 +117,7 @@ static double finish(int encoding, double sum, double lo, double hi)
 int ctd__eval_cubic(const ctd_table *t, const double *coords, double *out,
                     unsigned *clamped)
 {
-    stencil st[CTD_MAX_RANK];
+    ctd__stencil st[CTD_MAX_RANK];
     size_t base = 0;
     unsigned flags = 0;
     int d, c, rank = t->rank, nch = t->nch;
@@ -150,7 +143,7 @@ int ctd__eval_cubic(const ctd_table *t, const double *coords, double *out,
             x = a->clamp_hi;
             flags |= 1u << d;
         }
-        axis_stencil(a, x, &st[d]);
+        ctd__axis_stencil(a, x, &st[d]);
         base += st[d].j0 * t->stride[d];
     }
     if (rank == 3) {

@@ -99,6 +99,19 @@ void ctd__table_quantize(const ctd_table *t);
  * its knots, constant beyond the ends; O(1) through the knot buckets. */
 double ctd__rel_factor(const ctd__axis_impl *a, double y);
 
+/* The weights of one axis at a clamped coordinate x (spec 7.2): m = 1
+ * node on a one-node axis, the 4-node Lagrange stencil from j0 on a cubic
+ * axis of n >= 4 nodes (cell: the stencil index of the cell's first node),
+ * else the 2 nodes of the cell.  src/interp.c; src/brdf.c builds its
+ * slices with it. */
+typedef struct ctd__stencil {
+    size_t j0;
+    int m;
+    int cell;
+    double wt[4];
+} ctd__stencil;
+void ctd__axis_stencil(const ctd__axis_impl *a, double x, ctd__stencil *st);
+
 /* The channel value of stored value v under an encoding (spec 5.6). */
 double ctd__decode(int encoding, double v);
 
