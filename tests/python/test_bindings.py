@@ -145,6 +145,24 @@ def test_generate_errors():
         ctd.generate("g1", overrides={"p": {"bogus": 1}})
 
 
+def test_generate_interp_override():
+    kw = dict(range="compact")
+    ovs = {"sin_theta": {"n": 10}, "b": {"n": 8}, "c": {"n": 5}}
+    lin = ctd.generate("renorm", overrides={k: dict(v, interp="linear") for k, v in ovs.items()},
+                       **kw)
+    cub = ctd.generate("renorm", overrides={k: dict(v, interp="cubic") for k, v in ovs.items()},
+                       **kw)
+    assert [a["interp"] for a in lin.axis_info] == ["linear"] * 3
+    assert [a["interp"] for a in cub.axis_info] == ["cubic"] * 3
+    # same nodes and node values; the cubic rule measures a smaller error between them
+    assert np.array_equal(lin.values, cub.values)
+    e_lin = float(lin.meta["error.max_abs.sigma_rel2"])
+    e_cub = float(cub.meta["error.max_abs.sigma_rel2"])
+    assert e_cub < 0.5 * e_lin
+    with pytest.raises(ValueError):
+        ctd.generate("renorm", overrides={"b": {"interp": "quintic"}}, **kw)
+
+
 def test_generate_progress_and_threads():
     seen = []
     kw = dict(range="compact", overrides={"sin_theta": {"n": 8}, "b": {"n": 6}, "c": {"n": 4}})

@@ -93,13 +93,15 @@ class Table:
 
     @property
     def axis_info(self):
-        """Full axis records: list of dicts (name, unit, warp, warp_a, nodes,
-        clamp, and rel_axis / rel_x / rel_y for relative axes)."""
+        """Full axis records: list of dicts (name, unit, warp, warp_a, interp
+        ("linear" or "cubic"), nodes, clamp, and rel_axis / rel_x / rel_y for
+        relative axes)."""
         out = []
         for d in range(self._rank):
             ax = self._axis(d)
             rec = {"name": L.dec(ax.name), "unit": L.dec(ax.unit),
                    "warp": L.WARP_NAMES.get(ax.warp, ax.warp), "warp_a": ax.warp_a,
+                   "interp": "cubic" if ax.interp == 3 else "linear",
                    "nodes": np.ctypeslib.as_array(ax.nodes, shape=(ax.n,)).copy(),
                    "clamp": (ax.clamp_lo, ax.clamp_hi)}
             if ax.rel_n > 0:
@@ -255,10 +257,13 @@ def save(tables, path):
             L.dec(L.ctd_file_detail(f.ptr)))
 
 
+_INTERP = {"linear": 1, "cubic": 3}  # ctd_axis_override.interp (0: the preset's)
+
+
 def _override(name, spec):
     o = L.AxisOverride(L.enc(name), math.nan, math.nan, 0, -1, 0.0)
     if isinstance(spec, Mapping):
-        unknown = set(spec) - {"lo", "hi", "n", "warp", "warp_a"}
+        unknown = set(spec) - {"lo", "hi", "n", "warp", "warp_a", "interp"}
         if unknown:
             raise TypeError("override %r: unknown keys %s" % (name, sorted(unknown)))
         lo, hi, n = spec.get("lo"), spec.get("hi"), spec.get("n")
@@ -270,6 +275,12 @@ def _override(name, spec):
                 warp = L.WARPS[warp]
             o.warp = int(warp)
             o.warp_a = float(spec.get("warp_a", 0.0))
+        interp = spec.get("interp")
+        if interp is not None:
+            if interp not in _INTERP:
+                raise ValueError("override %r: interp must be 'linear' or 'cubic', not %r"
+                                 % (name, interp))
+            o.interp = _INTERP[interp]
     elif isinstance(spec, (tuple, list)) and len(spec) == 3:
         lo, hi, n = spec
     elif isinstance(spec, int) and not isinstance(spec, bool):
@@ -293,7 +304,8 @@ def generate(id, range="compact", overrides=None, threads=0, method=None, dtype=
              tol=0.0, command=None, progress=None):
     """Generates table id ("g1", "renorm", "conv") in-process with
     ctd_generate and returns it as a Table.  overrides: dict axis name ->
-    {"lo", "hi", "n", "warp", "warp_a"} (any subset), (lo, hi, n) or n.
+    {"lo", "hi", "n", "warp", "warp_a", "interp"} (any subset; interp "linear" or
+    "cubic"), (lo, hi, n) or n.
     progress: optional callable(stage, fraction) called from this thread."""
     if dtype not in ("f32", "f64"):
         raise ValueError("dtype must be 'f32' or 'f64'")
