@@ -1503,6 +1503,7 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
                 goto done;
             axes[a].warp = ps.plan[a].warp;
             axes[a].warp_a = ps.plan[a].warp_a;
+            axes[a].interp = ctd__plan_interp(o, names[a], 1);
             rc = CTD_E_NOMEM;
         }
         if (conv_args_ok(g.ax[0][0], g.ax[1][0], g.ax[2][0], g.ax[3][0]) != CTD_OK ||

@@ -15,8 +15,9 @@
  * lookup never leaves the range of the data it was made from: T stays in
  * [0, 1]), then decoded by the channel's encoding.  Clamping, relative axes,
  * NaN handling and the clamp flags are those of eval_rank in table.c.
- * At a node every weight is exactly 0 or 1, so the stored value comes back
- * exactly.  No allocation, no locks.
+ * At a node the weights are 0 and 1: exactly on non-uniform axes (the
+ * Lagrange factors vanish), to rounding of the computed position u on
+ * uniform ones.  No allocation, no locks.
  */
 #include "table_impl.h"
 

@@ -269,7 +269,15 @@ static void test_hp17_recipe(void **state)
     }
 }
 
+static ctd_table *gen_small_interp(int threads, int u_interp, size_t u_n);
+
 static ctd_table *gen_small(int threads)
+{
+    return gen_small_interp(threads, 0, 3);
+}
+
+/* The tiny exact table, with u's interpolation order and count given. */
+static ctd_table *gen_small_interp(int threads, int u_interp, size_t u_n)
 {
     ctd_axis_override ov[4];
     ctd_gen_opts o;
@@ -281,9 +289,9 @@ static ctd_table *gen_small(int threads)
         ov[a].name = names[a];
         ov[a].lo = lo[a];
         ov[a].hi = hi[a];
-        ov[a].n = a == 3 ? 3 : 2;
+        ov[a].n = a == 3 ? u_n : 2;
         ov[a].warp = -1;
-        ov[a].interp = 0;
+        ov[a].interp = a == 3 ? u_interp : 0;
         ov[a].warp_a = 0;
     }
     ctd_gen_opts_init(&o);
@@ -293,6 +301,41 @@ static ctd_table *gen_small(int threads)
     o.overrides = ov;
     assert_ok(ctd_generate("conv", &o, &t));
     return t;
+}
+
+/* An interp override is honoured: a cubic u axis (4 nodes), whose lookups
+ * are the cubic rule of the table (ctd_conv_eval = ctd_table_eval) and
+ * differ from the linear table's between nodes, not at them (to rounding:
+ * on a uniform axis the fraction of a node is computed, not looked up). */
+static void test_generate_interp(void **state)
+{
+    ctd_table *tc = gen_small_interp(0, 3, 4), *tl = gen_small_interp(0, 1, 4);
+    ctd_axis ax;
+    double x[4] = {1.4, 0.12, 2.0, 0.0}, a[3], b[3], c[3];
+    int k, differ = 0;
+    (void)state;
+    assert_ok(ctd_table_axis(tc, 3, &ax));
+    assert_int_equal(ax.interp, 3);
+    assert_ok(ctd_table_axis(tl, 3, &ax));
+    assert_int_equal(ax.interp, 1);
+    assert_ok(ctd_table_axis(tc, 3, &ax));
+    for (k = 0; k < 7; k++) {
+        /* even k: node k/2 of u; odd k: the middle of a cell */
+        size_t i = (size_t)k / 2;
+        x[3] = k % 2 == 0 ? ax.nodes[i] : 0.5 * (ax.nodes[i] + ax.nodes[i + 1]);
+        assert_ok(ctd_table_eval(tc, x, a, NULL));
+        assert_ok(ctd_conv_eval(tc, x[0], x[1], x[2], x[3], 0, b, NULL));
+        assert_ok(ctd_table_eval(tl, x, c, NULL));
+        assert_memory_equal(a, b, sizeof a);
+        if (k % 2 == 0) { /* at a node both return the stored values, to rounding of w */
+            assert_close(a[0], c[0], 0.0, 1e-13);
+            assert_close(a[1], c[1], 0.0, 1e-13);
+        } else
+            differ |= fabs(a[0] - c[0]) > 1e-12 * fabs(c[0]);
+    }
+    assert_true(differ);
+    ctd_table_free(tc);
+    ctd_table_free(tl);
 }
 
 /* A tiny exact table: node values equal ctd_conv_fit, bytes do not depend
@@ -441,6 +484,7 @@ static void test_generate_narrow(void **state)
         ov[a].n = 2;
         ov[a].warp = a == 1 ? CTD_WARP_LOG : CTD_WARP_LINEAR;
         ov[a].warp_a = 0;
+        ov[a].interp = 0;
     }
     ctd_gen_opts_init(&o);
     o.range = "compact";
@@ -483,6 +527,7 @@ int main(void)
         cmocka_unit_test(test_bernstein_bound),
         cmocka_unit_test(test_project_multi),
         cmocka_unit_test(test_generate_narrow),
+        cmocka_unit_test(test_generate_interp),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
