@@ -229,7 +229,8 @@ void ctd_table_free(ctd_table *t)
         free(a->rel_bucket);
         free(a->rel_slope);
         free(a->cell_bucket);
-        free(a->lag_den);
+        free(a->cell_next);
+        free(a->lag_rden);
     }
     for (k = 0; k < t->nmeta; k++) {
         free(t->meta[k].key);
@@ -542,16 +543,8 @@ int ctd_encode_value(int encoding, double x, double *v)
 
 double ctd__decode(int encoding, double v)
 {
-    switch (encoding) {
-    case CTD_ENC_LOG1M:
-        /* 1 - e^-v.  For v >= ln 2, u = e^-v <= 1/2 and 1 - u is exact
-         * (Sterbenz): within an ulp, at less than half expm1's cost. */
-        return v >= 0.6931471805599453 ? 1.0 - exp(-v) : -expm1(-v);
-    case CTD_ENC_LOG: return exp(v);
-    default: return v;
-    }
+    return ctd__decode_inline(encoding, v);
 }
-
 
 int ctd_table_set_encoding(ctd_table *t, int ch, int encoding)
 {
@@ -712,14 +705,6 @@ int ctd_table_meta_at(const ctd_table *t, size_t i, const char **key, const char
     return CTD_OK;
 }
 
-#if defined(__GNUC__)
-#define CTD__INLINE __attribute__((always_inline)) inline
-#define CTD__NOINLINE __attribute__((noinline))
-#else
-#define CTD__INLINE inline
-#define CTD__NOINLINE
-#endif
-
 /* ---- lookup --------------------------------------------------------------------- */
 
 /* Are x[0..n-1] equally spaced in the warp (warp, a)?  Then *u0 is the
@@ -822,15 +807,17 @@ static int prepare_lookup(ctd_table *t)
             }
     }
     for (d = 0; d < t->rank; d++) {
-        /* Lagrange denominators of cubic non-uniform axes, multiplied in
-         * the order interp.c multiplies the numerators (k ascending), so
-         * that a weight is exactly 1 at its node. */
+        /* Reciprocal Lagrange denominators of cubic non-uniform axes,
+         * multiplied in the order interp.c multiplies the numerators
+         * (k ascending), so that at a node its weight is 1 to rounding and
+         * the others are exactly 0.  A multiplication where a division
+         * was: 12 fewer divisions in a rank-3 cubic lookup. */
         ctd__axis_impl *a = &t->axes[d];
         size_t j;
         if (a->interp != 3 || a->uniform || a->n < 4)
             continue;
-        a->lag_den = malloc(4 * (a->n - 3) * sizeof(double));
-        if (a->lag_den == NULL)
+        a->lag_rden = malloc(8 * (a->n - 3) * sizeof(double));
+        if (a->lag_rden == NULL)
             return CTD_E_NOMEM;
         for (j = 0; j + 3 < a->n; j++) {
             const double *w = a->wnodes + j;
@@ -840,7 +827,8 @@ static int prepare_lookup(ctd_table *t)
                 for (q = 0; q < 4; q++)
                     if (q != m)
                         den *= w[m] - w[q];
-                a->lag_den[4 * j + (size_t)m] = den;
+                a->lag_rden[8 * j + (size_t)m] = w[m];
+                a->lag_rden[8 * j + 4 + (size_t)m] = 1.0 / den;
             }
         }
     }
@@ -848,24 +836,54 @@ static int prepare_lookup(ctd_table *t)
         /* Cell buckets of non-uniform axes with finite warped ends. */
         ctd__axis_impl *a = &t->axes[d];
         size_t n = a->n, nb, b, i = 0;
-        double w0, span;
+        double w0, span, minw;
         if (a->uniform || n < 3)
             continue;
         w0 = a->wnodes[0];
         span = a->wnodes[n - 1] - w0;
         if (!isfinite(span) || !(span > 0.0))
             continue;
-        nb = 4 * n < ((size_t)1 << 20) ? 4 * n : (size_t)1 << 20;
+        /* At least 4 buckets a cell on average, and enough that none is
+         * wider than the narrowest cell (cell_fine), up to 2^20. */
+        minw = span;
+        {
+            double want;
+            for (b = 0; b + 1 < n; b++)
+                if (a->wnodes[b + 1] - a->wnodes[b] < minw)
+                    minw = a->wnodes[b + 1] - a->wnodes[b];
+            want = minw > 0.0 ? ceil(span / minw * 1.001) + 1.0 : HUGE_VAL;
+            nb = 4 * n;
+            if (want > (double)nb)
+                nb = want < (double)((size_t)1 << 20) ? (size_t)want : (size_t)1 << 20;
+            if (nb > ((size_t)1 << 20))
+                nb = (size_t)1 << 20;
+        }
         a->cell_bucket = malloc(nb * sizeof *a->cell_bucket);
         if (a->cell_bucket == NULL)
             return CTD_E_NOMEM;
         a->cell_nb = nb;
         a->cell_inv_bw = (double)nb / span;
+        a->cell_bmax = (double)(nb - 1);
+        a->cell_fine = span / (double)nb <= minw;
         for (b = 0; b < nb; b++) {
             double wb = w0 + span * (double)b / (double)nb;
             while (i + 2 < n && a->wnodes[i + 1] <= wb)
                 i++;
             a->cell_bucket[b] = (uint32_t)i;
+        }
+        if (a->interp == 3 && n >= 4 && a->cell_fine) {
+            /* The cubic lookup's one-step search in w (src/interp.c): in
+             * bucket b the cell is cell_bucket[b], or the next one from
+             * w >= cell_next[b], the one node inside the bucket (+inf when
+             * there is none, or it is the last node). */
+            a->cell_next = malloc(nb * sizeof *a->cell_next);
+            if (a->cell_next == NULL)
+                return CTD_E_NOMEM;
+            for (b = 0; b < nb; b++) {
+                size_t j = a->cell_bucket[b] + 1;
+                double we = w0 + span * (double)(b + 1) / (double)nb;
+                a->cell_next[b] = j <= n - 2 && a->wnodes[j] < we ? a->wnodes[j] : HUGE_VAL;
+            }
         }
     }
     t->kind = CTD__KIND_NONE;
@@ -882,6 +900,10 @@ static int prepare_lookup(ctd_table *t)
         t->kch[1] = ctd_table_channel_index(t, "uprime");
         t->kch[2] = ctd_table_channel_index(t, "resid");
     }
+    t->cubic3 = t->any_cubic && t->rank == 3;
+    for (d = 0; d < t->rank && t->cubic3; d++)
+        if (t->axes[d].interp != 3 || t->axes[d].n < 4 || t->axes[d].rel_n > 0)
+            t->cubic3 = 0;
     t->fast = 0;
     if (t->any_cubic)
         ; /* the kernels are multilinear */
@@ -974,57 +996,10 @@ static CTD__INLINE double warp_fast(const ctd__axis_impl *a, double x)
     }
 }
 
-/* Cell and fraction on a uniform axis from the warped coordinate w:
- * g = (w - w_0)/dw, i = floor(g) limited to the last cell, s = g - i. */
-static CTD__INLINE size_t uniform_cell(const ctd__axis_impl *a, double w, double *frac)
-{
-    double g = (w - a->w0) * a->inv_dw;
-    long last = (long)a->n - 2, i;
-    if (!(g > 0.0))
-        g = 0.0;
-    if (g > a->gmax)
-        g = a->gmax;
-    i = (long)g;
-    if (i > last)
-        i = last;
-    *frac = g - (double)i; /* in [0, 1]: g was limited to [0, n - 1] */
-    return (size_t)i;
-}
-
-/* The cell of x (warped: w) on an axis without uniform spacing: the last
- * node <= x, limited to the last cell.  The bucket of w gives a first
- * guess that a short walk over the nodes corrects, so the result is that
- * of a bisection over the nodes, in O(1) for any node placement that a
- * bucket of 1/(4n) of the warped range resolves. */
-static CTD__INLINE size_t search_cell(const ctd__axis_impl *a, double x, double w)
-{
-    size_t i, last = a->n - 2;
-    if (a->cell_nb > 0) {
-        double g = (w - a->wnodes[0]) * a->cell_inv_bw;
-        size_t b = !(g > 0.0) ? 0 : g >= (double)a->cell_nb ? a->cell_nb - 1 : (size_t)g;
-        i = a->cell_bucket[b];
-        while (i > 0 && a->nodes[i] > x)
-            i--;
-        while (i < last && a->nodes[i + 1] <= x)
-            i++;
-        return i;
-    } else {
-        size_t lo = 0, hi = a->n - 1;
-        while (hi - lo > 1) {
-            size_t mid = lo + (hi - lo) / 2;
-            if (a->nodes[mid] <= x)
-                lo = mid;
-            else
-                hi = mid;
-        }
-        return lo;
-    }
-}
-
 size_t ctd__axis_cell(const ctd__axis_impl *a, double x, double w)
 {
     double s;
-    return a->uniform ? uniform_cell(a, w, &s) : search_cell(a, x, w);
+    return a->uniform ? ctd__uniform_cell(a, w, &s) : ctd__search_cell(a, x, w);
 }
 
 /* Cell index i and fraction s for a clamped coordinate x on axis a, and its
@@ -1043,10 +1018,10 @@ static CTD__INLINE void locate(const ctd__axis_impl *a, double x, size_t *idx, d
     }
     *wout = w = warp_fast(a, x);
     if (a->uniform) {
-        *idx = uniform_cell(a, w, frac);
+        *idx = ctd__uniform_cell(a, w, frac);
         return;
     }
-    lo = search_cell(a, x, w);
+    lo = ctd__search_cell(a, x, w);
     s = (w - a->wnodes[lo]) / (a->wnodes[lo + 1] - a->wnodes[lo]);
     *idx = lo;
     if (!(s >= 0.0))
@@ -1229,7 +1204,7 @@ static CTD__INLINE int g1_fast(const ctd_table *t, const double *coords, double 
         flags = 1u;
     }
     wp = cheap_warp(A->warp, A->warp_a, p);
-    i = uniform_cell(A, wp, &s0);
+    i = ctd__uniform_cell(A, wp, &s0);
     if (B->rel_share) {
         f = !(p > B->rel_x[0])             ? B->rel_y[0]
             : p >= B->rel_x[B->rel_n - 1] ? B->rel_y[B->rel_n - 1]
@@ -1252,7 +1227,7 @@ static CTD__INLINE int g1_fast(const ctd_table *t, const double *coords, double 
         x = B->clamp_hi;
         flags |= 2u;
     }
-    j = uniform_cell(B, x < INFINITY ? x / (x + B->warp_a) : 1.0, &s1);
+    j = ctd__uniform_cell(B, x < INFINITY ? x / (x + B->warp_a) : 1.0, &s1);
     vb = t->values + i * t->stride[0] + j * t->stride[1] + t->kch[0];
     r = CTD__L(CTD__L(vb[0], vb[t->coff[2]], s1), CTD__L(vb[t->coff[1]], vb[t->coff[3]], s1),
                s0);
@@ -1282,7 +1257,7 @@ static CTD__INLINE int uniform_axis(const ctd_table *t, int d, double x, size_t 
         x = a->clamp_hi;
         *flags |= 1u << d;
     }
-    *base += uniform_cell(a, warp_fast(a, x), s) * t->stride[d];
+    *base += ctd__uniform_cell(a, warp_fast(a, x), s) * t->stride[d];
     return 0;
 }
 
@@ -1324,6 +1299,7 @@ static CTD__INLINE int uniform_fast(const ctd_table *t, const double *coords, do
 static CTD__INLINE int eval_one(const ctd_table *t, const double *coords, double *out,
                                 unsigned *clamped)
 {
+    if (t->cubic3) return ctd__eval_cubic3(t, coords, out, clamped, NULL, t->nch);
     if (t->any_cubic) return ctd__eval_cubic(t, coords, out, clamped);
     if (t->fast_all) {
         /* a kernel whose channels are all the table's, in order */
@@ -1356,6 +1332,15 @@ int ctd_table_eval_batch(const ctd_table *t, size_t n, const double *coords,
     int status = CTD_OK;
     if (t == NULL || (n > 0 && (coords == NULL || out == NULL)))
         return CTD_E_INVAL;
+    if (t->cubic3) {
+        for (k = 0; k < n; k += CTD__CUBIC3_BLOCK) {
+            int m = n - k < CTD__CUBIC3_BLOCK ? (int)(n - k) : CTD__CUBIC3_BLOCK;
+            if (ctd__eval_cubic3_block(t, m, coords + 3 * k, out + k * (size_t)t->nch, (size_t)t->nch,
+                                       clamped ? clamped + k : NULL) != CTD_OK)
+                status = CTD_E_INVAL;
+        }
+        return status;
+    }
     for (k = 0; k < n; k++) {
         unsigned f;
         if (eval_one(t, coords + k * (size_t)t->rank, out + k * (size_t)t->nch, &f) != CTD_OK)
@@ -1377,6 +1362,19 @@ int ctd_table_eval_columns(const ctd_table *t, size_t n, const double *const *co
     for (d = 0; d < rank && n > 0; d++)
         if (cols[d] == NULL)
             return CTD_E_INVAL;
+    if (t->cubic3) {
+        for (k = 0; k < n; k += CTD__CUBIC3_BLOCK) {
+            int m = n - k < CTD__CUBIC3_BLOCK ? (int)(n - k) : CTD__CUBIC3_BLOCK;
+            double x[3 * CTD__CUBIC3_BLOCK]; int p;
+            for (p = 0; p < m; p++)
+                for (d = 0; d < 3; d++)
+                    x[3 * p + d] = cols[d][k + (size_t)p];
+            if (ctd__eval_cubic3_block(t, m, x, out + k * (size_t)t->nch, (size_t)t->nch,
+                                       clamped ? clamped + k : NULL) != CTD_OK)
+                status = CTD_E_INVAL;
+        }
+        return status;
+    }
     for (k = 0; k < n; k++) {
         double x[CTD_MAX_RANK];
         unsigned f;
@@ -1404,6 +1402,8 @@ static CTD__NOINLINE int typed_slow(const ctd_table *t, int kind, const double *
             *clamped = 0;
         return t == NULL || t->kind != kind ? CTD_E_INVAL : CTD_E_NOTFOUND;
     }
+    if (t->cubic3)
+        return ctd__eval_cubic3(t, coords, out, clamped, t->kch, nk);
     if (t->any_cubic) {
         double v[CTD_MAX_CHANNELS];
         int rc = eval_one(t, coords, v, clamped);

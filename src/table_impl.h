@@ -7,6 +7,20 @@
 
 #include "internal.h"
 
+#include <math.h>
+
+#if defined(__GNUC__)
+#define CTD__INLINE __attribute__((always_inline)) inline
+#define CTD__NOINLINE __attribute__((noinline))
+#define CTD__UNLIKELY(x) __builtin_expect(!!(x), 0)
+#define CTD__LIKELY(x) __builtin_expect(!!(x), 1)
+#else
+#define CTD__INLINE inline
+#define CTD__NOINLINE
+#define CTD__UNLIKELY(x) (x)
+#define CTD__LIKELY(x) (x)
+#endif
+
 #define CTD__MAX_NAME 255u          /* bytes in an id, name, unit or key  */
 #define CTD__MAX_VALUE 65535u       /* bytes in a metadata value           */
 #define CTD__MAX_META 4096u         /* metadata entries per table          */
@@ -37,14 +51,25 @@ typedef struct ctd__axis_impl {
     double rel_warp_a, rel_u0, rel_inv_du;
     double *rel_slope;
     /* Non-uniform axes (n >= 3): bucket b of width 1/cell_inv_bw in w from
-     * wnodes[0] starts in cell cell_bucket[b]; cell_nb buckets (table.c). */
+     * wnodes[0] starts in cell cell_bucket[b]; cell_nb buckets (table.c).
+     * cell_fine = 1 when no bucket is wider than the narrowest cell, so
+     * that a bucket holds at most one node and the cell is its first cell
+     * or the next. */
     uint32_t *cell_bucket;
     size_t cell_nb;
     double cell_inv_bw;
-    /* Cubic non-uniform axes: the Lagrange denominators of the stencil
-     * starting at node j, prod_{k != m} (w_m - w_k) for m = j..j+3, at
-     * lag_den[4 j + m - j] (src/interp.c); NULL otherwise. */
-    double *lag_den;
+    double cell_bmax; /* cell_nb - 1, as a double */
+    int cell_fine;
+    /* Cubic axes with cell_fine: the warped node inside bucket b (+inf if
+     * none), so that the cell of w is cell_bucket[b] + (w >= cell_next[b])
+     * (src/interp.c); NULL otherwise. */
+    double *cell_next;
+    /* Cubic non-uniform axes: for the stencil starting at node j, its four
+     * warped nodes w_j..w_{j+3} at lag_rden[8 j .. 8 j + 3] and their
+     * reciprocal Lagrange denominators 1 / prod_{k != m} (w_m - w_k) at
+     * lag_rden[8 j + 4 + m - j] (one cache line per stencil, src/interp.c);
+     * NULL otherwise. */
+    double *lag_rden;
     int interp;      /* 1 linear, 3 cubic (format 1.1)            */
     int uniform;     /* wnodes equally spaced: direct cell index  */
     double w0, inv_dw, gmax; /* gmax = n - 1 */
@@ -60,6 +85,7 @@ struct ctd_table {
     char *channels[CTD_MAX_CHANNELS];
     int enc[CTD_MAX_CHANNELS]; /* enum ctd_encoding per channel */
     int any_cubic;   /* some axis has interp 3: ctd__eval_cubic */
+    int cubic3;      /* ... and ctd__eval_cubic3 applies            */
     /* Typed lookups (ctd_g1_eval, ...): kind is CTD__KIND_* when the id,
      * rank and channels are those the typed lookup needs; kch[] are the
      * channels it returns, in its order (-1: absent, reads 0). */
@@ -114,6 +140,70 @@ void ctd__axis_stencil(const ctd__axis_impl *a, double x, ctd__stencil *st);
 
 /* The channel value of stored value v under an encoding (spec 5.6). */
 double ctd__decode(int encoding, double v);
+static CTD__INLINE double ctd__decode_inline(int encoding, double v)
+{
+    switch (encoding) {
+    case CTD_ENC_LOG1M:
+        /* 1 - e^-v.  For v >= ln 2, u = e^-v <= 1/2 and 1 - u is exact
+         * (Sterbenz): within an ulp, at less than half expm1's cost. */
+        return v >= 0.6931471805599453 ? 1.0 - exp(-v) : -expm1(-v);
+    case CTD_ENC_LOG: return exp(v);
+    default: return v;
+    }
+}
+
+/* Cell and fraction on a uniform axis from the warped coordinate w:
+ * g = (w - w_0)/dw, i = floor(g) limited to the last cell, s = g - i. */
+static CTD__INLINE size_t ctd__uniform_cell(const ctd__axis_impl *a, double w, double *frac)
+{
+    double g = (w - a->w0) * a->inv_dw;
+    long last = (long)a->n - 2, i;
+    if (!(g > 0.0))
+        g = 0.0;
+    if (g > a->gmax)
+        g = a->gmax;
+    i = (long)g;
+    if (i > last)
+        i = last;
+    *frac = g - (double)i; /* in [0, 1]: g was limited to [0, n - 1] */
+    return (size_t)i;
+}
+
+/* The cell of x (warped: w) on an axis without uniform spacing: the last
+ * node <= x, limited to the last cell.  The bucket of w gives a first
+ * guess; on a fine bucketing (cell_fine) one conditional step, without a
+ * branch, makes it right, and a walk over the nodes (taken only when
+ * rounding put w in a neighbouring bucket, or the bucketing is coarse)
+ * checks it, so the result is that of a bisection over the nodes, in O(1). */
+static CTD__INLINE size_t ctd__search_cell(const ctd__axis_impl *a, double x, double w)
+{
+    size_t i, last = a->n - 2;
+    if (a->cell_nb > 0) {
+        double g = (w - a->wnodes[0]) * a->cell_inv_bw;
+        g = g > 0.0 ? g : 0.0; /* also NaN */
+        g = g < a->cell_bmax ? g : a->cell_bmax;
+        i = a->cell_bucket[(long)g];
+        i += (size_t)((i < last) & (a->nodes[i + 1] <= x));
+        if (CTD__UNLIKELY(a->nodes[i] > x || (a->nodes[i + 1] <= x && i < last) ||
+                          !a->cell_fine)) {
+            while (i > 0 && a->nodes[i] > x)
+                i--;
+            while (i < last && a->nodes[i + 1] <= x)
+                i++;
+        }
+        return i;
+    } else {
+        size_t lo = 0, hi = a->n - 1;
+        while (hi - lo > 1) {
+            size_t mid = lo + (hi - lo) / 2;
+            if (a->nodes[mid] <= x)
+                lo = mid;
+            else
+                hi = mid;
+        }
+        return lo;
+    }
+}
 
 /* The cell [node i, node i+1] holding clamped coordinate x (warped: w) on
  * an axis of n >= 2 nodes: computed on uniform axes, else bisected. */
@@ -123,6 +213,19 @@ size_t ctd__axis_cell(const ctd__axis_impl *a, double x, double w);
  * same contract, clamping, flags and NaN handling as the multilinear one. */
 int ctd__eval_cubic(const ctd_table *t, const double *coords, double *out,
                     unsigned *clamped);
+/* The same for a cubic3 table (rank 3, every axis cubic with >= 4 nodes,
+ * none relative), for the channels ch[0..nk-1] (ch NULL: the first nk;
+ * ch[c] < 0 reads 0): ctd__eval_cubic's arithmetic, so its bits. */
+int ctd__eval_cubic3(const ctd_table *t, const double *coords, double *out,
+                     unsigned *clamped, const int *ch, int nk);
+/* m <= CTD__CUBIC3_BLOCK points of a cubic3 table at once, all channels:
+ * point p at x[3 p .. 3 p + 2], values at out + p * ostride,
+ * flags in clamped[p] (may be NULL).  The bits of ctd__eval_cubic3;
+ * CTD_E_INVAL when some point had a NaN coordinate (its values 0, its flag
+ * CTD_CLAMP_INVALID). */
+#define CTD__CUBIC3_BLOCK 8
+int ctd__eval_cubic3_block(const ctd_table *t, int m, const double *x, double *out,
+                           size_t ostride, unsigned *clamped);
 
 int ctd__name_ok(const char *s, size_t len);
 int ctd__utf8_ok(const char *s, size_t len);

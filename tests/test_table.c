@@ -1355,6 +1355,248 @@ static void test_quantize(void **state)
     ctd_table_free(t);
 }
 
+/* ---- cubic3: rank 3, every axis cubic ----------------------------------------- */
+
+/* The cubic rule of spec 7.2 written from its definition, for one channel
+ * of a rank-3 table whose axes all have n >= 4 nodes: warped nodes from
+ * my_warp, the cell by bisection (shifted by shift[d] cells, to try the
+ * neighbours of a coordinate at a node), Lagrange weights with divisions,
+ * the limiter over all 64 stencil values, then the decoding. */
+static double brute_cubic3(const ctd_table *t, const double *x, int ch, const int *shift,
+                           double *wmag)
+{
+    size_t j0[3], n[3], str[3];
+    double wt[3][4], sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL, v, r;
+    int d, a, b, c, nch = ctd_table_nchannels(t);
+    const double *vals = ctd_table_values_const(t);
+    for (d = 0; d < 3; d++) {
+        ctd_axis ax;
+        double xc, w, wn[4];
+        size_t lo_i = 0, hi_i, i, k;
+        assert_ok(ctd_table_axis(t, d, &ax));
+        n[d] = ax.n;
+        xc = x[d] < ax.clamp_lo ? ax.clamp_lo : x[d] > ax.clamp_hi ? ax.clamp_hi : x[d];
+        w = my_warp(ax.warp, ax.warp_a, xc);
+        hi_i = ax.n - 1;
+        while (hi_i - lo_i > 1) { /* the last node with w_i <= w */
+            size_t mid = (lo_i + hi_i) / 2;
+            if (my_warp(ax.warp, ax.warp_a, ax.nodes[mid]) <= w)
+                lo_i = mid;
+            else
+                hi_i = mid;
+        }
+        i = lo_i;
+        if (shift[d] < 0 && i > 0)
+            i--;
+        if (shift[d] > 0 && i < ax.n - 2)
+            i++;
+        j0[d] = i == 0 ? 0 : i - 1;
+        if (j0[d] > ax.n - 4)
+            j0[d] = ax.n - 4;
+        for (k = 0; k < 4; k++)
+            wn[k] = my_warp(ax.warp, ax.warp_a, ax.nodes[j0[d] + k]);
+        for (k = 0; k < 4; k++) {
+            double num = 1.0, den = 1.0;
+            size_t q;
+            for (q = 0; q < 4; q++)
+                if (q != k) {
+                    num *= w - wn[q];
+                    den *= wn[k] - wn[q];
+                }
+            wt[d][k] = num / den;
+        }
+    }
+    *wmag = 1.0; /* prod_d sum_k |L_k|: how far rounding is amplified */
+    for (d = 0; d < 3; d++)
+        *wmag *= fabs(wt[d][0]) + fabs(wt[d][1]) + fabs(wt[d][2]) + fabs(wt[d][3]);
+    str[2] = (size_t)nch;
+    str[1] = n[2] * str[2];
+    str[0] = n[1] * str[1];
+    for (a = 0; a < 4; a++)
+        for (b = 0; b < 4; b++)
+            for (c = 0; c < 4; c++) {
+                v = vals[(j0[0] + a) * str[0] + (j0[1] + b) * str[1] + (j0[2] + c) * str[2] +
+                         (size_t)ch];
+                sum += wt[0][a] * wt[1][b] * wt[2][c] * v;
+                lo = v < lo ? v : lo;
+                hi = v > hi ? v : hi;
+            }
+    r = sum < lo ? lo : sum > hi ? hi : sum;
+    switch (ctd_table_encoding(t, ch)) {
+    case CTD_ENC_LOG1M: return -expm1(-r);
+    case CTD_ENC_LOG: return exp(r);
+    default: return r;
+    }
+}
+
+/* Tables with every axis cubic (rank 3) take a lookup of their own
+ * (src/interp.c, ctd__eval_cubic3) and a staged batch.  Checked on random
+ * tables, against brute_cubic3 at random points, at the nodes, one ulp
+ * beside them and outside the range; the batch and the columns give the
+ * single lookups' bits, for every length of a partial last block, NaN
+ * points included. */
+static void test_cubic3_lookup(void **state)
+{
+    enum { NP = 2000 };
+    static const int warps[] = {CTD_WARP_LINEAR, CTD_WARP_LOG, CTD_WARP_POW, CTD_WARP_LOG1PSQ,
+                                CTD_WARP_RECIPROCAL};
+    static const double wa[] = {0.0, 0.3, 2.0, 0.5, 1.0};
+    static const char *const CH2[] = {"v", "w"};
+    int rep;
+    (void)state;
+    for (rep = 0; rep < 12; rep++) {
+        double nodes[3][40], *pts = malloc(NP * 3 * sizeof(double));
+        double *out = malloc(NP * 2 * sizeof(double)), *out2 = malloc(NP * 2 * sizeof(double));
+        double *col[3];
+        const double *ccol[3];
+        unsigned *cl = malloc(NP * sizeof(unsigned)), *cl2 = malloc(NP * sizeof(unsigned));
+        ctd_axis ax[3];
+        ctd_table *t;
+        size_t k, m, nv;
+        int d, nch = 1 + rep % 2, c, rc;
+        double vmax = 0.0;
+        assert_true(pts && out && out2 && cl && cl2);
+        for (d = 0; d < 3; d++) {
+            int wi = (rep + 2 * d) % 5;
+            size_t nn = 4 + (size_t)(urand() * 30.0), i;
+            /* uniform steps on some axes, random ones (some 1000 times
+             * smaller than others) elsewhere */
+            int uni = (rep + d) % 3 == 0;
+            nodes[d][0] = 0.05 + urand();
+            for (i = 1; i < nn; i++)
+                nodes[d][i] = nodes[d][i - 1] +
+                              (uni ? 0.25 : (urand() < 0.1 ? 1e-3 : 0.05 + urand()));
+            ax[d] = axis_of(d == 0 ? "x" : d == 1 ? "y" : "z", warps[wi], wa[wi], nn, nodes[d]);
+            ax[d].interp = 3;
+        }
+        assert_ok(ctd_table_create(&t, "c3", CTD_F64, 3, ax, nch, CH2));
+        assert_true(t->cubic3);
+        if (rep % 3 == 1)
+            assert_ok(ctd_table_set_encoding(t, 0, CTD_ENC_LOG1M));
+        nv = ctd_table_value_count(t);
+        for (k = 0; k < nv; k++) {
+            /* smooth plus noise, so the limiter acts at some points */
+            double v = sin(0.01 * (double)k) + (rep % 4 == 0 ? 0.3 * urand() : 0.0);
+            ctd_table_values(t)[k] = v;
+            vmax = fabs(v) > vmax ? fabs(v) : vmax;
+        }
+        for (k = 0; k < NP; k++)
+            for (d = 0; d < 3; d++) {
+                const double *nd = nodes[d];
+                size_t nn = ax[d].n, j = (size_t)(urand() * (double)nn);
+                double span = nd[nn - 1] - nd[0], u = urand(), x;
+                if (u < 0.2)
+                    x = nd[j]; /* at a node */
+                else if (u < 0.4)
+                    x = nextafter(nd[j], u < 0.3 ? -INFINITY : INFINITY);
+                else
+                    x = nd[0] - 0.05 * span + 1.1 * span * urand();
+                pts[3 * k + (size_t)d] = x;
+            }
+        for (k = 0; k < NP; k++) {
+            double one[2];
+            unsigned f;
+            assert_ok(ctd_table_eval(t, pts + 3 * k, one, &f));
+            for (c = 0; c < nch; c++) {
+                /* Within rounding of a node the cell on either side is
+                 * right (spec 7.1); they differ where the limiter acts. */
+                int sh[3] = {0, 0, 0}, near[3], e, ok = 0;
+                double wm, want = brute_cubic3(t, pts + 3 * k, c, sh, &wm), tol;
+                /* rounding of the sums and of the warps (libm's log1p
+                 * and pow here, not libctd's expressions): ulps of the
+                 * largest value times the weights' magnitudes (spec 7.3) */
+                tol = 64 * DBL_EPSILON * (vmax + 1.0) * wm;
+                for (d = 0; d < 3; d++) {
+                    size_t j;
+                    near[d] = 0;
+                    for (j = 0; j < ax[d].n; j++)
+                        near[d] |= fabs(pts[3 * k + (size_t)d] - nodes[d][j]) <=
+                                   4 * DBL_EPSILON * fabs(nodes[d][j]);
+                }
+                for (e = 0; e < 27 && !ok; e++) {
+                    for (d = 0; d < 3; d++)
+                        sh[d] = near[d] ? (e / (d == 0 ? 1 : d == 1 ? 3 : 9)) % 3 - 1 : 0;
+                    ok = fabs(one[c] - brute_cubic3(t, pts + 3 * k, c, sh, &wm)) <= tol;
+                }
+                /* Where rounding of the warp matters (a cell much narrower
+                 * than its neighbours amplifies it), agreement with the
+                 * rule at a coordinate within 2 ulps of x on each axis. */
+                for (e = 0; e < 27 * 27 && !ok; e++) {
+                    double xq[3];
+                    for (d = 0; d < 3; d++) {
+                        int pd = (e / (d == 0 ? 1 : d == 1 ? 3 : 9)) % 3 - 1;
+                        int sd = (e / (27 * (d == 0 ? 1 : d == 1 ? 3 : 9))) % 3 - 1;
+                        double xv = pts[3 * k + (size_t)d];
+                        if (pd != 0)
+                            xv = nextafter(nextafter(xv, pd > 0 ? HUGE_VAL : -HUGE_VAL),
+                                           pd > 0 ? HUGE_VAL : -HUGE_VAL);
+                        xq[d] = xv;
+                        sh[d] = near[d] ? sd : 0;
+                    }
+                    ok = fabs(one[c] - brute_cubic3(t, xq, c, sh, &wm)) <= tol;
+                }
+                if (!ok)
+                    assert_close(one[c], want, tol, 0);
+            }
+        }
+        pts[3 * 7 + 1] = NAN; /* a NaN point in a full block and in the tail */
+        pts[3 * (NP - 2) + 2] = NAN;
+        for (m = NP - 17; m <= NP; m++) { /* every tail length 0..7, twice */
+            rc = ctd_table_eval_batch(t, m, pts, out, cl);
+            assert_int_equal(rc, CTD_E_INVAL);
+            for (k = 0; k < m; k++) {
+                double one[2];
+                unsigned f;
+                int r1 = ctd_table_eval(t, pts + 3 * k, one, &f);
+                assert_int_equal(cl[k], f);
+                assert_int_equal(r1, f == CTD_CLAMP_INVALID ? CTD_E_INVAL : CTD_OK);
+                assert_memory_equal(one, out + (size_t)nch * k, (size_t)nch * sizeof(double));
+            }
+        }
+        for (d = 0; d < 3; d++) {
+            col[d] = malloc(NP * sizeof(double));
+            assert_non_null(col[d]);
+            for (k = 0; k < NP; k++)
+                col[d][k] = pts[3 * k + (size_t)d];
+            ccol[d] = col[d];
+        }
+        assert_int_equal(ctd_table_eval_columns(t, NP - 3, ccol, out2, cl2), CTD_E_INVAL);
+        assert_int_equal(ctd_table_eval_batch(t, NP - 3, pts, out, cl), CTD_E_INVAL);
+        assert_memory_equal(out, out2, (NP - 3) * (size_t)nch * sizeof(double));
+        assert_memory_equal(cl, cl2, (NP - 3) * sizeof(unsigned));
+        /* The bucket search in w guesses a cell that the weights check
+         * against the nodes; a wrong guess is corrected.  Simulated by
+         * hiding the node inside every bucket (no guess then steps past
+         * it): the same values, bit for bit. */
+        for (d = 0; d < 3; d++) {
+            ctd__axis_impl *a = &t->axes[d];
+            size_t b, nb = a->cell_nb;
+            double *keep;
+            if (a->cell_next == NULL)
+                continue;
+            keep = malloc(nb * sizeof *keep);
+            assert_non_null(keep);
+            memcpy(keep, a->cell_next, nb * sizeof *keep);
+            for (b = 0; b < nb; b++)
+                a->cell_next[b] = HUGE_VAL;
+            assert_int_equal(ctd_table_eval_batch(t, NP, pts, out2, cl2), CTD_E_INVAL);
+            memcpy(a->cell_next, keep, nb * sizeof *keep);
+            assert_int_equal(ctd_table_eval_batch(t, NP, pts, out, cl), CTD_E_INVAL);
+            assert_memory_equal(out, out2, NP * (size_t)nch * sizeof(double));
+            assert_memory_equal(cl, cl2, NP * sizeof(unsigned));
+            free(keep);
+        }
+        for (d = 0; d < 3; d++)
+            free(col[d]);
+        free(pts);
+        free(out);
+        free(out2);
+        free(cl);
+        free(cl2);
+        ctd_table_free(t);
+    }
+}
+
 /* ---- channel encodings ------------------------------------------------------- */
 
 static void test_encodings(void **state)
@@ -1460,6 +1702,7 @@ int main(void)
         cmocka_unit_test(test_uniform_kernels_match_generic),
         cmocka_unit_test(test_threads),
         cmocka_unit_test(test_quantize),
+        cmocka_unit_test(test_cubic3_lookup),
         cmocka_unit_test(test_encodings),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

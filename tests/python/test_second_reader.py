@@ -61,6 +61,8 @@ def lib():
                                   ctypes.POINTER(ctypes.c_char_p)]),
         "ctd_table_eval": (I, [P, ctypes.POINTER(D), ctypes.POINTER(D),
                                ctypes.POINTER(ctypes.c_uint)]),
+        "ctd_table_eval_batch": (I, [P, S, ctypes.POINTER(D), ctypes.POINTER(D),
+                                     ctypes.POINTER(ctypes.c_uint)]),
     }
     for name, (res, args) in sig.items():
         fn = getattr(L, name)
@@ -223,6 +225,7 @@ def check_eval(L, f, tables, npts=300):
         h = L.ctd_file_at(f, ti)
         nch = len(t.channels)
         vmax = max(abs(v) for v in t.values) + 1.0  # of the stored values
+        pts, singles = [], []
         for _ in range(npts):
             x = []
             for a in t.axes:
@@ -243,6 +246,18 @@ def check_eval(L, f, tables, npts=300):
                 # that by |x| (log) or 1 - x <= 1 (log1m).
                 tol = 1e-12 * vmax * (abs(want[c]) if t.encodings[c] == cr.ENC_LOG else 1.0)
                 assert abs(out[c] - want[c]) <= tol, (t.id, x, c, out[c], want[c])
+            pts += x
+            singles.append((list(out), fl.value))
+        # The batch lookup (staged in blocks for some layouts, with a
+        # partial last block: npts is not a multiple of 8) gives the single
+        # lookups' bits and flags.
+        cx = (ctypes.c_double * len(pts))(*pts)
+        out = (ctypes.c_double * (nch * npts))()
+        fl = (ctypes.c_uint * npts)()
+        assert L.ctd_table_eval_batch(h, npts, cx, out, fl) == 0
+        for k, (one, f1) in enumerate(singles):
+            assert fl[k] == f1, (t.id, k)
+            assert list(out[k * nch:(k + 1) * nch]) == one, (t.id, k)
 
 
 def build_lib_file(L):
@@ -323,6 +338,23 @@ def table_specs():
                   A("q", "1", cr.LINEAR, 0.0, [0.0, 1.0, 3.0], cubic=True),
                   A("u", "1", cr.LINEAR, 0.0, [0.0, 0.5, 1.0, 2.0])],
          "meta": [], "encodings": [cr.ENC_IDENTITY, cr.ENC_LOG1M]},
+        # Rank 3 with every axis cubic: libctd's cubic3 lookup and its staged
+        # batch.  Non-uniform axes in three warps (the bucket search in w),
+        # one channel (contiguous rows: the SIMD sums) ...
+        {"id": "cubic3", "dtype": cr.F64, "channels": ["v"],
+         "axes": [A("s", "1", cr.POW, 2.0, [0.0, 0.1, 0.3, 0.35, 0.6, 0.9, 1.0], cubic=True),
+                  A("b", "1", cr.LOG1PSQ, 0.5, [0.05, 0.2, 1.0, 3.0, 10.0, 300.0],
+                    cubic=True),
+                  A("c", "1", cr.LOG, -0.4, [1.01, 1.2, 1.5, 2.0, 3.1], cubic=True)],
+         "meta": [], "encodings": [cr.ENC_LOG1M]},
+        # ... and uniform axes (linear, log, reciprocal) with two channels
+        # (strided rows), an inner clamp range on one.
+        {"id": "cubic3m", "dtype": cr.F32, "channels": ["v", "w"],
+         "axes": [A("s", "1", cr.LINEAR, 0.0, [0.0, 0.25, 0.5, 0.75, 1.0], cubic=True),
+                  A("b", "1", cr.LOG, 0.0, [0.1, 1.0, 10.0, 100.0, 1000.0], 0.5, 500.0,
+                    cubic=True),
+                  A("c", "1", cr.RECIPROCAL, 0.0, [1.0, 4.0 / 3.0, 2.0, 4.0], cubic=True)],
+         "meta": [], "encodings": [cr.ENC_IDENTITY, cr.ENC_LOG]},
     ]
 
 
@@ -343,7 +375,8 @@ def test_libctd_file_agrees_with_second_reader(lib):
     try:
         data = lib_encode(lib, f)
         ours = cr.decode(data)
-        assert [t.id for t in ours.tables] == ["g1", "renorm", "conv", "warps", "cubic"]
+        assert [t.id for t in ours.tables] == ["g1", "renorm", "conv", "warps", "cubic",
+                                              "cubic3", "cubic3m"]
         # Same content as what libctd holds (f32 values as libctd rounds them).
         for a, b in zip(ours.tables, lib_tables(lib, f)):
             if b.dtype == cr.F32:
