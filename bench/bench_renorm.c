@@ -2,7 +2,8 @@
  * bench_renorm.c - speed of table renorm: generation of the hp17 grid
  * (10^6 exact values) on 1 and 2 threads, lookups in the hp17, default and
  * compact tables (cubic, format 1.1) next to linear tables on the same
- * nodes, the error of each table (recorded, and an independent random
+ * nodes, one point at a time (ctd_renorm_eval) and as a batch
+ * (ctd_table_eval_batch: staged kernels for cubic tables), the error of each table (recorded, and an independent random
  * check), and the direct evaluator ctd_sigma_rel2 at tol 1e-6 and 1e-12
  * (random points of the HP17 domain, and the hard corner s -> 1).  Every
  * number is the median of repeated runs; "cpu" is process CPU time for
@@ -136,6 +137,25 @@ static double lookup_ns(const ctd_table *t, int reps)
     sink = acc;
     med_cpu = median(rc, reps);
     return median(r, reps);
+}
+
+/* ctd_table_eval_batch over the same points (staged kernels for cubic
+ * tables): thread CPU time per point. */
+static double batch_ns(const ctd_table *t, int reps)
+{
+    static double out[NPTS];
+    double rc[64], acc = 0.0;
+    int k;
+    size_t i;
+    for (k = 0; k < reps; k++) {
+        double c0 = tcpu();
+        ctd_table_eval_batch(t, NPTS, &pts[0][0], out, NULL);
+        rc[k] = (tcpu() - c0) / NPTS * 1e9;
+        for (i = 0; i < NPTS; i += 97)
+            acc += out[i];
+    }
+    sink = acc;
+    return median(rc, reps);
 }
 
 static double direct_us(double tol, int reps, size_t n)
@@ -458,6 +478,10 @@ int main(int argc, char **argv)
                "%.1f ns cpu, error %.3e (random points of the %s range)\n", ranges[k],
                k == 3 ? "f32" : "f64", k == 0 ? "linear (preset)" : "cubic", w, wc, wl, wlc,
                random_check(lin, 20000), k >= 2 ? "compact" : "HP17");
+        printf("batch  %-7s %s: %s %.1f ns cpu per point (ctd_table_eval_batch, the same "
+               "points); same nodes linear %.1f ns\n", ranges[k], k == 3 ? "f32" : "f64",
+               k == 0 ? "linear (preset)" : "cubic", batch_ns(tab[k], reps),
+               batch_ns(lin, reps));
         ctd_table_free(lin);
     }
     make_points(0);

@@ -377,11 +377,13 @@ int ctd__eval_cubic3(const ctd_table *t, const double *coords, double *out,
  * steps form a long chain of dependent loads and calls (warp, bucket,
  * node, weights, 64 values, decode) that is longer than the processor's
  * window; in stages, the points' chains overlap.  Point p's coordinate d
- * is x[3 p + d]; its values go to out + p * ostride.  Each point's
+ * is x[3 p + d], or cols[d][p] with by_cols; its values go to
+ * out + p * ostride.  Each point's
  * arithmetic is ctd__eval_cubic3's: the same bits.  Returns CTD_E_INVAL
  * if some point had a NaN coordinate. */
 static CTD__INLINE int cubic3_block(const ctd_table *t, const int m, const double *x,
-                                    double *out, size_t ostride, unsigned *clamped)
+                                    const double *const *cols, const int by_cols, double *out,
+                                    size_t ostride, unsigned *clamped)
 {
     ctd__stencil st[CTD__CUBIC3_BLOCK][3];
     double xc[CTD__CUBIC3_BLOCK][3], w[CTD__CUBIC3_BLOCK][3];
@@ -389,22 +391,23 @@ static CTD__INLINE int cubic3_block(const ctd_table *t, const int m, const doubl
     unsigned fl[CTD__CUBIC3_BLOCK];
     int bad[CTD__CUBIC3_BLOCK], p, d, c, status = CTD_OK, nk = t->nch;
     for (p = 0; p < m; p++) {
-        unsigned f = 0;
-        int b = 0;
-        for (d = 0; d < 3; d++) {
-            double v = x[3 * p + d];
-            if (CTD__UNLIKELY(isnan(v))) {
-                b = 1;
-                v = t->axes[d].clamp_lo;
-            }
-            xc[p][d] = clamp_x(&t->axes[d], v, 1u << d, &f);
-        }
-        fl[p] = f;
-        bad[p] = b;
+        fl[p] = 0;
+        bad[p] = 0;
     }
-    for (d = 0; d < 3; d++)
-        for (p = 0; p < m; p++)
-            w[p][d] = in_nodes(&t->axes[d], warp_inline(&t->axes[d], xc[p][d]));
+    for (d = 0; d < 3; d++) {
+        const ctd__axis_impl *a = &t->axes[d];
+        const double *xd = by_cols ? cols[d] : x + d;
+        const size_t xs = by_cols ? 1 : 3;
+        for (p = 0; p < m; p++) {
+            double v = xd[(size_t)p * xs];
+            if (CTD__UNLIKELY(isnan(v))) {
+                bad[p] = 1;
+                v = a->clamp_lo;
+            }
+            xc[p][d] = v = clamp_x(a, v, 1u << d, &fl[p]);
+            w[p][d] = in_nodes(a, warp_inline(a, v));
+        }
+    }
     for (d = 0; d < 3; d++)
         for (p = 0; p < m; p++)
             ci[p][d] = cell_at(&t->axes[d], xc[p][d], w[p][d]);
@@ -458,23 +461,21 @@ static CTD__INLINE int cubic3_block(const ctd_table *t, const int m, const doubl
     return status;
 }
 
-int ctd__eval_cubic3_block(const ctd_table *t, int m, const double *x, double *out,
-                           size_t ostride, unsigned *clamped)
+/* A partial block through a padded copy, so that the stages keep constant
+ * trip counts (their loops unroll). */
+static int cubic3_partial(const ctd_table *t, int m, const double *x,
+                          const double *const *cols, double *out, size_t ostride,
+                          unsigned *clamped)
 {
-    /* a full block with constant trip counts (the loops unroll); a
-     * partial one through a padded copy */
     double xp[3 * CTD__CUBIC3_BLOCK], op[CTD__CUBIC3_BLOCK * CTD_MAX_CHANNELS];
     unsigned fp[CTD__CUBIC3_BLOCK];
-    int p, c, rc;
-    if (m == CTD__CUBIC3_BLOCK)
-        return cubic3_block(t, CTD__CUBIC3_BLOCK, x, out, ostride, clamped);
-    for (p = 0; p < CTD__CUBIC3_BLOCK; p++) {
-        int q = p < m ? p : 0;
-        xp[3 * p] = x[3 * q];
-        xp[3 * p + 1] = x[3 * q + 1];
-        xp[3 * p + 2] = x[3 * q + 2];
-    }
-    rc = cubic3_block(t, CTD__CUBIC3_BLOCK, xp, op, (size_t)t->nch, fp);
+    int p, c, d, rc;
+    for (p = 0; p < CTD__CUBIC3_BLOCK; p++)
+        for (d = 0; d < 3; d++) {
+            int q = p < m ? p : 0;
+            xp[3 * p + d] = cols != NULL ? cols[d][q] : x[3 * q + d];
+        }
+    rc = cubic3_block(t, CTD__CUBIC3_BLOCK, xp, NULL, 0, op, (size_t)t->nch, fp);
     for (p = 0; p < m; p++) {
         for (c = 0; c < t->nch; c++)
             out[(size_t)p * ostride + (size_t)c] = op[p * t->nch + c];
@@ -482,6 +483,22 @@ int ctd__eval_cubic3_block(const ctd_table *t, int m, const double *x, double *o
             clamped[p] = fp[p];
     }
     return rc;
+}
+
+int ctd__eval_cubic3_block(const ctd_table *t, int m, const double *x, double *out,
+                           size_t ostride, unsigned *clamped)
+{
+    if (m == CTD__CUBIC3_BLOCK)
+        return cubic3_block(t, CTD__CUBIC3_BLOCK, x, NULL, 0, out, ostride, clamped);
+    return cubic3_partial(t, m, x, NULL, out, ostride, clamped);
+}
+
+int ctd__eval_cubic3_cols(const ctd_table *t, int m, const double *const *cols, double *out,
+                          size_t ostride, unsigned *clamped)
+{
+    if (m == CTD__CUBIC3_BLOCK)
+        return cubic3_block(t, CTD__CUBIC3_BLOCK, NULL, cols, 1, out, ostride, clamped);
+    return cubic3_partial(t, m, NULL, cols, out, ostride, clamped);
 }
 
 int ctd__eval_cubic(const ctd_table *t, const double *coords, double *out,

@@ -1335,8 +1335,8 @@ int ctd_table_eval_batch(const ctd_table *t, size_t n, const double *coords,
     if (t->cubic3) {
         for (k = 0; k < n; k += CTD__CUBIC3_BLOCK) {
             int m = n - k < CTD__CUBIC3_BLOCK ? (int)(n - k) : CTD__CUBIC3_BLOCK;
-            if (ctd__eval_cubic3_block(t, m, coords + 3 * k, out + k * (size_t)t->nch, (size_t)t->nch,
-                                       clamped ? clamped + k : NULL) != CTD_OK)
+            if (ctd__eval_cubic3_block(t, m, coords + 3 * k, out + k * (size_t)t->nch,
+                                       (size_t)t->nch, clamped ? clamped + k : NULL) != CTD_OK)
                 status = CTD_E_INVAL;
         }
         return status;
@@ -1365,12 +1365,11 @@ int ctd_table_eval_columns(const ctd_table *t, size_t n, const double *const *co
     if (t->cubic3) {
         for (k = 0; k < n; k += CTD__CUBIC3_BLOCK) {
             int m = n - k < CTD__CUBIC3_BLOCK ? (int)(n - k) : CTD__CUBIC3_BLOCK;
-            double x[3 * CTD__CUBIC3_BLOCK]; int p;
-            for (p = 0; p < m; p++)
-                for (d = 0; d < 3; d++)
-                    x[3 * p + d] = cols[d][k + (size_t)p];
-            if (ctd__eval_cubic3_block(t, m, x, out + k * (size_t)t->nch, (size_t)t->nch,
-                                       clamped ? clamped + k : NULL) != CTD_OK)
+            const double *x[3];
+            for (d = 0; d < 3; d++)
+                x[d] = cols[d] + k;
+            if (ctd__eval_cubic3_cols(t, m, x, out + k * (size_t)t->nch, (size_t)t->nch,
+                                      clamped ? clamped + k : NULL) != CTD_OK)
                 status = CTD_E_INVAL;
         }
         return status;

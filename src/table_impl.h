@@ -226,6 +226,9 @@ int ctd__eval_cubic3(const ctd_table *t, const double *coords, double *out,
 #define CTD__CUBIC3_BLOCK 8
 int ctd__eval_cubic3_block(const ctd_table *t, int m, const double *x, double *out,
                            size_t ostride, unsigned *clamped);
+/* The same with coordinate d of point p at cols[d][p]. */
+int ctd__eval_cubic3_cols(const ctd_table *t, int m, const double *const *cols, double *out,
+                          size_t ostride, unsigned *clamped);
 
 int ctd__name_ok(const char *s, size_t len);
 int ctd__utf8_ok(const char *s, size_t len);
