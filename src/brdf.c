@@ -55,9 +55,43 @@
  * typed lookups instead.
  *
  * Elementary functions: x^p and the conv lobe's power are e^(p ln x) (a few
- * ulps, cheaper than pow), 1 - e^-x is 1 - exp(-x) above ln 2 (exact
- * subtraction) and -expm1(-x) below; so values differ from the previous
- * implementation, and from pow()-based references, at rounding level only.
+ * ulps, cheaper than pow), 1 - e^-x is src/fastmath.h's (a polynomial below
+ * ln 2, 1 - e^-x above, within 1.5 ulp), also for decoding LOG1M tables;
+ * plans take the conv axis's log warp and the lobe power's exp from
+ * src/fastmath.h too (within 0.7 ulp); so values differ from the previous
+ * implementation, and from pow()-based references, at rounding level only.  phi, the azimuth difference in G, is
+ * 2 atan(|a - b| / |a + b|) of the unit azimuth vectors: acos(a . b) lost
+ * half the digits at mirror pairs (phi = pi), a 1e-11 wobble in G there.
+ *
+ * The plan path (s->fast: every lookup a slice, no CTD_FALLBACK_DIRECT, one
+ * Fresnel index) evaluates the same formulas with fewer operations, each
+ * the same to rounding: directions unit to 1e-8 are normalised without a
+ * square root (1/|v| = 1 - d/2 + 3d^2/8, d = |v|^2 - 1); G1's argument and
+ * its rational warp share one division (w = X / (X + a cos theta),
+ * X = beta sin theta / f); a renorm axis warped by x^2 takes sin^2 theta_d =
+ * (1 - cos)(1 + cos) without a square root; axes uniform in w to 1e-12 of
+ * a step give the cell position as (w - w0)/dw - i without loading nodes;
+ * the Fresnel reflectance takes one division; and the per-wavelength work
+ * runs in phases (renorm, A_spec, conv warps, conv cells, lobe-power logs,
+ * exps, sums), with D's exp/log chain placed among them, so that the
+ * independent libm chains overlap in the CPU (wl_fast); D is 0 without any
+ * call when tan^2/beta^2 exceeds 746^(1/p) (1 + 1e-6), where e^-y = 0.
+ * tests/test_brdf_plan.c checks plans against the plain per-call path
+ * (typed lookups) to 1e-11 and against the model written with libm (pow,
+ * expm1, acos-free phi, sqrt normalisation) to 1e-13, on generated and on
+ * the committed tables.
+ *
+ * Speed of ctd_brdf_plan_eval (build/bench/bench_brdf [file], 3
+ * wavelengths, all lobes, nickel-like; 2-core AMD EPYC (Zen 1) VM shared
+ * with other jobs, median thread CPU time, +-10 ns from run to run): with
+ * tables/ctd-default.ctd 415 -> 314 ns, generated tables 455 -> 351 ns,
+ * tables/ctd-compact.ctd 342 ns (the compact and generated renorm tables
+ * are LOG1M-encoded: one more 1 - e^-v per wavelength).  What
+ * remains is about 14 exp/log evaluations (D: 3; per wavelength the conv
+ * warp, the lobe's power as a log and an exp, 1 - A_spec; plus 3 decodes
+ * for LOG1M tables) at 6-9 ns of throughput each, 5 square roots, 9
+ * divisions and ~1300 other instructions.  Inline versions of the
+ * remaining libm calls measured slower on this machine (no FMA at -O2).
  *
  * D is computed in logarithms near the horizon so that tiny cosines neither
  * overflow nor produce 0/0; every output is checked to be finite.  The
@@ -65,6 +99,7 @@
  * once created.
  */
 #include "ctd.h"
+#include "fastmath.h"   /* inline exp, log, pow, 1 - e^-x */
 #include "table_impl.h" /* ctd__warp, ctd__rel_factor, ctd__axis_stencil: the lookup's own */
 
 #include <math.h>
@@ -73,6 +108,14 @@
 #include <string.h>
 
 #define PI 3.14159265358979323846
+
+/* Small hot helpers inlined at each call site, so that each site's
+ * branches (axis kind, clamping) are predicted on their own. */
+#if defined(__GNUC__)
+#define HOT_INLINE static inline __attribute__((always_inline))
+#else
+#define HOT_INLINE static inline
+#endif
 
 /* ---- Fresnel ------------------------------------------------------------ */
 
@@ -100,11 +143,17 @@ static double fresnel_ef(double c, double e, double f4)
     ac2 = 2.0 * a * c;
     num = a2b2 + c2 - ac2;
     den = a2b2 + c2 + ac2;
-    rs = den > 0.0 ? num / den : 1.0;
     t3 = c2 * a2b2 + s2 * s2;
     t4 = ac2 * s2;
-    rp = (t3 + t4) > 0.0 ? rs * (t3 - t4) / (t3 + t4) : rs;
-    f = 0.5 * (rs + rp);
+    /* (Rs + Rp)/2 = Rs (1 + (t3 - t4)/(t3 + t4))/2 = num t3 / (den (t3 + t4)):
+     * one division */
+    if (den > 0.0 && t3 + t4 > 0.0)
+        f = (num * t3) / (den * (t3 + t4));
+    else {
+        rs = den > 0.0 ? num / den : 1.0;
+        rp = (t3 + t4) > 0.0 ? rs * (t3 - t4) / (t3 + t4) : rs;
+        f = 0.5 * (rs + rp);
+    }
     if (!(f >= 0.0))
         f = 0.0;
     if (f > 1.0)
@@ -138,13 +187,9 @@ static int fin(double x) { return isfinite(x) != 0; }
 
 /* Elementary functions on the evaluation path. */
 
-/* 1 - e^-x for x >= 0.  For x >= ln 2, u = e^-x <= 1/2 and 1 - u is
- * exact (Sterbenz), so the error is that of u, relative to 1 - u >= 1/2:
- * within an ulp, and glibc's exp costs less than half its expm1 there. */
-static inline double one_minus_exp_neg(double x)
-{
-    return x >= 0.6931471805599453 ? 1.0 - exp(-x) : -expm1(-x);
-}
+/* 1 - e^-x for x >= 0 (src/fastmath.h: within about 1.5 ulp; a polynomial
+ * below ln 2, where glibc's expm1 costs twice its exp). */
+static inline double one_minus_exp_neg(double x) { return ctd__fomexp(x); }
 
 /* x^e for x >= 0 as e^(e ln x): relative error a few ulps times
  * max(1, |e ln x|) (pow is within 1 ulp). */
@@ -227,7 +272,8 @@ typedef struct sax {
     int rel;           /* relative axis: stored coordinate = x / f      */
     double inv_rel_f;  /* 1 / f                                         */
     int uniform;       /* wn equally spaced (to 1e-6 of a step)         */
-    double w0, inv_dw;
+    int exact;         /* ... to 1e-12 of a step: cell position computed */
+    double w0, inv_dw, gmax; /* gmax = n - 1                            */
     unsigned bit;      /* clamp bit of this axis in the table           */
     int cubic;         /* interpolation order 3 with n >= 4 nodes       */
     double *wn;        /* n warped nodes                                */
@@ -411,8 +457,18 @@ static int slice_build(slice *s, const ctd_table *t, int sd, const double *coord
         for (k = 0; k < n && a->uniform; k++)
             if (!(fabs(a->wn[k] - (a->wn[0] + (double)k * dw)) <= 1e-6 * dw))
                 a->uniform = 0;
+        /* exact: uniform to 1e-12 of a step, so that the position in the
+         * cell, (w - w0)/dw - i, equals (w - w_i)/(w_{i+1} - w_i) to within
+         * 1e-12, and the interpolated value to within 1e-12 of the
+         * neighbours' difference: the rounding of w itself (generated
+         * tables hold w(w^-1(uniform)), off by a few ulps) */
+        a->exact = a->uniform;
+        for (k = 0; k < n && a->exact; k++)
+            if (!(fabs(a->wn[k] - (a->wn[0] + (double)k * dw)) <= 1e-12 * dw))
+                a->exact = 0;
         a->w0 = a->wn[0];
         a->inv_dw = a->uniform ? 1.0 / dw : 0.0;
+        a->gmax = (double)(n - 1);
         if (!a->uniform && dw > 0.0 && fin(dw)) {
             /* Cell search without a data-dependent binary search: 4n
              * buckets of width bw in w; bucket b starts in cell bucket[b],
@@ -468,12 +524,12 @@ static inline double warp_of(int warp, double a, double x)
     return ctd__warp(warp, a, x);
 }
 
-/* Stencil of absolute coordinate x on a slice's axis; sets the axis's clamp
- * bit in *bits when x was clamped. */
-static inline void sax_locate(const sax *a, double x, sloc *L, unsigned *bits)
+HOT_INLINE void sax_place(const sax *a, double w, sloc *L);
+
+/* Absolute coordinate x on a slice's axis, made relative if the axis is,
+ * and clamped; sets the axis's clamp bit in *bits when it was clamped. */
+HOT_INLINE double sax_clamp(const sax *a, double x, unsigned *bits)
 {
-    size_t n = a->n, i;
-    double w, f;
     if (a->rel)
         x *= a->inv_rel_f;
     if (!(x >= a->lo)) {
@@ -483,13 +539,67 @@ static inline void sax_locate(const sax *a, double x, sloc *L, unsigned *bits)
         x = a->hi;
         *bits |= a->bit;
     }
-    if (n == 1) {
+    return x;
+}
+
+/* Stencil of absolute coordinate x on a slice's axis; sets the axis's clamp
+ * bit in *bits when x was clamped. */
+HOT_INLINE void sax_locate(const sax *a, double x, sloc *L, unsigned *bits)
+{
+    double w;
+    x = sax_clamp(a, x, bits);
+    if (a->n == 1) {
         L->i = L->j0 = 0;
         L->m = 1;
         L->wt[0] = 1.0;
+        L->wt[1] = L->wt[2] = L->wt[3] = 0.0;
         return;
     }
     w = warp_of(a->warp, a->warp_a, x);
+    sax_place(a, w, L);
+}
+
+/* The stencil at warped coordinate w of a clamped x on an axis of n >= 2
+ * nodes. */
+HOT_INLINE void sax_place(const sax *a, double w, sloc *L)
+{
+    size_t n = a->n, i;
+    double f;
+    if (a->exact) {
+        /* g = (w - w0)/dw in [0, n - 1]: cell i = floor(g), and the
+         * weights from g directly (no loads of the nodes) */
+        double g = (w - a->w0) * a->inv_dw;
+        g = g > 0.0 ? (g < a->gmax ? g : a->gmax) : 0.0;
+        i = (size_t)(long)g;
+        if (i > n - 2)
+            i = n - 2;
+        L->i = i;
+        if (a->cubic) {
+            size_t j0 = i >= 1 ? i - 1 : 0;
+            double u, u1, u2, u3;
+            if (j0 > n - 4)
+                j0 = n - 4;
+            /* Lagrange weights on the nodes 0, 1, 2, 3 at u = g - j0 */
+            u = g - (double)j0;
+            u1 = u - 1.0;
+            u2 = u - 2.0;
+            u3 = u - 3.0;
+            L->j0 = j0;
+            L->m = 4;
+            L->wt[0] = -(u1 * u2 * u3) * (1.0 / 6.0);
+            L->wt[1] = u * u2 * u3 * 0.5;
+            L->wt[2] = -(u * u1 * u3) * 0.5;
+            L->wt[3] = u * u1 * u2 * (1.0 / 6.0);
+            return;
+        }
+        f = g - (double)i;
+        L->j0 = i;
+        L->m = 2;
+        L->wt[0] = 1.0 - f;
+        L->wt[1] = f;
+        L->wt[2] = L->wt[3] = 0.0; /* unused; keeps every weight defined */
+        return;
+    }
     if (a->uniform) {
         double g = (w - a->w0) * a->inv_dw;
         /* via long: x86-64 has no direct double -> unsigned conversion */
@@ -551,12 +661,15 @@ static inline void sax_locate(const sax *a, double x, sloc *L, unsigned *bits)
     L->m = 2;
     L->wt[0] = 1.0 - f;
     L->wt[1] = f;
+    L->wt[2] = L->wt[3] = 0.0;
 }
 
-/* The channel's decoding (the lookup's own, ctd__decode), finite. */
-static inline double decode(int enc, double r)
+/* The channel's decoding (the lookup's ctd__decode, to rounding), finite:
+ * LOG1M, 1 - e^-v, inline through ctd__fomexp (glibc's expm1 and exp as
+ * ctd__decode calls them cost ~10 ns more per renorm value). */
+HOT_INLINE double decode(int enc, double r)
 {
-    r = ctd__decode(enc, r);
+    r = enc == CTD_ENC_LOG1M && r >= 0.0 ? ctd__fomexp(r) : ctd__decode(enc, r);
     return fin(r) ? r : 0.0;
 }
 
@@ -564,7 +677,7 @@ static inline double decode(int enc, double r)
  * with a cubic axis), decode.  Stored values are finite and linear weights
  * convex, so only the limiter (cubic) and the decoding can leave the range
  * of the data; the decoded value is checked. */
-static inline double slice_value(const slice *s, const sloc *L, int c)
+HOT_INLINE double slice_value(const slice *s, const sloc *L, int c)
 {
     const double *v = s->v + L->j0 * (size_t)s->nch + c;
     double r;
@@ -615,6 +728,15 @@ typedef struct prep {
     const slice *g1s; /* plans: 1-D slices, or NULL for typed lookups   */
     const slice *rns; /* nw slices                                      */
     const slice *cvs;
+    int g1_fused;     /* g1 slice on a rational warp, exact uniform, n >= 2 */
+    double g1_xs;     /* beta / f: X = g1_xs sin theta                  */
+    int fast;         /* plan whose lookups are all slices: wl_fast()   */
+    int p_gen;        /* p not 1, 2, 1/2: x^p = e^(p ln x) (epd_pow)      */
+    double dx_cut;    /* (tan^2/beta^2) beyond which (.)^p > 746: D = 0 */
+    int cv_lin2;      /* conv slice: 2 channels, linear, exact uniform,
+                         no limiter, identity encodings                 */
+    int rn_sq;        /* renorm slices on the warp w = x^2, x >= 0      */
+    double rn_lo2, rn_hi2; /* their clamp range, squared                */
 } prep;
 
 static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *mat,
@@ -656,6 +778,7 @@ static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *m
                       (s->m.albedo_wl != NULL || s->m.albedo > 0.0);
     s->spectral_ior = s->m.eta_wl != NULL || s->m.k_wl != NULL;
     s->g1s = s->rns = s->cvs = NULL;
+    s->g1_fused = s->rn_sq = s->fast = s->cv_lin2 = 0;
     return CTD_OK;
 }
 
@@ -725,13 +848,28 @@ have_g:
 }
 
 /* g1_of for a plan with a g1 slice and no CTD_FALLBACK_DIRECT. */
-static inline double g1_slice(const prep *s, double c, double sn, unsigned *cl)
+HOT_INLINE double g1_slice(const prep *s, double c, double sn, unsigned *cl)
 {
     double t, g;
     unsigned bits = s->g1s->fixed_bits;
     sloc L;
     if (sn <= 0.0)
         return 1.0;
+    if (s->g1_fused && c > 1e-300) {
+        /* t = beta sn / c on the rational warp w = x / (x + a) of the
+         * relative coordinate x = t / f: w = X / (X + a c), X = beta sn / f,
+         * one division for two; clamping compared as X against lo c, hi c */
+        const sax *a = &s->g1s->ax;
+        double X = s->g1_xs * sn, w;
+        if (X >= a->lo * c && X <= a->hi * c) {
+            w = X / (X + a->warp_a * c);
+            sax_place(a, w, &L);
+            if (bits != 0)
+                *cl |= CTD_BRDF_G1;
+            g = slice_value(s->g1s, &L, 0);
+            return g > 1.0 ? 1.0 : (g > 0.0 ? g : 0.0);
+        }
+    }
     t = s->m.beta * sn / c;
     if (!fin(t))
         return 0.0;
@@ -832,15 +970,168 @@ static double epd_pow(double x, double p)
 /* Wavelengths per block of the per-wavelength phases. */
 #define WB 8
 
+/* The warped coordinate on a slice's axis of absolute coordinate x,
+ * clamped (the axis's bit set in *bits when it was). */
+HOT_INLINE double sax_warp(const sax *a, double x, unsigned *bits)
+{
+    x = sax_clamp(a, x, bits);
+    return a->warp == CTD_WARP_LOG ? ctd__flog(x + a->warp_a) : warp_of(a->warp, a->warp_a, x);
+}
+
+/* Channels 0 and 1 of a two-channel linear slice (cv_lin2) at warped
+ * coordinate w (sax_warp). */
+HOT_INLINE void slice_lin2(const slice *s, double w, double *r0, double *r1)
+{
+    const sax *a = &s->ax;
+    const double *v;
+    double g = (w - a->w0) * a->inv_dw, f;
+    size_t i;
+    g = g > 0.0 ? (g < a->gmax ? g : a->gmax) : 0.0;
+    i = (size_t)(long)g;
+    if (i > a->n - 2)
+        i = a->n - 2;
+    f = g - (double)i;
+    v = s->v + 2 * i;
+    *r0 = (1.0 - f) * v[0] + f * v[2];
+    *r1 = (1.0 - f) * v[1] + f * v[3];
+}
+
+/* The per-wavelength part of eval_one for a plan whose lookups are all
+ * slices (s->fast): the same formulas and clamp flags.  F = F(cos theta_d),
+ * dif = (1 - F_i)(1 - F_o) / pi.  The specular geometry term is ct_geom, or
+ * with dm = 1 computed here as dk e^-y, dk = N/beta^2 G / (cos^4 theta_h
+ * 4 cos theta_i cos theta_o), y = dx^p for dx = tan^2 theta_h / beta^2 (for
+ * p = 1, 2, 1/2 the caller passes dx^p itself): its log and exps placed
+ * among the wavelengths' calls so that the chains overlap. */
+static void wl_fast(const prep *s, double cd, double sd2, double sh2, double G, double ct_geom,
+                    int dm, double dx, double dk, double F, double dif, double *out,
+                    unsigned *cl)
+{
+    double p = s->m.p, dy = dx;
+    int dgen = dm && s->p_gen; /* epd_pow's general case: e^(p ln x) */
+    const wlc *wc = s->wc;
+    size_t j, j0, nw = s->nw;
+    sloc L;
+    unsigned rb = 0, cb = 0, c_any = 0;
+    double cd2 = cd * cd, FG = F * G, spec = (s->lobes & CTD_LOBE_SPECULAR) ? F * ct_geom : 0.0;
+    int conv = s->need_conv && G > 0.0;
+    L.i = L.j0 = 0;
+    L.m = 1;
+    L.wt[0] = 1.0;
+    L.wt[1] = L.wt[2] = L.wt[3] = 0.0;
+    if (s->need_t) {
+        if (s->rn_sq) {
+            /* w = sin^2 theta_d = (1 - cd)(1 + cd): no square root */
+            double w2 = sd2;
+            if (!(w2 >= s->rn_lo2)) {
+                w2 = s->rn_lo2;
+                rb = s->rns[0].ax.bit;
+            } else if (w2 > s->rn_hi2) {
+                w2 = s->rn_hi2;
+                rb = s->rns[0].ax.bit;
+            }
+            if (s->rns[0].ax.n >= 2)
+                sax_place(&s->rns[0].ax, w2, &L);
+        } else {
+            sax_locate(&s->rns[0].ax, sqrt(sd2), &L, &rb);
+        }
+    }
+    /* In blocks of 4 wavelengths and in phases (renorm and A_spec, the conv
+     * slices, the lobe shapes' powers, the sums), so that the libm chains
+     * of different wavelengths overlap in the CPU. */
+    for (j0 = 0; j0 < nw; j0 += 4) {
+        size_t nb = nw - j0 < 4 ? nw - j0 : 4, q;
+        double T[4], iT[4], oma[4], C[4], r0[4], r1[4];
+        int dv[4];
+        if (dgen && j0 == 0)
+            dy = log(dx);
+        for (q = 0; q < nb; q++) {
+            j = j0 + q;
+            T[q] = 1.0;
+            oma[q] = 0.0;
+            C[q] = 0.0;
+            if (s->need_t) {
+                const slice *r = &s->rns[j];
+                T[q] = slice_value(r, &L, 0);
+                rb |= r->fixed_bits;
+            }
+        }
+        for (q = 0; q < nb; q++) {
+            if (s->need_t)
+                oma[q] = one_minus_exp_neg((wc[j0 + q].kx * cd2) * T[q]);
+            dv[q] = conv && oma[q] > 0.0 && T[q] > 0.0;
+            iT[q] = dv[q] ? 1.0 / T[q] : 0.0; /* early, off the lobe's chain */
+        }
+        if (conv) {
+            const slice *cv = s->cvs;
+            if (s->cv_lin2) {
+                double w[4];
+                for (q = 0; q < nb; q++)
+                    w[q] = dv[q] ? sax_warp(&cv->ax, wc[j0 + q].B * cd, &cb) : 0.0;
+                for (q = 0; q < nb; q++)
+                    if (dv[q]) {
+                        c_any = 1;
+                        slice_lin2(cv, w[q], &r0[q], &r1[q]);
+                    }
+            } else {
+                for (q = 0; q < nb; q++) {
+                    if (!dv[q])
+                        continue;
+                    c_any = 1;
+                    {
+                        sloc Lc;
+                        sax_locate(&cv->ax, wc[j0 + q].B * cd, &Lc, &cb);
+                        r0[q] = slice_value(cv, &Lc, 0);
+                        r1[q] = slice_value(cv, &Lc, 1);
+                    }
+                }
+            }
+            /* (1 + 4 uprime^2 sin^2 theta_h)^cexp as e^(cexp ln(.)), in two
+             * phases */
+            for (q = 0; q < nb; q++)
+                C[q] = dv[q] ? s->cexp * log(1.0 + 4.0 * r1[q] * r1[q] * sh2) : 0.0;
+            if (dgen && j0 == 0)
+                dy = exp(p * dy);
+            for (q = 0; q < nb; q++)
+                C[q] = dv[q] ? r0[q] * ctd__fexp(C[q]) : 0.0;
+        } else if (dgen && j0 == 0) {
+            dy = exp(p * dy);
+        }
+        if (dm && j0 == 0) {
+            /* e^-y is 0 beyond y = 745.2; skipping exp there avoids its slow
+             * underflow path (far lobe tails, most random directions) */
+            double ctg = dy < 746.0 ? dk * exp(-dy) : 0.0;
+            spec = (s->lobes & CTD_LOBE_SPECULAR) && fin(ctg) ? F * ctg : 0.0;
+        }
+        for (q = 0; q < nb; q++) {
+            double v = (1.0 - oma[q]) * spec;
+            j = j0 + q;
+            if (C[q] > 0.0) {
+                double d = oma[q] * FG * C[q] * wc[j].kd * iT[q];
+                if (fin(d))
+                    v += d;
+            }
+            if (s->need_diffuse)
+                v += wc[j].alb * dif;
+            out[j] = fin(v) && v > 0.0 ? v : 0.0;
+        }
+    }
+    if (rb != 0)
+        *cl |= CTD_BRDF_RENORM;
+    if (c_any && (cb | s->cvs->fixed_bits) != 0)
+        *cl |= CTD_BRDF_CONV;
+}
+
 /* One direction pair: out[nw].  wi, wo already unit vectors above the horizon. */
 static int eval_one(const prep *s, const double *wi, const double *wo, double *out,
                     unsigned *clamped)
 {
     const ctd_material *m = &s->m;
-    double hx, hy, hz, ihl, ci = wi[2], co = wo[2], si, so, ch, sh2, cd, sd;
-    double G = 0.0, ct_geom = 0.0;
+    double hx, hy, hz, ihl, ci = wi[2], co = wo[2], si, so, ch, sh2, cd, sd2;
+    double G = 0.0, ct_geom = 0.0, dx = 0.0, dk = 0.0, dic2 = 0.0;
     double f_d = 0.0, f_i = 0.0, f_o = 0.0;
     unsigned cl = 0;
+    int dm = 0;
     rloc loc;
     size_t j0;
     int rc;
@@ -859,7 +1150,17 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
         cd = 1.0;
     if (cd < 0.0)
         cd = 0.0;
-    sd = sqrt(fmax(0.0, (1.0 - cd) * (1.0 + cd)));
+    sd2 = (1.0 - cd) * (1.0 + cd); /* >= 0: cd in [0, 1] */
+    if (!(sd2 >= 0.0))
+        sd2 = 0.0; /* NaN cd: h underflowed (wi = -wo in xy, grazing) */
+    if (s->fast && (s->lobes & CTD_LOBE_SPECULAR) && ch >= 1e-3) {
+        /* D's chain of libm calls starts here, before the G1 lookups and
+         * Fresnel, which it does not depend on: (tan^2 / beta^2)^p.  Beyond
+         * dx_cut, (.)^p > 746 and e^-y = 0: D = 0 without the calls. */
+        dic2 = 1.0 / (ch * ch);
+        dx = sh2 * dic2 * s->inv_beta2;
+        dm = dx < s->dx_cut;
+    }
 
     if (s->need_g) {
         /* G = 1 / (1 + La + lam Lb) with La = 1/ga - 1 >= Lb = 1/gb - 1,
@@ -877,10 +1178,13 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
         ga = gi < go ? gi : go;
         gb = gi < go ? go : gi;
         if (gb < 1.0 && ga > 0.0) {
-            /* Both masked (so both tilted): phi = angle between the azimuths. */
-            double cphi = (wi[0] * wo[0] + wi[1] * wo[1]) / (si * so), phi;
-            cphi = cphi > 1.0 ? 1.0 : (cphi < -1.0 ? -1.0 : cphi);
-            phi = acos(cphi);
+            /* Both masked (so both tilted): phi = angle between the azimuths
+             * a = wi_xy / si and b = wo_xy / so, as 2 atan(|a - b| / |a + b|):
+             * accurate to a few ulps everywhere, where acos(a . b) loses half
+             * the digits near phi = 0 and pi (mirror pairs) */
+            double ax = wi[0] / si, ay = wi[1] / si, bx = wo[0] / so, by = wo[1] / so, phi;
+            phi = 2.0 * atan2(sqrt((ax - bx) * (ax - bx) + (ay - by) * (ay - by)),
+                              sqrt((ax + bx) * (ax + bx) + (ay + by) * (ay + by)));
             lam = 4.41 * phi / (4.41 * phi + 1.0);
         }
         G = ga > 0.0 ? ga * gb / (gb + lam * ga * (1.0 - gb)) : 0.0;
@@ -889,7 +1193,13 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
         if (!s->spectral_ior)
             f_d = fresnel_ef(cd, s->fe, s->f4);
     }
-    if ((s->lobes & CTD_LOBE_SPECULAR) && G > 0.0) {
+    if (s->fast && (s->lobes & CTD_LOBE_SPECULAR) && ch >= 1e-3) {
+        /* wl_fast takes e^-y among its own libm calls */
+        dk = s->norm * (dic2 * dic2) * G / (4.0 * ci * co);
+        dm = dm && G > 0.0;
+        if (dm && !s->p_gen)
+            dx = epd_pow(dx, m->p);
+    } else if ((s->lobes & CTD_LOBE_SPECULAR) && G > 0.0) {
         double D;
         if (ch >= 1e-3) {
             /* D = N/beta^2 exp(-(tan^2/beta^2)^p) / cos^4: no overflow here */
@@ -912,6 +1222,13 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
     if (s->need_diffuse && !s->spectral_ior) {
         f_i = fresnel_ef(ci, s->fe, s->f4);
         f_o = fresnel_ef(co, s->fe, s->f4);
+    }
+    if (s->fast) {
+        wl_fast(s, cd, sd2, sh2, G, ct_geom, dm, dx, dk, f_d, (1.0 - f_i) * (1.0 - f_o) / PI,
+                out, &cl);
+        if (clamped != NULL)
+            *clamped = cl;
+        return CTD_OK;
     }
 
     /* Per wavelength, in blocks and in phases (all renorm lookups, then
@@ -943,9 +1260,22 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
         if (s->need_t) {
             if (s->rns != NULL && !(s->t.flags & CTD_FALLBACK_DIRECT)) {
                 /* slices without fallback: the cell of sd once, then values */
-                if (!loc.done) {
+                if (!loc.done && s->rn_sq) {
+                    /* w = sin^2 theta_d = (1 - cd)(1 + cd): no square root */
+                    double w2 = sd2;
                     loc.bits = 0;
-                    sax_locate(&s->rns[0].ax, sd, &loc.L, &loc.bits);
+                    if (!(w2 >= s->rn_lo2)) {
+                        w2 = s->rn_lo2;
+                        loc.bits = s->rns[0].ax.bit;
+                    } else if (w2 > s->rn_hi2) {
+                        w2 = s->rn_hi2;
+                        loc.bits = s->rns[0].ax.bit;
+                    }
+                    sax_place(&s->rns[0].ax, w2, &loc.L);
+                    loc.done = 1;
+                } else if (!loc.done) {
+                    loc.bits = 0;
+                    sax_locate(&s->rns[0].ax, sqrt(sd2), &loc.L, &loc.bits);
                     loc.done = 1;
                 }
                 for (q = 0; q < nb; q++) {
@@ -956,7 +1286,8 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
                 }
             } else {
                 for (q = 0; q < nb; q++)
-                    if ((rc = renorm_of(s, j0 + q, sd, w[q]->B, &loc, &T[q], &cl)) != CTD_OK)
+                    if ((rc = renorm_of(s, j0 + q, sqrt(sd2), w[q]->B, &loc, &T[q], &cl)) !=
+                        CTD_OK)
                         return rc;
             }
             for (q = 0; q < nb; q++)
@@ -1010,13 +1341,23 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
     return CTD_OK;
 }
 
-/* Normalises v into u; returns 0 for a zero, NaN or infinite vector. */
-static int unit(const double *v, double *u)
+/* Normalises v into u; returns 0 for a zero, NaN or infinite vector.
+ * Inputs already unit to 1e-8 (the common case) skip the square root and
+ * the division: with d = |v|^2 - 1, 1/|v| = 1 - d/2 + 3d^2/8 - O(d^3), and
+ * |d|^3 < 1e-24 is far below rounding, so u is the same to rounding. */
+HOT_INLINE int unit(const double *v, double *u)
 {
-    double l, il;
+    double l, il, n2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2], d = n2 - 1.0;
+    if (fabs(d) < 1e-8) {
+        il = 1.0 + d * (0.375 * d - 0.5);
+        u[0] = v[0] * il;
+        u[1] = v[1] * il;
+        u[2] = v[2] * il;
+        return 1;
+    }
     if (!fin(v[0]) || !fin(v[1]) || !fin(v[2]))
         return 0;
-    l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    l = sqrt(n2);
     if (!(l > 0.0) || !fin(l) || l < 1e-150) {
         /* Rescale tiny or huge vectors before normalising. */
         double mx = fmax(fabs(v[0]), fmax(fabs(v[1]), fabs(v[2])));
@@ -1198,8 +1539,13 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
         x[1] = 0.0;
         if (ch >= 0 && (rc = try_slice(&p->g1s, &p->have_g1s, s->t.g1, 1, x, &ch, 1)) != CTD_OK)
             goto fail;
-        if (p->have_g1s)
+        if (p->have_g1s) {
+            const sax *a = &p->g1s.ax;
             s->g1s = &p->g1s;
+            s->g1_fused = a->warp == CTD_WARP_RATIONAL && a->exact && a->n >= 2 &&
+                          a->warp_a > 0.0 && a->lo >= 0.0;
+            s->g1_xs = s->m.beta * a->inv_rel_f;
+        }
     }
     if (s->need_t && s->t.renorm != NULL) {
         double T, x[3];
@@ -1224,8 +1570,14 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
                 p->n_rns = j + 1;
             ok = have;
         }
-        if (ok && ch >= 0)
+        if (ok && ch >= 0) {
+            const sax *a = &p->rns[0].ax;
             s->rns = p->rns;
+            s->rn_sq = a->warp == CTD_WARP_POW && a->warp_a == 2.0 && !a->rel && a->n >= 2 &&
+                       a->lo >= 0.0;
+            s->rn_lo2 = a->lo * a->lo;
+            s->rn_hi2 = a->hi * a->hi;
+        }
     }
     if (s->need_conv && s->t.conv != NULL) {
         double r[3], x[4];
@@ -1242,9 +1594,23 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
         if (ch[0] >= 0 && ch[1] >= 0 &&
             (rc = try_slice(&p->cvs, &p->have_cvs, s->t.conv, 3, x, ch, 2)) != CTD_OK)
             goto fail;
-        if (p->have_cvs)
-            s->cvs = &p->cvs;
+        if (p->have_cvs) {
+            const slice *c = &p->cvs;
+            s->cvs = c;
+            s->cv_lin2 = c->nch == 2 && !c->limit && c->enc[0] == CTD_ENC_IDENTITY &&
+                         c->enc[1] == CTD_ENC_IDENTITY && c->ax.exact && !c->ax.cubic &&
+                         c->ax.n >= 2;
+        }
     }
+    s->p_gen = s->m.p != 1.0 && s->m.p != 2.0 && s->m.p != 0.5;
+    /* x >= 746^(1/p) (1 + 1e-6) gives x^p >= 746 (1 + 1e-6)^p, above 746
+     * by far more than the rounding of e^(p ln x) for the p a table holds */
+    s->dx_cut = pow(746.0, 1.0 / s->m.p) * (1.0 + 1e-6);
+    if (!(s->dx_cut < HUGE_VAL))
+        s->dx_cut = HUGE_VAL;
+    s->fast = !(s->t.flags & CTD_FALLBACK_DIRECT) && !s->spectral_ior && s->need_g &&
+              s->g1s != NULL && (!s->need_t || (s->rns != NULL && s->t.renorm != NULL)) &&
+              (!s->need_conv || (s->cvs != NULL && s->t.conv != NULL));
     *out = p;
     return CTD_OK;
 fail:

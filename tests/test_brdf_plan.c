@@ -187,6 +187,192 @@ static int typed_match(int k, int verbose)
     return ok;
 }
 
+/* ---- a plan against the model written here with libm ------------------------ */
+
+/* The BRDF of src/brdf.c's header comment computed the plain way, for the
+ * lobes CTD_LOBE_ALL: normalisation by sqrt and division, the Fresnel
+ * reflectance with two divisions, D with pow and exp, A_spec with exp and
+ * 1 - A_spec with expm1, the conv lobe's power with pow, and
+ * the typed lookups ctd_g1_eval, ctd_renorm_eval, ctd_conv_eval; phi as a
+ * difference of atan2 azimuths.  A plan
+ * replaces all of these (one-dimensional slices, fused divisions, its own
+ * 1 - e^-x, skipped square roots); it must agree to rounding. */
+static double ref_fresnel_real(double c, double eta, double k)
+{
+    double e = eta * eta - k * k, f4 = 4.0 * eta * eta * k * k;
+    double c2 = c * c, s2 = 1.0 - c2, t0 = e - s2, a2b2 = sqrt(t0 * t0 + f4);
+    double a = sqrt(fmax(0.0, 0.5 * (a2b2 + t0))), ac2 = 2.0 * a * c;
+    double rs = (a2b2 + c2 - ac2) / (a2b2 + c2 + ac2);
+    double t3 = c2 * a2b2 + s2 * s2, t4 = ac2 * s2;
+    double rp = rs * (t3 - t4) / (t3 + t4);
+    return 0.5 * (rs + rp);
+}
+
+static void ref_brdf(const ctd_brdf_tables *tabs, const ctd_material *m, const double *wi_raw,
+                     const double *wo_raw, double *out)
+{
+    double wi[3], wo[3], li, lo, h[3], l, ch, sh2, cd, sd, si, so, g[2], ga, gb, lam = 0.0, G;
+    double F, D = 0.0, ct, lnn, norm;
+    int k, j;
+    li = sqrt(wi_raw[0] * wi_raw[0] + wi_raw[1] * wi_raw[1] + wi_raw[2] * wi_raw[2]);
+    lo = sqrt(wo_raw[0] * wo_raw[0] + wo_raw[1] * wo_raw[1] + wo_raw[2] * wo_raw[2]);
+    for (k = 0; k < 3; k++) {
+        wi[k] = wi_raw[k] / li;
+        wo[k] = wo_raw[k] / lo;
+    }
+    for (j = 0; j < NW; j++)
+        out[j] = 0.0;
+    if (!(wi[2] > 0.0) || !(wo[2] > 0.0))
+        return;
+    for (k = 0; k < 3; k++)
+        h[k] = wi[k] + wo[k];
+    l = sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
+    ch = h[2] / l;
+    sh2 = (h[0] * h[0] + h[1] * h[1]) / (l * l);
+    cd = fmin(1.0, fmax(0.0, (wi[0] * h[0] + wi[1] * h[1] + wi[2] * h[2]) / l));
+    sd = sqrt(fmax(0.0, 1.0 - cd * cd));
+    si = sqrt(wi[0] * wi[0] + wi[1] * wi[1]);
+    so = sqrt(wo[0] * wo[0] + wo[1] * wo[1]);
+    for (k = 0; k < 2; k++) {
+        double sn = k == 0 ? si : so, c = k == 0 ? wi[2] : wo[2], v;
+        g[k] = 1.0;
+        if (sn > 0.0) {
+            assert_ok(ctd_g1_eval(tabs->g1, m->p, m->beta * sn / c, 0, &v, NULL));
+            g[k] = fmin(1.0, fmax(0.0, v));
+        }
+    }
+    ga = fmin(g[0], g[1]);
+    gb = fmax(g[0], g[1]);
+    if (gb < 1.0 && ga > 0.0) {
+        /* phi from the azimuths themselves (well conditioned at 0 and pi) */
+        double phi = fabs(remainder(atan2(wi[1], wi[0]) - atan2(wo[1], wo[0]), 2.0 * PI));
+        lam = 4.41 * phi / (4.41 * phi + 1.0);
+    }
+    G = ga > 0.0 ? 1.0 / (1.0 + (1.0 / ga - 1.0) + lam * (1.0 / gb - 1.0)) : 0.0;
+    F = ref_fresnel_real(cd, m->eta, m->k);
+    assert_ok(ctd_epd_log_norm(m->p, &lnn));
+    norm = exp(lnn) / (m->beta * m->beta);
+    if (ch >= 1e-3) {
+        double y = pow(sh2 / (ch * ch) / (m->beta * m->beta), m->p);
+        D = norm * exp(-y) / pow(ch, 4.0);
+    }
+    ct = D * G / (4.0 * wi[2] * wo[2]);
+    for (j = 0; j < NW; j++) {
+        double B = m->b / WL[j], T, x = 4.0 * PI * m->sigma_s / WL[j], e, r[3], C = 0.0, v;
+        assert_ok(ctd_renorm_eval(tabs->renorm, sd, B, m->c, 0, &T, NULL));
+        e = x * x * cd * cd * T;
+        if (G > 0.0 && T > 0.0) {
+            assert_ok(ctd_conv_eval(tabs->conv, m->p, m->beta, m->c, B * cd, 0, r, NULL));
+            C = r[0] * pow(1.0 + 4.0 * r[1] * r[1] * sh2, -0.5 * (m->c + 1.0));
+        }
+        v = exp(-e) * F * ct;
+        if (C > 0.0)
+            v += -expm1(-e) * F * G * C * norm * B * B * (m->c - 1.0) / (2.0 * PI) / T;
+        out[j] = v > 0.0 ? v : 0.0;
+    }
+}
+
+/* Worst relative difference, plan against ref_brdf, at npts random pairs
+ * (grazing to 0.002, mirror pairs h = n, inputs scaled off unit length). */
+static double against_reference(const ctd_brdf_tables *tabs, const ctd_material *m, int npts)
+{
+    ctd_brdf_plan *plan = NULL;
+    double worst = 0.0;
+    int n, j, k;
+    assert_ok(ctd_brdf_plan_create(&plan, tabs, m, NW, WL, CTD_LOBE_ALL));
+    for (n = 0; n < npts; n++) {
+        double wi[3], wo[3], a[NW], b[NW], sc = n % 11 == 3 ? 3.7 : (n % 11 == 5 ? 1e-3 : 1.0);
+        dir(n % 5 == 0 ? 0.002 : 0.05, wi);
+        dir(n % 3 == 0 ? 0.002 : 0.05, wo);
+        if (n % 7 == 0) {
+            wo[0] = -wi[0];
+            wo[1] = -wi[1];
+            wo[2] = wi[2];
+        }
+        for (k = 0; k < 3; k++)
+            wo[k] *= sc;
+        ref_brdf(tabs, m, wi, wo, a);
+        assert_ok(ctd_brdf_plan_eval(plan, wi, wo, b, NULL));
+        for (j = 0; j < NW; j++) {
+            double d = fabs(b[j] - a[j]);
+            assert_true(isfinite(b[j]) && b[j] >= 0.0);
+            if (d > 1e-300 && d > worst * fabs(a[j])) {
+                worst = d / fabs(a[j]);
+                if (getenv("CTD_TEST_VERBOSE") != NULL)
+                    print_message("  %.3g at wi %.17g %.17g %.17g wo %.17g %.17g %.17g wl %d: "
+                                  "%.17g vs %.17g\n", worst, wi[0], wi[1], wi[2], wo[0], wo[1],
+                                  wo[2], j, b[j], a[j]);
+            }
+        }
+    }
+    ctd_brdf_plan_free(plan);
+    return worst;
+}
+
+#define REF_TOL 1e-13
+
+static void test_plan_matches_libm_reference(void **state)
+{
+    static const char *files[2] = {"ctd-default.ctd", "ctd-compact.ctd"};
+    const char *dir_env = getenv("CTD_TEST_DIR");
+    ctd_material m[3];
+    int k, i, f;
+    (void)state;
+    m[0] = base(0.15, 1.5, 0.02, 1.5, 2.5);  /* the bench's nickel */
+    m[1] = base(0.12, 1.5, 0.03, 2.5, 2.5);
+    m[2] = base(0.2, 1.5, 0.01, 1.2, 2.5);
+    for (k = 0; k < 2; k++)
+        for (i = 0; i < 3; i++) {
+            double w = against_reference(&SET[k], &m[i], 400);
+            print_message("generated set %d, material %d: worst relative difference %.3g\n", k,
+                          i, w);
+            assert_true(w <= REF_TOL);
+        }
+    /* more wavelengths than one block of the plan's phases (4) */
+    {
+        static const double wl9[9] = {0.40, 0.44, 0.48, 0.52, 0.56, 0.60, 0.64, 0.68, 0.72};
+        ctd_brdf_plan *plan = NULL;
+        int n, j;
+        assert_ok(ctd_brdf_plan_create(&plan, &SET[1], &m[0], 9, wl9, CTD_LOBE_ALL));
+        for (n = 0; n < 200; n++) {
+            double wi[3], wo[3], a[9], b[9];
+            dir(0.01, wi);
+            dir(0.01, wo);
+            assert_ok(ctd_brdf_eval(&SET[1], &m[0], wi, wo, 9, wl9, CTD_LOBE_ALL, a, NULL));
+            assert_ok(ctd_brdf_plan_eval(plan, wi, wo, b, NULL));
+            for (j = 0; j < 9; j++)
+                assert_close(b[j], a[j], 1e-300, 1e-11);
+        }
+        ctd_brdf_plan_free(plan);
+    }
+    /* the committed tables, when the source tree is there */
+    for (f = 0; f < 2; f++) {
+        char path[1024];
+        ctd_file *cf = ctd_file_new();
+        ctd_brdf_tables t;
+        snprintf(path, sizeof path, "%s/../tables/%s", dir_env && *dir_env ? dir_env : "tests",
+                 files[f]);
+        assert_non_null(cf);
+        if (ctd_file_read(cf, path) != CTD_OK) {
+            print_message("%s not readable: skipped\n", path);
+            ctd_file_free(cf);
+            continue;
+        }
+        memset(&t, 0, sizeof t);
+        t.size = sizeof t;
+        t.g1 = ctd_file_get(cf, "g1");
+        t.renorm = ctd_file_get(cf, "renorm");
+        t.conv = ctd_file_get(cf, "conv");
+        assert_true(t.g1 != NULL && t.renorm != NULL && t.conv != NULL);
+        for (i = 0; i < 3; i++) {
+            double w = against_reference(&t, &m[i], 1500);
+            print_message("%s, material %d: worst relative difference %.3g\n", files[f], i, w);
+            assert_true(w <= REF_TOL);
+        }
+        ctd_file_free(cf);
+    }
+}
+
 static void test_typed_lookups_match_table_eval(void **state)
 {
     (void)state;
@@ -379,6 +565,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_typed_lookups_match_table_eval),
         cmocka_unit_test(test_plan_matches_eval),
+        cmocka_unit_test(test_plan_matches_libm_reference),
         cmocka_unit_test(test_plan_spectral),
         cmocka_unit_test(test_plan_fallback_direct),
         cmocka_unit_test(test_plan_no_tables),
