@@ -5,6 +5,7 @@
 #ifndef CTD_TABLE_IMPL_H
 #define CTD_TABLE_IMPL_H
 
+#include "fastmath.h"
 #include "internal.h"
 
 #include <math.h>
@@ -144,9 +145,9 @@ static CTD__INLINE double ctd__decode_inline(int encoding, double v)
 {
     switch (encoding) {
     case CTD_ENC_LOG1M:
-        /* 1 - e^-v.  For v >= ln 2, u = e^-v <= 1/2 and 1 - u is exact
-         * (Sterbenz): within an ulp, at less than half expm1's cost. */
-        return v >= 0.6931471805599453 ? 1.0 - exp(-v) : -expm1(-v);
+        /* 1 - e^-v: for v >= 0 (channel values in [0, 1)) the inline
+         * kernel of fastmath.h, within 1.4 ulp, at half expm1's cost */
+        return v >= 0.0 ? ctd__fomexp(v) : -expm1(-v);
     case CTD_ENC_LOG: return exp(v);
     default: return v;
     }
