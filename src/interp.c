@@ -57,60 +57,75 @@ static CTD__INLINE double warp_inline(const ctd__axis_impl *a, double x)
     }
 }
 
-/* The 4-node stencil from j0 of cell i at warped coordinate w (limited to
- * the nodes) on a cubic axis of n >= 4 nodes. */
+/* The 4-node stencil from j0 of cell i at warped coordinate w on a cubic
+ * axis of n >= 4 nodes, and the count of its nodes <= w. */
+static CTD__INLINE int cubic_stencil(const ctd__axis_impl *a, size_t i, double w,
+                                     ctd__stencil *st)
+{
+    size_t j0 = i - (i > 0), jmax = a->n - 4;
+    j0 = j0 < jmax ? j0 : jmax;
+    st->j0 = j0;
+    st->m = 4;
+    st->cell = (int)(i - j0);
+    if (a->uniform) {
+        /* Equally spaced nodes 0, 1, 2, 3 at u = (w - w_j0)/dw: the
+         * weights without divisions, exact (0 or 1) at the nodes. */
+        double u = (w - a->w0) * a->inv_dw - (double)j0;
+        double u1 = u - 1.0, u2 = u - 2.0, u3 = u - 3.0;
+        st->wt[0] = -(u1 * u2 * u3) * (1.0 / 6.0);
+        st->wt[1] = u * u2 * u3 * 0.5;
+        st->wt[2] = -(u * u1 * u3) * 0.5;
+        st->wt[3] = u * u1 * u2 * (1.0 / 6.0);
+        return st->cell + 1;
+    } else {
+        /* Lagrange weights with the reciprocal denominators rden[m] =
+         * 1 / prod_{k != m} (wn[m] - wn[k]) (table.c, multiplied in the
+         * numerators' order): at a node its weight is 1 to rounding and
+         * the others exactly 0. */
+        const double *wn = a->lag_rden + 8 * j0, *rd = wn + 4;
+        double d0 = w - wn[0], d1 = w - wn[1], d2 = w - wn[2], d3 = w - wn[3];
+        st->wt[0] = d1 * d2 * d3 * rd[0];
+        st->wt[1] = d0 * d2 * d3 * rd[1];
+        st->wt[2] = d0 * d1 * d3 * rd[2];
+        st->wt[3] = d0 * d1 * d2 * rd[3];
+        if (a->cell_exact)
+            return st->cell + 1; /* not needed */
+        return (d0 >= 0.0) + (d1 >= 0.0) + (d2 >= 0.0) + (d3 >= 0.0);
+    }
+}
+
+/* cubic_weights when the bucket's guess i was off (w rounded into a
+ * neighbouring bucket): the cell with wnodes[i] <= w < wnodes[i + 1]. */
+static CTD__NOINLINE void cubic_refit(const ctd__axis_impl *a, size_t i, double w,
+                                      ctd__stencil *st)
+{
+    size_t last = a->n - 2;
+    while (i > 0 && a->wnodes[i] > w)
+        i--;
+    while (i < last && a->wnodes[i + 1] <= w)
+        i++;
+    (void)cubic_stencil(a, i, w, st);
+}
+
+/* The stencil of cell i (cell_at) at warped coordinate w (limited to the
+ * nodes) on a cubic axis of n >= 4 nodes.  On uniform and cell_exact axes
+ * i is right by construction.  Elsewhere the nodes <= w among the four say
+ * which of their cells holds w: cell + 1 of them, or all 4 at the last
+ * node; otherwise (never with ctd__search_cell's exact cells) the stencil
+ * is refitted. */
 static CTD__INLINE void cubic_weights(const ctd__axis_impl *a, size_t i, double w,
                                       ctd__stencil *st)
 {
-    size_t j0, jmax = a->n - 4, last = a->n - 2;
-    int pass;
-    for (pass = 0;; pass++) {
-        j0 = i - (i > 0);
-        j0 = j0 < jmax ? j0 : jmax;
-        st->j0 = j0;
-        st->m = 4;
-        st->cell = (int)(i - j0);
-        if (a->uniform) {
-            /* Equally spaced nodes 0, 1, 2, 3 at u = (w - w_j0)/dw: the
-             * weights without divisions, exact (0 or 1) at the nodes. */
-            double u = (w - a->w0) * a->inv_dw - (double)j0;
-            double u1 = u - 1.0, u2 = u - 2.0, u3 = u - 3.0;
-            st->wt[0] = -(u1 * u2 * u3) * (1.0 / 6.0);
-            st->wt[1] = u * u2 * u3 * 0.5;
-            st->wt[2] = -(u * u1 * u3) * 0.5;
-            st->wt[3] = u * u1 * u2 * (1.0 / 6.0);
-            return;
-        } else {
-            /* Lagrange weights with the reciprocal denominators rden[m] =
-             * 1 / prod_{k != m} (wn[m] - wn[k]) (table.c, multiplied in
-             * the numerators' order): at a node its weight is 1 to
-             * rounding and the others exactly 0. */
-            const double *wn = a->lag_rden + 8 * j0, *rd = wn + 4;
-            double d0 = w - wn[0], d1 = w - wn[1], d2 = w - wn[2], d3 = w - wn[3];
-            int below = (d0 >= 0.0) + (d1 >= 0.0) + (d2 >= 0.0) + (d3 >= 0.0);
-            st->wt[0] = d1 * d2 * d3 * rd[0];
-            st->wt[1] = d0 * d2 * d3 * rd[1];
-            st->wt[2] = d0 * d1 * d3 * rd[2];
-            st->wt[3] = d0 * d1 * d2 * rd[3];
-            /* The nodes <= w among the four say which of their cells holds
-             * w: cell + 1 of them, or all 4 at the last node.  Otherwise
-             * the bucket's guess was off (w rounded into a neighbouring
-             * bucket; never with ctd__search_cell's exact cells): walk to
-             * the cell with wnodes[i] <= w < wnodes[i + 1] and redo. */
-            if (CTD__LIKELY(below == st->cell + 1 || (below == 4 && i == last)) || pass > 0)
-                return; /* (a second pass is right by construction) */
-            while (i > 0 && a->wnodes[i] > w)
-                i--;
-            while (i < last && a->wnodes[i + 1] <= w)
-                i++;
-        }
-    }
+    int below = cubic_stencil(a, i, w, st);
+    if (CTD__UNLIKELY(below != st->cell + 1 && !(below == 4 && i == a->n - 2)))
+        cubic_refit(a, i, w, st);
 }
 
 /* The cell of a clamped x, warped w (limited to the nodes'), on an axis of
  * n >= 2 nodes: computed on uniform axes; on others with cell_next, the
- * bucket's cell or the next, which cubic_weights checks against the nodes
- * it reads anyway; else the last node <= x (ctd__search_cell). */
+ * bucket's cell or the next (exact on cell_exact axes, else checked by
+ * cubic_weights against the nodes it reads anyway); else the last
+ * node <= x (ctd__search_cell). */
 static CTD__INLINE size_t cell_at(const ctd__axis_impl *a, double x, double w)
 {
     size_t i, last = a->n - 2;

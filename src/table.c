@@ -707,6 +707,32 @@ int ctd_table_meta_at(const ctd_table *t, size_t i, const char **key, const char
 
 /* ---- lookup --------------------------------------------------------------------- */
 
+/* A bucket count of at least nb for the cubic one-step search (src/interp.c,
+ * cell_at) under which every interior node lies at least 1e-6 of a bucket
+ * from the bucket edges, its position g = (w_j - w_0) nb / span computed as
+ * the lookup computes it.  The rounding of g is below 1e-9 of a bucket
+ * (2^20 buckets at most, relative error 2^-51), so then the bucket of any w
+ * holds w's cell or its predecessor, exactly, and the lookup need not check
+ * the cell against the nodes (cell_exact).  0 when none of nb .. nb + 255
+ * does (the check stays). */
+static size_t cell_exact_count(const ctd__axis_impl *a, size_t nb)
+{
+    size_t k, j, n = a->n;
+    double w0 = a->wnodes[0], span = a->wnodes[n - 1] - w0;
+    for (k = 0; k < 256 && nb + k <= ((size_t)1 << 20); k++) {
+        double inv_bw = (double)(nb + k) / span;
+        for (j = 1; j + 1 < n; j++) {
+            double g = (a->wnodes[j] - w0) * inv_bw, f = g - floor(g);
+            if (f < 1e-6 || f > 1.0 - 1e-6)
+                break;
+        }
+        if (j + 1 >= n)
+            return nb + k;
+    }
+    return 0;
+}
+
+
 /* Are x[0..n-1] equally spaced in the warp (warp, a)?  Then *u0 is the
  * first warped knot and *inv the inverse spacing.  Only an index hint: the
  * lookup checks the interval against the knots themselves. */
@@ -876,6 +902,26 @@ static int prepare_lookup(ctd_table *t)
              * bucket b the cell is cell_bucket[b], or the next one from
              * w >= cell_next[b], the one node inside the bucket (+inf when
              * there is none, or it is the last node). */
+            size_t nb2 = cell_exact_count(a, nb);
+            if (nb2 != nb) {
+                /* a bucket count that keeps every node away from the
+                 * bucket edges (cell_exact): the same buckets rebuilt */
+                uint32_t *cb = realloc(a->cell_bucket, nb2 * sizeof *cb);
+                if (cb == NULL)
+                    return CTD_E_NOMEM;
+                a->cell_bucket = cb;
+                nb = nb2;
+                a->cell_nb = nb;
+                a->cell_inv_bw = (double)nb / span;
+                a->cell_bmax = (double)(nb - 1);
+                for (b = 0, i = 0; b < nb; b++) {
+                    double wb = w0 + span * (double)b / (double)nb;
+                    while (i + 2 < n && a->wnodes[i + 1] <= wb)
+                        i++;
+                    a->cell_bucket[b] = (uint32_t)i;
+                }
+            }
+            a->cell_exact = nb2 != 0;
             a->cell_next = malloc(nb * sizeof *a->cell_next);
             if (a->cell_next == NULL)
                 return CTD_E_NOMEM;

@@ -65,6 +65,8 @@ typedef struct ctd__axis_impl {
      * none), so that the cell of w is cell_bucket[b] + (w >= cell_next[b])
      * (src/interp.c); NULL otherwise. */
     double *cell_next;
+    int cell_exact;  /* ... and no node near a bucket edge: the cell of w is
+                        exactly that, unchecked (table.c cell_exact_count) */
     /* Cubic non-uniform axes: for the stencil starting at node j, its four
      * warped nodes w_j..w_{j+3} at lag_rden[8 j .. 8 j + 3] and their
      * reciprocal Lagrange denominators 1 / prod_{k != m} (w_m - w_k) at

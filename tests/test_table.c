@@ -1429,6 +1429,35 @@ static double brute_cubic3(const ctd_table *t, const double *x, int ch, const in
     }
 }
 
+/* On a cell_exact axis (no check of the bucket's cell against the nodes)
+ * the stencil's cell must hold w = warp(x) (ctd__warp: the lookup's
+ * expressions, limited to the nodes) wherever rounding could make it wrong:
+ * at the nodes, the bucket edges and up to ulps ulps around them. */
+static void check_bucket_cells(const ctd__axis_impl *a, int ulps)
+{
+    size_t b, j, nn = a->n;
+    for (b = 0; b <= a->cell_nb + nn; b++) {
+        double x0 = b < nn ? a->nodes[b]
+                           : ctd__warp_inv(a->warp, a->warp_a,
+                                           a->wnodes[0] + (double)(b - nn) / a->cell_inv_bw);
+        int e, q;
+        for (e = -ulps; e <= ulps; e++) {
+            double x = x0, w;
+            ctd__stencil S;
+            for (q = 0; q < (e < 0 ? -e : e); q++)
+                x = nextafter(x, e < 0 ? -HUGE_VAL : HUGE_VAL);
+            if (!(x >= a->nodes[0] && x <= a->nodes[nn - 1]))
+                continue;
+            w = ctd__warp(a->warp, a->warp_a, x);
+            w = w < a->wnodes[0] ? a->wnodes[0] : w > a->wnodes[nn - 1] ? a->wnodes[nn - 1] : w;
+            ctd__axis_stencil(a, x, &S);
+            j = S.j0 + (size_t)S.cell;
+            assert_true(a->wnodes[j] <= w);
+            assert_true(w < a->wnodes[j + 1] || j == nn - 2);
+        }
+    }
+}
+
 /* Tables with every axis cubic (rank 3) take a lookup of their own
  * (src/interp.c, ctd__eval_cubic3) and a staged batch.  Checked on random
  * tables, against brute_cubic3 at random points, at the nodes, one ulp
@@ -1442,7 +1471,7 @@ static void test_cubic3_lookup(void **state)
                                 CTD_WARP_RECIPROCAL};
     static const double wa[] = {0.0, 0.3, 2.0, 0.5, 1.0};
     static const char *const CH2[] = {"v", "w"};
-    int rep;
+    int rep, any_exact = 0;
     (void)state;
     for (rep = 0; rep < 12; rep++) {
         double nodes[3][40], *pts = malloc(NP * 3 * sizeof(double));
@@ -1564,13 +1593,24 @@ static void test_cubic3_lookup(void **state)
         assert_int_equal(ctd_table_eval_batch(t, NP - 3, pts, out, cl), CTD_E_INVAL);
         assert_memory_equal(out, out2, (NP - 3) * (size_t)nch * sizeof(double));
         assert_memory_equal(cl, cl2, (NP - 3) * sizeof(unsigned));
-        /* The bucket search in w guesses a cell that the weights check
-         * against the nodes; a wrong guess is corrected.  Simulated by
-         * hiding the node inside every bucket (no guess then steps past
-         * it): the same values, bit for bit. */
+        /* cell_exact axes skip that check: their bucket's cell must be
+         * right wherever rounding could make it wrong, at the nodes and
+         * the bucket edges and a few ulps around them.  The stencil's cell
+         * must hold w = warp(x) (ctd__warp: the lookup's expressions). */
+        for (d = 0; d < 3; d++)
+            if (t->axes[d].cell_exact) {
+                any_exact = 1;
+                check_bucket_cells(&t->axes[d], 4);
+            }
+        /* The bucket search in w guesses a cell that, on axes without
+         * cell_exact, the weights check against the nodes; a wrong guess is
+         * corrected.  Simulated by hiding the node inside every bucket (no
+         * guess then steps past it) with the check on: the same values,
+         * bit for bit. */
         for (d = 0; d < 3; d++) {
             ctd__axis_impl *a = &t->axes[d];
             size_t b, nb = a->cell_nb;
+            int exact = a->cell_exact;
             double *keep;
             if (a->cell_next == NULL)
                 continue;
@@ -1579,7 +1619,9 @@ static void test_cubic3_lookup(void **state)
             memcpy(keep, a->cell_next, nb * sizeof *keep);
             for (b = 0; b < nb; b++)
                 a->cell_next[b] = HUGE_VAL;
+            a->cell_exact = 0;
             assert_int_equal(ctd_table_eval_batch(t, NP, pts, out2, cl2), CTD_E_INVAL);
+            a->cell_exact = exact;
             memcpy(a->cell_next, keep, nb * sizeof *keep);
             assert_int_equal(ctd_table_eval_batch(t, NP, pts, out, cl), CTD_E_INVAL);
             assert_memory_equal(out, out2, NP * (size_t)nch * sizeof(double));
@@ -1595,6 +1637,53 @@ static void test_cubic3_lookup(void **state)
         free(cl2);
         ctd_table_free(t);
     }
+    assert_true(any_exact);
+}
+
+/* The cubic lookup's bucket search (cell_exact axes skip the check of the
+ * cell against the nodes) on adversarial axes: nodes exactly on the edges
+ * of the buckets a first count would make, so that the bucket count must
+ * move them off (table.c cell_exact_count).  At the nodes, the bucket
+ * edges and a few ulps around them, the stencil's cell holds w. */
+static void test_cubic_bucket_edges(void **state)
+{
+    int rep, n_exact = 0;
+    (void)state;
+    for (rep = 0; rep < 200; rep++) {
+        double nodes[40], span = 0.3 + 10.0 * urand(), lo = -5.0 + 10.0 * urand();
+        size_t nn = 4 + (size_t)(urand() * 20.0), nb0 = 4 * nn, j;
+        ctd_axis ax;
+        ctd_table *t;
+        const ctd__axis_impl *a;
+        /* nodes on edges lo + span q / nb0 (linear warp: w = x), q
+         * increasing by 1..5, the last at q = nb0 (the range's end) */
+        size_t q[40];
+        q[0] = 0;
+        for (j = 1; j < nn; j++)
+            q[j] = q[j - 1] + 1 + (size_t)(urand() * 4.0);
+        for (j = 0; j < nn; j++) {
+            q[j] = q[j] * nb0 / q[nn - 1];
+            if (j > 0 && q[j] <= q[j - 1])
+                q[j] = q[j - 1] + 1;
+        }
+        if (q[nn - 1] != nb0)
+            continue; /* rounding of the spread: skip this draw */
+        for (j = 0; j < nn; j++)
+            nodes[j] = lo + span * (double)q[j] / (double)nb0;
+        ax = axis_of("x", CTD_WARP_LINEAR, 0.0, nn, nodes);
+        ax.interp = 3;
+        if (ctd_table_create(&t, "edges", CTD_F64, 1, &ax, 1, CH1) != CTD_OK)
+            continue; /* nodes not increasing after rounding */
+        a = &t->axes[0];
+        if (a->uniform || !a->cell_exact) {
+            ctd_table_free(t);
+            continue;
+        }
+        n_exact++;
+        check_bucket_cells(a, 6);
+        ctd_table_free(t);
+    }
+    assert_true(n_exact > 50);
 }
 
 /* ---- channel encodings ------------------------------------------------------- */
@@ -1703,6 +1792,7 @@ int main(void)
         cmocka_unit_test(test_threads),
         cmocka_unit_test(test_quantize),
         cmocka_unit_test(test_cubic3_lookup),
+        cmocka_unit_test(test_cubic_bucket_edges),
         cmocka_unit_test(test_encodings),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
