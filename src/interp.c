@@ -38,17 +38,31 @@
 
 
 /* The warps inline (the same expressions as ctd__warp, so the same values);
- * the rare ones through it. */
-static CTD__INLINE double warp_inline(const ctd__axis_impl *a, double x)
+ * the rare ones through it.  warp_kind with a constant kind (W_*) is one
+ * warp's expression, so that loops over points can be unswitched. */
+enum { W_LINEAR, W_LOG, W_SQUARE, W_LOG1PSQ, W_OTHER };
+
+static CTD__INLINE int warp_kind_of(const ctd__axis_impl *a)
 {
     switch (a->warp) {
-    case CTD_WARP_LINEAR:
+    case CTD_WARP_LINEAR: return W_LINEAR;
+    case CTD_WARP_LOG: return W_LOG;
+    case CTD_WARP_POW: return a->warp_a == 2.0 ? W_SQUARE : W_OTHER;
+    case CTD_WARP_LOG1PSQ: return W_LOG1PSQ;
+    default: return W_OTHER;
+    }
+}
+
+static CTD__INLINE double warp_kind(const ctd__axis_impl *a, double x, const int kind)
+{
+    switch (kind) {
+    case W_LINEAR:
         return x;
-    case CTD_WARP_LOG:
+    case W_LOG:
         return log(x + a->warp_a);
-    case CTD_WARP_POW:
-        return a->warp_a == 2.0 ? x * x : ctd__warp(a->warp, a->warp_a, x);
-    case CTD_WARP_LOG1PSQ: {
+    case W_SQUARE:
+        return x * x;
+    case W_LOG1PSQ: {
         double y = (x / a->warp_a) * (x / a->warp_a);
         return y < 1.0 ? log1p(y) : log(1.0 + y);
     }
@@ -57,17 +71,22 @@ static CTD__INLINE double warp_inline(const ctd__axis_impl *a, double x)
     }
 }
 
+static CTD__INLINE double warp_inline(const ctd__axis_impl *a, double x)
+{
+    return warp_kind(a, x, warp_kind_of(a));
+}
+
 /* The 4-node stencil from j0 of cell i at warped coordinate w on a cubic
  * axis of n >= 4 nodes, and the count of its nodes <= w. */
-static CTD__INLINE int cubic_stencil(const ctd__axis_impl *a, size_t i, double w,
-                                     ctd__stencil *st)
+static CTD__INLINE int cubic_stencil_k(const ctd__axis_impl *a, size_t i, double w,
+                                       ctd__stencil *st, const int uniform)
 {
     size_t j0 = i - (i > 0), jmax = a->n - 4;
     j0 = j0 < jmax ? j0 : jmax;
     st->j0 = j0;
     st->m = 4;
     st->cell = (int)(i - j0);
-    if (a->uniform) {
+    if (uniform) {
         /* Equally spaced nodes 0, 1, 2, 3 at u = (w - w_j0)/dw: the
          * weights without divisions, exact (0 or 1) at the nodes. */
         double u = (w - a->w0) * a->inv_dw - (double)j0;
@@ -92,6 +111,13 @@ static CTD__INLINE int cubic_stencil(const ctd__axis_impl *a, size_t i, double w
             return st->cell + 1; /* not needed */
         return (d0 >= 0.0) + (d1 >= 0.0) + (d2 >= 0.0) + (d3 >= 0.0);
     }
+}
+
+/* The same for any axis (uniform or not, known at run time). */
+static CTD__INLINE int cubic_stencil(const ctd__axis_impl *a, size_t i, double w,
+                                     ctd__stencil *st)
+{
+    return a->uniform ? cubic_stencil_k(a, i, w, st, 1) : cubic_stencil_k(a, i, w, st, 0);
 }
 
 /* cubic_weights when the bucket's guess i was off (w rounded into a
@@ -126,18 +152,25 @@ static CTD__INLINE void cubic_weights(const ctd__axis_impl *a, size_t i, double 
  * bucket's cell or the next (exact on cell_exact axes, else checked by
  * cubic_weights against the nodes it reads anyway); else the last
  * node <= x (ctd__search_cell). */
-static CTD__INLINE size_t cell_at(const ctd__axis_impl *a, double x, double w)
+enum { C_UNIFORM, C_BUCKET, C_SEARCH };
+
+static CTD__INLINE int cell_kind_of(const ctd__axis_impl *a)
+{
+    return a->uniform ? C_UNIFORM : a->cell_next != NULL ? C_BUCKET : C_SEARCH;
+}
+
+static CTD__INLINE size_t cell_kind(const ctd__axis_impl *a, double x, double w, const int kind)
 {
     size_t i, last = a->n - 2;
     double g;
-    if (a->uniform) {
+    if (kind == C_UNIFORM) {
         g = (w - a->w0) * a->inv_dw;
         g = g > 0.0 ? g : 0.0; /* also NaN */
         g = g < a->gmax ? g : a->gmax;
         i = (size_t)(long)g;
         return i < last ? i : last;
     }
-    if (a->cell_next != NULL) {
+    if (kind == C_BUCKET) {
         long b;
         g = (w - a->wnodes[0]) * a->cell_inv_bw;
         g = g > 0.0 ? g : 0.0;
@@ -146,6 +179,11 @@ static CTD__INLINE size_t cell_at(const ctd__axis_impl *a, double x, double w)
         return a->cell_bucket[b] + (size_t)(w >= a->cell_next[b]);
     }
     return ctd__search_cell(a, x, w);
+}
+
+static CTD__INLINE size_t cell_at(const ctd__axis_impl *a, double x, double w)
+{
+    return cell_kind(a, x, w, cell_kind_of(a));
 }
 
 /* w limited to the nodes' warped range: rounding of the warp never makes
@@ -409,26 +447,59 @@ static CTD__INLINE int cubic3_block(const ctd_table *t, const int m, const doubl
         fl[p] = 0;
         bad[p] = 0;
     }
+    /* Each stage's loop over the points, once per kind of axis (the
+     * compiler does not unswitch loops at -O2). */
+#define CUBIC3_CLAMP_WARP(KIND)                                                          \
+    for (p = 0; p < m; p++) {                                                            \
+        double v = xd[(size_t)p * xs];                                                   \
+        if (CTD__UNLIKELY(isnan(v))) {                                                   \
+            bad[p] = 1;                                                                  \
+            v = a->clamp_lo;                                                             \
+        }                                                                                \
+        xc[p][d] = v = clamp_x(a, v, 1u << d, &fl[p]);                                   \
+        w[p][d] = in_nodes(a, warp_kind(a, v, KIND));                                    \
+    }
     for (d = 0; d < 3; d++) {
         const ctd__axis_impl *a = &t->axes[d];
         const double *xd = by_cols ? cols[d] : x + d;
         const size_t xs = by_cols ? 1 : 3;
-        for (p = 0; p < m; p++) {
-            double v = xd[(size_t)p * xs];
-            if (CTD__UNLIKELY(isnan(v))) {
-                bad[p] = 1;
-                v = a->clamp_lo;
-            }
-            xc[p][d] = v = clamp_x(a, v, 1u << d, &fl[p]);
-            w[p][d] = in_nodes(a, warp_inline(a, v));
+        switch (warp_kind_of(a)) {
+        case W_LINEAR: CUBIC3_CLAMP_WARP(W_LINEAR) break;
+        case W_LOG: CUBIC3_CLAMP_WARP(W_LOG) break;
+        case W_SQUARE: CUBIC3_CLAMP_WARP(W_SQUARE) break;
+        case W_LOG1PSQ: CUBIC3_CLAMP_WARP(W_LOG1PSQ) break;
+        default: CUBIC3_CLAMP_WARP(W_OTHER) break;
         }
     }
-    for (d = 0; d < 3; d++)
-        for (p = 0; p < m; p++)
-            ci[p][d] = cell_at(&t->axes[d], xc[p][d], w[p][d]);
-    for (d = 0; d < 3; d++)
-        for (p = 0; p < m; p++)
-            cubic_weights(&t->axes[d], ci[p][d], w[p][d], &st[p][d]);
+#undef CUBIC3_CLAMP_WARP
+    for (d = 0; d < 3; d++) {
+        const ctd__axis_impl *a = &t->axes[d];
+        switch (cell_kind_of(a)) {
+        case C_UNIFORM:
+            for (p = 0; p < m; p++)
+                ci[p][d] = cell_kind(a, xc[p][d], w[p][d], C_UNIFORM);
+            break;
+        case C_BUCKET:
+            for (p = 0; p < m; p++)
+                ci[p][d] = cell_kind(a, xc[p][d], w[p][d], C_BUCKET);
+            break;
+        default:
+            for (p = 0; p < m; p++)
+                ci[p][d] = cell_kind(a, xc[p][d], w[p][d], C_SEARCH);
+        }
+    }
+    for (d = 0; d < 3; d++) {
+        const ctd__axis_impl *a = &t->axes[d];
+        if (a->uniform) /* cells right by construction */
+            for (p = 0; p < m; p++)
+                (void)cubic_stencil_k(a, ci[p][d], w[p][d], &st[p][d], 1);
+        else if (a->cell_exact)
+            for (p = 0; p < m; p++)
+                (void)cubic_stencil_k(a, ci[p][d], w[p][d], &st[p][d], 0);
+        else
+            for (p = 0; p < m; p++)
+                cubic_weights(a, ci[p][d], w[p][d], &st[p][d]);
+    }
 #if defined(__GNUC__)
     if (t->nvalues > CTD__PREFETCH_VALUES) {
         /* A table much larger than the caches: ask for the 16 rows of
@@ -453,8 +524,15 @@ static CTD__INLINE int cubic3_block(const ctd_table *t, const int m, const doubl
         double r[CTD__CUBIC3_BLOCK];
         for (p = 0; p < m; p++)
             r[p] = cubic3_limited(t, st[p], 0, 1); /* one channel: s2 = 1 */
-        for (p = 0; p < m; p++)
-            out[(size_t)p * ostride] = bad[p] ? 0.0 : decoded(t->enc[0], r[p]);
+        if (t->enc[0] == CTD_ENC_IDENTITY)
+            for (p = 0; p < m; p++)
+                out[(size_t)p * ostride] = bad[p] ? 0.0 : decoded(CTD_ENC_IDENTITY, r[p]);
+        else if (t->enc[0] == CTD_ENC_LOG1M)
+            for (p = 0; p < m; p++)
+                out[(size_t)p * ostride] = bad[p] ? 0.0 : decoded(CTD_ENC_LOG1M, r[p]);
+        else
+            for (p = 0; p < m; p++)
+                out[(size_t)p * ostride] = bad[p] ? 0.0 : decoded(t->enc[0], r[p]);
     } else {
         for (p = 0; p < m; p++) {
             double *o = out + (size_t)p * ostride;
