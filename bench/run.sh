@@ -2,9 +2,11 @@
 # bench/run.sh - runs every benchmark of ctd and records the results.
 #
 # Called by `make bench` after every bench/*.c has been built as build/bench/<name>.
-# Runs, in order: each build/bench/* program, `ctdgen --dry-run` for every table and
+# Runs, in order: each build/bench/* program (bench_brdf also with
+# tables/ctd-default.ctd), `ctdgen --dry-run` for every table and
 # range (its size and time estimates), then the Python benchmarks
-# (bench/bench_python.py, bench/gen_tradeoff.py if present, bench/baseline_scipy.py),
+# (bench/bench_python.py, with generated tables and with tables/ctd-default.ctd,
+# bench/gen_tradeoff.py if present, bench/baseline_scipy.py),
 # then bench/plot.py, which draws the PNGs in docs/ from the results.
 # Each output goes to bench/results/<name>.txt, headed by the machine, the date and
 # the command; bench/results/machine.txt holds the machine description alone and
@@ -84,6 +86,9 @@ for exe in "$B"/bench/*; do
     [ -f "$exe" ] && [ -x "$exe" ] || continue
     step "$(basename "$exe")" "$exe"
 done
+# The BRDF with the committed default tables (what a renderer loads).
+[ -x "$B/bench/bench_brdf" ] && [ -f tables/ctd-default.ctd ] &&
+    step bench_brdf_default "$B/bench/bench_brdf" tables/ctd-default.ctd
 
 # ctdgen's own size and time estimate for every preset (it times a few probe cells).
 dryrun() {
@@ -101,6 +106,9 @@ dryrun() {
 for py in bench_python gen_tradeoff baseline_scipy; do
     [ -f "bench/$py.py" ] && step "$py" "$PYTHON" "bench/$py.py"
 done
+# Python lookups in the committed default tables too.
+[ -f tables/ctd-default.ctd ] &&
+    step bench_python_default "$PYTHON" bench/bench_python.py tables/ctd-default.ctd
 
 # The plots read the results just written.
 [ -f bench/plot.py ] && step plot "$PYTHON" bench/plot.py "$R"
