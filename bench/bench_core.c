@@ -368,6 +368,70 @@ static double bare_floor_nd(int rank, const size_t *shape, int nch, int reps)
     return med;
 }
 
+/* The floor for a cubic rank-3 lookup (renorm's presets): the 4 x 4 x 4
+ * tensor product over an array of the given shape, coordinates already in
+ * cell units, uniform Lagrange weights (no warp, search, limiter, decoding
+ * or checks). */
+static double bare_floor_cubic3(const size_t *shape, int reps)
+{
+    size_t tot = shape[0] * shape[1] * shape[2], s0 = shape[1] * shape[2], s1 = shape[2], i;
+    double *v = malloc(tot * sizeof *v), *q = malloc(3 * NPTS * sizeof *q);
+    double runs[MAXREPS], med, sum = 0.0;
+    int r;
+    if (v == NULL || q == NULL) {
+        free(v);
+        free(q);
+        return NAN;
+    }
+    for (i = 0; i < tot; i++)
+        v[i] = urand();
+    for (i = 0; i < 3 * NPTS; i++)
+        q[i] = urand() * (double)(shape[i % 3] - 1) * 0.999999;
+    for (r = 0; r < reps; r++) {
+        double t0 = now_s();
+        int k;
+        for (k = 0; k < 4; k++)
+            for (i = 0; i < NPTS; i++) {
+                double wt[3][4], acc = 0.0;
+                size_t base = 0;
+                int d, a, b;
+                for (d = 0; d < 3; d++) {
+                    double x = q[3 * i + (size_t)d], u, u1, u2, u3;
+                    size_t j = (size_t)x;
+                    j = j > 0 ? j - 1 : 0;
+                    j = j < shape[d] - 4 ? j : shape[d] - 4;
+                    u = x - (double)j;
+                    u1 = u - 1.0;
+                    u2 = u - 2.0;
+                    u3 = u - 3.0;
+                    wt[d][0] = -(u1 * u2 * u3) * (1.0 / 6.0);
+                    wt[d][1] = u * u2 * u3 * 0.5;
+                    wt[d][2] = -(u * u1 * u3) * 0.5;
+                    wt[d][3] = u * u1 * u2 * (1.0 / 6.0);
+                    base += j * (d == 0 ? s0 : d == 1 ? s1 : 1);
+                }
+                for (a = 0; a < 4; a++) {
+                    double a1 = 0.0;
+                    for (b = 0; b < 4; b++) {
+                        const double *row = v + base + (size_t)a * s0 + (size_t)b * s1;
+                        a1 += wt[1][b] * (wt[2][0] * row[0] + wt[2][1] * row[1] +
+                                          wt[2][2] * row[2] + wt[2][3] * row[3]);
+                    }
+                    acc += wt[0][a] * a1;
+                }
+                sum += acc;
+            }
+        runs[r] = (now_s() - t0) / (4.0 * NPTS) * 1e9;
+    }
+    med = median_of(runs, reps);
+    printf("# floor: bare inline cubic, rank 3 %zux%zux%zu x 1 ch f64 (%.1f MB), no warps, "
+           "searches, limiter or checks: %.2f ns (checksum %.6g)\n", shape[0], shape[1],
+           shape[2], (double)tot * 8e-6, med, sum);
+    free(v);
+    free(q);
+    return med;
+}
+
 int main(void)
 {
     static const bcase cases[] = {
@@ -400,8 +464,11 @@ int main(void)
     bare_floor(360, 2560, reps);
     {
         static const size_t rn[3] = {44, 50, 20}, cv[4] = {25, 20, 11, 32};
+        static const size_t c3c[3] = {48, 44, 21}, c3d[3] = {110, 260, 116};
         bare_floor_nd(3, rn, 1, reps);
         bare_floor_nd(4, cv, 3, reps);
+        bare_floor_cubic3(c3c, reps);
+        bare_floor_cubic3(c3d, reps);
     }
     return fail;
 }
