@@ -21,7 +21,7 @@
  *
  * Also owns ctd__eval_cubic3 and ctd__eval_cubic3_block, the same lookup
  * written out for "cubic3" tables (rank 3, every axis cubic with n >= 4,
- * none relative: renorm's presets), the latter in stages over blocks of 8
+ * none relative: renorm's presets), the latter in stages over blocks of 16
  * points for the batch and column lookups.  Same arithmetic, same bits.
  * No allocation, no locks.
  */

@@ -226,7 +226,7 @@ int ctd__eval_cubic3(const ctd_table *t, const double *coords, double *out,
  * flags in clamped[p] (may be NULL).  The bits of ctd__eval_cubic3;
  * CTD_E_INVAL when some point had a NaN coordinate (its values 0, its flag
  * CTD_CLAMP_INVALID). */
-#define CTD__CUBIC3_BLOCK 8
+#define CTD__CUBIC3_BLOCK 16
 int ctd__eval_cubic3_block(const ctd_table *t, int m, const double *x, double *out,
                            size_t ostride, unsigned *clamped);
 /* The same with coordinate d of point p at cols[d][p]. */

@@ -1570,7 +1570,7 @@ static void test_cubic3_lookup(void **state)
         }
         pts[3 * 7 + 1] = NAN; /* a NaN point in a full block and in the tail */
         pts[3 * (NP - 2) + 2] = NAN;
-        for (m = NP - 17; m <= NP; m++) { /* every tail length 0..7, twice */
+        for (m = NP - 17; m <= NP; m++) { /* every tail length of a 16-point block */
             rc = ctd_table_eval_batch(t, m, pts, out, cl);
             assert_int_equal(rc, CTD_E_INVAL);
             for (k = 0; k < m; k++) {

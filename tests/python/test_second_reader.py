@@ -249,7 +249,7 @@ def check_eval(L, f, tables, npts=300):
             pts += x
             singles.append((list(out), fl.value))
         # The batch lookup (staged in blocks for some layouts, with a
-        # partial last block: npts is not a multiple of 8) gives the single
+        # partial last block: npts is not a multiple of 16) gives the single
         # lookups' bits and flags.
         cx = (ctypes.c_double * len(pts))(*pts)
         out = (ctypes.c_double * (nch * npts))()
