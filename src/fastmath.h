@@ -16,7 +16,9 @@
  * Accuracy (tests/test_fastmath.c checks each against libm's extended
  * precision expl, logl, powl, expm1l over random arguments spread over the
  * whole domain, and at the special values; measured worst cases 0.51, 0.70,
- * 1.3 (1 + |y ln x|) and 1.35 ulp):
+ * 1.3 (1 + |y ln x|) and 1.35 ulp over its samples; denser sampling of
+ * ctd__fomexp near ln 2 finds larger errors, under the 2 ulp the test
+ * asserts):
  *  - ctd__fexp(x):  e^x = 2^(k/128) e^r, k = round(128 x / ln 2),
  *    r = x - k ln2/128 in [-ln2/256, ln2/256] (ln2/128 split in a 35-bit
  *    head, so that k ln2_hi/128 is exact, and a tail); e^r - 1 by its
@@ -40,8 +42,7 @@
  *  - ctd__fomexp(x) = 1 - e^-x for x >= 0: x P(x) = x + x (x P1(x)), P a
  *    degree-10 polynomial fitted to (1 - e^-x)/x on [0, ln 2] (relative
  *    error 3e-17: the accuracy of expm1 for small x), and 1 - ctd__fexp(-x)
- *    above ln 2 where the subtraction is exact (Sterbenz); within about
- *    1.5 ulp.
+ *    above ln 2 where the subtraction is exact (Sterbenz); within 2 ulp.
  * Coefficients were fitted here (weighted least squares on Chebyshev
  * nodes in 50-digit arithmetic, mpmath) and the tables computed with
  * mpmath, not taken from any library.

@@ -148,7 +148,7 @@ static CTD__INLINE double ctd__decode_inline(int encoding, double v)
     switch (encoding) {
     case CTD_ENC_LOG1M:
         /* 1 - e^-v: for v >= 0 (channel values in [0, 1)) the inline
-         * kernel of fastmath.h, within 1.4 ulp, at half expm1's cost */
+         * kernel of fastmath.h, within 2 ulp, at half expm1's cost */
         return v >= 0.0 ? ctd__fomexp(v) : -expm1(-v);
     case CTD_ENC_LOG: return exp(v);
     default: return v;
