@@ -34,6 +34,9 @@ export CTD_LIB="$PWD/$B/libctd.so" CTDGEN="$PWD/$B/ctdgen" PYTHONPATH="$PWD/bind
 export CTD_BENCH_RESULTS="$PWD/$R"
 export MPLBACKEND=Agg
 
+# The tree's state before this run writes its results (which are tracked).
+GITSTATE="$(git rev-parse --short HEAD 2>/dev/null || echo none)$(git diff --quiet HEAD 2>/dev/null || echo ' (+ uncommitted changes)')"
+
 machine() {
     echo "date:     $(date -u '+%Y-%m-%d %H:%M:%S UTC')"
     echo "host cpu: $(lscpu 2>/dev/null | sed -n 's/^Model name:[[:space:]]*//p' | head -n 1)"
@@ -42,7 +45,7 @@ machine() {
     echo "cc:       $(${CC:-cc} --version 2>/dev/null | head -n 1)"
     echo "python:   $($PYTHON --version 2>&1)"
     echo "load:     $(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null) (1, 5, 15 min averages at start)"
-    echo "git:      $(git rev-parse --short HEAD 2>/dev/null || echo none)$(git diff --quiet HEAD 2>/dev/null || echo ' (+ uncommitted changes)')"
+    echo "git:      $GITSTATE"
 }
 
 machine > "$R/machine.txt"
