@@ -664,12 +664,11 @@ HOT_INLINE void sax_place(const sax *a, double w, sloc *L)
     L->wt[2] = L->wt[3] = 0.0;
 }
 
-/* The channel's decoding (the lookup's ctd__decode, to rounding), finite:
- * LOG1M, 1 - e^-v, inline through ctd__fomexp (glibc's expm1 and exp as
- * ctd__decode calls them cost ~10 ns more per renorm value). */
+/* The channel's decoding, the lookup's own (ctd__decode_inline: LOG1M
+ * through fastmath's 1 - e^-v), finite. */
 HOT_INLINE double decode(int enc, double r)
 {
-    r = enc == CTD_ENC_LOG1M && r >= 0.0 ? ctd__fomexp(r) : ctd__decode(enc, r);
+    r = ctd__decode_inline(enc, r);
     return fin(r) ? r : 0.0;
 }
 
