@@ -153,8 +153,29 @@ def test_eval_rejects_non_finite_and_empty(renorm):
     s[4321] = np.inf
     with pytest.raises(ValueError):
         renorm.eval(sin_theta=s, b=2.0, c=2.0)
+    s[4321] = -np.inf
+    with pytest.raises(ValueError):
+        renorm.eval(sin_theta=s, b=2.0, c=2.0)
     e = renorm.eval(sin_theta=np.empty(0), b=2.0, c=2.0)
     assert e.shape == (0, 1)
+    # The check sums large arrays in one pass and tests exactly only when the
+    # sum is not finite: finite values whose sum overflows pass, and an
+    # infinity among them, or +inf with -inf (a NaN sum), still fails.
+    b = np.full(6000, 1e308)
+    assert np.isfinite(renorm.eval(sin_theta=0.3, b=b, c=2.0)).all()
+    b[17] = np.inf
+    with pytest.raises(ValueError):
+        renorm.eval(sin_theta=0.3, b=b, c=2.0)
+    b[17], b[18] = np.inf, -np.inf
+    with pytest.raises(ValueError):
+        renorm.eval(sin_theta=0.3, b=b, c=2.0)
+    # Each thread checks its own slice: a NaN in the last of three, named.
+    c = np.full(3 * 65536, 2.0)
+    c[-5] = np.nan
+    with pytest.raises(ValueError, match="^c: contains NaN"):
+        renorm.eval(sin_theta=0.3, b=2.0, c=c, threads=3)
+    c[-5] = 2.0
+    assert np.isfinite(renorm.eval(sin_theta=0.3, b=2.0, c=c, threads=3)).all()
 
 
 def test_struct_layouts_match_the_header():

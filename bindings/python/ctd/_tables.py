@@ -15,7 +15,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from . import _lib as L
-from ._util import as_real, column, out_array, run_chunked
+from ._util import all_finite, as_real, column, out_array, run_chunked
 
 
 class _File:
@@ -151,7 +151,10 @@ class Table:
         if extra or missing:
             raise TypeError("table %r takes the axes %s (missing %s, unknown %s)"
                             % (self.id, list(names), missing, extra))
-        arrays = [as_real(coords[n], n, copy=False) for n in names]
+        has_cols = L.ctd_table_eval_columns is not None
+        # With columns, each thread checks its own slices for NaN and inf
+        # before its C call (the check is a pass over every input).
+        arrays = [as_real(coords[n], n, copy=False, check=not has_cols) for n in names]
         shape = np.broadcast_shapes(*(a.shape for a in arrays))
         n = math.prod(shape)
         rank, nch, ptr = self._rank, self._nch, self._ptr
@@ -159,13 +162,18 @@ class Table:
         clamped = np.empty(n, dtype=np.uint32) if return_clamped else None
         po = res.ctypes.data
         pc = clamped.ctypes.data if clamped is not None else None
-        if L.ctd_table_eval_columns is not None:
+        bad = []
+        if has_cols:
             cols = [column(a, shape) for a in arrays]   # alive until the call returns
             pcols = [c.ctypes.data for c in cols]
             arr_t = ctypes.c_void_p * rank
             f = L.ctd_table_eval_columns
 
             def call(a, b):
+                for name, c in zip(names, cols):
+                    if not all_finite(c[a:b]):
+                        bad.append(name)
+                        return -1
                 cp = arr_t(*[q + 8 * a for q in pcols])
                 return f(ptr, b - a, cp, po + 8 * a * nch,
                          None if pc is None else pc + 4 * a)
@@ -182,7 +190,10 @@ class Table:
                          None if pc is None else pc + 4 * a)
             where = "ctd_table_eval_batch"
         if n:
-            L.check(run_chunked(n, threads, call), where)
+            status = run_chunked(n, threads, call)
+            if bad:
+                raise ValueError("%s: contains NaN or infinity" % bad[0])
+            L.check(status, where)
         if return_clamped:
             return res, clamped.reshape(shape)
         return res

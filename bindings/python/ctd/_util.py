@@ -1,7 +1,7 @@
 """Input conversion and chunked (multi-threaded) calls into C.
 
 Inputs: every array handed to C is C-contiguous float64, checked to be
-finite.  Arrays that already are (the common numpy case) are passed without
+finite (by Table.eval in each thread, on its slice, before its C call).  Arrays that already are (the common numpy case) are passed without
 a copy and only read by C during the call; anything else is converted into a
 fresh array here.  Outputs are fresh numpy arrays (or a caller's `out`
 array, checked for dtype, layout and shape).  Nothing the library owns is
@@ -9,6 +9,7 @@ kept beyond a call.  ctypes releases the GIL around foreign calls, so large
 batches are split over a few Python threads, each running the thread-safe C
 batch function on its own slice.
 """
+import math
 import os
 import threading
 
@@ -17,10 +18,11 @@ import numpy as np
 _REAL_KINDS = "iuf"
 
 
-def as_real(x, name, copy=True):
+def as_real(x, name, copy=True, check=True):
     """x as a C-contiguous float64 array (a new one unless copy=False and x
     already is one); TypeError for non-real dtypes (bool, complex, object,
-    strings ...), ValueError for NaN or +-inf."""
+    strings ...), ValueError for NaN or +-inf (unless check=False: the
+    caller then checks, e.g. each thread its slice)."""
     a = np.asarray(x)
     if a.dtype.kind not in _REAL_KINDS:
         raise TypeError("%s: expected real numbers, got dtype %s" % (name, a.dtype))
@@ -28,19 +30,23 @@ def as_real(x, name, copy=True):
         a = np.array(a, dtype=np.float64, order="C", copy=True)
     else:
         a = np.asarray(a, dtype=np.float64, order="C")  # keeps 0-d shape
-    if not all_finite(a):
+    if check and not all_finite(a):
         raise ValueError("%s: contains NaN or infinity" % name)
     return a
 
 
 def all_finite(a):
-    """True when the float64 array a holds no NaN and no +-inf.  min() is
-    NaN as soon as one element is (numpy propagates NaN), and an infinity is
-    the min or the max; two passes without the temporary of np.isfinite."""
+    """True when the float64 array a holds no NaN and no +-inf.  The sum is
+    finite when every element is, unless it overflows: one pass, and only a
+    non-finite sum needs the exact test (min() is NaN as soon as one element
+    is, numpy propagating NaN, and an infinity is the min or the max)."""
     if a.size == 0:
         return True
     if a.size < 4096:
         return bool(np.isfinite(a).all())
+    with np.errstate(over="ignore", invalid="ignore"):
+        if math.isfinite(np.add.reduce(a, axis=None)):
+            return True
     lo, hi = a.min(), a.max()
     return bool(np.isfinite(lo) and np.isfinite(hi))
 
