@@ -576,20 +576,12 @@ HOT_INLINE void sax_place(const sax *a, double w, sloc *L)
         L->i = i;
         if (a->cubic) {
             size_t j0 = i >= 1 ? i - 1 : 0;
-            double u, u1, u2, u3;
             if (j0 > n - 4)
                 j0 = n - 4;
             /* Lagrange weights on the nodes 0, 1, 2, 3 at u = g - j0 */
-            u = g - (double)j0;
-            u1 = u - 1.0;
-            u2 = u - 2.0;
-            u3 = u - 3.0;
             L->j0 = j0;
             L->m = 4;
-            L->wt[0] = -(u1 * u2 * u3) * (1.0 / 6.0);
-            L->wt[1] = u * u2 * u3 * 0.5;
-            L->wt[2] = -(u * u1 * u3) * 0.5;
-            L->wt[3] = u * u1 * u2 * (1.0 / 6.0);
+            ctd__lagrange4_uniform(g - (double)j0, L->wt);
             return;
         }
         f = g - (double)i;

@@ -87,14 +87,8 @@ static CTD__INLINE int cubic_stencil_k(const ctd__axis_impl *a, size_t i, double
     st->m = 4;
     st->cell = (int)(i - j0);
     if (uniform) {
-        /* Equally spaced nodes 0, 1, 2, 3 at u = (w - w_j0)/dw: the
-         * weights without divisions, exact (0 or 1) at the nodes. */
-        double u = (w - a->w0) * a->inv_dw - (double)j0;
-        double u1 = u - 1.0, u2 = u - 2.0, u3 = u - 3.0;
-        st->wt[0] = -(u1 * u2 * u3) * (1.0 / 6.0);
-        st->wt[1] = u * u2 * u3 * 0.5;
-        st->wt[2] = -(u * u1 * u3) * 0.5;
-        st->wt[3] = u * u1 * u2 * (1.0 / 6.0);
+        /* equally spaced nodes 0, 1, 2, 3 at u = (w - w_j0)/dw */
+        ctd__lagrange4_uniform((w - a->w0) * a->inv_dw - (double)j0, st->wt);
         return st->cell + 1;
     } else {
         /* Lagrange weights with the reciprocal denominators rden[m] =
@@ -161,15 +155,9 @@ static CTD__INLINE int cell_kind_of(const ctd__axis_impl *a)
 
 static CTD__INLINE size_t cell_kind(const ctd__axis_impl *a, double x, double w, const int kind)
 {
-    size_t i, last = a->n - 2;
     double g;
-    if (kind == C_UNIFORM) {
-        g = (w - a->w0) * a->inv_dw;
-        g = g > 0.0 ? g : 0.0; /* also NaN */
-        g = g < a->gmax ? g : a->gmax;
-        i = (size_t)(long)g;
-        return i < last ? i : last;
-    }
+    if (kind == C_UNIFORM)
+        return ctd__uniform_cell(a, w, &g); /* (g: its fraction, unused) */
     if (kind == C_BUCKET) {
         long b;
         g = (w - a->wnodes[0]) * a->cell_inv_bw;
@@ -320,9 +308,6 @@ static CTD__INLINE double sum444(const double *vb, size_t s0, size_t s1, size_t 
     }
 }
 
-/* The three stencils' tensor product, limited and decoded, for the
- * channels ch[0..nk-1] (ch NULL: 0..nk-1): ctd__eval_cubic's sums in its
- * order, so its bits. */
 /* Channel k's tensor product over the three stencils, limited to the range
  * of the values it was made from (spec 7.2), before decoding.  s2 is the
  * table's last stride (its channel count), a constant 1 where the caller
@@ -425,8 +410,9 @@ int ctd__eval_cubic3(const ctd_table *t, const double *coords, double *out,
     return CTD_OK;
 }
 
-/* A block of m <= CTD__CUBIC3_BLOCK points in stages (clamp, warp, cell,
- * weights, sums), each a loop of independent iterations.  One point's
+/* A block of CTD__CUBIC3_BLOCK points in stages (clamp, warp, cell,
+ * weights, sums), each a loop of independent iterations (constant trip
+ * counts: they unroll).  One point's
  * steps form a long chain of dependent loads and calls (warp, bucket,
  * node, weights, 64 values, decode) that is longer than the processor's
  * window; in stages, the points' chains overlap.  Point p's coordinate d
@@ -434,10 +420,11 @@ int ctd__eval_cubic3(const ctd_table *t, const double *coords, double *out,
  * out + p * ostride.  Each point's
  * arithmetic is ctd__eval_cubic3's: the same bits.  Returns CTD_E_INVAL
  * if some point had a NaN coordinate. */
-static CTD__INLINE int cubic3_block(const ctd_table *t, const int m, const double *x,
+static CTD__INLINE int cubic3_block(const ctd_table *t, const double *x,
                                     const double *const *cols, const int by_cols, double *out,
                                     size_t ostride, unsigned *clamped)
 {
+    const int m = CTD__CUBIC3_BLOCK;
     ctd__stencil st[CTD__CUBIC3_BLOCK][3];
     double xc[CTD__CUBIC3_BLOCK][3], w[CTD__CUBIC3_BLOCK][3];
     size_t ci[CTD__CUBIC3_BLOCK][3];
@@ -554,8 +541,7 @@ static CTD__INLINE int cubic3_block(const ctd_table *t, const int m, const doubl
     return status;
 }
 
-/* A partial block through a padded copy, so that the stages keep constant
- * trip counts (their loops unroll). */
+/* A partial block of m points through a padded copy of a full one. */
 static int cubic3_partial(const ctd_table *t, int m, const double *x,
                           const double *const *cols, double *out, size_t ostride,
                           unsigned *clamped)
@@ -568,7 +554,7 @@ static int cubic3_partial(const ctd_table *t, int m, const double *x,
             int q = p < m ? p : 0;
             xp[3 * p + d] = cols != NULL ? cols[d][q] : x[3 * q + d];
         }
-    rc = cubic3_block(t, CTD__CUBIC3_BLOCK, xp, NULL, 0, op, (size_t)t->nch, fp);
+    rc = cubic3_block(t, xp, NULL, 0, op, (size_t)t->nch, fp);
     for (p = 0; p < m; p++) {
         for (c = 0; c < t->nch; c++)
             out[(size_t)p * ostride + (size_t)c] = op[p * t->nch + c];
@@ -582,7 +568,7 @@ int ctd__eval_cubic3_block(const ctd_table *t, int m, const double *x, double *o
                            size_t ostride, unsigned *clamped)
 {
     if (m == CTD__CUBIC3_BLOCK)
-        return cubic3_block(t, CTD__CUBIC3_BLOCK, x, NULL, 0, out, ostride, clamped);
+        return cubic3_block(t, x, NULL, 0, out, ostride, clamped);
     return cubic3_partial(t, m, x, NULL, out, ostride, clamped);
 }
 
@@ -590,7 +576,7 @@ int ctd__eval_cubic3_cols(const ctd_table *t, int m, const double *const *cols, 
                           size_t ostride, unsigned *clamped)
 {
     if (m == CTD__CUBIC3_BLOCK)
-        return cubic3_block(t, CTD__CUBIC3_BLOCK, NULL, cols, 1, out, ostride, clamped);
+        return cubic3_block(t, NULL, cols, 1, out, ostride, clamped);
     return cubic3_partial(t, m, NULL, cols, out, ostride, clamped);
 }
 

@@ -884,13 +884,23 @@ static int prepare_lookup(ctd_table *t)
             if (nb > ((size_t)1 << 20))
                 nb = (size_t)1 << 20;
         }
+        a->cell_fine = span / (double)nb <= minw;
+        if (a->interp == 3 && n >= 4 && a->cell_fine) {
+            /* The cubic lookup's one-step search in w (src/interp.c) is
+             * exact by construction with a bucket count that keeps every
+             * node away from the bucket edges (cell_exact); a finer count
+             * keeps cell_fine. */
+            size_t nb2 = cell_exact_count(a, nb);
+            if (nb2 != 0)
+                nb = nb2;
+            a->cell_exact = nb2 != 0;
+        }
         a->cell_bucket = malloc(nb * sizeof *a->cell_bucket);
         if (a->cell_bucket == NULL)
             return CTD_E_NOMEM;
         a->cell_nb = nb;
         a->cell_inv_bw = (double)nb / span;
         a->cell_bmax = (double)(nb - 1);
-        a->cell_fine = span / (double)nb <= minw;
         for (b = 0; b < nb; b++) {
             double wb = w0 + span * (double)b / (double)nb;
             while (i + 2 < n && a->wnodes[i + 1] <= wb)
@@ -898,30 +908,9 @@ static int prepare_lookup(ctd_table *t)
             a->cell_bucket[b] = (uint32_t)i;
         }
         if (a->interp == 3 && n >= 4 && a->cell_fine) {
-            /* The cubic lookup's one-step search in w (src/interp.c): in
-             * bucket b the cell is cell_bucket[b], or the next one from
+            /* In bucket b the cell is cell_bucket[b], or the next one from
              * w >= cell_next[b], the one node inside the bucket (+inf when
              * there is none, or it is the last node). */
-            size_t nb2 = cell_exact_count(a, nb);
-            if (nb2 != nb) {
-                /* a bucket count that keeps every node away from the
-                 * bucket edges (cell_exact): the same buckets rebuilt */
-                uint32_t *cb = realloc(a->cell_bucket, nb2 * sizeof *cb);
-                if (cb == NULL)
-                    return CTD_E_NOMEM;
-                a->cell_bucket = cb;
-                nb = nb2;
-                a->cell_nb = nb;
-                a->cell_inv_bw = (double)nb / span;
-                a->cell_bmax = (double)(nb - 1);
-                for (b = 0, i = 0; b < nb; b++) {
-                    double wb = w0 + span * (double)b / (double)nb;
-                    while (i + 2 < n && a->wnodes[i + 1] <= wb)
-                        i++;
-                    a->cell_bucket[b] = (uint32_t)i;
-                }
-            }
-            a->cell_exact = nb2 != 0;
             a->cell_next = malloc(nb * sizeof *a->cell_next);
             if (a->cell_next == NULL)
                 return CTD_E_NOMEM;
@@ -1040,12 +1029,6 @@ static CTD__INLINE double warp_fast(const ctd__axis_impl *a, double x)
     default:
         return ctd__warp(a->warp, a->warp_a, x);
     }
-}
-
-size_t ctd__axis_cell(const ctd__axis_impl *a, double x, double w)
-{
-    double s;
-    return a->uniform ? ctd__uniform_cell(a, w, &s) : ctd__search_cell(a, x, w);
 }
 
 /* Cell index i and fraction s for a clamped coordinate x on axis a, and its

@@ -141,6 +141,17 @@ typedef struct ctd__stencil {
 } ctd__stencil;
 void ctd__axis_stencil(const ctd__axis_impl *a, double x, ctd__stencil *st);
 
+/* The cubic Lagrange weights on equally spaced nodes 0, 1, 2, 3 at u: no
+ * divisions, exact (0 or 1) at the nodes (src/interp.c, src/brdf.c). */
+static CTD__INLINE void ctd__lagrange4_uniform(double u, double *wt)
+{
+    double u1 = u - 1.0, u2 = u - 2.0, u3 = u - 3.0;
+    wt[0] = -(u1 * u2 * u3) * (1.0 / 6.0);
+    wt[1] = u * u2 * u3 * 0.5;
+    wt[2] = -(u * u1 * u3) * 0.5;
+    wt[3] = u * u1 * u2 * (1.0 / 6.0);
+}
+
 /* The channel value of stored value v under an encoding (spec 5.6). */
 double ctd__decode(int encoding, double v);
 static CTD__INLINE double ctd__decode_inline(int encoding, double v)
@@ -207,10 +218,6 @@ static CTD__INLINE size_t ctd__search_cell(const ctd__axis_impl *a, double x, do
         return lo;
     }
 }
-
-/* The cell [node i, node i+1] holding clamped coordinate x (warped: w) on
- * an axis of n >= 2 nodes: computed on uniform axes, else bisected. */
-size_t ctd__axis_cell(const ctd__axis_impl *a, double x, double w);
 
 /* The lookup of a table with some cubic axis (any_cubic), src/interp.c:
  * same contract, clamping, flags and NaN handling as the multilinear one. */
