@@ -158,6 +158,45 @@ static double batch_ns(const ctd_table *t, int reps)
     return median(rc, reps);
 }
 
+/* The points pts sorted by their cell of table t (the last node <= x on
+ * each axis, axis 0 slowest): the order of a renderer whose queries are
+ * coherent.  The values do not depend on the order; the time may. */
+static size_t cell_key[NPTS], cell_ord[NPTS];
+static int by_cell_key(const void *a, const void *b)
+{
+    size_t ka = cell_key[*(const size_t *)a], kb = cell_key[*(const size_t *)b];
+    return ka < kb ? -1 : ka > kb;
+}
+static void sort_points_by_cell(const ctd_table *t)
+{
+    static double tmp[NPTS][3];
+    size_t i;
+    int d;
+    for (i = 0; i < NPTS; i++) {
+        size_t key = 0;
+        for (d = 0; d < 3; d++) {
+            ctd_axis a;
+            size_t lo = 0, hi;
+            ctd_table_axis(t, d, &a);
+            hi = a.n - 1;
+            while (hi - lo > 1) {
+                size_t mid = lo + (hi - lo) / 2;
+                if (a.nodes[mid] <= pts[i][d])
+                    lo = mid;
+                else
+                    hi = mid;
+            }
+            key = key * a.n + lo;
+        }
+        cell_key[i] = key;
+        cell_ord[i] = i;
+    }
+    qsort(cell_ord, NPTS, sizeof cell_ord[0], by_cell_key);
+    memcpy(tmp, pts, sizeof pts);
+    for (i = 0; i < NPTS; i++)
+        memcpy(pts[i], tmp[cell_ord[i]], sizeof pts[i]);
+}
+
 static double direct_us(double tol, int reps, size_t n)
 {
     double r[64], rc[64], acc = 0.0;
@@ -482,6 +521,16 @@ int main(int argc, char **argv)
                "points); same nodes linear %.1f ns\n", ranges[k], k == 3 ? "f32" : "f64",
                k == 0 ? "linear (preset)" : "cubic", batch_ns(tab[k], reps),
                batch_ns(lin, reps));
+        if (k == 1) {
+            /* the default table (26.5 MB, beyond the caches): random order
+             * waits on memory; the same points in cell order */
+            double sc, sl;
+            sort_points_by_cell(tab[k]);
+            sc = batch_ns(tab[k], reps);
+            sl = batch_ns(lin, reps);
+            printf("batch  %-7s f64: cubic %.1f ns cpu per point, the same points in the order "
+                   "of their cells; same nodes linear %.1f ns\n", ranges[k], sc, sl);
+        }
         ctd_table_free(lin);
     }
     make_points(0);
