@@ -66,7 +66,7 @@
  * The plan path (s->fast: every lookup a slice, no CTD_FALLBACK_DIRECT, one
  * Fresnel index) evaluates the same formulas with fewer operations, each
  * the same to rounding: directions unit to 1e-8 are normalised without a
- * square root (1/|v| = 1 - d/2 + 3d^2/8, d = |v|^2 - 1); G1's argument and
+ * square root (1/|v| = 1.5 - |v|^2/2 to 0.4 ulp, unit()); G1's argument and
  * its rational warp share one division (w = X / (X + a cos theta),
  * X = beta sin theta / f); a renorm axis warped by x^2 takes sin^2 theta_d =
  * (1 - cos)(1 + cos) without a square root; axes uniform in w to 1e-12 of
@@ -81,17 +81,33 @@
  * expm1, acos-free phi, sqrt normalisation) to 1e-13, on generated and on
  * the committed tables.
  *
+ * Common plans (at most 4 wavelengths, every table of the kind the default
+ * and compact sets have, no CTD_FALLBACK_DIRECT, one Fresnel index) run
+ * quick_core instead: the same formulas again, straight-line code for the
+ * plan's wavelength count with fewer square roots and divisions; see its
+ * comment.
+ *
  * Speed of ctd_brdf_plan_eval (build/bench/bench_brdf [file], 3
- * wavelengths, all lobes, nickel-like; 2-core AMD EPYC (Zen 1) VM shared
- * with other jobs, median thread CPU time, +-10 ns from run to run): with
- * tables/ctd-default.ctd 415 -> 314 ns, generated tables 455 -> 351 ns,
- * tables/ctd-compact.ctd 342 ns (the compact and generated renorm tables
- * are LOG1M-encoded: one more 1 - e^-v per wavelength).  What
- * remains is about 14 exp/log evaluations (D: 3; per wavelength the conv
- * warp, the lobe's power as a log and an exp, 1 - A_spec; plus 3 decodes
- * for LOG1M tables) at 6-9 ns of throughput each, 5 square roots, 9
- * divisions and ~1300 other instructions.  Inline versions of the
- * remaining libm calls measured slower on this machine (no FMA at -O2).
+ * wavelengths, all lobes, nickel-like; 2-core AMD EPYC (Zen 1) VM at 2 GHz
+ * shared with other jobs, median thread CPU time, +-5 ns from run to run
+ * and from one build to the next, code layout included): with
+ * tables/ctd-default.ctd 415 -> 314 -> 257 ns (session 4, quick_core),
+ * generated tables 455 -> 351 -> 290 ns, tables/ctd-compact.ctd 344 ->
+ * 282 ns (the compact and generated renorm tables are LOG1M-encoded: one
+ * more 1 - e^-v per wavelength, ~30 ns).  Where the rest goes, measured in
+ * session 4 by replacing one part of quick_core at a time with a cheap
+ * stand-in (a throw-away build, not a command in the repo; default file):
+ * the 3 lobe-power logs 22 ns, the 3 conv-warp logs 26 ns, the 3 renorm
+ * values 26 ns (generated tables: 58 ns, of which the 3 decodes 28 ns),
+ * the 3 1 - A_spec 16 ns, the 3 lobe exps 12 ns, D's log and two exps
+ * 18 ns, Fresnel 5-11 ns, normalising the two directions 12 ns; entry,
+ * normalisation and half vector alone 13 ns.  valgrind --tool=callgrind on
+ * a driver calling ctd_brdf_plan_eval counts about 1750 instructions per
+ * evaluation, so 3.3 per cycle at 2 GHz: each remaining part costs about
+ * its instruction count.  Measured and not kept (slower or equal):
+ * inline log/exp kernels for D and the lobe, pow(), Fresnel inlined, the
+ * libm calls grouped first, renorm or D moved before G1, one division for
+ * both G1 warps (also less accurate near the horizon) or for the three 1/T.
  *
  * D is computed in logarithms near the horizon so that tiny cosines neither
  * overflow nor produce 0/0; every output is checked to be finite.  The
@@ -211,33 +227,43 @@ static int load_material(const ctd_material *src, ctd_material *m)
     return CTD_OK;
 }
 
-static int check_material(const ctd_material *m, size_t nw)
+/* The first field of m outside its domain, as ctd_material_problem words
+ * it, or NULL. */
+static const char *material_problem(const ctd_material *m, size_t nw)
 {
     size_t j;
-    if (!(m->beta > 0.0) || !fin(m->beta) || !(m->p > 0.0) || !fin(m->p))
-        return CTD_E_INVAL;
+    if (!(m->beta > 0.0) || !fin(m->beta))
+        return "beta must be finite and > 0";
+    if (!(m->p > 0.0) || !fin(m->p))
+        return "p must be finite and > 0";
     if (!(m->sigma_s >= 0.0) || !fin(m->sigma_s))
-        return CTD_E_INVAL;
-    if (m->sigma_s > 0.0 &&
-        (!(m->b > 0.0) || !fin(m->b) || !(m->c > 1.0) || !fin(m->c)))
-        return CTD_E_INVAL;
+        return "sigma_s must be finite and >= 0";
+    if (m->sigma_s > 0.0 && (!(m->b > 0.0) || !fin(m->b)))
+        return "b must be finite and > 0 when sigma_s > 0";
+    if (m->sigma_s > 0.0 && (!(m->c > 1.0) || !fin(m->c)))
+        return "c must be finite and > 1 when sigma_s > 0";
     if (!(m->q_scale >= 0.0) || !fin(m->q_scale))
-        return CTD_E_INVAL;
+        return "q_scale must be finite and >= 0";
     if (m->eta_wl == NULL && (!(m->eta > 0.0) || !fin(m->eta)))
-        return CTD_E_INVAL;
+        return "eta must be finite and > 0";
     if (m->k_wl == NULL && (!(m->k >= 0.0) || !fin(m->k)))
-        return CTD_E_INVAL;
+        return "k must be finite and >= 0";
     if (m->albedo_wl == NULL && !(m->albedo >= 0.0 && m->albedo <= 1.0))
-        return CTD_E_INVAL;
+        return "albedo must be in [0, 1]";
     for (j = 0; j < nw; j++) {
         if (m->eta_wl != NULL && (!(m->eta_wl[j] > 0.0) || !fin(m->eta_wl[j])))
-            return CTD_E_INVAL;
+            return "every eta_wl[j] must be finite and > 0";
         if (m->k_wl != NULL && (!(m->k_wl[j] >= 0.0) || !fin(m->k_wl[j])))
-            return CTD_E_INVAL;
+            return "every k_wl[j] must be finite and >= 0";
         if (m->albedo_wl != NULL && !(m->albedo_wl[j] >= 0.0 && m->albedo_wl[j] <= 1.0))
-            return CTD_E_INVAL;
+            return "every albedo_wl[j] must be in [0, 1]";
     }
-    return CTD_OK;
+    return NULL;
+}
+
+static int check_material(const ctd_material *m, size_t nw)
+{
+    return material_problem(m, nw) != NULL ? CTD_E_INVAL : CTD_OK;
 }
 
 int ctd_material_check(const ctd_material *src, size_t n_wavelengths)
@@ -247,6 +273,16 @@ int ctd_material_check(const ctd_material *src, size_t n_wavelengths)
     if (rc != CTD_OK)
         return rc;
     return check_material(&m, n_wavelengths);
+}
+
+const char *ctd_material_problem(const ctd_material *src, size_t n_wavelengths)
+{
+    ctd_material m;
+    if (src == NULL)
+        return "the material is NULL";
+    if (load_material(src, &m) != CTD_OK)
+        return "the material's size field is not a size this library knows";
+    return material_problem(&m, n_wavelengths);
 }
 
 static int load_tables(const ctd_brdf_tables *src, ctd_brdf_tables *t)
@@ -300,6 +336,8 @@ typedef struct slice {
     int limit;         /* a table with a cubic axis: ctd__eval_cubic's  */
     double *clo, *chi; /* limiter, per cell x channel: min / max stored
                           value over the cell's full stencil            */
+    int pos;           /* channel 0 interpolates to >= 0: its node values
+                          (linear) or its limiter's minima (cubic) are    */
 } slice;
 
 /* Builds the slice of table t along axis sd with every other axis d at
@@ -451,6 +489,10 @@ static int slice_build(slice *s, const ctd_table *t, int sd, const double *coord
     memcpy(s->clo, cmin, sizeof(double) * ncell * (size_t)nch);
     memcpy(s->chi, cmax, sizeof(double) * ncell * (size_t)nch);
     free(cmin);
+    s->pos = 1;
+    for (k = 0; k < (s->limit ? ncell : n); k++)
+        if (!((s->limit ? s->clo : s->v)[k * (size_t)nch] >= 0.0))
+            s->pos = 0;
     if (n >= 2) {
         double dw = (a->wn[n - 1] - a->wn[0]) / (double)(n - 1);
         a->uniform = dw > 0.0 && fin(dw);
@@ -728,6 +770,12 @@ typedef struct prep {
                          no limiter, identity encodings                 */
     int rn_sq;        /* renorm slices on the warp w = x^2, x >= 0      */
     double rn_lo2, rn_hi2; /* their clamp range, squared                */
+    int rn_pos;       /* every renorm slice's pos                       */
+    /* Plans of the common kind (ctd_brdf_plan_create): quick_core for the
+     * plan's number of wavelengths, which returns 0 when it leaves the pair
+     * to eval_one; NULL otherwise. */
+    int (*quick)(const struct prep *s, const double *wi, const double *wo, double *out,
+                 unsigned *clamped);
 } prep;
 
 static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *mat,
@@ -770,6 +818,8 @@ static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *m
     s->spectral_ior = s->m.eta_wl != NULL || s->m.k_wl != NULL;
     s->g1s = s->rns = s->cvs = NULL;
     s->g1_fused = s->rn_sq = s->fast = s->cv_lin2 = 0;
+    s->rn_pos = 0;
+    s->quick = NULL;
     return CTD_OK;
 }
 
@@ -1332,15 +1382,233 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
     return CTD_OK;
 }
 
+/* ---- the common plan, straight-line ------------------------------------------- */
+
+/* slice_value for a one-channel slice (channel 0) on an axis of n >= 2
+ * nodes, with the slice's kind passed in (plan constants held in locals, so
+ * that they stay in registers across libm calls): cubic (4 weights) or
+ * linear, limiter, encoding; pos: every stored value >= 0, so that a
+ * LOG1M value (convex weights, or limited) needs no check. */
+HOT_INLINE double q_value1(const slice *r, const sloc *L, int cubic, int limit, int enc, int pos)
+{
+    const double *v = r->v + L->j0;
+    double x = cubic ? (L->wt[0] * v[0] + L->wt[1] * v[1]) + (L->wt[2] * v[2] + L->wt[3] * v[3])
+                     : L->wt[0] * v[0] + L->wt[1] * v[1];
+    if (limit) {
+        if (!(x >= r->clo[L->i]))
+            x = r->clo[L->i];
+        if (x > r->chi[L->i])
+            x = r->chi[L->i];
+    }
+    if (enc == CTD_ENC_IDENTITY)
+        return x;
+    if (enc == CTD_ENC_LOG1M && pos)
+        return ctd__fomexp(x);
+    return decode(enc, x);
+}
+
+/* At most this many wavelengths; loops over them unrolled completely. */
+#define QUICK_MAX 4
+#if defined(__GNUC__) && !defined(__clang__)
+#define QUICK_UNROLL _Pragma("GCC unroll 4")
+#elif defined(__clang__)
+#define QUICK_UNROLL _Pragma("unroll")
+#else
+#define QUICK_UNROLL
+#endif
+
+/* eval_one for a plan of the common kind (set up in ctd_brdf_plan_create:
+ * s->fast, G1 on the fused rational warp, renorm on the x^2 warp when
+ * sigma_s > 0, a cv_lin2 conv slice when diffraction is asked for, at most
+ * QUICK_MAX wavelengths), with nw a constant after inlining, so that the
+ * wavelength loops unroll (QUICK_UNROLL: GCC -O2 does not peel them) and no
+ * branch depends on a wavelength; the plan's constants (table kinds, lobes)
+ * are tested once per call and always go the same way.  The formulas of
+ * eval_one and wl_fast, the same to rounding, with less work:
+ *  - cos theta_d = |h|/2 (for unit wi, wo: i.h = 1 + i.o = |i + o|^2 / 2),
+ *    one square root; relative error ~ 1e-16/|h|, where (i.h)/|h| had
+ *    1e-16/|h|^2 from the rounding of |wi|^2 - |wo|^2;
+ *  - 1/hz^2 and 1/|h|^2 from one division q = 1/(hz^2 |h|^2), so
+ *    tan^2 theta_h = hxy^2/hz^2, 1/cos^2 theta_h = |h|^2/hz^2 and
+ *    sin^2 theta_h = hxy^2/|h|^2 need no square root (D's chain starts
+ *    without waiting for one);
+ *  - phi = atan2(|a x b|, a . b) of the unnormalised azimuth vectors (well
+ *    conditioned at 0 and pi, no division, no square root);
+ *  - slice values through q_value1 (the kind of each slice in locals);
+ *  - the phases of wl_fast (renorm values, 1 - A_spec, conv warps and
+ *    cells, the lobes' logs, their exps, sums) after G1, G and D.
+ * Returns 0, having written nothing, for the rare pairs left to eval_one:
+ * a direction along the normal, a G1 argument outside the fused range,
+ * |h| tiny, cos theta_h < 1e-3, G = 0, or a wavelength with 1 - A_spec = 0
+ * (cos theta_d = 0) or T = 0 under diffraction.  tests/test_brdf_plan.c
+ * checks it against the general plan path (a plan of nw + 4 wavelengths)
+ * and against the model in plain libm. */
+HOT_INLINE int quick_core(const prep *s, const double *wi, const double *wo, double *out,
+                          unsigned *clamped, const size_t nw)
+{
+    const sax *ax = &s->g1s->ax;
+    const wlc *wc = s->wc;
+    double ix = wi[0], iy = wi[1], ci = wi[2], ox = wo[0], oy = wo[1], co = wo[2];
+    double hx = ix + ox, hy = iy + oy, hz = ci + co;
+    double hxy2 = hx * hx + hy * hy, hz2 = hz * hz, hl2 = hxy2 + hz2;
+    double si2 = ix * ix + iy * iy, so2 = ox * ox + oy * oy;
+    double qd, rz2, sh2, dic2, dx, cd, cd2, sd2, si, so, Xi, Xo, ai, ao, gi, go, ga, gb;
+    double G, F, FG, spec = 0.0, dif = 0.0, lam = 0.0;
+    double T[QUICK_MAX], oma[QUICK_MAX], iT[QUICK_MAX], C[QUICK_MAX];
+    unsigned cl = 0, rb = 0, cb = 0;
+    const int g_cub = ax->cubic, g_lim = s->g1s->limit, g_enc = s->g1s->enc[0],
+              g_pos = s->g1s->pos;
+    const int r_cub = s->need_t ? s->rns[0].ax.cubic : 0, r_lim = s->need_t ? s->rns[0].limit : 0,
+              r_enc = s->need_t ? s->rns[0].enc[0] : 0, r_pos = s->rn_pos;
+    size_t q;
+    sloc L;
+
+    /* |h|^2 > 1e-100 and cos^2 theta_h >= 1e-6 keep hz^2 |h|^2 >= 1e-206 */
+    if (!(hl2 > 1e-100) || !(hz2 >= 1e-6 * hl2) || !(si2 > 0.0) || !(so2 > 0.0) ||
+        !(ci > 1e-150) || !(co > 1e-150))
+        return 0;
+    qd = 1.0 / (hz2 * hl2);
+    rz2 = hl2 * qd;          /* 1 / hz^2 */
+    sh2 = hxy2 * (hz2 * qd); /* sin^2 theta_h */
+    dic2 = hl2 * rz2;        /* 1 / cos^2 theta_h */
+    dx = hxy2 * rz2 * s->inv_beta2;
+    cd = 0.5 * sqrt(hl2);
+    if (cd > 1.0)
+        cd = 1.0;
+    cd2 = cd * cd;
+    sd2 = (1.0 - cd) * (1.0 + cd);
+
+    /* G1 at wi and wo: t = beta sin / cos on the rational warp of t / f */
+    si = sqrt(si2);
+    so = sqrt(so2);
+    Xi = s->g1_xs * si;
+    Xo = s->g1_xs * so;
+    if (!(Xi >= ax->lo * ci && Xi <= ax->hi * ci && Xo >= ax->lo * co && Xo <= ax->hi * co))
+        return 0;
+    ai = Xi + ax->warp_a * ci;
+    ao = Xo + ax->warp_a * co;
+    /* two divisions, not one for both: near the horizon w -> 1 and G1 is
+     * proportional to 1 - w, so w's rounding must be the lookup's own */
+    sax_place(ax, Xi / ai, &L);
+    gi = q_value1(s->g1s, &L, g_cub, g_lim, g_enc, g_pos);
+    sax_place(ax, Xo / ao, &L);
+    go = q_value1(s->g1s, &L, g_cub, g_lim, g_enc, g_pos);
+    gi = gi > 1.0 ? 1.0 : (gi > 0.0 ? gi : 0.0);
+    go = go > 1.0 ? 1.0 : (go > 0.0 ? go : 0.0);
+    if (s->g1s->fixed_bits != 0)
+        cl |= CTD_BRDF_G1;
+    ga = gi < go ? gi : go;
+    gb = gi < go ? go : gi;
+    if (!(ga > 0.0))
+        return 0;
+    if (gb < 1.0) {
+        double phi = atan2(fabs(ix * oy - iy * ox), ix * ox + iy * oy);
+        lam = 4.41 * phi / (4.41 * phi + 1.0);
+    }
+    G = ga * gb / (gb + lam * ga * (1.0 - gb));
+    F = fresnel_ef(cd, s->fe, s->f4);
+    FG = F * G;
+
+    if (s->lobes & CTD_LOBE_SPECULAR) {
+        /* D G / (4 ci co) = dk e^-y, y = dx^p; 0 beyond dx_cut (y > 746) */
+        if (dx < s->dx_cut) {
+            double dk = s->norm * (dic2 * dic2) * G / (4.0 * ci * co), y, ctg;
+            y = s->p_gen ? exp(s->m.p * log(dx)) : epd_pow(dx, s->m.p);
+            ctg = y < 746.0 ? dk * exp(-y) : 0.0;
+            spec = fin(ctg) ? F * ctg : 0.0;
+        }
+    }
+    if (s->need_diffuse)
+        dif = (1.0 - fresnel_ef(ci, s->fe, s->f4)) * (1.0 - fresnel_ef(co, s->fe, s->f4)) / PI;
+
+    QUICK_UNROLL for (q = 0; q < nw; q++) {
+        T[q] = 1.0;
+        oma[q] = 0.0;
+        C[q] = 0.0;
+        iT[q] = 0.0;
+    }
+    if (s->need_t) {
+        double w2 = sd2;
+        if (!(w2 >= s->rn_lo2)) {
+            w2 = s->rn_lo2;
+            rb = s->rns[0].ax.bit;
+        } else if (w2 > s->rn_hi2) {
+            w2 = s->rn_hi2;
+            rb = s->rns[0].ax.bit;
+        }
+        sax_place(&s->rns[0].ax, w2, &L);
+        QUICK_UNROLL for (q = 0; q < nw; q++) {
+            T[q] = q_value1(&s->rns[q], &L, r_cub, r_lim, r_enc, r_pos);
+            rb |= s->rns[q].fixed_bits;
+        }
+        QUICK_UNROLL for (q = 0; q < nw; q++)
+            oma[q] = one_minus_exp_neg((wc[q].kx * cd2) * T[q]);
+        if (rb != 0)
+            cl |= CTD_BRDF_RENORM;
+    }
+    if (s->need_conv) {
+        const slice *cv = s->cvs;
+        double w[QUICK_MAX], r0[QUICK_MAX], r1[QUICK_MAX];
+        QUICK_UNROLL for (q = 0; q < nw; q++)
+            if (!(oma[q] > 0.0 && T[q] > 0.0))
+                return 0;
+        QUICK_UNROLL for (q = 0; q < nw; q++)
+            w[q] = sax_warp(&cv->ax, wc[q].B * cd, &cb);
+        QUICK_UNROLL for (q = 0; q < nw; q++)
+            slice_lin2(cv, w[q], &r0[q], &r1[q]);
+        QUICK_UNROLL for (q = 0; q < nw; q++)
+            iT[q] = 1.0 / T[q];
+        QUICK_UNROLL for (q = 0; q < nw; q++)
+            C[q] = s->cexp * log(1.0 + 4.0 * r1[q] * r1[q] * sh2);
+        QUICK_UNROLL for (q = 0; q < nw; q++)
+            C[q] = r0[q] * ctd__fexp(C[q]);
+        if ((cb | cv->fixed_bits) != 0)
+            cl |= CTD_BRDF_CONV;
+    }
+    QUICK_UNROLL for (q = 0; q < nw; q++) {
+        double v = (1.0 - oma[q]) * spec, d = oma[q] * FG * C[q] * wc[q].kd * iT[q];
+        if (C[q] > 0.0 && fin(d))
+            v += d;
+        v += wc[q].alb * dif;
+        out[q] = fin(v) && v > 0.0 ? v : 0.0;
+    }
+    if (clamped != NULL)
+        *clamped = cl;
+    return 1;
+}
+
+static int eval_quick1(const prep *s, const double *wi, const double *wo, double *out,
+                       unsigned *clamped)
+{
+    return quick_core(s, wi, wo, out, clamped, 1);
+}
+static int eval_quick2(const prep *s, const double *wi, const double *wo, double *out,
+                       unsigned *clamped)
+{
+    return quick_core(s, wi, wo, out, clamped, 2);
+}
+static int eval_quick3(const prep *s, const double *wi, const double *wo, double *out,
+                       unsigned *clamped)
+{
+    return quick_core(s, wi, wo, out, clamped, 3);
+}
+static int eval_quick4(const prep *s, const double *wi, const double *wo, double *out,
+                       unsigned *clamped)
+{
+    return quick_core(s, wi, wo, out, clamped, 4);
+}
+
 /* Normalises v into u; returns 0 for a zero, NaN or infinite vector.
  * Inputs already unit to 1e-8 (the common case) skip the square root and
  * the division: with d = |v|^2 - 1, 1/|v| = 1 - d/2 + 3d^2/8 - O(d^3), and
- * |d|^3 < 1e-24 is far below rounding, so u is the same to rounding. */
+ * 3d^2/8 < 3.8e-17 is below half an ulp of 1, so 1/|v| = 1.5 - |v|^2/2 (one
+ * multiplication and one subtraction on the critical path) gives u the
+ * same to rounding. */
 HOT_INLINE int unit(const double *v, double *u)
 {
     double l, il, n2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2], d = n2 - 1.0;
     if (fabs(d) < 1e-8) {
-        il = 1.0 + d * (0.375 * d - 0.5);
+        il = 1.5 - 0.5 * n2;
         u[0] = v[0] * il;
         u[1] = v[1] * il;
         u[2] = v[2] * il;
@@ -1388,6 +1656,8 @@ static int eval_point(const prep *s, const double *wi_raw, const double *wo_raw,
             out[j] = 0.0;
         return CTD_OK;                 /* at or below the horizon */
     }
+    if (s->quick != NULL && s->quick(s, wi, wo, out, clamped))
+        return CTD_OK;
     rc = eval_one(s, wi, wo, out, clamped);
     if (rc != CTD_OK) {
         for (j = 0; j < s->nw; j++)
@@ -1563,6 +1833,9 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
         }
         if (ok && ch >= 0) {
             const sax *a = &p->rns[0].ax;
+            s->rn_pos = 1;
+            for (j = 0; j < nw; j++)
+                s->rn_pos &= p->rns[j].pos;
             s->rns = p->rns;
             s->rn_sq = a->warp == CTD_WARP_POW && a->warp_a == 2.0 && !a->rel && a->n >= 2 &&
                        a->lo >= 0.0;
@@ -1602,6 +1875,13 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
     s->fast = !(s->t.flags & CTD_FALLBACK_DIRECT) && !s->spectral_ior && s->need_g &&
               s->g1s != NULL && (!s->need_t || (s->rns != NULL && s->t.renorm != NULL)) &&
               (!s->need_conv || (s->cvs != NULL && s->t.conv != NULL));
+    if (s->fast && s->g1_fused && (!s->need_t || (s->rn_sq && s->rns[0].ax.n >= 2)) &&
+        (!s->need_conv || s->cv_lin2) && nw <= QUICK_MAX) {
+        static int (*const quick[QUICK_MAX])(const prep *, const double *, const double *,
+                                             double *, unsigned *) = {
+            eval_quick1, eval_quick2, eval_quick3, eval_quick4};
+        s->quick = quick[nw - 1];
+    }
     *out = p;
     return CTD_OK;
 fail:
@@ -1612,6 +1892,12 @@ fail:
 size_t ctd_brdf_plan_wavelengths(const ctd_brdf_plan *plan)
 {
     return plan != NULL ? plan->s.nw : 0;
+}
+
+/* For tests (src/internal.h). */
+int ctd__brdf_plan_quick(const ctd_brdf_plan *plan)
+{
+    return plan != NULL && plan->s.quick != NULL ? (int)plan->s.nw : 0;
 }
 
 int ctd_brdf_plan_eval(const ctd_brdf_plan *plan, const double wi[3], const double wo[3],

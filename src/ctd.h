@@ -356,6 +356,10 @@ typedef struct ctd_brdf_tables {
 /* Checks a material for n_wavelengths wavelengths (CTD_E_INVAL if a field
  * is NaN or out of its domain, or size is wrong). */
 int ctd_material_check(const ctd_material *m, size_t n_wavelengths);
+/* What ctd_material_check rejects, as a static sentence naming the first
+ * offending field and its domain ("beta must be finite and > 0"), or NULL
+ * when it accepts the material.  Thread safe; the string is never freed. */
+const char *ctd_material_problem(const ctd_material *m, size_t n_wavelengths);
 
 /* Evaluates rho(wi, wo) (1/sr) at n_wavelengths wavelengths (um, > 0):
  * out[n_wavelengths] receives the sum of the lobes selected by `lobes`.

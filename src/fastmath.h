@@ -43,6 +43,12 @@
  *    degree-10 polynomial fitted to (1 - e^-x)/x on [0, ln 2] (relative
  *    error 3e-17: the accuracy of expm1 for small x), and 1 - ctd__fexp(-x)
  *    above ln 2 where the subtraction is exact (Sterbenz); within 2 ulp.
+ *    From 38 on, e^-x < 2^-54 and the correctly rounded value is 1, which
+ *    is returned: no path calls libm.
+ *  - ctd__fexp_core and ctd__flog_core: the kernels alone, for callers that
+ *    guarantee |x| < 708, resp. a positive normal finite x; an inlined
+ *    kernel with no libm call on any path lets the compiler keep the
+ *    caller's values in registers (every SSE register is caller-saved).
  * Coefficients were fitted here (weighted least squares on Chebyshev
  * nodes in 50-digit arithmetic, mpmath) and the tables computed with
  * mpmath, not taken from any library.
@@ -341,14 +347,14 @@ static const double ctd__fm_logt[4 * 128] = {
 };
 
 
-/* e^x, within about 0.6 ulp; libm's exp for |x| >= 708, inf and NaN. */
-static inline double ctd__fexp(double x)
+/* e^x for |x| < 708 (the caller guarantees it), within about 0.6 ulp:
+ * ctd__fexp without the test and without a call to libm, so that the
+ * code around an inlined use keeps its values in registers. */
+static inline double ctd__fexp_core(double x)
 {
     double kd, r, r2, p, hi, lo, sc;
     uint64_t ki;
     unsigned j;
-    if (!(fabs(x) < 708.0))
-        return exp(x);
     kd = x * CTD__FM_N_LN2 + CTD__FM_SHIFT;
     ki = ctd__fm_bits(kd); /* low bits: k in two's complement */
     kd -= CTD__FM_SHIFT;
@@ -365,16 +371,22 @@ static inline double ctd__fexp(double x)
     return sc * (hi + (lo + hi * p));
 }
 
-/* ln x, within about 0.6 ulp; libm's log for x <= 0, subnormal, inf, NaN. */
-static inline double ctd__flog(double x)
+/* e^x, within about 0.6 ulp; libm's exp for |x| >= 708, inf and NaN. */
+static inline double ctd__fexp(double x)
+{
+    if (!(fabs(x) < 708.0))
+        return exp(x);
+    return ctd__fexp_core(x);
+}
+
+/* ln x for a positive, normal, finite x (the caller guarantees it), within
+ * about 0.6 ulp: ctd__flog without the test and the call to libm. */
+static inline double ctd__flog_core(double x)
 {
     uint64_t ix = ctd__fm_bits(x), tmp;
     const double *t;
     double z, r, k, q, a, b, e1, hi, lo;
     int ke;
-    /* normal positive finite: biased exponent in [1, 2046], sign clear */
-    if (ix - 0x0010000000000000u >= 0x7fe0000000000000u)
-        return log(x);
     tmp = ix - 0x3fe6000000000000u; /* z = x / 2^k in [0x1.6p-1, 0x1.6p0) */
     ke = (int)(tmp >> 52);          /* k mod 4096 */
     k = (double)(ke >= 2048 ? ke - 4096 : ke);
@@ -392,6 +404,15 @@ static inline double ctd__flog(double x)
     hi = b + r;
     lo = (b - hi) + r;
     return hi + (lo + (e1 + (k * CTD__FM_LN2_LO + t[3]) + r * r * q));
+}
+
+/* ln x, within about 0.6 ulp; libm's log for x <= 0, subnormal, inf, NaN. */
+static inline double ctd__flog(double x)
+{
+    /* normal positive finite: biased exponent in [1, 2046], sign clear */
+    if (ctd__fm_bits(x) - 0x0010000000000000u >= 0x7fe0000000000000u)
+        return log(x);
+    return ctd__flog_core(x);
 }
 
 /* x^y = e^(y ln x) for x > 0. */
@@ -413,12 +434,15 @@ static inline double ctd__fm_omexp_poly(double x)
     return x + x * (x * p); /* the exact x leads */
 }
 
-/* 1 - e^-x for x >= 0 (NaN for NaN). */
+/* 1 - e^-x for x >= 0 (NaN for NaN).  Above 38, e^-x < 2^-54 and
+ * 1 - e^-x rounds to 1 exactly, so no call to libm is needed anywhere. */
 static inline double ctd__fomexp(double x)
 {
     if (x < 0x1.62e42fefa39efp-1)
         return ctd__fm_omexp_poly(x);
-    return 1.0 - ctd__fexp(-x);
+    if (!(x >= 38.0))
+        return 1.0 - ctd__fexp_core(-x); /* also NaN: NaN */
+    return 1.0;
 }
 
 #endif

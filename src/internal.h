@@ -107,4 +107,9 @@ enum { CTD__KIND_NONE = 0, CTD__KIND_G1, CTD__KIND_RENORM, CTD__KIND_CONV };
 int ctd__typed_eval(const ctd_table *t, int kind, const double *coords, double *out,
                     unsigned *clamped);
 
+/* For tests (src/brdf.c): the plan's wavelength count when it runs the
+ * straight-line path of common plans (quick_core), 0 when it runs the
+ * general one. */
+int ctd__brdf_plan_quick(const ctd_brdf_plan *plan);
+
 #endif

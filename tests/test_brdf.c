@@ -347,6 +347,62 @@ static void test_invalid(void **state)
     assert_ok(ctd_material_check(&m, 0));
 }
 
+/* ctd_material_problem names the field ctd_material_check rejects, and
+ * says nothing exactly when the check passes. */
+static void test_material_problem(void **state)
+{
+    static const struct {
+        size_t off;
+        double bad;
+        const char *field;
+    } cases[] = {
+        {offsetof(ctd_material, beta), 0.0, "beta"},
+        {offsetof(ctd_material, beta), -0.2, "beta"},
+        {offsetof(ctd_material, beta), INFINITY, "beta"},
+        {offsetof(ctd_material, p), NAN, "p"},
+        {offsetof(ctd_material, sigma_s), -1e-3, "sigma_s"},
+        {offsetof(ctd_material, b), 0.0, "b"},
+        {offsetof(ctd_material, c), 1.0, "c"},
+        {offsetof(ctd_material, c), NAN, "c"},
+        {offsetof(ctd_material, q_scale), -1.0, "q_scale"},
+        {offsetof(ctd_material, eta), 0.0, "eta"},
+        {offsetof(ctd_material, k), -0.5, "k"},
+        {offsetof(ctd_material, albedo), 1.5, "albedo"},
+    };
+    double eta_wl[NW] = {1.5, -1.0, 1.4};
+    ctd_material m;
+    size_t i;
+    const char *why;
+    (void)state;
+    m = nickel();
+    assert_null(ctd_material_problem(&m, NW));
+    m = plastic();
+    assert_null(ctd_material_problem(&m, NW));
+    for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        m = nickel();
+        memcpy((char *)&m + cases[i].off, &cases[i].bad, sizeof(double));
+        assert_int_equal(ctd_material_check(&m, 0), CTD_E_INVAL);
+        why = ctd_material_problem(&m, 0);
+        assert_non_null(why);
+        /* the sentence starts with the field's name, then a space */
+        assert_int_equal(strncmp(why, cases[i].field, strlen(cases[i].field)), 0);
+        assert_true(why[strlen(cases[i].field)] == ' ');
+    }
+    /* per-wavelength arrays: only the first nw entries count */
+    m = nickel();
+    m.eta_wl = eta_wl;
+    assert_int_equal(ctd_material_check(&m, 1), CTD_OK);
+    assert_null(ctd_material_problem(&m, 1));
+    assert_int_equal(ctd_material_check(&m, NW), CTD_E_INVAL);
+    why = ctd_material_problem(&m, NW);
+    assert_non_null(why);
+    assert_non_null(strstr(why, "eta_wl"));
+    m = nickel();
+    m.size = 8;
+    assert_non_null(strstr(ctd_material_problem(&m, 0), "size"));
+    assert_non_null(strstr(ctd_material_problem(NULL, 0), "NULL"));
+}
+
 /* Directional albedo a(wi) = integral of rho cos theta_o over the outgoing
  * hemisphere: Gauss-Legendre in mu = cos theta_o (nodes from
  * ctd__gauss_legendre mapped to [0, 1]) times the midpoint rule in phi. */
@@ -541,6 +597,7 @@ int main(void)
         cmocka_unit_test(test_reciprocity),
         cmocka_unit_test(test_edge_cases),
         cmocka_unit_test(test_invalid),
+        cmocka_unit_test(test_material_problem),
         cmocka_unit_test(test_specular_energy),
         cmocka_unit_test(test_albedo),
         cmocka_unit_test(test_diffraction_energy),

@@ -10,6 +10,7 @@
  * error statuses of plan creation.
  */
 #include "ctd_test.h"
+#include "internal.h" /* ctd__brdf_plan_quick */
 
 #include <stdlib.h>
 #include <string.h>
@@ -105,6 +106,24 @@ static void dir(double lo, double *v)
     v[0] = st * cos(ph);
     v[1] = st * sin(ph);
     v[2] = ct;
+}
+
+/* Pair n of a test's random directions: grazing (cos >= 0.002) for wi when
+ * n % 5 == 0 and for wo when n % mo == 0, a mirror pair when n % 7 == 0,
+ * and wo scaled to length 3.7 or 1e-3 for n % 11 == 3 or 5 (not unit). */
+static void random_pair(int n, int mo, double *wi, double *wo)
+{
+    double sc = n % 11 == 3 ? 3.7 : (n % 11 == 5 ? 1e-3 : 1.0);
+    int k;
+    dir(n % 5 == 0 ? 0.002 : 0.05, wi);
+    dir(n % mo == 0 ? 0.002 : 0.05, wo);
+    if (n % 7 == 0) {
+        wo[0] = -wi[0];
+        wo[1] = -wi[1];
+        wo[2] = wi[2];
+    }
+    for (k = 0; k < 3; k++)
+        wo[k] *= sc;
 }
 
 /* Plan vs ctd_brdf_eval at npts random pairs: values to 1e-11 relative,
@@ -278,19 +297,11 @@ static double against_reference(const ctd_brdf_tables *tabs, const ctd_material 
 {
     ctd_brdf_plan *plan = NULL;
     double worst = 0.0;
-    int n, j, k;
+    int n, j;
     assert_ok(ctd_brdf_plan_create(&plan, tabs, m, NW, WL, CTD_LOBE_ALL));
     for (n = 0; n < npts; n++) {
-        double wi[3], wo[3], a[NW], b[NW], sc = n % 11 == 3 ? 3.7 : (n % 11 == 5 ? 1e-3 : 1.0);
-        dir(n % 5 == 0 ? 0.002 : 0.05, wi);
-        dir(n % 3 == 0 ? 0.002 : 0.05, wo);
-        if (n % 7 == 0) {
-            wo[0] = -wi[0];
-            wo[1] = -wi[1];
-            wo[2] = wi[2];
-        }
-        for (k = 0; k < 3; k++)
-            wo[k] *= sc;
+        double wi[3], wo[3], a[NW], b[NW];
+        random_pair(n, 3, wi, wo);
         ref_brdf(tabs, m, wi, wo, a);
         assert_ok(ctd_brdf_plan_eval(plan, wi, wo, b, NULL));
         for (j = 0; j < NW; j++) {
@@ -315,12 +326,16 @@ static void test_plan_matches_libm_reference(void **state)
 {
     static const char *files[2] = {"ctd-default.ctd", "ctd-compact.ctd"};
     const char *dir_env = getenv("CTD_TEST_DIR");
-    ctd_material m[3];
+    ctd_material m[6];
     int k, i, f;
     (void)state;
     m[0] = base(0.15, 1.5, 0.02, 1.5, 2.5);  /* the bench's nickel */
     m[1] = base(0.12, 1.5, 0.03, 2.5, 2.5);
     m[2] = base(0.2, 1.5, 0.01, 1.2, 2.5);
+    /* the powers the plans spell out (committed tables: inside their ranges) */
+    m[3] = base(0.15, 1.0, 0.02, 1.5, 2.5);
+    m[4] = base(0.2, 2.0, 0.03, 2.0, 2.2);
+    m[5] = base(0.1, 0.5, 0.02, 1.5, 2.8);
     for (k = 0; k < 2; k++)
         for (i = 0; i < 3; i++) {
             double w = against_reference(&SET[k], &m[i], 400);
@@ -364,8 +379,8 @@ static void test_plan_matches_libm_reference(void **state)
         t.renorm = ctd_file_get(cf, "renorm");
         t.conv = ctd_file_get(cf, "conv");
         assert_true(t.g1 != NULL && t.renorm != NULL && t.conv != NULL);
-        for (i = 0; i < 3; i++) {
-            double w = against_reference(&t, &m[i], 1500);
+        for (i = 0; i < 6; i++) {
+            double w = against_reference(&t, &m[i], i < 3 ? 1500 : 800);
             print_message("%s, material %d: worst relative difference %.3g\n", files[f], i, w);
             assert_true(w <= REF_TOL);
         }
@@ -560,12 +575,215 @@ static void test_plan_errors(void **state)
     assert_int_equal(ctd_brdf_plan_wavelengths(NULL), 0);
 }
 
+/* ---- the straight-line path of common plans ----------------------------------- */
+
+/* Direction pairs at the limits of the straight-line path (quick_core) and
+ * at the pairs it leaves to the general one. */
+static void special_pair(int k, double *wi, double *wo)
+{
+    double c;
+    dir(0.05, wi);
+    dir(0.05, wo);
+    switch (k % 10) {
+    case 0: /* wi along the normal: sin theta_i = 0 (general path) */
+        wi[0] = wi[1] = 0.0;
+        wi[2] = 1.0;
+        break;
+    case 1: /* both along the normal: h = n, theta_d = 0 */
+        wi[0] = wi[1] = wo[0] = wo[1] = 0.0;
+        wi[2] = wo[2] = 1.0;
+        break;
+    case 2: /* mirror pair: h = n, tan theta_h = 0 */
+        wo[0] = -wi[0];
+        wo[1] = -wi[1];
+        wo[2] = wi[2];
+        break;
+    case 3: /* both grazing, nearly opposite azimuths: cos theta_h small */
+        c = 1e-3;
+        wi[0] = sqrt(1.0 - c * c);
+        wi[1] = 0.0;
+        wi[2] = c;
+        wo[0] = -0.999;
+        wo[1] = sqrt(1.0 - 0.999 * 0.999 - 4.0 * c * c);
+        wo[2] = 2.0 * c;
+        break;
+    case 4: /* wi at 1e-12 from the horizon: G1 ~ 0 */
+        c = 1e-12;
+        wi[0] = sqrt(1.0 - c * c) * 0.6;
+        wi[1] = sqrt(1.0 - c * c) * 0.8;
+        wi[2] = c;
+        break;
+    case 5: /* opposite azimuths in the plane: phi = pi */
+        wi[0] = 0.8;
+        wi[1] = 0.0;
+        wi[2] = 0.6;
+        wo[0] = -0.28;
+        wo[1] = 0.0;
+        wo[2] = 0.96;
+        break;
+    case 6: /* retro-reflection: wo = wi, phi = 0, theta_d = 0 */
+        memcpy(wo, wi, sizeof(double) * 3);
+        break;
+    case 7: /* unit to 3e-9 only: the square-root-free normalisation */
+        wi[0] *= 1.0 + 3e-9;
+        wi[1] *= 1.0 + 3e-9;
+        wi[2] *= 1.0 + 3e-9;
+        wo[0] *= 1.0 - 2e-9;
+        break;
+    case 8: /* h = n at grazing: wi, wo opposite at cos = 0.05 */
+        c = 0.05;
+        wi[0] = sqrt(1.0 - c * c);
+        wi[1] = 0.0;
+        wi[2] = c;
+        wo[0] = -wi[0];
+        wo[1] = 0.0;
+        wo[2] = c;
+        break;
+    default: /* cos theta_i = 1e-200: below the straight-line path's range */
+        wi[0] = 1.0;
+        wi[1] = 0.0;
+        wi[2] = 1e-200;
+        break;
+    }
+}
+
+/* A plan of nw wavelengths against the first nw wavelengths of a plan of
+ * nw + 4 (the same wavelengths twice), which runs the general plan path
+ * (eval_one, wl_fast): the same formulas by other algebra, so the same
+ * values to rounding and the same clamp bits, at random pairs
+ * (grazing to 0.002, mirror pairs, inputs off unit length) and at
+ * special_pair's.  "To rounding" is 1e-12 relative plus the conditioning of
+ * the specular tail e^-y, y = (tan^2 theta_h / beta^2)^p: a few ulps of y
+ * times y (y reaches 746, where D is 1e-324).  Returns
+ * ctd__brdf_plan_quick of the first plan. */
+static int quick_vs_general(const ctd_brdf_tables *tabs, const ctd_material *m, unsigned lobes,
+                            size_t nw, int npts)
+{
+    static const double wl4[4] = {0.645, 0.526, 0.444, 0.58};
+    double wl[8];
+    ctd_brdf_plan *pq = NULL, *pg = NULL;
+    size_t j;
+    int n, k, quick;
+    for (j = 0; j < nw + 4; j++)
+        wl[j] = wl4[j % nw];
+    assert_ok(ctd_brdf_plan_create(&pq, tabs, m, nw, wl, lobes));
+    assert_ok(ctd_brdf_plan_create(&pg, tabs, m, nw + 4, wl, lobes));
+    quick = ctd__brdf_plan_quick(pq);
+    assert_true(quick == 0 || quick == (int)nw);
+    assert_int_equal(ctd__brdf_plan_quick(pg), 0);
+    for (n = 0; n < npts; n++) {
+        double wi[3], wo[3], a[8], b[8];
+        double y, tol;
+        unsigned ca = 0, cb = 0;
+        if (n % 3 == 1)
+            special_pair(n / 3, wi, wo);
+        else
+            random_pair(n, 4, wi, wo);
+        assert_ok(ctd_brdf_plan_eval(pq, wi, wo, a, &ca));
+        assert_ok(ctd_brdf_plan_eval(pg, wi, wo, b, &cb));
+        {
+            double li = sqrt(wi[0] * wi[0] + wi[1] * wi[1] + wi[2] * wi[2]);
+            double lo = sqrt(wo[0] * wo[0] + wo[1] * wo[1] + wo[2] * wo[2]);
+            double h[3], t2;
+            for (k = 0; k < 3; k++)
+                h[k] = wi[k] / li + wo[k] / lo;
+            t2 = (h[0] * h[0] + h[1] * h[1]) / (h[2] * h[2]) / (m->beta * m->beta);
+            y = h[2] > 0.0 ? pow(t2, m->p) : 0.0;
+            tol = 1e-12 + 1e-14 * (y < 746.0 ? y : 746.0);
+        }
+        if (ca != cb || getenv("CTD_TEST_VERBOSE") != NULL)
+            for (j = 0; j < nw; j++)
+                if (ca != cb || fabs(a[j] - b[j]) > tol * fabs(b[j]))
+                    print_message("  pair %d wi %.17g %.17g %.17g wo %.17g %.17g %.17g: %.17g vs "
+                                  "%.17g, bits %u vs %u\n", n, wi[0], wi[1], wi[2], wo[0], wo[1],
+                                  wo[2], a[j], b[j], ca, cb);
+        assert_int_equal(ca, cb);
+        for (j = 0; j < nw; j++) {
+            assert_true(isfinite(a[j]) && a[j] >= 0.0);
+            assert_close(a[j], b[j], 1e-300, tol);
+        }
+    }
+    ctd_brdf_plan_free(pq);
+    ctd_brdf_plan_free(pg);
+    return quick;
+}
+
+/* Every material kind and lobe subset the straight-line path takes (and the
+ * ones it does not), on the generated sets and the committed tables: the
+ * general shapes p = 1.5, the spelled-out powers p = 1, 2, 1/2, sigma_s = 0
+ * (no renorm), a dielectric with a diffuse base, clamping materials; 1 to 4
+ * wavelengths. */
+static void test_plan_quick_matches_general(void **state)
+{
+    static const char *files[2] = {"ctd-default.ctd", "ctd-compact.ctd"};
+    unsigned lobes[5] = {CTD_LOBE_ALL, CTD_LOBE_SPECULAR, CTD_LOBE_DIFFRACTION,
+                         CTD_LOBE_SPECULAR | CTD_LOBE_DIFFUSE, CTD_LOBE_DIFFUSE};
+    const char *dir_env = getenv("CTD_TEST_DIR");
+    ctd_material mats[7];
+    ctd_brdf_tables sets[4];
+    ctd_file *cf[2] = {NULL, NULL};
+    int nsets = 2, k, im, il, f, used = 0;
+    size_t nw;
+    (void)state;
+    mats[0] = base(0.15, 1.5, 0.02, 1.5, 2.5);
+    mats[1] = base(0.15, 1.0, 0.02, 1.5, 2.5);
+    mats[2] = base(0.2, 2.0, 0.03, 2.0, 2.5);
+    mats[3] = base(0.12, 0.5, 0.02, 1.5, 2.5);
+    mats[4] = base(0.15, 1.5, 0.0, 1.5, 2.5);
+    mats[5] = base(0.2, 1.5, 0.01, 2.0, 2.5);
+    mats[5].eta = 1.5;
+    mats[5].k = 0.0;
+    mats[5].albedo = 0.8;
+    mats[6] = base(0.3, 2.0, 0.04, 0.3, 3.5); /* clamps: beta, p, b/lambda, c */
+    sets[0] = SET[0];
+    sets[1] = SET[1];
+    for (f = 0; f < 2; f++) {
+        char path[1024];
+        snprintf(path, sizeof path, "%s/../tables/%s", dir_env && *dir_env ? dir_env : "tests",
+                 files[f]);
+        cf[f] = ctd_file_new();
+        assert_non_null(cf[f]);
+        if (ctd_file_read(cf[f], path) != CTD_OK) {
+            print_message("%s not readable: skipped\n", path);
+            continue;
+        }
+        memset(&sets[nsets], 0, sizeof sets[nsets]);
+        sets[nsets].size = sizeof sets[nsets];
+        sets[nsets].g1 = ctd_file_get(cf[f], "g1");
+        sets[nsets].renorm = ctd_file_get(cf[f], "renorm");
+        sets[nsets].conv = ctd_file_get(cf[f], "conv");
+        assert_true(sets[nsets].g1 && sets[nsets].renorm && sets[nsets].conv);
+        nsets++;
+    }
+    for (k = 0; k < nsets; k++) {
+        int q;
+        for (im = 0; im < 7; im++)
+            for (il = 0; il < 5; il++) {
+                q = quick_vs_general(&sets[k], &mats[im], lobes[il], 3, il == 0 ? 90 : 30);
+                if (lobes[il] == CTD_LOBE_DIFFUSE)
+                    assert_int_equal(q, 0); /* no G: the general path */
+                used += q > 0;
+            }
+        for (nw = 1; nw <= 4; nw++) {
+            q = quick_vs_general(&sets[k], &mats[0], CTD_LOBE_ALL, nw, 60);
+            /* the multilinear set and the committed files take the path */
+            if (k != 1)
+                assert_int_equal(q, (int)nw);
+        }
+    }
+    print_message("%d of %d (set, material, lobes) plans took the straight-line path\n", used,
+                  nsets * 7 * 5);
+    for (f = 0; f < 2; f++)
+        ctd_file_free(cf[f]);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_typed_lookups_match_table_eval),
         cmocka_unit_test(test_plan_matches_eval),
         cmocka_unit_test(test_plan_matches_libm_reference),
+        cmocka_unit_test(test_plan_quick_matches_general),
         cmocka_unit_test(test_plan_spectral),
         cmocka_unit_test(test_plan_fallback_direct),
         cmocka_unit_test(test_plan_no_tables),

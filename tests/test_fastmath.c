@@ -176,9 +176,44 @@ static void test_omexp(void **state)
     assert_true(ctd__fomexp(0.0) == 0.0);
     assert_true(ctd__fomexp(5e-324) == 5e-324);          /* 1 - e^-x = x below 2^-53 */
     assert_true(ctd__fomexp(1e-20) == 1e-20);
+    /* above 38, e^-x < 2^-54 and the correctly rounded 1 - e^-x is 1: the
+     * kernel returns 1 there without computing e^-x */
+    for (x = 36.0; x < 60.0; x += 0.01)
+        assert_true(ulps(ctd__fomexp(x), -expm1l(-(long double)x)) <= 2.0);
+    for (x = 38.0; x < 60.0; x += 0.01)
+        assert_true(ctd__fomexp(x) == (double)(-expm1l(-(long double)x)));
+    assert_true(ctd__fomexp(nextafter(38.0, 0.0)) < 1.0 ||
+                (double)(-expm1l(-(long double)nextafter(38.0, 0.0))) == 1.0);
     assert_true(ctd__fomexp(800.0) == 1.0);
     assert_true(ctd__fomexp(HUGE_VAL) == 1.0);
     assert_true(isnan(ctd__fomexp(NAN)));
+}
+
+/* The kernels without the range test and the libm fallback (for callers
+ * that guarantee the range): the same accuracy over the whole range, and
+ * the values of ctd__fexp / ctd__flog there. */
+static void test_cores(void **state)
+{
+    double worst_e = 0.0, worst_l = 0.0;
+    int i;
+    (void)state;
+    for (i = 0; i < N_RANDOM; i++) {
+        double x = (2.0 * rnd() - 1.0) * 707.99, y = ldexp(0.5 + rnd(), (int)(2040.0 * rnd()) - 1020);
+        double ue = ulps(ctd__fexp_core(x), expl((long double)x));
+        double ul = ulps(ctd__flog_core(y), logl((long double)y));
+        worst_e = ue > worst_e ? ue : worst_e;
+        worst_l = ul > worst_l ? ul : worst_l;
+        assert_true(ctd__fexp_core(x) == ctd__fexp(x));
+        assert_true(ctd__flog_core(y) == ctd__flog(y));
+    }
+    print_message("cores: exp worst %.3g ulp, log worst %.3g ulp\n", worst_e, worst_l);
+    assert_true(worst_e <= 1.5 && worst_l <= 1.5);
+    assert_true(ctd__fexp_core(0.0) == 1.0);
+    assert_true(ulps(ctd__fexp_core(-707.9), expl((long double)-707.9)) <= 1.5);
+    assert_true(ulps(ctd__fexp_core(707.9), expl((long double)707.9)) <= 1.5);
+    assert_true(ctd__flog_core(1.0) == 0.0);
+    assert_true(ulps(ctd__flog_core(DBL_MIN), logl((long double)DBL_MIN)) <= 1.0);
+    assert_true(ulps(ctd__flog_core(DBL_MAX), logl((long double)DBL_MAX)) <= 1.0);
 }
 
 int main(void)
@@ -188,6 +223,7 @@ int main(void)
         cmocka_unit_test(test_log),
         cmocka_unit_test(test_pow),
         cmocka_unit_test(test_omexp),
+        cmocka_unit_test(test_cores),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

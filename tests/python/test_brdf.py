@@ -1,5 +1,7 @@
 """ctd.brdf / ctd.Material over numpy arrays, against an independent numpy
 Beckmann Cook-Torrance, closed forms, reciprocity and the C tables."""
+import ctypes
+
 import numpy as np
 import pytest
 from scipy import special
@@ -125,6 +127,18 @@ def test_material_errors():
     with pytest.raises(ctd.CtdError) as e:
         ctd.Material(beta=0.1, p=1.0, sigma_s=0.1, b=1.0, c=1.0, eta=1.5)
     assert e.value.name == "CTD_E_INVAL"
+    assert "c must be finite and > 1" in str(e.value)       # ctd_material_problem
+    for bad, field in ((dict(beta=-0.1), "beta"), (dict(k=-1.0), "k"),
+                       (dict(albedo=1.2), "albedo"), (dict(sigma_s=-0.01), "sigma_s")):
+        kw = dict(beta=0.1, p=1.0, eta=1.5)
+        kw.update(bad)
+        with pytest.raises(ctd.CtdError) as e:
+            ctd.Material(**kw)
+        assert e.value.detail.startswith(field + " ")
+    with pytest.raises(ctd.CtdError) as e:                  # per wavelength, at plan time
+        ctd.brdf(None, ctd.Material(beta=0.1, p=1.0, eta=[1.5, -1.0]), [0, 0, 1], [0, 0, 1],
+                 [0.5, 0.6])
+    assert "eta_wl" in e.value.detail
     with pytest.raises(ValueError):
         ctd.Material(beta=0.1, p=1.0, sigma_s=0.1, eta=1.5)     # b, c missing
     with pytest.raises(ValueError):
@@ -142,3 +156,69 @@ def test_material_errors():
         ctd.brdf(None, m, [0, 0, 1], [0, 0, 1], -0.5)
     with pytest.raises(ValueError):
         ctd.brdf(None, m, [0, 0, 1], [0, 0, 1], 0.5, lobes="glossy")
+
+
+def full_ref(tables, beta, p, sigma_s, b, c, n, wi, wo, wl):
+    """The whole two-scale model (PHYSICS.md section 1) in numpy, with the
+    tables looked up through Table.eval (ctd_table_eval), complex Fresnel,
+    phi from the azimuths: independent of src/brdf.c's plans, whose
+    straight-line path (quick_core) this exercises through ctd.brdf."""
+    wi = wi / np.linalg.norm(wi, axis=-1, keepdims=True)
+    wo = wo / np.linalg.norm(wo, axis=-1, keepdims=True)
+    h = wi + wo
+    h /= np.linalg.norm(h, axis=-1, keepdims=True)
+    ch = h[..., 2]
+    sh2 = 1 - ch * ch
+    cd = np.clip(np.sum(wi * h, axis=-1), 0, 1)
+    sd = np.sqrt(np.maximum(0, 1 - cd * cd))
+
+    def g1(w):
+        sn = np.hypot(w[..., 0], w[..., 1])
+        g = tables["g1"].eval(p=np.full(sn.shape, p), t=beta * sn / w[..., 2])[..., 0]
+        return np.clip(g, 0, 1)
+    gi, go = g1(wi), g1(wo)
+    ga, gb = np.minimum(gi, go), np.maximum(gi, go)
+    phi = np.abs(np.angle(np.exp(1j * (np.arctan2(wi[..., 1], wi[..., 0]) -
+                                        np.arctan2(wo[..., 1], wo[..., 0])))))
+    lm = np.where(gb < 1, 4.41 * phi / (4.41 * phi + 1), 0.0)
+    G = 1 / (1 + (1 / ga - 1) + lm * (1 / gb - 1))
+    F = fresnel_ref(cd, n)
+    norm = p / (np.pi * special.gamma(1 / p)) / beta ** 2
+    D = norm * np.exp(-((sh2 / (ch * ch)) / beta ** 2) ** p) / ch ** 4
+    out = []
+    for lam in wl:
+        B = b / lam
+        ones = np.ones(cd.shape)
+        T = tables["renorm"].eval(sin_theta=sd, b=B * ones, c=c * ones)[..., 0]
+        A = np.exp(-(4 * np.pi * sigma_s * cd / lam) ** 2 * T)
+        cv = tables["conv"].eval(p=p * ones, beta=beta * ones, c=c * ones, u=B * cd)
+        C = cv[..., 0] * (1 + 4 * cv[..., 1] ** 2 * sh2) ** (-(c + 1) / 2)
+        out.append(A * F * D * G / (4 * wi[..., 2] * wo[..., 2]) +
+                   -np.expm1(-(4 * np.pi * sigma_s * cd / lam) ** 2 * T) * F * G * C * norm *
+                   B * B * (c - 1) / (2 * np.pi) / T)
+    return np.stack(out, axis=-1)
+
+
+@pytest.mark.parametrize("nw", [1, 2, 3, 4])
+def test_full_model_with_tables(tables, nw):
+    """ctd.brdf with tables, 1 to 4 wavelengths (the plans' straight-line
+    path), against full_ref at random pairs, grazing ones and mirror pairs
+    (h = n): the same to rounding (the conditioning of D's tail e^-y is
+    y ulps; y <= 746)."""
+    rng = np.random.default_rng(17 + nw)
+    wl = np.array([0.645, 0.526, 0.444, 0.58])[:nw]
+    wi, wo = dirs(rng, 400), dirs(rng, 400)
+    wi[::5, 2] = rng.uniform(0.002, 0.01, 80)
+    wi[::5, :2] *= (np.sqrt(1 - wi[::5, 2] ** 2) / np.hypot(wi[::5, 0], wi[::5, 1]))[:, None]
+    wo[::7] = wi[::7] * [-1, -1, 1]
+    for beta, p in ((0.17, 1.5), (0.15, 1.0)):
+        m = ctd.Material(beta=beta, p=p, sigma_s=0.03, b=1.2, c=2.5, eta=1.98, k=3.74)
+        got = ctd.brdf(tables, m, wi, wo, wl)
+        quick = getattr(ctd._lib.lib, "ctd__brdf_plan_quick", None)  # internal, src/brdf.c
+        if quick is not None:
+            quick.argtypes, quick.restype = [ctypes.c_void_p], ctypes.c_int
+            plan = ctd._brdf.BrdfPlan(tables, m, wl)
+            assert quick(plan._ptr) == nw                 # the path under test was taken
+        want = full_ref(tables, beta, p, 0.03, 1.2, 2.5, 1.98 + 3.74j, wi, wo, wl)
+        assert np.all(np.isfinite(got)) and np.all(got >= 0)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-300)

@@ -18,6 +18,15 @@ from ._tables import Table
 from ._util import as_real, column, run_chunked
 
 
+def _problem(m, nw):
+    """ctd_material_problem's sentence for the C material m, or "" (also
+    with a library built before it existed)."""
+    try:
+        return L.dec(L.fn("ctd_material_problem")(ctypes.byref(m), nw)) or ""
+    except AttributeError:
+        return ""
+
+
 class Material:
     """A two-scale material (lengths in micrometres).
 
@@ -49,7 +58,7 @@ class Material:
         m, _ = self._struct(None)
         rc = L.lib.ctd_material_check(ctypes.byref(m), ctypes.c_size_t(0))
         if rc != 0:
-            raise L.CtdError(rc, "Material(%s)" % self._desc())
+            raise L.CtdError(rc, "Material(%s)" % self._desc(), _problem(m, 0))
 
     @staticmethod
     def _spec(v, name):
@@ -159,8 +168,9 @@ class BrdfPlan:
         ptr = ctypes.c_void_p()
         rc = L.fn("ctd_brdf_plan_create")(ctypes.byref(ptr), ctypes.byref(t), ctypes.byref(m),
                                           wl.size, wl.ctypes.data, mask)
+        detail = _problem(m, wl.size) if rc != 0 else ""
         del keep                                  # copied by the plan
-        L.check(rc, "ctd_brdf_plan_create(%r)" % material)
+        L.check(rc, "ctd_brdf_plan_create(%r)" % material, detail)
         self._ptr = ptr.value
         self._free = L.fn("ctd_brdf_plan_free")
         self._eval = L.fn("ctd_brdf_plan_eval_batch")

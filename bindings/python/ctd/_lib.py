@@ -181,6 +181,7 @@ _LAZY = {
     "ctd_conv_direct": (_INT, [_D, _D, _D, _D, _D, _PD]),
     "ctd_conv_fit": (_INT, [_D, _D, _D, _D, _S, _PD, _PD, _PD]),
     "ctd_fresnel": (_INT, [_D, _D, _D, _PD]),
+    "ctd_material_problem": (_S, [_VP, _SZ]),
     "ctd_brdf_eval_batch": (_INT, [ctypes.POINTER(BrdfTables), ctypes.POINTER(MaterialC), _SZ,
                                    _VP, _VP, _SZ, _VP, ctypes.c_uint, _VP, _VP]),
     "ctd_brdf_plan_create": (_INT, [ctypes.POINTER(_VP), ctypes.POINTER(BrdfTables),
