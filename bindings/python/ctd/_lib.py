@@ -32,7 +32,8 @@ BRDF_CLAMP = {"g1": 1, "renorm": 2, "conv": 4}
 class CtdError(Exception):
     """A libctd call failed.  status: the negative ctd_status code; name:
     its enum name; message: ctd_strerror(status); detail: the file's
-    ctd_file_detail() for reads, else ""."""
+    ctd_file_detail() for reads, ctd_material_problem() for a rejected
+    material, else ""."""
 
     def __init__(self, status, where="", detail=""):
         self.status = int(status)
