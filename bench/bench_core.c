@@ -32,6 +32,8 @@
 #include "ctd.h"
 
 #include <math.h>
+#include <pthread.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -432,6 +434,93 @@ static double bare_floor_cubic3(const size_t *shape, int reps)
     return med;
 }
 
+/* The memory floor: random 64-byte cache lines read from a 32 MB array
+ * (bigger than the 8 MB L3 here, like the default renorm table's 26.5 MB),
+ * 16 addresses prefetched ahead and then summed, so that the misses
+ * overlap as in the library's staged batch.  Reported as lines per second
+ * of wall time on 1 and 2 threads, and as the cubic lookups per second it
+ * allows at 16 lines each (one per row of a 4 x 4 x 4 stencil; a row
+ * straddling two lines needs more). */
+#define LINES_N ((size_t)1 << 19)
+#define LINES_READS 4000000L
+typedef struct lines_arg {
+    const double *v;
+    uint64_t seed;
+    double sum;
+} lines_arg;
+
+static void *lines_run(void *p)
+{
+    lines_arg *a = p;
+    uint64_t s = a->seed;
+    double acc = 0.0;
+    long i;
+    int q;
+    for (i = 0; i < LINES_READS; i += 16) {
+        size_t ix[16];
+        for (q = 0; q < 16; q++) {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            ix[q] = (size_t)(s >> 20) % LINES_N * 8;
+#if defined(__GNUC__)
+            __builtin_prefetch(a->v + ix[q]);
+#endif
+        }
+        for (q = 0; q < 16; q++)
+            acc += a->v[ix[q]];
+    }
+    a->sum = acc;
+    return NULL;
+}
+
+static double wall_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static void memory_floor(int reps)
+{
+    double *v = malloc(LINES_N * 64), runs[MAXREPS], sum = 0.0;
+    size_t i;
+    int th, r, k;
+    if (v == NULL)
+        return;
+    for (i = 0; i < LINES_N * 8; i++)
+        v[i] = 1.0;
+    for (th = 1; th <= 2; th++) {
+        double med;
+        for (r = 0; r < reps; r++) {
+            pthread_t tid[2];
+            lines_arg a[2];
+            int started = 0;
+            double t0 = wall_s();
+            for (k = 0; k < th; k++) {
+                a[k].v = v;
+                a[k].seed = 0x9e3779b97f4a7c15ull * (uint64_t)(2 * r + k + 1);
+            }
+            /* the second thread first, then the first in this one */
+            if (th > 1)
+                started = pthread_create(&tid[0], NULL, lines_run, &a[1]) == 0;
+            if (th > 1 && !started)
+                lines_run(&a[1]);
+            lines_run(&a[0]);
+            if (started)
+                pthread_join(tid[0], NULL);
+            runs[r] = (double)(th * LINES_READS) / (wall_s() - t0);
+            for (k = 0; k < th; k++)
+                sum += a[k].sum;
+        }
+        med = median_of(runs, reps);
+        printf("# floor: memory, random 64-byte lines from a 32 MB array, %d thread%s: %.3g lines/s "
+               "(wall), %.3g cubic lookups/s at 16 lines each (checksum %.6g)\n", th,
+               th > 1 ? "s" : " ", med, med / 16.0, sum);
+    }
+    free(v);
+}
+
 int main(void)
 {
     static const bcase cases[] = {
@@ -470,5 +559,6 @@ int main(void)
         bare_floor_cubic3(c3c, reps);
         bare_floor_cubic3(c3d, reps);
     }
+    memory_floor(reps < 5 ? reps : 5);
     return fail;
 }
