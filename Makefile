@@ -110,6 +110,7 @@ fuzz:
 	@echo "run: $(B)/fuzz/fuzz_load -max_total_time=600 tests/fuzz-corpus"
 
 fuzz-run: fuzz
+	mkdir -p $(B)/fuzz/corpus
 	$(B)/fuzz/fuzz_load -max_total_time=$${FUZZ_SECONDS:-300} -max_len=8192 -print_final_stats=1 \
 	    $(B)/fuzz/corpus tests/fuzz-corpus tests/golden tests/hostile
 
