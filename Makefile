@@ -82,8 +82,15 @@ $(B)/tests/cxx_header: tests/cxx_header.cpp src/ctd.h $(B)/libctd.a
 	@mkdir -p $(dir $@)
 	$(CXX) -std=c++11 -Wall -Wextra -pedantic -Werror -Isrc -o $@ $< $(B)/libctd.a $(LDLIBS_CORE)
 
-test-cxx: $(B)/tests/cxx_header
+test-cxx: $(B)/tests/cxx_header $(B)/examples/brdf_plan
 	$(B)/tests/cxx_header
+	$(B)/examples/brdf_plan tables/ctd-default.ctd
+
+# The C example of the README and docs/examples: built with the public
+# header only, the way a renderer links it.
+$(B)/examples/brdf_plan: docs/examples/brdf_plan.c src/ctd.h $(B)/libctd.a
+	@mkdir -p $(dir $@)
+	$(CC) $(ALL_CFLAGS) -o $@ $< $(B)/libctd.a $(LDLIBS_CORE)
 
 test-c: all $(TEST_BIN) $(B)/fuzz_replay
 	@fail=""; for t in $(TEST_BIN); do echo "== $$t"; $$t || fail="$$fail $$(basename $$t)"; done; \
