@@ -778,6 +778,22 @@ typedef struct prep {
                  unsigned *clamped);
 } prep;
 
+/* sin^2 theta_d clamped to the range of the renorm slices of an rn_sq plan
+ * (their axis warped by x^2), with the axis's clamp bit added to *bits
+ * when it was clamped. */
+HOT_INLINE double rn_w2(const prep *s, double sd2, unsigned *bits)
+{
+    if (!(sd2 >= s->rn_lo2)) {
+        *bits |= s->rns[0].ax.bit;
+        return s->rn_lo2;
+    }
+    if (sd2 > s->rn_hi2) {
+        *bits |= s->rns[0].ax.bit;
+        return s->rn_hi2;
+    }
+    return sd2;
+}
+
 static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *mat,
                    size_t nw, const double *wl, unsigned lobes)
 {
@@ -1063,14 +1079,7 @@ static void wl_fast(const prep *s, double cd, double sd2, double sh2, double G, 
     if (s->need_t) {
         if (s->rn_sq) {
             /* w = sin^2 theta_d = (1 - cd)(1 + cd): no square root */
-            double w2 = sd2;
-            if (!(w2 >= s->rn_lo2)) {
-                w2 = s->rn_lo2;
-                rb = s->rns[0].ax.bit;
-            } else if (w2 > s->rn_hi2) {
-                w2 = s->rn_hi2;
-                rb = s->rns[0].ax.bit;
-            }
+            double w2 = rn_w2(s, sd2, &rb);
             if (s->rns[0].ax.n >= 2)
                 sax_place(&s->rns[0].ax, w2, &L);
         } else {
@@ -1303,16 +1312,8 @@ static int eval_one(const prep *s, const double *wi, const double *wo, double *o
                 /* slices without fallback: the cell of sd once, then values */
                 if (!loc.done && s->rn_sq) {
                     /* w = sin^2 theta_d = (1 - cd)(1 + cd): no square root */
-                    double w2 = sd2;
                     loc.bits = 0;
-                    if (!(w2 >= s->rn_lo2)) {
-                        w2 = s->rn_lo2;
-                        loc.bits = s->rns[0].ax.bit;
-                    } else if (w2 > s->rn_hi2) {
-                        w2 = s->rn_hi2;
-                        loc.bits = s->rns[0].ax.bit;
-                    }
-                    sax_place(&s->rns[0].ax, w2, &loc.L);
+                    sax_place(&s->rns[0].ax, rn_w2(s, sd2, &loc.bits), &loc.L);
                     loc.done = 1;
                 } else if (!loc.done) {
                     loc.bits = 0;
@@ -1528,15 +1529,7 @@ HOT_INLINE int quick_core(const prep *s, const double *wi, const double *wo, dou
         iT[q] = 0.0;
     }
     if (s->need_t) {
-        double w2 = sd2;
-        if (!(w2 >= s->rn_lo2)) {
-            w2 = s->rn_lo2;
-            rb = s->rns[0].ax.bit;
-        } else if (w2 > s->rn_hi2) {
-            w2 = s->rn_hi2;
-            rb = s->rns[0].ax.bit;
-        }
-        sax_place(&s->rns[0].ax, w2, &L);
+        sax_place(&s->rns[0].ax, rn_w2(s, sd2, &rb), &L);
         QUICK_UNROLL for (q = 0; q < nw; q++) {
             T[q] = q_value1(&s->rns[q], &L, r_cub, r_lim, r_enc, r_pos);
             rb |= s->rns[q].fixed_bits;
