@@ -25,10 +25,15 @@ CLI_CFLAGS  = $(EXR_CFLAGS) $(HDF5_CFLAGS)
 CLI_LIBS    = $(EXR_LIBS) $(HDF5_LIBS)
 
 B = build
-LIB_SRC  = $(wildcard src/*.c)
+# The layers of docs/architecture.md, bottom up.  libctd holds the first
+# four; the exporters and the command line are linked into ctdgen only.
+LAYERS   = runtime numerics physics generators
+LIB_SRC  = $(foreach l,$(LAYERS),$(wildcard src/$(l)/*.c))
 LIB_OBJ  = $(LIB_SRC:src/%.c=$(B)/obj/%.o)
-CLI_SRC  = $(filter-out src/cli/ctdgen.c,$(wildcard src/cli/*.c))
-CLI_OBJ  = $(CLI_SRC:src/cli/%.c=$(B)/obj/cli/%.o)
+LIB_HDR  = src/ctd.h $(foreach l,$(LAYERS),$(wildcard src/$(l)/*.h))
+CLI_SRC  = $(wildcard src/exporters/*.c) $(filter-out src/cli/ctdgen.c,$(wildcard src/cli/*.c))
+CLI_OBJ  = $(CLI_SRC:src/%.c=$(B)/obj/%.o)
+CLI_HDR  = src/ctd.h src/exporters/export.h src/cli/cli.h
 TEST_SRC = $(wildcard tests/test_*.c)
 TEST_BIN = $(TEST_SRC:tests/%.c=$(B)/tests/%)
 BENCH_SRC = $(wildcard bench/*.c)
@@ -52,13 +57,17 @@ help:
 deps:
 	@sh tools/deps.sh
 
-$(B)/obj/%.o: src/%.c $(wildcard src/*.h)
-	@mkdir -p $(dir $@)
-	$(CC) $(ALL_CFLAGS) -c $< -o $@
-
-$(B)/obj/cli/%.o: src/cli/%.c src/ctd.h $(wildcard src/cli/*.h)
+$(B)/obj/cli/%.o: src/cli/%.c $(CLI_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(ALL_CFLAGS) $(CLI_CFLAGS) -c $< -o $@
+
+$(B)/obj/exporters/%.o: src/exporters/%.c $(CLI_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(ALL_CFLAGS) $(CLI_CFLAGS) -c $< -o $@
+
+$(B)/obj/%.o: src/%.c $(LIB_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(ALL_CFLAGS) -c $< -o $@
 
 $(B)/libctd.a: $(LIB_OBJ)
 	@mkdir -p $(dir $@)

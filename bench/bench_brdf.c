@@ -246,7 +246,7 @@ int main(int argc, char **argv)
         v[1] = sn * sin(6.283185307179586 * u[1]);
         v[2] = ct;
     }
-    /* the lookup arguments of each pair, as src/brdf.c forms them */
+    /* the lookup arguments of each pair, as src/runtime/brdf.c forms them */
     for (i = 0; i < NPAIR; i++) {
         const double *a = wi + 3 * i, *b = wo + 3 * i;
         double h[3] = {a[0] + b[0], a[1] + b[1], a[2] + b[2]};

@@ -16,9 +16,9 @@
  * Also prints the peak resident set size.  Default: lookup only.
  */
 #define _POSIX_C_SOURCE 200809L
-#include "conv.h"
+#include "physics/conv.h"
 #include "ctd.h"
-#include "zonal.h"
+#include "numerics/zonal.h"
 
 #include <math.h>
 

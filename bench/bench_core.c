@@ -1,5 +1,5 @@
 /*
- * bench_core.c - cost of the table core's lookups (src/table.c), independent
+ * bench_core.c - cost of the table core's lookups (src/runtime/table.c), independent
  * of any physics.
  *
  * Builds tables of rank 1..4 with the sizes ctd actually uses (g1: 1000 t

@@ -5,7 +5,7 @@
  *
  * bench_g1 --sweep RANGE NP NT [threads] generates table g1 of RANGE with
  * NP p nodes and NT t nodes and prints its measured interpolation error
- * (how the presets in src/g1.c were chosen; docs/g1.md).
+ * (how the presets in src/physics/g1.c were chosen; docs/g1.md).
  * bench_g1 --lookup RANGE only times lookups (for a profiler:
  * perf record build/bench/bench_g1 --lookup compact).
  */

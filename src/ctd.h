@@ -304,7 +304,7 @@ int ctd_renorm_eval(const ctd_table *renorm, double sin_theta,
 int ctd_conv_eval(const ctd_table *conv, double p, double beta, double c,
                   double u, unsigned flags, double out[3], unsigned *clamped);
 
-/* BEGIN BRDF (owned by src/brdf.c) */
+/* BEGIN BRDF (owned by src/runtime/brdf.c) */
 /* ------------------------------------------------------------------ */
 /* The two-scale BRDF (PHYSICS.md section 1)                           */
 /* ------------------------------------------------------------------ */

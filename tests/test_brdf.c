@@ -1,5 +1,5 @@
 /*
- * test_brdf.c - the two-scale BRDF (src/brdf.c) against independent
+ * test_brdf.c - the two-scale BRDF (src/runtime/brdf.c) against independent
  * computations: Fresnel by complex arithmetic, p = 1 against a Beckmann
  * Cook-Torrance written here from the closed forms (erf Lambda), exact
  * reciprocity, energy by quadrature over the outgoing hemisphere (albedo <= 1,
@@ -13,7 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "internal.h" /* ctd__gauss_legendre */
+#include "numerics/quad.h" /* ctd__gauss_legendre */
 
 #define PI 3.14159265358979323846
 #define NW 3

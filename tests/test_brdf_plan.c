@@ -1,5 +1,5 @@
 /*
- * test_brdf_plan.c - BRDF plans (ctd_brdf_plan_*, src/brdf.c) against the
+ * test_brdf_plan.c - BRDF plans (ctd_brdf_plan_*, src/runtime/brdf.c) against the
  * plain per-call path ctd_brdf_eval, which looks every table up through the
  * typed lookups (ctd_g1_eval, ctd_renorm_eval, ctd_conv_eval): a plan
  * replaces those lookups by one-dimensional slices, so the two must agree to
@@ -10,7 +10,7 @@
  * error statuses of plan creation.
  */
 #include "ctd_test.h"
-#include "internal.h" /* ctd__brdf_plan_quick */
+#include "runtime/table_impl.h" /* ctd__brdf_plan_quick */
 
 #include <stdlib.h>
 #include <string.h>
@@ -208,7 +208,7 @@ static int typed_match(int k, int verbose)
 
 /* ---- a plan against the model written here with libm ------------------------ */
 
-/* The BRDF of src/brdf.c's header comment computed the plain way, for the
+/* The BRDF of src/runtime/brdf.c's header comment computed the plain way, for the
  * lobes CTD_LOBE_ALL: normalisation by sqrt and division, the Fresnel
  * reflectance with two divisions, D with pow and exp, A_spec with exp and
  * 1 - A_spec with expm1, the conv lobe's power with pow, and

@@ -71,8 +71,8 @@ static void test_parse_warp(void **state)
     assert_int_equal(ctdcli_parse_warp("linear:1", &w, &a), -1);
     assert_int_equal(ctdcli_parse_warp("log:inf", &w, &a), -1);
     assert_int_equal(ctdcli_parse_warp("spline:1", &w, &a), -1);
-    assert_string_equal(ctdcli_warp_name(CTD_WARP_EXPINVPOW), "expinvpow");
-    assert_string_equal(ctdcli_warp_name(99), "unknown");
+    assert_string_equal(ctdexp_warp_name(CTD_WARP_EXPINVPOW), "expinvpow");
+    assert_string_equal(ctdexp_warp_name(99), "unknown");
 }
 
 static void test_parse_axis(void **state)
@@ -163,11 +163,11 @@ static void test_temp_name(void **state)
 {
     char *t;
     (void)state;
-    t = ctdcli_temp_name("dir/sub/out.exr");
+    t = ctdexp_temp_name("dir/sub/out.exr");
     assert_non_null(t);
     assert_true(strncmp(t, "dir/sub/.out.exr.tmp.", 21) == 0);
     free(t);
-    t = ctdcli_temp_name("out.h5");
+    t = ctdexp_temp_name("out.h5");
     assert_non_null(t);
     assert_true(strncmp(t, ".out.h5.tmp.", 12) == 0);
     free(t);
@@ -177,11 +177,11 @@ static void test_fmt_double(void **state)
 {
     char b[32];
     (void)state;
-    ctdcli_fmt_double(b, sizeof b, HUGE_VAL, 9);
+    ctdexp_fmt_double(b, sizeof b, HUGE_VAL, 9);
     assert_string_equal(b, "inf");
-    ctdcli_fmt_double(b, sizeof b, -HUGE_VAL, 9);
+    ctdexp_fmt_double(b, sizeof b, -HUGE_VAL, 9);
     assert_string_equal(b, "-inf");
-    ctdcli_fmt_double(b, sizeof b, 0.1, 17);
+    ctdexp_fmt_double(b, sizeof b, 0.1, 17);
     assert_string_equal(b, "0.10000000000000001");
 }
 

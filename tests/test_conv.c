@@ -1,13 +1,14 @@
 /*
- * test_conv.c - the conv table (src/conv.c): the direct quadrature against
+ * test_conv.c - the conv table (src/physics/conv.c): the direct quadrature against
  * closed forms and against the independent zonal (Funk-Hecke) path, the fit
  * against synthetic data and a brute-force scan, HP17's recipe against a
  * plain re-implementation in this file, and the generator and lookup.
  */
 #include "ctd_test.h"
-#include "conv.h"
-#include "internal.h"
-#include "zonal.h"
+#include "physics/conv.h"
+#include "generators/generate.h"
+#include "numerics/quad.h"
+#include "numerics/zonal.h"
 
 #include <stdlib.h>
 #include <string.h>

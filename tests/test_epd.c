@@ -1,12 +1,12 @@
 /*
- * test_epd.c - the exponential power distribution (src/epd.c): N(p) against
+ * test_epd.c - the exponential power distribution (src/physics/epd.c): N(p) against
  * tgamma and the PHYSICS.md values, ln N without overflow for tiny p, the
  * normalisation of D over the hemisphere, and the slope marginal P2 against
  * the Beckmann closed form, its total mass and its second moment.
  */
 #include "ctd_test.h"
-#include "epd.h"
-#include "quad.h"
+#include "physics/epd.h"
+#include "numerics/quad.h"
 
 #include <float.h>
 

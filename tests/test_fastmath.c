@@ -1,5 +1,5 @@
 /*
- * test_fastmath.c - the inline kernels of src/fastmath.h (ctd__fexp,
+ * test_fastmath.c - the inline kernels of src/runtime/fastmath.h (ctd__fexp,
  * ctd__flog, ctd__fpow, ctd__fomexp) against an independent reference: the
  * x87 extended-precision libm (expl, logl, powl, expm1l: 64-bit
  * significands, so their rounding is 2^-11 ulp of a double), over random
@@ -9,7 +9,7 @@
  */
 #include "ctd_test.h"
 
-#include "fastmath.h"
+#include "runtime/fastmath.h"
 
 #include <float.h>
 

@@ -1,5 +1,5 @@
 /*
- * test_format.c - tests of the file format core (src/format.c): round trips
+ * test_format.c - tests of the file format core (src/runtime/format.c): round trips
  * of several f32/f64 tables in one file, deterministic and byte-identical
  * re-encoding, atomic writes, caller limits, every hostile file of
  * tests/hostile (MANIFEST.tsv: file, expected code, what it breaks) and the

@@ -1,5 +1,5 @@
 /*
- * test_g1.c - Smith G1 of the EPD (src/g1.c): Lambda against the p = 1
+ * test_g1.c - Smith G1 of the EPD (src/physics/g1.c): Lambda against the p = 1
  * closed form and its asymptotic series, the PHYSICS.md reference table,
  * independent high-precision values, the t -> inf asymptotics, bad input;
  * the g1 generator (hp17 nodes, relative default/compact layouts, tol mode,

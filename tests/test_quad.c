@@ -1,11 +1,11 @@
 /*
- * test_quad.c - the quadrature toolkit (src/quad.c) against exact
+ * test_quad.c - the quadrature toolkit (src/numerics/quad.c) against exact
  * integrals: Gauss-Legendre nodes/weights against closed forms and
  * polynomial exactness, adaptive Gauss-Kronrod on finite and infinite
  * ranges, tanh-sinh and exp-sinh on endpoint singularities and tails.
  */
 #include "ctd_test.h"
-#include "quad.h"
+#include "numerics/quad.h"
 
 #include <stdlib.h>
 

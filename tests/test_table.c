@@ -1,5 +1,5 @@
 /*
- * test_table.c - tests of the in-memory table (src/table.c): creation and
+ * test_table.c - tests of the in-memory table (src/runtime/table.c): creation and
  * validation of a description, accessors, sorted metadata, the axis warps
  * and their inverses, and the multilinear lookup.
  *
@@ -11,7 +11,7 @@
  * from their closed forms, independently of ctd__warp.
  */
 #include "ctd_test.h"
-#include "table_impl.h" /* internal: ctd__table_create, ctd__warp */
+#include "runtime/table_impl.h" /* internal: ctd__table_create, ctd__warp */
 
 #include <float.h>
 #include <pthread.h>
@@ -1459,7 +1459,7 @@ static void check_bucket_cells(const ctd__axis_impl *a, int ulps)
 }
 
 /* Tables with every axis cubic (rank 3) take a lookup of their own
- * (src/interp.c, ctd__eval_cubic3) and a staged batch.  Checked on random
+ * (src/runtime/cubic.c, ctd__eval_cubic3) and a staged batch.  Checked on random
  * tables, against brute_cubic3 at random points, at the nodes, one ulp
  * beside them and outside the range; the batch and the columns give the
  * single lookups' bits, for every length of a partial last block, NaN

@@ -1,10 +1,11 @@
 /*
  * test_zonal.c - Legendre polynomials, zonal projections and Funk-Hecke
- * (src/zonal.c) against closed forms and independent computations.
+ * (src/numerics/zonal.c) against closed forms and independent computations.
  */
 #include "ctd_test.h"
-#include "internal.h"
-#include "zonal.h"
+#include "generators/generate.h"
+#include "numerics/quad.h"
+#include "numerics/zonal.h"
 
 #include <stdlib.h>
 

@@ -68,17 +68,6 @@ int ctdcli_parse_size(const char *s, size_t *out)
     return 0;
 }
 
-/* Indexed by enum ctd_warp. */
-static const char *const warp_names[] = {"linear",    "log", "reciprocal", "rational",
-                                         "expinvpow", "pow", "log1psq",    "neglog"};
-
-const char *ctdcli_warp_name(int warp)
-{
-    if (warp < 0 || warp >= (int)(sizeof warp_names / sizeof warp_names[0]))
-        return "unknown";
-    return warp_names[warp];
-}
-
 int ctdcli_parse_warp(const char *s, int *warp, double *a)
 {
     char name[32];
@@ -93,8 +82,8 @@ int ctdcli_parse_warp(const char *s, int *warp, double *a)
         return -1;
     memcpy(name, s, len);
     name[len] = '\0';
-    for (i = 0; i < (int)(sizeof warp_names / sizeof warp_names[0]); i++) {
-        if (!ieq(name, warp_names[i]))
+    for (i = 0; i < (int)(CTDEXP_WARP_COUNT); i++) {
+        if (!ieq(name, ctdexp_warp_name(i)))
             continue;
         if (i == CTD_WARP_LINEAR) {
             if (colon != NULL)
@@ -327,27 +316,4 @@ int ctdcli_append_quoted(char **buf, size_t *len, size_t *cap, const char *s)
         }
     }
     return append(buf, len, cap, "'", 1);
-}
-
-void ctdcli_fmt_double(char *buf, size_t len, double x, int digits)
-{
-    if (isnan(x))
-        snprintf(buf, len, "nan");
-    else if (isinf(x))
-        snprintf(buf, len, x > 0 ? "inf" : "-inf");
-    else
-        snprintf(buf, len, "%.*g", digits, x);
-}
-
-char *ctdcli_temp_name(const char *path)
-{
-    const char *slash = strrchr(path, '/');
-    size_t dirlen = slash ? (size_t)(slash - path + 1) : 0;
-    const char *base = path + dirlen;
-    size_t n = strlen(path) + 48;
-    char *t = malloc(n);
-    if (t == NULL)
-        return NULL;
-    snprintf(t, n, "%.*s.%s.tmp.%ld", (int)dirlen, path, base, (long)getpid());
-    return t;
 }

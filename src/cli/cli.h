@@ -8,9 +8,7 @@
  *   args.c          number / warp / --axis parsing, command-line quoting
  *   scene.c         the scene file parser and the parameter ranges a scene needs
  *   inspect.c       --info and --compare
- *   export_exr.c    --format exr   (OpenEXRCore)
- *   export_hdf5.c   --format hdf5  (HDF5 C API + H5DS)
- *   export_header.c --format header (a generated C header)
+ *   (the exporters behind --format live in src/exporters, export.h)
  *   ctdgen.c        main(): option parsing, generation, output
  */
 #ifndef CTDCLI_H
@@ -20,6 +18,7 @@
 #include <stdio.h>
 
 #include "ctd.h"
+#include "exporters/export.h"
 
 /* Exit statuses of ctdgen. */
 #define CTDCLI_EXIT_OK 0
@@ -36,8 +35,6 @@ int ctdcli_parse_size(const char *s, size_t *out);
 /* Parses a warp "NAME" or "NAME:A" (linear, log, reciprocal, rational,
  * expinvpow, pow); linear takes no parameter, the others require one. */
 int ctdcli_parse_warp(const char *s, int *warp, double *a);
-/* Name of a warp ("linear", ...), "unknown" for anything else. */
-const char *ctdcli_warp_name(int warp);
 
 /* One --axis option: [TABLE.]AXIS:key=value[,key=value...] with keys
  * lo, hi, n, warp.  An empty table means "every table that has the axis". */
@@ -65,8 +62,6 @@ int ctdcli_append_quoted(char **buf, size_t *len, size_t *cap, const char *s);
 /* Appends s verbatim; same contract. */
 int ctdcli_append(char **buf, size_t *len, size_t *cap, const char *s);
 
-/* Number formatting that never prints "nan": %.*g, with "inf"/"-inf". */
-void ctdcli_fmt_double(char *buf, size_t len, double x, int digits);
 
 /* ---- scene.c -------------------------------------------------------- */
 
@@ -118,16 +113,6 @@ int ctdcli_scene_ranges_of(const ctdcli_scene *sc, ctdcli_scene_ranges *r);
 size_t ctdcli_scene_overrides(const ctdcli_scene_ranges *r, const char *id,
                               ctdcli_axis_opt *out, size_t max);
 
-/* ---- channel values (inspect.c) ------------------------------------- */
-
-/* The channel value x of a stored value v under a channel encoding of
- * ctd.h (identity x = v, log1m x = 1 - exp(-v), log x = exp(v)). */
-double ctdcli_decode(int encoding, double v);
-const char *ctdcli_encoding_name(int encoding);
-/* The table's channel values at its nodes (stored values decoded), in the
- * layout of ctd_table_values(): malloc'd, caller frees; NULL when out of
- * memory. */
-double *ctdcli_channel_values(const ctd_table *t);
 
 /* ---- inspect.c ------------------------------------------------------ */
 
@@ -137,26 +122,5 @@ int ctdcli_info(const char *path, FILE *out, FILE *err);
 /* Compares two files table by table and channel by channel. */
 int ctdcli_compare(const char *path_a, const char *path_b, FILE *out, FILE *err);
 
-/* Absolute coordinates of node (idx[0..rank-1]) of t: relative axes are
- * multiplied by their knot function of the axis they refer to. */
-void ctdcli_node_coords(const ctd_table *t, const size_t *idx, double *coords);
-
-/* ---- exports -------------------------------------------------------- */
-
-/* Export element types: CTD_F32, CTD_F64 or CTDCLI_HALF. */
-#define CTDCLI_HALF 16
-
-/* Each writes every table of f to path through a temporary file in the
- * same directory and a rename.  On failure returns -1, removes the
- * temporary and writes a one-line reason into err. */
-int ctdcli_export_exr(const ctd_file *f, const char *path, int dtype,
-                      const char *command, char *err, size_t errlen);
-int ctdcli_export_hdf5(const ctd_file *f, const char *path, int dtype,
-                       const char *command, char *err, size_t errlen);
-int ctdcli_export_header(const ctd_file *f, const char *path, int dtype,
-                         const char *command, char *err, size_t errlen);
-
-/* A temporary name "DIR/.BASE.tmp.PID" next to path (malloc'd). */
-char *ctdcli_temp_name(const char *path);
 
 #endif

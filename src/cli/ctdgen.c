@@ -250,7 +250,7 @@ static int parse_dtype(const char *s)
     if (strcmp(s, "f64") == 0)
         return CTD_F64;
     if (strcmp(s, "half") == 0 || strcmp(s, "f16") == 0)
-        return CTDCLI_HALF;
+        return CTDEXP_HALF;
     return 0;
 }
 
@@ -458,7 +458,7 @@ static int build_plan(const options *o, const ctdcli_scene_ranges *sr, int ti, p
     for (i = 0; i < o->n_method; i++)
         if (o->method[i].table[0] == '\0' || strcmp(o->method[i].table, id) == 0)
             pl->method = o->method[i].name;
-    /* conv's hp17 range is HP17's fixed recipe (src/conv.c ignores overrides
+    /* conv's hp17 range is HP17's fixed recipe (src/physics/conv.c ignores overrides
      * there); say so now rather than after an expensive generation. */
     if (strcmp(id, "conv") == 0 && pl->n_ax > 0 && o->range != NULL &&
         strcmp(o->range, "hp17") == 0)
@@ -538,7 +538,7 @@ static int check_coverage(const ctd_table *t, const plan *pl)
 
 static size_t table_bytes(const ctd_table *t, int dtype)
 {
-    size_t elem = dtype == CTD_F32 ? 4 : dtype == CTDCLI_HALF ? 2 : 8;
+    size_t elem = dtype == CTD_F32 ? 4 : dtype == CTDEXP_HALF ? 2 : 8;
     return ctd_table_value_count(t) * elem;
 }
 
@@ -842,9 +842,9 @@ static int dry_run(const options *o, plan *plans, size_t nplans, int gen_dtype, 
         for (d = 0; d < ti.rank; d++) {
             const axis_info *ai = &ti.ax[d];
             char lo[32], hi[32];
-            ctdcli_fmt_double(lo, sizeof lo, ai->lo, 6);
-            ctdcli_fmt_double(hi, sizeof hi, ai->hi, 6);
-            printf("  axis %-10s [%s, %s] warp %s", ai->name, lo, hi, ctdcli_warp_name(ai->warp));
+            ctdexp_fmt_double(lo, sizeof lo, ai->lo, 6);
+            ctdexp_fmt_double(hi, sizeof hi, ai->hi, 6);
+            printf("  axis %-10s [%s, %s] warp %s", ai->name, lo, hi, ctdexp_warp_name(ai->warp));
             if (ai->warp != CTD_WARP_LINEAR)
                 printf(":%g", ai->warp_a);
             printf("  n %lu%s\n", (unsigned long)ai->n,
@@ -852,7 +852,7 @@ static int dry_run(const options *o, plan *plans, size_t nplans, int gen_dtype, 
             cells *= (double)ai->n;
         }
         bytes = cells * ti.nch *
-                (out_dtype == CTD_F32 ? 4.0 : out_dtype == CTDCLI_HALF ? 2.0 : 8.0);
+                (out_dtype == CTD_F32 ? 4.0 : out_dtype == CTDEXP_HALF ? 2.0 : 8.0);
         mem = cells * ti.nch * 8.0;
         est = estimate_secs(&ti, cells, th);
         printf("  %.0f nodes x %d channel%s: %.3g MB on disk, %.3g MB in memory\n", cells, ti.nch,
@@ -882,13 +882,13 @@ static int write_output(const ctd_file *f, const options *o, int out_dtype, cons
             return failure("%s: cannot write: %s", path, ctd_strerror(rc));
         return 0;
     case FMT_EXR:
-        rc = ctdcli_export_exr(f, path, out_dtype, command, err, sizeof err);
+        rc = ctdexp_export_exr(f, path, out_dtype, command, err, sizeof err);
         break;
     case FMT_HDF5:
-        rc = ctdcli_export_hdf5(f, path, out_dtype, command, err, sizeof err);
+        rc = ctdexp_export_hdf5(f, path, out_dtype, command, err, sizeof err);
         break;
     default:
-        rc = ctdcli_export_header(f, path, out_dtype, command, err, sizeof err);
+        rc = ctdexp_export_header(f, path, out_dtype, command, err, sizeof err);
         break;
     }
     if (rc != 0)
@@ -998,7 +998,7 @@ static int run(int argc, char **argv)
 
     /* Element types: gen_dtype is what the generator stores and measures,
      * out_dtype what is written. */
-    if (o.dtype == CTDCLI_HALF && o.format != FMT_EXR) {
+    if (o.dtype == CTDEXP_HALF && o.format != FMT_EXR) {
         free(command);
         return usage_error("--dtype half is only available with --format exr");
     }

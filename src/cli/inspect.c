@@ -20,71 +20,9 @@
 #include <string.h>
 #include <sys/stat.h>
 
-double ctdcli_decode(int encoding, double v)
-{
-    switch (encoding) {
-    case CTD_ENC_LOG1M: return -expm1(-v);
-    case CTD_ENC_LOG: return exp(v);
-    default: return v;
-    }
-}
-
-const char *ctdcli_encoding_name(int encoding)
-{
-    switch (encoding) {
-    case CTD_ENC_IDENTITY: return "identity";
-    case CTD_ENC_LOG1M: return "log1m";
-    case CTD_ENC_LOG: return "log";
-    default: return "unknown";
-    }
-}
-
-double *ctdcli_channel_values(const ctd_table *t)
-{
-    size_t n = ctd_table_value_count(t), k;
-    int nch = ctd_table_nchannels(t), c;
-    const double *v = ctd_table_values_const(t);
-    double *x = malloc((n ? n : 1) * sizeof *x);
-    if (x == NULL)
-        return NULL;
-    for (k = 0; k < n; k++) {
-        c = (int)(k % (size_t)nch);
-        x[k] = ctdcli_decode(ctd_table_encoding(t, c), v[k]);
-    }
-    return x;
-}
-
 static const char *dtype_name(int dt)
 {
     return dt == CTD_F32 ? "f32" : dt == CTD_F64 ? "f64" : "?";
-}
-
-static double rel_factor(const ctd_axis *a, double x)
-{
-    size_t j;
-    if (a->rel_n == 0)
-        return 1.0;
-    if (!(x > a->rel_x[0]))
-        return a->rel_y[0];
-    if (!(x < a->rel_x[a->rel_n - 1]))
-        return a->rel_y[a->rel_n - 1];
-    for (j = 0; j + 1 < a->rel_n && a->rel_x[j + 1] < x; j++)
-        ;
-    return a->rel_y[j] +
-           (a->rel_y[j + 1] - a->rel_y[j]) * (x - a->rel_x[j]) / (a->rel_x[j + 1] - a->rel_x[j]);
-}
-
-void ctdcli_node_coords(const ctd_table *t, const size_t *idx, double *coords)
-{
-    int d, rank = ctd_table_rank(t);
-    ctd_axis ax[CTD_MAX_RANK];
-    for (d = 0; d < rank; d++) {
-        ctd_table_axis(t, d, &ax[d]);
-        coords[d] = ax[d].nodes[idx[d]];
-    }
-    for (d = 0; d < rank; d++)
-        if (ax[d].rel_n > 0 && ax[d].rel_axis >= 0 && ax[d].rel_axis < rank)
-            coords[d] *= rel_factor(&ax[d], ax[ax[d].rel_axis].nodes[idx[ax[d].rel_axis]]);
 }
 
 static int open_file(const char *path, ctd_file **out, FILE *err)
@@ -111,12 +49,12 @@ static int open_file(const char *path, ctd_file **out, FILE *err)
 static void print_axis(FILE *out, int d, const ctd_axis *a, const ctd_table *t)
 {
     char lo[32], hi[32], clo[32], chi[32];
-    ctdcli_fmt_double(lo, sizeof lo, a->nodes[0], 9);
-    ctdcli_fmt_double(hi, sizeof hi, a->nodes[a->n - 1], 9);
-    ctdcli_fmt_double(clo, sizeof clo, a->clamp_lo, 9);
-    ctdcli_fmt_double(chi, sizeof chi, a->clamp_hi, 9);
+    ctdexp_fmt_double(lo, sizeof lo, a->nodes[0], 9);
+    ctdexp_fmt_double(hi, sizeof hi, a->nodes[a->n - 1], 9);
+    ctdexp_fmt_double(clo, sizeof clo, a->clamp_lo, 9);
+    ctdexp_fmt_double(chi, sizeof chi, a->clamp_hi, 9);
     fprintf(out, "  axis %d %-10s unit %-3s n %-6lu nodes [%s, %s]  warp %s", d, a->name,
-            a->unit, (unsigned long)a->n, lo, hi, ctdcli_warp_name(a->warp));
+            a->unit, (unsigned long)a->n, lo, hi, ctdexp_warp_name(a->warp));
     if (a->warp != CTD_WARP_LINEAR)
         fprintf(out, ":%.9g", a->warp_a);
     fprintf(out, "  clamp [%s, %s]%s\n", clo, chi, a->interp == 3 ? "  interp cubic" : "");
@@ -148,7 +86,7 @@ int ctdcli_info(const char *path, FILE *out, FILE *err)
         const ctd_table *t = ctd_file_at(f, i);
         int d, c, rank = ctd_table_rank(t), nch = ctd_table_nchannels(t);
         size_t k, nval = ctd_table_value_count(t), npts = nval / (size_t)nch;
-        double *v = ctdcli_channel_values(t);
+        double *v = ctdexp_channel_values(t);
         size_t elem = ctd_table_dtype(t) == CTD_F32 ? 4 : 8;
         fprintf(out, "\ntable %s: rank %d, %d channel%s, %s, %lu values (%lu bytes of payload)\n",
                 ctd_table_id(t), rank, nch, nch == 1 ? "" : "s", dtype_name(ctd_table_dtype(t)),
@@ -171,7 +109,7 @@ int ctdcli_info(const char *path, FILE *out, FILE *err)
                     mn, mx);
             if (ctd_table_encoding(t, c) != CTD_ENC_IDENTITY)
                 fprintf(out, "  stored with encoding %s",
-                        ctdcli_encoding_name(ctd_table_encoding(t, c)));
+                        ctdexp_encoding_name(ctd_table_encoding(t, c)));
             fputc('\n', out);
         }
         free(v);
@@ -227,7 +165,7 @@ static void print_where(FILE *out, const ctd_table *t, const double *x)
         ctd_axis a;
         char buf[32];
         ctd_table_axis(t, d, &a);
-        ctdcli_fmt_double(buf, sizeof buf, x[d], 9);
+        ctdexp_fmt_double(buf, sizeof buf, x[d], 9);
         /* Coordinates are absolute: a relative axis is named by its meaning. */
         if (a.rel_n > 0 && strlen(a.name) > 4 &&
             strcmp(a.name + strlen(a.name) - 4, "_rel") == 0)
@@ -267,8 +205,8 @@ static int compare_table(const ctd_table *a, const ctd_table *b, FILE *out, FILE
     for (c = 0; c < nca; c++)
         map[c] = ctd_table_channel_index(b, ctd_table_channel(a, c));
     /* Channel values, decoded: the files may store them differently. */
-    va = ctdcli_channel_values(a);
-    vb = ctdcli_channel_values(b);
+    va = ctdexp_channel_values(a);
+    vb = ctdexp_channel_values(b);
     maxd = calloc((size_t)nca * 3, sizeof(double));
     argmax = calloc((size_t)nca, sizeof(size_t));
     if (maxd == NULL || argmax == NULL || va == NULL || vb == NULL) {
@@ -299,7 +237,7 @@ static int compare_table(const ctd_table *a, const ctd_table *b, FILE *out, FILE
             bv = vb + k * (size_t)ncb;
         } else {
             unsigned cl = 0;
-            ctdcli_node_coords(a, idx, x);
+            ctdexp_node_coords(a, idx, x);
             if (ctd_table_eval(b, x, got, &cl) != CTD_OK) {
                 for (c = 0; c < ncb; c++)
                     got[c] = 0.0;
@@ -333,7 +271,7 @@ static int compare_table(const ctd_table *a, const ctd_table *b, FILE *out, FILE
             idx[d] = rem % ax.n;
             rem /= ax.n;
         }
-        ctdcli_node_coords(a, idx, x);
+        ctdexp_node_coords(a, idx, x);
         if (grid) {
             bvalue = vb[argmax[c] * (size_t)ncb + (size_t)map[c]];
         } else {

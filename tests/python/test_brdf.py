@@ -161,7 +161,7 @@ def test_material_errors():
 def full_ref(tables, beta, p, sigma_s, b, c, n, wi, wo, wl):
     """The whole two-scale model (PHYSICS.md section 1) in numpy, with the
     tables looked up through Table.eval (ctd_table_eval), complex Fresnel,
-    phi from the azimuths: independent of src/brdf.c's plans, whose
+    phi from the azimuths: independent of src/runtime/brdf.c's plans, whose
     straight-line path (quick_core) this exercises through ctd.brdf."""
     wi = wi / np.linalg.norm(wi, axis=-1, keepdims=True)
     wo = wo / np.linalg.norm(wo, axis=-1, keepdims=True)
@@ -214,7 +214,7 @@ def test_full_model_with_tables(tables, nw):
     for beta, p in ((0.17, 1.5), (0.15, 1.0)):
         m = ctd.Material(beta=beta, p=p, sigma_s=0.03, b=1.2, c=2.5, eta=1.98, k=3.74)
         got = ctd.brdf(tables, m, wi, wo, wl)
-        quick = getattr(ctd._lib.lib, "ctd__brdf_plan_quick", None)  # internal, src/brdf.c
+        quick = getattr(ctd._lib.lib, "ctd__brdf_plan_quick", None)  # internal, src/runtime/brdf.c
         if quick is not None:
             quick.argtypes, quick.restype = [ctypes.c_void_p], ctypes.c_int
             plan = ctd._brdf.BrdfPlan(tables, m, wl)

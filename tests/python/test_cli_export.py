@@ -427,7 +427,9 @@ def test_hdf5(all_ctd, dumper, tmp_path):
             v = g["values"]
             assert v.shape == t["values"].shape
             assert v.dtype == np.float64
-            assert np.array_equal(v[()], t["values"])
+            # The reference decodes with numpy's expm1/exp, the exporter with
+            # libm's: the two may differ in the last bit (SIMD kernels).
+            np.testing.assert_array_max_ulp(v[()], t["values"], maxulp=2)
             for d, (name, nodes) in enumerate(t["axes"]):
                 ax = g["axes"][name]
                 assert np.array_equal(ax[()], nodes)
@@ -506,7 +508,8 @@ def test_header(all_ctd, dumper, tmp_path, dtype):
         vals = ref[tid]["values"].ravel()
         nodes = dict(ref[tid]["axes"])[axis]
         want = vals.astype(np.float32).astype(np.float64) if dtype == "f32" else vals
-        assert np.array_equal(np.array(out[:len(vals)]), want)
+        # numpy's and libm's expm1 may differ in the last bit (see test_hdf5).
+        np.testing.assert_array_max_ulp(np.array(out[:len(vals)]), want, maxulp=2)
         assert out[len(vals):] == list(nodes)
         for name, (_, kx, _) in ref[tid].get("rel", {}).items():
             assert "ctd_%s_%s_rel_x[%d]" % (tid, name, len(kx)) in text

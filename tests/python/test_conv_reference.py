@@ -1,4 +1,4 @@
-"""Independent check of ctd_conv_direct (src/conv.c) with scipy.
+"""Independent check of ctd_conv_direct (src/physics/conv.c) with scipy.
 
 C(theta_h) = int S(h.m) Dn(m) d omega_m (PHYSICS.md 4) is integrated here by
 nested scipy.integrate.quad in spherical coordinates about n, written from

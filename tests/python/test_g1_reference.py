@@ -1,4 +1,4 @@
-"""Independent check of ctd_g1_lambda / ctd_g1_direct (src/g1.c).
+"""Independent check of ctd_g1_lambda / ctd_g1_direct (src/physics/g1.c).
 
 The library integrates the polar form of PHYSICS.md 2 in l = ln(r^2p / mu^2p)
 by tanh-sinh.  This test uses a different formula, obtained by integrating

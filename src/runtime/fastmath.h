@@ -1,6 +1,6 @@
 /*
  * fastmath.h - exp, log, x^y and 1 - e^-x for the BRDF evaluation path
- * (src/brdf.c), as static inline functions in portable C99.
+ * (src/runtime/brdf.c), as static inline functions in portable C99.
  *
  * Why: glibc's exp and log are accurate and, on x86-64, dispatched to
  * FMA versions, but each is an out-of-line call after which every live
@@ -11,7 +11,7 @@
  * tables (glibc's expm1 costs twice its exp), ctd__flog for the conv
  * slice's axis warp and ctd__fexp for the conv lobe's power; the other
  * exp/log calls stayed with libm where the inline ones measured slower
- * (bench/bench_brdf; the budget is in src/brdf.c).
+ * (bench/bench_brdf; the budget is in src/runtime/brdf.c).
  *
  * Accuracy (tests/test_fastmath.c checks each against libm's extended
  * precision expl, logl, powl, expm1l over random arguments spread over the

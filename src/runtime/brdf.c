@@ -55,10 +55,10 @@
  * typed lookups instead.
  *
  * Elementary functions: x^p and the conv lobe's power are e^(p ln x) (a few
- * ulps, cheaper than pow), 1 - e^-x is src/fastmath.h's (a polynomial below
+ * ulps, cheaper than pow), 1 - e^-x is src/runtime/fastmath.h's (a polynomial below
  * ln 2, 1 - e^-x above, within 1.5 ulp), also for decoding LOG1M tables;
  * plans take the conv axis's log warp and the lobe power's exp from
- * src/fastmath.h too (within 0.7 ulp); so values differ from the previous
+ * src/runtime/fastmath.h too (within 0.7 ulp); so values differ from the previous
  * implementation, and from pow()-based references, at rounding level only.  phi, the azimuth difference in G, is
  * 2 atan(|a - b| / |a + b|) of the unit azimuth vectors: acos(a . b) lost
  * half the digits at mirror pairs (phi = pi), a 1e-11 wobble in G there.
@@ -115,8 +115,8 @@
  * once created.
  */
 #include "ctd.h"
-#include "fastmath.h"   /* inline exp, log, pow, 1 - e^-x */
-#include "table_impl.h" /* ctd__warp, ctd__rel_factor, ctd__axis_stencil: the lookup's own */
+#include "runtime/fastmath.h"   /* inline exp, log, pow, 1 - e^-x */
+#include "runtime/table_impl.h" /* ctd__warp, ctd__rel_factor, ctd__axis_stencil: the lookup's own */
 
 #include <math.h>
 #include <stddef.h>
@@ -203,7 +203,7 @@ static int fin(double x) { return isfinite(x) != 0; }
 
 /* Elementary functions on the evaluation path. */
 
-/* 1 - e^-x for x >= 0 (src/fastmath.h: within about 1.5 ulp; a polynomial
+/* 1 - e^-x for x >= 0 (src/runtime/fastmath.h: within about 1.5 ulp; a polynomial
  * below ln 2, where glibc's expm1 costs twice its exp). */
 static inline double one_minus_exp_neg(double x) { return ctd__fomexp(x); }
 
@@ -1887,7 +1887,7 @@ size_t ctd_brdf_plan_wavelengths(const ctd_brdf_plan *plan)
     return plan != NULL ? plan->s.nw : 0;
 }
 
-/* For tests (src/internal.h). */
+/* For tests (src/generators/generate.h). */
 int ctd__brdf_plan_quick(const ctd_brdf_plan *plan)
 {
     return plan != NULL && plan->s.quick != NULL ? (int)plan->s.nw : 0;

@@ -3,7 +3,8 @@
  * presets with per-axis overrides, node placement on a warp, provenance
  * metadata and the measurement of interpolation error between the nodes.
  */
-#include "table_impl.h"
+#include "generators/generate.h"
+#include "runtime/table_impl.h"
 
 #include <math.h>
 #include <stdarg.h>

@@ -25,7 +25,7 @@
  * points for the batch and column lookups.  Same arithmetic, same bits.
  * No allocation, no locks.
  */
-#include "table_impl.h"
+#include "runtime/table_impl.h"
 
 #include <math.h>
 

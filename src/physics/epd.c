@@ -14,8 +14,8 @@
  * the exp-sinh rule of quad.c for the y integral; at x = 0 the closed form
  * 2 N Gamma(1 + 1/(2p)).
  */
-#include "epd.h"
-#include "quad.h"
+#include "physics/epd.h"
+#include "numerics/quad.h"
 
 #include <float.h>
 #include <math.h>

@@ -45,9 +45,11 @@
  * scan's samples to 1e-6, then on all samples to 1e-13, and keeps the lower.
  * Nothing depends on neighbouring cells.
  */
-#include "conv.h"
-#include "internal.h"
-#include "zonal.h"
+#include "physics/conv.h"
+#include "generators/generate.h"
+#include "runtime/table_impl.h"
+#include "numerics/quad.h"
+#include "numerics/zonal.h"
 
 #include <math.h>
 #include <stdlib.h>

@@ -9,7 +9,7 @@
  * allocated, and nothing becomes visible on the handle until the whole file
  * has been validated.
  */
-#include "table_impl.h"
+#include "runtime/table_impl.h"
 
 #include <errno.h>
 #include <math.h>

@@ -3,7 +3,7 @@
  *
  * Three families, each with a stated reach (verified by tests/test_quad.c
  * against exact integrals):
- *  - ctd__gauss_legendre (declared in internal.h): fixed n-point rules.
+ *  - ctd__gauss_legendre: fixed n-point rules.
  *  - ctd__quad_gk: adaptive Gauss-Kronrod (G7/K15, global bisection of the
  *    interval with the largest error estimate).  Finite or infinite limits
  *    (infinite ranges are mapped to (0, 1] by x = a + (1 - u)/u).  For
@@ -25,7 +25,13 @@
 #ifndef CTD_QUAD_H
 #define CTD_QUAD_H
 
-#include "internal.h"
+#include "ctd.h"
+
+/* n-point Gauss-Legendre nodes x[n] (ascending) and weights w[n] on [-1, 1].
+ * Newton on the three-term recurrence from Tricomi's initial guesses;
+ * nodes and weights to a few ulps for n up to 10^5.  Returns CTD_E_INVAL for
+ * n == 0. */
+int ctd__gauss_legendre(size_t n, double *x, double *w);
 
 /* Plain integrand for Gauss-Kronrod. */
 typedef double (*ctd__integrand)(void *ctx, double x);

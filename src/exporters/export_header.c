@@ -13,7 +13,7 @@
  * the command that made it.  Large tables make large headers: engines that
  * can read files should load the .ctd file instead.
  */
-#include "cli.h"
+#include "exporters/export.h"
 
 #include <errno.h>
 #include <math.h>
@@ -231,11 +231,11 @@ static int write_table(FILE *fp, const ctd_table *t, int is_float)
     fprintf(fp, "/* ctd encodings the .ctd file stores the channels with (values below are\n"
                 " * decoded channel values): ");
     for (c = 0; c < nch; c++)
-        fprintf(fp, "%s%s", c ? ", " : "", ctdcli_encoding_name(ctd_table_encoding(t, c)));
+        fprintf(fp, "%s%s", c ? ", " : "", ctdexp_encoding_name(ctd_table_encoding(t, c)));
     fprintf(fp, " */\n");
     snprintf(name, sizeof name, "ctd_%s_values", id);
     {
-        double *x = ctdcli_channel_values(t);
+        double *x = ctdexp_channel_values(t);
         if (x == NULL)
             return -1;
         if (is_float)
@@ -250,10 +250,10 @@ static int write_table(FILE *fp, const ctd_table *t, int is_float)
     return 0;
 }
 
-int ctdcli_export_header(const ctd_file *f, const char *path, int dtype,
+int ctdexp_export_header(const ctd_file *f, const char *path, int dtype,
                          const char *command, char *err, size_t errlen)
 {
-    char *tmp = ctdcli_temp_name(path), guard[128];
+    char *tmp = ctdexp_temp_name(path), guard[128];
     const char *slash = strrchr(path, '/'), *base = slash ? slash + 1 : path;
     FILE *fp;
     size_t k;

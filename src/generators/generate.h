@@ -1,12 +1,10 @@
 /*
- * internal.h - declarations shared between libctd's modules, not installed.
- *
- * Owns the contracts between the format/evaluation core (table.c, format.c),
- * the generators (g1.c, renorm.c, conv.c), the dispatcher (generate.c) and
- * the numerical toolkit (quad.c, parallel.c).  Names start with ctd__.
+ * generate.h - the generators' shared plumbing (src/generators), not
+ * installed: threads, axis plans from presets and overrides, metadata, and
+ * the measurement of a table's interpolation error.  Names start with ctd__.
  */
-#ifndef CTD_INTERNAL_H
-#define CTD_INTERNAL_H
+#ifndef CTD_GENERATE_H
+#define CTD_GENERATE_H
 
 #include "ctd.h"
 
@@ -25,13 +23,6 @@ int ctd__parallel_for(size_t n, int threads, ctd__item_fn fn, void *ctx,
                       ctd_progress_fn progress, void *progress_user,
                       const char *stage);
 
-/* ---- quad.c: numerical quadrature ---------------------------------- */
-
-/* n-point Gauss-Legendre nodes x[n] (ascending) and weights w[n] on [-1, 1].
- * Newton on the three-term recurrence from Tricomi's initial guesses;
- * nodes and weights to a few ulps for n up to 10^5.  Returns CTD_E_INVAL for
- * n == 0. */
-int ctd__gauss_legendre(size_t n, double *x, double *w);
 
 /* ---- generate.c: shared generator plumbing -------------------------- */
 
@@ -55,10 +46,6 @@ int ctd__plan_interp(const ctd_gen_opts *o, const char *name, int preset);
  * (hi may be +inf for warps that map it to a finite value). */
 int ctd__plan_nodes(const ctd__axis_plan *plan, double *nodes);
 
-/* Warp w(x) of enum ctd_warp with parameter a, and its inverse.  Shared by
- * the evaluator (table.c) and the generators. */
-double ctd__warp(int warp, double a, double x);
-double ctd__warp_inv(int warp, double a, double w);
 
 /* Records writer, library version, format version, range and command. */
 int ctd__meta_common(ctd_table *t, const ctd_gen_opts *o, const char *range,
@@ -97,19 +84,6 @@ int ctd__gen_g1(const ctd_gen_opts *o, ctd_table **out);
 int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out);
 int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out);
 
-/* The typed lookup behind ctd_g1_eval, ctd_renorm_eval and ctd_conv_eval.
- * A table has a kind when its id and rank are those of the typed lookup
- * ("g1" rank 2, "renorm" rank 3, "conv" rank 4).  Returns CTD_E_INVAL
- * unless the table has this kind, CTD_E_NOTFOUND without the channels it
- * needs; out[] receives the kind's channels in its order (g1; sigma_rel2;
- * scale, uprime, resid or 0), zeroed on failure. */
-enum { CTD__KIND_NONE = 0, CTD__KIND_G1, CTD__KIND_RENORM, CTD__KIND_CONV };
-int ctd__typed_eval(const ctd_table *t, int kind, const double *coords, double *out,
-                    unsigned *clamped);
 
-/* For tests (src/brdf.c): the plan's wavelength count when it runs the
- * straight-line path of common plans (quick_core), 0 when it runs the
- * general one. */
-int ctd__brdf_plan_quick(const ctd_brdf_plan *plan);
 
 #endif

@@ -26,7 +26,7 @@
  * new (odd) nodes.  The distance to the endpoint is formed from the
  * transformation (m * 2 / (exp(2v) + 1) for tanh-sinh), never as x - a.
  */
-#include "quad.h"
+#include "numerics/quad.h"
 
 #include <float.h>
 #include <math.h>

@@ -7,7 +7,7 @@
  * interleaved pattern, which also balances cost gradients along an axis.
  */
 #define _GNU_SOURCE 1
-#include "internal.h"
+#include "generators/generate.h"
 
 #include <pthread.h>
 #include <sched.h>

@@ -5,8 +5,8 @@
 #ifndef CTD_TABLE_IMPL_H
 #define CTD_TABLE_IMPL_H
 
-#include "fastmath.h"
-#include "internal.h"
+#include "ctd.h"
+#include "runtime/fastmath.h"
 
 #include <math.h>
 
@@ -63,14 +63,14 @@ typedef struct ctd__axis_impl {
     int cell_fine;
     /* Cubic axes with cell_fine: the warped node inside bucket b (+inf if
      * none), so that the cell of w is cell_bucket[b] + (w >= cell_next[b])
-     * (src/interp.c); NULL otherwise. */
+     * (src/runtime/cubic.c); NULL otherwise. */
     double *cell_next;
     int cell_exact;  /* ... and no node near a bucket edge: the cell of w is
                         exactly that, unchecked (table.c cell_exact_count) */
     /* Cubic non-uniform axes: for the stencil starting at node j, its four
      * warped nodes w_j..w_{j+3} at lag_rden[8 j .. 8 j + 3] and their
      * reciprocal Lagrange denominators 1 / prod_{k != m} (w_m - w_k) at
-     * lag_rden[8 j + 4 + m - j] (one cache line per stencil, src/interp.c);
+     * lag_rden[8 j + 4 + m - j] (one cache line per stencil, src/runtime/cubic.c);
      * NULL otherwise. */
     double *lag_rden;
     int interp;      /* 1 linear, 3 cubic (format 1.1)            */
@@ -131,7 +131,7 @@ double ctd__rel_factor(const ctd__axis_impl *a, double y);
 /* The weights of one axis at a clamped coordinate x (spec 7.2): m = 1
  * node on a one-node axis, the 4-node Lagrange stencil from j0 on a cubic
  * axis of n >= 4 nodes (cell: the stencil index of the cell's first node),
- * else the 2 nodes of the cell.  src/interp.c; src/brdf.c builds its
+ * else the 2 nodes of the cell.  src/runtime/cubic.c; src/runtime/brdf.c builds its
  * slices with it. */
 typedef struct ctd__stencil {
     size_t j0;
@@ -142,7 +142,7 @@ typedef struct ctd__stencil {
 void ctd__axis_stencil(const ctd__axis_impl *a, double x, ctd__stencil *st);
 
 /* The cubic Lagrange weights on equally spaced nodes 0, 1, 2, 3 at u: no
- * divisions, exact (0 or 1) at the nodes (src/interp.c, src/brdf.c). */
+ * divisions, exact (0 or 1) at the nodes (src/runtime/cubic.c, src/runtime/brdf.c). */
 static CTD__INLINE void ctd__lagrange4_uniform(double u, double *wt)
 {
     double u1 = u - 1.0, u2 = u - 2.0, u3 = u - 3.0;
@@ -219,7 +219,7 @@ static CTD__INLINE size_t ctd__search_cell(const ctd__axis_impl *a, double x, do
     }
 }
 
-/* The lookup of a table with some cubic axis (any_cubic), src/interp.c:
+/* The lookup of a table with some cubic axis (any_cubic), src/runtime/cubic.c:
  * same contract, clamping, flags and NaN handling as the multilinear one. */
 int ctd__eval_cubic(const ctd_table *t, const double *coords, double *out,
                     unsigned *clamped);
@@ -249,5 +249,25 @@ void ctd__say(char *why, size_t whylen, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)))
 #endif
     ;
+
+/* Warp w(x) of enum ctd_warp with parameter a, and its inverse.  Shared by
+ * the lookups and the generators. */
+double ctd__warp(int warp, double a, double x);
+double ctd__warp_inv(int warp, double a, double w);
+
+/* The typed lookup behind ctd_g1_eval, ctd_renorm_eval and ctd_conv_eval.
+ * A table has a kind when its id and rank are those of the typed lookup
+ * ("g1" rank 2, "renorm" rank 3, "conv" rank 4).  Returns CTD_E_INVAL
+ * unless the table has this kind, CTD_E_NOTFOUND without the channels it
+ * needs; out[] receives the kind's channels in its order (g1; sigma_rel2;
+ * scale, uprime, resid or 0), zeroed on failure. */
+enum { CTD__KIND_NONE = 0, CTD__KIND_G1, CTD__KIND_RENORM, CTD__KIND_CONV };
+int ctd__typed_eval(const ctd_table *t, int kind, const double *coords, double *out,
+                    unsigned *clamped);
+
+/* For tests (src/runtime/brdf.c): the plan's wavelength count when it runs the
+ * straight-line path of common plans (quick_core), 0 when it runs the
+ * general one. */
+int ctd__brdf_plan_quick(const ctd_brdf_plan *plan);
 
 #endif

@@ -21,7 +21,7 @@
  * readers open it, without object time stamps so the bytes depend only on the
  * tables, and is written to a temporary name and renamed.
  */
-#include "cli.h"
+#include "exporters/export.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -164,7 +164,7 @@ static int write_table(h5ctx *c, hid_t file, const ctd_table *t, int dtype, hid_
     dims[rank] = (hsize_t)nch;
     for (d = 0; d < nch; d++) {
         chnames[d] = ctd_table_channel(t, d);
-        encs[d] = ctdcli_encoding_name(ctd_table_encoding(t, d));
+        encs[d] = ctdexp_encoding_name(ctd_table_encoding(t, d));
     }
 
     g = H5Gcreate2(file, ctd_table_id(t), H5P_DEFAULT, gcpl, H5P_DEFAULT);
@@ -217,7 +217,7 @@ static int write_table(h5ctx *c, hid_t file, const ctd_table *t, int dtype, hid_
             goto out;
         }
         if (attr_str(c, scales[d], "unit", ax[d].unit) ||
-            attr_str(c, scales[d], "warp", ctdcli_warp_name(ax[d].warp)) ||
+            attr_str(c, scales[d], "warp", ctdexp_warp_name(ax[d].warp)) ||
             attr_dbl(c, scales[d], "warp_a", &wa, 1) ||
             attr_str(c, scales[d], "interp", ax[d].interp == 3 ? "cubic" : "linear") ||
             attr_dbl(c, scales[d], "clamp_lo", &ax[d].clamp_lo, 1) ||
@@ -244,7 +244,7 @@ static int write_table(h5ctx *c, hid_t file, const ctd_table *t, int dtype, hid_
     }
     vals = H5Dcreate2(g, "values", dtype == CTD_F32 ? H5T_IEEE_F32LE : H5T_IEEE_F64LE, sp,
                       H5P_DEFAULT, dcpl, H5P_DEFAULT);
-    x = ctdcli_channel_values(t); /* decoded channel values */
+    x = ctdexp_channel_values(t); /* decoded channel values */
     if (vals < 0 || x == NULL ||
         H5Dwrite(vals, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, x) < 0) {
         h5fail(c, "writing values", ctd_table_id(t));
@@ -272,12 +272,12 @@ out:
     return rc;
 }
 
-int ctdcli_export_hdf5(const ctd_file *f, const char *path, int dtype,
+int ctdexp_export_hdf5(const ctd_file *f, const char *path, int dtype,
                        const char *command, char *err, size_t errlen)
 {
     h5ctx c;
     hid_t fapl = -1, fcpl = -1, gcpl = -1, dcpl = -1, file = -1, root = -1;
-    char *tmp = ctdcli_temp_name(path);
+    char *tmp = ctdexp_temp_name(path);
     const char *ids[64];
     size_t k, n = ctd_file_count(f);
     int rc = -1;

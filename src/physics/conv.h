@@ -1,5 +1,5 @@
 /*
- * conv.h - internals of the conv table (src/conv.c) exposed to the tests.
+ * conv.h - internals of the conv table (src/physics/conv.c) exposed to the tests.
  */
 #ifndef CTD_CONV_H
 #define CTD_CONV_H

@@ -22,7 +22,7 @@
  * metadata entry of the table.  Written to a temporary file next to the
  * destination and renamed.
  */
-#include "cli.h"
+#include "exporters/export.h"
 
 #include <math.h>
 #include <stdarg.h>
@@ -154,7 +154,7 @@ static void sb_add(sbuf *b, const char *fmt, ...)
 static void sb_num(sbuf *b, double x)
 {
     char buf[40];
-    ctdcli_fmt_double(buf, sizeof buf, x, 17);
+    ctdexp_fmt_double(buf, sizeof buf, x, 17);
     sb_add(b, "%s", buf);
 }
 
@@ -224,7 +224,7 @@ static int define_part(exr_context_t f, const ctd_table *t, int ptype, const cha
         r = set_str(f, part, "ctd.channels", b.s);
     b.len = 0;
     for (c = 0; c < nch; c++)
-        sb_add(&b, "%s%s", c ? "," : "", ctdcli_encoding_name(ctd_table_encoding(t, c)));
+        sb_add(&b, "%s%s", c ? "," : "", ctdexp_encoding_name(ctd_table_encoding(t, c)));
     if (r == EXR_ERR_SUCCESS && !b.oom)
         r = set_str(f, part, "ctd.encodings", b.s);
     b.len = 0;
@@ -264,7 +264,7 @@ static int define_part(exr_context_t f, const ctd_table *t, int ptype, const cha
     for (d = 0; d < rank && r == EXR_ERR_SUCCESS; d++) {
         b.len = 0;
         sb_add(&b, "name=%s unit=%s n=%lu warp=%s", ax[d].name, ax[d].unit,
-               (unsigned long)ax[d].n, ctdcli_warp_name(ax[d].warp));
+               (unsigned long)ax[d].n, ctdexp_warp_name(ax[d].warp));
         if (ax[d].warp != CTD_WARP_LINEAR) {
             sb_add(&b, ":");
             sb_num(&b, ax[d].warp_a);
@@ -389,7 +389,7 @@ static int write_part(exr_context_t f, int part, const ctd_table *t, int ptype, 
     float *planes;
     uint16_t *hplanes;
     size_t esize = ptype == EXR_PIXEL_HALF ? 2 : 4;
-    double *v = ctdcli_channel_values(t); /* decoded channel values */
+    double *v = ctdexp_channel_values(t); /* decoded channel values */
     int32_t lines = 1, y;
     exr_encode_pipeline_t enc;
     zip_fix zf;
@@ -474,16 +474,16 @@ out:
     return rc;
 }
 
-int ctdcli_export_exr(const ctd_file *cf, const char *path, int dtype,
+int ctdexp_export_exr(const ctd_file *cf, const char *path, int dtype,
                       const char *command, char *err, size_t errlen)
 {
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
     exr_context_t f = NULL;
     exr_user user;
-    char *tmp = ctdcli_temp_name(path);
+    char *tmp = ctdexp_temp_name(path);
     size_t k, n = ctd_file_count(cf);
     int parts[64], longnames = 0, ok = 0;
-    int ptype = dtype == CTDCLI_HALF ? EXR_PIXEL_HALF : EXR_PIXEL_FLOAT;
+    int ptype = dtype == CTDEXP_HALF ? EXR_PIXEL_HALF : EXR_PIXEL_FLOAT;
 
     memset(&user, 0, sizeof user);
     if (tmp == NULL) {

@@ -21,8 +21,10 @@
  *    Gamma(1/p)); the O(1/t) term is P2(0)/(2t) < 1e-16 relative there.
  *  - Lambda(0) = 0; Lambda below DBL_MIN underflows to 0 (G1 = 1).
  */
-#include "epd.h"
-#include "quad.h"
+#include "physics/epd.h"
+#include "generators/generate.h"
+#include "runtime/table_impl.h"
+#include "numerics/quad.h"
 
 #include <float.h>
 #include <math.h>

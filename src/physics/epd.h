@@ -12,7 +12,7 @@
 #ifndef CTD_EPD_H
 #define CTD_EPD_H
 
-#include "internal.h"
+#include "ctd.h"
 
 /* D(m) for a facet at cos(theta_m) = cos_theta, roughness beta > 0, shape
  * p > 0.  cos_theta <= 0 gives 0; cos_theta in (0, 1].  Evaluated in logs,

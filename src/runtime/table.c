@@ -12,7 +12,7 @@
  * Values live as doubles whatever the stored element type; f32 tables are
  * rounded to float when generated (ctd__table_quantize) or loaded.
  */
-#include "table_impl.h"
+#include "runtime/table_impl.h"
 
 #include <float.h>
 #include <math.h>
@@ -707,7 +707,7 @@ int ctd_table_meta_at(const ctd_table *t, size_t i, const char **key, const char
 
 /* ---- lookup --------------------------------------------------------------------- */
 
-/* A bucket count of at least nb for the cubic one-step search (src/interp.c,
+/* A bucket count of at least nb for the cubic one-step search (src/runtime/cubic.c,
  * cell_at) under which every interior node lies at least 1e-6 of a bucket
  * from the bucket edges, its position g = (w_j - w_0) nb / span computed as
  * the lookup computes it.  The rounding of g is below 1e-9 of a bucket
@@ -886,7 +886,7 @@ static int prepare_lookup(ctd_table *t)
         }
         a->cell_fine = span / (double)nb <= minw;
         if (a->interp == 3 && n >= 4 && a->cell_fine) {
-            /* The cubic lookup's one-step search in w (src/interp.c) is
+            /* The cubic lookup's one-step search in w (src/runtime/cubic.c) is
              * exact by construction with a bucket count that keeps every
              * node away from the bucket edges (cell_exact); a finer count
              * keeps cell_fine. */

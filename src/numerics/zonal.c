@@ -26,8 +26,8 @@
  *     (a*b)(x) = int a(h.m) b(m.n) d omega_m
  *              = sum_l (2l+1)/(4 pi) a_l b_l P_l(x),   x = h.n.
  */
-#include "zonal.h"
-#include "internal.h"
+#include "numerics/zonal.h"
+#include "numerics/quad.h" /* ctd__gauss_legendre */
 
 #include <math.h>
 #include <stdlib.h>

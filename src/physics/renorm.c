@@ -37,7 +37,9 @@
  * tests/python/test_renorm_reference.py and against refined runs of this
  * code in tests/test_renorm.c.
  */
-#include "internal.h"
+#include "generators/generate.h"
+#include "numerics/quad.h"
+#include "runtime/table_impl.h"
 
 #include <math.h>
 #include <pthread.h>
