@@ -283,26 +283,61 @@ int ctd_conv_fit(double p, double beta, double c, double u, const char *method,
                  double *scale, double *uprime, double *resid);
 
 /* ------------------------------------------------------------------ */
-/* Typed lookups: one table, named arguments, optional direct fallback  */
+/* Typed lookups: one table, named arguments                           */
 /* ------------------------------------------------------------------ */
 
-/* With CTD_FALLBACK_DIRECT, a query outside the table's range is answered
- * by the direct evaluator instead of the clamped table value (the clamp
- * bits are still reported).  Without it the clamped value is returned. */
-#define CTD_FALLBACK_DIRECT 1u
+/* Runtime lookups (table only; what an engine links).  Out-of-range
+ * arguments are clamped to the table and reported in *clamped (bit i:
+ * argument i, in the order of the signature).  CTD_E_INVAL for a NULL
+ * table or out, or a table that is not of the kind (id and rank);
+ * CTD_E_NOTFOUND when it lacks a channel the lookup returns. */
 
 /* Table "g1": G1 at (p, t = beta tan theta).  */
-int ctd_g1_eval(const ctd_table *g1, double p, double t, unsigned flags,
-                double *out, unsigned *clamped);
+int ctd_g1_lookup(const ctd_table *g1, double p, double t, double *out,
+                  unsigned *clamped);
 /* Table "renorm": T at (sin_theta, b/lambda, c). */
-int ctd_renorm_eval(const ctd_table *renorm, double sin_theta,
-                    double b_over_lambda, double c, unsigned flags,
-                    double *out, unsigned *clamped);
+int ctd_renorm_lookup(const ctd_table *renorm, double sin_theta,
+                      double b_over_lambda, double c, double *out,
+                      unsigned *clamped);
 /* Table "conv": out[0] = scale, out[1] = uprime (out[2] = fit residual when
  * the table has that channel, else 0) at absolute (p, beta, c, u); relative
  * beta axes and HP17's u clamp are handled by the table's axis records. */
+int ctd_conv_lookup(const ctd_table *conv, double p, double beta, double c,
+                    double u, double out[3], unsigned *clamped);
+
+/* The same with flags (physics layer: linking these pulls in the direct
+ * evaluators).  With CTD_FALLBACK_DIRECT, a query outside the table's range
+ * is answered by the direct evaluator instead of the clamped table value
+ * (the clamp bits are still reported).  Without it they equal the lookups
+ * above. */
+#define CTD_FALLBACK_DIRECT 1u
+
+int ctd_g1_eval(const ctd_table *g1, double p, double t, unsigned flags,
+                double *out, unsigned *clamped);
+int ctd_renorm_eval(const ctd_table *renorm, double sin_theta,
+                    double b_over_lambda, double c, unsigned flags,
+                    double *out, unsigned *clamped);
 int ctd_conv_eval(const ctd_table *conv, double p, double beta, double c,
                   double u, unsigned flags, double out[3], unsigned *clamped);
+
+/* The direct evaluators as a table of functions, for the runtime parts
+ * (the BRDF) that answer from them when asked to: the runtime never calls
+ * them unless it is handed this table, so an engine that only uses tables
+ * does not link them.  ctd_direct_evaluators() (physics layer) returns
+ * libctd's, a static object valid for the life of the process. */
+typedef struct ctd_direct {
+    size_t size; /* sizeof(ctd_direct) */
+    int (*g1_direct)(double t, double p, double *out);
+    int (*g1_lambda)(double t, double p, double *out);
+    int (*sigma_rel2)(double sin_theta, double b_over_lambda, double c,
+                      double tol, double *out);
+    int (*conv_direct)(double theta_h, double p, double beta, double c,
+                       double u, double *out);
+    int (*conv_fit)(double p, double beta, double c, double u,
+                    const char *method, double *scale, double *uprime,
+                    double *resid);
+} ctd_direct;
+const ctd_direct *ctd_direct_evaluators(void);
 
 /* BEGIN BRDF (owned by src/runtime/brdf.c) */
 /* ------------------------------------------------------------------ */
@@ -342,15 +377,19 @@ typedef struct ctd_material {
                         q_scale = 2.                                         */
 } ctd_material;
 
-/* The tables a BRDF evaluation uses.  Any pointer may be NULL: that term
- * is then computed by its direct evaluator (ctd_g1_direct, ctd_sigma_rel2,
- * ctd_conv_direct: exact but much slower).  flags are passed to the typed
- * lookups (e.g. CTD_FALLBACK_DIRECT).  Passing NULL for the whole struct
- * means "no tables". */
+/* The tables a BRDF evaluation uses.  A lobe that needs a table that is
+ * NULL is an error (CTD_E_NOTFOUND) unless `direct` is given: then that
+ * term is computed by the direct evaluators (exact but 10^4-10^5 times
+ * slower: ctd_conv_direct takes 15-40 ms).  flags: CTD_FALLBACK_DIRECT
+ * (needs `direct`) answers lookups that clamp from the direct evaluators.
+ * Passing NULL for the whole struct means no tables and no direct
+ * evaluators.  For direct evaluation only: {sizeof t, NULL, NULL, NULL, 0,
+ * ctd_direct_evaluators()}. */
 typedef struct ctd_brdf_tables {
     size_t size;                 /* sizeof(ctd_brdf_tables) */
     const ctd_table *g1, *renorm, *conv;
     unsigned flags;
+    const ctd_direct *direct;    /* NULL: tables only */
 } ctd_brdf_tables;
 
 /* Checks a material for n_wavelengths wavelengths (CTD_E_INVAL if a field

@@ -120,6 +120,8 @@ static ctd_material plastic(void)
  * group: the direct convolution costs ~15 ms a call, far too slow for
  * quadratures, and a full conv table takes minutes. */
 static ctd_brdf_tables TABS;
+/* No tables, every term from the direct evaluators. */
+static ctd_brdf_tables DIRECT;
 static ctd_table *T_G1, *T_RENORM, *T_CONV;
 
 static int setup_tables(void **state)
@@ -148,6 +150,9 @@ static int setup_tables(void **state)
     o.overrides = g1;
     if (ctd_generate("g1", &o, &T_G1) != CTD_OK)
         return -1;
+    memset(&DIRECT, 0, sizeof DIRECT);
+    DIRECT.size = sizeof DIRECT;
+    DIRECT.direct = ctd_direct_evaluators();
     memset(&TABS, 0, sizeof TABS);
     TABS.size = sizeof TABS;
     TABS.g1 = T_G1;
@@ -221,7 +226,7 @@ static void test_beckmann(void **state)
         m.beta = 0.05 + 0.6 * rnd();
         sph(ti, pi_, wi);
         sph(to, po, wo);
-        assert_ok(ctd_brdf_eval(NULL, &m, wi, wo, NW, WL, CTD_LOBE_ALL, got, NULL));
+        assert_ok(ctd_brdf_eval(&DIRECT, &m, wi, wo, NW, WL, CTD_LOBE_ALL, got, NULL));
         want = ref_ct_beckmann(m.beta, m.eta, m.k, ti, pi_, to, po);
         for (j = 0; j < NW; j++)
             assert_close(got[j], want, 1e-300, 1e-9);
@@ -237,7 +242,7 @@ static void test_reciprocity(void **state)
     mats[1] = plastic();
     for (im = 0; im < 2; im++)
         for (n = 0; n < 200; n++) {
-            const ctd_brdf_tables *tabs = n < 4 ? NULL : &TABS; /* a few direct */
+            const ctd_brdf_tables *tabs = n < 4 ? &DIRECT : &TABS; /* a few direct */
             double wi[3], wo[3], a[NW], b[NW];
             int j;
             sph(acos(0.05 + 0.95 * rnd()), 2 * PI * rnd(), wi);
@@ -269,7 +274,7 @@ static void test_edge_cases(void **state)
     for (im = 0; im < 4; im++) {
         /* im 3: nickel with every direct evaluator, on fewer angles */
         const ctd_material *m = &mats[im < 3 ? im : 0];
-        const ctd_brdf_tables *T = im < 2 ? &TABS : NULL;
+        const ctd_brdf_tables *T = im < 2 ? &TABS : &DIRECT;
         size_t a0 = im < 3 ? 0 : 5, na = sizeof cz / sizeof cz[0];
         double z[3] = {0, 0, 1}, mz[3] = {0, 0, -1}, big[3] = {0, 3e200, 4e200};
         double tiny[3] = {3e-300, 0, 4e-300}, below[3] = {0.6, 0, -0.8};
@@ -323,16 +328,16 @@ static void test_invalid(void **state)
     double z[3] = {0, 0, 1}, zero[3] = {0, 0, 0}, nanv[3] = {NAN, 0, 1}, out[NW];
     double badwl[NW] = {0.5, -1.0, 0.4};
     (void)state;
-    assert_int_equal(ctd_brdf_eval(NULL, &m, zero, z, NW, WL, CTD_LOBE_ALL, out, NULL), CTD_E_INVAL);
-    assert_int_equal(ctd_brdf_eval(NULL, &m, nanv, z, NW, WL, CTD_LOBE_ALL, out, NULL), CTD_E_INVAL);
-    assert_int_equal(ctd_brdf_eval(NULL, &m, z, z, NW, badwl, CTD_LOBE_ALL, out, NULL), CTD_E_INVAL);
-    assert_int_equal(ctd_brdf_eval(NULL, &m, z, z, NW, WL, 8u, out, NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_brdf_eval(&DIRECT, &m, zero, z, NW, WL, CTD_LOBE_ALL, out, NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_brdf_eval(&DIRECT, &m, nanv, z, NW, WL, CTD_LOBE_ALL, out, NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_brdf_eval(&DIRECT, &m, z, z, NW, badwl, CTD_LOBE_ALL, out, NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_brdf_eval(&DIRECT, &m, z, z, NW, WL, 8u, out, NULL), CTD_E_INVAL);
     assert_true(out[0] == 0.0 && out[1] == 0.0 && out[2] == 0.0);
     m.c = 1.0;
     assert_int_equal(ctd_material_check(&m, 0), CTD_E_INVAL);
     m = nickel();
     m.beta = NAN;
-    assert_int_equal(ctd_brdf_eval(NULL, &m, z, z, NW, WL, CTD_LOBE_ALL, out, NULL), CTD_E_INVAL);
+    assert_int_equal(ctd_brdf_eval(&DIRECT, &m, z, z, NW, WL, CTD_LOBE_ALL, out, NULL), CTD_E_INVAL);
     m = nickel();
     m.size = 8;
     assert_int_equal(ctd_material_check(&m, 0), CTD_E_INVAL);
@@ -473,7 +478,7 @@ static void test_albedo(void **state)
     for (im = 0; im < 3; im++)
         for (ia = 0; ia < sizeof angles / sizeof angles[0]; ia++) {
             double a[NW];
-            albedo(im < 2 ? &TABS : NULL, &mats[im], angles[ia], CTD_LOBE_ALL, a);
+            albedo(im < 2 ? &TABS : &DIRECT, &mats[im], angles[ia], CTD_LOBE_ALL, a);
             for (l = 0; l < NW; l++) {
                 print_message("material %d theta_i %.2f lambda %.3f: albedo %.4f\n", im,
                               angles[ia], WL[l], a[l]);
@@ -493,7 +498,7 @@ static void test_specular_energy(void **state)
     m.p = 1.0;
     m.beta = 0.1;
     m.sigma_s = 0.0;
-    albedo(NULL, &m, 0.5, CTD_LOBE_ALL, a);
+    albedo(&DIRECT, &m, 0.5, CTD_LOBE_ALL, a);
     for (l = 0; l < NW; l++)
         assert_close(a[l], ref_fresnel(cos(0.5), m.eta, m.k), 0.0, 0.01);
 }
@@ -555,9 +560,9 @@ static void test_tables_vs_direct(void **state)
         sph(ti, 0.0, wi);
         sph(to, po, wo);
         assert_ok(ctd_brdf_eval(&TABS, &m, wi, wo, NW, WL, CTD_LOBE_SPECULAR, st, NULL));
-        assert_ok(ctd_brdf_eval(NULL, &m, wi, wo, NW, WL, CTD_LOBE_SPECULAR, sdir, NULL));
+        assert_ok(ctd_brdf_eval(&DIRECT, &m, wi, wo, NW, WL, CTD_LOBE_SPECULAR, sdir, NULL));
         assert_ok(ctd_brdf_eval(&TABS, &m, wi, wo, NW, WL, CTD_LOBE_DIFFRACTION, dt, NULL));
-        assert_ok(ctd_brdf_eval(NULL, &m, wi, wo, NW, WL, CTD_LOBE_DIFFRACTION, ddir, NULL));
+        assert_ok(ctd_brdf_eval(&DIRECT, &m, wi, wo, NW, WL, CTD_LOBE_DIFFRACTION, ddir, NULL));
         h[0] = wi[0] + wo[0];
         h[1] = wi[1] + wo[1];
         h[2] = wi[2] + wo[2];

@@ -461,6 +461,7 @@ static void test_plan_fallback_direct(void **state)
     (void)state;
     t.flags = CTD_FALLBACK_DIRECT;
     t.conv = NULL;
+    t.direct = ctd_direct_evaluators();
     assert_int_equal(compare(&t, &m, CTD_LOBE_SPECULAR, 12), CTD_BRDF_G1 | CTD_BRDF_RENORM);
 }
 
@@ -468,10 +469,50 @@ static void test_plan_fallback_direct(void **state)
 static void test_plan_no_tables(void **state)
 {
     ctd_material m = base(0.15, 1.5, 0.02, 1.5, 2.5);
+    ctd_brdf_tables d = {sizeof d, NULL, NULL, NULL, 0, NULL};
     (void)state;
-    assert_int_equal(compare(NULL, &m, CTD_LOBE_SPECULAR, 6), 0);
+    d.direct = ctd_direct_evaluators();
+    assert_int_equal(compare(&d, &m, CTD_LOBE_SPECULAR, 6), 0);
     m.sigma_s = 0.0;
-    assert_int_equal(compare(NULL, &m, CTD_LOBE_ALL, 6), 0);
+    assert_int_equal(compare(&d, &m, CTD_LOBE_ALL, 6), 0);
+}
+
+/* A table a lobe needs is an error unless direct evaluators are given;
+ * CTD_FALLBACK_DIRECT needs them too.  Lobes that need no table (the
+ * diffuse base; diffraction with sigma_s = 0) need none. */
+static void test_plan_missing_table(void **state)
+{
+    ctd_material m = base(0.15, 1.5, 0.02, 1.5, 2.5);
+    ctd_brdf_tables t = SET[0];
+    ctd_brdf_plan *plan = NULL;
+    const double wi[3] = {0.3, 0.1, 0.9}, wo[3] = {-0.2, 0.0, 0.95};
+    double out[NW];
+    int j;
+    (void)state;
+    assert_int_equal(ctd_brdf_plan_create(&plan, NULL, &m, NW, WL, CTD_LOBE_ALL), CTD_E_NOTFOUND);
+    assert_null(plan);
+    t.conv = NULL;
+    assert_int_equal(ctd_brdf_plan_create(&plan, &t, &m, NW, WL, CTD_LOBE_ALL), CTD_E_NOTFOUND);
+    assert_int_equal(ctd_brdf_eval(&t, &m, wi, wo, NW, WL, CTD_LOBE_ALL, out, NULL),
+                     CTD_E_NOTFOUND);
+    for (j = 0; j < NW; j++)
+        assert_true(out[j] == 0.0);
+    assert_ok(ctd_brdf_plan_create(&plan, &t, &m, NW, WL, CTD_LOBE_SPECULAR));
+    ctd_brdf_plan_free(plan);
+    plan = NULL;
+    t.renorm = NULL;
+    assert_int_equal(ctd_brdf_plan_create(&plan, &t, &m, NW, WL, CTD_LOBE_SPECULAR),
+                     CTD_E_NOTFOUND);
+    m.sigma_s = 0.0; /* no renorm, no conv needed */
+    assert_ok(ctd_brdf_plan_create(&plan, &t, &m, NW, WL, CTD_LOBE_ALL));
+    ctd_brdf_plan_free(plan);
+    plan = NULL;
+    t = SET[0];
+    t.flags = CTD_FALLBACK_DIRECT;
+    assert_int_equal(ctd_brdf_plan_create(&plan, &t, &m, NW, WL, CTD_LOBE_ALL), CTD_E_INVAL);
+    m.albedo = 0.5;
+    assert_ok(ctd_brdf_plan_create(&plan, NULL, &m, NW, WL, CTD_LOBE_DIFFUSE));
+    ctd_brdf_plan_free(plan);
 }
 
 /* Batch forms: ctd_brdf_eval_batch (which plans internally) and
@@ -786,6 +827,7 @@ int main(void)
         cmocka_unit_test(test_plan_quick_matches_general),
         cmocka_unit_test(test_plan_spectral),
         cmocka_unit_test(test_plan_fallback_direct),
+        cmocka_unit_test(test_plan_missing_table),
         cmocka_unit_test(test_plan_no_tables),
         cmocka_unit_test(test_batch),
         cmocka_unit_test(test_plan_owns_inputs),

@@ -1201,6 +1201,9 @@ static void test_random_brdf(void **state)
         }
     }
     /* without tables (direct evaluators): few, valid, moderate lobes */
+    memset(&tabs, 0, sizeof tabs);
+    tabs.size = sizeof tabs;
+    tabs.direct = ctd_direct_evaluators();
     for (k = 0; k < 12; k++) {
         random_material(&m, 0);
         m.p = unif_in(0.5, 3.0);
@@ -1210,7 +1213,7 @@ static void test_random_brdf(void **state)
         random_dir(wo, 0);
         wi[2] = fabs(wi[2]) + 0.05;
         wo[2] = fabs(wo[2]) + 0.05;
-        assert_ok(ctd_brdf_eval(NULL, &m, wi, wo, 3, wl, CTD_LOBE_ALL, out, cl));
+        assert_ok(ctd_brdf_eval(&tabs, &m, wi, wo, 3, wl, CTD_LOBE_ALL, out, cl));
         for (j = 0; j < 3; j++) {
             assert_finite(out[j]);
             assert_true(out[j] >= 0.0);

@@ -84,7 +84,7 @@ double ctd__conv_Dn(double p, double beta, double x, double s)
 }
 
 /* ln N(p), N(p) = p / (pi Gamma(1/p)). */
-static double log_norm(double p)
+double ctd__conv_log_norm(double p)
 {
     return log(p) - log(PI) - lgamma(1.0 / p);
 }
@@ -332,20 +332,15 @@ int ctd_conv_direct(double theta_h, double p, double beta, double c, double u,
 /* Exact zonal coefficients                                            */
 /* ------------------------------------------------------------------ */
 
-typedef struct fn_par {
-    double a, b;     /* (c, u) for S, (p, beta) for D */
-    double scale;    /* constant factor (N(p)/beta^2 for HP17's D, else 1) */
-} fn_par;
-
-static double zs_fn(void *ctx, double x, double s)
+double ctd__conv_zs_fn(void *ctx, double x, double s)
 {
-    const fn_par *f = ctx;
+    const ctd__conv_fn_par *f = ctx;
     return f->scale * ctd__conv_S(f->a, f->b, x, s);
 }
 
 static double zd_fn(void *ctx, double x, double s)
 {
-    const fn_par *f = ctx;
+    const ctd__conv_fn_par *f = ctx;
     return f->scale * ctd__conv_Dn(f->a, f->b, x, s);
 }
 
@@ -395,7 +390,7 @@ static int coefs_adaptive(ctd__zonal_fn fn, void *ctx, double width, int lcap,
  * Legendre recurrence (ctd__zonal_project_multi): each function leaves the
  * doubling sequence at the degree coefs_adaptive would stop it at alone, with
  * the same coefficients.  Function i: coef + i cs (cs >= lcap + 1), lused[i]. */
-static int coefs_adaptive_multi(ctd__zonal_fn fn, void *const *ctx, size_t nf, double width,
+int ctd__conv_coefs_adaptive_multi(ctd__zonal_fn fn, void *const *ctx, size_t nf, double width,
                                 int lcap, double *coef, size_t cs, int *lused)
 {
     int L = 64, rc = CTD_OK, l;
@@ -436,25 +431,25 @@ static int coefs_adaptive_multi(ctd__zonal_fn fn, void *const *ctx, size_t nf, d
     return rc;
 }
 
-static double width_S(double u)
+double ctd__conv_width_S(double u)
 {
     return u > 0.0 ? 0.5 / u : 1.0;
 }
 
 int ctd__conv_coefs_S(double c, double u, int lcap, double *coef, int *lused)
 {
-    fn_par f;
+    ctd__conv_fn_par f;
     if (coef == NULL || lused == NULL || lcap < 1 || !(c > 1.0) || !(u >= 0.0))
         return CTD_E_INVAL;
     f.a = c;
     f.b = u;
     f.scale = 1.0;
-    return coefs_adaptive(zs_fn, &f, width_S(u), lcap, coef, lused);
+    return coefs_adaptive(ctd__conv_zs_fn, &f, ctd__conv_width_S(u), lcap, coef, lused);
 }
 
 int ctd__conv_coefs_D(double p, double beta, int lcap, double *coef, int *lused)
 {
-    fn_par f;
+    ctd__conv_fn_par f;
     if (coef == NULL || lused == NULL || lcap < 1 || !(p > 0.0) || !(beta > 0.0))
         return CTD_E_INVAL;
     f.a = p;
@@ -466,7 +461,7 @@ int ctd__conv_coefs_D(double p, double beta, int lcap, double *coef, int *lused)
 /* Degree for the product S_l D_l: both series are available to min(LS, LD);
  * trailing terms whose absolute sum is below 1e-14 of C(0) = sum t_l are
  * dropped. */
-static int product_degree(const double *s, int ls, const double *d, int ld)
+int ctd__conv_product_degree(const double *s, int ls, const double *d, int ld)
 {
     int L = ls < ld ? ls : ld, l;
     double total = 0.0, tail = 0.0;
@@ -501,7 +496,7 @@ int ctd__conv_zonal(double theta_h, double p, double beta, double c, double u,
     if (rc == CTD_OK)
         rc = ctd__conv_coefs_D(p, beta, CTD__CONV_LCAP, d, &ld);
     if (rc == CTD_OK) {
-        L = product_degree(s, ls, d, ld);
+        L = ctd__conv_product_degree(s, ls, d, ld);
         *out = ctd__zonal_conv(s, d, L, cos(theta_h));
         if (lused != NULL)
             *lused = L;
@@ -695,7 +690,7 @@ int ctd__conv_fit_samples(size_t n, const double *sh, const double *C, double c,
 }
 /* betamax(p) of HP17 (PHYSICS.md 4.1), the 98 knots of /work/shared/betamax.tsv
  * (ctd/shared/betamax.tsv), p ascending 0.15 .. 5.00 step 0.05. */
-static const double betamax_p[98] = {
+const double ctd__conv_betamax_p[98] = {
     0.15, 0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50, 0.55, 0.60, 0.65, 0.70,
     0.75, 0.80, 0.85, 0.90, 0.95, 1.00, 1.05, 1.10, 1.15, 1.20, 1.25, 1.30,
     1.35, 1.40, 1.45, 1.50, 1.55, 1.60, 1.65, 1.70, 1.75, 1.80, 1.85, 1.90,
@@ -705,7 +700,7 @@ static const double betamax_p[98] = {
     3.75, 3.80, 3.85, 3.90, 3.95, 4.00, 4.05, 4.10, 4.15, 4.20, 4.25, 4.30,
     4.35, 4.40, 4.45, 4.50, 4.55, 4.60, 4.65, 4.70, 4.75, 4.80, 4.85, 4.90,
     4.95, 5.00};
-static const double betamax_v[98] = {
+const double ctd__conv_betamax_v[98] = {
     0.001, 0.015, 0.055, 0.121, 0.195, 0.261, 0.327, 0.389, 0.418, 0.448,
     0.469, 0.47, 0.472, 0.461, 0.441, 0.416, 0.388, 0.348, 0.308, 0.268,
     0.236, 0.211, 0.191, 0.175, 0.163, 0.153, 0.145, 0.138, 0.132, 0.127,
@@ -719,35 +714,28 @@ static const double betamax_v[98] = {
 
 /* betamax(p): the knot value at a knot, linear in between, constant beyond
  * the end knots (the same rule as a relative axis record). */
-static double betamax_at(double p)
+double ctd__conv_betamax_at(double p)
 {
     size_t j;
-    if (p <= betamax_p[0])
-        return betamax_v[0];
-    if (p >= betamax_p[97])
-        return betamax_v[97];
-    for (j = 0; j + 1 < 98 && betamax_p[j + 1] < p; j++)
+    if (p <= ctd__conv_betamax_p[0])
+        return ctd__conv_betamax_v[0];
+    if (p >= ctd__conv_betamax_p[97])
+        return ctd__conv_betamax_v[97];
+    for (j = 0; j + 1 < 98 && ctd__conv_betamax_p[j + 1] < p; j++)
         ;
-    if (p == betamax_p[j + 1])
-        return betamax_v[j + 1];
-    return betamax_v[j] + (betamax_v[j + 1] - betamax_v[j]) * (p - betamax_p[j]) /
-                              (betamax_p[j + 1] - betamax_p[j]);
+    if (p == ctd__conv_betamax_p[j + 1])
+        return ctd__conv_betamax_v[j + 1];
+    return ctd__conv_betamax_v[j] + (ctd__conv_betamax_v[j + 1] - ctd__conv_betamax_v[j]) * (p - ctd__conv_betamax_p[j]) /
+                              (ctd__conv_betamax_p[j + 1] - ctd__conv_betamax_p[j]);
 }
 
 /* ------------------------------------------------------------------ */
 /* One cell: C at the fit samples, then the fit                        */
 /* ------------------------------------------------------------------ */
 
-#define HP17_L 99
-#define HP17_NQ 600000
 
-/* Degree cap of the exact fits (table cells, ctd_conv_fit).  Raising it to
- * CTD__CONV_LCAP = 8192 changes fitted scale/uprime by < 1e-9 relative at
- * the narrowest cell (p = 5, beta = 0.0029, c = 3.02, u = 100; asserted by
- * tests/test_conv.c test_fit_degree_cap), far below interpolation error. */
-#define LFIT 4096
 
-static void fit_abscissae(double *sh, double *ch)
+void ctd__conv_fit_abscissae(double *sh, double *ch)
 {
     int q;
     for (q = 0; q < CTD__CONV_NFIT; q++) {
@@ -760,7 +748,7 @@ static void fit_abscissae(double *sh, double *ch)
 /* out[3] = scale, uprime, resid of one cell from the samples C[NFIT].
  * dscale is the factor already inside D (N(p)/beta^2 for HP17, else 1);
  * hp17 selects HP17's u = 0 rule. */
-static int fit_from_samples(int hp17, double u, double c, double dscale,
+int ctd__conv_fit_from_samples(int hp17, double u, double c, double dscale,
                             const double *sh, const double *C, double *out)
 {
     int rc, q;
@@ -787,7 +775,7 @@ static int fit_from_samples(int hp17, double u, double c, double dscale,
     return rc;
 }
 
-static int conv_args_ok(double p, double beta, double c, double u)
+int ctd__conv_args_ok(double p, double beta, double c, double u)
 {
     if (isnan(p) || isnan(beta) || isnan(c) || isnan(u))
         return CTD_E_INVAL;
@@ -797,7 +785,7 @@ static int conv_args_ok(double p, double beta, double c, double u)
     return CTD_OK;
 }
 
-static int method_code(const char *method, int *hp17)
+int ctd__conv_method_code(const char *method, int *hp17)
 {
     if (method == NULL || strcmp(method, "exact") == 0)
         *hp17 = 0;
@@ -809,28 +797,28 @@ static int method_code(const char *method, int *hp17)
 }
 
 /* The projections of one (p, beta) and one (c, u) by either method. */
-static int project_D(int hp17, double p, double beta, double *coef, int *lused)
+int ctd__conv_project_D(int hp17, double p, double beta, double *coef, int *lused)
 {
     if (hp17) {
-        fn_par f;
+        ctd__conv_fn_par f;
         f.a = p;
         f.b = beta;
-        f.scale = exp(log_norm(p)) / (beta * beta);
+        f.scale = exp(ctd__conv_log_norm(p)) / (beta * beta);
         *lused = HP17_L;
         return ctd__zonal_project_riemann(zd_fn, &f, HP17_NQ, HP17_L, coef);
     }
     return ctd__conv_coefs_D(p, beta, LFIT, coef, lused);
 }
 
-static int project_S(int hp17, double c, double u, double *coef, int *lused)
+int ctd__conv_project_S(int hp17, double c, double u, double *coef, int *lused)
 {
     if (hp17) {
-        fn_par f;
+        ctd__conv_fn_par f;
         f.a = c;
         f.b = u;
         f.scale = 1.0;
         *lused = HP17_L;
-        return ctd__zonal_project_riemann(zs_fn, &f, HP17_NQ, HP17_L, coef);
+        return ctd__zonal_project_riemann(ctd__conv_zs_fn, &f, HP17_NQ, HP17_L, coef);
     }
     return ctd__conv_coefs_S(c, u, LFIT, coef, lused);
 }
@@ -850,24 +838,24 @@ int ctd_conv_fit(double p, double beta, double c, double u, const char *method,
         *resid = 0.0;
     if (scale == NULL || uprime == NULL)
         return CTD_E_INVAL;
-    if ((rc = method_code(method, &hp17)) != CTD_OK)
+    if ((rc = ctd__conv_method_code(method, &hp17)) != CTD_OK)
         return rc;
-    if ((rc = conv_args_ok(p, beta, c, u)) != CTD_OK)
+    if ((rc = ctd__conv_args_ok(p, beta, c, u)) != CTD_OK)
         return rc;
     s = malloc(2 * ((size_t)LFIT + 1) * sizeof(double));
     if (s == NULL)
         return CTD_E_NOMEM;
     d = s + LFIT + 1;
-    rc = project_S(hp17, c, u, s, &ls);
+    rc = ctd__conv_project_S(hp17, c, u, s, &ls);
     if (rc == CTD_OK)
-        rc = project_D(hp17, p, beta, d, &ld);
+        rc = ctd__conv_project_D(hp17, p, beta, d, &ld);
     if (rc == CTD_OK) {
-        L = hp17 ? HP17_L : product_degree(s, ls, d, ld);
-        fit_abscissae(sh, ch);
+        L = hp17 ? HP17_L : ctd__conv_product_degree(s, ls, d, ld);
+        ctd__conv_fit_abscissae(sh, ch);
         for (q = 0; q < CTD__CONV_NFIT; q++)
             C[q] = ctd__zonal_conv(s, d, L, ch[q]);
-        dscale = hp17 ? exp(log_norm(p)) / (beta * beta) : 1.0;
-        rc = fit_from_samples(hp17, u, c, dscale, sh, C, out);
+        dscale = hp17 ? exp(ctd__conv_log_norm(p)) / (beta * beta) : 1.0;
+        rc = ctd__conv_fit_from_samples(hp17, u, c, dscale, sh, C, out);
     }
     free(s);
     if (rc != CTD_OK)
@@ -879,765 +867,3 @@ int ctd_conv_fit(double p, double beta, double c, double u, const char *method,
     return CTD_OK;
 }
 
-/* ------------------------------------------------------------------ */
-/* Typed lookup                                                        */
-/* ------------------------------------------------------------------ */
-
-int ctd_conv_eval(const ctd_table *conv, double p, double beta, double c,
-                  double u, unsigned flags, double out[3], unsigned *clamped)
-{
-    double x[4];
-    unsigned cl = 0;
-    int rc;
-
-    if (clamped != NULL)
-        *clamped = 0;
-    if (out == NULL)
-        return CTD_E_INVAL;
-    x[0] = p;
-    x[1] = beta;
-    x[2] = c;
-    x[3] = u;
-    rc = ctd__typed_eval(conv, CTD__KIND_CONV, x, out, &cl);
-    if (clamped != NULL)
-        *clamped = cl;
-    if (rc == CTD_OK && cl != 0 && (flags & CTD_FALLBACK_DIRECT) != 0) {
-        double r = 0.0;
-        int has_resid = ctd_table_channel_index(conv, "resid") >= 0;
-        rc = ctd_conv_fit(p, beta, c, u, "exact", &out[0], &out[1], &r);
-        if (rc != CTD_OK) {
-            out[0] = out[1] = out[2] = 0.0;
-            return rc;
-        }
-        out[2] = has_resid ? r : 0.0;
-    }
-    return rc;
-}
-
-/* ------------------------------------------------------------------ */
-/* The generator                                                       */
-/* ------------------------------------------------------------------ */
-
-/* HP17's projections of every D (p, beta) and S (c, u) of the grid at once:
- * item k sums the Riemann nodes q in [k RB_SEG, (k+1) RB_SEG) for all
- * functions, sharing P_l(x_q) and the logarithms of x_q; the partial sums
- * are added in item order, so the result is independent of the threads. */
-#define RB_SEG 8192
-#define RB_SUB 128
-
-typedef struct rb_ctx {
-    const struct conv_gen *g;
-    size_t nd, ns, nf;    /* D functions, S functions, total */
-    double *part;         /* nseg x nf x (HP17_L + 1) */
-    double *dlogb, *dnorm; /* per D: 2 ln beta, N(p)/beta^2 */
-} rb_ctx;
-
-static double gen_beta(const struct conv_gen *g, size_t ip, size_t ib);
-
-static int rb_item(void *vctx, size_t k);
-
-
-struct conv_gen {
-    int hp17, rel;
-    size_t n[4];            /* p, beta, c, u */
-    double *ax[4];          /* node positions (beta: beta_rel when rel) */
-    size_t ls;              /* coefficient stride, lcap + 1 */
-    double *dco, *sco;      /* n0*n1 and n2*n3 coefficient rows */
-    int *dl, *sl;           /* degrees available per row */
-    int lf;
-    double sh[CTD__CONV_NFIT], ch[CTD__CONV_NFIT];
-    double *val;
-    int maxdeg;             /* largest degree a cell used (exact) */
-    int *celldeg;           /* per (p, beta, c) item */
-};
-typedef struct conv_gen conv_gen;
-
-static double gen_beta(const struct conv_gen *g, size_t ip, size_t ib)
-{
-    double b = g->ax[1][ib];
-    return g->rel ? b * betamax_at(g->ax[0][ip]) : b;
-}
-
-static int gen_d_item(void *vctx, size_t i)
-{
-    conv_gen *g = vctx;
-    size_t ip = i / g->n[1], ib = i % g->n[1];
-    return project_D(g->hp17, g->ax[0][ip], gen_beta(g, ip, ib), g->dco + i * g->ls,
-                     &g->dl[i]);
-}
-
-/* Exact method (HP17's recipe has hp17_project_all): item iu projects S (c, u)
- * for every c of the grid at once (one mesh per u, coefs_adaptive_multi). */
-static int gen_s_item(void *vctx, size_t i)
-{
-    conv_gen *g = vctx;
-    size_t ic, iu = i, nc = g->n[2], nu = g->n[3];
-    fn_par *fp;
-    void **ctx;
-    int rc, *lu;
-    fp = malloc(nc * (sizeof *fp + sizeof *ctx + sizeof *lu));
-    if (fp == NULL)
-        return CTD_E_NOMEM;
-    ctx = (void **)(void *)(fp + nc);
-    lu = (int *)(void *)(ctx + nc);
-    for (ic = 0; ic < nc; ic++) {
-        fp[ic].a = g->ax[2][ic];
-        fp[ic].b = g->ax[3][iu];
-        fp[ic].scale = 1.0;
-        ctx[ic] = &fp[ic];
-    }
-    rc = coefs_adaptive_multi(zs_fn, ctx, nc, width_S(g->ax[3][iu]), LFIT, g->sco + iu * g->ls,
-                              nu * g->ls, lu);
-    for (ic = 0; ic < nc && rc == CTD_OK; ic++)
-        g->sl[ic * nu + iu] = lu[ic];
-    free(fp);
-    return rc;
-}
-
-/* ------------------------------------------------------------------ */
-/* C at the fit samples: many truncated Legendre series at once        */
-/* ------------------------------------------------------------------ */
-
-/* The series of one item, C_{u,q} = sum_{l <= L_{u,q}} t_{u,l} P_l(x_q), is
- * a product of a (u x l) and an (l x q) matrix.  P_l(x_q) is generated by
- * the three-term recurrence on the fly (SR_QB samples at a time, SR_LC
- * degrees per chunk) instead of being read from a 1000 x 4097 table, and
- * used for SR_G series at once from registers: per degree 16 multiply-adds
- * for 4 vector loads.  Every (u, q) is summed in one accumulator in
- * increasing l, so the result is a fixed function of the inputs (blocking
- * and threads do not change the bytes; the SSE2 and the plain C kernel do
- * the same operations in the same order, and ISO C mode does not contract
- * them into FMAs).
- *
- * Degree per sample.  Bernstein's inequality |P_l(cos th)| <= sqrt(2 / (pi l
- * sin th)) (l >= 1, 0 < th < pi) bounds the terms beyond a degree L:
- *     |sum_{l > L} t_l P_l(x_q)| <= min(A(L), sqrt(2 / (pi sin th_q)) R(L)),
- *     A(L) = sum_{l > L} |t_l|,  R(L) = sum_{l > L} |t_l| / sqrt(l),
- * so sample q stops at the smallest L for which this bound is <= SR_TOL
- * |C(0)|, |C(0)| = |sum_l t_l| (the budget product_degree uses for the whole
- * series).  A narrow lobe needs its high degrees only near theta_h = 0
- * (small sin th); at the samples away from the pole P_l is small and the
- * series stops much earlier. */
-
-#define SR_LC 64 /* degrees per chunk */
-#define SR_QB 4  /* samples per block */
-#define SR_SB 32 /* samples whose recurrences advance together (8 blocks) */
-#define SR_G 4   /* series per register block */
-#define SR_TOL 1e-14
-
-#if defined(__SSE2__) && !defined(CTD_NO_SIMD)
-#include <emmintrin.h>
-/* acc[4k + j] += sum_{l < n} t[8l + 2k] P[ps l + j], k < 4 series, j < 4
- * samples (each t stored twice, so that a vector load broadcasts it). */
-static void sr_kernel(const double *t, const double *P, size_t ps, int n, double *acc)
-{
-    __m128d c00 = _mm_loadu_pd(acc + 0), c01 = _mm_loadu_pd(acc + 2);
-    __m128d c10 = _mm_loadu_pd(acc + 4), c11 = _mm_loadu_pd(acc + 6);
-    __m128d c20 = _mm_loadu_pd(acc + 8), c21 = _mm_loadu_pd(acc + 10);
-    __m128d c30 = _mm_loadu_pd(acc + 12), c31 = _mm_loadu_pd(acc + 14);
-    int l;
-    for (l = 0; l < n; l++) {
-        __m128d p0 = _mm_loadu_pd(P + ps * (size_t)l), p1 = _mm_loadu_pd(P + ps * (size_t)l + 2);
-        __m128d t0 = _mm_loadu_pd(t + 8 * l), t1 = _mm_loadu_pd(t + 8 * l + 2);
-        __m128d t2 = _mm_loadu_pd(t + 8 * l + 4), t3 = _mm_loadu_pd(t + 8 * l + 6);
-        c00 = _mm_add_pd(c00, _mm_mul_pd(t0, p0));
-        c01 = _mm_add_pd(c01, _mm_mul_pd(t0, p1));
-        c10 = _mm_add_pd(c10, _mm_mul_pd(t1, p0));
-        c11 = _mm_add_pd(c11, _mm_mul_pd(t1, p1));
-        c20 = _mm_add_pd(c20, _mm_mul_pd(t2, p0));
-        c21 = _mm_add_pd(c21, _mm_mul_pd(t2, p1));
-        c30 = _mm_add_pd(c30, _mm_mul_pd(t3, p0));
-        c31 = _mm_add_pd(c31, _mm_mul_pd(t3, p1));
-    }
-    _mm_storeu_pd(acc + 0, c00);
-    _mm_storeu_pd(acc + 2, c01);
-    _mm_storeu_pd(acc + 4, c10);
-    _mm_storeu_pd(acc + 6, c11);
-    _mm_storeu_pd(acc + 8, c20);
-    _mm_storeu_pd(acc + 10, c21);
-    _mm_storeu_pd(acc + 12, c30);
-    _mm_storeu_pd(acc + 14, c31);
-}
-/* One step of the recurrence for SR_SB samples:
- * v = a x P_l - b P_{l-1};  s0, s1 <- s1, v;  pr = v. */
-static void sr_step(double a, double b, const double *xs, double *s0, double *s1, double *pr)
-{
-    __m128d va = _mm_set1_pd(a), vb = _mm_set1_pd(b);
-    int j;
-    for (j = 0; j < SR_SB; j += 2) {
-        __m128d x = _mm_loadu_pd(xs + j), p0 = _mm_loadu_pd(s0 + j), p1 = _mm_loadu_pd(s1 + j);
-        __m128d v = _mm_sub_pd(_mm_mul_pd(_mm_mul_pd(va, x), p1), _mm_mul_pd(vb, p0));
-        _mm_storeu_pd(s0 + j, p1);
-        _mm_storeu_pd(s1 + j, v);
-        _mm_storeu_pd(pr + j, v);
-    }
-}
-#else
-static void sr_step(double a, double b, const double *xs, double *s0, double *s1, double *pr)
-{
-    int j;
-    for (j = 0; j < SR_SB; j++) {
-        double v = a * xs[j] * s1[j] - b * s0[j];
-        s0[j] = s1[j];
-        s1[j] = v;
-        pr[j] = v;
-    }
-}
-
-static void sr_kernel(const double *t, const double *P, size_t ps, int n, double *acc)
-{
-    double c[16];
-    int l, k, j;
-    for (k = 0; k < 16; k++)
-        c[k] = acc[k];
-    for (l = 0; l < n; l++)
-        for (k = 0; k < SR_G; k++)
-            for (j = 0; j < SR_QB; j++)
-                c[k * SR_QB + j] += t[8 * l + 2 * k] * P[ps * (size_t)l + (size_t)j];
-    for (k = 0; k < 16; k++)
-        acc[k] = c[k];
-}
-#endif
-
-/* Per-sample degree of one series t[0..L] (see above) at the last sample of
- * each block, lq[b] (samples q = 4b..4b+3; sin th_q = sh[q] decreases with
- * q, so the last sample of a block needs the most); blocks past nq up to
- * nbt get -1.  cum: scratch for
- * 2 (L + 2) doubles.  exact = 0 (the HP17 recipe): lq[b] = L. */
-static void sr_degrees(const double *t, int L, int exact, const double *sh, size_t nq,
-                       size_t nbt, double *cum, int *lq)
-{
-    double *A = cum, *R = cum + L + 2, tol = 0.0;
-    size_t nb = (nq + SR_QB - 1) / SR_QB, b;
-    int l, Lq = L;
-    if (exact) {
-        for (l = 0; l <= L; l++)
-            tol += t[l];
-        tol = SR_TOL * fabs(tol);
-        A[L + 1] = R[L + 1] = 0.0;
-        for (l = L; l >= 1; l--) {
-            A[l] = A[l + 1] + fabs(t[l]);
-            R[l] = R[l + 1] + fabs(t[l]) / sqrt((double)l);
-        }
-    }
-    for (b = nb; b < nbt; b++)
-        lq[b] = -1; /* padding */
-    for (b = nb; b-- > 0;) {
-        size_t q = b * SR_QB + SR_QB - 1 < nq ? b * SR_QB + SR_QB - 1 : nq - 1;
-        if (exact && sh[q] > 0.0) {
-            /* keeping degrees < Lq drops the terms l >= Lq */
-            double f = sqrt(2.0 / (PI * sh[q]));
-            while (Lq > 0) {
-                double e = A[Lq], e2 = f * R[Lq];
-                if ((e2 < e ? e2 : e) > tol)
-                    break;
-                Lq--;
-            }
-        }
-        lq[b] = Lq;
-    }
-}
-
-/* C[u nq + q] (u < nu, q < nq) = sum_{l <= L_{u,q}} t[u ts + l] P_l(x[q]),
- * with degrees L[u] and, when exact, the per-sample degrees of sr_degrees
- * (sh[q] = sin th_q decreasing in q).  Returns CTD_OK or CTD_E_NOMEM. */
-static int series_at_samples(size_t nu, const double *t, size_t ts, const int *L, int exact,
-                             size_t nq, const double *x, const double *sh, double *C)
-{
-    size_t ng = (nu + SR_G - 1) / SR_G, nsb = (nq + SR_SB - 1) / SR_SB;
-    size_t nb = nsb * (SR_SB / SR_QB), gi, b, u, ntg, nl;
-    int lmax = 0, l0, l, k, j, *need, *bneed, *lq;
-    double *tg, *acc, *st, *Pb, *ra, *rb, *cum, *xb;
-
-    for (u = 0; u < nu; u++)
-        if (L[u] > lmax)
-            lmax = L[u];
-    nl = (size_t)lmax + 2;
-    ntg = ng * nl * 2 * SR_G;
-    tg = malloc((ntg + ng * nb * 16 + 3 * nb * SR_QB + SR_LC * SR_SB + 4 * nl) * sizeof(double) +
-                (ng * nb + 2 * nb) * sizeof(int));
-    if (tg == NULL)
-        return CTD_E_NOMEM;
-    acc = tg + ntg;
-    st = acc + ng * nb * 16;
-    xb = st + 2 * nb * SR_QB;
-    Pb = xb + nb * SR_QB;
-    ra = Pb + SR_LC * SR_SB;
-    rb = ra + nl;
-    cum = rb + nl;
-    need = (int *)(void *)(cum + 2 * nl);
-    bneed = need + ng * nb;
-    lq = bneed + nb;
-
-    /* SR_G series interleaved per group, each value twice, zero beyond each
-     * one's degree (adding an exact zero leaves a sum unchanged). */
-    for (gi = 0; gi < ng; gi++)
-        for (l = 0; l <= lmax; l++)
-            for (k = 0; k < SR_G; k++) {
-                size_t uu = gi * SR_G + (size_t)k, o = (gi * nl + (size_t)l) * 2 * SR_G;
-                tg[o + 2 * (size_t)k] = tg[o + 2 * (size_t)k + 1] =
-                    uu < nu && l <= L[uu] ? t[uu * ts + (size_t)l] : 0.0;
-            }
-    for (b = 0; b < nb; b++)
-        bneed[b] = -1;
-    for (gi = 0; gi < ng; gi++) {
-        for (b = 0; b < nb; b++)
-            need[gi * nb + b] = -1;
-        for (k = 0; k < SR_G && gi * SR_G + (size_t)k < nu; k++) {
-            size_t uu = gi * SR_G + (size_t)k;
-            sr_degrees(t + uu * ts, L[uu], exact, sh, nq, nb, cum, lq);
-            for (b = 0; b < nb; b++)
-                if (lq[b] > need[gi * nb + b])
-                    need[gi * nb + b] = lq[b];
-        }
-        for (b = 0; b < nb; b++)
-            if (need[gi * nb + b] > bneed[b])
-                bneed[b] = need[gi * nb + b];
-    }
-    for (l = 0; l <= lmax; l++) {
-        ra[l] = (double)(2 * l + 1) / (double)(l + 1);
-        rb[l] = (double)l / (double)(l + 1);
-    }
-    for (b = 0; b < nb * SR_QB; b++)
-        xb[b] = b < nq ? x[b] : 0.0;
-    for (b = 0; b < ng * nb * 16; b++)
-        acc[b] = 0.0;
-
-    /* Chunks of degrees outermost: the SR_LC-degree slice of tg stays in
-     * cache while every block of samples advances its recurrence through it;
-     * SR_SB independent recurrences at a time hide their latency. */
-    for (l0 = 0; l0 <= lmax; l0 += SR_LC) {
-        size_t sb;
-        for (sb = 0; sb < nsb; sb++) {
-            double *restrict s0 = st + sb * 2 * SR_SB, *restrict s1 = s0 + SR_SB;
-            const double *restrict xs = xb + sb * SR_SB;
-            int lend = -1;
-            for (b = sb * (SR_SB / SR_QB); b < (sb + 1) * (SR_SB / SR_QB); b++)
-                if (bneed[b] > lend)
-                    lend = bneed[b];
-            if (lend > l0 + SR_LC - 1)
-                lend = l0 + SR_LC - 1;
-            if (lend < l0)
-                continue; /* these samples are done */
-            /* Pb[(l - l0) SR_SB + j] = P_l(xs[j]), l = l0..lend; s0, s1 = P_{l-1}, P_l. */
-            for (l = l0; l <= lend; l++) {
-                double *restrict pr = Pb + (size_t)(l - l0) * SR_SB;
-                if (l == 0) {
-                    for (j = 0; j < SR_SB; j++)
-                        pr[j] = s1[j] = 1.0;
-                } else if (l == 1) {
-                    for (j = 0; j < SR_SB; j++) {
-                        s0[j] = s1[j];
-                        pr[j] = s1[j] = xs[j];
-                    }
-                } else {
-                    sr_step(ra[l - 1], rb[l - 1], xs, s0, s1, pr);
-                }
-            }
-            for (b = sb * (SR_SB / SR_QB); b < (sb + 1) * (SR_SB / SR_QB); b++) {
-                const double *pb = Pb + (b - sb * (SR_SB / SR_QB)) * SR_QB;
-                if (bneed[b] < l0)
-                    continue;
-                for (gi = 0; gi < ng; gi++) {
-                    int nd = need[gi * nb + b], le = nd < lend ? nd : lend;
-                    if (le < l0)
-                        continue;
-                    sr_kernel(tg + (gi * nl + (size_t)l0) * 2 * SR_G, pb, SR_SB, le - l0 + 1,
-                              acc + (gi * nb + b) * 16);
-                }
-            }
-        }
-    }
-    for (u = 0; u < nu; u++) {
-        size_t q;
-        gi = u / SR_G;
-        k = (int)(u % SR_G);
-        for (q = 0; q < nq; q++)
-            C[u * nq + q] = acc[(gi * nb + q / SR_QB) * 16 + (size_t)k * SR_QB + q % SR_QB];
-    }
-    free(tg);
-    return CTD_OK;
-}
-
-/* Item (p, beta, c): all u of one row.  C_q = sum_l t_l P_l(cos theta_q),
- * t_l = (2l+1)/(4 pi) S_l D_l (series_at_samples), then the fit; a pure
- * function of the index. */
-static int gen_cell_item(void *vctx, size_t i)
-{
-    conv_gen *g = vctx;
-    size_t ic = i % g->n[2], ipb = i / g->n[2];
-    size_t ip = ipb / g->n[1], ib = ipb % g->n[1], iu, nu = g->n[3];
-    double p = g->ax[0][ip], beta = gen_beta(g, ip, ib), c = g->ax[2][ic];
-    const double *d = g->dco + ipb * g->ls;
-    double dscale = g->hp17 ? exp(log_norm(p)) / (beta * beta) : 1.0;
-    double *t, *C;
-    int rc = CTD_OK, deg = 0, *L;
-
-    t = malloc(nu * (g->ls + CTD__CONV_NFIT) * sizeof(double) + nu * sizeof(int));
-    if (t == NULL)
-        return CTD_E_NOMEM;
-    C = t + nu * g->ls;
-    L = (int *)(void *)(C + nu * CTD__CONV_NFIT);
-    for (iu = 0; iu < nu; iu++) {
-        size_t is = ic * nu + iu;
-        const double *s = g->sco + is * g->ls;
-        double *tu = t + iu * g->ls;
-        int l, Lu = g->hp17 ? HP17_L : product_degree(s, g->sl[is], d, g->dl[ipb]);
-        if (Lu > g->lf)
-            Lu = g->lf;
-        if (Lu > deg)
-            deg = Lu;
-        for (l = 0; l <= Lu; l++)
-            tu[l] = (double)(2 * l + 1) / (4.0 * PI) * s[l] * d[l];
-        L[iu] = Lu;
-    }
-    rc = series_at_samples(nu, t, g->ls, L, !g->hp17, CTD__CONV_NFIT, g->ch, g->sh, C);
-    for (iu = 0; iu < nu && rc == CTD_OK; iu++)
-        rc = fit_from_samples(g->hp17, g->ax[3][iu], c, dscale, g->sh, C + iu * CTD__CONV_NFIT,
-                              g->val + ((ipb * g->n[2] + ic) * nu + iu) * 3);
-    g->celldeg[i] = deg;
-    free(t);
-    return rc;
-}
-
-static int rb_item(void *vctx, size_t k)
-{
-    rb_ctx *r = vctx;
-    const conv_gen *g = r->g;
-    enum { NL = HP17_L + 1 };
-    double (*P)[NL], xs[RB_SUB], lt[RB_SUB], lx[RB_SUB], ss[RB_SUB], f[RB_SUB];
-    double *acc = r->part + k * r->nf * NL;
-    size_t q0 = k * RB_SEG, q1 = q0 + RB_SEG, qa, fi, iu, ic;
-    int j, nj, l;
-
-    if (q1 > HP17_NQ)
-        q1 = HP17_NQ;
-    P = malloc(RB_SUB * sizeof *P);
-    if (P == NULL)
-        return CTD_E_NOMEM;
-    for (fi = 0; fi < r->nf * NL; fi++)
-        acc[fi] = 0.0;
-    for (qa = q0; qa < q1; qa += RB_SUB) {
-        nj = (int)(q1 - qa < RB_SUB ? q1 - qa : RB_SUB);
-        for (j = 0; j < nj; j++) {
-            double d = (double)(qa + (size_t)j) / (double)HP17_NQ; /* 1 - x_q */
-            double x = 1.0 - d, s = sqrt(d * (2.0 - d));
-            xs[j] = x;
-            ss[j] = s;
-            lt[j] = s > 0.0 ? 2.0 * log(s / x) : -HUGE_VAL; /* ln tan^2 */
-            lx[j] = log(x);
-            ctd__legendre_all(x, HP17_L, P[j]);
-        }
-        /* D: N(p)/beta^2 exp(-(tan^2/beta^2)^p) / x^4 */
-        for (fi = 0; fi < r->nd; fi++) {
-            double p = g->ax[0][fi / g->n[1]], lb = r->dlogb[fi], nb = r->dnorm[fi];
-            double *a = acc + fi * NL;
-            for (j = 0; j < nj; j++) {
-                double e = lt[j] == -HUGE_VAL ? 0.0 : exp(p * (lt[j] - lb));
-                f[j] = e > 745.0 ? 0.0 : nb * exp(-e - 4.0 * lx[j]);
-            }
-            for (j = 0; j < nj; j++) {
-                double fj = f[j];
-                if (fj == 0.0)
-                    continue;
-                for (l = 0; l < NL; l++)
-                    a[l] += fj * P[j][l];
-            }
-        }
-        /* S: (1 + 4 u^2 s^2)^(-(c+1)/2) x^2 */
-        for (iu = 0; iu < g->n[3]; iu++) {
-            double u = g->ax[3][iu], lu[RB_SUB];
-            for (j = 0; j < nj; j++)
-                lu[j] = log1p(4.0 * u * u * ss[j] * ss[j]);
-            for (ic = 0; ic < g->n[2]; ic++) {
-                double ah = 0.5 * (g->ax[2][ic] + 1.0);
-                double *a = acc + (r->nd + ic * g->n[3] + iu) * NL;
-                for (j = 0; j < nj; j++)
-                    f[j] = xs[j] * xs[j] * exp(-ah * lu[j]);
-                for (j = 0; j < nj; j++) {
-                    double fj = f[j];
-                    for (l = 0; l < NL; l++)
-                        a[l] += fj * P[j][l];
-                }
-            }
-        }
-    }
-    free(P);
-    return CTD_OK;
-}
-
-static int hp17_project_all(conv_gen *g, int threads, ctd_progress_fn progress, void *user)
-{
-    enum { NL = HP17_L + 1 };
-    rb_ctx r;
-    size_t nseg = (HP17_NQ + RB_SEG - 1) / RB_SEG, k, fi;
-    int rc, l;
-
-    r.g = g;
-    r.nd = g->n[0] * g->n[1];
-    r.ns = g->n[2] * g->n[3];
-    r.nf = r.nd + r.ns;
-    r.part = malloc(nseg * r.nf * NL * sizeof(double));
-    r.dlogb = malloc(2 * r.nd * sizeof(double));
-    if (r.part == NULL || r.dlogb == NULL) {
-        free(r.part);
-        free(r.dlogb);
-        return CTD_E_NOMEM;
-    }
-    r.dnorm = r.dlogb + r.nd;
-    for (fi = 0; fi < r.nd; fi++) {
-        double p = g->ax[0][fi / g->n[1]], b = gen_beta(g, fi / g->n[1], fi % g->n[1]);
-        r.dlogb[fi] = 2.0 * log(b);
-        r.dnorm[fi] = exp(log_norm(p)) / (b * b);
-    }
-    rc = ctd__parallel_for(nseg, threads, rb_item, &r, progress, user,
-                           "conv: HP17 Riemann projections");
-    if (rc == CTD_OK) {
-        for (fi = 0; fi < r.nf; fi++) {
-            double *dst = fi < r.nd ? g->dco + fi * g->ls : g->sco + (fi - r.nd) * g->ls;
-            for (l = 0; l < NL; l++) {
-                double sum = 0.0;
-                for (k = 0; k < nseg; k++)
-                    sum += r.part[(k * r.nf + fi) * NL + (size_t)l];
-                dst[l] = sum * (2.0 * PI / (double)HP17_NQ);
-            }
-            if (fi < r.nd)
-                g->dl[fi] = HP17_L;
-            else
-                g->sl[fi - r.nd] = HP17_L;
-        }
-    }
-    free(r.part);
-    free(r.dlogb);
-    return rc;
-}
-
-typedef struct err_ref {
-    int hp17;
-} err_ref;
-
-static int conv_ref_point(void *vctx, const double *x, double *v)
-{
-    const err_ref *e = vctx;
-    return ctd_conv_fit(x[0], x[1], x[2], x[3], e->hp17 ? "hp17" : "exact", &v[0], &v[1],
-                        &v[2]);
-}
-
-static const double hp17_u[43] = {
-    0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7,
-    0.75, 0.8, 0.85, 0.9, 0.95, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0,
-    15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0};
-
-/* Axis presets of the default and compact ranges (docs/conv.md). */
-typedef struct conv_preset {
-    ctd__axis_plan plan[4];
-} conv_preset;
-
-static void preset(const char *range, conv_preset *ps)
-{
-    int compact = range != NULL && strcmp(range, "compact") == 0;
-    ctd__axis_plan p = {0.2, 5.0, 25, CTD_WARP_LINEAR, 0.0};
-    ctd__axis_plan b = {0.002, 0.5, 20, CTD_WARP_LOG, 0.0};
-    ctd__axis_plan c = {1.02, 3.02, 11, CTD_WARP_LINEAR, 0.0};
-    ctd__axis_plan u = {0.0, 100.0, 32, CTD_WARP_LOG, 0.5};
-    if (compact) {
-        p.n = 13;
-        b.n = 12;
-        c.n = 6;
-        u.n = 20;
-    }
-    ps->plan[0] = p;
-    ps->plan[1] = b;
-    ps->plan[2] = c;
-    ps->plan[3] = u;
-}
-
-int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
-{
-    static const char *const names[4] = {"p", "beta", "c", "u"};
-    static const char *const chans[3] = {"scale", "uprime", "resid"};
-    conv_gen g;
-    ctd_axis axes[4];
-    ctd_table *t = NULL;
-    const char *range;
-    double maxabs[3];
-    size_t npts = 0, k, ncell, nitems;
-    int rc, hp17, a, maxd = 0, maxs = 0;
-    err_ref er;
-
-    if (o == NULL || out == NULL)
-        return CTD_E_INVAL;
-    *out = NULL;
-    if ((rc = method_code(o->method, &hp17)) != CTD_OK)
-        return rc;
-    range = o->range != NULL ? o->range : "default";
-    memset(&g, 0, sizeof g);
-    memset(axes, 0, sizeof axes);
-    g.hp17 = hp17;
-    rc = CTD_E_NOMEM;
-    if (strcmp(range, "hp17") == 0) {
-        /* PHYSICS.md 4.1, ascending; overrides do not apply to a recipe. */
-        g.rel = 1;
-        g.n[0] = 25;
-        g.n[1] = 10;
-        g.n[2] = 11;
-        g.n[3] = 43;
-        for (a = 0; a < 4; a++)
-            if ((g.ax[a] = malloc(g.n[a] * sizeof(double))) == NULL)
-                goto done;
-        for (k = 0; k < 25; k++)
-            g.ax[0][k] = (double)(k + 1) / 5.0;
-        for (k = 0; k < 10; k++)
-            g.ax[1][k] = (double)(2 * k + 1) / 20.0;
-        for (k = 0; k < 11; k++)
-            g.ax[2][k] = (double)(102 + 20 * k) / 100.0;
-        for (k = 0; k < 43; k++)
-            g.ax[3][k] = hp17_u[k];
-    } else {
-        conv_preset ps;
-        preset(range, &ps);
-        for (a = 0; a < 4; a++) {
-            ctd__plan_apply(&ps.plan[a], o, names[a]);
-            g.n[a] = ps.plan[a].n;
-            if ((g.ax[a] = malloc(g.n[a] * sizeof(double))) == NULL)
-                goto done;
-            if ((rc = ctd__plan_nodes(&ps.plan[a], g.ax[a])) != CTD_OK)
-                goto done;
-            axes[a].warp = ps.plan[a].warp;
-            axes[a].warp_a = ps.plan[a].warp_a;
-            axes[a].interp = ctd__plan_interp(o, names[a], 1);
-            rc = CTD_E_NOMEM;
-        }
-        if (conv_args_ok(g.ax[0][0], g.ax[1][0], g.ax[2][0], g.ax[3][0]) != CTD_OK ||
-            conv_args_ok(g.ax[0][g.n[0] - 1], g.ax[1][g.n[1] - 1], g.ax[2][g.n[2] - 1],
-                         g.ax[3][g.n[3] - 1]) != CTD_OK) {
-            rc = CTD_E_DOMAIN;
-            goto done;
-        }
-    }
-    for (a = 0; a < 4; a++) {
-        axes[a].name = names[a];
-        axes[a].unit = "1";
-        axes[a].n = g.n[a];
-        axes[a].nodes = g.ax[a];
-        axes[a].clamp_lo = NAN;
-        axes[a].clamp_hi = NAN;
-        axes[a].rel_axis = 0;
-    }
-    if (g.rel) {
-        axes[1].name = "beta_rel";
-        axes[1].rel_axis = 0;
-        axes[1].rel_n = 98;
-        axes[1].rel_x = betamax_p;
-        axes[1].rel_y = betamax_v;
-        axes[3].clamp_lo = 0.05;
-        axes[3].clamp_hi = 100.0;
-    }
-    if ((rc = ctd_table_create(&t, "conv", o->dtype, 4, axes, 3, chans)) != CTD_OK)
-        goto done;
-    rc = CTD_E_NOMEM;
-    g.val = ctd_table_values(t);
-    g.ls = (size_t)(hp17 ? HP17_L : LFIT) + 1;
-    g.dco = malloc(g.n[0] * g.n[1] * g.ls * sizeof(double));
-    g.sco = malloc(g.n[2] * g.n[3] * g.ls * sizeof(double));
-    g.dl = calloc(g.n[0] * g.n[1], sizeof(int));
-    g.sl = calloc(g.n[2] * g.n[3], sizeof(int));
-    nitems = g.n[0] * g.n[1] * g.n[2];
-    g.celldeg = calloc(nitems, sizeof(int));
-    if (g.dco == NULL || g.sco == NULL || g.dl == NULL || g.sl == NULL || g.celldeg == NULL)
-        goto done;
-    if (hp17) {
-        if ((rc = hp17_project_all(&g, o->threads, o->progress, o->progress_user)) != CTD_OK)
-            goto done;
-    } else {
-        if ((rc = ctd__parallel_for(g.n[0] * g.n[1], o->threads, gen_d_item, &g, o->progress,
-                                    o->progress_user, "conv: D projections")) != CTD_OK)
-            goto done;
-        if ((rc = ctd__parallel_for(g.n[3], o->threads, gen_s_item, &g, o->progress,
-                                    o->progress_user, "conv: S projections")) != CTD_OK)
-            goto done;
-    }
-    for (k = 0; k < g.n[0] * g.n[1]; k++)
-        if (g.dl[k] > maxd)
-            maxd = g.dl[k];
-    for (k = 0; k < g.n[2] * g.n[3]; k++)
-        if (g.sl[k] > maxs)
-            maxs = g.sl[k];
-    g.lf = maxd < maxs ? maxd : maxs;
-    fit_abscissae(g.sh, g.ch);
-    if ((rc = ctd__parallel_for(nitems, o->threads, gen_cell_item, &g, o->progress,
-                                o->progress_user, "conv: convolution and fit")) != CTD_OK)
-        goto done;
-    for (k = 0; k < nitems; k++)
-        if (g.celldeg[k] > g.maxdeg)
-            g.maxdeg = g.celldeg[k];
-    ncell = nitems * g.n[3];
-
-    /* Metadata. */
-    if ((rc = ctd__meta_common(t, o, range, hp17 ? "hp17" : "exact")) != CTD_OK)
-        goto done;
-    if (hp17)
-        rc = ctd__meta_setf(t, "quadrature",
-                            "left Riemann sum in x = cos theta, x_q = 1 - q/%d, q = 0..%d, "
-                            "times 2 pi (PHYSICS.md 4.1); D includes N(p)/beta^2",
-                            HP17_NQ, HP17_NQ - 1);
-    else
-        rc = ctd__meta_setf(t, "quadrature",
-                            "composite 20-point Gauss-Legendre in theta, geometric towards 0 "
-                            "below the lobe width, panels <= 6 pi/(L+1); degree doubled until "
-                            "|f_l| < 1e-13 max|f_l| (cap %d); product truncated where the "
-                            "tail sum of |(2l+1) S_l D_l| < 1e-14 C(0), and at each fit sample "
-                            "where Bernstein's bound on that tail < 1e-14 C(0)",
-                            LFIT);
-    if (rc != CTD_OK)
-        goto done;
-    if (hp17)
-        rc = ctd__meta_setf(t, "zonal_degrees", "0..%d", HP17_L);
-    else
-        rc = ctd__meta_setf(t, "zonal_degrees", "adaptive per cell, max %d (cap %d)",
-                            g.maxdeg, LFIT);
-    if (rc != CTD_OK)
-        goto done;
-    if ((rc = ctd__meta_setf(t, "fit",
-                             "unweighted least squares of scale (1 + 4 uprime^2 sh^2)^(-(c+1)/2) "
-                             "at sh = 1 - q/1000, q = 0..999; scale closed form, uprime in "
-                             "[0, 1e5] by a 26-point log scan and Newton polish of the two best "
-                             "minima%s; resid = max |fit - C| / max C",
-                             hp17 ? "; u = 0: uprime = 0, scale = mean of the samples" : ""))
-        != CTD_OK)
-        goto done;
-    if ((rc = ctd__meta_setf(t, "tolerance",
-                             hp17 ? "recipe (no tolerance): degrees 0..99, 600000 Riemann steps"
-                                  : "C at the fit samples to ~1e-12 of its peak; fit to ~1e-14 "
-                                    "in uprime^2"))
-        != CTD_OK)
-        goto done;
-    if ((rc = ctd__meta_setf(t, "cells", "%lu", (unsigned long)ncell)) != CTD_OK)
-        goto done;
-    if (g.rel && (rc = ctd_table_meta_set(t, "betamax",
-                                          "HP17 betamax(p), 98 knots p = 0.15..5.00 "
-                                          "(shared/betamax.tsv), in the beta_rel axis record"))
-        != CTD_OK)
-        goto done;
-    er.hp17 = hp17;
-    if ((rc = ctd__measure_error(t, conv_ref_point, &er, o->threads, hp17 ? 16 : 24, maxabs,
-                                 NULL, &npts)) != CTD_OK)
-        goto done;
-    rc = ctd__meta_error(t, maxabs, npts,
-                         hp17 ? "ctd_conv_fit(hp17) at sampled cell points"
-                              : "ctd_conv_fit(exact) at sampled cell points");
-done:
-    for (a = 0; a < 4; a++)
-        free(g.ax[a]);
-    free(g.dco);
-    free(g.sco);
-    free(g.dl);
-    free(g.sl);
-    free(g.celldeg);
-    if (rc != CTD_OK) {
-        ctd_table_free(t);
-        return rc;
-    }
-    *out = t;
-    return CTD_OK;
-}

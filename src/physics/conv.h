@@ -6,6 +6,9 @@
 
 #include <stddef.h>
 
+#include "ctd.h"
+#include "numerics/zonal.h"
+
 /* Highest zonal degree the exact method uses. */
 #define CTD__CONV_LCAP 8192
 
@@ -34,5 +37,54 @@ int ctd__conv_fit_samples(size_t n, const double *sh, const double *C, double c,
 
 /* The 1000 fit abscissae sh = 1 - q/1000 of PHYSICS.md 4.1. */
 #define CTD__CONV_NFIT 1000
+
+
+/* ---- shared with the generator (src/generators/gen_conv.c) ---------- */
+
+/* HP17's recipe (PHYSICS.md 4.1): zonal degrees 0..HP17_L, Riemann sums
+ * over HP17_NQ samples of x = cos theta. */
+#define HP17_L 99
+#define HP17_NQ 600000
+/* Degree cap of the exact fits (table cells, ctd_conv_fit).  Raising it to
+ * CTD__CONV_LCAP = 8192 changes fitted scale/uprime by < 1e-9 relative at
+ * the narrowest cell (p = 5, beta = 0.0029, c = 3.02, u = 100; asserted by
+ * tests/test_conv.c test_fit_degree_cap), far below interpolation error. */
+#define LFIT 4096
+
+/* The parameters of one zonal factor (ctd__conv_zs_fn: S at (c, u)). */
+typedef struct ctd__conv_fn_par {
+    double a, b;     /* (c, u) for S, (p, beta) for D */
+    double scale;    /* constant factor (N(p)/beta^2 for HP17's D, else 1) */
+} ctd__conv_fn_par;
+
+double ctd__conv_zs_fn(void *ctx, double x, double s);
+/* ln N(p). */
+double ctd__conv_log_norm(double p);
+/* Angular width of S's peak at u (the projection mesh's scale). */
+double ctd__conv_width_S(double u);
+/* Degree for the product S_l D_l of two coefficient series. */
+int ctd__conv_product_degree(const double *s, int ls, const double *d, int ld);
+/* nf projections on one mesh with doubling degree until the coefficients
+ * have decayed (up to lcap); function i's coefficients at coef + i cs. */
+int ctd__conv_coefs_adaptive_multi(ctd__zonal_fn fn, void *const *ctx, size_t nf,
+                                   double width, int lcap, double *coef, size_t cs,
+                                   int *lused);
+/* The projections of one (p, beta) by either method (hp17 != 0: HP17's). */
+int ctd__conv_project_D(int hp17, double p, double beta, double *coef, int *lused);
+int ctd__conv_project_S(int hp17, double c, double u, double *coef, int *lused);
+/* The fit abscissae sh[q] = 1 - q/NFIT and ch[q] = sqrt(1 - sh^2). */
+void ctd__conv_fit_abscissae(double *sh, double *ch);
+/* out[3] = scale, uprime, resid of one cell from C at the fit samples;
+ * dscale is the factor already inside D (N(p)/beta^2 for HP17, else 1). */
+int ctd__conv_fit_from_samples(int hp17, double u, double c, double dscale,
+                               const double *sh, const double *C, double *out);
+/* "exact" (or NULL) -> *hp17 = 0, "hp17" -> 1, else CTD_E_UNSUPPORTED. */
+int ctd__conv_method_code(const char *method, int *hp17);
+/* CTD_OK when (p, beta, c, u) is in the domain of the fit. */
+int ctd__conv_args_ok(double p, double beta, double c, double u);
+/* HP17's betamax(p) knots (PHYSICS.md 4.1) and the function through them. */
+extern const double ctd__conv_betamax_p[98];
+extern const double ctd__conv_betamax_v[98];
+double ctd__conv_betamax_at(double p);
 
 #endif

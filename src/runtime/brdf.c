@@ -285,15 +285,28 @@ const char *ctd_material_problem(const ctd_material *src, size_t n_wavelengths)
     return material_problem(&m, n_wavelengths);
 }
 
-static int load_tables(const ctd_brdf_tables *src, ctd_brdf_tables *t)
+/* Copies the caller's tables.  A table the selected lobes need may be
+ * missing only when direct evaluators are given (and CTD_FALLBACK_DIRECT
+ * needs them too): the runtime never reaches the physics layer on its own. */
+static int load_tables(const ctd_brdf_tables *src, ctd_brdf_tables *t, int need_g,
+                       int need_t, int need_conv)
 {
     memset(t, 0, sizeof *t);
     t->size = sizeof *t;
-    if (src == NULL)
-        return CTD_OK;
-    if (src->size < TAB_MIN_SIZE || src->size > sizeof *t)
+    if (src != NULL) {
+        if (src->size < TAB_MIN_SIZE || src->size > sizeof *t)
+            return CTD_E_INVAL;
+        memcpy(t, src, src->size);
+    }
+    if (t->direct != NULL && t->direct->size < sizeof(ctd_direct))
         return CTD_E_INVAL;
-    memcpy(t, src, src->size);
+    if (t->direct == NULL) {
+        if ((t->flags & CTD_FALLBACK_DIRECT) != 0)
+            return CTD_E_INVAL;
+        if ((need_g && t->g1 == NULL) || (need_t && t->renorm == NULL) ||
+            (need_conv && t->conv == NULL))
+            return CTD_E_NOTFOUND;
+    }
     return CTD_OK;
 }
 
@@ -802,8 +815,6 @@ static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *m
     int rc;
     if ((rc = load_material(mat, &s->m)) != CTD_OK)
         return rc;
-    if ((rc = load_tables(tables, &s->t)) != CTD_OK)
-        return rc;
     if ((rc = check_material(&s->m, nw)) != CTD_OK)
         return rc;
     if (nw == 0 || wl == NULL || (lobes & ~CTD_LOBE_ALL) != 0)
@@ -832,6 +843,8 @@ static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *m
     s->need_diffuse = (lobes & CTD_LOBE_DIFFUSE) != 0 &&
                       (s->m.albedo_wl != NULL || s->m.albedo > 0.0);
     s->spectral_ior = s->m.eta_wl != NULL || s->m.k_wl != NULL;
+    if ((rc = load_tables(tables, &s->t, s->need_g, s->need_t, s->need_conv)) != CTD_OK)
+        return rc;
     s->g1s = s->rns = s->cvs = NULL;
     s->g1_fused = s->rn_sq = s->fast = s->cv_lin2 = 0;
     s->rn_pos = 0;
@@ -878,7 +891,7 @@ static int g1_of(const prep *s, double c, double sn, double *g1, unsigned *cl)
     }
     if (s->t.g1 == NULL) {
         double lam;
-        if ((rc = ctd_g1_lambda(t, s->m.p, &lam)) != CTD_OK)
+        if ((rc = s->t.direct->g1_lambda(t, s->m.p, &lam)) != CTD_OK)
             return rc;
         *g1 = 1.0 / (1.0 + lam);
         return CTD_OK;
@@ -893,7 +906,9 @@ static int g1_of(const prep *s, double c, double sn, double *g1, unsigned *cl)
         }
         bits = 0;
     }
-    rc = ctd_g1_eval(s->t.g1, s->m.p, t, s->t.flags, &g, &bits);
+    rc = ctd_g1_lookup(s->t.g1, s->m.p, t, &g, &bits);
+    if (rc == CTD_OK && bits != 0 && (s->t.flags & CTD_FALLBACK_DIRECT))
+        rc = s->t.direct->g1_direct(t, s->m.p, &g);
     if (rc != CTD_OK)
         return rc;
 have_g:
@@ -951,7 +966,7 @@ static int renorm_of(const prep *s, size_t j, double sd, double B, rloc *loc, do
     unsigned bits = 0;
     int rc;
     if (s->t.renorm == NULL)
-        return ctd_sigma_rel2(sd, B, s->m.c, 0.0, T);
+        return s->t.direct->sigma_rel2(sd, B, s->m.c, 0.0, T);
     if (s->rns != NULL) {
         const slice *r = &s->rns[j];
         if (!loc->done) {
@@ -968,7 +983,9 @@ static int renorm_of(const prep *s, size_t j, double sd, double B, rloc *loc, do
         }
         bits = 0;
     }
-    rc = ctd_renorm_eval(s->t.renorm, sd, B, s->m.c, s->t.flags, T, &bits);
+    rc = ctd_renorm_lookup(s->t.renorm, sd, B, s->m.c, T, &bits);
+    if (rc == CTD_OK && bits != 0 && (s->t.flags & CTD_FALLBACK_DIRECT))
+        rc = s->t.direct->sigma_rel2(sd, B, s->m.c, 0.0, T);
     if (bits != 0)
         *cl |= CTD_BRDF_RENORM;
     return rc;
@@ -985,7 +1002,7 @@ static int conv_pair(const prep *s, double u, double sh2, double ch, double *r0,
     if (s->t.conv == NULL) {
         *direct = 1;
         *r1 = 0.0;
-        return ctd_conv_direct(atan2(sqrt(sh2), ch), s->m.p, s->m.beta, s->m.c, u, r0);
+        return s->t.direct->conv_direct(atan2(sqrt(sh2), ch), s->m.p, s->m.beta, s->m.c, u, r0);
     }
     if (s->cvs != NULL) {
         sloc L;
@@ -1000,7 +1017,9 @@ static int conv_pair(const prep *s, double u, double sh2, double ch, double *r0,
     }
     {
         double r[3];
-        rc = ctd_conv_eval(s->t.conv, s->m.p, s->m.beta, s->m.c, u, s->t.flags, r, &bits);
+        rc = ctd_conv_lookup(s->t.conv, s->m.p, s->m.beta, s->m.c, u, r, &bits);
+        if (rc == CTD_OK && bits != 0 && (s->t.flags & CTD_FALLBACK_DIRECT))
+            rc = s->t.direct->conv_fit(s->m.p, s->m.beta, s->m.c, u, "exact", &r[0], &r[1], &r[2]);
         if (rc != CTD_OK)
             return rc;
         *r0 = r[0];
@@ -1786,7 +1805,7 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
     if (s->need_g && s->t.g1 != NULL) {
         double g, x[2];
         int ch;
-        if ((rc = ctd_g1_eval(s->t.g1, s->m.p, 1.0, 0, &g, NULL)) != CTD_OK)
+        if ((rc = ctd_g1_lookup(s->t.g1, s->m.p, 1.0, &g, NULL)) != CTD_OK)
             goto fail;
         ch = ctd_table_channel_index(s->t.g1, "g1");
         x[0] = s->m.p;
@@ -1804,7 +1823,7 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
     if (s->need_t && s->t.renorm != NULL) {
         double T, x[3];
         int ch = 0, ok = 1;
-        if ((rc = ctd_renorm_eval(s->t.renorm, 0.5, p->wc[0].B, s->m.c, 0, &T, NULL)) != CTD_OK)
+        if ((rc = ctd_renorm_lookup(s->t.renorm, 0.5, p->wc[0].B, s->m.c, &T, NULL)) != CTD_OK)
             goto fail;
         if (ctd_table_nchannels(s->t.renorm) > 1)
             ch = ctd_table_channel_index(s->t.renorm, "sigma_rel2");
@@ -1839,7 +1858,7 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
     if (s->need_conv && s->t.conv != NULL) {
         double r[3], x[4];
         int ch[2];
-        if ((rc = ctd_conv_eval(s->t.conv, s->m.p, s->m.beta, s->m.c, 1.0, 0, r, NULL)) !=
+        if ((rc = ctd_conv_lookup(s->t.conv, s->m.p, s->m.beta, s->m.c, 1.0, r, NULL)) !=
             CTD_OK)
             goto fail;
         ch[0] = ctd_table_channel_index(s->t.conv, "scale");

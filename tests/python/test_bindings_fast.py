@@ -285,5 +285,5 @@ def test_brdf_plan_object():
         ctd.BrdfPlan(None, ctd.Material(beta=0.1, p=1.0, eta=[1.5, 1.4]), [0.5, 0.6, 0.7])
     renorm = ctd.generate("renorm", range="compact", overrides={"b": 4, "c": 3, "sin_theta": 4})
     with pytest.raises(ctd.CtdError) as e:              # a renorm table given as g1
-        ctd.BrdfPlan({"g1": renorm}, m, wl)
+        ctd.BrdfPlan({"g1": renorm}, m, wl, direct=True)
     assert e.value.name == "CTD_E_INVAL"

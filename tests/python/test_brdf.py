@@ -117,7 +117,7 @@ def test_table_matches_direct_specular(tables):
     rng = np.random.default_rng(11)
     wi, wo = dirs(rng, 50), dirs(rng, 50)
     a = ctd.brdf(tables, m, wi, wo, WL, lobes="specular")
-    b = ctd.brdf({}, m, wi, wo, WL, lobes="specular")
+    b = ctd.brdf({}, m, wi, wo, WL, lobes="specular", direct=True)
     eg = float(tables["g1"].meta["error.max_abs.g1"])
     et = float(tables["renorm"].meta["error.max_abs.sigma_rel2"])
     assert np.all(np.abs(a - b) <= b * (40 * eg + 4 * et) + 1e-300)
@@ -222,3 +222,20 @@ def test_full_model_with_tables(tables, nw):
         want = full_ref(tables, beta, p, 0.03, 1.2, 2.5, 1.98 + 3.74j, wi, wo, wl)
         assert np.all(np.isfinite(got)) and np.all(got >= 0)
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-300)
+
+
+def test_missing_table_is_an_error(tables):
+    """A table a lobe needs must be given, or direct evaluation asked for:
+    a dict without conv does not silently run the 15-40 ms convolution."""
+    m = ctd.Material(beta=0.17, p=1.5, sigma_s=0.03, b=1.2, c=2.5, eta=1.98, k=3.74)
+    wi, wo = [0.3, 0.0, 0.9], [-0.3, 0.1, 0.9]
+    part = {"g1": tables["g1"], "renorm": tables["renorm"]}
+    with pytest.raises(ctd.CtdError) as e:
+        ctd.brdf(part, m, wi, wo, WL)
+    assert e.value.name == "CTD_E_NOTFOUND"
+    assert "direct=True" in str(e.value)
+    # the specular lobe needs no conv; direct=True computes the missing term
+    ctd.brdf(part, m, wi, wo, WL, lobes="specular")
+    a = ctd.brdf(part, m, wi, wo, WL, lobes="diffraction", direct=True)
+    b = ctd.brdf(None, m, wi, wo, WL, lobes="diffraction")
+    np.testing.assert_allclose(a, b, rtol=1e-3)   # only g1 and renorm from tables

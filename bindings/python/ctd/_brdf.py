@@ -114,12 +114,16 @@ def _lobe_mask(lobes):
     return mask
 
 
-def _tables_struct(tables, fallback_direct, keep=None):
+def _tables_struct(tables, fallback_direct, keep=None, direct=None):
     """BrdfTables for tables (see brdf); keep, when given, collects the
     Table objects so that their C tables outlive a plan."""
     t = L.BrdfTables()
     t.size = ctypes.sizeof(L.BrdfTables)
     t.flags = L.CTD_FALLBACK_DIRECT if fallback_direct else 0
+    if direct is None:
+        direct = tables is None
+    if direct or fallback_direct:
+        t.direct = L.ctd_direct_evaluators()
     if tables is None:
         return t
     if isinstance(tables, Table):
@@ -157,18 +161,22 @@ class BrdfPlan:
     wavelengths and keeps the Tables it uses alive; it is immutable and may
     be called from several threads."""
 
-    def __init__(self, tables, material, wavelength_um, lobes="all", fallback_direct=False):
+    def __init__(self, tables, material, wavelength_um, lobes="all", fallback_direct=False,
+                 direct=None):
         if not isinstance(material, Material):
             raise TypeError("material must be a ctd.Material")
         mask = _lobe_mask(lobes)
         wl = _wavelengths(wavelength_um)
         self._tables = []
         m, keep = material._struct(wl.size)
-        t = _tables_struct(tables, fallback_direct, self._tables)
+        t = _tables_struct(tables, fallback_direct, self._tables, direct)
         ptr = ctypes.c_void_p()
         rc = L.fn("ctd_brdf_plan_create")(ctypes.byref(ptr), ctypes.byref(t), ctypes.byref(m),
                                           wl.size, wl.ctypes.data, mask)
         detail = _problem(m, wl.size) if rc != 0 else ""
+        if rc == L.CTD_E_NOTFOUND and not detail:
+            detail = ("a lobe needs a table that was not given; pass it, or direct=True to "
+                      "compute that term by the direct evaluators (exact, much slower)")
         del keep                                  # copied by the plan
         L.check(rc, "ctd_brdf_plan_create(%r)" % material, detail)
         self._ptr = ptr.value
@@ -217,16 +225,19 @@ class BrdfPlan:
 
 
 def brdf(tables, material, wi, wo, wavelength_um, lobes="all", return_clamped=False,
-         fallback_direct=False, threads=None):
+         fallback_direct=False, threads=None, direct=None):
     """rho(wi, wo) in 1/sr, shape broadcast(wi, wo)[:-1] + (n_wavelengths,).
 
     tables: the dict from ctd.load (only "g1", "renorm", "conv" are used), an
-    iterable of Tables, or None; a missing table means its direct evaluator
-    (exact, slow).  lobes: "all", "specular", "diffraction", "diffuse" or a
+    iterable of Tables, or None for direct evaluation of every term (exact,
+    slow).  direct: compute the terms whose table is missing by the direct
+    evaluators; by default True when tables is None and False otherwise, so
+    that a table missing from a dict is an error rather than a silent
+    10^4-fold slowdown.  lobes: "all", "specular", "diffraction", "diffuse" or a
     combination like "specular+diffraction".  return_clamped=True also
     returns per point the bits {g1: 1, renorm: 2, conv: 4} of tables whose
     lookups were clamped.  fallback_direct: answer out-of-range lookups with
     the direct evaluator (CTD_FALLBACK_DIRECT).  Calls over the same
     material and wavelengths are cheaper through one ctd.BrdfPlan."""
-    return BrdfPlan(tables, material, wavelength_um, lobes, fallback_direct)(
+    return BrdfPlan(tables, material, wavelength_um, lobes, fallback_direct, direct)(
         wi, wo, return_clamped=return_clamped, threads=threads)

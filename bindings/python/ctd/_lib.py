@@ -25,6 +25,7 @@ WARPS = {"linear": 0, "log": 1, "reciprocal": 2, "rational": 3, "expinvpow": 4, 
 WARP_NAMES = {v: k for k, v in WARPS.items()}
 CTD_CLAMP_INVALID = 0x80000000
 CTD_FALLBACK_DIRECT = 1
+CTD_E_NOTFOUND = -11
 LOBES = {"specular": 1, "diffraction": 2, "diffuse": 4, "all": 7}
 BRDF_CLAMP = {"g1": 1, "renorm": 2, "conv": 4}
 
@@ -119,7 +120,7 @@ class MaterialC(ctypes.Structure):
 class BrdfTables(ctypes.Structure):
     _fields_ = [("size", ctypes.c_size_t), ("g1", ctypes.c_void_p),
                 ("renorm", ctypes.c_void_p), ("conv", ctypes.c_void_p),
-                ("flags", ctypes.c_uint)]
+                ("flags", ctypes.c_uint), ("direct", ctypes.c_void_p)]
 
 
 def _fn(name, restype, argtypes):
@@ -134,6 +135,7 @@ _PD = c_double_p
 
 ctd_strerror = _fn("ctd_strerror", _S, [_INT])
 ctd_version = _fn("ctd_version", _S, [])
+ctd_direct_evaluators = _fn("ctd_direct_evaluators", ctypes.c_void_p, [])
 ctd_file_new = _fn("ctd_file_new", _VP, [])
 ctd_file_free = _fn("ctd_file_free", None, [_VP])
 ctd_file_read = _fn("ctd_file_read", _INT, [_VP, _S])
