@@ -14,7 +14,8 @@ WARN    = -Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes \
           -Wvla -Wpointer-arith -Wcast-qual -Wwrite-strings -Wundef \
           -Wformat=2 -Wconversion -Wno-sign-conversion -Werror=implicit-function-declaration
 CFLAGS  ?= -O2 -g
-ALL_CFLAGS = -std=c99 -pedantic $(WARN) -fPIC -D_POSIX_C_SOURCE=200809L -Isrc $(CFLAGS)
+# CTD_EXPERIMENTAL: ctd's own sources see the generation API of ctd.h.
+ALL_CFLAGS = -std=c99 -pedantic $(WARN) -fPIC -D_POSIX_C_SOURCE=200809L -DCTD_EXPERIMENTAL -Isrc $(CFLAGS)
 LDLIBS_CORE = -lm -lpthread
 
 EXR_CFLAGS  = -I/usr/include/OpenEXR
@@ -65,9 +66,10 @@ $(B)/obj/exporters/%.o: src/exporters/%.c $(CLI_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(ALL_CFLAGS) $(CLI_CFLAGS) -c $< -o $@
 
+# Library objects hide everything but the CTD_API functions of ctd.h.
 $(B)/obj/%.o: src/%.c $(LIB_HDR)
 	@mkdir -p $(dir $@)
-	$(CC) $(ALL_CFLAGS) -c $< -o $@
+	$(CC) $(ALL_CFLAGS) -fvisibility=hidden -c $< -o $@
 
 $(B)/libctd.a: $(LIB_OBJ)
 	@mkdir -p $(dir $@)
@@ -121,7 +123,7 @@ $(B)/fuzz_replay: tests/fuzz/fuzz_load.c tests/fuzz/replay.c $(B)/libctd.a
 FUZZ_CFLAGS = -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
 fuzz:
 	@mkdir -p $(B)/fuzz
-	clang -std=c99 -Isrc -D_POSIX_C_SOURCE=200809L $(FUZZ_CFLAGS) -o $(B)/fuzz/fuzz_load \
+	clang -std=c99 -Isrc -D_POSIX_C_SOURCE=200809L -DCTD_EXPERIMENTAL $(FUZZ_CFLAGS) -o $(B)/fuzz/fuzz_load \
 	    tests/fuzz/fuzz_load.c $(LIB_SRC) $(LDLIBS_CORE)
 	@echo "run: $(B)/fuzz/fuzz_load -max_total_time=600 tests/fuzz-corpus"
 

@@ -94,7 +94,7 @@ static double rel_f(double x0, double hi0)
 
 static int run_case(const bcase *bc, enum kind kind, int dtype, int local, int reps)
 {
-    ctd_axis ax[4];
+    ctd_axis ax[4] = {{0}};
     double *nodes[4] = {NULL, NULL, NULL, NULL};
     double relx[2], rely[2];
     double coef[4] = {1.0, -0.75, 0.5, 0.25};

@@ -140,7 +140,7 @@ int main(int argc, char **argv)
     {
         double n0[100], x[2], v;
         const char *ch[1] = {"c"};
-        ctd_axis ax[2];
+        ctd_axis ax[2] = {{0}};
         ctd_table *lt = NULL;
         memset(ax, 0, sizeof ax);
         for (i = 0; i < 100; i++)

@@ -102,7 +102,7 @@ static double rel_factor(const ctd_axis *a, double y)
 static void random_point(const ctd_table *t, double *x)
 {
     int d, r = ctd_table_rank(t);
-    ctd_axis ax[4];
+    ctd_axis ax[4] = {{0}};
     for (d = 0; d < r; d++) {
         double w0, w1, w;
         ctd_table_axis(t, d, &ax[d]);
@@ -255,7 +255,7 @@ static void bench_table(const char *id, const char *method, int quick, double bu
             ctd_file *f = ctd_file_new();
             rank = ctd_table_rank(pre);
             for (d = 0; d < rank; d++) {
-                ctd_axis a;
+                ctd_axis a = {0};
                 ctd_table_axis(pre, d, &a);
                 names[d] = strdup(a.name);
                 ov[d].name = names[d];

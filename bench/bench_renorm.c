@@ -175,7 +175,7 @@ static void sort_points_by_cell(const ctd_table *t)
     for (i = 0; i < NPTS; i++) {
         size_t key = 0;
         for (d = 0; d < 3; d++) {
-            ctd_axis a;
+            ctd_axis a = {0};
             size_t lo = 0, hi;
             ctd_table_axis(t, d, &a);
             hi = a.n - 1;
@@ -407,7 +407,7 @@ static void warp_study(void)
 /* The same table (nodes, values, encoding) with every axis linear. */
 static ctd_table *linear_copy(const ctd_table *t)
 {
-    ctd_axis ax[3];
+    ctd_axis ax[3] = {{0}};
     const char *ch[1] = {"sigma_rel2"};
     ctd_table *l = NULL;
     int d;
@@ -432,7 +432,7 @@ static ctd_table *linear_copy(const ctd_table *t)
  * log-uniform; 1 point in 7 at a b end, 1 in 5 at a c end. */
 static double random_check(const ctd_table *t, size_t n)
 {
-    ctd_axis a[3];
+    ctd_axis a[3] = {{0}};
     double emax = 0.0;
     uint64_t keep = rng;
     size_t i;
@@ -555,7 +555,7 @@ int main(int argc, char **argv)
         ctd_gen_opts_init(&o);
         o.range = "compact";
         for (d = 0; d < 3; d++) {
-            ctd_axis a;
+            ctd_axis a = {0};
             ctd_table_axis(tab[2], d, &a);
             ov[d].name = a.name;
             ov[d].lo = ov[d].hi = NAN;

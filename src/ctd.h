@@ -36,10 +36,22 @@
 extern "C" {
 #endif
 
+/* Every function of this header is marked CTD_API: the shared library
+ * exports these and nothing else (it is built with -fvisibility=hidden). */
+#ifndef CTD_API
+#if defined(__GNUC__) && __GNUC__ >= 4
+#define CTD_API __attribute__((visibility("default")))
+#else
+#define CTD_API
+#endif
+#endif
+
 #define CTD_VERSION_MAJOR 0
 #define CTD_VERSION_MINOR 1
 #define CTD_VERSION_PATCH 0
 #define CTD_VERSION_STRING "0.1.0"
+/* One number that orders versions: major * 10000 + minor * 100 + patch. */
+#define CTD_VERSION_NUMBER (CTD_VERSION_MAJOR * 10000 + CTD_VERSION_MINOR * 100 + CTD_VERSION_PATCH)
 
 /* Format version (spec/ctd-format.md): the newest this library reads and
  * writes.  A file is written with the lowest minor its features need (1.0
@@ -68,10 +80,13 @@ enum ctd_status {
 };
 
 /* Returns a static, human-readable name for a status code; never NULL. */
-const char *ctd_strerror(int status);
+CTD_API const char *ctd_strerror(int status);
 
-/* Library version string, e.g. "0.1.0". */
-const char *ctd_version(void);
+/* Library version string, e.g. "0.1.0", and CTD_VERSION_NUMBER of the
+ * library linked at run time (compare with the header's to detect a
+ * mismatch). */
+CTD_API const char *ctd_version(void);
+CTD_API unsigned ctd_version_number(void);
 
 /* ------------------------------------------------------------------ */
 /* Tables                                                              */
@@ -111,6 +126,12 @@ enum ctd_encoding {
  * ctd_table_axis().  Strings and arrays returned by ctd_table_axis() are
  * owned by the table and live as long as it does. */
 typedef struct ctd_axis {
+    size_t size;          /* sizeof(ctd_axis), so the struct can grow; 0
+                             means the layout of version 0.1 (this one).
+                             ctd_table_create takes the stride of its axes
+                             array from axes[0].size; ctd_table_axis fills
+                             at most size bytes (0: the 0.1 layout) and
+                             sets size to what it filled.                  */
     const char *name;     /* e.g. "p", "t", "sin_theta", "beta_rel"        */
     const char *unit;     /* e.g. "1", "um"                                */
     int warp;             /* enum ctd_warp                                  */
@@ -144,50 +165,50 @@ typedef struct ctd_table ctd_table;
  * malformed names), CTD_E_FORMAT (dtype, rank, channel count, warp, clamp or
  * relative-axis fields out of range: the codes a reader gives for the same
  * faults in a file), CTD_E_NODES (nodes or knots) or CTD_E_LIMIT (size). */
-int ctd_table_create(ctd_table **out, const char *id, int dtype,
+CTD_API int ctd_table_create(ctd_table **out, const char *id, int dtype,
                      int rank, const ctd_axis *axes,
                      int nchannels, const char *const *channels);
-void ctd_table_free(ctd_table *t);
+CTD_API void ctd_table_free(ctd_table *t);
 
 /* Sets the encoding of channel ch (default CTD_ENC_IDENTITY).  The values
  * array then holds encoded values v; use ctd_encode_value() to fill it. */
-int ctd_table_set_encoding(ctd_table *t, int ch, int encoding);
-int ctd_table_encoding(const ctd_table *t, int ch); /* <0 on a bad argument */
+CTD_API int ctd_table_set_encoding(ctd_table *t, int ch, int encoding);
+CTD_API int ctd_table_encoding(const ctd_table *t, int ch); /* <0 on a bad argument */
 /* v for a channel value x under an encoding; CTD_E_DOMAIN when x is outside
  * the encoding's domain (x >= 1 for LOG1M is stored as the largest v whose
  * decoding rounds to 1, x <= 0 for LOG is a domain error). */
-int ctd_encode_value(int encoding, double x, double *v);
+CTD_API int ctd_encode_value(int encoding, double x, double *v);
 
 /* Values in row-major order: axis 0 slowest, channel fastest, i.e. index
  * ((i0 * n1 + i1) * n2 + i2 ...) * nchannels + ch.  Mutable access is for
  * generators, before the table is shared.  These are the stored (encoded)
  * values; they equal the channel values for CTD_ENC_IDENTITY. */
-double *ctd_table_values(ctd_table *t);
-const double *ctd_table_values_const(const ctd_table *t);
-size_t ctd_table_value_count(const ctd_table *t); /* nodes product * channels */
+CTD_API double *ctd_table_values(ctd_table *t);
+CTD_API const double *ctd_table_values_const(const ctd_table *t);
+CTD_API size_t ctd_table_value_count(const ctd_table *t); /* nodes product * channels */
 
-const char *ctd_table_id(const ctd_table *t);
-int ctd_table_dtype(const ctd_table *t);
-int ctd_table_rank(const ctd_table *t);
-int ctd_table_nchannels(const ctd_table *t);
-const char *ctd_table_channel(const ctd_table *t, int i); /* NULL if out of range */
-int ctd_table_channel_index(const ctd_table *t, const char *name); /* <0: CTD_E_NOTFOUND */
+CTD_API const char *ctd_table_id(const ctd_table *t);
+CTD_API int ctd_table_dtype(const ctd_table *t);
+CTD_API int ctd_table_rank(const ctd_table *t);
+CTD_API int ctd_table_nchannels(const ctd_table *t);
+CTD_API const char *ctd_table_channel(const ctd_table *t, int i); /* NULL if out of range */
+CTD_API int ctd_table_channel_index(const ctd_table *t, const char *name); /* <0: CTD_E_NOTFOUND */
 /* Fills *axis with the description of axis i (pointers owned by the table). */
-int ctd_table_axis(const ctd_table *t, int i, ctd_axis *axis);
+CTD_API int ctd_table_axis(const ctd_table *t, int i, ctd_axis *axis);
 
 /* Metadata: UTF-8 key/value strings, kept sorted by key (bytewise).  Setting
  * an existing key replaces its value. */
-int ctd_table_meta_set(ctd_table *t, const char *key, const char *value);
-const char *ctd_table_meta_get(const ctd_table *t, const char *key); /* NULL if absent */
-size_t ctd_table_meta_count(const ctd_table *t);
-int ctd_table_meta_at(const ctd_table *t, size_t i, const char **key, const char **value);
+CTD_API int ctd_table_meta_set(ctd_table *t, const char *key, const char *value);
+CTD_API const char *ctd_table_meta_get(const ctd_table *t, const char *key); /* NULL if absent */
+CTD_API size_t ctd_table_meta_count(const ctd_table *t);
+CTD_API int ctd_table_meta_at(const ctd_table *t, size_t i, const char **key, const char **value);
 
 /* Multilinear lookup of all channels at one point.  coords[rank] are the
  * physical (absolute) coordinates in axis order; out[nchannels] receives the
  * values.  *clamped (may be NULL) gets bit i set when coordinate i was
  * outside its clamp range.  NaN coordinates give CTD_E_INVAL with out zeroed.
  * No allocation, no locks. */
-int ctd_table_eval(const ctd_table *t, const double *coords, double *out,
+CTD_API int ctd_table_eval(const ctd_table *t, const double *coords, double *out,
                    unsigned *clamped);
 
 /* Batch lookup: coords is n x rank row-major, out is n x nchannels,
@@ -195,14 +216,14 @@ int ctd_table_eval(const ctd_table *t, const double *coords, double *out,
  * zeros and the flag bit CTD_CLAMP_INVALID; the call then returns
  * CTD_E_INVAL after processing every point. */
 #define CTD_CLAMP_INVALID 0x80000000u
-int ctd_table_eval_batch(const ctd_table *t, size_t n, const double *coords,
+CTD_API int ctd_table_eval_batch(const ctd_table *t, size_t n, const double *coords,
                          double *out, unsigned *clamped);
 
 /* The same with the coordinates as columns: cols[d] points to n contiguous
  * values of axis d (what numpy callers hold without a copy).  out is
  * n x nchannels row-major, clamped (may be NULL) has n entries; statuses as
  * ctd_table_eval_batch. */
-int ctd_table_eval_columns(const ctd_table *t, size_t n, const double *const *cols,
+CTD_API int ctd_table_eval_columns(const ctd_table *t, size_t n, const double *const *cols,
                            double *out, unsigned *clamped);
 
 /* ------------------------------------------------------------------ */
@@ -221,32 +242,38 @@ typedef struct ctd_limits {
 } ctd_limits;
 
 /* Returns a new empty file handle, or NULL when out of memory. */
-ctd_file *ctd_file_new(void);
-void ctd_file_free(ctd_file *f);
+CTD_API ctd_file *ctd_file_new(void);
+CTD_API void ctd_file_free(ctd_file *f);
 /* Limits for the next read on this handle (copied). */
-int ctd_file_set_limits(ctd_file *f, const ctd_limits *lim);
+CTD_API int ctd_file_set_limits(ctd_file *f, const ctd_limits *lim);
 
 /* Reads and validates a whole file (everything is checked before any table
  * becomes visible).  On error the handle holds no tables and
  * ctd_file_detail() says which structure, field and byte offset failed. */
-int ctd_file_read(ctd_file *f, const char *path);
-int ctd_file_read_mem(ctd_file *f, const void *buf, size_t len);
+CTD_API int ctd_file_read(ctd_file *f, const char *path);
+CTD_API int ctd_file_read_mem(ctd_file *f, const void *buf, size_t len);
 /* Detail of the last error on this handle ("" if none); owned by f. */
-const char *ctd_file_detail(const ctd_file *f);
+CTD_API const char *ctd_file_detail(const ctd_file *f);
 
-size_t ctd_file_count(const ctd_file *f);
-const ctd_table *ctd_file_at(const ctd_file *f, size_t i);
-const ctd_table *ctd_file_get(const ctd_file *f, const char *id); /* NULL if absent */
+CTD_API size_t ctd_file_count(const ctd_file *f);
+CTD_API const ctd_table *ctd_file_at(const ctd_file *f, size_t i);
+CTD_API const ctd_table *ctd_file_get(const ctd_file *f, const char *id); /* NULL if absent */
 
 /* Adds a table (the file takes ownership, also on failure).  A table with
  * the same id is replaced. */
-int ctd_file_add(ctd_file *f, ctd_table *t);
+CTD_API int ctd_file_add(ctd_file *f, ctd_table *t);
 
 /* Serialises to deterministic bytes.  *buf is malloc'd; caller frees it. */
-int ctd_file_encode(const ctd_file *f, void **buf, size_t *len);
+CTD_API int ctd_file_encode(const ctd_file *f, void **buf, size_t *len);
 /* Writes to path through a temporary file in the same directory and an
- * atomic rename, so a failure never leaves a partial file at path. */
-int ctd_file_write(const ctd_file *f, const char *path);
+ * atomic rename, so a failure never leaves a partial file at path.  The
+ * file gets mode 0666 less the process's umask, like a plain create.  On
+ * failure detail (may be NULL; detail_size bytes, always terminated)
+ * receives one sentence naming the path, the step that failed and the
+ * system's reason ("out.ctd: cannot create a file in directory 'dir': No
+ * such file or directory").  Thread safe: several threads may write files
+ * (also the same ctd_file) at once. */
+CTD_API int ctd_file_write(const ctd_file *f, const char *path, char *detail, size_t detail_size);
 
 /* ------------------------------------------------------------------ */
 /* Direct evaluators (physics; PHYSICS.md)                             */
@@ -254,32 +281,32 @@ int ctd_file_write(const ctd_file *f, const char *path);
 
 /* EPD normalisation N(p) = p / (pi Gamma(1/p)), computed in logs; p > 0
  * finite, CTD_E_DOMAIN below p ~ 0.0033 where N would be subnormal. */
-int ctd_epd_norm(double p, double *out);
+CTD_API int ctd_epd_norm(double p, double *out);
 /* ln N(p), finite for p > ~1e-306. */
-int ctd_epd_log_norm(double p, double *out);
+CTD_API int ctd_epd_log_norm(double p, double *out);
 
 /* Smith Lambda and G1 of the EPD at t = beta tan(theta) >= 0, shape p in
  * [0.05, 5] (else CTD_E_DOMAIN).  Relative error <= 1e-12 where Lambda is a
  * normal double (Lambda < DBL_MIN returns 0).  t = +inf: ctd_g1_direct
  * gives 0, ctd_g1_lambda gives CTD_E_DOMAIN with out 0, as for finite t
  * with Lambda > DBL_MAX.  NaN or negative t, p <= 0 or NaN: CTD_E_INVAL. */
-int ctd_g1_lambda(double t, double p, double *out);
-int ctd_g1_direct(double t, double p, double *out);
+CTD_API int ctd_g1_lambda(double t, double p, double *out);
+CTD_API int ctd_g1_direct(double t, double p, double *out);
 
 /* T = sigma_rel^2 / sigma_s^2 at sin_theta in [0,1], b_over_lambda > 0,
  * c > 1.  tol is the target relative error (0 means 1e-12). */
-int ctd_sigma_rel2(double sin_theta, double b_over_lambda, double c,
+CTD_API int ctd_sigma_rel2(double sin_theta, double b_over_lambda, double c,
                    double tol, double *out);
 
 /* The exact convolution C(theta_h) = (S*D)(theta_h) of PHYSICS.md 4 (D
  * without N(p)/beta^2), relative error <= 1e-8. */
-int ctd_conv_direct(double theta_h, double p, double beta, double c,
+CTD_API int ctd_conv_direct(double theta_h, double p, double beta, double c,
                     double u, double *out);
 
 /* Fit of C(theta_h) ~ scale (1 + 4 uprime^2 sin^2 theta_h)^(-(c+1)/2).
  * method: "exact" (default when NULL) or "hp17".  resid (may be NULL) is the
  * maximum absolute misfit over theta_h divided by the peak of C. */
-int ctd_conv_fit(double p, double beta, double c, double u, const char *method,
+CTD_API int ctd_conv_fit(double p, double beta, double c, double u, const char *method,
                  double *scale, double *uprime, double *resid);
 
 /* ------------------------------------------------------------------ */
@@ -293,16 +320,16 @@ int ctd_conv_fit(double p, double beta, double c, double u, const char *method,
  * CTD_E_NOTFOUND when it lacks a channel the lookup returns. */
 
 /* Table "g1": G1 at (p, t = beta tan theta).  */
-int ctd_g1_lookup(const ctd_table *g1, double p, double t, double *out,
+CTD_API int ctd_g1_lookup(const ctd_table *g1, double p, double t, double *out,
                   unsigned *clamped);
 /* Table "renorm": T at (sin_theta, b/lambda, c). */
-int ctd_renorm_lookup(const ctd_table *renorm, double sin_theta,
+CTD_API int ctd_renorm_lookup(const ctd_table *renorm, double sin_theta,
                       double b_over_lambda, double c, double *out,
                       unsigned *clamped);
 /* Table "conv": out[0] = scale, out[1] = uprime (out[2] = fit residual when
  * the table has that channel, else 0) at absolute (p, beta, c, u); relative
  * beta axes and HP17's u clamp are handled by the table's axis records. */
-int ctd_conv_lookup(const ctd_table *conv, double p, double beta, double c,
+CTD_API int ctd_conv_lookup(const ctd_table *conv, double p, double beta, double c,
                     double u, double out[3], unsigned *clamped);
 
 /* The same with flags (physics layer: linking these pulls in the direct
@@ -312,12 +339,12 @@ int ctd_conv_lookup(const ctd_table *conv, double p, double beta, double c,
  * above. */
 #define CTD_FALLBACK_DIRECT 1u
 
-int ctd_g1_eval(const ctd_table *g1, double p, double t, unsigned flags,
+CTD_API int ctd_g1_eval(const ctd_table *g1, double p, double t, unsigned flags,
                 double *out, unsigned *clamped);
-int ctd_renorm_eval(const ctd_table *renorm, double sin_theta,
+CTD_API int ctd_renorm_eval(const ctd_table *renorm, double sin_theta,
                     double b_over_lambda, double c, unsigned flags,
                     double *out, unsigned *clamped);
-int ctd_conv_eval(const ctd_table *conv, double p, double beta, double c,
+CTD_API int ctd_conv_eval(const ctd_table *conv, double p, double beta, double c,
                   double u, unsigned flags, double out[3], unsigned *clamped);
 
 /* The direct evaluators as a table of functions, for the runtime parts
@@ -337,7 +364,7 @@ typedef struct ctd_direct {
                     const char *method, double *scale, double *uprime,
                     double *resid);
 } ctd_direct;
-const ctd_direct *ctd_direct_evaluators(void);
+CTD_API const ctd_direct *ctd_direct_evaluators(void);
 
 /* BEGIN BRDF (owned by src/runtime/brdf.c) */
 /* ------------------------------------------------------------------ */
@@ -394,11 +421,11 @@ typedef struct ctd_brdf_tables {
 
 /* Checks a material for n_wavelengths wavelengths (CTD_E_INVAL if a field
  * is NaN or out of its domain, or size is wrong). */
-int ctd_material_check(const ctd_material *m, size_t n_wavelengths);
+CTD_API int ctd_material_check(const ctd_material *m, size_t n_wavelengths);
 /* What ctd_material_check rejects, as a static sentence naming the first
  * offending field and its domain ("beta must be finite and > 0"), or NULL
  * when it accepts the material.  Thread safe; the string is never freed. */
-const char *ctd_material_problem(const ctd_material *m, size_t n_wavelengths);
+CTD_API const char *ctd_material_problem(const ctd_material *m, size_t n_wavelengths);
 
 /* Evaluates rho(wi, wo) (1/sr) at n_wavelengths wavelengths (um, > 0):
  * out[n_wavelengths] receives the sum of the lobes selected by `lobes`.
@@ -410,7 +437,7 @@ const char *ctd_material_problem(const ctd_material *m, size_t n_wavelengths);
  * whose lookup was clamped.  Thread safe, allocates nothing; out is finite.
  * Returns CTD_E_INVAL (out zeroed) for bad arguments, or the status of a
  * failed lookup / direct evaluation. */
-int ctd_brdf_eval(const ctd_brdf_tables *tables, const ctd_material *m,
+CTD_API int ctd_brdf_eval(const ctd_brdf_tables *tables, const ctd_material *m,
                   const double wi[3], const double wo[3],
                   size_t n_wavelengths, const double *wavelengths_um,
                   unsigned lobes, double *out, unsigned *clamped);
@@ -421,7 +448,7 @@ int ctd_brdf_eval(const ctd_brdf_tables *tables, const ctd_material *m,
  * a ctd_brdf_plan for the call (so its values equal ctd_brdf_eval's to
  * rounding, see below), and when that allocation fails evaluates point by
  * point as ctd_brdf_eval does; it never returns CTD_E_NOMEM. */
-int ctd_brdf_eval_batch(const ctd_brdf_tables *tables, const ctd_material *m,
+CTD_API int ctd_brdf_eval_batch(const ctd_brdf_tables *tables, const ctd_material *m,
                         size_t n, const double *wi, const double *wo,
                         size_t n_wavelengths, const double *wavelengths_um,
                         unsigned lobes, double *out, unsigned *clamped);
@@ -443,28 +470,34 @@ int ctd_brdf_eval_batch(const ctd_brdf_tables *tables, const ctd_material *m,
  * arguments or tables, or CTD_E_NOMEM.  A plan is immutable: evaluation
  * allocates nothing and may run from any number of threads at once. */
 typedef struct ctd_brdf_plan ctd_brdf_plan;
-int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
+CTD_API int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
                          const ctd_material *m, size_t n_wavelengths,
                          const double *wavelengths_um, unsigned lobes);
-void ctd_brdf_plan_free(ctd_brdf_plan *plan);
+CTD_API void ctd_brdf_plan_free(ctd_brdf_plan *plan);
 /* Number of wavelengths of the plan (the length of out per point); 0 for NULL. */
-size_t ctd_brdf_plan_wavelengths(const ctd_brdf_plan *plan);
+CTD_API size_t ctd_brdf_plan_wavelengths(const ctd_brdf_plan *plan);
 /* As ctd_brdf_eval / ctd_brdf_eval_batch with the plan's tables, material,
  * wavelengths and lobes. */
-int ctd_brdf_plan_eval(const ctd_brdf_plan *plan, const double wi[3], const double wo[3],
+CTD_API int ctd_brdf_plan_eval(const ctd_brdf_plan *plan, const double wi[3], const double wo[3],
                        double *out, unsigned *clamped);
-int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const double *wi,
+CTD_API int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const double *wi,
                              const double *wo, double *out, unsigned *clamped);
 
 /* Unpolarised Fresnel reflectance at cos_theta in [0, 1] for the complex
  * index eta + i k (k = 0: dielectric, with total internal reflection when
  * eta < 1).  Exact; out in [0, 1]. */
-int ctd_fresnel(double cos_theta, double eta, double k, double *out);
+CTD_API int ctd_fresnel(double cos_theta, double eta, double k, double *out);
 /* END BRDF */
 
 /* ------------------------------------------------------------------ */
-/* Generation                                                          */
+/* Generation (experimental)                                           */
 /* ------------------------------------------------------------------ */
+
+/* The generation API may still change between minor versions; it is
+ * declared only when CTD_EXPERIMENTAL is defined before this header is
+ * included (as zstd fences ZSTD_STATIC_LINKING_ONLY).  The stable part
+ * above is what an engine needs: files, tables, lookups and the BRDF. */
+#if defined(CTD_EXPERIMENTAL)
 
 /* Override of one axis of a preset.  Fields left at their "unset" values
  * (NaN for lo/hi, 0 for n, -1 for warp) keep the preset's choice. */
@@ -491,15 +524,25 @@ typedef struct ctd_gen_opts {
     const char *command;      /* recorded verbatim in metadata "command"    */
     ctd_progress_fn progress; /* may be NULL; called from the calling thread */
     void *progress_user;
+    /* Stride of the overrides array in bytes, so that ctd_axis_override can
+     * grow: 0 means the layout above (sizeof(ctd_axis_override) of 0.1). */
+    size_t override_size;
+    /* Optional output (NULL: none): on failure, detail_size bytes receive
+     * one sentence naming the argument, axis or field that was wrong and
+     * why ("override 'b': lo = -1 is outside the axis's domain"). */
+    char *detail;
+    size_t detail_size;
 } ctd_gen_opts;
 
 /* Initialises opts to the defaults (size set, everything else unset). */
-void ctd_gen_opts_init(ctd_gen_opts *opts);
+CTD_API void ctd_gen_opts_init(ctd_gen_opts *opts);
 
 /* Generates table "g1", "renorm" or "conv".  The result records in its
  * metadata the method, quadrature settings, tolerance and the measured
  * maximum interpolation error.  Bytes do not depend on opts->threads. */
-int ctd_generate(const char *id, const ctd_gen_opts *opts, ctd_table **out);
+CTD_API int ctd_generate(const char *id, const ctd_gen_opts *opts, ctd_table **out);
+
+#endif /* CTD_EXPERIMENTAL */
 
 #ifdef __cplusplus
 }

@@ -41,7 +41,7 @@
 static inline ctd_axis axis_of(const char *name, int warp, double a, size_t n,
                                const double *nodes)
 {
-    ctd_axis ax;
+    ctd_axis ax = {0};
     memset(&ax, 0, sizeof ax);
     ax.name = name;
     ax.unit = "1";

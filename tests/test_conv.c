@@ -311,7 +311,7 @@ static ctd_table *gen_small_interp(int threads, int u_interp, size_t u_n)
 static void test_generate_interp(void **state)
 {
     ctd_table *tc = gen_small_interp(0, 3, 4), *tl = gen_small_interp(0, 1, 4);
-    ctd_axis ax;
+    ctd_axis ax = {0};
     double x[4] = {1.4, 0.12, 2.0, 0.0}, a[3], b[3], c[3];
     int k, differ = 0;
     (void)state;
@@ -344,7 +344,7 @@ static void test_generate_interp(void **state)
 static void test_generate_small(void **state)
 {
     ctd_table *t1 = gen_small(1), *t2 = gen_small(2);
-    ctd_axis ax[4];
+    ctd_axis ax[4] = {{0}};
     const double *v;
     double out[3];
     unsigned cl;
@@ -473,7 +473,7 @@ static void test_generate_narrow(void **state)
     ctd_table *t = NULL;
     static const char *names[4] = {"p", "beta", "c", "u"};
     static const double lo[4] = {0.3, 0.003, 1.5, 30.0}, hi[4] = {5.0, 0.01, 3.02, 100.0};
-    ctd_axis ax[4];
+    ctd_axis ax[4] = {{0}};
     const double *v;
     size_t i0, i1, i2, i3;
     int a;

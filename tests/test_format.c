@@ -9,9 +9,12 @@
  * run from the repository root as `make test` does).
  */
 #include "ctd_test.h"
+#include "runtime/table_impl.h" /* ctd__crc32 */
 
 #include <dirent.h>
 #include <errno.h>
+#include <pthread.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -118,7 +121,7 @@ static ctd_file *make_file(void)
     static const char *const ch1[] = {"g1"};
     static const char *const chx[] = {"x"};
     double t_nodes[] = {0.0, 0.01, 0.3, 2.0, 0.0};
-    ctd_axis ax[4];
+    ctd_axis ax[4] = {{0}};
     ctd_table *t;
     ctd_file *f = ctd_file_new();
     size_t i;
@@ -180,7 +183,7 @@ static void assert_same_table(const ctd_table *a, const ctd_table *b)
         assert_int_equal(ctd_table_encoding(a, c), ctd_table_encoding(b, c));
     }
     for (d = 0; d < ctd_table_rank(a); d++) {
-        ctd_axis x, y;
+        ctd_axis x = {0}, y = {0};
         assert_ok(ctd_table_axis(a, d, &x));
         assert_ok(ctd_table_axis(b, d, &y));
         assert_string_equal(x.name, y.name);
@@ -312,7 +315,7 @@ static void test_add_replace(void **state)
     t32 = t;
     assert_ok(ctd_file_add(f, t));
     assert_int_equal(ctd_file_encode(f, &b, &len), CTD_E_VALUE);
-    assert_int_equal(ctd_file_write(f, "/tmp/ctd-test-never-written.ctd"), CTD_E_VALUE);
+    assert_int_equal(ctd_file_write(f, "/tmp/ctd-test-never-written.ctd", NULL, 0), CTD_E_VALUE);
     assert_int_equal(access("/tmp/ctd-test-never-written.ctd", F_OK), -1);
     ctd_table_values(t32)[0] = 3.0e38;
     assert_ok(ctd_file_encode(f, &b, &len));
@@ -369,7 +372,7 @@ static ctd_table *make_cubic_table(int dtype, int interp_p)
     static const double t[] = {0.25, 0.36, 0.81, 1.0, 1.69, 2.25};
     static const double u[] = {0.0, 0.5, 2.0, 3.0};
     static const char *const ch[] = {"f", "g"};
-    ctd_axis ax[3];
+    ctd_axis ax[3] = {{0}};
     ctd_table *tb = NULL;
     size_t i, j, k;
     double *v;
@@ -394,7 +397,7 @@ static ctd_table *make_cubic_table(int dtype, int interp_p)
 static void test_cubic_exact(void **state)
 {
     ctd_table *tb = make_cubic_table(CTD_F64, 3);
-    ctd_axis a;
+    ctd_axis a = {0};
     int i;
     (void)state;
     assert_ok(ctd_table_axis(tb, 0, &a));
@@ -633,7 +636,7 @@ static void test_write_atomic(void **state)
     assert_non_null(mkdtemp(dir));
     /* Write then read. */
     snprintf(path, sizeof path, "%s/t.ctd", dir);
-    assert_ok(ctd_file_write(f, path));
+    assert_ok(ctd_file_write(f, path, NULL, 0));
     assert_ok(ctd_file_read(g, path));
     assert_int_equal(ctd_file_count(g), 3);
     assert_same_table(ctd_file_at(f, 0), ctd_file_at(g, 0));
@@ -643,7 +646,7 @@ static void test_write_atomic(void **state)
     assert_memory_equal(disk, mem, n);
     free(disk);
     /* Overwriting replaces the file; nothing but t.ctd is left behind. */
-    assert_ok(ctd_file_write(g, path));
+    assert_ok(ctd_file_write(g, path, NULL, 0));
     assert_int_equal(count_entries(dir, "t.ctd"), 1);
     disk = slurp(path, &n);
     assert_int_equal(n, nmem);
@@ -651,21 +654,21 @@ static void test_write_atomic(void **state)
     free(disk);
     /* Into a missing directory: fails, creates nothing. */
     snprintf(missing, sizeof missing, "%s/no/such/dir/t.ctd", dir);
-    assert_int_equal(ctd_file_write(f, missing), CTD_E_IO);
+    assert_int_equal(ctd_file_write(f, missing, NULL, 0), CTD_E_IO);
     snprintf(sub, sizeof sub, "%s/no", dir);
     assert_int_equal(access(sub, F_OK), -1);
     assert_int_equal(count_entries(dir, ""), 3); /* ".", "..", "t.ctd" */
     /* Onto a directory: the rename fails, the temporary is removed. */
     snprintf(sub, sizeof sub, "%s/adir", dir);
     assert_int_equal(mkdir(sub, 0700), 0);
-    assert_int_equal(ctd_file_write(f, sub), CTD_E_IO);
+    assert_int_equal(ctd_file_write(f, sub, NULL, 0), CTD_E_IO);
     assert_int_equal(count_entries(dir, "adir"), 1); /* no "adir.tmp.*" */
     assert_int_equal(count_entries(sub, ""), 2);
     rmdir(sub);
     /* Bad arguments. */
-    assert_int_equal(ctd_file_write(f, ""), CTD_E_INVAL);
-    assert_int_equal(ctd_file_write(f, NULL), CTD_E_INVAL);
-    assert_int_equal(ctd_file_write(NULL, path), CTD_E_INVAL);
+    assert_int_equal(ctd_file_write(f, "", NULL, 0), CTD_E_INVAL);
+    assert_int_equal(ctd_file_write(f, NULL, NULL, 0), CTD_E_INVAL);
+    assert_int_equal(ctd_file_write(NULL, path, NULL, 0), CTD_E_INVAL);
     /* Reading: a missing file and a directory are I/O errors with a detail. */
     assert_int_equal(ctd_file_read(g, missing), CTD_E_IO);
     assert_true(strlen(ctd_file_detail(g)) > 0);
@@ -678,6 +681,119 @@ static void test_write_atomic(void **state)
 }
 
 /* ---- limits ----------------------------------------------------------------------- */
+
+/* A failed write says which path, which step and the system's reason; the
+ * file gets 0666 less the umask, as a plain create would. */
+static void test_write_detail_mode(void **state)
+{
+    char dir[] = "/tmp/ctd-test-XXXXXX";
+    char path[256], bad[256], why[256];
+    ctd_file *f = make_file();
+    struct stat st;
+    mode_t old;
+    (void)state;
+    assert_non_null(mkdtemp(dir));
+    snprintf(bad, sizeof bad, "%s/nonexistent/a.ctd", dir);
+    why[0] = 'x';
+    assert_int_equal(ctd_file_write(f, bad, why, sizeof why), CTD_E_IO);
+    assert_non_null(strstr(why, bad));
+    assert_non_null(strstr(why, "nonexistent'"));           /* the directory */
+    assert_non_null(strstr(why, strerror(ENOENT)));          /* the reason    */
+    assert_int_equal(ctd_file_write(f, bad, why, 8), CTD_E_IO); /* truncated, terminated */
+    assert_int_equal(strlen(why), 7);
+    assert_int_equal(ctd_file_write(f, "", why, sizeof why), CTD_E_INVAL);
+    assert_true(why[0] != '\0');
+    old = umask(027);
+    snprintf(path, sizeof path, "%s/m.ctd", dir);
+    assert_ok(ctd_file_write(f, path, why, sizeof why));
+    assert_string_equal(why, "");
+    assert_int_equal(stat(path, &st), 0);
+    assert_int_equal(st.st_mode & 0777, 0640);
+    umask(old);
+    unlink(path);
+    rmdir(dir);
+    ctd_file_free(f);
+}
+
+/* Several threads writing at once (different paths, and the same file
+ * object to one path each) get complete files, no stray temporaries. */
+typedef struct writer_arg {
+    const ctd_file *f;
+    char path[256];
+    int rc;
+} writer_arg;
+
+static void *writer_main(void *v)
+{
+    writer_arg *a = v;
+    int k;
+    a->rc = CTD_OK;
+    for (k = 0; k < 20 && a->rc == CTD_OK; k++)
+        a->rc = ctd_file_write(a->f, a->path, NULL, 0);
+    return NULL;
+}
+
+static void test_write_threads(void **state)
+{
+    enum { NT = 6 };
+    char dir[] = "/tmp/ctd-test-XXXXXX";
+    ctd_file *f = make_file(), *g = ctd_file_new();
+    pthread_t th[NT];
+    writer_arg arg[NT];
+    void *mem;
+    unsigned char *disk;
+    size_t nmem, n;
+    int i;
+    (void)state;
+    assert_non_null(mkdtemp(dir));
+    assert_ok(ctd_file_encode(f, &mem, &nmem));
+    for (i = 0; i < NT; i++) {
+        arg[i].f = f;
+        /* two threads per path: concurrent renames onto one name */
+        snprintf(arg[i].path, sizeof arg[i].path, "%s/t%d.ctd", dir, i / 2);
+        assert_int_equal(pthread_create(&th[i], NULL, writer_main, &arg[i]), 0);
+    }
+    for (i = 0; i < NT; i++) {
+        assert_int_equal(pthread_join(th[i], NULL), 0);
+        assert_ok(arg[i].rc);
+    }
+    for (i = 0; i < NT / 2; i++) {
+        disk = slurp(arg[2 * i].path, &n);
+        assert_int_equal(n, nmem);
+        assert_memory_equal(disk, mem, n);
+        free(disk);
+        assert_ok(ctd_file_read(g, arg[2 * i].path));
+        unlink(arg[2 * i].path);
+    }
+    assert_int_equal(count_entries(dir, ""), 2); /* ".", "..": no temporaries */
+    rmdir(dir);
+    free(mem);
+    ctd_file_free(g);
+    ctd_file_free(f);
+}
+
+/* The CRC table is data written out in the source: it equals the table
+ * computed from the polynomial, and the CRC of the check string is the
+ * standard one (zlib.crc32(b"123456789") = 0xCBF43926). */
+static void test_crc_table(void **state)
+{
+    unsigned char b[1];
+    uint32_t i, k;
+    (void)state;
+    for (i = 0; i < 256; i++) {
+        uint32_t c = i, want, got;
+        for (k = 0; k < 8; k++)
+            c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+        /* one byte b from the initial register 0xffffffff:
+         * crc(b) = ~(table[0xff ^ b] ^ 0x00ffffff), so b = 0xff ^ i reads entry i */
+        b[0] = (unsigned char)(0xFFu ^ i);
+        want = (c ^ 0x00FFFFFFu) ^ 0xFFFFFFFFu;
+        got = ctd__crc32(b, 1);
+        assert_int_equal(got, want);
+    }
+    assert_int_equal(ctd__crc32((const unsigned char *)"123456789", 9), 0xCBF43926u);
+    assert_int_equal(ctd__crc32(NULL, 0), 0u);
+}
 
 static void test_limits(void **state)
 {
@@ -1041,7 +1157,7 @@ static void test_golden_small(void **state)
     char path[512];
     ctd_file *f = ctd_file_new();
     const ctd_table *t;
-    ctd_axis ax;
+    ctd_axis ax = {0};
     unsigned char *b;
     void *re;
     size_t n, nre, i, j, k, l, c;
@@ -1210,6 +1326,9 @@ int main(void)
         cmocka_unit_test(test_cubic_limiter),
         cmocka_unit_test(test_cubic_round_trip),
         cmocka_unit_test(test_write_atomic),
+        cmocka_unit_test(test_write_detail_mode),
+        cmocka_unit_test(test_write_threads),
+        cmocka_unit_test(test_crc_table),
         cmocka_unit_test(test_limits),
         cmocka_unit_test(test_shape_overflow),
         cmocka_unit_test(test_failed_read_clears),

@@ -206,7 +206,7 @@ static double meta_num(const ctd_table *t, const char *key)
 static void test_gen_hp17(void **state)
 {
     ctd_table *t = gen_table("g1", "hp17", 2, 0.0, 0, NULL);
-    ctd_axis ap, at;
+    ctd_axis ap = {0}, at = {0};
     const double *v = ctd_table_values_const(t);
     size_t r, s;
     (void)state;
@@ -281,7 +281,7 @@ static int encode_equal(ctd_table *a, ctd_table *b)
 static void test_gen_compact(void **state)
 {
     ctd_table *t1 = gen_table("g1", "compact", 1, 0.0, 0, NULL), *t2 = gen_table("g1", "compact", 2, 0.0, 0, NULL);
-    ctd_axis at;
+    ctd_axis at = {0};
     double err;
     unsigned long long seed = 7;
     int k;
@@ -326,7 +326,7 @@ static void test_gen_compact(void **state)
     {
         double n0[2] = {0.05, 5.0}, n1[2] = {0.0, 1.0}, g;
         const char *ch[1] = {"g1"};
-        ctd_axis ax[2];
+        ctd_axis ax[2] = {{0}};
         ctd_table *other = NULL;
         memset(ax, 0, sizeof ax);
         ax[0].name = "p";
@@ -349,7 +349,7 @@ static void test_gen_tol_and_overrides(void **state)
 {
     ctd_axis_override ov[2];
     ctd_table *t;
-    ctd_axis ap, at;
+    ctd_axis ap = {0}, at = {0};
     ctd_gen_opts o;
     (void)state;
     /* tol mode: compact misses 4e-5, so the counts grow until it is met */

@@ -213,7 +213,7 @@ static void axis(const ctd_table *t, int i, ctd_axis *a)
 static void test_hp17_nodes(void **state)
 {
     ctd_table *t = gen_table("renorm", "hp17", 0, 0, 0, NULL);
-    ctd_axis s, b, c;
+    ctd_axis s = {0}, b = {0}, c = {0};
     const double *v = ctd_table_values_const(t);
     uint64_t st = 3;
     int i;
@@ -254,7 +254,7 @@ static void test_hp17_nodes(void **state)
 static void test_compact(void **state)
 {
     ctd_table *t = gen_table("renorm", "compact", 0, 0, 0, NULL), *t1;
-    ctd_axis a[3];
+    ctd_axis a[3] = {{0}};
     uint64_t st = 9;
     double emax = 0.0, recorded;
     size_t n = 1, i;
@@ -349,7 +349,7 @@ static void test_eval_clamp_fallback(void **state)
         /* A rank-3 table that is not "renorm". */
         static const double nodes[2] = {0.0, 1.0};
         static const char *const ch[1] = {"x"};
-        ctd_axis ax[3];
+        ctd_axis ax[3] = {{0}};
         ctd_table *o = NULL;
         int d;
         memset(ax, 0, sizeof ax);
@@ -377,7 +377,7 @@ static void test_overrides_and_tol(void **state)
 {
     ctd_axis_override ov[3];
     ctd_table *t;
-    ctd_axis a;
+    ctd_axis a = {0};
     const char *e;
     (void)state;
     memset(ov, 0, sizeof ov);
@@ -443,7 +443,7 @@ static void test_new_warps(void **state)
 {
     ctd_axis_override ov[3];
     ctd_table *t;
-    ctd_axis a;
+    ctd_axis a = {0};
     uint64_t st = 0x4e455757ull;
     double worst = 0.0;
     int i;
@@ -583,7 +583,7 @@ static void test_interp_override(void **state)
     ctd_axis_override ov[3];
     ctd_gen_opts o;
     ctd_table *t = NULL;
-    ctd_axis a;
+    ctd_axis a = {0};
     double e1, e3;
     int d;
     (void)state;

@@ -448,7 +448,7 @@ static ctd_table *conv_shaped_table(void)
     static const double np[3] = {0.2, 1.0, 5.0}, nb[3] = {0.002, 0.05, 0.5},
                         nc[3] = {1.02, 2.0, 3.02}, nu[4] = {0.0, 1.0, 10.0, 100.0};
     static const char *chn[3] = {"scale", "uprime", "resid"};
-    ctd_axis ax[4];
+    ctd_axis ax[4] = {{0}};
     ctd_table *t = NULL;
     size_t i, j, k, l;
     memset(ax, 0, sizeof ax);
@@ -498,7 +498,7 @@ static int teardown_tables(void **state)
 
 static void axis_range(const ctd_table *t, int d, double *lo, double *hi)
 {
-    ctd_axis a;
+    ctd_axis a = {0};
     assert_ok(ctd_table_axis(t, d, &a));
     *lo = a.clamp_lo;
     *hi = a.clamp_hi;
@@ -747,7 +747,7 @@ static ctd_table *random_table(double *vmin, double *vmax, double nodes[4][12])
 {
     static const char *chn[2] = {"a", "b"};
     static const char *names[4] = {"w", "x", "y", "z"};
-    ctd_axis ax[4];
+    ctd_axis ax[4] = {{0}};
     double relx[3] = {0.0, 1.0, 2.0}, rely[3] = {0.5, 2.0, 1.0};
     ctd_table *t = NULL;
     int rank = 1 + (int)(next64() % 4u), nch = 1 + (int)(next64() % 2u), d;
@@ -864,7 +864,7 @@ static void test_random_tables(void **state)
     {
         double bad[3] = {0.0, NAN, 1.0}, dec[3] = {2.0, 1.0, 0.0}, ok3[3] = {0.0, 1.0, 2.0};
         const char *ch[1] = {"v"};
-        ctd_axis a;
+        ctd_axis a = {0};
         ctd_table *t = NULL;
         memset(&a, 0, sizeof a);
         a.name = "x";
@@ -989,7 +989,7 @@ static void test_random_files(void **state)
     assert_true(ctd_file_read_mem(g, NULL, 10) != CTD_OK);
     assert_true(ctd_file_read_mem(NULL, buf, len) != CTD_OK);
     assert_int_equal(ctd_file_read(g, "/nonexistent/dir/x.ctd"), CTD_E_IO);
-    assert_int_equal(ctd_file_write(f, "/nonexistent/dir/x.ctd"), CTD_E_IO);
+    assert_int_equal(ctd_file_write(f, "/nonexistent/dir/x.ctd", NULL, 0), CTD_E_IO);
     assert_true(ctd_file_read(g, NULL) != CTD_OK);
     assert_null(ctd_file_at(f, 1));
     assert_null(ctd_file_get(f, "nope"));

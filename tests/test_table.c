@@ -60,7 +60,7 @@ static void test_create_validation(void **state)
     double inf_last[] = {0.0, 1.0, 0.0};
     static const double neg[] = {-1.0, 0.0, 1.0};
     ctd_table *t = (ctd_table *)1;
-    ctd_axis ax[5];
+    ctd_axis ax[5] = {{0}};
     int i;
     (void)state;
     nan_nodes[1] = NAN;
@@ -180,7 +180,7 @@ static void test_create_limits(void **state)
 {
     const size_t n = (size_t)1 << 16;
     double *nodes = malloc(n * sizeof *nodes);
-    ctd_axis ax[4];
+    ctd_axis ax[4] = {{0}};
     ctd_table *t = NULL;
     size_t i;
     int d;
@@ -214,7 +214,7 @@ static void test_accessors(void **state)
 {
     static const double n0[] = {0.5, 1.0, 2.0, 4.0};
     static const double n1[] = {0.0, 1.0, 3.0};
-    ctd_axis ax[2], got;
+    ctd_axis ax[2] = {{0}}, got = {0};
     ctd_table *t;
     const double *v;
     size_t i;
@@ -479,7 +479,7 @@ static void check_multilinear_rank(int rank)
     double nratx[5];
     const double *nodes[CTD_MAX_RANK];
     size_t n[CTD_MAX_RANK];
-    ctd_axis ax[CTD_MAX_RANK];
+    ctd_axis ax[CTD_MAX_RANK] = {{0}};
     mlfun f;
     ctd_table *t;
     int d, ch, trial, layout;
@@ -601,7 +601,7 @@ static void test_multilinear_rank4(void **state) { (void)state; check_multilinea
 static void test_one_node_axis(void **state)
 {
     static const double n0[] = {2.0}, n1[] = {0.0, 1.0};
-    ctd_axis ax[2];
+    ctd_axis ax[2] = {{0}};
     ctd_table *t;
     double x[2], out[1];
     unsigned cl;
@@ -637,7 +637,7 @@ static void test_analytic_rank1(void **state)
 {
     enum { N = 41 };
     double nodes[N];
-    ctd_axis ax;
+    ctd_axis ax = {0};
     ctd_table *t;
     size_t i, k;
     double worst_ratio = 0.0;
@@ -685,7 +685,7 @@ static void test_analytic_rank3(void **state)
 {
     enum { NX = 17, NY = 21, NZ = 13 };
     double nx[NX], ny[NY], nz[NZ];
-    ctd_axis ax[3];
+    ctd_axis ax[3] = {{0}};
     ctd_table *t;
     double hx, hy, hz, bx, by, bz, bound, maxerr = 0.0;
     size_t i, j, k;
@@ -740,7 +740,7 @@ static void test_analytic_rank3(void **state)
 static void test_clamp_flags(void **state)
 {
     static const double n0[] = {0.0, 1.0, 2.0}, n1[] = {1.0, 2.0, 4.0}, n2[] = {-1.0, 1.0};
-    ctd_axis ax[3];
+    ctd_axis ax[3] = {{0}};
     ctd_table *t;
     double *v;
     size_t i;
@@ -803,7 +803,7 @@ static void test_inner_clamp_range(void **state)
     double x, got;
     unsigned cl;
     size_t i;
-    ctd_axis back;
+    ctd_axis back = {0};
     (void)state;
     ax.clamp_lo = 0.5;
     ax.clamp_hi = 3.25;
@@ -839,7 +839,7 @@ static void test_infinite_node(void **state)
 {
     static const double n1[] = {0.0, 1.0};
     double n0[] = {0.0, 1.0, 3.0, 0.0};
-    ctd_axis ax[2];
+    ctd_axis ax[2] = {{0}};
     ctd_table *t;
     double x[2], got;
     unsigned cl;
@@ -891,7 +891,7 @@ static void test_infinite_node(void **state)
 static void test_nan_coords(void **state)
 {
     static const double n0[] = {0.0, 1.0}, n1[] = {0.0, 2.0};
-    ctd_axis ax[2];
+    ctd_axis ax[2] = {{0}};
     ctd_table *t;
     double x[2], out[3] = {7, 7, 7};
     double pts[8], outs[12];
@@ -969,7 +969,7 @@ static void test_relative_axis(void **state)
     static const double nr[] = {0.0, 0.25, 0.6, 1.0};
     static const double kx[] = {0.3, 1.0, 1.5, 4.0};
     static const double ky[] = {0.9, 0.5, 0.45, 0.06};
-    ctd_axis ax[2], back;
+    ctd_axis ax[2] = {{0}}, back = {0};
     ctd_table *t;
     double *v;
     size_t i, j;
@@ -1046,7 +1046,7 @@ static ctd_table *make_rank4(void)
     static const double n3[] = {0.0, 0.01, 0.1, 1.0, 10.0, 100.0};
     static const double kx[] = {0.1, 3.0}, ky[] = {1.0, 0.5};
     double n1x[5];
-    ctd_axis ax[4];
+    ctd_axis ax[4] = {{0}};
     ctd_table *t;
     size_t i;
     memcpy(n1x, n1, sizeof n1x);
@@ -1157,7 +1157,7 @@ static void test_columns_equal_batch(void **state)
 /* The same table under another id: no typed kind, so no kernel. */
 static ctd_table *generic_copy(const ctd_table *t)
 {
-    ctd_axis ax[CTD_MAX_RANK];
+    ctd_axis ax[CTD_MAX_RANK] = {{0}};
     const char *ch[CTD_MAX_CHANNELS];
     ctd_table *c = NULL;
     int d, k;
@@ -1370,7 +1370,7 @@ static double brute_cubic3(const ctd_table *t, const double *x, int ch, const in
     int d, a, b, c, nch = ctd_table_nchannels(t);
     const double *vals = ctd_table_values_const(t);
     for (d = 0; d < 3; d++) {
-        ctd_axis ax;
+        ctd_axis ax = {0};
         double xc, w, wn[4];
         size_t lo_i = 0, hi_i, i, k;
         assert_ok(ctd_table_axis(t, d, &ax));
@@ -1479,7 +1479,7 @@ static void test_cubic3_lookup(void **state)
         double *col[3];
         const double *ccol[3];
         unsigned *cl = malloc(NP * sizeof(unsigned)), *cl2 = malloc(NP * sizeof(unsigned));
-        ctd_axis ax[3];
+        ctd_axis ax[3] = {{0}};
         ctd_table *t;
         size_t k, m, nv;
         int d, nch = 1 + rep % 2, c, rc;
@@ -1652,7 +1652,7 @@ static void test_cubic_bucket_edges(void **state)
     for (rep = 0; rep < 200; rep++) {
         double nodes[40], span = 0.3 + 10.0 * urand(), lo = -5.0 + 10.0 * urand();
         size_t nn = 4 + (size_t)(urand() * 20.0), nb0 = 4 * nn, j;
-        ctd_axis ax;
+        ctd_axis ax = {0};
         ctd_table *t;
         const ctd__axis_impl *a;
         /* nodes on edges lo + span q / nb0 (linear warp: w = x), q

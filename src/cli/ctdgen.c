@@ -12,12 +12,14 @@
 #define _GNU_SOURCE 1 /* sched_getaffinity, for the CPU count of --dry-run */
 #include "cli.h"
 
+#include <errno.h>
 #include <math.h>
 #include <sched.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #define MAX_AXIS_OPTS 64
@@ -498,7 +500,7 @@ static int check_overrides(const ctd_table *t, const plan *pl)
     size_t j;
     for (j = 0; j < pl->n_ax; j++) {
         const ctdcli_axis_opt *a = &pl->ax[j];
-        ctd_axis ax;
+        ctd_axis ax = {0};
         int d, found = 0;
         for (d = 0; d < ctd_table_rank(t); d++) {
             if (ctd_table_axis(t, d, &ax) != CTD_OK || strcmp(ax.name, a->name) != 0)
@@ -525,7 +527,7 @@ static int check_coverage(const ctd_table *t, const plan *pl)
         const ctdcli_axis_opt *a = &pl->ax[j];
         int d;
         for (d = 0; d < ctd_table_rank(t); d++) {
-            ctd_axis ax;
+            ctd_axis ax = {0};
             if (ctd_table_axis(t, d, &ax) != CTD_OK || strcmp(ax.name, a->name) != 0)
                 continue;
             if ((!isnan(a->lo) && ax.clamp_lo > a->lo) || (!isnan(a->hi) && ax.clamp_hi < a->hi))
@@ -691,7 +693,7 @@ static int learn(const options *o, const plan *pl, int gen_dtype, table_info *ti
     ti->rank = ctd_table_rank(t);
     ti->nch = ctd_table_nchannels(t);
     for (d = 0; d < ti->rank; d++) {
-        ctd_axis ax;
+        ctd_axis ax = {0};
         axis_info *ai = &ti->ax[d];
         ctd_table_axis(t, d, &ax);
         snprintf(ai->name, sizeof ai->name, "%s", ax.name);
@@ -719,7 +721,7 @@ static int learn(const options *o, const plan *pl, int gen_dtype, table_info *ti
                 pin[e] = NAN;
             for (e = 0; e < ti->rank; e++) {
                 int ke;
-                ctd_axis a0;
+                ctd_axis a0 = {0};
                 if (e == d)
                     continue;
                 ctd_table_axis(t, e, &a0);
@@ -737,7 +739,7 @@ static int learn(const options *o, const plan *pl, int gen_dtype, table_info *ti
             note_probe(ti, c0, s0);
             if (rc == CTD_OK)
                 for (e = 0; e < ctd_table_rank(t1); e++) {
-                    ctd_axis a1;
+                    ctd_axis a1 = {0};
                     ctd_table_axis(t1, e, &a1);
                     if (strcmp(a1.name, ai->name) == 0)
                         ai->n = a1.n;
@@ -869,6 +871,31 @@ static int dry_run(const options *o, plan *plans, size_t nplans, int gen_dtype, 
     return CTDCLI_EXIT_OK;
 }
 
+/* Fails before any generation starts when the output's directory does not
+ * exist or cannot take a new file: generating a large table only to fail
+ * at the write wastes minutes. */
+static int check_output_dir(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    char dir[4096];
+    struct stat st;
+    if (slash == NULL)
+        snprintf(dir, sizeof dir, ".");
+    else if (slash == path)
+        snprintf(dir, sizeof dir, "/");
+    else
+        snprintf(dir, sizeof dir, "%.*s", (int)(slash - path), path);
+    if (stat(dir, &st) != 0)
+        return failure("%s: cannot write into directory '%s': %s (nothing generated)", path, dir,
+                       strerror(errno));
+    if (!S_ISDIR(st.st_mode))
+        return failure("%s: '%s' is not a directory (nothing generated)", path, dir);
+    if (access(dir, W_OK | X_OK) != 0)
+        return failure("%s: cannot write into directory '%s': %s (nothing generated)", path, dir,
+                       strerror(errno));
+    return 0;
+}
+
 static int write_output(const ctd_file *f, const options *o, int out_dtype, const char *path,
                         const char *command)
 {
@@ -877,9 +904,9 @@ static int write_output(const ctd_file *f, const options *o, int out_dtype, cons
     err[0] = '\0';
     switch (o->format) {
     case FMT_CTD:
-        rc = ctd_file_write(f, path);
+        rc = ctd_file_write(f, path, err, sizeof err);
         if (rc != CTD_OK)
-            return failure("%s: cannot write: %s", path, ctd_strerror(rc));
+            return failure("cannot write: %s (%s)", err[0] ? err : path, ctd_strerror(rc));
         return 0;
     case FMT_EXR:
         rc = ctdexp_export_exr(f, path, out_dtype, command, err, sizeof err);
@@ -902,7 +929,7 @@ static void summary(const ctd_table *t, double secs)
     int d;
     fprintf(stderr, "%s: %s", progname, ctd_table_id(t));
     for (d = 0; d < ctd_table_rank(t); d++) {
-        ctd_axis ax;
+        ctd_axis ax = {0};
         ctd_table_axis(t, d, &ax);
         fprintf(stderr, "%s%lu", d ? "x" : " ", (unsigned long)ax.n);
     }
@@ -1144,6 +1171,8 @@ static int run(int argc, char **argv)
         goto done;
     }
 
+    if (check_output_dir(out_path) != 0)
+        goto done;
     file = ctd_file_new();
     if (file == NULL)
         goto oom;
@@ -1155,7 +1184,11 @@ static int run(int argc, char **argv)
         ctd_gen_opts g;
         ctd_table *t = NULL;
         double t0 = now_s();
+        char why[512];
+        why[0] = '\0';
         ctd_gen_opts_init(&g);
+        g.detail = why;
+        g.detail_size = sizeof why;
         g.range = o.range;
         g.method = pl->method;
         g.dtype = gen_dtype;
@@ -1181,7 +1214,7 @@ static int run(int argc, char **argv)
             progress_end(&pr);
         }
         if (rc != CTD_OK) {
-            status = failure("generating table %s: %s", id, ctd_strerror(rc));
+            status = failure("generating table %s: %s", id, why[0] ? why : ctd_strerror(rc));
             goto done;
         }
         if (check_overrides(t, pl) != 0 || (have_scene && check_coverage(t, pl) != 0)) {

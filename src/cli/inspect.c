@@ -59,7 +59,7 @@ static void print_axis(FILE *out, int d, const ctd_axis *a, const ctd_table *t)
         fprintf(out, ":%.9g", a->warp_a);
     fprintf(out, "  clamp [%s, %s]%s\n", clo, chi, a->interp == 3 ? "  interp cubic" : "");
     if (a->rel_n > 0) {
-        ctd_axis ref;
+        ctd_axis ref = {0};
         const char *refname = "?";
         if (ctd_table_axis(t, a->rel_axis, &ref) == CTD_OK)
             refname = ref.name;
@@ -92,7 +92,7 @@ int ctdcli_info(const char *path, FILE *out, FILE *err)
                 ctd_table_id(t), rank, nch, nch == 1 ? "" : "s", dtype_name(ctd_table_dtype(t)),
                 (unsigned long)nval, (unsigned long)(nval * elem));
         for (d = 0; d < rank; d++) {
-            ctd_axis a;
+            ctd_axis a = {0};
             if (ctd_table_axis(t, d, &a) == CTD_OK)
                 print_axis(out, d, &a, t);
         }
@@ -131,7 +131,7 @@ static int same_grid(const ctd_table *a, const ctd_table *b)
     if (ctd_table_rank(a) != ctd_table_rank(b))
         return 0;
     for (d = 0; d < ctd_table_rank(a); d++) {
-        ctd_axis x, y;
+        ctd_axis x = {0}, y = {0};
         ctd_table_axis(a, d, &x);
         ctd_table_axis(b, d, &y);
         if (strcmp(x.name, y.name) != 0 || x.n != y.n || x.rel_n != y.rel_n ||
@@ -162,7 +162,7 @@ static void print_where(FILE *out, const ctd_table *t, const double *x)
 {
     int d;
     for (d = 0; d < ctd_table_rank(t); d++) {
-        ctd_axis a;
+        ctd_axis a = {0};
         char buf[32];
         ctd_table_axis(t, d, &a);
         ctdexp_fmt_double(buf, sizeof buf, x[d], 9);
@@ -192,7 +192,7 @@ static int compare_table(const ctd_table *a, const ctd_table *b, FILE *out, FILE
             return 1;
         }
         for (d = 0; d < rank; d++) {
-            ctd_axis x, y;
+            ctd_axis x = {0}, y = {0};
             ctd_table_axis(a, d, &x);
             ctd_table_axis(b, d, &y);
             if (!same_meaning(x.name, y.name)) {
@@ -228,7 +228,7 @@ static int compare_table(const ctd_table *a, const ctd_table *b, FILE *out, FILE
         double x[CTD_MAX_RANK], got[CTD_MAX_CHANNELS];
         const double *bv;
         for (d = rank - 1; d >= 0; d--) {
-            ctd_axis ax;
+            ctd_axis ax = {0};
             ctd_table_axis(a, d, &ax);
             idx[d] = rem % ax.n;
             rem /= ax.n;
@@ -266,7 +266,7 @@ static int compare_table(const ctd_table *a, const ctd_table *b, FILE *out, FILE
             continue;
         }
         for (d = rank - 1; d >= 0; d--) {
-            ctd_axis ax;
+            ctd_axis ax = {0};
             ctd_table_axis(a, d, &ax);
             idx[d] = rem % ax.n;
             rem /= ax.n;

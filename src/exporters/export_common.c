@@ -65,7 +65,7 @@ static double rel_factor(const ctd_axis *a, double x)
 void ctdexp_node_coords(const ctd_table *t, const size_t *idx, double *coords)
 {
     int d, rank = ctd_table_rank(t);
-    ctd_axis ax[CTD_MAX_RANK];
+    ctd_axis ax[CTD_MAX_RANK] = {{0}};
     for (d = 0; d < rank; d++) {
         ctd_table_axis(t, d, &ax[d]);
         coords[d] = ax[d].nodes[idx[d]];

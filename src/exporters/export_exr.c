@@ -63,7 +63,7 @@ static void atlas_of(const ctd_table *t, atlas *a)
     memset(a, 0, sizeof *a);
     a->rank = ctd_table_rank(t);
     for (d = 0; d < a->rank; d++) {
-        ctd_axis ax;
+        ctd_axis ax = {0};
         ctd_table_axis(t, d, &ax);
         a->n[d] = ax.n;
     }
@@ -174,7 +174,7 @@ static int needs_longnames(const ctd_table *t)
             return 1;
     }
     for (d = 0; d < ctd_table_rank(t); d++) {
-        ctd_axis ax;
+        ctd_axis ax = {0};
         ctd_table_axis(t, d, &ax);
         if (strlen(ax.name) + 10 > 31)
             return 1;
@@ -190,7 +190,7 @@ static int define_part(exr_context_t f, const ctd_table *t, int ptype, const cha
 {
     atlas a;
     int part, d, c, rank = ctd_table_rank(t), nch = ctd_table_nchannels(t);
-    ctd_axis ax[CTD_MAX_RANK];
+    ctd_axis ax[CTD_MAX_RANK] = {{0}};
     sbuf b;
     char name[300];
     size_t k;

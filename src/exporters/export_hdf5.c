@@ -148,7 +148,7 @@ static int write_table(h5ctx *c, hid_t file, const ctd_table *t, int dtype, hid_
     int rank = ctd_table_rank(t), nch = ctd_table_nchannels(t), d, rc = -1;
     hsize_t dims[CTD_MAX_RANK + 1];
     const char *axnames[CTD_MAX_RANK], *chnames[CTD_MAX_CHANNELS];
-    ctd_axis ax[CTD_MAX_RANK];
+    ctd_axis ax[CTD_MAX_RANK] = {{0}};
     hid_t g = -1, ga = -1, sp = -1, vals = -1, scales[CTD_MAX_RANK];
     const char *encs[CTD_MAX_CHANNELS];
     double *x = NULL;

@@ -114,7 +114,7 @@ static int uses_inf(const ctd_file *f)
     for (k = 0; k < ctd_file_count(f); k++) {
         const ctd_table *t = ctd_file_at(f, k);
         for (d = 0; d < ctd_table_rank(t); d++) {
-            ctd_axis a;
+            ctd_axis a = {0};
             ctd_table_axis(t, d, &a);
             if (isinf(a.nodes[a.n - 1]) || isinf(a.clamp_hi))
                 return 1;
@@ -129,7 +129,7 @@ static int write_table(FILE *fp, const ctd_table *t, int is_float)
     const char *ctype = is_float ? "float" : "double";
     int d, c, rank = ctd_table_rank(t), nch = ctd_table_nchannels(t);
     size_t k;
-    ctd_axis ax[CTD_MAX_RANK];
+    ctd_axis ax[CTD_MAX_RANK] = {{0}};
     char buf[40];
 
     ident(id, sizeof id, ctd_table_id(t), 0);

@@ -555,7 +555,7 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
     static const char *const names[4] = {"p", "beta", "c", "u"};
     static const char *const chans[3] = {"scale", "uprime", "resid"};
     conv_gen g;
-    ctd_axis axes[4];
+    ctd_axis axes[4] = {{0}};
     ctd_table *t = NULL;
     const char *range;
     double maxabs[3];

@@ -99,7 +99,7 @@ static double knot_eval(const double *kx, const double *ky, size_t n, double y)
 static int g1_build(const g1_layout *L, const ctd_gen_opts *o, ctd_table **out,
                     double *max_err, double *worst, size_t *npts)
 {
-    ctd_axis ax[2];
+    ctd_axis ax[2] = {{0}};
     double *pn = NULL, *tn = NULL, *kx = NULL, *ky = NULL, *fp = NULL;
     const char *chan[1] = {"g1"};
     ctd_table *t = NULL;
@@ -108,8 +108,16 @@ static int g1_build(const g1_layout *L, const ctd_gen_opts *o, ctd_table **out,
     int rc;
 
     *out = NULL;
-    if (L->p.n < 2 || L->t.n < 2 || L->p.n > G1_MAX_VALUES / L->t.n)
+    if (L->p.n < 2 || L->t.n < 2) {
+        ctd__gen_say(o, "axis %s: n = %zu: table g1 needs at least 2 nodes per axis",
+                     L->p.n < 2 ? "p" : "t", L->p.n < 2 ? L->p.n : L->t.n);
         return CTD_E_LIMIT;
+    }
+    if (L->p.n > G1_MAX_VALUES / L->t.n) {
+        ctd__gen_say(o, "%zu x %zu nodes: above the generator's limit of %u values", L->p.n,
+                     L->t.n, G1_MAX_VALUES);
+        return CTD_E_LIMIT;
+    }
     pn = malloc(L->p.n * sizeof *pn);
     tn = malloc(L->t.n * sizeof *tn);
     if (pn == NULL || tn == NULL) {

@@ -187,7 +187,7 @@ static int build(const axis_lay lay[3], int encoding, const ctd_gen_opts *o,
 {
     static const char *const units[3] = {"1", "1", "1"};
     static const char *const chan[1] = {"sigma_rel2"};
-    ctd_axis ax[3];
+    ctd_axis ax[3] = {{0}};
     double *nodes[3] = {NULL, NULL, NULL};
     gen_ctx g;
     ctd_table *t = NULL;
@@ -262,7 +262,7 @@ static int build(const axis_lay lay[3], int encoding, const ctd_gen_opts *o,
 #define PROBES 4000
 static int axis_error(const ctd_table *t, int d, double *err)
 {
-    ctd_axis a[3];
+    ctd_axis a[3] = {{0}};
     uint64_t seed = 0x52454e4full + (uint64_t)d;
     size_t k, idx[3];
     int e, rc;

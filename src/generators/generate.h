@@ -26,6 +26,18 @@ int ctd__parallel_for(size_t n, int threads, ctd__item_fn fn, void *ctx,
 
 /* ---- generate.c: shared generator plumbing -------------------------- */
 
+/* Writes one sentence into the caller's opts->detail (when given): which
+ * argument, axis or field was wrong and why.  Generators call it before
+ * returning a failure; ctd_generate adds a generic one when they did not. */
+void ctd__gen_say(const ctd_gen_opts *o, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+/* Override i of opts (its array's stride is opts->override_size). */
+const ctd_axis_override *ctd__override_at(const ctd_gen_opts *o, size_t i);
+
 /* The override for axis `name`, or NULL. */
 const ctd_axis_override *ctd__override(const ctd_gen_opts *o, const char *name);
 

@@ -361,7 +361,7 @@ typedef struct slice {
 static int slice_build(slice *s, const ctd_table *t, int sd, const double *coords,
                        const int *ch, int nch)
 {
-    ctd_axis ax[CTD_MAX_RANK];
+    ctd_axis ax[CTD_MAX_RANK] = {{0}};
     ctd__stencil st[CTD_MAX_RANK]; /* of the fixed axes, as ctd__eval_cubic builds them */
     size_t stride[CTD_MAX_RANK], coff[MAX_COMBOS], n, k, ncell, q, nc = 1;
     double cw[MAX_COMBOS], *cmin, *cmax;

@@ -12,12 +12,14 @@
 #include "runtime/table_impl.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/types.h>
 #include <unistd.h>
 
 #define HEADER_SIZE 64u
@@ -35,41 +37,62 @@
 
 static const unsigned char MAGIC[8] = {0x89, 'C', 'T', 'D', 0x0D, 0x0A, 0x1A, 0x0A};
 
-void ctd__say(char *why, size_t whylen, const char *fmt, ...)
-{
-    va_list ap;
-    if (why == NULL || whylen == 0)
-        return;
-    va_start(ap, fmt);
-    vsnprintf(why, whylen, fmt, ap);
-    va_end(ap);
-}
-
 /* ---- CRC-32 (zlib polynomial 0xEDB88320, reflected) --------------------- */
 
-static uint32_t crc_table[256];
-static volatile int crc_ready;
+/* crc_table[i] = the CRC register after shifting byte i through it eight
+ * times: c = c & 1 ? 0xEDB88320 ^ (c >> 1) : c >> 1.  Written out so that
+ * it is immutable data, shared by every thread with no initialisation
+ * (tests/test_format.c recomputes it from the polynomial). */
+static const uint32_t crc_table[256] = {
+    0x00000000u, 0x77073096u, 0xEE0E612Cu, 0x990951BAu, 0x076DC419u, 0x706AF48Fu,
+    0xE963A535u, 0x9E6495A3u, 0x0EDB8832u, 0x79DCB8A4u, 0xE0D5E91Eu, 0x97D2D988u,
+    0x09B64C2Bu, 0x7EB17CBDu, 0xE7B82D07u, 0x90BF1D91u, 0x1DB71064u, 0x6AB020F2u,
+    0xF3B97148u, 0x84BE41DEu, 0x1ADAD47Du, 0x6DDDE4EBu, 0xF4D4B551u, 0x83D385C7u,
+    0x136C9856u, 0x646BA8C0u, 0xFD62F97Au, 0x8A65C9ECu, 0x14015C4Fu, 0x63066CD9u,
+    0xFA0F3D63u, 0x8D080DF5u, 0x3B6E20C8u, 0x4C69105Eu, 0xD56041E4u, 0xA2677172u,
+    0x3C03E4D1u, 0x4B04D447u, 0xD20D85FDu, 0xA50AB56Bu, 0x35B5A8FAu, 0x42B2986Cu,
+    0xDBBBC9D6u, 0xACBCF940u, 0x32D86CE3u, 0x45DF5C75u, 0xDCD60DCFu, 0xABD13D59u,
+    0x26D930ACu, 0x51DE003Au, 0xC8D75180u, 0xBFD06116u, 0x21B4F4B5u, 0x56B3C423u,
+    0xCFBA9599u, 0xB8BDA50Fu, 0x2802B89Eu, 0x5F058808u, 0xC60CD9B2u, 0xB10BE924u,
+    0x2F6F7C87u, 0x58684C11u, 0xC1611DABu, 0xB6662D3Du, 0x76DC4190u, 0x01DB7106u,
+    0x98D220BCu, 0xEFD5102Au, 0x71B18589u, 0x06B6B51Fu, 0x9FBFE4A5u, 0xE8B8D433u,
+    0x7807C9A2u, 0x0F00F934u, 0x9609A88Eu, 0xE10E9818u, 0x7F6A0DBBu, 0x086D3D2Du,
+    0x91646C97u, 0xE6635C01u, 0x6B6B51F4u, 0x1C6C6162u, 0x856530D8u, 0xF262004Eu,
+    0x6C0695EDu, 0x1B01A57Bu, 0x8208F4C1u, 0xF50FC457u, 0x65B0D9C6u, 0x12B7E950u,
+    0x8BBEB8EAu, 0xFCB9887Cu, 0x62DD1DDFu, 0x15DA2D49u, 0x8CD37CF3u, 0xFBD44C65u,
+    0x4DB26158u, 0x3AB551CEu, 0xA3BC0074u, 0xD4BB30E2u, 0x4ADFA541u, 0x3DD895D7u,
+    0xA4D1C46Du, 0xD3D6F4FBu, 0x4369E96Au, 0x346ED9FCu, 0xAD678846u, 0xDA60B8D0u,
+    0x44042D73u, 0x33031DE5u, 0xAA0A4C5Fu, 0xDD0D7CC9u, 0x5005713Cu, 0x270241AAu,
+    0xBE0B1010u, 0xC90C2086u, 0x5768B525u, 0x206F85B3u, 0xB966D409u, 0xCE61E49Fu,
+    0x5EDEF90Eu, 0x29D9C998u, 0xB0D09822u, 0xC7D7A8B4u, 0x59B33D17u, 0x2EB40D81u,
+    0xB7BD5C3Bu, 0xC0BA6CADu, 0xEDB88320u, 0x9ABFB3B6u, 0x03B6E20Cu, 0x74B1D29Au,
+    0xEAD54739u, 0x9DD277AFu, 0x04DB2615u, 0x73DC1683u, 0xE3630B12u, 0x94643B84u,
+    0x0D6D6A3Eu, 0x7A6A5AA8u, 0xE40ECF0Bu, 0x9309FF9Du, 0x0A00AE27u, 0x7D079EB1u,
+    0xF00F9344u, 0x8708A3D2u, 0x1E01F268u, 0x6906C2FEu, 0xF762575Du, 0x806567CBu,
+    0x196C3671u, 0x6E6B06E7u, 0xFED41B76u, 0x89D32BE0u, 0x10DA7A5Au, 0x67DD4ACCu,
+    0xF9B9DF6Fu, 0x8EBEEFF9u, 0x17B7BE43u, 0x60B08ED5u, 0xD6D6A3E8u, 0xA1D1937Eu,
+    0x38D8C2C4u, 0x4FDFF252u, 0xD1BB67F1u, 0xA6BC5767u, 0x3FB506DDu, 0x48B2364Bu,
+    0xD80D2BDAu, 0xAF0A1B4Cu, 0x36034AF6u, 0x41047A60u, 0xDF60EFC3u, 0xA867DF55u,
+    0x316E8EEFu, 0x4669BE79u, 0xCB61B38Cu, 0xBC66831Au, 0x256FD2A0u, 0x5268E236u,
+    0xCC0C7795u, 0xBB0B4703u, 0x220216B9u, 0x5505262Fu, 0xC5BA3BBEu, 0xB2BD0B28u,
+    0x2BB45A92u, 0x5CB36A04u, 0xC2D7FFA7u, 0xB5D0CF31u, 0x2CD99E8Bu, 0x5BDEAE1Du,
+    0x9B64C2B0u, 0xEC63F226u, 0x756AA39Cu, 0x026D930Au, 0x9C0906A9u, 0xEB0E363Fu,
+    0x72076785u, 0x05005713u, 0x95BF4A82u, 0xE2B87A14u, 0x7BB12BAEu, 0x0CB61B38u,
+    0x92D28E9Bu, 0xE5D5BE0Du, 0x7CDCEFB7u, 0x0BDBDF21u, 0x86D3D2D4u, 0xF1D4E242u,
+    0x68DDB3F8u, 0x1FDA836Eu, 0x81BE16CDu, 0xF6B9265Bu, 0x6FB077E1u, 0x18B74777u,
+    0x88085AE6u, 0xFF0F6A70u, 0x66063BCAu, 0x11010B5Cu, 0x8F659EFFu, 0xF862AE69u,
+    0x616BFFD3u, 0x166CCF45u, 0xA00AE278u, 0xD70DD2EEu, 0x4E048354u, 0x3903B3C2u,
+    0xA7672661u, 0xD06016F7u, 0x4969474Du, 0x3E6E77DBu, 0xAED16A4Au, 0xD9D65ADCu,
+    0x40DF0B66u, 0x37D83BF0u, 0xA9BCAE53u, 0xDEBB9EC5u, 0x47B2CF7Fu, 0x30B5FFE9u,
+    0xBDBDF21Cu, 0xCABAC28Au, 0x53B39330u, 0x24B4A3A6u, 0xBAD03605u, 0xCDD70693u,
+    0x54DE5729u, 0x23D967BFu, 0xB3667A2Eu, 0xC4614AB8u, 0x5D681B02u, 0x2A6F2B94u,
+    0xB40BBE37u, 0xC30C8EA1u, 0x5A05DF1Bu, 0x2D02EF8Du
+};
 
-static void crc_init(void)
-{
-    /* Idempotent: concurrent first calls compute identical entries. */
-    uint32_t i, k;
-    if (crc_ready)
-        return;
-    for (i = 0; i < 256; i++) {
-        uint32_t c = i;
-        for (k = 0; k < 8; k++)
-            c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-        crc_table[i] = c;
-    }
-    crc_ready = 1;
-}
-
-static uint32_t crc32_of(const unsigned char *p, size_t n)
+uint32_t ctd__crc32(const unsigned char *p, size_t n)
 {
     uint32_t c = 0xFFFFFFFFu;
     size_t i;
-    crc_init();
     for (i = 0; i < n; i++)
         c = crc_table[(c ^ p[i]) & 0xFFu] ^ (c >> 8);
     return c ^ 0xFFFFFFFFu;
@@ -358,8 +381,8 @@ int ctd_file_encode(const ctd_file *f, void **bufp, size_t *lenp)
         wr64(de + 8, dsz[i]);
         wr64(de + 16, poff[i]);
         wr64(de + 24, psz[i]);
-        wr32(de + 32, crc32_of(buf + doff[i], dsz[i]));
-        wr32(de + 36, crc32_of(pl, psz[i]));
+        wr32(de + 32, ctd__crc32(buf + doff[i], dsz[i]));
+        wr32(de + 36, ctd__crc32(pl, psz[i]));
     }
     memcpy(buf, MAGIC, 8);
     wr16(buf + 8, CTD_FORMAT_MAJOR);
@@ -370,65 +393,122 @@ int ctd_file_encode(const ctd_file *f, void **bufp, size_t *lenp)
     wr32(buf + 28, 0);
     wr64(buf + 32, HEADER_SIZE);
     wr32(buf + 40, DIRENT_SIZE);
-    wr32(buf + 44, crc32_of(buf + HEADER_SIZE, DIRENT_SIZE * f->count));
-    wr32(buf + 60, crc32_of(buf, 60));
+    wr32(buf + 44, ctd__crc32(buf + HEADER_SIZE, DIRENT_SIZE * f->count));
+    wr32(buf + 60, ctd__crc32(buf, 60));
     free(doff);
     *bufp = buf;
     *lenp = total;
     return CTD_OK;
 }
 
-int ctd_file_write(const ctd_file *f, const char *path)
+/* The system's reason for errno e, thread safe (XSI strerror_r). */
+static void sys_reason(int e, char *buf, size_t len)
+{
+    if (strerror_r(e, buf, len) != 0)
+        snprintf(buf, len, "error %d", e);
+}
+
+/* The directory part of path for messages ("." when there is none). */
+static void dir_of(const char *path, char *buf, size_t len)
+{
+    const char *slash = strrchr(path, '/');
+    if (slash == NULL)
+        snprintf(buf, len, ".");
+    else if (slash == path)
+        snprintf(buf, len, "/");
+    else
+        snprintf(buf, len, "%.*s", (int)(slash - path), path);
+}
+
+/* Creates a new temporary file beside path: path.tmp.PID.TAG.K, opened with
+ * O_EXCL and mode 0666 so that the process's umask applies as it would to a
+ * plain create (no umask() call: that is process-global state).  TAG is
+ * the address of a variable on the calling thread's stack, so threads of
+ * one process writing at once pick different names; K counts retries past
+ * names left by earlier crashes.  Returns the descriptor or -1 (errno). */
+static int open_temp(const char *path, char *tmp, size_t tmplen)
+{
+    int fd = -1, k, stack_tag = 0;
+    for (k = 0; k < 100; k++) {
+        snprintf(tmp, tmplen, "%s.tmp.%ld.%lx.%d", path, (long)getpid(),
+                 (unsigned long)(uintptr_t)&stack_tag, k);
+        fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL, 0666);
+        if (fd >= 0 || errno != EEXIST)
+            break;
+    }
+    return fd;
+}
+
+int ctd_file_write(const ctd_file *f, const char *path, char *detail, size_t detail_size)
 {
     void *buf;
-    size_t len, plen;
-    char *tmp;
-    int fd, rc;
-    FILE *fp;
+    size_t len, plen, tmplen, off;
+    char *tmp, dir[256], why[128];
+    const char *step = NULL;
+    int fd, rc, e = 0;
 
-    if (f == NULL || path == NULL || *path == '\0')
+    if (detail != NULL && detail_size > 0)
+        detail[0] = '\0';
+    if (f == NULL || path == NULL || *path == '\0') {
+        ctd__say(detail, detail_size, "%s", f == NULL ? "NULL file" : "empty or NULL path");
         return CTD_E_INVAL;
+    }
     rc = ctd_file_encode(f, &buf, &len);
-    if (rc != CTD_OK)
+    if (rc != CTD_OK) {
+        ctd__say(detail, detail_size, "%s: nothing written: the tables do not encode (%s)",
+                 path, ctd_strerror(rc));
         return rc;
+    }
     plen = strlen(path);
-    tmp = malloc(plen + 16);
+    tmplen = plen + 64;
+    tmp = malloc(tmplen);
     if (tmp == NULL) {
         free(buf);
         return CTD_E_NOMEM;
     }
     /* The temporary sits in the destination's directory so rename is atomic. */
-    memcpy(tmp, path, plen);
-    memcpy(tmp + plen, ".tmp.XXXXXX", 12);
-    fd = mkstemp(tmp);
+    fd = open_temp(path, tmp, tmplen);
     if (fd < 0) {
+        e = errno;
+        dir_of(path, dir, sizeof dir);
+        sys_reason(e, why, sizeof why);
+        ctd__say(detail, detail_size, "%s: cannot create a file in directory '%s': %s", path,
+                 dir, why);
         free(tmp);
         free(buf);
         return CTD_E_IO;
     }
-    fp = fdopen(fd, "wb");
-    if (fp == NULL) {
-        close(fd);
-        unlink(tmp);
-        free(tmp);
-        free(buf);
-        return CTD_E_IO;
+    for (off = 0; off < len && step == NULL;) {
+        ssize_t w = write(fd, (const char *)buf + off, len - off);
+        if (w < 0 && errno == EINTR)
+            continue;
+        if (w <= 0) {
+            e = w < 0 ? errno : EIO;
+            step = "write";
+        } else {
+            off += (size_t)w;
+        }
+    }
+    if (step == NULL && fsync(fd) != 0) {
+        e = errno;
+        step = "fsync";
+    }
+    if (close(fd) != 0 && step == NULL) {
+        e = errno;
+        step = "close";
+    }
+    if (step == NULL && rename(tmp, path) != 0) {
+        e = errno;
+        step = "rename";
     }
     rc = CTD_OK;
-    if (fwrite(buf, 1, len, fp) != len || fflush(fp) != 0 || fsync(fileno(fp)) != 0)
+    if (step != NULL) {
         rc = CTD_E_IO;
-    if (fclose(fp) != 0)
-        rc = CTD_E_IO;
-    /* mkstemp makes 0600; tables are for sharing, as a plain create would be. */
-    if (rc == CTD_OK) {
-        mode_t um = umask(0);
-        umask(um);
-        chmod(tmp, 0666 & ~um);
-    }
-    if (rc == CTD_OK && rename(tmp, path) != 0)
-        rc = CTD_E_IO;
-    if (rc != CTD_OK)
+        sys_reason(e, why, sizeof why);
+        ctd__say(detail, detail_size, "%s: %s of %s failed: %s (nothing written)", path, step,
+                 strcmp(step, "rename") == 0 ? "the finished temporary" : "the temporary", why);
         unlink(tmp);
+    }
     free(tmp);
     free(buf);
     return rc;
@@ -492,7 +572,7 @@ static int decode_table(const unsigned char *file, size_t doff, size_t dsz,
     char axname[CTD_MAX_RANK][CTD__MAX_NAME + 1], axunit[CTD_MAX_RANK][CTD__MAX_NAME + 1];
     const char *chptr[CTD_MAX_CHANNELS];
     int enc[CTD_MAX_CHANNELS];
-    ctd_axis axes[CTD_MAX_RANK];
+    ctd_axis axes[CTD_MAX_RANK] = {{0}};
     double *nodebuf[CTD_MAX_RANK] = {0}, *relbuf[CTD_MAX_RANK] = {0};
     ctd_table *t = NULL;
     int dtype, rank, nch, i, rc = CTD_OK;
@@ -746,7 +826,7 @@ static int decode(ctd_file *f, const unsigned char *b, size_t len)
     if (major != CTD_FORMAT_MAJOR)
         FAIL(CTD_E_VERSION, "format version %u.%u at 0x8: this reader knows major %d",
              major, minor, CTD_FORMAT_MAJOR);
-    if (rd32(b + 60) != crc32_of(b, 60))
+    if (rd32(b + 60) != ctd__crc32(b, 60))
         FAIL(CTD_E_CRC, "header CRC at 0x3c does not match");
     hsize = rd32(b + 12);
     fsize = rd64(b + 16);
@@ -775,7 +855,7 @@ static int decode(ctd_file *f, const unsigned char *b, size_t len)
     if (doff != HEADER_SIZE || !span_ok(doff, (uint64_t)count * DIRENT_SIZE, HEADER_SIZE, len))
         FAIL(CTD_E_FORMAT, "directory at 0x%llx with %u entries does not fit the file",
              (unsigned long long)doff, count);
-    if (rd32(b + 44) != crc32_of(b + doff, (size_t)count * DIRENT_SIZE))
+    if (rd32(b + 44) != ctd__crc32(b + doff, (size_t)count * DIRENT_SIZE))
         FAIL(CTD_E_CRC, "directory CRC at 0x2c does not match");
     tabs = calloc(count, sizeof *tabs);
     if (tabs == NULL)
@@ -798,10 +878,10 @@ static int decode(ctd_file *f, const unsigned char *b, size_t len)
         if (o2 < o1 + s1 && o1 < o2 + s2)
             FAIL(CTD_E_FORMAT, "directory entry %u at 0x%lx: descriptor and payload overlap", i,
                  (unsigned long)eoff);
-        if (rd32(e + 32) != crc32_of(b + o1, (size_t)s1))
+        if (rd32(e + 32) != ctd__crc32(b + o1, (size_t)s1))
             FAIL(CTD_E_CRC, "table %u descriptor CRC (entry at 0x%lx) does not match", i,
                  (unsigned long)eoff);
-        if (rd32(e + 36) != crc32_of(b + o2, (size_t)s2))
+        if (rd32(e + 36) != ctd__crc32(b + o2, (size_t)s2))
             FAIL(CTD_E_CRC, "table %u payload CRC (entry at 0x%lx) does not match", i,
                  (unsigned long)eoff);
         rc = decode_table(b, (size_t)o1, (size_t)s1, (size_t)o2, (size_t)s2, lim, (int)i,
@@ -859,7 +939,9 @@ int ctd_file_read(ctd_file *f, const char *path)
     f->detail[0] = '\0';
     fp = fopen(path, "rb");
     if (fp == NULL) {
-        ctd__say(f->detail, sizeof f->detail, "%s: %s", path, strerror(errno));
+        char why[128];
+        sys_reason(errno, why, sizeof why);
+        ctd__say(f->detail, sizeof f->detail, "%s: %s", path, why);
         return CTD_E_IO;
     }
     if (fstat(fileno(fp), &st) != 0 || !S_ISREG(st.st_mode)) {

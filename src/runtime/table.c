@@ -16,8 +16,20 @@
 
 #include <float.h>
 #include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+void ctd__say(char *why, size_t whylen, const char *fmt, ...)
+{
+    va_list ap;
+    if (why == NULL || whylen == 0)
+        return;
+    va_start(ap, fmt);
+    vsnprintf(why, whylen, fmt, ap);
+    va_end(ap);
+}
 
 const char *ctd_strerror(int status)
 {
@@ -45,6 +57,11 @@ const char *ctd_strerror(int status)
 const char *ctd_version(void)
 {
     return CTD_VERSION_STRING;
+}
+
+unsigned ctd_version_number(void)
+{
+    return CTD_VERSION_NUMBER;
 }
 
 /* ---- warps ------------------------------------------------------------ */
@@ -322,6 +339,7 @@ int ctd__table_create(ctd_table **out, const char *id, int dtype, int rank,
     ctd_table *t;
     uint64_t count = 1;
     int d, c;
+    ctd_axis copy[CTD_MAX_RANK];
     if (out == NULL)
         return CTD_E_INVAL;
     *out = NULL;
@@ -336,6 +354,26 @@ int ctd__table_create(ctd_table **out, const char *id, int dtype, int rank,
     if (rank < 1 || rank > CTD_MAX_RANK || axes == NULL) {
         ctd__say(why, whylen, "rank %d outside 1..%d", rank, CTD_MAX_RANK);
         return CTD_E_FORMAT;
+    }
+    {
+        /* The array's stride is the caller's sizeof(ctd_axis) (axes[0].size,
+         * 0 = this layout), so callers built against a later, larger struct
+         * are read correctly; fields this version does not know are refused. */
+        size_t stride = axes[0].size ? axes[0].size : sizeof(ctd_axis);
+        if (stride != sizeof(ctd_axis)) {
+            ctd__say(why, whylen, "axes[0].size = %lu: set it to sizeof(ctd_axis) = %lu (or 0)",
+                     (unsigned long)axes[0].size, (unsigned long)sizeof(ctd_axis));
+            return CTD_E_INVAL;
+        }
+        for (d = 0; d < rank; d++) {
+            memcpy(&copy[d], (const char *)axes + (size_t)d * stride, sizeof copy[d]);
+            if (copy[d].size != 0 && copy[d].size != stride) {
+                ctd__say(why, whylen, "axis %d: size %lu differs from axes[0].size", d,
+                         (unsigned long)copy[d].size);
+                return CTD_E_INVAL;
+            }
+        }
+        axes = copy;
     }
     if (nchannels < 1 || nchannels > CTD_MAX_CHANNELS || channels == NULL) {
         ctd__say(why, whylen, "channel count %d outside 1..%d", nchannels, CTD_MAX_CHANNELS);
@@ -593,7 +631,12 @@ int ctd_table_axis(const ctd_table *t, int i, ctd_axis *axis)
     const ctd__axis_impl *a;
     if (t == NULL || axis == NULL || i < 0 || i >= t->rank)
         return CTD_E_INVAL;
+    /* The caller's struct is at least this version's (0: this layout); a
+     * later version fills only the fields of the size it is given. */
+    if (axis->size != 0 && axis->size < sizeof(ctd_axis))
+        return CTD_E_INVAL;
     a = &t->axes[i];
+    axis->size = sizeof(ctd_axis);
     axis->name = a->name;
     axis->unit = a->unit;
     axis->warp = a->warp;

@@ -243,7 +243,10 @@ int ctd__eval_cubic3_cols(const ctd_table *t, int m, const double *const *cols, 
 int ctd__name_ok(const char *s, size_t len);
 int ctd__utf8_ok(const char *s, size_t len);
 
-/* snprintf into why (if non-NULL); never fails. */
+/* CRC-32 of the zlib polynomial (Python's zlib.crc32), src/runtime/format.c. */
+uint32_t ctd__crc32(const unsigned char *p, size_t n);
+
+/* snprintf into why (if non-NULL); never fails.  src/runtime/table.c. */
 void ctd__say(char *why, size_t whylen, const char *fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 3, 4)))

@@ -41,7 +41,7 @@ static void probe(const ctd_table *t)
 {
     static double pts[MAXPTS * CTD_MAX_RANK], outs[MAXPTS * CTD_MAX_CHANNELS];
     static unsigned flags[MAXPTS];
-    ctd_axis ax[CTD_MAX_RANK];
+    ctd_axis ax[CTD_MAX_RANK] = {{0}};
     int rank = ctd_table_rank(t), nch = ctd_table_nchannels(t), d, c;
     size_t k, npts = 0, prod = 1;
     unsigned allowed;
@@ -119,7 +119,7 @@ static void same_table(const ctd_table *a, const ctd_table *b)
     check(memcmp(ctd_table_values_const(a), ctd_table_values_const(b),
                  ctd_table_value_count(a) * sizeof(double)) == 0, "values");
     for (d = 0; d < ctd_table_rank(a); d++) {
-        ctd_axis x, y;
+        ctd_axis x = {0}, y = {0};
         ctd_table_axis(a, d, &x);
         ctd_table_axis(b, d, &y);
         check(x.n == y.n && x.warp == y.warp && x.rel_n == y.rel_n &&

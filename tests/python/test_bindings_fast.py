@@ -189,7 +189,7 @@ def test_struct_layouts_match_the_header():
         for size in fields:
             off = (off + size - 1) // size * size + size
         return (off + 7) // 8 * 8
-    axis = layout([P, P, I, D, SZ, P, D, D, I, SZ, P, P, I])
+    axis = layout([SZ, P, P, I, D, SZ, P, D, D, I, SZ, P, P, I])
     override = layout([P, D, D, SZ, I, D, I])
     assert ctypes.sizeof(L.Axis) == axis
     assert ctypes.sizeof(L.AxisOverride) == override

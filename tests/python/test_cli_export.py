@@ -576,7 +576,7 @@ int main(int argc, char **argv)
                 ctd_encode_value(CTD_ENC_LOG, pow(10.0, 0.5 * xs[i] - ys[j]), &v[(i * 3 + j) * 2 + 1]) != CTD_OK)
                 return 2;
         }
-    if (ctd_file_add(f, t) != CTD_OK || ctd_file_write(f, argv[1]) != CTD_OK)
+    if (ctd_file_add(f, t) != CTD_OK || ctd_file_write(f, argv[1], NULL, 0) != CTD_OK)
         return 3;
     ctd_file_free(f);
     return 0;

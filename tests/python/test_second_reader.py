@@ -25,7 +25,7 @@ HOSTILE = os.path.join(ROOT, "tests", "hostile")
 
 
 class CAxis(ctypes.Structure):
-    _fields_ = [("name", ctypes.c_char_p), ("unit", ctypes.c_char_p), ("warp", ctypes.c_int),
+    _fields_ = [("size", ctypes.c_size_t), ("name", ctypes.c_char_p), ("unit", ctypes.c_char_p), ("warp", ctypes.c_int),
                 ("warp_a", ctypes.c_double), ("n", ctypes.c_size_t),
                 ("nodes", ctypes.POINTER(ctypes.c_double)), ("clamp_lo", ctypes.c_double),
                 ("clamp_hi", ctypes.c_double), ("rel_axis", ctypes.c_int),

@@ -17,7 +17,7 @@
 static ctd_axis axis(const char *name, const char *unit, int warp, double a, size_t n,
                      const double *nodes)
 {
-    ctd_axis ax;
+    ctd_axis ax = {0};
     memset(&ax, 0, sizeof ax);
     ax.name = name;
     ax.unit = unit;
@@ -51,7 +51,7 @@ int main(int argc, char **argv)
     static const char *const ch_g1[] = {"g1"};
     static const char *const ch_cv[] = {"scale", "uprime"};
     static const char *const ch_one[] = {"x"};
-    ctd_axis ax[4];
+    ctd_axis ax[4] = {{0}};
     ctd_table *t;
     ctd_file *f;
     double *v;
@@ -126,7 +126,7 @@ int main(int argc, char **argv)
     if (check(ctd_file_add(f, t), "add const"))
         return 1;
 
-    if (check(ctd_file_write(f, argv[1]), argv[1]))
+    if (check(ctd_file_write(f, argv[1], NULL, 0), argv[1]))
         return 1;
     ctd_file_free(f);
     return 0;

@@ -81,7 +81,7 @@ c_unsigned_p = ctypes.POINTER(ctypes.c_uint)
 
 
 class Axis(ctypes.Structure):
-    _fields_ = [("name", ctypes.c_char_p), ("unit", ctypes.c_char_p),
+    _fields_ = [("size", ctypes.c_size_t), ("name", ctypes.c_char_p), ("unit", ctypes.c_char_p),
                 ("warp", ctypes.c_int), ("warp_a", ctypes.c_double),
                 ("n", ctypes.c_size_t), ("nodes", c_double_p),
                 ("clamp_lo", ctypes.c_double), ("clamp_hi", ctypes.c_double),
@@ -106,7 +106,8 @@ class GenOpts(ctypes.Structure):
                 ("n_overrides", ctypes.c_size_t),
                 ("overrides", ctypes.POINTER(AxisOverride)),
                 ("command", ctypes.c_char_p), ("progress", PROGRESS_FN),
-                ("progress_user", ctypes.c_void_p)]
+                ("progress_user", ctypes.c_void_p), ("override_size", ctypes.c_size_t),
+                ("detail", ctypes.c_void_p), ("detail_size", ctypes.c_size_t)]
 
 
 class MaterialC(ctypes.Structure):
@@ -145,7 +146,7 @@ ctd_file_count = _fn("ctd_file_count", _SZ, [_VP])
 ctd_file_at = _fn("ctd_file_at", _VP, [_VP, _SZ])
 ctd_file_get = _fn("ctd_file_get", _VP, [_VP, _S])
 ctd_file_add = _fn("ctd_file_add", _INT, [_VP, _VP])
-ctd_file_write = _fn("ctd_file_write", _INT, [_VP, _S])
+ctd_file_write = _fn("ctd_file_write", _INT, [_VP, _S, ctypes.c_char_p, ctypes.c_size_t])
 ctd_table_create = _fn("ctd_table_create", _INT,
                        [ctypes.POINTER(_VP), _S, _INT, _INT, ctypes.POINTER(Axis), _INT,
                         ctypes.POINTER(_S)])

@@ -264,8 +264,9 @@ def save(tables, path):
     for t in tables:
         L.check(L.ctd_file_add(f.ptr, _copy(t)), "ctd_file_add")  # takes ownership
     p = os.fspath(path)
-    L.check(L.ctd_file_write(f.ptr, L.enc(os.fsdecode(p))), "ctd_file_write(%s)" % p,
-            L.dec(L.ctd_file_detail(f.ptr)))
+    why = ctypes.create_string_buffer(512)
+    L.check(L.ctd_file_write(f.ptr, L.enc(os.fsdecode(p)), why, len(why)),
+            "ctd_file_write(%s)" % p, L.dec(why.value))
 
 
 _INTERP = {"linear": 1, "cubic": 3}  # ctd_axis_override.interp (0: the preset's)
@@ -349,10 +350,12 @@ def generate(id, range="compact", overrides=None, threads=0, method=None, dtype=
         keep.append(cfn)
         opts.progress = cfn
     out = ctypes.c_void_p()
+    why = ctypes.create_string_buffer(512)
+    opts.detail, opts.detail_size = ctypes.addressof(why), len(why)
     rc = L.ctd_generate(L.enc(id), ctypes.byref(opts), ctypes.byref(out))
     if errors:
         if rc == 0 and out.value:
             L.ctd_table_free(out)
         raise errors[0]
-    L.check(rc, "ctd_generate(%s)" % id)
+    L.check(rc, "ctd_generate(%s)" % id, L.dec(why.value))
     return Table(out.value, None)
