@@ -88,14 +88,18 @@ $(B)/tests/%: tests/%.c tests/ctd_test.h $(B)/libctd.a $(CLI_OBJ)
 	$(CC) $(ALL_CFLAGS) $(CLI_CFLAGS) -Itests -o $@ $< $(CLI_OBJ) $(B)/libctd.a \
 	    $(LDFLAGS) -lcmocka $(CLI_LIBS) $(LDLIBS_CORE)
 
-# The public header must compile as C++ too.
+# The public header must compile as C++ too, with and without the
+# experimental part.
 $(B)/tests/cxx_header: tests/cxx_header.cpp src/ctd.h $(B)/libctd.a
 	@mkdir -p $(dir $@)
+	$(CXX) -std=c++11 -Wall -Wextra -pedantic -Werror -Isrc -DCTD_EXPERIMENTAL -fsyntax-only $<
 	$(CXX) -std=c++11 -Wall -Wextra -pedantic -Werror -Isrc -o $@ $< $(B)/libctd.a $(LDLIBS_CORE)
 
-test-cxx: $(B)/tests/cxx_header $(B)/examples/brdf_plan
+test-cxx: $(B)/tests/cxx_header $(B)/examples/brdf_plan $(B)/libctd.a
 	$(B)/tests/cxx_header
 	$(B)/examples/brdf_plan tables/ctd-default.ctd
+	sh tests/link/check-engine.sh "$(CC)" $(B)/libctd.a $(B)/examples/engine
+	$(B)/examples/engine tables/ctd-default.ctd
 
 # The C example of the README and docs/examples: built with the public
 # header only, the way a renderer links it.
