@@ -108,7 +108,8 @@ $(B)/examples/brdf_plan: docs/examples/brdf_plan.c src/ctd.h $(B)/libctd.a
 	$(CC) $(ALL_CFLAGS) -o $@ $< $(B)/libctd.a $(LDLIBS_CORE)
 
 test-c: all $(TEST_BIN) $(B)/fuzz_replay
-	@fail=""; for t in $(TEST_BIN); do echo "== $$t"; $$t || fail="$$fail $$(basename $$t)"; done; \
+	@fail=""; echo "== tests/link/check-layers.sh"; sh tests/link/check-layers.sh $(B) || fail="check-layers"; \
+	    for t in $(TEST_BIN); do echo "== $$t"; $$t || fail="$$fail $$(basename $$t)"; done; \
 	    echo "== $(B)/fuzz_replay"; $(B)/fuzz_replay tests/hostile tests/golden tests/fuzz-corpus || fail="$$fail fuzz_replay"; \
 	    if [ -n "$$fail" ]; then echo "C tests FAILED:$$fail"; exit 1; fi; echo "C tests: all passed"
 

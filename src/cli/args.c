@@ -5,7 +5,7 @@
  * command line recorded in a table's metadata.  Everything here is pure
  * string work so it can be unit-tested (tests/test_cli_args.c).
  */
-#include "cli.h"
+#include "cli/cli.h"
 
 #include <errno.h>
 #include <math.h>

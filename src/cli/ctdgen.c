@@ -10,7 +10,7 @@
  * 2 usage error (one line on stderr).
  */
 #define _GNU_SOURCE 1 /* sched_getaffinity, for the CPU count of --dry-run */
-#include "cli.h"
+#include "cli/cli.h"
 
 #include <errno.h>
 #include <math.h>

@@ -13,7 +13,7 @@
  * otherwise B is evaluated (multilinear, clamped) at every node of A and
  * the number of A nodes outside B's range is reported.
  */
-#include "cli.h"
+#include "cli/cli.h"
 
 #include <math.h>
 #include <stdlib.h>

@@ -12,7 +12,7 @@
  * So the box is: p over every material for g1; B in [min b / max lambda,
  * max b / min lambda], c, p and beta over the diffracting materials.
  */
-#include "cli.h"
+#include "cli/cli.h"
 
 #include <math.h>
 #include <stdarg.h>

@@ -46,8 +46,6 @@
  * Nothing depends on neighbouring cells.
  */
 #include "physics/conv.h"
-#include "generators/generate.h"
-#include "runtime/table_impl.h"
 #include "numerics/quad.h"
 #include "numerics/zonal.h"
 
