@@ -36,7 +36,8 @@ typedef struct worker {
     ctd__item_fn fn;
     void *ctx;
     int status;
-    volatile size_t done; /* read by the progress loop; approximate is fine */
+    pthread_mutex_t *lock; /* guards done, which the progress loop reads */
+    size_t done;
 } worker;
 
 static void *worker_main(void *arg)
@@ -47,7 +48,9 @@ static void *worker_main(void *arg)
         int rc = w->fn(w->ctx, i);
         if (rc != CTD_OK && w->status == CTD_OK)
             w->status = rc;
+        pthread_mutex_lock(w->lock);
         w->done++;
+        pthread_mutex_unlock(w->lock);
     }
     return NULL;
 }
@@ -57,6 +60,7 @@ int ctd__parallel_for(size_t n, int threads, ctd__item_fn fn, void *ctx,
                       const char *stage)
 {
     worker *ws;
+    pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
     int t, started = 0, status = CTD_OK;
 
     if (fn == NULL)
@@ -76,6 +80,7 @@ int ctd__parallel_for(size_t n, int threads, ctd__item_fn fn, void *ctx,
         ws[t].n = n;
         ws[t].fn = fn;
         ws[t].ctx = ctx;
+        ws[t].lock = &lock;
     }
     /* Thread 0's share runs on the calling thread when there is one thread. */
     if (threads == 1) {
@@ -95,8 +100,10 @@ int ctd__parallel_for(size_t n, int threads, ctd__item_fn fn, void *ctx,
         if (progress != NULL) {
             for (;;) {
                 size_t done = 0;
+                pthread_mutex_lock(&lock);
                 for (t = 0; t < threads; t++)
                     done += ws[t].done;
+                pthread_mutex_unlock(&lock);
                 progress(progress_user, stage, n ? (double)done / (double)n : 1.0);
                 if (done >= n)
                     break;
