@@ -70,7 +70,7 @@ static size_t tail_count(const axis_lay *a, double v0, double v1, size_t n)
     size_t t;
     if (!(a->zeta_end > a->zeta_top) || !(a->ratio > 1.0))
         return 0;
-    for (t = 1; t <= 16 && n >= t + 5; t++) {
+    for (t = 1; t <= 64 && n >= t + 5; t++) {
         size_t m = n - 1 - t, k;
         double dv = (v1 - v0) / (double)(m - 1);
         double sa = s_of_v(v1 - dv, a->lam), sb = s_of_v(v1, a->lam);
@@ -113,6 +113,10 @@ static int axis_nodes(const axis_lay *a, int ax, double *x)
         double lam = a->lam, v0 = v_of_s(p->lo, lam), v1;
         size_t m = n, tail = 0;
         if (p->hi >= 1.0) {
+            /* Without a tail design the uniform part would end at s^2 = 1
+             * - e^-0 and leave one cell to span the whole grazing range. */
+            if (!(a->zeta_top > 0.0))
+                return CTD_E_INVAL;
             v1 = 1.0 + lam * a->zeta_top;
             tail = tail_count(a, v0, v1, n);
             m = n - 1 - tail;
@@ -294,10 +298,11 @@ static int axis_error(const ctd_table *t, int d, double *err)
 
 /* Presets.  hp17: HP17's nodes.  default: HP17's domain.  compact: the
  * range of real materials (docs/renorm.md), <= 1/50 of hp17's values. */
-static void preset(const char *range, int o_dtype, axis_lay lay[3], int *encoding,
-                   size_t *max_points)
+static void preset(const char *range, axis_lay lay[3], int *encoding, size_t *max_points,
+                   double *target)
 {
     *encoding = CTD_ENC_IDENTITY;
+    *target = 0.0; /* hp17 reproduces HP17's grid and promises no error */
     memset(lay, 0, 3 * sizeof *lay);
     lay[0].name = "sin_theta";
     lay[1].name = "b";
@@ -312,9 +317,11 @@ static void preset(const char *range, int o_dtype, axis_lay lay[3], int *encodin
         /* T stored as v = -ln(1 - T) (LOG1M): at s = 0, v = (c-1)/2 ln(1 + B^2)
          * exactly, and for large B, v ~ (c-1) ln B - ln(mean R^-(c-1)).  Cubic
          * on every axis (format 1.1).  The payload budget is 1/50 of HP17's
-         * 8.9 MB, 178,000 bytes: 44,352 values in f32 (measured 9.3e-6) or
-         * 22,032 in f64 (2.6e-5); the sweep that chose warps, layouts and
-         * counts is in docs/renorm.md.
+         * 8.9 MB, 178,000 bytes: 44,352 values in f32 (measured 9.3e-6).  The
+         * counts do not depend on the dtype: the 1e-5 target is a property
+         * of the nodes, and f64 (355 kB) holds the same nodes, as 22,032
+         * values in f64 missed it (2.6e-5).  The sweep that chose warps,
+         * layouts and counts is in docs/renorm.md.
          * sin_theta: nodes uniform in s^2 + zeta up to zeta = 5.5
          * (1 - s = 2e-3), where the error of the diagonal feature
          * B (1 - s) ~ 1 peaks for B ~ 300; then nodes whose zeta steps grow
@@ -324,34 +331,41 @@ static void preset(const char *range, int o_dtype, axis_lay lay[3], int *encodin
          * b and c: the nodes are denser towards the low end (uniform in
          * LOG1PSQ a = 0.3 and in log(c - 0.8)) than the interpolation
          * coordinates (LOG1PSQ a = 0.5, log(c - 0.4)) would place them. */
-        int f32 = o_dtype == CTD_F32;
         *encoding = CTD_ENC_LOG1M;
-        lay[0].plan = (ctd__axis_plan){0.0, 1.0, f32 ? 48 : 36, CTD_WARP_POW, 2.0};
+        lay[0].plan = (ctd__axis_plan){0.0, 1.0, 48, CTD_WARP_POW, 2.0};
         lay[0].layout = LAY_ZETA;
         lay[0].zeta_top = 5.5;
         lay[0].lam = 1.0;
         lay[0].zeta_end = 7.7;
         lay[0].ratio = 1.6;
-        lay[1].plan = (ctd__axis_plan){0.05, 300.0, f32 ? 44 : 36, CTD_WARP_LOG1PSQ, 0.5};
+        lay[1].plan = (ctd__axis_plan){0.05, 300.0, 44, CTD_WARP_LOG1PSQ, 0.5};
         lay[1].layout = LAY_PLACE;
         lay[1].place_warp = CTD_WARP_LOG1PSQ;
         lay[1].place_a = 0.3;
-        lay[2].plan = (ctd__axis_plan){1.01, 3.1, f32 ? 21 : 17, CTD_WARP_LOG, -0.4};
+        lay[2].plan = (ctd__axis_plan){1.01, 3.1, 21, CTD_WARP_LOG, -0.4};
         lay[2].layout = LAY_PLACE;
         lay[2].place_warp = CTD_WARP_LOG;
         lay[2].place_a = -0.8;
         lay[0].interp = lay[1].interp = lay[2].interp = 3;
         *max_points = 100000;
+        *target = 1e-5;
     } else {
-        /* HP17's domain at 1e-6, cubic: 110 x 260 x 116 = 3.32e6 values
-         * (26.5 MB f64, 13.3 MB f32), measured 6.4e-7 (docs/renorm.md).
-         * sin_theta uniform in s^2 + 2 zeta; b interpolated in ln b with nodes
-         * uniform in ln(b - 0.08), denser where the large-c rows bend
+        /* HP17's domain, extended to grazing (s = 1), at 1e-6, cubic:
+         * 236 x 260 x 116 values (docs/renorm.md has sizes and the measured
+         * error).  sin_theta uniform in s^2 + 2 zeta up to zeta = 9
+         * (1 - s = 6e-5): the diagonal features B (1 - s) ~ 1 and
+         * B^2 (1 - s) ~ 1/2 of B up to 1000 and c up to 101 need zeta steps
+         * of about 0.04 up to there; then steps growing 1.3 times each up to
+         * zeta >= 16 (1 - s ~ 6e-8), and s = 1.  b interpolated in ln b with
+         * nodes uniform in ln(b - 0.08), denser where the large-c rows bend
          * (T ~ 1 - (1 + B^2)^(-k) at small B); c in ln(c - 0.9).  Linear
          * interpolation would need ~8e8 values for the same target. */
-        lay[0].plan = (ctd__axis_plan){0.0, 0.99, 110, CTD_WARP_POW, 2.0};
+        lay[0].plan = (ctd__axis_plan){0.0, 1.0, 236, CTD_WARP_POW, 2.0};
         lay[0].layout = LAY_ZETA;
         lay[0].lam = 2.0;
+        lay[0].zeta_top = 9.0;
+        lay[0].zeta_end = 16.0;
+        lay[0].ratio = 1.3;
         lay[1].plan = (ctd__axis_plan){0.1, 1000.0, 260, CTD_WARP_LOG, 0.0};
         lay[1].layout = LAY_PLACE;
         lay[1].place_warp = CTD_WARP_LOG;
@@ -359,6 +373,7 @@ static void preset(const char *range, int o_dtype, axis_lay lay[3], int *encodin
         lay[2].plan = (ctd__axis_plan){1.01, 101.0, 116, CTD_WARP_LOG, -0.9};
         lay[0].interp = lay[1].interp = lay[2].interp = 3;
         *max_points = 100000;
+        *target = 1e-6;
     }
 }
 
@@ -368,20 +383,22 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
     axis_lay lay[3];
     size_t max_points, npts = 0;
     int encoding;
-    double err = 0.0, worst[3] = {0.0, 0.0, 0.0};
+    double err = 0.0, worst[3] = {0.0, 0.0, 0.0}, target, tol;
     ctd_table *t = NULL;
-    int d, iter, rc;
+    int d, iter, rc, user_grid = 0;
 
     if (out == NULL)
         return CTD_E_INVAL;
     *out = NULL;
     if (o->method != NULL && strcmp(o->method, "exact") != 0)
         return CTD_E_UNSUPPORTED;
-    preset(range, o->dtype, lay, &encoding, &max_points);
+    preset(range, lay, &encoding, &max_points, &target);
     for (d = 0; d < 3; d++) {
         const ctd_axis_override *ov = ctd__override(o, lay[d].name);
         if (ov == NULL)
             continue;
+        if (ov->n > 0 || ov->warp >= 0 || ov->interp != 0)
+            user_grid = 1;
         ctd__plan_apply(&lay[d].plan, o, lay[d].name);
         if (ov->interp != 0 && ov->interp != 1 && ov->interp != 3)
             return CTD_E_INVAL;
@@ -393,6 +410,10 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
                               (!isnan(ov->lo) || !isnan(ov->hi) || ov->n > 0)))
             lay[d].layout = LAY_WARP;
     }
+    /* The error the table must meet: --tol, else the preset's target unless
+     * overrides chose the grid (counts, warps, interpolation) themselves.
+     * A preset or a narrowed range that misses it is refined like --tol. */
+    tol = o->tol > 0.0 ? o->tol : user_grid ? 0.0 : target;
     for (iter = 0;; iter++) {
         double ed[3];
         size_t total = 1;
@@ -402,7 +423,7 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
                                 worst, &npts);
         if (rc != CTD_OK)
             break;
-        if (!(o->tol > 0.0) || err <= o->tol)
+        if (!(tol > 0.0) || err <= tol)
             break;
         /* Refine: the error along an axis falls like h^2 (linear) or h^4
          * (cubic), so each axis gets its share tol/3 by scaling its cell
@@ -416,9 +437,9 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
         if (rc != CTD_OK)
             break;
         for (d = 0; d < 3; d++) {
-            double f = pow(ed[d] / (o->tol / 3.0), lay[d].interp == 3 ? 0.25 : 0.5) * 1.1;
+            double f = pow(ed[d] / (tol / 3.0), lay[d].interp == 3 ? 0.25 : 0.5) * 1.1;
             size_t cells = lay[d].plan.n > 1 ? lay[d].plan.n - 1 : 1;
-            if (ed[d] <= o->tol / 3.0)
+            if (ed[d] <= tol / 3.0)
                 f = 1.15; /* cross terms: a little more everywhere */
             if (f > 16.0)
                 f = 16.0;
@@ -454,6 +475,15 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
     if (rc == CTD_OK)
         rc = o->tol > 0.0 ? ctd__meta_setf(t, "tolerance", "%.3e", o->tol)
                           : ctd_table_meta_set(t, "tolerance", "none (preset counts)");
+    if (rc == CTD_OK)
+        rc = tol > 0.0 ? ctd__meta_setf(t, "error.target", "%.3e (%s)", tol,
+                                        o->tol > 0.0 ? "tol" : "the preset's target")
+                       : ctd_table_meta_set(t, "error.target",
+                                            user_grid ? "none (the overrides set the grid)"
+                                                      : "none (hp17 reproduces HP17's grid)");
+    if (rc == CTD_OK)
+        rc = target > 0.0 ? ctd__meta_setf(t, "preset.target", "%.3e", target)
+                          : ctd_table_meta_set(t, "preset.target", "none");
     if (rc == CTD_OK)
         rc = ctd__meta_error(t, &err, npts,
                              "max |table - ctd_sigma_rel2| between the nodes "
