@@ -256,9 +256,9 @@ int ctd__gen_g1(const ctd_gen_opts *o, ctd_table **out)
     const char *range = o->range != NULL ? o->range : "default";
     g1_layout L;
     ctd_table *t = NULL;
-    double err = 0.0, target, worst[2] = {0.0, 0.0};
-    size_t npts = 0;
-    int rc, iter;
+    double err = 0.0, target, preset_target, tol, worst[2] = {0.0, 0.0};
+    size_t npts = 0, i;
+    int rc, iter, user_grid = 0;
 
     if (out == NULL)
         return CTD_E_INVAL;
@@ -274,21 +274,26 @@ int ctd__gen_g1(const ctd_gen_opts *o, ctd_table **out)
         ctd__plan_apply(&L.t, o, "t");
         L.hp17_t = 0;
     }
-    target = o->tol > 0.0 ? o->tol
-             : strcmp(range, "compact") == 0 ? 1e-4
-             : strcmp(range, "hp17") == 0 ? 0.0 : 1e-6;
+    preset_target = strcmp(range, "compact") == 0 ? 1e-4 : strcmp(range, "hp17") == 0 ? 0.0 : 1e-6;
+    target = o->tol > 0.0 ? o->tol : preset_target;
+    /* The error to meet: --tol, else the preset's target unless overrides
+     * chose the grid themselves (counts or warps); a miss refines. */
+    for (i = 0; i < o->n_overrides; i++)
+        if (o->overrides[i].n > 0 || o->overrides[i].warp >= 0 || o->overrides[i].interp != 0)
+            user_grid = 1;
+    tol = o->tol > 0.0 ? o->tol : user_grid ? 0.0 : target;
     for (iter = 0;; iter++) {
         double grow;
         if ((rc = g1_build(&L, o, &t, &err, worst, &npts)) != CTD_OK)
             return rc;
-        if (!(o->tol > 0.0) || err <= o->tol)
+        if (!(tol > 0.0) || err <= tol)
             break;
         if (iter >= 8) {
             ctd_table_free(t);
             return CTD_E_NOCONV;
         }
         /* bilinear error ~ h^2: grow both axes by sqrt(err/tol), a bit more */
-        grow = 1.1 * sqrt(err / o->tol);
+        grow = 1.1 * sqrt(err / tol);
         if (grow > 4.0)
             grow = 4.0;
         L.p.n = (size_t)ceil((double)(L.p.n - 1) * grow) + 1;
@@ -310,6 +315,14 @@ int ctd__gen_g1(const ctd_gen_opts *o, ctd_table **out)
                              G1_QTOL, G1_T_ASYM)) != CTD_OK ||
         (rc = target > 0.0 ? ctd__meta_setf(t, "tolerance", "%.3e", target)
                            : ctd_table_meta_set(t, "tolerance", "none (HP17's layout)")) != CTD_OK ||
+        (rc = tol > 0.0 ? ctd__meta_setf(t, "error.target", "%.3e (%s)", tol,
+                                         o->tol > 0.0 ? "tol" : "the preset's target")
+                        : ctd_table_meta_set(t, "error.target",
+                                             user_grid ? "none (the overrides set the grid)"
+                                                       : "none (hp17 reproduces HP17's grid)")) !=
+            CTD_OK ||
+        (rc = preset_target > 0.0 ? ctd__meta_setf(t, "preset.target", "%.3e", preset_target)
+                                  : ctd_table_meta_set(t, "preset.target", "none")) != CTD_OK ||
         (rc = ctd__meta_error(t, &err, npts,
                               "max |table - ctd_g1_direct| over the centre (in warped "
                               "coordinates) of every cell, or a seeded sample of cells "
