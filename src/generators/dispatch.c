@@ -22,6 +22,49 @@ void ctd_gen_opts_init(ctd_gen_opts *o)
  * detail buffer is the output) and returns rc. */
 #define REJECT(rc, ...) (ctd__gen_say(&o, __VA_ARGS__), (rc))
 
+/* Every override must name an axis of the table, once, with an
+ * interpolation order the format has: a misspelt name would otherwise leave
+ * the preset unchanged without a word.  CTD_E_NOTFOUND for an unknown name,
+ * CTD_E_INVAL for the rest; an unknown table id is left to the dispatch. */
+static int check_override_names(const char *id, const ctd_gen_opts *op)
+{
+    static const struct { const char *id; const char *axes[6]; } tables[] = {
+        {"g1", {"p", "t", NULL}},
+        {"renorm", {"sin_theta", "b", "c", NULL}},
+        {"conv", {"p", "beta", "beta_rel", "c", "u", NULL}}};
+    ctd_gen_opts o = *op; /* REJECT writes through o's detail buffer */
+    size_t i, j, k;
+    for (i = 0; i < sizeof tables / sizeof tables[0]; i++)
+        if (strcmp(tables[i].id, id) == 0)
+            break;
+    if (i == sizeof tables / sizeof tables[0])
+        return CTD_OK;
+    for (k = 0; k < o.n_overrides; k++) {
+        const ctd_axis_override *ov = ctd__override_at(&o, k);
+        for (j = 0; tables[i].axes[j] != NULL; j++)
+            if (strcmp(tables[i].axes[j], ov->name) == 0)
+                break;
+        if (tables[i].axes[j] == NULL) {
+            char list[64];
+            size_t len = 0;
+            list[0] = '\0';
+            for (j = 0; tables[i].axes[j] != NULL; j++)
+                len += (size_t)snprintf(list + len, sizeof list - len, "%s%s", j ? ", " : "",
+                                        tables[i].axes[j]);
+            return REJECT(CTD_E_NOTFOUND, "override %zu: table %s has no axis \"%s\" (its axes: "
+                          "%s)", k, id, ov->name, list);
+        }
+        for (j = 0; j < k; j++)
+            if (strcmp(ctd__override_at(&o, j)->name, ov->name) == 0)
+                return REJECT(CTD_E_INVAL, "overrides %zu and %zu both name axis \"%s\"", j, k,
+                              ov->name);
+        if (ov->interp != 0 && ov->interp != 1 && ov->interp != 3)
+            return REJECT(CTD_E_INVAL, "override of axis \"%s\": interp = %d (use 0, 1 "
+                          "linear or 3 cubic)", ov->name, ov->interp);
+    }
+    return CTD_OK;
+}
+
 int ctd_generate(const char *id, const ctd_gen_opts *opts, ctd_table **out)
 {
     ctd_gen_opts o;
@@ -69,6 +112,8 @@ int ctd_generate(const char *id, const ctd_gen_opts *opts, ctd_table **out)
         strcmp(o.range, "default") != 0 && strcmp(o.range, "compact") != 0)
         return REJECT(CTD_E_INVAL, "range \"%s\": use \"default\", \"compact\" or \"hp17\"",
                       o.range);
+    if ((rc = check_override_names(id, &o)) != CTD_OK)
+        return rc;
     if (strcmp(id, "g1") == 0)
         rc = ctd__gen_g1(&o, out);
     else if (strcmp(id, "renorm") == 0)
