@@ -412,6 +412,7 @@ typedef struct plan {
     size_t n_ax;
     ctd_axis_override ov[MAX_AXIS_OPTS + 8];
     const char *method;
+    double tol; /* --scene without --tol: the preset's target (0: none) */
 } plan;
 
 /* Collects the overrides for table ti: scene ranges first, then --axis
@@ -495,7 +496,7 @@ static int widen_single(plan *pl)
 }
 
 /* After generation: every override must be visible in the result. */
-static int check_overrides(const ctd_table *t, const plan *pl)
+static int check_overrides(const ctd_table *t, const plan *pl, double tol)
 {
     size_t j;
     for (j = 0; j < pl->n_ax; j++) {
@@ -506,7 +507,9 @@ static int check_overrides(const ctd_table *t, const plan *pl)
             if (ctd_table_axis(t, d, &ax) != CTD_OK || strcmp(ax.name, a->name) != 0)
                 continue;
             found = 1;
-            if ((a->n > 0 && ax.n != a->n) || (!isnan(a->lo) && ax.nodes[0] != a->lo) ||
+            /* a tolerance refines the counts it starts from */
+            if ((a->n > 0 && ax.n != a->n && !(tol > 0.0)) ||
+                (!isnan(a->lo) && ax.nodes[0] != a->lo) ||
                 (!isnan(a->hi) && ax.nodes[ax.n - 1] != a->hi) ||
                 (a->warp >= 0 && (ax.warp != a->warp || ax.warp_a != a->warp_a)))
                 return failure("table %s: the generator did not apply the override of axis %s",
@@ -629,6 +632,7 @@ typedef struct table_info {
     double pcells, psecs; /* probe nodes and seconds, for the time estimate */
     double pc[16], ps[16]; /* each probe's nodes and seconds */
     int np;
+    double target; /* the preset's error target (metadata preset.target), 0: none */
 } table_info;
 
 /* Appends the last probe (the growth of the running sums) to ti's list. */
@@ -692,6 +696,13 @@ static int learn(const options *o, const plan *pl, int gen_dtype, table_info *ti
         return failure("probing table %s failed: %s", known_tables[pl->ti].id, ctd_strerror(rc));
     ti->rank = ctd_table_rank(t);
     ti->nch = ctd_table_nchannels(t);
+    {
+        /* "1.000e-06", or "none" */
+        const char *tv = ctd_table_meta_get(t, "preset.target");
+        char *end;
+        double v = tv != NULL ? strtod(tv, &end) : 0.0;
+        ti->target = tv != NULL && end != tv && v > 0.0 && v <= 1.0 ? v : 0.0;
+    }
     for (d = 0; d < ti->rank; d++) {
         ctd_axis ax = {0};
         axis_info *ai = &ti->ax[d];
@@ -790,6 +801,10 @@ static int size_scene_plan(const options *o, plan *pl, const plan *preset, int g
         return 0;
     if ((rc = learn(o, preset, gen_dtype, &ti)) != 0)
         return rc;
+    /* The scene's counts keep the preset's spacing only approximately
+     * (layouts are not all uniform in the warp): hold the scene's table to
+     * the preset's target, refining where the spacing falls short. */
+    pl->tol = ti.target;
     for (j = 0; j < pl->n_ax; j++) {
         ctdcli_axis_opt *a = &pl->ax[j];
         if (a->n != 0 || isnan(a->lo) || isnan(a->hi))
@@ -1193,7 +1208,7 @@ static int run(int argc, char **argv)
         g.method = pl->method;
         g.dtype = gen_dtype;
         g.threads = o.threads;
-        g.tol = o.tol;
+        g.tol = o.tol > 0.0 ? o.tol : pl->tol;
         g.n_overrides = pl->n_ax;
         g.overrides = pl->n_ax ? pl->ov : NULL;
         g.command = command;
@@ -1217,7 +1232,7 @@ static int run(int argc, char **argv)
             status = failure("generating table %s: %s", id, why[0] ? why : ctd_strerror(rc));
             goto done;
         }
-        if (check_overrides(t, pl) != 0 || (have_scene && check_coverage(t, pl) != 0)) {
+        if (check_overrides(t, pl, g.tol) != 0 || (have_scene && check_coverage(t, pl) != 0)) {
             ctd_table_free(t);
             goto done;
         }
