@@ -138,6 +138,7 @@ int ctdcli_parse_axis(const char *spec, ctdcli_axis_opt *out, char *err, size_t 
 {
     const char *colon, *dot, *p;
     size_t nlen;
+    unsigned seen = 0;
     ctdcli_axis_opt o;
 
     memset(&o, 0, sizeof o);
@@ -175,9 +176,10 @@ int ctdcli_parse_axis(const char *spec, ctdcli_axis_opt *out, char *err, size_t 
 
     p = colon + 1;
     while (*p) {
+        static const char *const keys[] = {"lo", "hi", "n", "warp", "interp"};
         char key[16], val[64];
         const char *eq = strchr(p, '='), *comma;
-        size_t klen, vlen;
+        size_t klen, vlen, ki;
         if (eq == NULL) {
             errf(err, errlen, "--axis %s: expected key=value at '%s'", o.name, p);
             return -1;
@@ -193,6 +195,15 @@ int ctdcli_parse_axis(const char *spec, ctdcli_axis_opt *out, char *err, size_t 
         key[klen] = '\0';
         memcpy(val, eq + 1, vlen);
         val[vlen] = '\0';
+        /* A key given twice is a mistake: keeping the last would hide it. */
+        for (ki = 0; ki < sizeof keys / sizeof keys[0]; ki++)
+            if (strcmp(key, keys[ki]) == 0) {
+                if (seen & (1u << ki)) {
+                    errf(err, errlen, "--axis %s: %s given twice", o.name, key);
+                    return -1;
+                }
+                seen |= 1u << ki;
+            }
         if (strcmp(key, "lo") == 0 || strcmp(key, "hi") == 0) {
             double v;
             if (ctdcli_parse_double(val, &v) != 0) {

@@ -39,6 +39,10 @@ static const struct {
     {"renorm", {"sin_theta", "b", "c", NULL}},
     {"conv", {"p", "beta", "beta_rel", "c", "u", NULL}},
 };
+/* The generator methods of each table, in its order: the first is the
+ * default. */
+static const char *const known_methods[][3] = {
+    {"direct", NULL}, {"exact", NULL}, {"exact", "hp17", NULL}};
 #define N_TABLES 3
 
 typedef struct options {
@@ -107,9 +111,10 @@ static void print_help(void)
         "  --axis SPEC        per-axis override [TABLE.]AXIS:key=val[,key=val...]\n"
         "                     keys lo, hi (numbers or inf), n (node count),\n"
         "                     warp (linear, log:A, reciprocal:A, rational:A, expinvpow:A,\n"
-        "                     pow:A, log1psq:A, neglog:A)\n"
+        "                     pow:A, log1psq:A, neglog:A), interp (linear or cubic)\n"
         "                     e.g. --axis t:lo=0,hi=inf,n=200,warp=rational:1\n"
-        "  --method [TABLE=]NAME  generator method (e.g. conv=hp17)\n"
+        "  --method [TABLE=]NAME  generator method: g1 direct; renorm exact;\n"
+        "                     conv exact or hp17 (e.g. conv=hp17)\n"
         "  --tol X            target maximum interpolation error; node counts are chosen\n"
         "                     to meet it and the achieved error is recorded\n"
         "  --dtype T          f32 or f64 (ctd, hdf5, header), half (exr only)\n"
@@ -267,6 +272,7 @@ static const char *const value_opts[] = {
 static int parse_args(int argc, char **argv, options *o, char **command)
 {
     size_t clen = 0, ccap = 0;
+    unsigned seen_once = 0;
     int i;
     memset(o, 0, sizeof *o);
     o->tol = 0.0;
@@ -275,6 +281,12 @@ static int parse_args(int argc, char **argv, options *o, char **command)
     if (ctdcli_append_quoted(command, &clen, &ccap, "ctdgen") != 0)
         return failure("out of memory");
     for (i = 1; i < argc; i++) {
+        /* Options that take one value: given twice, the first would be
+         * dropped without a word. */
+        static const char *const once[] = {"--table", "--range", "--output", "--tol",
+                                           "--dtype", "--threads", "--info", "--format",
+                                           "--scene", "--input", "--compare", "--dry-run",
+                                           NULL};
         const char *a = argv[i], *v = NULL;
         char name[32];
         int first = i, record = 1, j;
@@ -304,6 +316,12 @@ static int parse_args(int argc, char **argv, options *o, char **command)
                     return usage_error("option %s needs a value", name);
             }
         }
+        for (j = 0; once[j] != NULL; j++)
+            if (strcmp(name, once[j]) == 0) {
+                if (seen_once & (1u << j))
+                    return usage_error("option %s given twice", name);
+                seen_once |= 1u << j;
+            }
         if (strcmp(name, "-h") == 0 || strcmp(name, "--help") == 0) {
             print_help();
             return CTDCLI_EXIT_OK;
@@ -779,8 +797,53 @@ static double warp_of(int warp, double a, double x)
     case CTD_WARP_RATIONAL: return isinf(x) ? 1.0 : x / (x + a);
     case CTD_WARP_EXPINVPOW: return x <= 0.0 ? 0.0 : isinf(x) ? 1.0 : exp(-pow(x, -1.0 / a));
     case CTD_WARP_POW: return pow(x, a);
+    case CTD_WARP_LOG1PSQ: return log1p((x / a) * (x / a));
+    case CTD_WARP_NEGLOG: return x < a ? -log(a - x) : NAN;
     default: return NAN;
     }
+}
+
+/* After CTD_E_DOMAIN from a generation: names the overridden warp that is
+ * undefined on its axis's range, learned from a probe without that warp.
+ * Returns the exit status when it found one, else -1. */
+static int explain_domain(const options *o, const plan *pl, int gen_dtype)
+{
+    size_t j;
+    for (j = 0; j < pl->n_ax; j++) {
+        plan q = *pl;
+        ctd_table *t = NULL;
+        double cells = 0.0, secs = 0.0;
+        int d, warp = pl->ax[j].warp;
+        double a = pl->ax[j].warp_a;
+        if (warp < 0)
+            continue;
+        q.ax[j].warp = -1;
+        q.ov[j].warp = -1;
+        if (probe(o, &q, gen_dtype, -1, NULL, &t, &cells, &secs) != CTD_OK)
+            continue;
+        for (d = 0; d < ctd_table_rank(t); d++) {
+            ctd_axis ax;
+            double lo, hi, w0, w1;
+            if (ctd_table_axis(t, d, &ax) != CTD_OK || strcmp(ax.name, pl->ax[j].name) != 0)
+                continue;
+            lo = ax.nodes[0];
+            hi = ax.nodes[ax.n - 1];
+            w0 = warp_of(warp, a, lo);
+            w1 = warp_of(warp, a, hi);
+            if (isnan(w0) || isnan(w1) || isinf(w0) || isinf(w1) || !(w0 < w1)) {
+                const char *why = warp == CTD_WARP_LOG || warp == CTD_WARP_RECIPROCAL
+                                      ? "it needs x + A > 0"
+                                  : warp == CTD_WARP_NEGLOG ? "it needs x < A"
+                                                            : "it is not finite and increasing there";
+                ctd_table_free(t);
+                return usage_error("--axis %s.%s: warp=%s:%g is not defined on the axis's "
+                                   "range [%g, %g]: %s", known_tables[pl->ti].id,
+                                   pl->ax[j].name, ctdexp_warp_name(warp), a, lo, hi, why);
+            }
+        }
+        ctd_table_free(t);
+    }
+    return -1;
 }
 
 /* --scene sizing: a scene range that covers a fraction f of the preset's
@@ -1141,6 +1204,21 @@ static int run(int argc, char **argv)
             status = usage_error("--method %s=...: that table is not selected", o.method[k].table);
             goto done;
         }
+        for (ti = 0; ti < N_TABLES; ti++) {
+            const char *const *m = known_methods[ti];
+            int j, ok = 0;
+            if (!o.want[ti] || (o.method[k].table[0] != '\0' &&
+                                strcmp(o.method[k].table, known_tables[ti].id) != 0))
+                continue;
+            for (j = 0; m[j] != NULL; j++)
+                ok |= strcmp(m[j], o.method[k].name) == 0;
+            if (!ok) {
+                status = usage_error("--method %s: table %s has method%s %s%s%s",
+                                     o.method[k].name, known_tables[ti].id, m[1] ? "s" : "",
+                                     m[0], m[1] ? " or " : "", m[1] ? m[1] : "");
+                goto done;
+            }
+        }
     }
 
     plans = calloc(N_TABLES, sizeof *plans);
@@ -1227,6 +1305,16 @@ static int run(int argc, char **argv)
                                 "ranges widened by 1e-6 (relative)\n", progname, id);
             rc = ctd_generate(id, &g, &t);
             progress_end(&pr);
+        }
+        if (rc == CTD_E_DOMAIN && (status = explain_domain(&o, pl, gen_dtype)) >= 0)
+            goto done;
+        if (rc == CTD_E_NOCONV || rc == CTD_E_LIMIT) {
+            status = failure("generating table %s: %s: the error target %.3g (%s) was not "
+                             "met (refining the grid %s)", id, ctd_strerror(rc), g.tol,
+                             o.tol > 0.0 ? "--tol" : "the preset's",
+                             rc == CTD_E_LIMIT ? "exceeded the size limit of 2^26 values"
+                                               : "did not converge");
+            goto done;
         }
         if (rc != CTD_OK) {
             status = failure("generating table %s: %s", id, why[0] ? why : ctd_strerror(rc));
