@@ -148,6 +148,12 @@ def _wavelengths(wavelength_um):
         raise ValueError("wavelength_um must be a scalar or a non-empty 1-D array")
     if not (wl > 0).all():
         raise ValueError("wavelength_um must be > 0")
+    # Same rule as the scene file: a value like 645 is nanometres given
+    # where micrometres are expected, not a 0.645 mm wavelength.
+    if not ((wl >= 0.01) & (wl <= 100.0)).all():
+        bad = float(wl[~((wl >= 0.01) & (wl <= 100.0))][0])
+        raise ValueError("wavelength_um: %g um is not a wavelength in [0.01, 100] um "
+                         "(micrometres: 645 nm is 0.645)" % bad)
     return wl
 
 

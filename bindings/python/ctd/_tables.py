@@ -254,6 +254,10 @@ def save(tables, path):
     if isinstance(tables, Table):
         tables = [tables]
     elif isinstance(tables, Mapping):
+        for key, t in tables.items():
+            if isinstance(t, Table) and key != t.id:
+                raise ValueError("save: key %r holds table %r (a file names each table by "
+                                 "its id; use {%r: ...})" % (key, t.id, t.id))
         tables = list(tables.values())
     else:
         tables = list(tables)
@@ -270,6 +274,10 @@ def save(tables, path):
 
 
 _INTERP = {"linear": 1, "cubic": 3}  # ctd_axis_override.interp (0: the preset's)
+# The generators' axes and methods (ctd_generate checks the names too).
+_AXES = {"g1": ("p", "t"), "renorm": ("sin_theta", "b", "c"),
+         "conv": ("p", "beta", "beta_rel", "c", "u")}
+_METHODS = {"g1": ("direct",), "renorm": ("exact",), "conv": ("exact", "hp17")}
 
 
 def _override(name, spec):
@@ -319,10 +327,27 @@ def generate(id, range="compact", overrides=None, threads=0, method=None, dtype=
     {"lo", "hi", "n", "warp", "warp_a", "interp"} (any subset; interp "linear" or
     "cubic"), (lo, hi, n) or n.
     progress: optional callable(stage, fraction) called from this thread."""
+    if id not in _AXES:
+        raise ValueError("generate: unknown table %r (g1, renorm or conv)" % (id,))
+    if range not in (None, "hp17", "default", "compact"):
+        raise ValueError("generate: range must be 'hp17', 'default' or 'compact', not %r"
+                         % (range,))
+    if method is not None and method not in _METHODS[id]:
+        raise ValueError("generate: table %r has method%s %s, not %r"
+                         % (id, "s" if len(_METHODS[id]) > 1 else "",
+                            " or ".join(_METHODS[id]), method))
     if dtype not in ("f32", "f64"):
-        raise ValueError("dtype must be 'f32' or 'f64'")
+        raise ValueError("generate: dtype must be 'f32' or 'f64', not %r" % (dtype,))
     if int(threads) < 0:
-        raise ValueError("threads must be >= 0")
+        raise ValueError("generate: threads must be >= 0 (0: every CPU), not %r" % (threads,))
+    tol = float(tol)
+    if not (0.0 <= tol <= 1.0):
+        raise ValueError("generate: tol must be a number in [0, 1] (0: the preset's "
+                         "target), not %r" % (tol,))
+    for name in (overrides or {}):
+        if name not in _AXES[id]:
+            raise ValueError("generate: table %r has no axis %r (its axes: %s)"
+                             % (id, name, ", ".join(_AXES[id])))
     opts = L.GenOpts()
     L.ctd_gen_opts_init(ctypes.byref(opts))
     opts.size = ctypes.sizeof(L.GenOpts)
@@ -331,7 +356,7 @@ def generate(id, range="compact", overrides=None, threads=0, method=None, dtype=
     opts.method = L.enc(method)
     opts.dtype = L.CTD_F32 if dtype == "f32" else L.CTD_F64
     opts.threads = int(threads)
-    opts.tol = float(tol)
+    opts.tol = tol
     opts.command = L.enc(command)
     ovs = [_override(k, v) for k, v in (overrides or {}).items()]
     if ovs:

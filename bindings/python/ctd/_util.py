@@ -86,13 +86,15 @@ _MIN_CHUNK = 1 << 16
 
 def run_chunked(n, threads, call):
     """Runs call(start, stop) -> status over [0, n) split into contiguous
-    slices on up to `threads` threads (None: the CPUs available, at most 8).
-    Returns the first non-zero status in slice order, else 0."""
-    if threads is None:
+    slices on up to `threads` threads (None or 0: the CPUs available, at
+    most 8, as threads=0 means in generate()).  Returns the first non-zero
+    status in slice order, else 0."""
+    if threads is None or (not isinstance(threads, bool) and threads == 0):
         threads = default_threads()
     threads = int(threads)
     if threads < 1:
-        raise ValueError("threads must be >= 1")
+        raise ValueError("threads must be >= 0 (0 or None: the CPUs available), not %d"
+                         % threads)
     k = min(threads, max(1, n // _MIN_CHUNK))
     if k <= 1:
         return call(0, n)
