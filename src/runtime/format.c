@@ -798,6 +798,54 @@ static int span_ok(uint64_t off, uint64_t size, uint64_t lo, uint64_t len)
     return off >= lo && off <= len && size <= len - off;
 }
 
+/* Padding (section 10): every byte that no structure covers - between the
+ * directory and the first descriptor, between a descriptor and its payload,
+ * between tables - must be zero.  No CRC covers these bytes, so without this
+ * check a damaged or smuggled byte there would go unnoticed.  The spans come
+ * from the directory (already checked to lie inside the file), not from the
+ * order a writer emits. */
+static int check_padding(const unsigned char *b, size_t len, uint64_t dir_end, uint32_t count,
+                         char *why, size_t whylen)
+{
+    uint64_t (*span)[2] = malloc(((size_t)count * 2 + 1) * sizeof *span);
+    size_t n = 0, i, j;
+    uint64_t pos = 0;
+    int rc = CTD_OK;
+    if (span == NULL)
+        FAIL(CTD_E_NOMEM, "out of memory");
+    span[n][0] = 0;
+    span[n++][1] = dir_end;
+    for (i = 0; i < count; i++) {
+        const unsigned char *e = b + HEADER_SIZE + i * DIRENT_SIZE;
+        span[n][0] = rd64(e);
+        span[n++][1] = rd64(e) + rd64(e + 8);
+        span[n][0] = rd64(e + 16);
+        span[n++][1] = rd64(e + 16) + rd64(e + 24);
+    }
+    for (i = 1; i < n; i++) /* insertion sort by start: at most 2 x table count */
+        for (j = i; j > 0 && span[j][0] < span[j - 1][0]; j--) {
+            uint64_t t0 = span[j][0], t1 = span[j][1];
+            span[j][0] = span[j - 1][0];
+            span[j][1] = span[j - 1][1];
+            span[j - 1][0] = t0;
+            span[j - 1][1] = t1;
+        }
+    for (i = 0; i <= n; i++) {
+        uint64_t end = i < n ? span[i][0] : len, k;
+        for (k = pos; k < end; k++)
+            if (b[k] != 0) {
+                free(span);
+                FAIL(CTD_E_FORMAT, "padding byte at 0x%llx not zero (no structure covers it)",
+                     (unsigned long long)k);
+            }
+        if (i < n && span[i][1] > pos)
+            pos = span[i][1];
+    }
+    free(span);
+out:
+    return rc;
+}
+
 static int decode(ctd_file *f, const unsigned char *b, size_t len)
 {
     char *why = f->detail;
@@ -893,6 +941,9 @@ static int decode(ctd_file *f, const unsigned char *b, size_t len)
                 FAIL(CTD_E_FORMAT, "tables %lu and %u share the id '%s'", (unsigned long)j, i,
                      tabs[i]->id);
     }
+    if ((rc = check_padding(b, len, doff + (uint64_t)count * DIRENT_SIZE, count, why,
+                            whylen)) != CTD_OK)
+        goto out;
     file_clear(f);
     f->tables = tabs;
     f->count = f->cap = count;

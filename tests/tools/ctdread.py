@@ -296,6 +296,17 @@ def decode(data, limits=None, layout=None):
         if any(u.id == t.id for u in tables):
             raise CtdError("CTD_E_FORMAT", "two tables share the id %r" % t.id)
         tables.append(t)
+    # Section 10: every byte no structure covers (padding) is zero.
+    spans = [(0, dir_end)]
+    for ti in range(count):
+        o1, s1, o2, s2 = struct.unpack_from("<QQQQ", b, doff + ti * DIRENT_SIZE)
+        spans += [(o1, o1 + s1), (o2, o2 + s2)]
+    pos = 0
+    for start, end in sorted(spans) + [(n, n)]:
+        if start > pos and any(b[pos:start]):
+            at = pos + next(i for i, c in enumerate(b[pos:start]) if c)
+            raise CtdError("CTD_E_FORMAT", "padding byte at 0x%x not zero" % at)
+        pos = max(pos, end)
     return CtdFile(tables, minor)
 
 

@@ -213,6 +213,25 @@ def build(g):
     g.add("directory-entry-size-40.ctd", "CTD_E_FORMAT", "directory_entry_size 40 (CRC fixed)",
           fix_crcs(patch(G, 40, u32(40)), header_only=True))
 
+    # ---- padding (no CRC covers it) -------------------------------------------------------
+    dir_end = 64 + 48 * len(ents)
+    gaps = []
+    for k, (a1, b1, a2, b2, _, _) in enumerate(ents):
+        gaps.append(("after descriptor %d" % k, a1 + b1, a2))
+        later = [e[0] for e in ents if e[0] >= a2 + b2]
+        if later:
+            gaps.append(("after payload %d" % k, a2 + b2, min(later)))
+    starts = sorted([e[0] for e in ents] + [e[2] for e in ents])
+    gaps.insert(0, ("after the directory", dir_end, starts[0]))
+    for what, lo, hi in gaps:
+        if hi > lo:
+            g.add("padding-%s.ctd" % slug(what), "CTD_E_FORMAT",
+                  "a padding byte %s (0x%x) is 1" % (what, lo),
+                  patch(G, lo, b"\x01"))
+    g.add("padding-last-byte-before-descriptor.ctd", "CTD_E_FORMAT",
+          "the padding byte at 0x%x (just before the first descriptor) is 0x80" % (starts[0] - 1),
+          patch(G, starts[0] - 1, b"\x80"))
+
     # ---- directory entries -------------------------------------------------------------
     e0 = 64
     o1, s1, o2, s2, _, _ = ents[0]
