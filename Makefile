@@ -9,19 +9,54 @@ DESTDIR ?=
 LIBDIR  ?= $(PREFIX)/lib
 INCDIR  ?= $(PREFIX)/include
 BINDIR  ?= $(PREFIX)/bin
+MANDIR  ?= $(PREFIX)/share/man
 
 WARN    = -Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes \
           -Wvla -Wpointer-arith -Wcast-qual -Wwrite-strings -Wundef \
           -Wformat=2 -Wconversion -Wno-sign-conversion -Werror=implicit-function-declaration
 CFLAGS  ?= -O2 -g
+CPPFLAGS ?=
 # CTD_EXPERIMENTAL: ctd's own sources see the generation API of ctd.h.
-ALL_CFLAGS = -std=c99 -pedantic $(WARN) -fPIC -D_POSIX_C_SOURCE=200809L -DCTD_EXPERIMENTAL -Isrc $(CFLAGS)
+ALL_CFLAGS = -std=c99 -pedantic $(WARN) -fPIC -D_POSIX_C_SOURCE=200809L -DCTD_EXPERIMENTAL -Isrc \
+             $(CPPFLAGS) $(CFLAGS)
 LDLIBS_CORE = -lm -lpthread
 
-EXR_CFLAGS  = -I/usr/include/OpenEXR
-EXR_LIBS    = -lOpenEXRCore
-HDF5_CFLAGS = -I/usr/include/hdf5/serial
-HDF5_LIBS   = -lhdf5_serial -lhdf5_serial_hl
+# The exporters' libraries: flags from pkg-config where it knows them,
+# else Debian's paths; without the library (no pkg-config entry and no
+# header) ctdgen is built without that export format and says so when
+# asked for it.  Override any of these on the command line.
+PKG_CONFIG ?= pkg-config
+ifeq ($(origin HAVE_EXR),undefined)
+HAVE_EXR := $(shell $(PKG_CONFIG) --exists OpenEXR 2>/dev/null && echo 1 || \
+              { test -f /usr/include/OpenEXR/openexr.h && echo 1 || echo 0; })
+endif
+ifeq ($(origin HAVE_HDF5),undefined)
+HAVE_HDF5 := $(shell $(PKG_CONFIG) --exists hdf5 2>/dev/null && echo 1 || \
+               { test -f /usr/include/hdf5/serial/hdf5.h && echo 1 || echo 0; })
+endif
+ifeq ($(HAVE_EXR),1)
+ifeq ($(origin EXR_CFLAGS),undefined)
+EXR_CFLAGS := $(shell $(PKG_CONFIG) --cflags OpenEXR 2>/dev/null || echo -I/usr/include/OpenEXR)
+endif
+ifeq ($(origin EXR_LIBS),undefined)
+EXR_LIBS := $(shell $(PKG_CONFIG) --libs-only-L OpenEXR 2>/dev/null) -lOpenEXRCore
+endif
+else
+EXR_CFLAGS = -DCTD_NO_OPENEXR
+EXR_LIBS   =
+endif
+ifeq ($(HAVE_HDF5),1)
+ifeq ($(origin HDF5_CFLAGS),undefined)
+HDF5_CFLAGS := $(shell $(PKG_CONFIG) --cflags hdf5 2>/dev/null || echo -I/usr/include/hdf5/serial)
+endif
+ifeq ($(origin HDF5_LIBS),undefined)
+HDF5_LIBS := $(shell $(PKG_CONFIG) --exists hdf5 2>/dev/null && \
+               echo "`$(PKG_CONFIG) --libs hdf5` -lhdf5_hl" || echo -lhdf5_serial -lhdf5_serial_hl)
+endif
+else
+HDF5_CFLAGS = -DCTD_NO_HDF5
+HDF5_LIBS   =
+endif
 CLI_CFLAGS  = $(EXR_CFLAGS) $(HDF5_CFLAGS)
 CLI_LIBS    = $(EXR_LIBS) $(HDF5_LIBS)
 
@@ -46,14 +81,26 @@ BENCH_BIN = $(BENCH_SRC:bench/%.c=$(B)/bench/%)
 all: $(B)/libctd.a $(B)/libctd.so $(B)/ctdgen
 
 help:
-	@echo "make            build build/libctd.a, build/libctd.so, build/ctdgen"
-	@echo "make deps       install missing Debian packages (needs root)"
-	@echo "make tables     build and generate the default table set into tables/"
-	@echo "make test       run every C and Python test"
-	@echo "make asan       run the C tests under AddressSanitizer + UBSan"
-	@echo "make fuzz       build the libFuzzer loader target (clang)"
-	@echo "make bench      run the benchmarks (bench/)"
-	@echo "make install    install headers, libraries, ctdgen, pkg-config file"
+	@echo "make              build build/libctd.a, build/libctd.so, build/ctdgen (= make all)"
+	@echo "make deps         install missing Debian packages where apt-get and root/sudo exist;"
+	@echo "                  elsewhere list what is missing and go on"
+	@echo "make tables       build and generate the default table set into tables/"
+	@echo "make test         make deps, then every C, C++ and Python test"
+	@echo "make test-c       the layer check, the cmocka tests and the hostile-file replay"
+	@echo "make test-cxx     the public header as C++, the C examples of the README and"
+	@echo "                  docs/examples, and the runtime-only link check"
+	@echo "make test-python  the pytest tests (with $(PYTHON))"
+	@echo "make asan         the C tests under AddressSanitizer + UBSan (clang)"
+	@echo "make fuzz         build the libFuzzer loader target (clang)"
+	@echo "make fuzz-run     run it (FUZZ_SECONDS, default 300)"
+	@echo "make golden       regenerate tests/golden, tests/hostile and tests/fuzz-corpus"
+	@echo "make bench        run the benchmarks (bench/)"
+	@echo "make install      install ctd.h, libctd.a/.so, ctdgen, ctdgen.1 and ctd.pc"
+	@echo "                  (PREFIX, DESTDIR, LIBDIR, INCDIR, BINDIR, MANDIR)"
+	@echo "make uninstall    remove what install installed"
+	@echo "make clean        remove build/ and build-asan/"
+	@echo "Variables: CC CXX CFLAGS CPPFLAGS LDFLAGS PYTHON PKG_CONFIG; HAVE_EXR=0 or"
+	@echo "HAVE_HDF5=0 build ctdgen without that export format (found by pkg-config)."
 
 deps:
 	@sh tools/deps.sh
@@ -166,19 +213,22 @@ bench: all $(BENCH_BIN)
 
 # --- install -----------------------------------------------------------------
 install: all
-	install -d $(DESTDIR)$(INCDIR) $(DESTDIR)$(LIBDIR)/pkgconfig $(DESTDIR)$(BINDIR)
+	install -d $(DESTDIR)$(INCDIR) $(DESTDIR)$(LIBDIR)/pkgconfig $(DESTDIR)$(BINDIR) \
+	    $(DESTDIR)$(MANDIR)/man1
 	install -m 644 src/ctd.h $(DESTDIR)$(INCDIR)/ctd.h
 	install -m 644 $(B)/libctd.a $(DESTDIR)$(LIBDIR)/libctd.a
 	install -m 755 $(B)/libctd.so $(DESTDIR)$(LIBDIR)/libctd.so.0
 	ln -sf libctd.so.0 $(DESTDIR)$(LIBDIR)/libctd.so
 	install -m 755 $(B)/ctdgen $(DESTDIR)$(BINDIR)/ctdgen
+	install -m 644 docs/ctdgen.1 $(DESTDIR)$(MANDIR)/man1/ctdgen.1
 	sed -e 's|@PREFIX@|$(PREFIX)|' -e 's|@LIBDIR@|$(LIBDIR)|' -e 's|@INCDIR@|$(INCDIR)|' \
 	    -e 's|@VERSION@|$(shell sed -n 's/^#define CTD_VERSION_STRING "\(.*\)"/\1/p' src/ctd.h)|' \
 	    ctd.pc.in > $(DESTDIR)$(LIBDIR)/pkgconfig/ctd.pc
 
 uninstall:
 	rm -f $(DESTDIR)$(INCDIR)/ctd.h $(DESTDIR)$(LIBDIR)/libctd.a $(DESTDIR)$(LIBDIR)/libctd.so* \
-	    $(DESTDIR)$(BINDIR)/ctdgen $(DESTDIR)$(LIBDIR)/pkgconfig/ctd.pc
+	    $(DESTDIR)$(BINDIR)/ctdgen $(DESTDIR)$(LIBDIR)/pkgconfig/ctd.pc \
+	    $(DESTDIR)$(MANDIR)/man1/ctdgen.1
 
 clean:
 	rm -rf build build-asan

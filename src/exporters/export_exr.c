@@ -29,6 +29,22 @@
 #include <stdlib.h>
 #include <string.h>
 
+#if defined(CTD_NO_OPENEXR)
+/* Built without OpenEXR (the Makefile found no OpenEXRCore): say so. */
+int ctdexp_export_exr(const ctd_file *cf, const char *path, int dtype, const char *command,
+                      char *err, size_t errlen)
+{
+    (void)cf;
+    (void)path;
+    (void)dtype;
+    (void)command;
+    if (err != NULL && errlen > 0)
+        snprintf(err, errlen, "this ctdgen was built without OpenEXR (install OpenEXRCore "
+                              "and rebuild for --format exr)");
+    return -1;
+}
+#else
+
 #if defined(__GNUC__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wpedantic" /* OpenEXRCore's headers use C11 anonymous unions */
@@ -546,3 +562,5 @@ out:
     free(tmp);
     return ok ? 0 : -1;
 }
+
+#endif /* CTD_NO_OPENEXR */

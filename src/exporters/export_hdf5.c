@@ -26,6 +26,22 @@
 #include <stdlib.h>
 #include <string.h>
 
+#if defined(CTD_NO_HDF5)
+/* Built without HDF5 (the Makefile found no libhdf5): say so. */
+int ctdexp_export_hdf5(const ctd_file *f, const char *path, int dtype, const char *command,
+                       char *err, size_t errlen)
+{
+    (void)f;
+    (void)path;
+    (void)dtype;
+    (void)command;
+    if (err != NULL && errlen > 0)
+        snprintf(err, errlen, "this ctdgen was built without HDF5 (install libhdf5 and "
+                              "rebuild for --format hdf5)");
+    return -1;
+}
+#else
+
 #include <hdf5.h>
 #include <hdf5_hl.h>
 
@@ -353,3 +369,5 @@ out:
     free(tmp);
     return rc;
 }
+
+#endif /* CTD_NO_HDF5 */
