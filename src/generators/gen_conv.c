@@ -714,7 +714,7 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
         goto done;
     if (g.rel && (rc = ctd_table_meta_set(t, "betamax",
                                           "HP17 betamax(p), 98 knots p = 0.15..5.00 "
-                                          "(shared/betamax.tsv), in the beta_rel axis record"))
+                                          "(docs/betamax.tsv), in the beta_rel axis record"))
         != CTD_OK)
         goto done;
     er.hp17 = hp17;
