@@ -276,7 +276,7 @@ CTD_API int ctd_file_encode(const ctd_file *f, void **buf, size_t *len);
 CTD_API int ctd_file_write(const ctd_file *f, const char *path, char *detail, size_t detail_size);
 
 /* ------------------------------------------------------------------ */
-/* Direct evaluators (physics; PHYSICS.md)                             */
+/* Direct evaluators (physics; docs/physics.md)                        */
 /* ------------------------------------------------------------------ */
 
 /* EPD normalisation N(p) = p / (pi Gamma(1/p)), computed in logs; p > 0
@@ -298,7 +298,7 @@ CTD_API int ctd_g1_direct(double t, double p, double *out);
 CTD_API int ctd_sigma_rel2(double sin_theta, double b_over_lambda, double c,
                    double tol, double *out);
 
-/* The exact convolution C(theta_h) = (S*D)(theta_h) of PHYSICS.md 4 (D
+/* The exact convolution C(theta_h) = (S*D)(theta_h) of docs/physics.md 4 (D
  * without N(p)/beta^2), relative error <= 1e-8. */
 CTD_API int ctd_conv_direct(double theta_h, double p, double beta, double c,
                     double u, double *out);
@@ -368,7 +368,7 @@ CTD_API const ctd_direct *ctd_direct_evaluators(void);
 
 /* BEGIN BRDF (owned by src/runtime/brdf.c) */
 /* ------------------------------------------------------------------ */
-/* The two-scale BRDF (PHYSICS.md section 1)                           */
+/* The two-scale BRDF (docs/physics.md section 1)                      */
 /* ------------------------------------------------------------------ */
 
 /* Lobes of the model; ctd_brdf_eval sums the selected ones. */
@@ -400,7 +400,7 @@ typedef struct ctd_material {
     const double *eta_wl, *k_wl, *albedo_wl; /* optional, n_wavelengths each */
     double q_scale;  /* Q = q_scale * F(cos theta_d); 0 means 1, which makes
                         the diffraction lobe carry the (1 - A_spec) F G the
-                        specular lobe loses.  PHYSICS.md's literal Q = 2F is
+                        specular lobe loses.  docs/physics.md's literal Q = 2F is
                         q_scale = 2.                                         */
 } ctd_material;
 
@@ -539,7 +539,12 @@ CTD_API void ctd_gen_opts_init(ctd_gen_opts *opts);
 
 /* Generates table "g1", "renorm" or "conv".  The result records in its
  * metadata the method, quadrature settings, tolerance and the measured
- * maximum interpolation error.  Bytes do not depend on opts->threads. */
+ * maximum interpolation error.  Bytes do not depend on opts->threads.
+ * Every override must name an axis of the table, once (else
+ * CTD_E_NOTFOUND, CTD_E_INVAL).  The error to meet (metadata error.target)
+ * is tol, or without tol the preset's target (preset.target) unless
+ * overrides set counts, warps or interpolation; a miss refines the counts,
+ * and a target that cannot be met gives CTD_E_NOCONV or CTD_E_LIMIT. */
 CTD_API int ctd_generate(const char *id, const ctd_gen_opts *opts, ctd_table **out);
 
 #endif /* CTD_EXPERIMENTAL */

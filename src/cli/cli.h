@@ -96,7 +96,7 @@ int ctdcli_scene_load(const char *path, ctdcli_scene *sc, char *err, size_t errl
 void ctdcli_scene_free(ctdcli_scene *sc);
 
 /* The parameter box the materials of a scene reach, over all angles and
- * every listed wavelength (PHYSICS.md: b/lambda, u = (b/lambda) cos theta_d). */
+ * every listed wavelength (docs/physics.md: b/lambda, u = (b/lambda) cos theta_d). */
 typedef struct ctdcli_scene_ranges {
     int need_g1, need_renorm, need_conv;
     double g1_p[2];                          /* all materials            */

@@ -29,7 +29,7 @@ enum fmt { FMT_CTD, FMT_EXR, FMT_HDF5, FMT_HEADER };
 static const char *const fmt_names[] = {"ctd", "exr", "hdf5", "header"};
 static const char *const fmt_ext[] = {"ctd", "exr", "h5", "h"};
 
-/* The pinned table ids and axis names of PHYSICS.md / the format spec,
+/* The pinned table ids and axis names of docs/physics.md / the format spec,
  * used to reject a misspelt --axis before any work is done. */
 static const struct {
     const char *id;
@@ -831,10 +831,10 @@ static int explain_domain(const options *o, const plan *pl, int gen_dtype)
             w0 = warp_of(warp, a, lo);
             w1 = warp_of(warp, a, hi);
             if (isnan(w0) || isnan(w1) || isinf(w0) || isinf(w1) || !(w0 < w1)) {
-                const char *why = warp == CTD_WARP_LOG || warp == CTD_WARP_RECIPROCAL
-                                      ? "it needs x + A > 0"
-                                  : warp == CTD_WARP_NEGLOG ? "it needs x < A"
-                                                            : "it is not finite and increasing there";
+                const char *why =
+                    warp == CTD_WARP_LOG || warp == CTD_WARP_RECIPROCAL ? "it needs x + A > 0"
+                    : warp == CTD_WARP_NEGLOG ? "it needs x < A"
+                                              : "it is not finite and increasing there";
                 ctd_table_free(t);
                 return usage_error("--axis %s.%s: warp=%s:%g is not defined on the axis's "
                                    "range [%g, %g]: %s", known_tables[pl->ti].id,

@@ -4,7 +4,7 @@
  *
  * A scene lists materials (beta, p, sigma_s, b, c and eta/k or albedo) and
  * the wavelengths the renderer samples.  Over all angles and listed
- * wavelengths lambda (PHYSICS.md):
+ * wavelengths lambda (docs/physics.md):
  *   g1     is looked up at (p, t = beta tan theta), t in [0, inf);
  *   renorm at (sin theta_d in [0, 1], B = b/lambda, c), only for materials
  *          with sigma_s > 0 (sigma_s = 0 means A_spec = 1: no diffraction);
