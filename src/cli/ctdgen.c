@@ -694,6 +694,16 @@ static double estimate_secs(const table_info *ti, double cells, int th)
     return a + b * cells;
 }
 
+/* The preset's error target a generator records ("1.000e-06" or "none"
+ * in preset.target), 0 when it records none. */
+static double preset_target(const ctd_table *t)
+{
+    const char *tv = ctd_table_meta_get(t, "preset.target");
+    char *end;
+    double v = tv != NULL ? strtod(tv, &end) : 0.0;
+    return tv != NULL && end != tv && v > 0.0 && v <= 1.0 ? v : 0.0;
+}
+
 /* Learns a table's axes (names, ranges, warps) and node counts without
  * generating it.  The library has no planning call, so the plan is
  * measured with probe generations: one with every axis at 3 nodes (it
@@ -714,13 +724,7 @@ static int learn(const options *o, const plan *pl, int gen_dtype, table_info *ti
         return failure("probing table %s failed: %s", known_tables[pl->ti].id, ctd_strerror(rc));
     ti->rank = ctd_table_rank(t);
     ti->nch = ctd_table_nchannels(t);
-    {
-        /* "1.000e-06", or "none" */
-        const char *tv = ctd_table_meta_get(t, "preset.target");
-        char *end;
-        double v = tv != NULL ? strtod(tv, &end) : 0.0;
-        ti->target = tv != NULL && end != tv && v > 0.0 && v <= 1.0 ? v : 0.0;
-    }
+    ti->target = preset_target(t);
     for (d = 0; d < ti->rank; d++) {
         ctd_axis ax = {0};
         axis_info *ai = &ti->ax[d];
@@ -860,8 +864,18 @@ static int size_scene_plan(const options *o, plan *pl, const plan *preset, int g
     for (j = 0; j < pl->n_ax; j++)
         if (pl->ax[j].n == 0)
             need = 1;
-    if (!need)
+    if (!need) {
+        /* Counts all given: only the target is needed, from one small probe
+         * (conv records none, and its probes are slow). */
+        ctd_table *t = NULL;
+        double cells = 0.0, secs = 0.0;
+        if (strcmp(known_tables[pl->ti].id, "conv") == 0)
+            return 0;
+        if (probe(o, preset, gen_dtype, -1, NULL, &t, &cells, &secs) == CTD_OK)
+            pl->tol = preset_target(t);
+        ctd_table_free(t);
         return 0;
+    }
     if ((rc = learn(o, preset, gen_dtype, &ti)) != 0)
         return rc;
     /* The scene's counts keep the preset's spacing only approximately
