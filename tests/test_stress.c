@@ -430,6 +430,13 @@ static ctd_table *small_table(const char *id)
     o.n_overrides = 5;
     o.overrides = ov;
     o.threads = 2;
+    /* Only the table's own axes: ctd_generate rejects names it lacks. */
+    if (strcmp(id, "g1") == 0) {
+        o.n_overrides = 2;
+    } else {
+        o.n_overrides = 3;
+        o.overrides = ov + 2;
+    }
     rc = ctd_generate(id, &o, &t);
     if (rc != CTD_OK) {
         print_error("ctd_generate(%s) failed: %s\n", id, ctd_strerror(rc));

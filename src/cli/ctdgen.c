@@ -860,10 +860,15 @@ static int size_scene_plan(const options *o, plan *pl, const plan *preset, int g
 {
     table_info ti;
     size_t j;
-    int d, need = 0, rc;
+    int d, need = 0, rc, user_grid = 0;
     for (j = 0; j < pl->n_ax; j++)
         if (pl->ax[j].n == 0)
             need = 1;
+    /* --axis counts, warps or interpolation: the user chose the grid, as
+     * without --scene, and the table records its error with no target. */
+    for (j = 0; j < preset->n_ax; j++)
+        if (preset->ax[j].n > 0 || preset->ax[j].warp >= 0 || preset->ax[j].interp != 0)
+            user_grid = 1;
     if (!need) {
         /* Counts all given: only the target is needed, from one small probe
          * (conv records none, and its probes are slow). */
@@ -871,7 +876,7 @@ static int size_scene_plan(const options *o, plan *pl, const plan *preset, int g
         double cells = 0.0, secs = 0.0;
         if (strcmp(known_tables[pl->ti].id, "conv") == 0)
             return 0;
-        if (probe(o, preset, gen_dtype, -1, NULL, &t, &cells, &secs) == CTD_OK)
+        if (!user_grid && probe(o, preset, gen_dtype, -1, NULL, &t, &cells, &secs) == CTD_OK)
             pl->tol = preset_target(t);
         ctd_table_free(t);
         return 0;
@@ -881,7 +886,7 @@ static int size_scene_plan(const options *o, plan *pl, const plan *preset, int g
     /* The scene's counts keep the preset's spacing only approximately
      * (layouts are not all uniform in the warp): hold the scene's table to
      * the preset's target, refining where the spacing falls short. */
-    pl->tol = ti.target;
+    pl->tol = user_grid ? 0.0 : ti.target;
     for (j = 0; j < pl->n_ax; j++) {
         ctdcli_axis_opt *a = &pl->ax[j];
         if (a->n != 0 || isnan(a->lo) || isnan(a->hi))

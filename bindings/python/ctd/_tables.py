@@ -327,12 +327,11 @@ def generate(id, range="compact", overrides=None, threads=0, method=None, dtype=
     {"lo", "hi", "n", "warp", "warp_a", "interp"} (any subset; interp "linear" or
     "cubic"), (lo, hi, n) or n.
     progress: optional callable(stage, fraction) called from this thread."""
-    if id not in _AXES:
-        raise ValueError("generate: unknown table %r (g1, renorm or conv)" % (id,))
+    known = id in _AXES   # else ctd_generate says CTD_E_NOTFOUND
     if range not in (None, "hp17", "default", "compact"):
         raise ValueError("generate: range must be 'hp17', 'default' or 'compact', not %r"
                          % (range,))
-    if method is not None and method not in _METHODS[id]:
+    if known and method is not None and method not in _METHODS[id]:
         raise ValueError("generate: table %r has method%s %s, not %r"
                          % (id, "s" if len(_METHODS[id]) > 1 else "",
                             " or ".join(_METHODS[id]), method))
@@ -345,7 +344,7 @@ def generate(id, range="compact", overrides=None, threads=0, method=None, dtype=
         raise ValueError("generate: tol must be a number in [0, 1] (0: the preset's "
                          "target), not %r" % (tol,))
     for name in (overrides or {}):
-        if name not in _AXES[id]:
+        if known and name not in _AXES[id]:
             raise ValueError("generate: table %r has no axis %r (its axes: %s)"
                              % (id, name, ", ".join(_AXES[id])))
     opts = L.GenOpts()
