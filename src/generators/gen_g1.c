@@ -278,9 +278,11 @@ int ctd__gen_g1(const ctd_gen_opts *o, ctd_table **out)
     target = o->tol > 0.0 ? o->tol : preset_target;
     /* The error to meet: --tol, else the preset's target unless overrides
      * chose the grid themselves (counts or warps); a miss refines. */
-    for (i = 0; i < o->n_overrides; i++)
-        if (o->overrides[i].n > 0 || o->overrides[i].warp >= 0 || o->overrides[i].interp != 0)
+    for (i = 0; i < o->n_overrides; i++) {
+        const ctd_axis_override *ov = ctd__override_at(o, i);
+        if (ov->n > 0 || ov->warp >= 0 || ov->interp != 0)
             user_grid = 1;
+    }
     tol = o->tol > 0.0 ? o->tol : user_grid ? 0.0 : target;
     for (iter = 0;; iter++) {
         double grow;
