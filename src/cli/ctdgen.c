@@ -1327,12 +1327,10 @@ static int run(int argc, char **argv)
         }
         if (rc == CTD_E_DOMAIN && (status = explain_domain(&o, pl, gen_dtype)) >= 0)
             goto done;
-        if (rc == CTD_E_NOCONV || rc == CTD_E_LIMIT) {
-            status = failure("generating table %s: %s: the error target %.3g (%s) was not "
-                             "met (refining the grid %s)", id, ctd_strerror(rc), g.tol,
-                             o.tol > 0.0 ? "--tol" : "the preset's",
-                             rc == CTD_E_LIMIT ? "exceeded the size limit of 2^26 values"
-                                               : "did not converge");
+        if ((rc == CTD_E_NOCONV || rc == CTD_E_LIMIT) && g.tol > 0.0) {
+            status = failure("generating table %s: the error target %.3g (%s) was not met: %s",
+                             id, g.tol, o.tol > 0.0 ? "--tol" : "the preset's",
+                             why[0] ? why : ctd_strerror(rc));
             goto done;
         }
         if (rc != CTD_OK) {

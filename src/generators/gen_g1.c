@@ -291,6 +291,8 @@ int ctd__gen_g1(const ctd_gen_opts *o, ctd_table **out)
         if (!(tol > 0.0) || err <= tol)
             break;
         if (iter >= 8) {
+            ctd__gen_say(o, "g1: error %.3e still above the target %.3e after %d refinements",
+                         err, tol, iter);
             ctd_table_free(t);
             return CTD_E_NOCONV;
         }

@@ -429,6 +429,8 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
          * (cubic), so each axis gets its share tol/3 by scaling its cell
          * count with (error/share)^(1/2) or ^(1/4). */
         if (iter >= 6) {
+            ctd__gen_say(o, "renorm: error %.3e still above the target %.3e after %d "
+                            "refinements", err, tol, iter);
             rc = CTD_E_NOCONV;
             break;
         }
@@ -450,6 +452,8 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
             total *= lay[d].plan.n;
         }
         if (total > GEN_MAX_VALUES) {
+            ctd__gen_say(o, "renorm: meeting the target %.3e (error %.3e at %zu values) would "
+                            "need more than 2^26 values", tol, err, ctd_table_value_count(t));
             rc = CTD_E_LIMIT;
             break;
         }
