@@ -40,10 +40,13 @@ def ray_quad(s, b, c):
         return -math.expm1(-k * math.log1p((b * r) ** 2))
 
     # Width of the kink: a = acosh(1/s) (the square root's branch point), or
-    # at s = 1 f's own scale asinh(1/(2B)).
+    # at s = 1 f's own scale asinh(1/(2B)).  Breakpoints also at absolute
+    # scales 1e-10 .. 1: for large B and c the transition of f lies at
+    # B R ~ 1/sqrt(k), far beyond a when s -> 1, and one interval over it
+    # loses 1e-5 (tests/python/test_routes.py checks the corner with mpmath).
     a = math.acosh(1.0 / s) if 0.0 < s < 1.0 else (math.asinh(0.5 / b) if s == 1.0 else 1.0)
-    pts = sorted({x for j in range(-27, 4) for x in (a * 10.0 ** (j / 3.0),)
-                  if x < 0.5 * math.pi})
+    pts = {a * 10.0 ** (j / 3.0) for j in range(-27, 4)} | {10.0 ** (j / 4.0) for j in range(-40, 1)}
+    pts = sorted(x for x in pts if x < 0.5 * math.pi)
     pts = [-x for x in reversed(pts)] + [0.0] + pts
     edges = [-0.5 * math.pi] + pts + [0.5 * math.pi]
     total = 0.0

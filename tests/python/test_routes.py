@@ -22,17 +22,15 @@ import os
 import random
 import subprocess
 import sys
-import warnings
 
 import pytest
-from scipy import integrate
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, os.path.join(HERE, "..", "tools"))
 sys.path.insert(0, HERE)
 import ctdread as cr  # noqa: E402
-from test_renorm_tables import ray_quad as _ray_quad_compact  # noqa: E402,F401
+from test_renorm_tables import ray_quad  # noqa: E402
 from test_g1_reference import lambda_mpmath  # noqa: E402
 
 import ctd  # noqa: E402
@@ -40,37 +38,9 @@ import ctd  # noqa: E402
 CTDGEN = os.environ.get("CTDGEN", os.path.join(ROOT, "build", "ctdgen"))
 
 
-def ray_quad(s, b, c):
-    """T by scipy's adaptive quadrature of the ray form (as
-    test_renorm_tables.ray_quad), with breakpoints also at absolute scales
-    1e-10 .. 1 in xi: for large B and c the transition of f lies at
-    B R ~ 1/sqrt(k), far beyond the kink's width acosh(1/s) when s -> 1,
-    and one interval over it loses 1e-5 (checked against mpmath at 30
-    digits in test_reference_at_the_default_corner)."""
-    k = 0.5 * (c - 1.0)
-    d2 = (1.0 - s) * (1.0 + s)
-
-    def f(xi):
-        q = s * math.sin(xi)
-        sq = math.sqrt(d2 + q * q)
-        r = q + sq if q >= 0.0 else d2 / (sq - q)
-        return -math.expm1(-k * math.log1p((b * r) ** 2))
-
-    a = math.acosh(1.0 / s) if 0.0 < s < 1.0 else (math.asinh(0.5 / b) if s == 1.0 else 1.0)
-    pts = {a * 10.0 ** (j / 3.0) for j in range(-27, 4)} | {10.0 ** (j / 4.0) for j in range(-40, 1)}
-    pts = sorted(x for x in pts if x < 0.5 * math.pi)
-    edges = [-0.5 * math.pi] + [-x for x in reversed(pts)] + [0.0] + pts + [0.5 * math.pi]
-    total = 0.0
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", integrate.IntegrationWarning)
-        for lo, hi in zip(edges[:-1], edges[1:]):
-            total += integrate.quad(f, lo, hi, epsabs=1e-13, epsrel=1e-11, limit=200)[0]
-    return total / math.pi
-
-
 def test_reference_at_the_default_corner():
-    # mpmath (30 digits) value of T(1 - 1.447e-11, 1000, 101), where a
-    # quadrature without the absolute breakpoints is off by 5.8e-6.
+    # mpmath (30 digits) value of T(1 - 1.447e-11, 1000, 101), where
+    # ray_quad without its absolute breakpoints was off by 5.8e-6.
     assert abs(ray_quad(0.9999999999855287, 1000.0, 101.0) - 0.49997995929569094) <= 1e-12
     for (s, b, c), want in [((0.5, 10.0, 1.5), 0.655314542343), ((0.9, 100.0, 3.0), 0.997249856143),
                             ((0.99, 1000.0, 1.01), 0.0480805259344)]:
