@@ -1120,6 +1120,13 @@ static int run(int argc, char **argv)
         return ctdcli_compare(o.cmp_a, o.cmp_b, stdout, stderr);
     }
 
+    if ((o.format == FMT_EXR && ctdexp_exr_missing() != NULL) ||
+        (o.format == FMT_HDF5 && ctdexp_hdf5_missing() != NULL)) {
+        free(command);
+        return failure("--format %s: %s", fmt_names[o.format],
+                       o.format == FMT_EXR ? ctdexp_exr_missing() : ctdexp_hdf5_missing());
+    }
+
     /* Element types: gen_dtype is what the generator stores and measures,
      * out_dtype what is written. */
     if (o.dtype == CTDEXP_HALF && o.format != FMT_EXR) {

@@ -54,6 +54,11 @@ int ctdexp_export_hdf5(const ctd_file *f, const char *path, int dtype,
                        const char *command, char *err, size_t errlen);
 int ctdexp_export_header(const ctd_file *f, const char *path, int dtype,
                          const char *command, char *err, size_t errlen);
+/* NULL when this build has the exporter's library, else the sentence
+ * ctdexp_export_exr / _hdf5 would fail with (the Makefile's HAVE_EXR=0,
+ * HAVE_HDF5=0), so that ctdgen can refuse before generating. */
+const char *ctdexp_exr_missing(void);
+const char *ctdexp_hdf5_missing(void);
 
 /* A temporary name "DIR/.BASE.tmp.PID" next to path (malloc'd). */
 char *ctdexp_temp_name(const char *path);

@@ -30,6 +30,12 @@
 #include <string.h>
 
 #if defined(CTD_NO_OPENEXR)
+const char *ctdexp_exr_missing(void)
+{
+    return "this ctdgen was built without OpenEXR (install OpenEXRCore and rebuild for "
+           "--format exr)";
+}
+
 /* Built without OpenEXR (the Makefile found no OpenEXRCore): say so. */
 int ctdexp_export_exr(const ctd_file *cf, const char *path, int dtype, const char *command,
                       char *err, size_t errlen)
@@ -39,11 +45,14 @@ int ctdexp_export_exr(const ctd_file *cf, const char *path, int dtype, const cha
     (void)dtype;
     (void)command;
     if (err != NULL && errlen > 0)
-        snprintf(err, errlen, "this ctdgen was built without OpenEXR (install OpenEXRCore "
-                              "and rebuild for --format exr)");
+        snprintf(err, errlen, "%s", ctdexp_exr_missing());
     return -1;
 }
 #else
+const char *ctdexp_exr_missing(void)
+{
+    return NULL;
+}
 
 #if defined(__GNUC__)
 #pragma GCC diagnostic push

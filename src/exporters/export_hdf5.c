@@ -27,6 +27,12 @@
 #include <string.h>
 
 #if defined(CTD_NO_HDF5)
+const char *ctdexp_hdf5_missing(void)
+{
+    return "this ctdgen was built without HDF5 (install libhdf5 and rebuild for "
+           "--format hdf5)";
+}
+
 /* Built without HDF5 (the Makefile found no libhdf5): say so. */
 int ctdexp_export_hdf5(const ctd_file *f, const char *path, int dtype, const char *command,
                        char *err, size_t errlen)
@@ -36,11 +42,14 @@ int ctdexp_export_hdf5(const ctd_file *f, const char *path, int dtype, const cha
     (void)dtype;
     (void)command;
     if (err != NULL && errlen > 0)
-        snprintf(err, errlen, "this ctdgen was built without HDF5 (install libhdf5 and "
-                              "rebuild for --format hdf5)");
+        snprintf(err, errlen, "%s", ctdexp_hdf5_missing());
     return -1;
 }
 #else
+const char *ctdexp_hdf5_missing(void)
+{
+    return NULL;
+}
 
 #include <hdf5.h>
 #include <hdf5_hl.h>
