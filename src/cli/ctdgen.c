@@ -947,7 +947,9 @@ static int dry_run(const options *o, plan *plans, size_t nplans, int gen_dtype, 
             if (ai->warp != CTD_WARP_LINEAR)
                 printf(":%g", ai->warp_a);
             printf("  n %lu%s\n", (unsigned long)ai->n,
-                   o->tol > 0.0 ? " (start; --tol may refine)" : "");
+                   o->tol > 0.0   ? " (start; --tol may refine)"
+                   : pl->tol > 0.0 ? " (start; the preset's target may refine)"
+                                   : "");
             cells *= (double)ai->n;
         }
         bytes = cells * ti.nch *
@@ -958,7 +960,7 @@ static int dry_run(const options *o, plan *plans, size_t nplans, int gen_dtype, 
                ti.nch == 1 ? "" : "s", bytes / 1e6, mem / 1e6);
         printf("  estimated time %.3g s on %d thread%s (probes: %.0f nodes in %.3g s)%s\n", est,
                th, th == 1 ? "" : "s", ti.pcells, ti.psecs,
-               o->tol > 0.0 ? "; more if --tol refines" : "");
+               o->tol > 0.0 || pl->tol > 0.0 ? "; more if the target refines" : "");
         total_s += est;
         total_bytes += bytes;
         total_mem += mem;
