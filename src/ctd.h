@@ -376,6 +376,9 @@ CTD_API const ctd_direct *ctd_direct_evaluators(void);
 #define CTD_LOBE_DIFFRACTION 2u /* (1 - A_spec) * convolved diffraction lobe     */
 #define CTD_LOBE_DIFFUSE    4u  /* plastic base: albedo/pi (1-F(i)) (1-F(o))     */
 #define CTD_LOBE_ALL        7u
+/* Or'ed into ctd_brdf_plan_create's lobes: also make the sampling tables
+ * (ctd_brdf_plan_sample, _pdf, _albedo). */
+#define CTD_PLAN_SAMPLING   0x100u
 
 /* Bits of *clamped reported by the BRDF evaluators: which tables clamped. */
 #define CTD_BRDF_G1     1u
@@ -482,6 +485,56 @@ CTD_API int ctd_brdf_plan_eval(const ctd_brdf_plan *plan, const double wi[3], co
                        double *out, unsigned *clamped);
 CTD_API int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const double *wi,
                              const double *wo, double *out, unsigned *clamped);
+
+/* Importance sampling, its density and the directional albedo of a plan
+ * (src/runtime/sample.c, docs/sampling.md).  They need the plan's sampling
+ * tables (the albedo of each lobe over cos theta_i, the inverse CDFs of the
+ * EPD's slope law), which ctd_brdf_plan_create makes when CTD_PLAN_SAMPLING
+ * is or'ed into its lobes (about 2300 single-lobe evaluations: some 0.6 ms,
+ * docs/sampling.md; plans for evaluation alone do not pay it).  On a plan
+ * without them these functions return CTD_E_INVAL.  Like evaluation they
+ * allocate nothing and may run from any number of threads at once.
+ * Directions are as for ctd_brdf_plan_eval (local frame, normal +z,
+ * normalised here).
+ *
+ * ctd_brdf_plan_sample draws wo given wi and three uniform numbers u in
+ * [0, 1): one lobe of the plan, chosen with probabilities that follow the
+ * lobes' albedos at cos theta_i (each at least 2% of the total), then a
+ * direction from that lobe's own shape (specular: the EPD's visible normals
+ * through an exact mixture of Gamma laws of the slope; diffraction: its
+ * fitted power law in the frequency plane; diffuse: cosine).  It returns
+ * wo (unit), *pdf, the density of wo in solid angle (1/sr) of the whole
+ * mixture, weight[n_wavelengths] = rho(wi, wo) cos theta_o / pdf, and
+ * *lobe (may be NULL), the CTD_LOBE_* bit drawn.  A draw that leaves the
+ * upper hemisphere gives CTD_OK with wo, *pdf and weight all 0: the
+ * proposal's mass below the horizon, a path ends there.
+ * ctd_brdf_plan_pdf gives the same density for any pair (0 exactly where
+ * sample never goes; > 0 wherever rho > 0).
+ * ctd_brdf_plan_albedo gives out[n_wavelengths], the directional albedo
+ * (integral of rho cos theta_o over the hemisphere) of the plan's lobes
+ * among `lobes`, from the plan's tables (within 2e-3 absolute of a
+ * brute-force quadrature over the sweep of tests/test_sample.c).
+ * Statuses: CTD_E_INVAL (outputs zeroed) for a NULL pointer, a NaN,
+ * infinite or zero direction, u outside [0, 1), lobes outside
+ * CTD_LOBE_ALL or cos_theta_i outside [-1, 1]; CTD_E_DOMAIN (outputs zeroed)
+ * for a direction at or below the horizon (cos_theta_i <= 0), where the
+ * density and the albedo are 0; else the status of ctd_brdf_plan_eval. */
+int ctd_brdf_plan_sample(const ctd_brdf_plan *plan, const double wi[3], const double u[3],
+                         double wo[3], double *pdf, double *weight, unsigned *lobe);
+int ctd_brdf_plan_pdf(const ctd_brdf_plan *plan, const double wi[3], const double wo[3],
+                      double *pdf);
+int ctd_brdf_plan_albedo(const ctd_brdf_plan *plan, double cos_theta_i, unsigned lobes,
+                         double *out);
+/* Batch forms: wi, u, wo are n x 3, pdf and cos_theta_i n, weight and out
+ * n x n_wavelengths, lobe (may be NULL) n.  Every point is done; the call
+ * returns the first failing status. */
+int ctd_brdf_plan_sample_batch(const ctd_brdf_plan *plan, size_t n, const double *wi,
+                               const double *u, double *wo, double *pdf, double *weight,
+                               unsigned *lobe);
+int ctd_brdf_plan_pdf_batch(const ctd_brdf_plan *plan, size_t n, const double *wi,
+                            const double *wo, double *pdf);
+int ctd_brdf_plan_albedo_batch(const ctd_brdf_plan *plan, size_t n, const double *cos_theta_i,
+                               unsigned lobes, double *out);
 
 /* Unpolarised Fresnel reflectance at cos_theta in [0, 1] for the complex
  * index eta + i k (k = 0: dielectric, with total internal reflection when

@@ -117,6 +117,7 @@
 #include "ctd.h"
 #include "runtime/fastmath.h"   /* inline exp, log, pow, 1 - e^-x */
 #include "runtime/table_impl.h" /* ctd__warp, ctd__rel_factor, ctd__axis_stencil: the lookup's own */
+#include "runtime/brdf_impl.h"  /* the accessors for sample.c, at the end */
 
 #include <math.h>
 #include <stddef.h>
@@ -1716,6 +1717,7 @@ struct ctd_brdf_plan {
     slice g1s, *rns, cvs;
     size_t n_rns;        /* renorm slices built                          */
     int have_g1s, have_cvs;
+    ctd__sampler *smp;   /* sampling and albedo tables (sample.c)        */
 };
 
 void ctd_brdf_plan_free(ctd_brdf_plan *p)
@@ -1723,6 +1725,7 @@ void ctd_brdf_plan_free(ctd_brdf_plan *p)
     size_t j;
     if (p == NULL)
         return;
+    ctd__sampler_free(p->smp);
     slice_free(&p->g1s);
     slice_free(&p->cvs);
     for (j = 0; j < p->n_rns; j++)
@@ -1771,6 +1774,9 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
     size_t j, nw = n_wavelengths;
     int rc, fail = 0;
 
+    unsigned sampling = lobes & CTD_PLAN_SAMPLING; /* sample.c's tables, on request */
+
+    lobes &= ~CTD_PLAN_SAMPLING;
     if (out == NULL)
         return CTD_E_INVAL;
     *out = NULL;
@@ -1894,6 +1900,8 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
             eval_quick1, eval_quick2, eval_quick3, eval_quick4};
         s->quick = quick[nw - 1];
     }
+    if (sampling && (rc = ctd__sampler_build(p, &p->smp)) != CTD_OK) /* sample.c */
+        goto fail;
     *out = p;
     return CTD_OK;
 fail:
@@ -1995,4 +2003,66 @@ int ctd_brdf_eval_batch(const ctd_brdf_tables *tables, const ctd_material *m,
             first = rc;
     }
     return first;
+}
+
+/* ---- accessors for sample.c ---- */
+/* What src/runtime/sample.c (sampling, pdf, albedo) reads of a plan;
+ * declared in src/runtime/brdf_impl.h.  The sampler itself hangs off the
+ * plan (struct ctd_brdf_plan's smp, built by ctd_brdf_plan_create). */
+
+const ctd__sampler *ctd__brdf_plan_sampler(const ctd_brdf_plan *plan)
+{
+    return plan != NULL ? plan->smp : NULL;
+}
+
+void ctd__brdf_plan_info(const ctd_brdf_plan *plan, ctd__plan_info *info)
+{
+    const prep *s = &plan->s;
+    info->beta = s->m.beta;
+    info->p = s->m.p;
+    info->c = s->m.c;
+    info->ln_norm = s->ln_norm;
+    info->nw = s->nw;
+    info->spec = (s->lobes & CTD_LOBE_SPECULAR) != 0;
+    info->diffr = s->need_conv;
+    info->diffuse = s->need_diffuse;
+}
+
+double ctd__brdf_plan_b_lambda(const ctd_brdf_plan *plan, size_t j)
+{
+    return plan->s.wc[j].B;
+}
+
+int ctd__brdf_plan_eval_lobes(const ctd_brdf_plan *plan, const double wi[3],
+                              const double wo[3], unsigned lobes, double *out)
+{
+    /* the plan's state with fewer lobes: every need_* only shrinks, so the
+     * plan's slices and its quick path still apply */
+    prep s = plan->s;
+    s.lobes &= lobes;
+    s.need_conv = s.need_conv && (s.lobes & CTD_LOBE_DIFFRACTION) != 0;
+    s.need_diffuse = s.need_diffuse && (s.lobes & CTD_LOBE_DIFFUSE) != 0;
+    if ((s.lobes & (CTD_LOBE_SPECULAR | CTD_LOBE_DIFFRACTION)) == 0)
+        s.quick = NULL;
+    return eval_point(&s, wi, wo, out, NULL);
+}
+
+double ctd__brdf_plan_g1(const ctd_brdf_plan *plan, double c, double sn)
+{
+    double g = 1.0;
+    unsigned cl = 0;
+    if (!plan->s.need_g || g1_of(&plan->s, c, sn, &g, &cl) != CTD_OK)
+        return 1.0;
+    return g;
+}
+
+double ctd__brdf_plan_uprime(const ctd_brdf_plan *plan, double u)
+{
+    double r0 = 0.0, r1 = 0.0;
+    int direct = 0;
+    unsigned cl = 0;
+    if (!plan->s.need_conv || plan->s.t.conv == NULL ||
+        conv_pair(&plan->s, u, 0.0, 1.0, &r0, &r1, &direct, &cl) != CTD_OK || direct)
+        return -1.0;
+    return r1;
 }

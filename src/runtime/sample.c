@@ -1,0 +1,883 @@
+/*
+ * sample.c - importance sampling, its density and the directional albedo of
+ * a BRDF plan (ctd_brdf_plan_sample, _pdf, _albedo).  It owns the plan's
+ * sampling tables (ctd__sampler), built by ctd_brdf_plan_create, and reads
+ * the plan through the accessors of brdf_impl.h.  libm only.
+ *
+ * The proposal is a mixture over the plan's lobes k (specular, diffraction,
+ * diffuse) with probabilities P_k(cos theta_i) taken from the lobes'
+ * albedos, so that it follows the BRDF at every incidence:
+ *
+ *   pdf(wo) = sum_k P_k pdf_k(wo),   weight = rho(wi, wo) cos theta_o / pdf(wo).
+ *
+ * Specular lobe, from the EPD itself.  In unit-roughness slopes s (physical
+ * slope / beta) the EPD is f(s) d^2s = N(p) exp(-|s|^(2p)) d^2s, and
+ * x = |s|^(2p) follows a Gamma(1/p, 1) law (the density of |s| is
+ * 2 pi N r exp(-r^(2p))).  The visible normals of wi have the density
+ * f(s) (1 + t s_x)^+ G1(wi), t = beta tan theta_i, s_x the slope along wi's
+ * azimuth, since (wi.m)/(cos theta_i cos theta_m) = 1 + t s_x.  The proposal
+ * follows it without a two-dimensional table, as the mixture
+ *   q(s) = alpha f(s) min(2, (1 + t s_x)^+)
+ *        + (1 - alpha) f(s) s_x^+ / E[s_x^+],   alpha = G1(wi):
+ *  - the first component draws s ~ f (x from Gamma(1/p), azimuth uniform)
+ *    and keeps it with probability min(1, max(0, (1 + t s_x)/2)), else
+ *    mirrors s_x: for f symmetric in s_x this gives exactly
+ *    f(s) min(2, (1 + t s_x)^+), mass 1, no back-facing facet;
+ *  - the second draws |s|^(2p) from Gamma(3/(2p)) (the density of |s| is
+ *    then proportional to r^2 exp(-r^(2p))) and sin psi uniform in [-1, 1]
+ *    (density cos psi / 2 over the facets facing wi), E[s_x^+] =
+ *    Gamma(3/(2p)) / (pi Gamma(1/p)).
+ * Since (1 + t s_x)^+ = min(2, .) + (t s_x - 1)^+ and the second part has
+ * mass Lambda = 1/G1 - 1 ~ t E[s_x^+], q is close to the visible normals
+ * (weight ~ G1(wo) F A_spec) at grazing incidence, where D cos sampling
+ * has weights proportional to 1 + t s_x.  The half vector's density is
+ * q(s) per unit slope area, D(m) cos theta_m M(m) per steradian (M = q/f),
+ * and wo = 2 (wi.m) m - wi has pdf_spec(wo) = D(m) cos theta_m M / (4 wi.m).
+ *
+ * The inverse CDFs of the two Gamma laws are tables made with the plan: ln x
+ * at NQ nodes uniform in w = ln(u / (1 - u)) over [-WQ, WQ] (u from 3e-17 to
+ * 1 - 3e-17), each solved by Newton on ln P(a, x) or ln Q(a, x) (series and
+ * continued fraction below), interpolated by cubic Hermite with the exact
+ * slopes dz/dw = u (1 - u) / (x f_a(x)).  The interpolated quantile is
+ * within ICDF_TOL of the exact one (tests/test_sample.c), so the density of
+ * the drawn x is the Gamma density to that relative error.
+ *
+ * Diffraction lobe, from its fitted form.  With g = (wi + wo)_xy, the
+ * frequency times lambda, sin theta_h = |g| / (2 cos theta_d) and
+ * 4 uprime^2 sin^2 theta_h = (uprime / cos theta_d)^2 |g|^2, and
+ * d^2g = cos theta_o dw_o: the lobe times cos theta_o is the power law
+ * (1 + k^2 |g|^2)^(-(c+1)/2) in the plane of g, times factors that vary
+ * slowly (G, F, 1 - A_spec, T, scale).  The proposal freezes
+ * k = uprime(u = b/lambda cos theta_i) / cos theta_i (its value at the
+ * mirror direction, where cos theta_d = cos theta_i; the geometric mean
+ * over the wavelengths) and truncates it to |g| <= R = 1 + sin theta_i,
+ * which holds every g of the hemisphere.  Its radial CDF
+ * 1 - (1 + k^2 r^2)^(-(c-1)/2), divided by its value F_R at R, inverts in
+ * closed form; pdf_diffr(wo) = (c-1)/(2 pi) k^2 (1 + k^2 |g|^2)^(-(c+1)/2)
+ * cos theta_o / F_R.  Draws with |wo_xy| >= 1 leave the hemisphere.
+ *
+ * Diffuse base: cosine sampling, pdf = cos theta_o / pi.
+ *
+ * Draws that leave the upper hemisphere (a facet that reflects wi below the
+ * horizon, a diffraction frequency outside the disc) are the proposal's
+ * mass below the horizon: sample returns them as pdf = 0, weight = 0 (the
+ * path ends), and the pdf integrates over the hemisphere to 1 minus that
+ * mass.
+ *
+ * Tables over cos theta_i.  Every quantity the mixture needs at wi is a
+ * function of c = cos theta_i alone, tabulated at NC nodes uniform in
+ * s = sqrt(c) (dense at grazing incidence, where everything changes) and
+ * interpolated linearly in s: the lobe probabilities, alpha = G1(wi), ln k.
+ * sample and pdf interpolate the same values, so they agree exactly; the
+ * interpolation only makes the proposal a little less close to the BRDF.
+ *
+ * Albedo.  a_k(c) = integral of rho_k cos theta_o over the hemisphere, per
+ * wavelength, at the same nodes, by product Gauss rules in the variables of
+ * each lobe's proposal, where the integrand is smooth and bounded:
+ *  - specular: E_f[rho_spec cos theta_o 4 (wi.m) / (D(m) cos theta_m)] =
+ *    E_f[F A_spec G (1 + t s_x)^+], Gauss-Legendre in the Gamma(1/p) CDF
+ *    and the midpoint rule in the slope azimuth over [0, pi] (symmetry);
+ *  - diffraction: E[rho_diffr / p(g)] under the truncated power law of its
+ *    proposal, Gauss-Legendre in its radial CDF, midpoint in azimuth;
+ *  - diffuse: 2 pi integral of rho_diffuse(c, mu) mu dmu, Gauss-Legendre.
+ * ctd_brdf_plan_albedo interpolates the table (cubic in s, four nodes,
+ * clamped to >= 0).  The error against a brute-force two-dimensional
+ * quadrature of rho cos over wo is measured in tests/test_sample.c and
+ * stated in ctd.h and docs/sampling.md.  The lobe probabilities use the
+ * albedos averaged over the wavelengths, each lobe with at least PFLOOR of
+ * the total, so that no lobe with rho > 0 has zero probability.
+ */
+#include "ctd.h"
+#include "runtime/brdf_impl.h"
+#include "runtime/fastmath.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define PI 3.14159265358979323846
+
+#define NC 17        /* nodes in s = sqrt(cos theta_i), s = i / (NC - 1)   */
+#define NQ 97        /* inverse-CDF nodes in w = logit(u) ...              */
+#define WQ 24.0      /* ... over [-WQ, WQ]; linear beyond                  */
+#define PFLOOR 0.02  /* minimum share of a lobe in the mixture             */
+#define QR 10        /* albedo rules: Gauss nodes in a lobe's radial CDF,  */
+#define QA 6         /* in the azimuth's arc above the horizon,            */
+#define QF 10        /* in cos theta_o (diffuse)                           */
+
+/* x when finite and > 0, else 0 */
+static inline double fin_pos(double x)
+{
+    return x > 0.0 && x < HUGE_VAL ? x : 0.0;
+}
+
+/* Columns of a node's row in the mixture table. */
+enum { R_PS, R_PD, R_GAMMA, R_ALPHA, R_LNK, R_N };
+
+typedef struct icdf {
+    double a;          /* shape of the Gamma law                          */
+    double z[NQ];      /* ln x at w_i = -WQ + i h                         */
+    double dz[NQ];     /* dz/dw there, times h (Hermite form)             */
+} icdf;
+
+struct ctd__sampler {
+    size_t nw;
+    double beta, p, inv2p, ce, ln_norm, eplus;
+    int spec, diffr, diffuse; /* the lobes of the mixture; cosine sampling
+                                 (diffuse) also when the plan has no lobe
+                                 that is not identically 0                */
+    icdf gam1, gam3;            /* Gamma(1/p), Gamma(3/(2p))               */
+    double row[NC][R_N];
+    double *alb;                /* NC x 3 x nw albedos: lobe k = 0, 1, 2    */
+};
+
+/* ---- the regularised incomplete gamma function ---------------------------- */
+
+/* ln P(a, x) and ln Q(a, x) for a > 0, x > 0, and lx = ln(x^a e^-x / Gamma(a)).
+ * Below x = a + 1 the series P = x^a e^-x / Gamma(a) sum_n x^n / (a (a+1) ...
+ * (a+n)); above, Q = x^a e^-x / Gamma(a) / (x + 1 - a - 1 (1 - a) / (x + 3 - a
+ * - 2 (2 - a) / (x + 5 - a - ...))) by the modified Lentz method.  Both to a
+ * few ulps of the sum; the other from log1p(-e^.) (the series side keeps
+ * P <= P(a, a + 1) < 1, the fraction side Q < 1, so neither cancels). */
+static void gamma_lpq(double a, double lga, double x, double *lp, double *lq, double *lx)
+{
+    double l = a * log(x) - x - lga;
+    int n;
+    *lx = l;
+    if (x < a + 1.0) {
+        double term = 1.0 / a, sum = term;
+        for (n = 1; n < 1000; n++) {
+            term *= x / (a + n);
+            sum += term;
+            if (term < sum * 1e-17)
+                break;
+        }
+        *lp = l + log(sum);
+        *lq = log1p(-exp(*lp));
+    } else {
+        const double tiny = 1e-300;
+        double b = x + 1.0 - a, cc = 1.0 / tiny, d = 1.0 / b, h = d;
+        for (n = 1; n < 1000; n++) {
+            double an = -n * (n - a), del;
+            b += 2.0;
+            d = an * d + b;
+            if (fabs(d) < tiny)
+                d = tiny;
+            cc = b + an / cc;
+            if (fabs(cc) < tiny)
+                cc = tiny;
+            d = 1.0 / d;
+            del = d * cc;
+            h *= del;
+            if (fabs(del - 1.0) < 4e-16) /* 2 ulps: 1e-16 may never be met */
+                break;
+        }
+        *lq = l + log(h);
+        *lp = log1p(-exp(*lq));
+    }
+}
+
+/* ln x with P(a, x) = u, where lu = ln u, lv = ln(1 - u), by Newton in
+ * z = ln x from z0 on ln P = lu (u <= 1/2) or ln Q = lv: d ln P / dz =
+ * x f_a(x) / P, d ln Q / dz = -x f_a(x) / Q.  Steps limited to 2 (both are
+ * monotone in z); 1e-13 in z.  *lx_out = ln(x^a e^-x / Gamma(a)) there. */
+static double gamma_quantile_ln(double a, double lga, double lu, double lv, double z0,
+                                double *lx_out)
+{
+    double z = z0, lx = 0.0;
+    int it, lower = lu <= lv;
+    for (it = 0; it < 100; it++) {
+        double lp, lq, step;
+        gamma_lpq(a, lga, exp(z), &lp, &lq, &lx);
+        if (lower)
+            step = (lp - lu) / exp(lx - lp);
+        else
+            step = -(lq - lv) / exp(lx - lq);
+        if (!(step == step))
+            break;
+        if (step > 2.0)
+            step = 2.0;
+        if (step < -2.0)
+            step = -2.0;
+        z -= step;
+        if (fabs(step) < 1e-13 * (1.0 + fabs(z)))
+            break;
+    }
+    *lx_out = lx; /* at the last iterate but one: within 1e-13 of z */
+    return z;
+}
+
+/* The table of ln x(u) for Gamma(a): solved at the nodes from the middle
+ * outwards, each Newton started from the Hermite prediction z + dz of its
+ * neighbour (one or two steps). */
+static void icdf_build(icdf *t, double a)
+{
+    double lga = lgamma(a), h = 2.0 * WQ / (NQ - 1), z0;
+    int i, mid = (NQ - 1) / 2, dir;
+    t->a = a;
+    /* the median: ~ a (1 - 1/(9a))^3 (Wilson-Hilferty), for small a from
+     * P ~ x^a / Gamma(a + 1) */
+    z0 = a > 0.5 ? log(a) + 3.0 * log(1.0 - 1.0 / (9.0 * a)) : (log(0.5) + lgamma(a + 1.0)) / a;
+    for (dir = 1; dir >= -1; dir -= 2) {
+        double zp = z0, dp = 0.0;
+        for (i = dir == 1 ? mid : mid - 1; i >= 0 && i < NQ; i += dir) {
+            double w = -WQ + h * i, lu = -log1p(exp(-w)), lv = -log1p(exp(w)), lx;
+            zp = gamma_quantile_ln(a, lga, lu, lv, zp + dir * dp, &lx);
+            t->z[i] = zp;
+            /* dz/dw = u (1 - u) / (x f_a(x)) = e^(lu + lv - lx) */
+            t->dz[i] = dp = h * exp(lu + lv - lx);
+            if (dir == 1 && i == mid)
+                z0 = zp - dp;
+        }
+    }
+}
+
+/* ln x at u in [0, 1): cubic Hermite in w = ln(u / (1 - u)) on the table,
+ * linear beyond it (u below 3.8e-11 or above 1 - 3.8e-11), continuous and
+ * increasing. */
+static inline double icdf_eval(const icdf *t, double u)
+{
+    const double s = (NQ - 1) / (2.0 * WQ);
+    double g, f, f2, f3;
+    int i;
+    if (!(u > 0.0))
+        return t->z[0] - 40.0 * s * t->dz[0]; /* u = 0: w = -64 */
+    g = (ctd__flog(u / (1.0 - u)) + WQ) * s;
+    if (!(g > 0.0))
+        return t->z[0] + g * t->dz[0];
+    if (g >= NQ - 1)
+        return t->z[NQ - 1] + (g - (NQ - 1)) * t->dz[NQ - 1];
+    i = (int)g;
+    f = g - i;
+    f2 = f * f;
+    f3 = f2 * f;
+    return (2.0 * f3 - 3.0 * f2 + 1.0) * t->z[i] + (f3 - 2.0 * f2 + f) * t->dz[i] +
+           (3.0 * f2 - 2.0 * f3) * t->z[i + 1] + (f3 - f2) * t->dz[i + 1];
+}
+
+/* ---- Gauss-Legendre ------------------------------------------------------- */
+
+/* n nodes and weights of Gauss-Legendre on [0, 1]: Newton on P_n from the
+ * Chebyshev-like start cos(pi (i + 3/4) / (n + 1/2)), P_n and P_n' by the
+ * three-term recurrence; nodes to 1e-15. */
+static void gauss01(int n, double *x, double *w)
+{
+    int i, j, it;
+    for (i = 0; i < n; i++) {
+        double t = cos(PI * (i + 0.75) / (n + 0.5)), p0, p1, dp = 1.0;
+        for (it = 0; it < 100; it++) {
+            double dt;
+            p0 = 1.0;
+            p1 = t;
+            for (j = 2; j <= n; j++) {
+                double p2 = ((2.0 * j - 1.0) * t * p1 - (j - 1.0) * p0) / j;
+                p0 = p1;
+                p1 = p2;
+            }
+            if (n == 1) {
+                p1 = t;
+                p0 = 1.0;
+            }
+            dp = n * (t * p1 - p0) / (t * t - 1.0);
+            dt = p1 / dp;
+            t -= dt;
+            if (fabs(dt) < 1e-16)
+                break;
+        }
+        x[i] = 0.5 * (1.0 - t);
+        w[i] = 1.0 / ((1.0 - t * t) * dp * dp);
+    }
+}
+
+/* ---- the proposal ----------------------------------------------------------- */
+
+/* The mixture's row at cos theta_i = c: linear in s = sqrt(c). */
+static inline void row_at(const ctd__sampler *m, double c, double r[R_N])
+{
+    double g = sqrt(c) * (NC - 1), f;
+    int i, k;
+    if (!(g > 0.0))
+        g = 0.0;
+    i = (int)g;
+    if (i > NC - 2)
+        i = NC - 2;
+    f = g - i;
+    for (k = 0; k < R_N; k++)
+        r[k] = (1.0 - f) * m->row[i][k] + f * m->row[i + 1][k];
+}
+
+/* The slope frame of wi: unit azimuth (ex, ey) (any when sin theta_i = 0). */
+typedef struct frame {
+    double ci, si, ex, ey, t; /* t = beta tan theta_i */
+} frame;
+
+static inline void frame_of(const ctd__sampler *m, const double *wi, frame *f)
+{
+    double s2 = wi[0] * wi[0] + wi[1] * wi[1];
+    f->ci = wi[2];
+    f->si = sqrt(s2);
+    if (f->si > 0.0) {
+        f->ex = wi[0] / f->si;
+        f->ey = wi[1] / f->si;
+    } else {
+        f->ex = 1.0;
+        f->ey = 0.0;
+    }
+    f->t = m->beta * f->si / f->ci;
+}
+
+/* F_R = 1 - (1 + k^2 R^2)^(-(c-1)/2), R = 1 + sin theta_i: the truncated
+ * diffraction proposal's mass. */
+static inline double diffr_mass(const ctd__sampler *m, double k, double si)
+{
+    double R = 1.0 + si;
+    return -expm1(-m->ce * log1p(k * k * R * R));
+}
+
+/* The specular proposal's density of wo (unit, above the horizon). */
+static double pdf_spec(const ctd__sampler *m, const frame *f, double alpha, const double *wi,
+                       const double *wo)
+{
+    double hx = wi[0] + wo[0], hy = wi[1] + wo[1], hz = wi[2] + wo[2];
+    double l2 = hx * hx + hy * hy + hz * hz, il, cd, ch, sx, sy, r2, x, a, M, lnd;
+    if (!(l2 > 1e-300) || !(hz > 0.0))
+        return 0.0;
+    il = 1.0 / sqrt(l2);
+    ch = hz * il;
+    cd = (wi[0] * hx + wi[1] * hy + wi[2] * hz) * il;
+    if (!(cd > 0.0))
+        return 0.0;
+    /* unit slopes along and across wi's azimuth */
+    sx = (hx * f->ex + hy * f->ey) / (hz * m->beta);
+    sy = (hy * f->ex - hx * f->ey) / (hz * m->beta);
+    r2 = sx * sx + sy * sy;
+    x = r2 > 0.0 ? ctd__fexp(m->p * ctd__flog(r2)) : 0.0; /* |s|^(2p) */
+    if (!(x < 745.0))
+        return 0.0;
+    a = 1.0 + f->t * sx;
+    M = alpha * (a < 2.0 ? (a > 0.0 ? a : 0.0) : 2.0);
+    if (sx > 0.0)
+        M += (1.0 - alpha) * sx / m->eplus;
+    if (!(M > 0.0))
+        return 0.0;
+    /* D cos theta_m = N/beta^2 e^-x / cos^3 theta_m; in logs at tiny cosines */
+    if (ch > 1e-3)
+        return exp(m->ln_norm - x) / (ch * ch * ch) * M / (4.0 * cd);
+    lnd = m->ln_norm - x - 3.0 * log(ch) + log(M / (4.0 * cd));
+    return lnd < 700.0 ? exp(lnd) : 0.0;
+}
+
+/* The diffraction proposal's density of wo, at k = e^lnk. */
+static double pdf_diffr(const ctd__sampler *m, double k, double FR, const double *wi,
+                        const double *wo)
+{
+    double gx = wi[0] + wo[0], gy = wi[1] + wo[1], k2 = k * k, q;
+    if (!(FR > 0.0))
+        return 0.0;
+    q = log1p(k2 * (gx * gx + gy * gy));
+    return m->ce / PI * k2 * exp(-(m->ce + 1.0) * q) * wo[2] / FR;
+}
+
+/* The mixture's density, with the row at wi already looked up. */
+static double pdf_mix(const ctd__sampler *m, const frame *f, const double *r, double k,
+                      double FR, const double *wi, const double *wo)
+{
+    double pd = 0.0;
+    if (r[R_PS] > 0.0)
+        pd += r[R_PS] * pdf_spec(m, f, r[R_ALPHA], wi, wo);
+    if (r[R_PD] > 0.0)
+        pd += r[R_PD] * (1.0 - r[R_GAMMA]) * pdf_diffr(m, k, FR, wi, wo);
+    /* cosine: the diffuse base's share and the diffraction lobe's gamma */
+    pd += (1.0 - r[R_PS] - r[R_PD] * (1.0 - r[R_GAMMA])) * wo[2] / PI;
+    return fin_pos(pd);
+}
+
+/* The largest double below 1: a rescaled uniform stays in [0, 1). */
+#define BELOW1 0.99999999999999988898
+
+/* Draws wo from the mixture; returns the lobe, with wo[2] = 0 when the draw
+ * left the hemisphere. */
+static unsigned draw(const ctd__sampler *m, const frame *f, const double *r, double k,
+                     double FR, const double *wi, const double *u, double *wo)
+{
+    double u0 = u[0], u1 = u[1], u2 = u[2];
+    wo[0] = wo[1] = wo[2] = 0.0;
+    if (u0 < r[R_PS]) {
+        double alpha = r[R_ALPHA], sx, sy, rr, mx, my, il, cd;
+        u0 /= r[R_PS];
+        if (u0 < alpha) {
+            /* s ~ f, then kept with probability (1 + t s_x)/2 in [0, 1], else
+             * mirrored in s_x */
+            double psi = 2.0 * PI * u2, keep;
+            u0 = u0 / alpha;
+            rr = exp(icdf_eval(&m->gam1, u1) * m->inv2p);
+            sx = rr * cos(psi);
+            sy = rr * sin(psi);
+            keep = 0.5 * (1.0 + f->t * sx);
+            if (u0 >= keep)
+                sx = -sx;
+        } else {
+            /* |s|^(2p) ~ Gamma(3/(2p)), sin psi uniform: f(s) s_x^+ / E[s_x^+] */
+            double sn = 2.0 * u2 - 1.0;
+            rr = exp(icdf_eval(&m->gam3, u1) * m->inv2p);
+            sx = rr * sqrt((1.0 - sn) * (1.0 + sn));
+            sy = rr * sn;
+        }
+        /* the facet's normal, from the slopes in wi's frame */
+        mx = m->beta * (sx * f->ex - sy * f->ey);
+        my = m->beta * (sx * f->ey + sy * f->ex);
+        il = 1.0 / sqrt(mx * mx + my * my + 1.0);
+        if (!(il > 0.0))
+            return CTD_LOBE_SPECULAR;
+        mx *= il;
+        my *= il;
+        cd = wi[0] * mx + wi[1] * my + wi[2] * il;
+        if (cd > 0.0 && 2.0 * cd * il - wi[2] > 0.0) {
+            wo[0] = 2.0 * cd * mx - wi[0];
+            wo[1] = 2.0 * cd * my - wi[1];
+            wo[2] = 2.0 * cd * il - wi[2];
+        }
+        return CTD_LOBE_SPECULAR;
+    }
+    if (u0 < r[R_PS] + r[R_PD] * (1.0 - r[R_GAMMA])) {
+        /* |g| from 1 - (1 + k^2 |g|^2)^(-ce) = u1 F_R, azimuth uniform */
+        double v = u1 * FR, R, psi = 2.0 * PI * u2, ox, oy, o2;
+        R = sqrt(expm1(-log1p(-v) / m->ce)) / k;
+        ox = R * cos(psi) - wi[0];
+        oy = R * sin(psi) - wi[1];
+        o2 = ox * ox + oy * oy;
+        if (o2 < 1.0) {
+            wo[0] = ox;
+            wo[1] = oy;
+            wo[2] = sqrt(1.0 - o2);
+        }
+        return CTD_LOBE_DIFFRACTION;
+    }
+    {
+        double rr = sqrt(u1), psi = 2.0 * PI * u2;
+        wo[0] = rr * cos(psi);
+        wo[1] = rr * sin(psi);
+        wo[2] = sqrt(1.0 - u1);
+        return u0 < r[R_PS] + r[R_PD] ? CTD_LOBE_DIFFRACTION : CTD_LOBE_DIFFUSE;
+    }
+}
+
+/* ---- building the tables ---------------------------------------------------- */
+
+/* The albedos of the plan's lobes at cos theta_i = c > 0 (out[3 nw]: lobe
+ * 0 specular, 1 diffraction, 2 diffuse), by the rules of the header
+ * comment; k is the diffraction proposal's k at c.  rho is scratch [nw]. */
+typedef struct rules {
+    double xr[QR], wr[QR], xa[QA], wa[QA], xf[QF], wf[QF];
+} rules;
+
+/* The azimuths psi in [0, pi] where a point at "radius" r of a lobe's
+ * variables is above the horizon are those with cos psi > b: the arc
+ * [0, acos b] (psi_max; 0 when b >= 1, pi when b <= -1).  Integrating over
+ * that arc only, with Gauss-Legendre, leaves no discontinuity in psi (the
+ * integrand goes to 0 at the arc's end with G1(wo)). */
+static double arc_of(double b)
+{
+    return b >= 1.0 ? 0.0 : (b <= -1.0 ? PI : acos(b));
+}
+
+static int albedo_node(const ctd_brdf_plan *plan, const ctd__sampler *m, double c, double k,
+                       const rules *q, double *out, double *rho)
+{
+    size_t nw = m->nw, j;
+    double wi[3], si = sqrt((1.0 - c) * (1.0 + c));
+    int a, b, rc;
+    wi[0] = si;
+    wi[1] = 0.0;
+    wi[2] = c;
+    memset(out, 0, sizeof(double) * 3 * nw);
+    if (m->spec) {
+        /* E_f[rho cos_o 4 (wi.m) / (D cos theta_m)] = E_f[F A G (1 + t s_x)]
+         * over (Gamma CDF, azimuth).  With L^2 = 1 + beta^2 r^2, wo_z =
+         * 2 (si beta s_x + c) / L^2 - c > 0 is s_x > c (beta^2 r^2 - 1) /
+         * (2 si beta), which also makes the facet face wi. */
+        for (a = 0; a < QR; a++) {
+            double x = exp(icdf_eval(&m->gam1, q->xr[a])), rr = exp(log(x) * m->inv2p), pm;
+            double br2 = m->beta * m->beta * rr * rr;
+            if (si > 0.0)
+                pm = arc_of(c * (br2 - 1.0) / (2.0 * si * m->beta * rr));
+            else
+                pm = br2 < 1.0 ? PI : 0.0;
+            if (!(pm > 0.0) || x > 700.0)
+                continue;
+            for (b = 0; b < QA; b++) {
+                double psi = pm * q->xa[b], sx = rr * cos(psi), sy = rr * sin(psi);
+                double mx = m->beta * sx, my = m->beta * sy, il = 1.0 / sqrt(mx * mx + my * my + 1.0);
+                double cd = (si * mx + c) * il, wo[3], dch, wt;
+                wo[0] = 2.0 * cd * mx * il - si;
+                wo[1] = 2.0 * cd * my * il;
+                wo[2] = 2.0 * cd * il - c;
+                if (!(cd > 0.0) || !(wo[2] > 0.0))
+                    continue;
+                if ((rc = ctd__brdf_plan_eval_lobes(plan, wi, wo, CTD_LOBE_SPECULAR, rho)) != CTD_OK)
+                    return rc;
+                /* D cos theta_m = N/beta^2 e^-x / cos^3 theta_m, cos theta_m = il */
+                dch = exp(m->ln_norm - x) / (il * il * il);
+                wt = q->wr[a] * q->wa[b] * (pm / PI) * 4.0 * wo[2] * cd / dch;
+                for (j = 0; j < nw; j++)
+                    out[j] += wt * rho[j];
+            }
+        }
+    }
+    if (m->diffr) {
+        /* E[rho / p(g)] under the truncated power law; wo_xy = g - wi_xy is
+         * inside the unit disc for cos psi > (R^2 + si^2 - 1) / (2 R si) */
+        double FR = diffr_mass(m, k, si), k2 = k * k;
+        for (a = 0; a < QR && FR > 0.0; a++) {
+            double v = q->xr[a] * FR, R = sqrt(expm1(-log1p(-v) / m->ce)) / k, pm;
+            double pg = m->ce / PI * k2 * exp(-(m->ce + 1.0) * log1p(k2 * R * R)) / FR;
+            if (si > 0.0 && R > 0.0)
+                pm = arc_of((R * R + si * si - 1.0) / (2.0 * R * si));
+            else
+                pm = R < 1.0 ? PI : 0.0;
+            if (!(pm > 0.0) || !(pg > 0.0))
+                continue;
+            for (b = 0; b < QA; b++) {
+                double psi = pm * q->xa[b], wo[3], o2, wt;
+                wo[0] = R * cos(psi) - si;
+                wo[1] = R * sin(psi);
+                o2 = wo[0] * wo[0] + wo[1] * wo[1];
+                if (!(o2 < 1.0))
+                    continue;
+                wo[2] = sqrt(1.0 - o2);
+                if ((rc = ctd__brdf_plan_eval_lobes(plan, wi, wo, CTD_LOBE_DIFFRACTION, rho)) !=
+                    CTD_OK)
+                    return rc;
+                wt = q->wr[a] * q->wa[b] * (pm / PI) / pg;
+                for (j = 0; j < nw; j++)
+                    out[nw + j] += wt * rho[j];
+            }
+        }
+    }
+    if (m->diffuse) {
+        /* 2 pi integral of rho(c, mu) mu dmu */
+        for (a = 0; a < QF; a++) {
+            double mu = q->xf[a], wo[3], wt;
+            wo[0] = sqrt((1.0 - mu) * (1.0 + mu));
+            wo[1] = 0.0;
+            wo[2] = mu;
+            if ((rc = ctd__brdf_plan_eval_lobes(plan, wi, wo, CTD_LOBE_DIFFUSE, rho)) != CTD_OK)
+                return rc;
+            wt = 2.0 * PI * q->wf[a] * mu;
+            for (j = 0; j < nw; j++)
+                out[2 * nw + j] += wt * rho[j];
+        }
+    }
+    for (j = 0; j < 3 * nw; j++)
+        out[j] = fin_pos(out[j]);
+    return CTD_OK;
+}
+
+void ctd__sampler_free(ctd__sampler *smp)
+{
+    if (smp != NULL) {
+        free(smp->alb);
+        free(smp);
+    }
+}
+
+int ctd__sampler_build(const ctd_brdf_plan *plan, ctd__sampler **out)
+{
+    ctd__plan_info in;
+    ctd__sampler *m;
+    double *rho;
+    rules qr;
+    size_t nw, j;
+    int i, rc = CTD_OK;
+
+    *out = NULL;
+    ctd__brdf_plan_info(plan, &in);
+    nw = in.nw;
+    m = calloc(1, sizeof *m);
+    if (m == NULL)
+        return CTD_E_NOMEM;
+    m->alb = calloc(NC * 3 * nw + nw, sizeof(double));
+    if (m->alb == NULL) {
+        free(m);
+        return CTD_E_NOMEM;
+    }
+    rho = m->alb + NC * 3 * nw;
+    m->nw = nw;
+    m->beta = in.beta;
+    m->p = in.p;
+    m->inv2p = 0.5 / in.p;
+    m->ce = 0.5 * (in.c - 1.0);
+    m->ln_norm = in.ln_norm;
+    m->spec = in.spec;
+    m->diffr = in.diffr;
+    m->diffuse = in.diffuse || (!in.spec && !in.diffr);
+    if (m->spec) {
+        m->eplus = exp(lgamma(1.5 / in.p) - lgamma(1.0 / in.p)) / PI;
+        icdf_build(&m->gam1, 1.0 / in.p);
+        icdf_build(&m->gam3, 1.5 / in.p);
+    }
+    gauss01(QR, qr.xr, qr.wr);
+    gauss01(QA, qr.xa, qr.wa);
+    gauss01(QF, qr.xf, qr.wf);
+    for (i = 0; i < NC; i++) {
+        double s = (double)i / (NC - 1), c = s * s, cc = c > 1e-4 ? c : 1e-4, k = 1.0;
+        double A[3] = {0.0, 0.0, 0.0}, tot, *r = m->row[i], *al = m->alb + (size_t)i * 3 * nw;
+        int q, nact = m->spec + m->diffr + m->diffuse;
+        if (m->diffr) {
+            double lk = 0.0;
+            for (j = 0; j < nw; j++) {
+                double B = ctd__brdf_plan_b_lambda(plan, j), up = ctd__brdf_plan_uprime(plan, B * cc);
+                if (!(up >= 0.0))
+                    up = B * cc; /* no conv table: the flat large scale's uprime = u */
+                /* k = uprime / cos theta_d, at most b/lambda (uprime <= u; a u
+                 * below the table's range must not make the proposal a spike) */
+                up = up < B * cc ? up / cc : B;
+                lk += log(up > 1e-3 ? up : 1e-3);
+            }
+            k = exp(lk / (double)nw);
+        }
+        r[R_LNK] = log(k);
+        r[R_GAMMA] = m->diffr ? 1.0 - c : 0.0;
+        r[R_ALPHA] = m->spec ? ctd__brdf_plan_g1(plan, c, sqrt((1.0 - c) * (1.0 + c))) : 1.0;
+        /* node 0 (grazing incidence) at cos theta_i = 1e-6: the albedos'
+         * limits there are not 0 (the specular lobe's tends to a constant) */
+        if ((rc = albedo_node(plan, m, c > 1e-6 ? c : 1e-6, k, &qr, al, rho)) != CTD_OK)
+            break;
+        for (q = 0; q < 3; q++)
+            for (j = 0; j < nw; j++)
+                A[q] += al[(size_t)q * nw + j] / (double)nw;
+        tot = A[0] + A[1] + A[2];
+        if (!(tot > 0.0)) {
+            A[0] = m->spec;
+            A[1] = m->diffr;
+            A[2] = m->diffuse;
+            tot = nact;
+        }
+        /* shares with a floor: (A_k + PFLOOR tot) / (tot (1 + n PFLOOR)) */
+        r[R_PS] = m->spec ? (A[0] + PFLOOR * tot) / (tot * (1.0 + nact * PFLOOR)) : 0.0;
+        r[R_PD] = m->diffr ? (A[1] + PFLOOR * tot) / (tot * (1.0 + nact * PFLOOR)) : 0.0;
+        if (!m->diffuse) {
+            /* no rounding leak to a lobe that is not there */
+            if (m->diffr)
+                r[R_PD] = 1.0 - r[R_PS];
+            else
+                r[R_PS] = 1.0;
+        }
+    }
+    if (rc != CTD_OK) {
+        ctd__sampler_free(m);
+        return rc;
+    }
+    *out = m;
+    return CTD_OK;
+}
+
+/* ---- the public functions ----------------------------------------------------- */
+
+/* Unit copy of a direction: 0 for NaN, infinite or zero vectors. */
+static int unit_dir(const double *v, double *u)
+{
+    double mx, l;
+    int k;
+    if (!(isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2])))
+        return 0;
+    mx = fmax(fabs(v[0]), fmax(fabs(v[1]), fabs(v[2])));
+    if (!(mx > 0.0))
+        return 0;
+    for (k = 0; k < 3; k++)
+        u[k] = v[k] / mx;
+    l = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+    for (k = 0; k < 3; k++)
+        u[k] /= l;
+    return 1;
+}
+
+static int bad_u(const double *u)
+{
+    return !(u[0] >= 0.0 && u[0] < 1.0 && u[1] >= 0.0 && u[1] < 1.0 && u[2] >= 0.0 &&
+             u[2] < 1.0);
+}
+
+/* The mixture's state at a unit wi above the horizon. */
+typedef struct at_wi {
+    frame f;
+    double r[R_N], k, FR;
+} at_wi;
+
+static void at_wi_of(const ctd__sampler *m, const double *wi, at_wi *w)
+{
+    frame_of(m, wi, &w->f);
+    row_at(m, wi[2], w->r);
+    w->k = 1.0;
+    w->FR = 0.0;
+    if (w->r[R_PD] > 0.0) {
+        w->k = exp(w->r[R_LNK]);
+        w->FR = diffr_mass(m, w->k, w->f.si);
+    }
+}
+
+int ctd_brdf_plan_sample(const ctd_brdf_plan *plan, const double wi[3], const double u[3],
+                         double wo[3], double *pdf, double *weight, unsigned *lobe)
+{
+    const ctd__sampler *m = ctd__brdf_plan_sampler(plan);
+    double a[3], pd;
+    at_wi w;
+    size_t j, nw;
+    unsigned lb;
+    int rc;
+    if (wo != NULL)
+        wo[0] = wo[1] = wo[2] = 0.0;
+    if (pdf != NULL)
+        *pdf = 0.0;
+    if (lobe != NULL)
+        *lobe = 0;
+    if (m == NULL || wo == NULL || pdf == NULL || weight == NULL)
+        return CTD_E_INVAL;
+    nw = m->nw;
+    for (j = 0; j < nw; j++)
+        weight[j] = 0.0;
+    if (wi == NULL || u == NULL || !unit_dir(wi, a) || bad_u(u))
+        return CTD_E_INVAL;
+    if (!(a[2] > 0.0))
+        return CTD_E_DOMAIN;
+    at_wi_of(m, a, &w);
+    lb = draw(m, &w.f, w.r, w.k, w.FR, a, u, wo);
+    if (lobe != NULL)
+        *lobe = lb;
+    if (!(wo[2] > 0.0)) {
+        wo[0] = wo[1] = wo[2] = 0.0;
+        return CTD_OK; /* the proposal's mass below the horizon */
+    }
+    pd = pdf_mix(m, &w.f, w.r, w.k, w.FR, a, wo);
+    if (!(pd > 0.0))
+        return CTD_OK;
+    if ((rc = ctd_brdf_plan_eval(plan, a, wo, weight, NULL)) != CTD_OK) {
+        for (j = 0; j < nw; j++)
+            weight[j] = 0.0;
+        return rc;
+    }
+    for (j = 0; j < nw; j++)
+        weight[j] = fin_pos(weight[j] * wo[2] / pd);
+    *pdf = pd;
+    return CTD_OK;
+}
+
+int ctd_brdf_plan_pdf(const ctd_brdf_plan *plan, const double wi[3], const double wo[3],
+                      double *pdf)
+{
+    const ctd__sampler *m = ctd__brdf_plan_sampler(plan);
+    double a[3], b[3];
+    at_wi w;
+    if (pdf == NULL)
+        return CTD_E_INVAL;
+    *pdf = 0.0;
+    if (m == NULL || wi == NULL || wo == NULL || !unit_dir(wi, a) || !unit_dir(wo, b))
+        return CTD_E_INVAL;
+    if (!(a[2] > 0.0) || !(b[2] > 0.0))
+        return CTD_E_DOMAIN;
+    at_wi_of(m, a, &w);
+    *pdf = pdf_mix(m, &w.f, w.r, w.k, w.FR, a, b);
+    return CTD_OK;
+}
+
+int ctd_brdf_plan_albedo(const ctd_brdf_plan *plan, double cos_theta_i, unsigned lobes,
+                         double *out)
+{
+    const ctd__sampler *m = ctd__brdf_plan_sampler(plan);
+    double g, wt[4];
+    size_t j, nw;
+    int i0, e, q;
+    if (m == NULL || out == NULL)
+        return CTD_E_INVAL;
+    nw = m->nw;
+    for (j = 0; j < nw; j++)
+        out[j] = 0.0;
+    if ((lobes & ~CTD_LOBE_ALL) != 0 || !(cos_theta_i >= -1.0 && cos_theta_i <= 1.0))
+        return CTD_E_INVAL;
+    if (!(cos_theta_i > 0.0))
+        return CTD_E_DOMAIN;
+    /* four-node Lagrange in s = sqrt(c) on the uniform nodes */
+    g = sqrt(cos_theta_i) * (NC - 1);
+    i0 = (int)g - 1;
+    if (i0 < 0)
+        i0 = 0;
+    if (i0 > NC - 4)
+        i0 = NC - 4;
+    for (e = 0; e < 4; e++) {
+        double num = 1.0, den = 1.0;
+        int f;
+        for (f = 0; f < 4; f++)
+            if (f != e) {
+                num *= g - (i0 + f);
+                den *= (double)(e - f);
+            }
+        wt[e] = num / den;
+    }
+    for (q = 0; q < 3; q++) {
+        if (!(lobes & (1u << q)))
+            continue;
+        for (j = 0; j < nw; j++) {
+            double v = 0.0;
+            for (e = 0; e < 4; e++)
+                v += wt[e] * m->alb[((size_t)(i0 + e) * 3 + (size_t)q) * nw + j];
+            out[j] += v > 0.0 ? v : 0.0;
+        }
+    }
+    for (j = 0; j < nw; j++)
+        out[j] = fin_pos(out[j]);
+    return CTD_OK;
+}
+
+int ctd_brdf_plan_sample_batch(const ctd_brdf_plan *plan, size_t n, const double *wi,
+                               const double *u, double *wo, double *pdf, double *weight,
+                               unsigned *lobe)
+{
+    size_t i, nw = ctd_brdf_plan_wavelengths(plan);
+    int rc, first = CTD_OK;
+    if (n == 0)
+        return CTD_OK;
+    if (nw == 0 || wi == NULL || u == NULL || wo == NULL || pdf == NULL || weight == NULL ||
+        n > (size_t)-1 / (3 * nw))
+        return CTD_E_INVAL;
+    for (i = 0; i < n; i++) {
+        rc = ctd_brdf_plan_sample(plan, wi + 3 * i, u + 3 * i, wo + 3 * i, pdf + i,
+                                  weight + i * nw, lobe != NULL ? lobe + i : NULL);
+        if (rc != CTD_OK && first == CTD_OK)
+            first = rc;
+    }
+    return first;
+}
+
+int ctd_brdf_plan_pdf_batch(const ctd_brdf_plan *plan, size_t n, const double *wi,
+                            const double *wo, double *pdf)
+{
+    size_t i;
+    int rc, first = CTD_OK;
+    if (n == 0)
+        return CTD_OK;
+    if (wi == NULL || wo == NULL || pdf == NULL || n > (size_t)-1 / 3)
+        return CTD_E_INVAL;
+    for (i = 0; i < n; i++) {
+        rc = ctd_brdf_plan_pdf(plan, wi + 3 * i, wo + 3 * i, pdf + i);
+        if (rc != CTD_OK && first == CTD_OK)
+            first = rc;
+    }
+    return first;
+}
+
+int ctd_brdf_plan_albedo_batch(const ctd_brdf_plan *plan, size_t n, const double *cos_theta_i,
+                               unsigned lobes, double *out)
+{
+    size_t i, nw = ctd_brdf_plan_wavelengths(plan);
+    int rc, first = CTD_OK;
+    if (n == 0)
+        return CTD_OK;
+    if (nw == 0 || cos_theta_i == NULL || out == NULL || n > (size_t)-1 / nw)
+        return CTD_E_INVAL;
+    for (i = 0; i < n; i++) {
+        rc = ctd_brdf_plan_albedo(plan, cos_theta_i[i], lobes, out + i * nw);
+        if (rc != CTD_OK && first == CTD_OK)
+            first = rc;
+    }
+    return first;
+}
