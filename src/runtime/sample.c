@@ -731,11 +731,12 @@ int ctd_brdf_plan_sample(const ctd_brdf_plan *plan, const double wi[3], const do
         *pdf = 0.0;
     if (lobe != NULL)
         *lobe = 0;
+    nw = ctd_brdf_plan_wavelengths(plan);
+    if (weight != NULL)
+        for (j = 0; j < nw; j++)
+            weight[j] = 0.0;
     if (m == NULL || wo == NULL || pdf == NULL || weight == NULL)
         return CTD_E_INVAL;
-    nw = m->nw;
-    for (j = 0; j < nw; j++)
-        weight[j] = 0.0;
     if (wi == NULL || u == NULL || !unit_dir(wi, a) || bad_u(u))
         return CTD_E_INVAL;
     if (!(a[2] > 0.0))
@@ -744,10 +745,11 @@ int ctd_brdf_plan_sample(const ctd_brdf_plan *plan, const double wi[3], const do
     lb = draw(m, &w.f, w.r, w.k, w.FR, a, u, wo);
     if (lobe != NULL)
         *lobe = lb;
-    if (!(wo[2] > 0.0)) {
+    if (!(wo[2] > 0.0) || !unit_dir(wo, wo) || !(wo[2] > 0.0)) {
         wo[0] = wo[1] = wo[2] = 0.0;
         return CTD_OK; /* the proposal's mass below the horizon */
     }
+    /* wo is unit to rounding here, normalised as ctd_brdf_plan_pdf would */
     pd = pdf_mix(m, &w.f, w.r, w.k, w.FR, a, wo);
     if (!(pd > 0.0))
         return CTD_OK;
@@ -787,11 +789,13 @@ int ctd_brdf_plan_albedo(const ctd_brdf_plan *plan, double cos_theta_i, unsigned
     double g, wt[4];
     size_t j, nw;
     int i0, e, q;
-    if (m == NULL || out == NULL)
+    if (out == NULL)
         return CTD_E_INVAL;
-    nw = m->nw;
+    nw = ctd_brdf_plan_wavelengths(plan);
     for (j = 0; j < nw; j++)
         out[j] = 0.0;
+    if (m == NULL)
+        return CTD_E_INVAL;
     if ((lobes & ~CTD_LOBE_ALL) != 0 || !(cos_theta_i >= -1.0 && cos_theta_i <= 1.0))
         return CTD_E_INVAL;
     if (!(cos_theta_i > 0.0))
