@@ -5,10 +5,12 @@ wi, wo of shape (..., 3) (broadcast against each other; unit vectors in the
 local frame, normal +z; they are normalised in C) and returns
 (..., n_wavelengths).  The loop over points runs in C (ctd_brdf_plan_eval_batch) on one
 ctd_brdf_plan (material constants, one-dimensional table slices) per call;
-ctd.BrdfPlan keeps one plan for many calls.
+ctd.BrdfPlan keeps one plan for many calls, and also draws directions in
+proportion to the BRDF (BrdfPlan.sample, .pdf, .albedo; docs/sampling.md).
 """
 import ctypes
 import math
+import threading
 from collections.abc import Mapping
 
 import numpy as np
@@ -190,11 +192,120 @@ class BrdfPlan:
         self._eval = L.fn("ctd_brdf_plan_eval_batch")
         self.n_wavelengths = int(wl.size)
         self.wavelength_um = wl.copy()
+        # The sampling plan (CTD_PLAN_SAMPLING: albedo tables, inverse CDFs)
+        # is made on the first sample / pdf / albedo call, so that plans only
+        # evaluated (ctd.brdf) do not pay for it.
+        self._make = (t, material, mask, fallback_direct)
+        self._sptr = None
+        self._slock = threading.Lock()
 
     def __del__(self):
         ptr, self._ptr = getattr(self, "_ptr", None), None
         if ptr:
             self._free(ptr)
+        ptr, self._sptr = getattr(self, "_sptr", None), None
+        if ptr:
+            self._free(ptr)
+
+    def _sampling(self):
+        """The C plan with sampling tables, made once (thread safe)."""
+        if self._sptr is None:
+            with self._slock:
+                if self._sptr is None:
+                    t, material, mask, _ = self._make
+                    m, keep = material._struct(self.n_wavelengths)
+                    ptr = ctypes.c_void_p()
+                    rc = L.fn("ctd_brdf_plan_create")(
+                        ctypes.byref(ptr), ctypes.byref(t), ctypes.byref(m),
+                        self.n_wavelengths, self.wavelength_um.ctypes.data,
+                        mask | L.CTD_PLAN_SAMPLING)
+                    del keep
+                    L.check(rc, "ctd_brdf_plan_create(%r, sampling)" % material)
+                    self._sptr = ptr.value
+        return self._sptr
+
+    @staticmethod
+    def _dirs(names, arrays):
+        """float64 (n, 3) rows of arrays broadcast against each other, and the
+        common leading shape."""
+        arrs = [as_real(a, nm, copy=False) for nm, a in zip(names, arrays)]
+        for nm, a in zip(names, arrs):
+            if a.ndim < 1 or a.shape[-1] != 3:
+                raise ValueError("%s must have shape (..., 3)" % nm)
+        shape = np.broadcast_shapes(*[a.shape[:-1] for a in arrs])
+        n = math.prod(shape)
+        return [column(a, shape + (3,)).reshape(n, 3) for a in arrs], shape, n
+
+    @staticmethod
+    def _nonzero(a, name):
+        if not (np.abs(a).max(axis=1) > 0).all():
+            raise ValueError("%s must be non-zero vectors" % name)
+
+    def sample(self, wi, u, threads=None, return_lobe=False):
+        """Draws wo given wi for uniform numbers u in [0, 1) (both (..., 3),
+        broadcast): returns (wo, weight, pdf) of shapes (..., 3),
+        (..., n_wavelengths), (...): the direction, rho cos(theta_o) / pdf
+        per wavelength, and the density of wo in solid angle (1/sr).  A draw
+        that leaves the hemisphere, or a wi at or below the horizon, gives
+        zeros.  return_lobe=True also returns the lobe drawn per point
+        (1 specular, 2 diffraction, 4 diffuse, 0 none)."""
+        (a, b), shape, n = self._dirs(("wi", "u"), (wi, u))
+        if n and not ((b >= 0.0).all() and (b < 1.0).all()):
+            raise ValueError("u must be in [0, 1)")
+        nw = self.n_wavelengths
+        wo = np.empty((n, 3))
+        w = np.empty((n, nw))
+        pdf = np.empty(n)
+        lobe = np.empty(n, dtype=np.uint32)
+        f, ptr = L.fn("ctd_brdf_plan_sample_batch"), self._sampling()
+        pa, pb, po, pw, pp, pl = (x.ctypes.data for x in (a, b, wo, w, pdf, lobe))
+
+        def call(s, e):
+            return f(ptr, e - s, pa + 24 * s, pb + 24 * s, po + 24 * s, pp + 8 * s,
+                     pw + 8 * s * nw, pl + 4 * s)
+        rc = run_chunked(n, threads, call) if n else 0
+        if rc not in (0, L.CTD_E_DOMAIN):
+            self._nonzero(a, "wi")
+            L.check(rc, "ctd_brdf_plan_sample_batch")
+        out = (wo.reshape(shape + (3,)), w.reshape(shape + (nw,)), pdf.reshape(shape))
+        return out + (lobe.reshape(shape),) if return_lobe else out
+
+    def pdf(self, wi, wo, threads=None):
+        """The density (1/sr) with which sample() draws wo given wi (both
+        (..., 3), broadcast), shape (...); 0 at or below the horizon."""
+        (a, b), shape, n = self._dirs(("wi", "wo"), (wi, wo))
+        pdf = np.empty(n)
+        f, ptr = L.fn("ctd_brdf_plan_pdf_batch"), self._sampling()
+        pa, pb, pp = a.ctypes.data, b.ctypes.data, pdf.ctypes.data
+
+        def call(s, e):
+            return f(ptr, e - s, pa + 24 * s, pb + 24 * s, pp + 8 * s)
+        rc = run_chunked(n, threads, call) if n else 0
+        if rc not in (0, L.CTD_E_DOMAIN):
+            self._nonzero(a, "wi")
+            self._nonzero(b, "wo")
+            L.check(rc, "ctd_brdf_plan_pdf_batch")
+        return pdf.reshape(shape)
+
+    def albedo(self, cos_theta_i, lobes="all"):
+        """Directional albedo (integral of rho cos(theta_o) over the
+        hemisphere) of this plan's lobes among `lobes` at cos_theta_i (any
+        shape, in [-1, 1]; 0 at or below the horizon), shape
+        cos_theta_i.shape + (n_wavelengths,), from the plan's tables
+        (within 4e-3 of a brute-force quadrature, docs/sampling.md)."""
+        c = as_real(cos_theta_i, "cos_theta_i")
+        if c.size and not ((c >= -1.0).all() and (c <= 1.0).all()):
+            raise ValueError("cos_theta_i must be in [-1, 1]")
+        mask = _lobe_mask(lobes)
+        shape, nw = c.shape, self.n_wavelengths
+        flat = np.ascontiguousarray(c.reshape(-1))
+        out = np.empty((flat.size, nw))
+        if flat.size:
+            rc = L.fn("ctd_brdf_plan_albedo_batch")(self._sampling(), flat.size,
+                                                    flat.ctypes.data, mask, out.ctypes.data)
+            if rc not in (0, L.CTD_E_DOMAIN):
+                L.check(rc, "ctd_brdf_plan_albedo_batch")
+        return out.reshape(shape + (nw,))
 
     def __call__(self, wi, wo, return_clamped=False, threads=None):
         """rho(wi, wo) in 1/sr, shape broadcast(wi, wo)[:-1] + (n_wavelengths,);

@@ -27,6 +27,8 @@ CTD_CLAMP_INVALID = 0x80000000
 CTD_FALLBACK_DIRECT = 1
 CTD_E_NOTFOUND = -11
 LOBES = {"specular": 1, "diffraction": 2, "diffuse": 4, "all": 7}
+CTD_PLAN_SAMPLING = 0x100
+CTD_E_INVAL, CTD_E_DOMAIN = -1, -12
 BRDF_CLAMP = {"g1": 1, "renorm": 2, "conv": 4}
 
 
@@ -192,6 +194,9 @@ _LAZY = {
                                     ctypes.POINTER(MaterialC), _SZ, _VP, ctypes.c_uint]),
     "ctd_brdf_plan_free": (None, [_VP]),
     "ctd_brdf_plan_eval_batch": (_INT, [_VP, _SZ, _VP, _VP, _VP, _VP]),
+    "ctd_brdf_plan_sample_batch": (_INT, [_VP, _SZ, _VP, _VP, _VP, _VP, _VP, _VP]),
+    "ctd_brdf_plan_pdf_batch": (_INT, [_VP, _SZ, _VP, _VP, _VP]),
+    "ctd_brdf_plan_albedo_batch": (_INT, [_VP, _SZ, _VP, ctypes.c_uint, _VP]),
 }
 _lazy_cache = {}
 
