@@ -490,8 +490,9 @@ CTD_API int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const 
  * (src/runtime/sample.c, docs/sampling.md).  They need the plan's sampling
  * tables (the albedo of each lobe over cos theta_i, the inverse CDFs of the
  * EPD's slope law), which ctd_brdf_plan_create makes when CTD_PLAN_SAMPLING
- * is or'ed into its lobes (about 2300 single-lobe evaluations: some 0.6 ms,
- * docs/sampling.md; plans for evaluation alone do not pay it).  On a plan
+ * is or'ed into its lobes (2210 single-lobe evaluations and two 97-node
+ * inverse CDFs: about 0.7 ms, ten times a plan without them,
+ * docs/sampling.md; plans made for evaluation alone do not pay it).  On a plan
  * without them these functions return CTD_E_INVAL.  Like evaluation they
  * allocate nothing and may run from any number of threads at once.
  * Directions are as for ctd_brdf_plan_eval (local frame, normal +z,
@@ -506,14 +507,16 @@ CTD_API int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const 
  * wo (unit), *pdf, the density of wo in solid angle (1/sr) of the whole
  * mixture, weight[n_wavelengths] = rho(wi, wo) cos theta_o / pdf, and
  * *lobe (may be NULL), the CTD_LOBE_* bit drawn.  A draw that leaves the
- * upper hemisphere gives CTD_OK with wo, *pdf and weight all 0: the
- * proposal's mass below the horizon, a path ends there.
+ * upper hemisphere (a facet reflecting wi below the horizon) gives CTD_OK
+ * with wo, *pdf and weight all 0: the proposal's mass below the horizon, a
+ * path ends there.
  * ctd_brdf_plan_pdf gives the same density for any pair (0 exactly where
  * sample never goes; > 0 wherever rho > 0).
  * ctd_brdf_plan_albedo gives out[n_wavelengths], the directional albedo
  * (integral of rho cos theta_o over the hemisphere) of the plan's lobes
- * among `lobes`, from the plan's tables (within 2e-3 absolute of a
- * brute-force quadrature over the sweep of tests/test_sample.c).
+ * among `lobes`, from the plan's tables: within 4e-3 absolute of a
+ * brute-force quadrature over the sweep of tests/test_sample.c (largest
+ * difference seen 3.3e-3, at 89 degrees).
  * Statuses: CTD_E_INVAL (outputs zeroed) for a NULL pointer, a NaN,
  * infinite or zero direction, u outside [0, 1), lobes outside
  * CTD_LOBE_ALL or cos_theta_i outside [-1, 1]; CTD_E_DOMAIN (outputs zeroed)

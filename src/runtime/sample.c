@@ -35,12 +35,14 @@
  * and wo = 2 (wi.m) m - wi has pdf_spec(wo) = D(m) cos theta_m M / (4 wi.m).
  *
  * The inverse CDFs of the two Gamma laws are tables made with the plan: ln x
- * at NQ nodes uniform in w = ln(u / (1 - u)) over [-WQ, WQ] (u from 3e-17 to
- * 1 - 3e-17), each solved by Newton on ln P(a, x) or ln Q(a, x) (series and
- * continued fraction below), interpolated by cubic Hermite with the exact
- * slopes dz/dw = u (1 - u) / (x f_a(x)).  The interpolated quantile is
- * within ICDF_TOL of the exact one (tests/test_sample.c), so the density of
- * the drawn x is the Gamma density to that relative error.
+ * at NQ nodes uniform in w = ln(u / (1 - u)) over [-WQ, WQ] (u from
+ * 3.8e-11 to 1 - 3.8e-11; linear in w beyond), each solved by Newton on
+ * ln P(a, x) or ln Q(a, x) (series and continued fraction below) and
+ * interpolated by cubic Hermite with the exact slopes dz/dw =
+ * u (1 - u) / (x f_a(x)).  The interpolated quantile x is within 1.2e-4
+ * (relative) of the exact one for a = 1/p, p <= 5 (1.1e-5 in the slope
+ * radius |s| = x^(1/(2p))), so the drawn slopes follow the EPD to that
+ * error; the chi-square tests cannot see it.
  *
  * Diffraction lobe, from its fitted form.  With g = (wi + wo)_xy, the
  * frequency times lambda, sin theta_h = |g| / (2 cos theta_d) and
@@ -50,19 +52,22 @@
  * slowly (G, F, 1 - A_spec, T, scale).  The proposal freezes
  * k = uprime(u = b/lambda cos theta_i) / cos theta_i (its value at the
  * mirror direction, where cos theta_d = cos theta_i; the geometric mean
- * over the wavelengths) and truncates it to |g| <= R = 1 + sin theta_i,
- * which holds every g of the hemisphere.  Its radial CDF
- * 1 - (1 + k^2 r^2)^(-(c-1)/2), divided by its value F_R at R, inverts in
- * closed form; pdf_diffr(wo) = (c-1)/(2 pi) k^2 (1 + k^2 |g|^2)^(-(c+1)/2)
- * cos theta_o / F_R.  Draws with |wo_xy| >= 1 leave the hemisphere.
+ * over the wavelengths, at most b/lambda), draws the azimuth e of g
+ * uniformly and |g| from the power law truncated at the edge R_e of the
+ * disc |g - wi_xy| <= 1 (the hemisphere) in that azimuth: the radial CDF
+ * 1 - (1 + k^2 r^2)^(-(c-1)/2), divided by its value F_e at R_e, inverts
+ * in closed form, no draw leaves the hemisphere, and
+ * pdf_diffr(wo) = (c-1)/(2 pi) k^2 (1 + k^2 |g|^2)^(-(c+1)/2) cos theta_o / F_e.
+ * At oblique incidence the lobe moves away from the mirror direction (its
+ * 1 - A_spec grows like cos^2 theta_d), so a share gamma = 1 - cos theta_i
+ * of the diffraction lobe's probability goes to cosine sampling.
  *
  * Diffuse base: cosine sampling, pdf = cos theta_o / pi.
  *
  * Draws that leave the upper hemisphere (a facet that reflects wi below the
- * horizon, a diffraction frequency outside the disc) are the proposal's
- * mass below the horizon: sample returns them as pdf = 0, weight = 0 (the
- * path ends), and the pdf integrates over the hemisphere to 1 minus that
- * mass.
+ * horizon) are the proposal's mass below the horizon: sample returns them
+ * as pdf = 0, weight = 0 (the path ends), and the pdf integrates over the
+ * hemisphere to 1 minus that mass.
  *
  * Tables over cos theta_i.  Every quantity the mixture needs at wi is a
  * function of c = cos theta_i alone, tabulated at NC nodes uniform in
@@ -72,20 +77,24 @@
  * interpolation only makes the proposal a little less close to the BRDF.
  *
  * Albedo.  a_k(c) = integral of rho_k cos theta_o over the hemisphere, per
- * wavelength, at the same nodes, by product Gauss rules in the variables of
- * each lobe's proposal, where the integrand is smooth and bounded:
+ * wavelength, at the same nodes (node 0 at c = 1e-6), by product Gauss
+ * rules in the variables of each lobe's proposal, where the integrand is
+ * smooth and bounded:
  *  - specular: E_f[rho_spec cos theta_o 4 (wi.m) / (D(m) cos theta_m)] =
- *    E_f[F A_spec G (1 + t s_x)^+], Gauss-Legendre in the Gamma(1/p) CDF
- *    and the midpoint rule in the slope azimuth over [0, pi] (symmetry);
- *  - diffraction: E[rho_diffr / p(g)] under the truncated power law of its
- *    proposal, Gauss-Legendre in its radial CDF, midpoint in azimuth;
- *  - diffuse: 2 pi integral of rho_diffuse(c, mu) mu dmu, Gauss-Legendre.
- * ctd_brdf_plan_albedo interpolates the table (cubic in s, four nodes,
- * clamped to >= 0).  The error against a brute-force two-dimensional
- * quadrature of rho cos over wo is measured in tests/test_sample.c and
- * stated in ctd.h and docs/sampling.md.  The lobe probabilities use the
- * albedos averaged over the wavelengths, each lobe with at least PFLOOR of
- * the total, so that no lobe with rho > 0 has zero probability.
+ *    E_f[F A_spec G (1 + t s_x)^+], QR Gauss-Legendre nodes in the
+ *    Gamma(1/p) CDF times QA in the arc of slope azimuths whose reflection
+ *    is above the horizon (the integrand vanishes at its ends with G1(wo));
+ *  - diffraction: E[rho_diffr / p(g)] under its proposal, QA nodes in the
+ *    azimuth over [0, pi] (symmetry) times QR in the truncated radial CDF;
+ *  - diffuse: 2 pi integral of rho_diffuse(c, mu) mu dmu, QF nodes.
+ * That is NC (2 QR QA + QF) = 2210 single-lobe evaluations for a plan with
+ * all three lobes.  ctd_brdf_plan_albedo interpolates the table (cubic in
+ * s, four nodes, clamped to >= 0).  Against a brute-force two-dimensional
+ * quadrature of rho cos over wo (tests/test_sample.c) the error is at most
+ * 3.3e-3 over the test's sweep (stated as 4e-3 in ctd.h).  The lobe
+ * probabilities use the albedos averaged over the wavelengths, each lobe
+ * with at least PFLOOR of the total, so that no lobe with rho > 0 has zero
+ * probability.
  */
 #include "ctd.h"
 #include "runtime/brdf_impl.h"
@@ -326,12 +335,16 @@ static inline void frame_of(const ctd__sampler *m, const double *wi, frame *f)
     f->t = m->beta * f->si / f->ci;
 }
 
-/* F_R = 1 - (1 + k^2 R^2)^(-(c-1)/2), R = 1 + sin theta_i: the truncated
- * diffraction proposal's mass. */
-static inline double diffr_mass(const ctd__sampler *m, double k, double si)
+/* The diffraction proposal along the unit direction e of the g plane, with
+ * d = e . wi_xy: the distance R_e = d + sqrt(d^2 + 1 - sin^2 theta_i) from
+ * g = 0 to the edge of the disc |g - wi_xy| <= 1 of the hemisphere, and
+ * the power law's mass F_e = 1 - (1 + k^2 R_e^2)^(-(c-1)/2) inside it. */
+static inline double diffr_mass(const ctd__sampler *m, double k, double d, double si)
 {
-    double R = 1.0 + si;
-    return -expm1(-m->ce * log1p(k * k * R * R));
+    double e2 = d * d + (1.0 - si) * (1.0 + si), R = d + sqrt(e2 > 0.0 ? e2 : 0.0);
+    /* fastmath's 1 - e^-x and log: the rounding of 1 + k^2 R^2 costs
+     * 1e-16 / (k R)^2 of F, consistently in sample and pdf */
+    return ctd__fomexp(m->ce * ctd__flog(1.0 + k * k * R * R));
 }
 
 /* The specular proposal's density of wo (unit, above the horizon). */
@@ -362,31 +375,34 @@ static double pdf_spec(const ctd__sampler *m, const frame *f, double alpha, cons
         return 0.0;
     /* D cos theta_m = N/beta^2 e^-x / cos^3 theta_m; in logs at tiny cosines */
     if (ch > 1e-3)
-        return exp(m->ln_norm - x) / (ch * ch * ch) * M / (4.0 * cd);
+        return ctd__fexp(m->ln_norm - x) / (ch * ch * ch) * M / (4.0 * cd);
     lnd = m->ln_norm - x - 3.0 * log(ch) + log(M / (4.0 * cd));
     return lnd < 700.0 ? exp(lnd) : 0.0;
 }
 
-/* The diffraction proposal's density of wo, at k = e^lnk. */
-static double pdf_diffr(const ctd__sampler *m, double k, double FR, const double *wi,
+/* The diffraction proposal's density of wo: g = (wi + wo)_xy, azimuth
+ * uniform, |g| from the power law truncated at the disc's edge in that
+ * azimuth. */
+static double pdf_diffr(const ctd__sampler *m, double k, const frame *f, const double *wi,
                         const double *wo)
 {
-    double gx = wi[0] + wo[0], gy = wi[1] + wo[1], k2 = k * k, q;
-    if (!(FR > 0.0))
+    double gx = wi[0] + wo[0], gy = wi[1] + wo[1], g2 = gx * gx + gy * gy, k2 = k * k, d, F;
+    d = g2 > 0.0 ? (gx * wi[0] + gy * wi[1]) / sqrt(g2) : 0.0;
+    F = diffr_mass(m, k, d, f->si);
+    if (!(F > 0.0))
         return 0.0;
-    q = log1p(k2 * (gx * gx + gy * gy));
-    return m->ce / PI * k2 * exp(-(m->ce + 1.0) * q) * wo[2] / FR;
+    return m->ce / PI * k2 * ctd__fexp(-(m->ce + 1.0) * ctd__flog(1.0 + k2 * g2)) * wo[2] / F;
 }
 
 /* The mixture's density, with the row at wi already looked up. */
 static double pdf_mix(const ctd__sampler *m, const frame *f, const double *r, double k,
-                      double FR, const double *wi, const double *wo)
+                      const double *wi, const double *wo)
 {
     double pd = 0.0;
     if (r[R_PS] > 0.0)
         pd += r[R_PS] * pdf_spec(m, f, r[R_ALPHA], wi, wo);
     if (r[R_PD] > 0.0)
-        pd += r[R_PD] * (1.0 - r[R_GAMMA]) * pdf_diffr(m, k, FR, wi, wo);
+        pd += r[R_PD] * (1.0 - r[R_GAMMA]) * pdf_diffr(m, k, f, wi, wo);
     /* cosine: the diffuse base's share and the diffraction lobe's gamma */
     pd += (1.0 - r[R_PS] - r[R_PD] * (1.0 - r[R_GAMMA])) * wo[2] / PI;
     return fin_pos(pd);
@@ -398,7 +414,7 @@ static double pdf_mix(const ctd__sampler *m, const frame *f, const double *r, do
 /* Draws wo from the mixture; returns the lobe, with wo[2] = 0 when the draw
  * left the hemisphere. */
 static unsigned draw(const ctd__sampler *m, const frame *f, const double *r, double k,
-                     double FR, const double *wi, const double *u, double *wo)
+                     const double *wi, const double *u, double *wo)
 {
     double u0 = u[0], u1 = u[1], u2 = u[2];
     wo[0] = wo[1] = wo[2] = 0.0;
@@ -410,7 +426,7 @@ static unsigned draw(const ctd__sampler *m, const frame *f, const double *r, dou
              * mirrored in s_x */
             double psi = 2.0 * PI * u2, keep;
             u0 = u0 / alpha;
-            rr = exp(icdf_eval(&m->gam1, u1) * m->inv2p);
+            rr = ctd__fexp(icdf_eval(&m->gam1, u1) * m->inv2p);
             sx = rr * cos(psi);
             sy = rr * sin(psi);
             keep = 0.5 * (1.0 + f->t * sx);
@@ -419,7 +435,7 @@ static unsigned draw(const ctd__sampler *m, const frame *f, const double *r, dou
         } else {
             /* |s|^(2p) ~ Gamma(3/(2p)), sin psi uniform: f(s) s_x^+ / E[s_x^+] */
             double sn = 2.0 * u2 - 1.0;
-            rr = exp(icdf_eval(&m->gam3, u1) * m->inv2p);
+            rr = ctd__fexp(icdf_eval(&m->gam3, u1) * m->inv2p);
             sx = rr * sqrt((1.0 - sn) * (1.0 + sn));
             sy = rr * sn;
         }
@@ -440,13 +456,14 @@ static unsigned draw(const ctd__sampler *m, const frame *f, const double *r, dou
         return CTD_LOBE_SPECULAR;
     }
     if (u0 < r[R_PS] + r[R_PD] * (1.0 - r[R_GAMMA])) {
-        /* |g| from 1 - (1 + k^2 |g|^2)^(-ce) = u1 F_R, azimuth uniform */
-        double v = u1 * FR, R, psi = 2.0 * PI * u2, ox, oy, o2;
+        /* azimuth uniform, |g| from 1 - (1 + k^2 |g|^2)^(-ce) = u1 F_e */
+        double psi = 2.0 * PI * u2, ex = cos(psi), ey = sin(psi), v, R, ox, oy, o2;
+        v = u1 * diffr_mass(m, k, ex * wi[0] + ey * wi[1], f->si);
         R = sqrt(expm1(-log1p(-v) / m->ce)) / k;
-        ox = R * cos(psi) - wi[0];
-        oy = R * sin(psi) - wi[1];
+        ox = R * ex - wi[0];
+        oy = R * ey - wi[1];
         o2 = ox * ox + oy * oy;
-        if (o2 < 1.0) {
+        if (o2 < 1.0) { /* always, up to rounding at the edge */
             wo[0] = ox;
             wo[1] = oy;
             wo[2] = sqrt(1.0 - o2);
@@ -525,30 +542,29 @@ static int albedo_node(const ctd_brdf_plan *plan, const ctd__sampler *m, double 
         }
     }
     if (m->diffr) {
-        /* E[rho / p(g)] under the truncated power law; wo_xy = g - wi_xy is
-         * inside the unit disc for cos psi > (R^2 + si^2 - 1) / (2 R si) */
-        double FR = diffr_mass(m, k, si), k2 = k * k;
-        for (a = 0; a < QR && FR > 0.0; a++) {
-            double v = q->xr[a] * FR, R = sqrt(expm1(-log1p(-v) / m->ce)) / k, pm;
-            double pg = m->ce / PI * k2 * exp(-(m->ce + 1.0) * log1p(k2 * R * R)) / FR;
-            if (si > 0.0 && R > 0.0)
-                pm = arc_of((R * R + si * si - 1.0) / (2.0 * R * si));
-            else
-                pm = R < 1.0 ? PI : 0.0;
-            if (!(pm > 0.0) || !(pg > 0.0))
+        /* E[rho / p(g)] under the diffraction proposal: azimuth psi (from
+         * wi_xy, over [0, pi] by symmetry), then |g| from the power law
+         * truncated at the disc's edge in that azimuth (so every node is in
+         * the hemisphere) */
+        double k2 = k * k;
+        for (b = 0; b < QA; b++) {
+            double psi = PI * q->xa[b], ex = cos(psi), ey = sin(psi);
+            double F = diffr_mass(m, k, ex * si, si);
+            if (!(F > 0.0))
                 continue;
-            for (b = 0; b < QA; b++) {
-                double psi = pm * q->xa[b], wo[3], o2, wt;
-                wo[0] = R * cos(psi) - si;
-                wo[1] = R * sin(psi);
+            for (a = 0; a < QR; a++) {
+                double v = q->xr[a] * F, R = sqrt(expm1(-log1p(-v) / m->ce)) / k, wo[3], o2, pg, wt;
+                pg = m->ce / PI * k2 * exp(-(m->ce + 1.0) * log1p(k2 * R * R)) / F;
+                wo[0] = R * ex - si;
+                wo[1] = R * ey;
                 o2 = wo[0] * wo[0] + wo[1] * wo[1];
-                if (!(o2 < 1.0))
+                if (!(o2 < 1.0) || !(pg > 0.0))
                     continue;
                 wo[2] = sqrt(1.0 - o2);
                 if ((rc = ctd__brdf_plan_eval_lobes(plan, wi, wo, CTD_LOBE_DIFFRACTION, rho)) !=
                     CTD_OK)
                     return rc;
-                wt = q->wr[a] * q->wa[b] * (pm / PI) / pg;
+                wt = q->wr[a] * q->wa[b] / pg;
                 for (j = 0; j < nw; j++)
                     out[nw + j] += wt * rho[j];
             }
@@ -677,8 +693,15 @@ int ctd__sampler_build(const ctd_brdf_plan *plan, ctd__sampler **out)
 /* Unit copy of a direction: 0 for NaN, infinite or zero vectors. */
 static int unit_dir(const double *v, double *u)
 {
-    double mx, l;
+    double mx, l, n2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
     int k;
+    if (fabs(n2 - 1.0) < 1e-8) {
+        /* unit to 1e-8 (the common case): 1/|v| = 1.5 - |v|^2/2 to 0.4 ulp */
+        l = 1.5 - 0.5 * n2;
+        for (k = 0; k < 3; k++)
+            u[k] = v[k] * l;
+        return 1;
+    }
     if (!(isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2])))
         return 0;
     mx = fmax(fabs(v[0]), fmax(fabs(v[1]), fabs(v[2])));
@@ -701,19 +724,14 @@ static int bad_u(const double *u)
 /* The mixture's state at a unit wi above the horizon. */
 typedef struct at_wi {
     frame f;
-    double r[R_N], k, FR;
+    double r[R_N], k;
 } at_wi;
 
 static void at_wi_of(const ctd__sampler *m, const double *wi, at_wi *w)
 {
     frame_of(m, wi, &w->f);
     row_at(m, wi[2], w->r);
-    w->k = 1.0;
-    w->FR = 0.0;
-    if (w->r[R_PD] > 0.0) {
-        w->k = exp(w->r[R_LNK]);
-        w->FR = diffr_mass(m, w->k, w->f.si);
-    }
+    w->k = w->r[R_PD] > 0.0 ? ctd__fexp(w->r[R_LNK]) : 1.0;
 }
 
 int ctd_brdf_plan_sample(const ctd_brdf_plan *plan, const double wi[3], const double u[3],
@@ -742,7 +760,7 @@ int ctd_brdf_plan_sample(const ctd_brdf_plan *plan, const double wi[3], const do
     if (!(a[2] > 0.0))
         return CTD_E_DOMAIN;
     at_wi_of(m, a, &w);
-    lb = draw(m, &w.f, w.r, w.k, w.FR, a, u, wo);
+    lb = draw(m, &w.f, w.r, w.k, a, u, wo);
     if (lobe != NULL)
         *lobe = lb;
     if (!(wo[2] > 0.0) || !unit_dir(wo, wo) || !(wo[2] > 0.0)) {
@@ -750,7 +768,7 @@ int ctd_brdf_plan_sample(const ctd_brdf_plan *plan, const double wi[3], const do
         return CTD_OK; /* the proposal's mass below the horizon */
     }
     /* wo is unit to rounding here, normalised as ctd_brdf_plan_pdf would */
-    pd = pdf_mix(m, &w.f, w.r, w.k, w.FR, a, wo);
+    pd = pdf_mix(m, &w.f, w.r, w.k, a, wo);
     if (!(pd > 0.0))
         return CTD_OK;
     if ((rc = ctd_brdf_plan_eval(plan, a, wo, weight, NULL)) != CTD_OK) {
@@ -778,7 +796,7 @@ int ctd_brdf_plan_pdf(const ctd_brdf_plan *plan, const double wi[3], const doubl
     if (!(a[2] > 0.0) || !(b[2] > 0.0))
         return CTD_E_DOMAIN;
     at_wi_of(m, a, &w);
-    *pdf = pdf_mix(m, &w.f, w.r, w.k, w.FR, a, b);
+    *pdf = pdf_mix(m, &w.f, w.r, w.k, a, b);
     return CTD_OK;
 }
 
