@@ -3,7 +3,7 @@
 #
 # Called by `make bench` after every bench/*.c has been built as build/bench/<name>.
 # Runs, in order: each build/bench/* program (bench_brdf also with
-# tables/ctd-default.ctd), `ctdgen --dry-run` for every table and
+# tables/ctd-default.ctd; bench_sample reads tables/ctd-default.ctd), `ctdgen --dry-run` for every table and
 # range (its size and time estimates), then the Python benchmarks
 # (bench/bench_python.py, with generated tables and with tables/ctd-default.ctd,
 # bench/gen_tradeoff.py if present, bench/baseline_scipy.py),

@@ -491,7 +491,7 @@ CTD_API int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const 
  * tables (the albedo of each lobe over cos theta_i, the inverse CDFs of the
  * EPD's slope law), which ctd_brdf_plan_create makes when CTD_PLAN_SAMPLING
  * is or'ed into its lobes (2210 single-lobe evaluations and two 97-node
- * inverse CDFs: about 0.7 ms, ten times a plan without them,
+ * inverse CDFs: about 9 times a plan without them, 0.7 to 1.2 ms,
  * docs/sampling.md; plans made for evaluation alone do not pay it).  On a plan
  * without them these functions return CTD_E_INVAL.  Like evaluation they
  * allocate nothing and may run from any number of threads at once.
@@ -500,7 +500,7 @@ CTD_API int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const 
  *
  * ctd_brdf_plan_sample draws wo given wi and three uniform numbers u in
  * [0, 1): one lobe of the plan, chosen with probabilities that follow the
- * lobes' albedos at cos theta_i (each at least 2% of the total), then a
+ * lobes' albedos at cos theta_i (each at least 1.9%), then a
  * direction from that lobe's own shape (specular: the EPD's visible normals
  * through an exact mixture of Gamma laws of the slope; diffraction: its
  * fitted power law in the frequency plane; diffuse: cosine).  It returns
@@ -522,22 +522,23 @@ CTD_API int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const 
  * CTD_LOBE_ALL or cos_theta_i outside [-1, 1]; CTD_E_DOMAIN (outputs zeroed)
  * for a direction at or below the horizon (cos_theta_i <= 0), where the
  * density and the albedo are 0; else the status of ctd_brdf_plan_eval. */
-int ctd_brdf_plan_sample(const ctd_brdf_plan *plan, const double wi[3], const double u[3],
-                         double wo[3], double *pdf, double *weight, unsigned *lobe);
-int ctd_brdf_plan_pdf(const ctd_brdf_plan *plan, const double wi[3], const double wo[3],
-                      double *pdf);
-int ctd_brdf_plan_albedo(const ctd_brdf_plan *plan, double cos_theta_i, unsigned lobes,
-                         double *out);
+CTD_API int ctd_brdf_plan_sample(const ctd_brdf_plan *plan, const double wi[3],
+                                 const double u[3], double wo[3], double *pdf,
+                                 double *weight, unsigned *lobe);
+CTD_API int ctd_brdf_plan_pdf(const ctd_brdf_plan *plan, const double wi[3],
+                              const double wo[3], double *pdf);
+CTD_API int ctd_brdf_plan_albedo(const ctd_brdf_plan *plan, double cos_theta_i,
+                                 unsigned lobes, double *out);
 /* Batch forms: wi, u, wo are n x 3, pdf and cos_theta_i n, weight and out
  * n x n_wavelengths, lobe (may be NULL) n.  Every point is done; the call
  * returns the first failing status. */
-int ctd_brdf_plan_sample_batch(const ctd_brdf_plan *plan, size_t n, const double *wi,
-                               const double *u, double *wo, double *pdf, double *weight,
-                               unsigned *lobe);
-int ctd_brdf_plan_pdf_batch(const ctd_brdf_plan *plan, size_t n, const double *wi,
-                            const double *wo, double *pdf);
-int ctd_brdf_plan_albedo_batch(const ctd_brdf_plan *plan, size_t n, const double *cos_theta_i,
-                               unsigned lobes, double *out);
+CTD_API int ctd_brdf_plan_sample_batch(const ctd_brdf_plan *plan, size_t n, const double *wi,
+                                       const double *u, double *wo, double *pdf,
+                                       double *weight, unsigned *lobe);
+CTD_API int ctd_brdf_plan_pdf_batch(const ctd_brdf_plan *plan, size_t n, const double *wi,
+                                    const double *wo, double *pdf);
+CTD_API int ctd_brdf_plan_albedo_batch(const ctd_brdf_plan *plan, size_t n,
+                                       const double *cos_theta_i, unsigned lobes, double *out);
 
 /* Unpolarised Fresnel reflectance at cos_theta in [0, 1] for the complex
  * index eta + i k (k = 0: dielectric, with total internal reflection when

@@ -39,10 +39,12 @@
  * 3.8e-11 to 1 - 3.8e-11; linear in w beyond), each solved by Newton on
  * ln P(a, x) or ln Q(a, x) (series and continued fraction below) and
  * interpolated by cubic Hermite with the exact slopes dz/dw =
- * u (1 - u) / (x f_a(x)).  The interpolated quantile x is within 1.2e-4
- * (relative) of the exact one for a = 1/p, p <= 5 (1.1e-5 in the slope
- * radius |s| = x^(1/(2p))), so the drawn slopes follow the EPD to that
- * error; the chi-square tests cannot see it.
+ * u (1 - u) / (x f_a(x)).  The interpolated quantile x was within 1.1e-4
+ * (relative) of Newton's at 2000 points for a = 0.2 (p = 5), 1.4e-5 at
+ * a = 2/3, 1.7e-6 at a = 20 (a throw-away harness calling icdf_eval and
+ * gamma_quantile_ln, not a command in the repo); in the slope radius
+ * |s| = x^(1/(2p)) that is 1.1e-5, far below what the chi-square tests of
+ * tests/test_sample.c resolve.
  *
  * Diffraction lobe, from its fitted form.  With g = (wi + wo)_xy, the
  * frequency times lambda, sin theta_h = |g| / (2 cos theta_d) and

@@ -16,7 +16,7 @@ echo "engine: libctd objects linked: $objs"
 bad=0
 for o in $objs; do
     case $o in
-    table.o|format.o|cubic.o|typed.o|brdf.o|epd_norm.o) ;;
+    table.o|format.o|cubic.o|typed.o|brdf.o|epd_norm.o|sample.o) ;;
     *) echo "engine: FAIL: links $o, which is not a runtime object"; bad=1 ;;
     esac
 done
