@@ -74,7 +74,7 @@
  * Tables over cos theta_i.  Every quantity the mixture needs at wi is a
  * function of c = cos theta_i alone, tabulated at NC nodes uniform in
  * s = sqrt(c) (dense at grazing incidence, where everything changes) and
- * interpolated linearly in s: the lobe probabilities, alpha = G1(wi), ln k.
+ * interpolated linearly in s: the lobe probabilities, alpha = G1(wi), k.
  * sample and pdf interpolate the same values, so they agree exactly; the
  * interpolation only makes the proposal a little less close to the BRDF.
  *
@@ -123,7 +123,7 @@ static inline double fin_pos(double x)
 }
 
 /* Columns of a node's row in the mixture table. */
-enum { R_PS, R_PD, R_GAMMA, R_ALPHA, R_LNK, R_N };
+enum { R_PS, R_PD, R_GAMMA, R_ALPHA, R_K, R_N };
 
 typedef struct icdf {
     double a;          /* shape of the Gamma law                          */
@@ -350,36 +350,53 @@ static inline double diffr_mass(const ctd__sampler *m, double k, double d, doubl
 }
 
 /* The specular proposal's density of wo (unit, above the horizon). */
-static double pdf_spec(const ctd__sampler *m, const frame *f, double alpha, const double *wi,
-                       const double *wo)
+/* The specular proposal's density of wo from its facet: unit slopes sx
+ * (along wi's azimuth), x = |s|^(2p), cos theta_m = ch, cos theta_d = cd:
+ * D(m) cos theta_m M / (4 cd), D cos theta_m = N/beta^2 e^-x / ch^3 (in
+ * logs at tiny cosines). */
+static inline double spec_density(const ctd__sampler *m, const frame *f, double alpha, double sx,
+                                  double x, double ch, double cd)
 {
-    double hx = wi[0] + wo[0], hy = wi[1] + wo[1], hz = wi[2] + wo[2];
-    double l2 = hx * hx + hy * hy + hz * hz, il, cd, ch, sx, sy, r2, x, a, M, lnd;
-    if (!(l2 > 1e-300) || !(hz > 0.0))
+    double a = 1.0 + f->t * sx, M, lnd;
+    if (!(x < 745.0) || !(cd > 0.0))
         return 0.0;
-    il = 1.0 / sqrt(l2);
-    ch = hz * il;
-    cd = (wi[0] * hx + wi[1] * hy + wi[2] * hz) * il;
-    if (!(cd > 0.0))
-        return 0.0;
-    /* unit slopes along and across wi's azimuth */
-    sx = (hx * f->ex + hy * f->ey) / (hz * m->beta);
-    sy = (hy * f->ex - hx * f->ey) / (hz * m->beta);
-    r2 = sx * sx + sy * sy;
-    x = r2 > 0.0 ? ctd__fexp(m->p * ctd__flog(r2)) : 0.0; /* |s|^(2p) */
-    if (!(x < 745.0))
-        return 0.0;
-    a = 1.0 + f->t * sx;
     M = alpha * (a < 2.0 ? (a > 0.0 ? a : 0.0) : 2.0);
     if (sx > 0.0)
         M += (1.0 - alpha) * sx / m->eplus;
     if (!(M > 0.0))
         return 0.0;
-    /* D cos theta_m = N/beta^2 e^-x / cos^3 theta_m; in logs at tiny cosines */
     if (ch > 1e-3)
-        return ctd__fexp(m->ln_norm - x) / (ch * ch * ch) * M / (4.0 * cd);
+        return ctd__fexp(m->ln_norm - x) * M / (4.0 * cd * ch * ch * ch);
     lnd = m->ln_norm - x - 3.0 * log(ch) + log(M / (4.0 * cd));
     return lnd < 700.0 ? exp(lnd) : 0.0;
+}
+
+/* The specular proposal's density of wo (unit, above the horizon). */
+static double pdf_spec(const ctd__sampler *m, const frame *f, double alpha, const double *wi,
+                       const double *wo)
+{
+    double hx = wi[0] + wo[0], hy = wi[1] + wo[1], hz = wi[2] + wo[2];
+    double l2 = hx * hx + hy * hy + hz * hz, il, sx, sy, r2;
+    if (!(l2 > 1e-300) || !(hz > 0.0))
+        return 0.0;
+    il = 1.0 / sqrt(l2);
+    /* unit slopes along and across wi's azimuth */
+    sx = (hx * f->ex + hy * f->ey) / (hz * m->beta);
+    sy = (hy * f->ex - hx * f->ey) / (hz * m->beta);
+    r2 = sx * sx + sy * sy;
+    return spec_density(m, f, alpha, sx, r2 > 0.0 ? ctd__fexp(m->p * ctd__flog(r2)) : 0.0,
+                        hz * il, (wi[0] * hx + wi[1] * hy + wi[2] * hz) * il);
+}
+
+/* The diffraction proposal's density of wo at |g|^2 = g2, F the power
+ * law's mass in g's azimuth (diffr_mass). */
+static inline double diffr_density(const ctd__sampler *m, double k, double g2, double F,
+                                   double co)
+{
+    double k2 = k * k;
+    if (!(F > 0.0))
+        return 0.0;
+    return m->ce / PI * k2 * ctd__fexp(-(m->ce + 1.0) * ctd__flog(1.0 + k2 * g2)) * co / F;
 }
 
 /* The diffraction proposal's density of wo: g = (wi + wo)_xy, azimuth
@@ -388,25 +405,27 @@ static double pdf_spec(const ctd__sampler *m, const frame *f, double alpha, cons
 static double pdf_diffr(const ctd__sampler *m, double k, const frame *f, const double *wi,
                         const double *wo)
 {
-    double gx = wi[0] + wo[0], gy = wi[1] + wo[1], g2 = gx * gx + gy * gy, k2 = k * k, d, F;
+    double gx = wi[0] + wo[0], gy = wi[1] + wo[1], g2 = gx * gx + gy * gy, d;
     d = g2 > 0.0 ? (gx * wi[0] + gy * wi[1]) / sqrt(g2) : 0.0;
-    F = diffr_mass(m, k, d, f->si);
-    if (!(F > 0.0))
-        return 0.0;
-    return m->ce / PI * k2 * ctd__fexp(-(m->ce + 1.0) * ctd__flog(1.0 + k2 * g2)) * wo[2] / F;
+    return diffr_density(m, k, g2, diffr_mass(m, k, d, f->si), wo[2]);
 }
 
-/* The mixture's density, with the row at wi already looked up. */
+/* Components of the mixture. */
+enum { C_SPEC, C_DIFFR, C_COS, C_NONE };
+
+/* The mixture's density, with the row at wi already looked up; the density
+ * of component `own` is q_own when own != C_NONE (what the draw already
+ * computed), else from wo. */
 static double pdf_mix(const ctd__sampler *m, const frame *f, const double *r, double k,
-                      const double *wi, const double *wo)
+                      const double *wi, const double *wo, int own, double q_own)
 {
-    double pd = 0.0;
+    double pd = 0.0, pdiff = r[R_PD] * (1.0 - r[R_GAMMA]);
     if (r[R_PS] > 0.0)
-        pd += r[R_PS] * pdf_spec(m, f, r[R_ALPHA], wi, wo);
-    if (r[R_PD] > 0.0)
-        pd += r[R_PD] * (1.0 - r[R_GAMMA]) * pdf_diffr(m, k, f, wi, wo);
+        pd += r[R_PS] * (own == C_SPEC ? q_own : pdf_spec(m, f, r[R_ALPHA], wi, wo));
+    if (pdiff > 0.0)
+        pd += pdiff * (own == C_DIFFR ? q_own : pdf_diffr(m, k, f, wi, wo));
     /* cosine: the diffuse base's share and the diffraction lobe's gamma */
-    pd += (1.0 - r[R_PS] - r[R_PD] * (1.0 - r[R_GAMMA])) * wo[2] / PI;
+    pd += (1.0 - r[R_PS] - pdiff) * wo[2] / PI;
     return fin_pos(pd);
 }
 
@@ -416,19 +435,22 @@ static double pdf_mix(const ctd__sampler *m, const frame *f, const double *r, do
 /* Draws wo from the mixture; returns the lobe, with wo[2] = 0 when the draw
  * left the hemisphere. */
 static unsigned draw(const ctd__sampler *m, const frame *f, const double *r, double k,
-                     const double *wi, const double *u, double *wo)
+                     const double *wi, const double *u, double *wo, int *own, double *q_own)
 {
     double u0 = u[0], u1 = u[1], u2 = u[2];
     wo[0] = wo[1] = wo[2] = 0.0;
+    *own = C_NONE;
+    *q_own = 0.0;
     if (u0 < r[R_PS]) {
-        double alpha = r[R_ALPHA], sx, sy, rr, mx, my, il, cd;
+        double alpha = r[R_ALPHA], sx, sy, rr, mx, my, il, cd, z;
         u0 /= r[R_PS];
         if (u0 < alpha) {
             /* s ~ f, then kept with probability (1 + t s_x)/2 in [0, 1], else
              * mirrored in s_x */
             double psi = 2.0 * PI * u2, keep;
             u0 = u0 / alpha;
-            rr = ctd__fexp(icdf_eval(&m->gam1, u1) * m->inv2p);
+            z = icdf_eval(&m->gam1, u1);
+            rr = ctd__fexp(z * m->inv2p);
             sx = rr * cos(psi);
             sy = rr * sin(psi);
             keep = 0.5 * (1.0 + f->t * sx);
@@ -437,7 +459,8 @@ static unsigned draw(const ctd__sampler *m, const frame *f, const double *r, dou
         } else {
             /* |s|^(2p) ~ Gamma(3/(2p)), sin psi uniform: f(s) s_x^+ / E[s_x^+] */
             double sn = 2.0 * u2 - 1.0;
-            rr = ctd__fexp(icdf_eval(&m->gam3, u1) * m->inv2p);
+            z = icdf_eval(&m->gam3, u1);
+            rr = ctd__fexp(z * m->inv2p);
             sx = rr * sqrt((1.0 - sn) * (1.0 + sn));
             sy = rr * sn;
         }
@@ -454,13 +477,16 @@ static unsigned draw(const ctd__sampler *m, const frame *f, const double *r, dou
             wo[0] = 2.0 * cd * mx - wi[0];
             wo[1] = 2.0 * cd * my - wi[1];
             wo[2] = 2.0 * cd * il - wi[2];
+            *own = C_SPEC; /* x = |s|^(2p) = e^z, cos theta_m = il */
+            *q_own = spec_density(m, f, alpha, sx, ctd__fexp(z), il, cd);
         }
         return CTD_LOBE_SPECULAR;
     }
     if (u0 < r[R_PS] + r[R_PD] * (1.0 - r[R_GAMMA])) {
         /* azimuth uniform, |g| from 1 - (1 + k^2 |g|^2)^(-ce) = u1 F_e */
-        double psi = 2.0 * PI * u2, ex = cos(psi), ey = sin(psi), v, R, ox, oy, o2;
-        v = u1 * diffr_mass(m, k, ex * wi[0] + ey * wi[1], f->si);
+        double psi = 2.0 * PI * u2, ex = cos(psi), ey = sin(psi), v, R, ox, oy, o2, F;
+        F = diffr_mass(m, k, ex * wi[0] + ey * wi[1], f->si);
+        v = u1 * F;
         R = sqrt(expm1(-log1p(-v) / m->ce)) / k;
         ox = R * ex - wi[0];
         oy = R * ey - wi[1];
@@ -469,6 +495,8 @@ static unsigned draw(const ctd__sampler *m, const frame *f, const double *r, dou
             wo[0] = ox;
             wo[1] = oy;
             wo[2] = sqrt(1.0 - o2);
+            *own = C_DIFFR;
+            *q_own = diffr_density(m, k, R * R, F, wo[2]);
         }
         return CTD_LOBE_DIFFRACTION;
     }
@@ -654,7 +682,7 @@ int ctd__sampler_build(const ctd_brdf_plan *plan, ctd__sampler **out)
             }
             k = exp(lk / (double)nw);
         }
-        r[R_LNK] = log(k);
+        r[R_K] = k;
         r[R_GAMMA] = m->diffr ? 1.0 - c : 0.0;
         r[R_ALPHA] = m->spec ? ctd__brdf_plan_g1(plan, c, sqrt((1.0 - c) * (1.0 + c))) : 1.0;
         /* node 0 (grazing incidence) at cos theta_i = 1e-6: the albedos'
@@ -733,18 +761,18 @@ static void at_wi_of(const ctd__sampler *m, const double *wi, at_wi *w)
 {
     frame_of(m, wi, &w->f);
     row_at(m, wi[2], w->r);
-    w->k = w->r[R_PD] > 0.0 ? ctd__fexp(w->r[R_LNK]) : 1.0;
+    w->k = w->r[R_PD] > 0.0 ? w->r[R_K] : 1.0;
 }
 
 int ctd_brdf_plan_sample(const ctd_brdf_plan *plan, const double wi[3], const double u[3],
                          double wo[3], double *pdf, double *weight, unsigned *lobe)
 {
     const ctd__sampler *m = ctd__brdf_plan_sampler(plan);
-    double a[3], pd;
+    double a[3], pd, q_own, ipd;
     at_wi w;
     size_t j, nw;
     unsigned lb;
-    int rc;
+    int rc, own;
     if (wo != NULL)
         wo[0] = wo[1] = wo[2] = 0.0;
     if (pdf != NULL)
@@ -762,15 +790,17 @@ int ctd_brdf_plan_sample(const ctd_brdf_plan *plan, const double wi[3], const do
     if (!(a[2] > 0.0))
         return CTD_E_DOMAIN;
     at_wi_of(m, a, &w);
-    lb = draw(m, &w.f, w.r, w.k, a, u, wo);
+    lb = draw(m, &w.f, w.r, w.k, a, u, wo, &own, &q_own);
     if (lobe != NULL)
         *lobe = lb;
     if (!(wo[2] > 0.0) || !unit_dir(wo, wo) || !(wo[2] > 0.0)) {
         wo[0] = wo[1] = wo[2] = 0.0;
         return CTD_OK; /* the proposal's mass below the horizon */
     }
-    /* wo is unit to rounding here, normalised as ctd_brdf_plan_pdf would */
-    pd = pdf_mix(m, &w.f, w.r, w.k, a, wo);
+    /* the drawn component's density from the draw's own variables, the
+     * others from wo (unit to rounding, normalised as ctd_brdf_plan_pdf
+     * would): ctd_brdf_plan_pdf's value to ~1e-15 */
+    pd = pdf_mix(m, &w.f, w.r, w.k, a, wo, own, q_own);
     if (!(pd > 0.0))
         return CTD_OK;
     if ((rc = ctd_brdf_plan_eval(plan, a, wo, weight, NULL)) != CTD_OK) {
@@ -778,8 +808,9 @@ int ctd_brdf_plan_sample(const ctd_brdf_plan *plan, const double wi[3], const do
             weight[j] = 0.0;
         return rc;
     }
+    ipd = wo[2] / pd;
     for (j = 0; j < nw; j++)
-        weight[j] = fin_pos(weight[j] * wo[2] / pd);
+        weight[j] = fin_pos(weight[j] * ipd);
     *pdf = pd;
     return CTD_OK;
 }
@@ -798,7 +829,7 @@ int ctd_brdf_plan_pdf(const ctd_brdf_plan *plan, const double wi[3], const doubl
     if (!(a[2] > 0.0) || !(b[2] > 0.0))
         return CTD_E_DOMAIN;
     at_wi_of(m, a, &w);
-    *pdf = pdf_mix(m, &w.f, w.r, w.k, a, b);
+    *pdf = pdf_mix(m, &w.f, w.r, w.k, a, b, C_NONE, 0.0);
     return CTD_OK;
 }
 
