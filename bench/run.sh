@@ -3,10 +3,12 @@
 #
 # Called by `make bench` after every bench/*.c has been built as build/bench/<name>.
 # Runs, in order: each build/bench/* program (bench_brdf also with
-# tables/ctd-default.ctd; bench_sample reads tables/ctd-default.ctd), `ctdgen --dry-run` for every table and
-# range (its size and time estimates), then the Python benchmarks
+# tables/ctd-default.ctd; bench_sample reads tables/ctd-default.ctd),
+# `ctdgen --dry-run` for every table and range (its size and time
+# estimates), then the Python benchmarks
 # (bench/bench_python.py, with generated tables and with tables/ctd-default.ctd,
-# bench/gen_tradeoff.py if present, bench/baseline_scipy.py),
+# bench/gen_tradeoff.py if present, bench/baseline_scipy.py, bench/sample_furnace.py:
+# docs/sampling-furnace.png),
 # then bench/plot.py, which draws the PNGs in docs/ from the results.
 # Each output goes to bench/results/<name>.txt, headed by the machine, the date and
 # the command; bench/results/machine.txt holds the machine description alone and
@@ -106,7 +108,7 @@ dryrun() {
 }
 [ -x "$CTDGEN" ] && step ctdgen_dryrun dryrun
 
-for py in bench_python gen_tradeoff baseline_scipy; do
+for py in bench_python gen_tradeoff baseline_scipy sample_furnace; do
     [ -f "bench/$py.py" ] && step "$py" "$PYTHON" "bench/$py.py"
 done
 # Python lookups in the committed default tables too.

@@ -492,7 +492,9 @@ CTD_API int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const 
  * EPD's slope law), which ctd_brdf_plan_create makes when CTD_PLAN_SAMPLING
  * is or'ed into its lobes (2210 single-lobe evaluations and two 97-node
  * inverse CDFs: about 9 times a plan without them, 0.7 to 1.2 ms,
- * docs/sampling.md; plans made for evaluation alone do not pay it).  On a plan
+ * docs/sampling.md; plans made for evaluation alone do not pay it; with
+ * direct evaluators instead of tables each of those evaluations is a direct
+ * one, about a minute in all).  On a plan
  * without them these functions return CTD_E_INVAL.  Like evaluation they
  * allocate nothing and may run from any number of threads at once.
  * Directions are as for ctd_brdf_plan_eval (local frame, normal +z,
