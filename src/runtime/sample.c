@@ -443,12 +443,12 @@ static unsigned draw(const ctd__sampler *m, const frame *f, const double *r, dou
     *q_own = 0.0;
     if (u0 < r[R_PS]) {
         double alpha = r[R_ALPHA], sx, sy, rr, mx, my, il, cd, z;
-        u0 /= r[R_PS];
+        u0 = fmin(u0 / r[R_PS], BELOW1);
         if (u0 < alpha) {
             /* s ~ f, then kept with probability (1 + t s_x)/2 in [0, 1], else
              * mirrored in s_x */
             double psi = 2.0 * PI * u2, keep;
-            u0 = u0 / alpha;
+            u0 = fmin(u0 / alpha, BELOW1);
             z = icdf_eval(&m->gam1, u1);
             rr = ctd__fexp(z * m->inv2p);
             sx = rr * cos(psi);
