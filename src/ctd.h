@@ -376,9 +376,6 @@ CTD_API const ctd_direct *ctd_direct_evaluators(void);
 #define CTD_LOBE_DIFFRACTION 2u /* (1 - A_spec) * convolved diffraction lobe     */
 #define CTD_LOBE_DIFFUSE    4u  /* plastic base: albedo/pi (1-F(i)) (1-F(o))     */
 #define CTD_LOBE_ALL        7u
-/* Or'ed into ctd_brdf_plan_create's lobes: also make the sampling tables
- * (ctd_brdf_plan_sample, _pdf, _albedo). */
-#define CTD_PLAN_SAMPLING   0x100u
 
 /* Bits of *clamped reported by the BRDF evaluators: which tables clamped. */
 #define CTD_BRDF_G1     1u
@@ -485,6 +482,10 @@ CTD_API int ctd_brdf_plan_eval(const ctd_brdf_plan *plan, const double wi[3], co
                        double *out, unsigned *clamped);
 CTD_API int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const double *wi,
                              const double *wo, double *out, unsigned *clamped);
+
+/* Or'ed into ctd_brdf_plan_create's lobes: also make the sampling tables
+ * (ctd_brdf_plan_sample, _pdf, _albedo below). */
+#define CTD_PLAN_SAMPLING 0x100u
 
 /* Importance sampling, its density and the directional albedo of a plan
  * (src/runtime/sample.c, docs/sampling.md).  They need the plan's sampling

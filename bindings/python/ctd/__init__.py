@@ -7,6 +7,7 @@
     rho = ctd.brdf(tabs, m, wi, wo, [0.645, 0.526, 0.444])  # (..., 3)
     plan = ctd.BrdfPlan(tabs, m, [0.645, 0.526, 0.444])     # set up once,
     rho = plan(wi, wo)                                       # call many times
+    wo, weight, pdf = plan.sample(wi, u)                     # importance sampling
 
 Errors from the library raise ctd.CtdError (status, name, message, detail).
 The library is found at $CTD_LIB, next to the package, in ../../build of the
