@@ -75,7 +75,7 @@ TEST_BIN = $(TEST_SRC:tests/%.c=$(B)/tests/%)
 BENCH_SRC = $(wildcard bench/*.c)
 BENCH_BIN = $(BENCH_SRC:bench/%.c=$(B)/bench/%)
 
-.PHONY: golden all deps test test-c test-python test-cxx asan fuzz fuzz-run tables \
+.PHONY: golden all deps test test-c test-python test-cxx test-mitsuba asan fuzz fuzz-run tables \
         install uninstall clean bench help
 
 all: $(B)/libctd.a $(B)/libctd.so $(B)/ctdgen
@@ -104,6 +104,7 @@ help:
 
 deps:
 	@sh tools/deps.sh
+	-@sh tools/mitsuba-venv.sh $(B)/venv
 
 $(B)/obj/cli/%.o: src/cli/%.c $(CLI_HDR)
 	@mkdir -p $(dir $@)
@@ -164,8 +165,19 @@ test-python: $(B)/libctd.so $(B)/ctdgen
 	CTD_LIB=$(CURDIR)/$(B)/libctd.so CTDGEN=$(CURDIR)/$(B)/ctdgen \
 	    PYTHONPATH=$(CURDIR)/bindings/python $(PYTHON) -m pytest -q tests/python
 
+# Mitsuba 3 renders with the ctd BSDF (tests/mitsuba), in the venv of
+# tools/mitsuba-venv.sh (mitsuba pinned there); skipped, with a message,
+# only when that venv cannot be made (exit 3: no network or no venv module).
+test-mitsuba: $(B)/libctd.so
+	@sh tools/mitsuba-venv.sh $(B)/venv; rc=$$?; \
+	if [ $$rc -eq 3 ]; then echo "test-mitsuba: SKIPPED: Mitsuba could not be installed (see above)"; exit 0; fi; \
+	[ $$rc -eq 0 ] || exit $$rc; \
+	CTD_LIB=$(CURDIR)/$(B)/libctd.so PYTHONPATH=$(CURDIR)/bindings/python \
+	    $(B)/venv/bin/python -m pytest -q -p no:cacheprovider tests/mitsuba
+
 test: deps
-	@rc=0; $(MAKE) test-c test-cxx || rc=1; $(MAKE) test-python || rc=1; exit $$rc
+	@rc=0; $(MAKE) test-c test-cxx || rc=1; $(MAKE) test-python || rc=1; \
+	    $(MAKE) test-mitsuba || rc=1; exit $$rc
 
 # --- fuzzing -----------------------------------------------------------
 $(B)/fuzz_replay: tests/fuzz/fuzz_load.c tests/fuzz/replay.c $(B)/libctd.a

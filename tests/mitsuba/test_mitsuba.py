@@ -1,0 +1,428 @@
+"""ctd.mitsuba, the Mitsuba 3 BSDF plugin, tested by rendering (make test-mitsuba).
+
+Runs in the virtual environment of tools/mitsuba-venv.sh (mitsuba pinned):
+  - the plugin's eval / pdf / sample equal ctd.BrdfPlan's, in llvm_ad_rgb,
+    scalar_rgb and llvm_ad_spectral;
+  - Mitsuba's chi-square test (mitsuba.chi2) of sample() against pdf() for
+    a few materials and incidences;
+  - a white furnace: a sphere under a uniform white sky, for the sweep of
+    materials of tests/test_sample.c made white (a near-perfect conductor,
+    a plastic with a white base): no pixel above 1 beyond the noise, and
+    the image equals the albedo the plan predicts;
+  - with p = 1 and sigma_s = 0 the image equals Mitsuba's roughconductor
+    (Beckmann, alpha = beta) to 1e-3 mean relative difference, in a set-up
+    where the estimate depends on eval only (direct lighting from point
+    lights, emitter sampling only: both renders trace the same rays with
+    the same random numbers);
+  - no NaN or infinite value, at grazing views, for invalid lanes and with
+    textured beta, p and sigma_s (checked lane by lane against uniform
+    materials).
+Small images, few samples, fixed seeds: a passing tree always passes.
+"""
+import math
+import os
+
+import numpy as np
+import pytest
+
+mi = pytest.importorskip("mitsuba", reason="mitsuba is not installed (tools/mitsuba-venv.sh)")
+dr = pytest.importorskip("drjit")
+
+import ctd                      # noqa: E402
+import ctd.mitsuba as cm        # noqa: E402
+
+WL = list(cm.RGB_WAVELENGTHS_UM)
+NI = dict(eta=[1.98, 1.76, 1.66], k=[3.74, 3.29, 2.87])     # nickel-like
+# The sweep of tests/test_sample.c: (beta, p, sigma_s, b, c, plastic).
+SWEEP = [(0.15, 1.5, 0.03, 1.5, 2.5, 0), (0.1, 0.3, 0.03, 1.5, 2.5, 0),
+         (0.5, 4.0, 0.03, 1.5, 2.5, 0), (0.02, 1.0, 0.03, 3.0, 2.5, 0),
+         (0.3, 2.0, 0.0, 0.0, 0.0, 0), (0.1, 2.0, 0.0, 0.0, 0.0, 1),
+         (0.5, 0.5, 0.1, 0.8, 2.0, 1), (0.05, 1.2, 0.05, 0.5, 3.0, 1)]
+
+
+def sweep_dict(x, white=False):
+    beta, p, s, b, c, plastic = x
+    d = {"type": "ctd", "beta": beta, "p": p}
+    if s > 0:
+        d.update(sigma_s=s, b=b, c=c)
+    if plastic:
+        d.update(eta=1.5, albedo=1.0 if white else 0.5)
+    elif white:
+        d.update(eta=1.0, k=100.0)        # F > 0.9996: a near-perfect conductor
+    else:
+        d.update(eta=1.98, k=3.74)
+    return d
+
+
+def material(d):
+    kw = {k: v for k, v in d.items() if k in ("beta", "p", "sigma_s", "b", "c", "eta", "k",
+                                              "albedo", "q_scale")}
+    return ctd.Material(**kw)
+
+
+def variant(name):
+    mi.set_variant(name)
+    cm.register()
+
+
+def rng_dirs(n, seed, grazing=False):
+    r = np.random.default_rng(seed)
+    v = r.normal(size=(n, 3))
+    v[:, 2] = np.abs(v[:, 2])
+    if grazing:
+        v[: n // 2, 2] *= 1e-4
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def sphere_scene(bsdf, res=32, spp=4, integrator=None, emitters=None, ortho=True):
+    if ortho:
+        sensor = {"type": "orthographic",
+                  "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 3], target=[0, 0, 0],
+                                                             up=[0, 1, 0])
+                  @ mi.ScalarTransform4f().scale([1.0, 1.0, 1.0])}
+    else:
+        sensor = {"type": "perspective", "fov": 40,
+                  "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 3.2],
+                                                             target=[0, 0, 0], up=[0, 1, 0])}
+    sensor["film"] = {"type": "hdrfilm", "width": res, "height": res,
+                      "rfilter": {"type": "box"}, "pixel_format": "rgb"}
+    sensor["sampler"] = {"type": "independent", "sample_count": spp}
+    d = {"type": "scene", "sensor": sensor, "sphere": {"type": "sphere", "bsdf": bsdf},
+         "integrator": integrator or {"type": "path", "max_depth": 2, "hide_emitters": True}}
+    d.update(emitters or {"sky": {"type": "constant", "radiance": {"type": "rgb", "value": 1.0}}})
+    return mi.load_dict(d)
+
+
+def render(scene, seed, spp=None):
+    return np.array(mi.render(scene, seed=seed, spp=spp or 0), dtype=np.float64)
+
+
+# --- the plugin is libctd's model ------------------------------------------
+
+def si_of(wi, n):
+    si = dr.zeros(mi.SurfaceInteraction3f, n)
+    si.wi = mi.Vector3f(np.ascontiguousarray(wi.T, dtype=np.float32))
+    return si
+
+
+@pytest.mark.parametrize("name", ["nickel", "plastic"])
+def test_llvm_matches_plan(name):
+    variant("llvm_ad_rgb")
+    d = ({"type": "ctd", "beta": 0.15, "p": 1.5, "sigma_s": 0.03, "b": 1.5, "c": 2.5, **NI}
+         if name == "nickel" else
+         {"type": "ctd", "beta": 0.2, "p": 1.5, "sigma_s": 0.012, "b": 2.5, "c": 2.5,
+          "eta": 1.5, "albedo": 0.5})
+    bsdf = mi.load_dict(d)
+    n = 4000
+    wi, wo = rng_dirs(n, 1), rng_dirs(n, 2)
+    wi32, wo32 = wi.astype(np.float32).astype(np.float64), wo.astype(np.float32).astype(np.float64)
+    plan = ctd.BrdfPlan(cm.tables(), material(d), WL)
+    si, ctx = si_of(wi, n), mi.BSDFContext()
+    wom = mi.Vector3f(np.ascontiguousarray(wo.T, dtype=np.float32))
+    val = np.asarray(bsdf.eval(ctx, si, wom).numpy()).T
+    ref = plan(wi32, wo32) * wo32[:, 2:3]
+    assert np.allclose(val, ref, rtol=2e-6, atol=1e-7)
+    pdf = np.asarray(bsdf.pdf(ctx, si, wom).numpy())
+    assert np.allclose(pdf, plan.pdf(wi32, wo32), rtol=2e-6, atol=1e-7)
+    v2, p2 = bsdf.eval_pdf(ctx, si, wom)
+    assert np.array_equal(np.asarray(v2.numpy()).T, val)
+    assert np.array_equal(np.asarray(p2.numpy()), pdf)
+    # sample: weight = eval / pdf at the returned direction, pdf = pdf(wo)
+    u = np.random.default_rng(3).random((n, 3)).astype(np.float32)
+    bs, w = bsdf.sample(ctx, si, mi.Float(u[:, 0]), mi.Vector2f(np.ascontiguousarray(u[:, 1:].T)))
+    wo_s = np.asarray(bs.wo.numpy()).T.astype(np.float64)
+    ps, w = np.asarray(bs.pdf.numpy()), np.asarray(w.numpy()).T
+    ok = ps > 0
+    assert ok.mean() > 0.9
+    assert np.all(w[~ok] == 0)
+    e = plan(wi32[ok], wo_s[ok]) * wo_s[ok, 2:3]
+    assert np.allclose(w[ok] * ps[ok, None], e, rtol=2e-4, atol=1e-6)
+    assert np.allclose(ps[ok], plan.pdf(wi32[ok], wo_s[ok]), rtol=2e-4, atol=1e-6)
+    for a in (val, pdf, w, ps):
+        assert np.isfinite(a).all()
+
+
+def test_scalar_matches_plan():
+    variant("scalar_rgb")
+    d = {"type": "ctd", "beta": 0.15, "p": 1.5, "sigma_s": 0.03, "b": 1.5, "c": 2.5, **NI}
+    bsdf = mi.load_dict(d)
+    plan = ctd.BrdfPlan(cm.tables(), material(d), WL)
+    ctx = mi.BSDFContext()
+    wi, wo = rng_dirs(50, 4), rng_dirs(50, 5)
+    for a, b in zip(wi, wo):
+        si = mi.SurfaceInteraction3f()
+        si.wi = mi.Vector3f(*a)
+        a64 = np.array(si.wi, dtype=np.float64)
+        b64 = np.array(mi.Vector3f(*b), dtype=np.float64)
+        v = np.array(bsdf.eval(ctx, si, mi.Vector3f(*b)))
+        assert np.allclose(v, plan(a64, b64) * b64[2], rtol=2e-6, atol=1e-7)
+        assert math.isclose(bsdf.pdf(ctx, si, mi.Vector3f(*b)), float(plan.pdf(a64, b64)),
+                            rel_tol=2e-6, abs_tol=1e-7)
+        bs, w = bsdf.sample(ctx, si, 0.3, mi.Point2f(0.6, 0.2))
+        if bs.pdf > 0:
+            wo_s = np.array(bs.wo, dtype=np.float64)
+            assert np.allclose(np.array(w) * bs.pdf, plan(a64, wo_s) * wo_s[2], rtol=2e-4,
+                               atol=1e-6)
+    # a small render: finite, and the same mean as the JIT variant's
+    img = render(sphere_scene(d, res=16, spp=4), seed=1)
+    assert np.isfinite(img).all() and img.max() > 0.1
+    variant("llvm_ad_rgb")
+    ref = render(sphere_scene(d, res=16, spp=16), seed=1)
+    assert abs(img.mean() - ref.mean()) < 0.02 * ref.mean()
+
+
+def test_spectral():
+    variant("llvm_ad_spectral")
+    d = {"type": "ctd", "beta": 0.15, "p": 1.5, "sigma_s": 0.03, "b": 1.5, "c": 2.5,
+         "eta": 1.9, "k": 3.5}
+    bsdf = mi.load_dict(d)
+    n = 500
+    wi, wo = rng_dirs(n, 6), rng_dirs(n, 7)
+    si = si_of(wi, n)
+    lam = np.random.default_rng(8).uniform(400, 700, size=(n, 4)).astype(np.float32)
+    si.wavelengths = mi.Spectrum(np.ascontiguousarray(lam.T))
+    ctx = mi.BSDFContext()
+    wom = mi.Vector3f(np.ascontiguousarray(wo.T, dtype=np.float32))
+    val = np.asarray(bsdf.eval(ctx, si, wom).numpy()).T
+    wi32, wo32 = wi.astype(np.float32).astype(np.float64), wo.astype(np.float32).astype(np.float64)
+    m = material(d)
+    for i in range(0, n, 50):          # each wavelength at its 1 nm bin
+        for j in range(4):
+            q = round(float(lam[i, j])) * 1e-3
+            r = ctd.BrdfPlan(cm.tables(), m, [q])(wi32[i], wo32[i])[0] * wo32[i, 2]
+            assert math.isclose(val[i, j], r, rel_tol=2e-6, abs_tol=1e-7)
+    img = render(sphere_scene(d, res=16, spp=4), seed=1)
+    assert np.isfinite(img).all() and 0.2 < img.mean() < 1.0
+
+
+# --- chi-square: sample() draws from pdf() ------------------------------------
+
+CHI2 = [({"type": "ctd", "beta": 0.15, "p": 1.5, "sigma_s": 0.03, "b": 1.5, "c": 2.5, **NI},
+         (10.0, 60.0, 85.0)),
+        ({"type": "ctd", "beta": 0.1, "p": 0.3, "eta": 1.98, "k": 3.74}, (30.0, 80.0)),
+        ({"type": "ctd", "beta": 0.5, "p": 0.5, "sigma_s": 0.1, "b": 0.8, "c": 2.0, "eta": 1.5,
+          "albedo": 0.5}, (0.0, 45.0, 75.0)),
+        ({"type": "ctd", "beta": 0.3, "p": 4.0, "eta": 1.98, "k": 3.74}, (50.0,))]
+N_CHI2 = sum(len(x[1]) for x in CHI2)
+
+
+@pytest.mark.parametrize("d,deg", [(d, t) for d, ts in CHI2 for t in ts],
+                         ids=["m%d-%g" % (i, t) for i, (_, ts) in enumerate(CHI2) for t in ts])
+def test_chi2(d, deg):
+    variant("llvm_ad_rgb")
+    from mitsuba.chi2 import BSDFAdapter, ChiSquareTest, SphericalDomain
+    # The pdf of each cell is integrated by the trapezoid rule on ires^2
+    # points: 10 resolve these lobes, 20 the peaks at the horizon of grazing
+    # incidence (at Mitsuba's default of 4 the quadrature error, not the
+    # sampler, fails the flat-topped p = 4 and the grazing cases).
+    th = math.radians(deg)
+    sample, pdf = BSDFAdapter("ctd", d, wi=[math.sin(th), 0.0, math.cos(th)])
+    chi2 = ChiSquareTest(domain=SphericalDomain(), sample_func=sample, pdf_func=pdf,
+                         sample_dim=3, sample_count=200000, res=41,
+                         ires=20 if deg >= 80 else 10, seed=int(deg))
+    ok = chi2.run(significance_level=0.01, test_count=N_CHI2, quiet=True)
+    print("chi2 %s at %g deg: p-value %.4g" % ({k: v for k, v in d.items() if k != "type"},
+                                                deg, chi2.p_value))
+    assert ok, chi2.messages
+
+
+def test_chi2_detects_a_wrong_pdf():
+    """The chi-square test above can fail: a pdf that is 10% too wide is rejected."""
+    variant("llvm_ad_rgb")
+    from mitsuba.chi2 import BSDFAdapter, ChiSquareTest, SphericalDomain
+    d = {"type": "ctd", "beta": 0.15, "p": 1.5, "eta": 1.98, "k": 3.74}
+    sample, _ = BSDFAdapter("ctd", d, wi=[0.5, 0.0, math.sqrt(0.75)])
+    _, wrong = BSDFAdapter("ctd", dict(d, beta=0.165), wi=[0.5, 0.0, math.sqrt(0.75)])
+    chi2 = ChiSquareTest(domain=SphericalDomain(), sample_func=sample, pdf_func=wrong,
+                         sample_dim=3, sample_count=200000, res=41, ires=4, seed=1)
+    assert not chi2.run(significance_level=0.01, test_count=N_CHI2, quiet=True)
+
+
+# --- white furnace -------------------------------------------------------------
+
+FURNACE_SEEDS = 16
+
+
+def expected_albedo(d, res, sub=6):
+    """The image a perfect renderer makes of the furnace: per pixel, the
+    plan's albedo at the sphere's cos theta, averaged over sub x sub points
+    of the pixel (0 off the sphere); orthographic view of the unit sphere."""
+    plan = ctd.BrdfPlan(cm.tables(), material(d), WL)
+    t = (np.arange(res * sub) + 0.5) / (res * sub) * 2.0 - 1.0
+    x, y = np.meshgrid(t, t)
+    r2 = x * x + y * y
+    mu = np.sqrt(np.clip(1.0 - r2, 0.0, 1.0))
+    a = np.where((r2 < 1.0)[..., None], plan.albedo(mu), 0.0)
+    return a.reshape(res, sub, res, sub, 3).mean(axis=(1, 3))
+
+
+# Materials whose own albedo exceeds 1 somewhere: white conductors with a
+# diffraction lobe (with Q = F the lobe carries about, not at most, the
+# (1 - A_spec) F G the specular lobe loses): index in SWEEP -> max albedo.
+ABOVE_ONE = {0: 1.043, 3: 1.032}
+
+
+@pytest.mark.parametrize("white", [False, True], ids=["sweep", "white"])
+@pytest.mark.parametrize("i", range(len(SWEEP)))
+def test_white_furnace(i, white):
+    """A sphere under a uniform white sky.  The sweep's materials (nickel-
+    like, plastic with albedo 0.5): no pixel above 1 beyond the noise.
+    Their white versions (F ~ 1 conductor, white base): the image is the
+    albedo the plan predicts, and no pixel is above 1 beyond the noise
+    where that albedo is at most 1 (ABOVE_ONE lists the exceptions)."""
+    variant("llvm_ad_rgb")
+    d = sweep_dict(SWEEP[i], white=white)
+    res, spp = 24, 4
+    scene = sphere_scene(d, res=res, spp=spp)
+    imgs = np.stack([render(scene, seed=s) for s in range(FURNACE_SEEDS)])
+    assert np.isfinite(imgs).all()
+    mean = imgs.mean(axis=0)
+    se = imgs.std(axis=0, ddof=1) / math.sqrt(FURNACE_SEEDS)
+    exp = expected_albedo(d, res)
+    mu = np.linspace(0.005, 1.0, 200)
+    amax = ctd.BrdfPlan(cm.tables(), material(d), WL).albedo(mu).max()
+    top = max(1.0, amax) if white and i in ABOVE_ONE else 1.0
+    excess = (mean - top) / np.maximum(se, 1e-4)
+    diff = (mean - exp).mean()
+    se_mean = math.sqrt((se ** 2).sum()) / mean.size
+    print("furnace %s: max pixel %.4f, max (pixel - %.3f) / s.e. %.2f; max albedo %.4f; image "
+          "mean %.5f, predicted %.5f, difference %.2e (s.e. %.1e)"
+          % (d, mean.max(), top, excess.max(), amax, mean.mean(), exp.mean(), diff, se_mean))
+    assert (mean <= top + 6.0 * se + 2e-3).all(), "pixels above %g beyond the noise" % top
+    if white and i in ABOVE_ONE:
+        assert abs(amax - ABOVE_ONE[i]) < 5e-3
+    else:
+        assert amax <= 1.0 + 2e-3
+    # the sphere's mean is the albedo the plan predicts (unbiased weights)
+    assert abs(diff) < 4.0 * se_mean + 2e-3
+
+
+# --- roughconductor ------------------------------------------------------------
+
+def direct_scene(bsdf, res=48, spp=4):
+    lights = {"key": {"type": "point", "position": [2.0, 2.5, 3.0],
+                      "intensity": {"type": "rgb", "value": 12.0}},
+              "rim": {"type": "point", "position": [-3.0, 0.5, -1.0],
+                      "intensity": {"type": "rgb", "value": 8.0}}}
+    return sphere_scene(bsdf, res=res, spp=spp, ortho=False, emitters=lights,
+                        integrator={"type": "direct", "emitter_samples": 1, "bsdf_samples": 0})
+
+
+def mean_rel_diff(a, b, floor=1e-3):
+    """mean over the pixels and channels where the reference b exceeds
+    floor (relative to its maximum) of |a - b| / b."""
+    m = b > floor * b.max()
+    return float(np.mean(np.abs(a[m] - b[m]) / b[m]))
+
+
+@pytest.mark.parametrize("beta", [0.05, 0.1, 0.2])
+def test_roughconductor(beta):
+    variant("llvm_ad_rgb")
+    ours = {"type": "ctd", "beta": beta, "p": 1.0, **NI}
+    ref = {"type": "roughconductor", "distribution": "beckmann", "alpha": beta,
+           "eta": {"type": "srgb", "color": NI["eta"], "unbounded": True},
+           "k": {"type": "srgb", "color": NI["k"], "unbounded": True}}
+    a = render(direct_scene(ours), seed=3)
+    b = render(direct_scene(ref), seed=3)
+    d = mean_rel_diff(a, b)
+    print("roughconductor beta = alpha = %g: mean relative difference %.2e, "
+          "max relative %.2e over %d values" % (beta, d, np.max(np.abs(a - b)[b > 1e-3 * b.max()]
+                                                           / b[b > 1e-3 * b.max()]),
+                                                  int((b > 1e-3 * b.max()).sum())))
+    assert d < 1e-3
+    # and the test can fail: beta 2% off is seen
+    c = render(direct_scene(dict(ours, beta=beta * 1.02)), seed=3)
+    assert mean_rel_diff(c, b) > 2e-3
+
+
+# --- no NaN, no infinity --------------------------------------------------------
+
+def test_no_nan_direct_calls():
+    variant("llvm_ad_rgb")
+    for x in SWEEP:
+        bsdf = mi.load_dict(sweep_dict(x))
+        n = 3000
+        wi = rng_dirs(n, 9, grazing=True)
+        wo = rng_dirs(n, 10, grazing=True)
+        wi[:10] = [0.0, 0.0, 0.0]                 # invalid lanes
+        wi[10:20, 2] = -0.3                       # below the surface
+        wi[20:30] = [1.0, 0.0, 0.0]               # at the horizon
+        wo[30:40] = [0.0, 0.0, -1.0]
+        wi[40:50] = [1.0, 0.0, 1e-7]
+        si, ctx = si_of(wi, n), mi.BSDFContext()
+        wom = mi.Vector3f(np.ascontiguousarray(wo.T, dtype=np.float32))
+        v, p = bsdf.eval_pdf(ctx, si, wom)
+        u = np.random.default_rng(11).random((n, 3)).astype(np.float32)
+        bs, w = bsdf.sample(ctx, si, mi.Float(u[:, 0]),
+                            mi.Vector2f(np.ascontiguousarray(u[:, 1:].T)))
+        for a in (v, p, w, bs.pdf, bs.wo):
+            a = np.asarray(a.numpy())
+            assert np.isfinite(a).all()
+        assert np.all(np.asarray(v.numpy())[:, :20] == 0)
+        assert np.all(np.asarray(w.numpy())[:, :20] == 0)
+
+
+def test_no_nan_renders_grazing():
+    """Every material of the sweep, a sphere seen edge-on by a grazing light
+    and a sky, path traced: every pixel finite."""
+    variant("llvm_ad_rgb")
+    for x in SWEEP:
+        d = sweep_dict(x)
+        em = {"sky": {"type": "constant", "radiance": {"type": "rgb", "value": 0.5}},
+              "sun": {"type": "directional", "direction": [0.0, -1.0, -0.02],
+                      "irradiance": {"type": "rgb", "value": 5.0}}}
+        img = render(sphere_scene(d, res=24, spp=4, emitters=em,
+                                  integrator={"type": "path", "max_depth": 4}), seed=2)
+        assert np.isfinite(img).all(), d
+
+
+def checker(v0, v1):
+    return {"type": "checkerboard", "color0": v0, "color1": v1,
+            "to_uv": mi.ScalarTransform4f().scale([4.0, 4.0, 1.0])}
+
+
+def test_textures_lane_by_lane():
+    """Textured beta, p and sigma_s: each lane equals the uniform material of
+    its texel's values."""
+    variant("llvm_ad_rgb")
+    base = {"type": "ctd", "b": 1.5, "c": 2.5, **NI}
+    tex = mi.load_dict(dict(base, beta=checker(0.1, 0.3), p=checker(1.5, 0.8),
+                            sigma_s=checker(0.03, 0.0)))
+    n = 2000
+    wi, wo = rng_dirs(n, 12), rng_dirs(n, 13)
+    uv = np.random.default_rng(14).random((n, 2)).astype(np.float32)
+    si, ctx = si_of(wi, n), mi.BSDFContext()
+    si.uv = mi.Point2f(np.ascontiguousarray(uv.T))
+    wom = mi.Vector3f(np.ascontiguousarray(wo.T, dtype=np.float32))
+    v = np.asarray(tex.eval(ctx, si, wom).numpy()).T
+    p = np.asarray(tex.pdf(ctx, si, wom).numpy())
+    # which texel each lane reads: the checkerboard itself, evaluated
+    cell = np.asarray(mi.load_dict(checker(0.1, 0.3)).eval_1(si).numpy()) > 0.2
+    assert 0.3 < cell.mean() < 0.7
+    for c, (beta, pp, s) in ((False, (0.1, 1.5, 0.03)), (True, (0.3, 0.8, 0.0))):
+        uni = mi.load_dict(dict(base, beta=beta, p=pp, sigma_s=s))
+        vu = np.asarray(uni.eval(ctx, si, wom).numpy()).T
+        pu = np.asarray(uni.pdf(ctx, si, wom).numpy())
+        # (texels hold float32 values: 0.1 there is 0.1 + 1.5e-9)
+        assert np.allclose(v[cell == c], vu[cell == c], rtol=1e-5, atol=1e-9)
+        assert np.allclose(p[cell == c], pu[cell == c], rtol=1e-5, atol=1e-9)
+        assert not np.allclose(v[cell != c], vu[cell != c])
+    assert np.isfinite(v).all() and np.isfinite(p).all()
+
+
+def test_textures_render():
+    """A textured sphere (checkerboards, and a bilinear bitmap, whose every
+    lane differs) renders finite in llvm_ad_rgb and scalar_rgb."""
+    for v in ("llvm_ad_rgb", "scalar_rgb"):
+        variant(v)
+        d = {"type": "ctd", "b": 1.5, "c": 2.5, **NI, "beta": checker(0.05, 0.3),
+             "p": checker(2.0, 0.6), "sigma_s": checker(0.0, 0.05)}
+        img = render(sphere_scene(d, res=16, spp=4), seed=5)
+        assert np.isfinite(img).all() and img.max() > 0.05
+    variant("llvm_ad_rgb")
+    data = np.array([[0.05, 0.4], [0.2, 0.1]], dtype=np.float32)[..., None]
+    d = {"type": "ctd", **NI, "p": 1.2,
+         "beta": {"type": "bitmap", "data": data, "raw": True, "filter_type": "bilinear"}}
+    with pytest.warns(UserWarning, match="distinct materials"):
+        img = render(sphere_scene(d, res=16, spp=2), seed=6)
+    assert np.isfinite(img).all() and img.max() > 0.05
