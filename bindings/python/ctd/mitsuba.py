@@ -291,7 +291,10 @@ class Model:
             pl = self._plan(beta, p, s, wl)
             if pl is None:
                 continue
-            o = np.empty((len(wi) if idx is None else len(idx), len(wl)))
+            if idx is None:                  # one material: straight into out
+                c_eval(pl, wi, wo, out)
+                break
+            o = np.empty((len(idx), len(wl)))
             c_eval(pl, _take(wi, idx), _take(wo, idx), o)
             _put(out, idx, o)
         return out
@@ -302,7 +305,10 @@ class Model:
             pl = self._plan(beta, p, s, wl)
             if pl is None:
                 continue
-            o = np.empty(len(wi) if idx is None else len(idx))
+            if idx is None:
+                c_pdf(pl, wi, wo, out)
+                break
+            o = np.empty(len(idx))
             c_pdf(pl, _take(wi, idx), _take(wo, idx), o)
             _put(out, idx, o)
         return out
@@ -316,7 +322,10 @@ class Model:
             pl = self._plan(beta, p, s, wl)
             if pl is None:
                 continue
-            m = n if idx is None else len(idx)
+            if idx is None:
+                c_sample(pl, wi, u, wo, w, pdf, lobe)
+                break
+            m = len(idx)
             o, ow, op, ol = np.empty((m, 3)), np.empty((m, nw)), np.empty(m), \
                 np.empty(m, dtype=np.uint32)
             c_sample(pl, _take(wi, idx), _take(u, idx), o, ow, op, ol)
@@ -435,13 +444,17 @@ def _bsdf_class(mi, dr):
         return 1 if scalar else max(dr.width(x) for x in xs)
 
     def vec64(v, n):
-        """(n, 3) float64 C array of a Mitsuba 3-vector (broadcast to n)."""
+        """(n, 3) float64 C array of a Mitsuba 3-vector (broadcast to n).
+        Component by component: each .numpy() of an evaluated LLVM array is
+        a view, and filling the columns is ~15x faster than transposing
+        v.numpy() (which also packs the components in a kernel first)."""
         if scalar:
             return np.array([[v[0], v[1], v[2]]], dtype=np.float64)
-        a = v.numpy()
-        if a.shape[1] != n:
-            a = np.broadcast_to(a, (3, n))
-        return np.ascontiguousarray(a.T, dtype=np.float64)
+        a = np.empty((n, 3))
+        a[:, 0] = v.x.numpy()
+        a[:, 1] = v.y.numpy()
+        a[:, 2] = v.z.numpy()
+        return a
 
     def flt64(x, n):
         if scalar:
@@ -461,7 +474,8 @@ def _bsdf_class(mi, dr):
         """Mitsuba Spectrum (Color3f or 4 wavelengths) from (n, W)."""
         if scalar:
             return mi.Spectrum(*[float(x) for x in a[0]])
-        return mi.Spectrum(np.ascontiguousarray(a.T, dtype=np.float32))
+        return mi.Spectrum(*[mi.Float(np.ascontiguousarray(a[:, j], dtype=np.float32))
+                             for j in range(a.shape[1])])
 
     def to_float(a):
         return float(a[0]) if scalar else mi.Float(np.asarray(a, dtype=np.float32))
@@ -543,8 +557,9 @@ def _bsdf_class(mi, dr):
             n, the width of the call (si.wi and others broadcast)."""
             n = width(si.wi, si.uv, *others)
             wi = vec64(si.wi, n)
-            act = mask_np(active, n)
-            valid = act & (wi[:, 2] > 0) & np.isfinite(wi).all(axis=1)
+            valid = mask_np(active, n) & (wi[:, 2] > 0)
+            if not math.isfinite(float(np.sum(wi))):
+                valid &= np.isfinite(wi).all(axis=1)
             if not valid.all():
                 wi[~valid] = (0.0, 0.0, 1.0)
             return wi, valid, n
@@ -562,19 +577,26 @@ def _bsdf_class(mi, dr):
         def _value_pdf(self, ctx, si, wo, active, want_value, want_pdf):
             wi, valid, n = self._inputs(si, active, wo)
             wo64 = vec64(wo, n)
-            okw = np.isfinite(wo64).all(axis=1) & (np.abs(wo64).max(axis=1) > 0)
-            valid &= okw
-            if not okw.all():
+            # wo at or below the horizon gives 0 in libctd; NaN, infinite or
+            # zero ones are replaced (and their lanes zeroed).
+            if not (math.isfinite(float(np.sum(wo64))) and np.abs(wo64).max(axis=1).all()):
+                okw = np.isfinite(wo64).all(axis=1) & (np.abs(wo64).max(axis=1) > 0)
+                valid &= okw
                 wo64[~okw] = (0.0, 0.0, 1.0)
             prm = self._params(si, active, valid, n)
             if not self._enabled(ctx):
                 valid[:] = False
+            bad = None if valid.all() else ~valid
             value = pdf = None
             if want_value:
-                rho = self._rho(si, wi, wo64, prm, n)
-                value = np.where(valid[:, None], rho * np.maximum(wo64[:, 2:3], 0.0), 0.0)
+                value = self._rho(si, wi, wo64, prm, n)
+                value *= np.maximum(wo64[:, 2:3], 0.0)
+                if bad is not None:
+                    value[bad] = 0.0
             if want_pdf:
-                pdf = np.where(valid, self._pdf(si, wi, wo64, prm, n), 0.0)
+                pdf = self._pdf(si, wi, wo64, prm, n)
+                if bad is not None:
+                    pdf[bad] = 0.0
             return value, pdf
 
         def eval(self, ctx, si, wo, active=True):
@@ -598,7 +620,8 @@ def _bsdf_class(mi, dr):
             if scalar:
                 u[:, 1], u[:, 2] = float(sample2[0]), float(sample2[1])
             else:
-                u[:, 1:] = np.broadcast_to(sample2.numpy(), (2, n)).T
+                u[:, 1] = sample2.x.numpy()
+                u[:, 2] = sample2.y.numpy()
             # float32 samples are < 1; clip anyway (and NaN to 0) for libctd's [0, 1).
             np.clip(np.nan_to_num(u, nan=0.0), 0.0, 1.0 - 2.0 ** -53, out=u)
             prm = self._params(si, active, valid, n)
@@ -606,10 +629,13 @@ def _bsdf_class(mi, dr):
                 wo, w, pdf, lobe = self.model.sample_spectral(wi, u, prm, self._wl_nm(si, n))
             else:
                 wo, w, pdf, lobe = self.model.sample(wi, u, prm, self._wl)
-            ok = valid & (pdf > 0)
-            pdf = np.where(ok, pdf, 0.0)
-            w = np.where(ok[:, None], w, 0.0)
-            wo = np.where(ok[:, None], wo, 0.0)
+            # libctd zeroes wo, weight and pdf of the draws that leave the
+            # hemisphere; the lanes replaced in _inputs are zeroed here.
+            if not valid.all():
+                bad = ~valid
+                pdf[bad] = 0.0
+                w[bad] = 0.0
+                wo[bad] = 0.0
             diffuse = lobe == 4
             bs = mi.BSDFSample3f() if scalar else dr.zeros(mi.BSDFSample3f, n)
             if scalar:
@@ -619,7 +645,8 @@ def _bsdf_class(mi, dr):
                 bs.sampled_type = int(+(Diffuse if diffuse[0] else Glossy))
                 bs.sampled_component = 0
             else:
-                bs.wo = mi.Vector3f(np.ascontiguousarray(wo.T, dtype=np.float32))
+                bs.wo = mi.Vector3f(*[mi.Float(np.ascontiguousarray(wo[:, j], dtype=np.float32))
+                                      for j in range(3)])
                 bs.pdf = mi.Float(pdf.astype(np.float32))
                 bs.eta = mi.Float(1.0)
                 bs.sampled_type = mi.UInt32(np.where(diffuse, int(+Diffuse), int(+Glossy))
