@@ -2,7 +2,7 @@
 
 Runs in the virtual environment of tools/mitsuba-venv.sh (mitsuba pinned):
   - the plugin's eval / pdf / sample equal ctd.BrdfPlan's, in llvm_ad_rgb,
-    scalar_rgb and llvm_ad_spectral;
+    scalar_rgb and llvm_ad_spectral (scalar_spectral renders);
   - Mitsuba's chi-square test (mitsuba.chi2) of sample() against pdf() for
     a few materials and incidences;
   - a white furnace: a sphere under a uniform white sky, for the sweep of
@@ -192,6 +192,10 @@ def test_spectral():
             r = ctd.BrdfPlan(cm.tables(), m, [q])(wi32[i], wo32[i])[0] * wo32[i, 2]
             assert math.isclose(val[i, j], r, rel_tol=2e-6, abs_tol=1e-7)
     img = render(sphere_scene(d, res=16, spp=4), seed=1)
+    assert np.isfinite(img).all() and 0.2 < img.mean() < 1.0
+    # eta and k per RGB wavelength (interpolated), and the scalar variant
+    variant("scalar_spectral")
+    img = render(sphere_scene(dict(d, **NI), res=8, spp=2), seed=1)
     assert np.isfinite(img).all() and 0.2 < img.mean() < 1.0
 
 

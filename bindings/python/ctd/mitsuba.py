@@ -435,8 +435,6 @@ def _bsdf_class(mi, dr):
     if "polarized" in variant or "mono" in variant:
         raise ValueError("ctd.mitsuba: variant %s is not supported (RGB or spectral, "
                          "scalar or llvm)" % variant)
-    F = dr.float32_array_t if hasattr(dr, "float32_array_t") else None
-    del F
     Glossy = mi.BSDFFlags.GlossyReflection
     Diffuse = mi.BSDFFlags.DiffuseReflection
 
