@@ -111,6 +111,27 @@ def rel_variance(bsdf, res, spp, seeds):
     return float(imgs.var(axis=0, ddof=1)[m].mean() / mean[m].mean() ** 2)
 
 
+def libctd_per_point(n=100000):
+    """CPU time per point of the three batch calls a path makes, one thread,
+    on the plan of the Beckmann material (the plugin's own cached plan)."""
+    m = cm.Model(None, **{k: v for k, v in BECKMANN.items() if k != "type"})
+    pl = m._plan(m.base["beta"], m.base["p"], m.base["sigma_s"], cm.RGB_WAVELENGTHS_UM)
+    r = np.random.default_rng(0)
+    wi, wo = (x / np.linalg.norm(x, axis=1, keepdims=True) for x in
+              (np.abs(r.normal(size=(n, 3))), np.abs(r.normal(size=(n, 3)))))
+    u = r.random((n, 3))
+    out = {}
+    for name, f in (("sample", lambda: pl.sample(wi, u, threads=1)),
+                    ("eval", lambda: pl(wi, wo, threads=1)),
+                    ("pdf", lambda: pl.pdf(wi, wo, threads=1))):
+        f()
+        c = time.process_time()
+        for _ in range(3):
+            f()
+        out[name] = (time.process_time() - c) / (3 * n) * 1e9
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--res", type=int, default=128)
@@ -122,6 +143,9 @@ def main(argv=None):
     instrument(cls)
     print("mitsuba %s, llvm_ad_rgb, %dx%d, %d spp, median of %d renders; load average %.1f"
           % (mi.__version__, a.res, a.res, a.spp, a.repeat, os.getloadavg()[0]))
+    pp = libctd_per_point()
+    print("libctd, CPU per point, 1 thread: sample %.0f ns, eval %.0f ns, pdf %.0f ns"
+          % (pp["sample"], pp["eval"], pp["pdf"]))
     for label, ours, name, ref in PAIRS:
         symbolic(False)
         _t["c"] = _t["plugin"] = _t["mitsuba_inputs"] = 0.0
