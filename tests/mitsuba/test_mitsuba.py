@@ -20,7 +20,6 @@ Runs in the virtual environment of tools/mitsuba-venv.sh (mitsuba pinned):
 Small images, few samples, fixed seeds: a passing tree always passes.
 """
 import math
-import os
 
 import numpy as np
 import pytest
