@@ -11,8 +11,8 @@
  *    arguments the BRDF passes them (t_i, t_o; sin theta_d, b/lambda_j, c;
  *    p, beta, c, u_j), so "stateless minus lookups" is everything else;
  *  - the plan path with parts switched off: diffuse only (normalisation,
- *    Fresnel; a plan without G runs the general path, eval_one, not the
- *    straight-line one of the other lines, quick_core, whose entry,
+ *    Fresnel; a plan without G runs the general specialisation of the
+ *    model, not the straight-line one of the other lines, whose entry,
  *    normalisation and half vector took ~13 ns in a throw-away build of
  *    session 4 that stopped there), sigma_s = 0 specular
  *    (+ G1 twice, G, D), specular (+ renorm and A_spec per wavelength),

@@ -60,42 +60,40 @@
  * plans take the conv axis's log warp and the lobe power's exp from
  * src/runtime/fastmath.h too (within 0.7 ulp); so values differ from the previous
  * implementation, and from pow()-based references, at rounding level only.  phi, the azimuth difference in G, is
- * 2 atan(|a - b| / |a + b|) of the unit azimuth vectors: acos(a . b) lost
- * half the digits at mirror pairs (phi = pi), a 1e-11 wobble in G there.
+ * atan2(|a x b|, a . b) of the azimuth vectors: acos(a . b) lost half the
+ * digits at mirror pairs (phi = pi), a 1e-11 wobble in G there.
  *
- * The plan path (s->fast: every lookup a slice, no CTD_FALLBACK_DIRECT, one
- * Fresnel index) evaluates the same formulas with fewer operations, each
- * the same to rounding: directions unit to 1e-8 are normalised without a
- * square root (1/|v| = 1.5 - |v|^2/2 to 0.4 ulp, unit()); G1's argument and
- * its rational warp share one division (w = X / (X + a cos theta),
- * X = beta sin theta / f); a renorm axis warped by x^2 takes sin^2 theta_d =
- * (1 - cos)(1 + cos) without a square root; axes uniform in w to 1e-12 of
- * a step give the cell position as (w - w0)/dw - i without loading nodes;
- * the Fresnel reflectance takes one division; and the per-wavelength work
- * runs in phases (renorm, A_spec, conv warps, conv cells, lobe-power logs,
- * exps, sums), with D's exp/log chain placed among them, so that the
- * independent libm chains overlap in the CPU (wl_fast); D is 0 without any
- * call when tan^2/beta^2 exceeds 746^(1/p) (1 + 1e-6), where e^-y = 0.
+ * The model is written once, in model(); ctd_brdf_eval, the plans' general
+ * path and their straight-line paths are its specialisations by constant
+ * arguments (how the tables are reached, the number of wavelengths), as
+ * libdeflate builds its decoders from one template.  Plans whose lookups
+ * are all slices (s->fast: no CTD_FALLBACK_DIRECT, one Fresnel index) take
+ * fewer operations, each the same to rounding: directions unit to 1e-8 are
+ * normalised without a square root (1/|v| = 1.5 - |v|^2/2 to 0.4 ulp,
+ * unit()); G1's argument and its rational warp share one division
+ * (w = X / (X + a cos theta), X = beta sin theta / f); a renorm axis warped
+ * by x^2 takes sin^2 theta_d = (1 - cos)(1 + cos) without a square root;
+ * axes uniform in w to 1e-12 of a step give the cell position as
+ * (w - w0)/dw - i without loading nodes; D is 0 without any call when
+ * tan^2/beta^2 exceeds 746^(1/p) (1 + 1e-6), where e^-y = 0.  Common plans
+ * (at most 4 wavelengths, every table of the kind the default and compact
+ * sets have) run the straight-line specialisation for their wavelength
+ * count, which leaves the rare edge-case pairs to the general one.
  * tests/test_brdf_plan.c checks plans against the plain per-call path
- * (typed lookups) to 1e-11 and against the model written with libm (pow,
+ * (typed lookups) to 1e-11, the straight-line paths against the general
+ * plan path to 1e-12, and both against the model written with libm (pow,
  * expm1, acos-free phi, sqrt normalisation) to 1e-13, on generated and on
  * the committed tables.
- *
- * Common plans (at most 4 wavelengths, every table of the kind the default
- * and compact sets have, no CTD_FALLBACK_DIRECT, one Fresnel index) run
- * quick_core instead: the same formulas again, straight-line code for the
- * plan's wavelength count with fewer square roots and divisions; see its
- * comment.
  *
  * Speed of ctd_brdf_plan_eval (build/bench/bench_brdf [file], 3
  * wavelengths, all lobes, nickel-like; 2-core AMD EPYC (Zen 1) VM at 2 GHz
  * shared with other jobs, median thread CPU time, +-5 ns from run to run
  * and from one build to the next, code layout included): with
- * tables/ctd-default.ctd 415 -> 314 -> 257 ns (session 4, quick_core),
+ * tables/ctd-default.ctd 415 -> 314 -> 257 ns (session 4, the straight-line path),
  * generated tables 455 -> 351 -> 290 ns, tables/ctd-compact.ctd 344 ->
  * 282 ns (the compact and generated renorm tables are LOG1M-encoded: one
  * more 1 - e^-v per wavelength, ~30 ns).  Where the rest goes, measured in
- * session 4 by replacing one part of quick_core at a time with a cheap
+ * session 4 by replacing one part of the straight-line path at a time with a cheap
  * stand-in (a throw-away build, not a command in the repo; default file):
  * the 3 lobe-power logs 22 ns, the 3 conv-warp logs 26 ns, the 3 renorm
  * values 26 ns (generated tables: 58 ns, of which the 3 decodes 28 ns),
@@ -777,7 +775,7 @@ typedef struct prep {
     const slice *cvs;
     int g1_fused;     /* g1 slice on a rational warp, exact uniform, n >= 2 */
     double g1_xs;     /* beta / f: X = g1_xs sin theta                  */
-    int fast;         /* plan whose lookups are all slices: wl_fast()   */
+    int fast;         /* plan whose lookups are all slices: eval_slice() */
     int p_gen;        /* p not 1, 2, 1/2: x^p = e^(p ln x) (epd_pow)      */
     double dx_cut;    /* (tan^2/beta^2) beyond which (.)^p > 746: D = 0 */
     int cv_lin2;      /* conv slice: 2 channels, linear, exact uniform,
@@ -785,9 +783,10 @@ typedef struct prep {
     int rn_sq;        /* renorm slices on the warp w = x^2, x >= 0      */
     double rn_lo2, rn_hi2; /* their clamp range, squared                */
     int rn_pos;       /* every renorm slice's pos                       */
-    /* Plans of the common kind (ctd_brdf_plan_create): quick_core for the
-     * plan's number of wavelengths, which returns 0 when it leaves the pair
-     * to eval_one; NULL otherwise. */
+    /* Plans of the common kind (ctd_brdf_plan_create): the straight-line
+     * specialisation of model() for the plan's number of wavelengths, which
+     * returns DEFER when it leaves the pair to the general one; NULL
+     * otherwise. */
     int (*quick)(const struct prep *s, const double *wi, const double *wo, double *out,
                  unsigned *clamped);
 } prep;
@@ -850,6 +849,8 @@ static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *m
     s->g1_fused = s->rn_sq = s->fast = s->cv_lin2 = 0;
     s->rn_pos = 0;
     s->quick = NULL;
+    s->p_gen = s->m.p != 1.0 && s->m.p != 2.0 && s->m.p != 0.5;
+    s->dx_cut = HUGE_VAL; /* plans: where e^-y = 0 (ctd_brdf_plan_create) */
     return CTD_OK;
 }
 
@@ -1073,338 +1074,6 @@ HOT_INLINE void slice_lin2(const slice *s, double w, double *r0, double *r1)
     *r1 = (1.0 - f) * v[1] + f * v[3];
 }
 
-/* The per-wavelength part of eval_one for a plan whose lookups are all
- * slices (s->fast): the same formulas and clamp flags.  F = F(cos theta_d),
- * dif = (1 - F_i)(1 - F_o) / pi.  The specular geometry term is ct_geom, or
- * with dm = 1 computed here as dk e^-y, dk = N/beta^2 G / (cos^4 theta_h
- * 4 cos theta_i cos theta_o), y = dx^p for dx = tan^2 theta_h / beta^2 (for
- * p = 1, 2, 1/2 the caller passes dx^p itself): its log and exps placed
- * among the wavelengths' calls so that the chains overlap. */
-static void wl_fast(const prep *s, double cd, double sd2, double sh2, double G, double ct_geom,
-                    int dm, double dx, double dk, double F, double dif, double *out,
-                    unsigned *cl)
-{
-    double p = s->m.p, dy = dx;
-    int dgen = dm && s->p_gen; /* epd_pow's general case: e^(p ln x) */
-    const wlc *wc = s->wc;
-    size_t j, j0, nw = s->nw;
-    sloc L;
-    unsigned rb = 0, cb = 0, c_any = 0;
-    double cd2 = cd * cd, FG = F * G, spec = (s->lobes & CTD_LOBE_SPECULAR) ? F * ct_geom : 0.0;
-    int conv = s->need_conv && G > 0.0;
-    L.i = L.j0 = 0;
-    L.m = 1;
-    L.wt[0] = 1.0;
-    L.wt[1] = L.wt[2] = L.wt[3] = 0.0;
-    if (s->need_t) {
-        if (s->rn_sq) {
-            /* w = sin^2 theta_d = (1 - cd)(1 + cd): no square root */
-            double w2 = rn_w2(s, sd2, &rb);
-            if (s->rns[0].ax.n >= 2)
-                sax_place(&s->rns[0].ax, w2, &L);
-        } else {
-            sax_locate(&s->rns[0].ax, sqrt(sd2), &L, &rb);
-        }
-    }
-    /* In blocks of 4 wavelengths and in phases (renorm and A_spec, the conv
-     * slices, the lobe shapes' powers, the sums), so that the libm chains
-     * of different wavelengths overlap in the CPU. */
-    for (j0 = 0; j0 < nw; j0 += 4) {
-        size_t nb = nw - j0 < 4 ? nw - j0 : 4, q;
-        double T[4], iT[4], oma[4], C[4], r0[4], r1[4];
-        int dv[4];
-        if (dgen && j0 == 0)
-            dy = log(dx);
-        for (q = 0; q < nb; q++) {
-            j = j0 + q;
-            T[q] = 1.0;
-            oma[q] = 0.0;
-            C[q] = 0.0;
-            if (s->need_t) {
-                const slice *r = &s->rns[j];
-                T[q] = slice_value(r, &L, 0);
-                rb |= r->fixed_bits;
-            }
-        }
-        for (q = 0; q < nb; q++) {
-            if (s->need_t)
-                oma[q] = one_minus_exp_neg((wc[j0 + q].kx * cd2) * T[q]);
-            dv[q] = conv && oma[q] > 0.0 && T[q] > 0.0;
-            iT[q] = dv[q] ? 1.0 / T[q] : 0.0; /* early, off the lobe's chain */
-        }
-        if (conv) {
-            const slice *cv = s->cvs;
-            if (s->cv_lin2) {
-                double w[4];
-                for (q = 0; q < nb; q++)
-                    w[q] = dv[q] ? sax_warp(&cv->ax, wc[j0 + q].B * cd, &cb) : 0.0;
-                for (q = 0; q < nb; q++)
-                    if (dv[q]) {
-                        c_any = 1;
-                        slice_lin2(cv, w[q], &r0[q], &r1[q]);
-                    }
-            } else {
-                for (q = 0; q < nb; q++) {
-                    if (!dv[q])
-                        continue;
-                    c_any = 1;
-                    {
-                        sloc Lc;
-                        sax_locate(&cv->ax, wc[j0 + q].B * cd, &Lc, &cb);
-                        r0[q] = slice_value(cv, &Lc, 0);
-                        r1[q] = slice_value(cv, &Lc, 1);
-                    }
-                }
-            }
-            /* (1 + 4 uprime^2 sin^2 theta_h)^cexp as e^(cexp ln(.)), in two
-             * phases */
-            for (q = 0; q < nb; q++)
-                C[q] = dv[q] ? s->cexp * log(1.0 + 4.0 * r1[q] * r1[q] * sh2) : 0.0;
-            if (dgen && j0 == 0)
-                dy = exp(p * dy);
-            for (q = 0; q < nb; q++)
-                C[q] = dv[q] ? r0[q] * ctd__fexp(C[q]) : 0.0;
-        } else if (dgen && j0 == 0) {
-            dy = exp(p * dy);
-        }
-        if (dm && j0 == 0) {
-            /* e^-y is 0 beyond y = 745.2; skipping exp there avoids its slow
-             * underflow path (far lobe tails, most random directions) */
-            double ctg = dy < 746.0 ? dk * exp(-dy) : 0.0;
-            spec = (s->lobes & CTD_LOBE_SPECULAR) && fin(ctg) ? F * ctg : 0.0;
-        }
-        for (q = 0; q < nb; q++) {
-            double v = (1.0 - oma[q]) * spec;
-            j = j0 + q;
-            if (C[q] > 0.0) {
-                double d = oma[q] * FG * C[q] * wc[j].kd * iT[q];
-                if (fin(d))
-                    v += d;
-            }
-            if (s->need_diffuse)
-                v += wc[j].alb * dif;
-            out[j] = fin(v) && v > 0.0 ? v : 0.0;
-        }
-    }
-    if (rb != 0)
-        *cl |= CTD_BRDF_RENORM;
-    if (c_any && (cb | s->cvs->fixed_bits) != 0)
-        *cl |= CTD_BRDF_CONV;
-}
-
-/* One direction pair: out[nw].  wi, wo already unit vectors above the horizon. */
-static int eval_one(const prep *s, const double *wi, const double *wo, double *out,
-                    unsigned *clamped)
-{
-    const ctd_material *m = &s->m;
-    double hx, hy, hz, ihl, ci = wi[2], co = wo[2], si, so, ch, sh2, cd, sd2;
-    double G = 0.0, ct_geom = 0.0, dx = 0.0, dk = 0.0, dic2 = 0.0;
-    double f_d = 0.0, f_i = 0.0, f_o = 0.0;
-    unsigned cl = 0;
-    int dm = 0;
-    rloc loc;
-    size_t j0;
-    int rc;
-
-    loc.done = 0;
-    si = sqrt(wi[0] * wi[0] + wi[1] * wi[1]);
-    so = sqrt(wo[0] * wo[0] + wo[1] * wo[1]);
-    hx = wi[0] + wo[0];
-    hy = wi[1] + wo[1];
-    hz = ci + co;
-    ihl = 1.0 / sqrt(hx * hx + hy * hy + hz * hz); /* finite: both above horizon */
-    ch = hz * ihl;
-    sh2 = (hx * hx + hy * hy) * (ihl * ihl);
-    cd = (wi[0] * hx + wi[1] * hy + wi[2] * hz) * ihl;
-    if (cd > 1.0)
-        cd = 1.0;
-    if (cd < 0.0)
-        cd = 0.0;
-    sd2 = (1.0 - cd) * (1.0 + cd); /* >= 0: cd in [0, 1] */
-    if (!(sd2 >= 0.0))
-        sd2 = 0.0; /* NaN cd: h underflowed (wi = -wo in xy, grazing) */
-    if (s->fast && (s->lobes & CTD_LOBE_SPECULAR) && ch >= 1e-3) {
-        /* D's chain of libm calls starts here, before the G1 lookups and
-         * Fresnel, which it does not depend on: (tan^2 / beta^2)^p.  Beyond
-         * dx_cut, (.)^p > 746 and e^-y = 0: D = 0 without the calls. */
-        dic2 = 1.0 / (ch * ch);
-        dx = sh2 * dic2 * s->inv_beta2;
-        dm = dx < s->dx_cut;
-    }
-
-    if (s->need_g) {
-        /* G = 1 / (1 + La + lam Lb) with La = 1/ga - 1 >= Lb = 1/gb - 1,
-         *   = ga gb / (gb + lam ga (1 - gb)): one division. */
-        double gi, go, ga, gb, lam = 0.0;
-        if (s->g1s != NULL && !(s->t.flags & CTD_FALLBACK_DIRECT)) {
-            gi = g1_slice(s, ci, si, &cl);
-            go = g1_slice(s, co, so, &cl);
-        } else {
-            if ((rc = g1_of(s, ci, si, &gi, &cl)) != CTD_OK)
-                return rc;
-            if ((rc = g1_of(s, co, so, &go, &cl)) != CTD_OK)
-                return rc;
-        }
-        ga = gi < go ? gi : go;
-        gb = gi < go ? go : gi;
-        if (gb < 1.0 && ga > 0.0) {
-            /* Both masked (so both tilted): phi = angle between the azimuths
-             * a = wi_xy / si and b = wo_xy / so, as 2 atan(|a - b| / |a + b|):
-             * accurate to a few ulps everywhere, where acos(a . b) loses half
-             * the digits near phi = 0 and pi (mirror pairs) */
-            double ax = wi[0] / si, ay = wi[1] / si, bx = wo[0] / so, by = wo[1] / so, phi;
-            phi = 2.0 * atan2(sqrt((ax - bx) * (ax - bx) + (ay - by) * (ay - by)),
-                              sqrt((ax + bx) * (ax + bx) + (ay + by) * (ay + by)));
-            lam = 4.41 * phi / (4.41 * phi + 1.0);
-        }
-        G = ga > 0.0 ? ga * gb / (gb + lam * ga * (1.0 - gb)) : 0.0;
-        if (!fin(G))
-            G = 0.0;
-        if (!s->spectral_ior)
-            f_d = fresnel_ef(cd, s->fe, s->f4);
-    }
-    if (s->fast && (s->lobes & CTD_LOBE_SPECULAR) && ch >= 1e-3) {
-        /* wl_fast takes e^-y among its own libm calls */
-        dk = s->norm * (dic2 * dic2) * G / (4.0 * ci * co);
-        dm = dm && G > 0.0;
-        if (dm && !s->p_gen)
-            dx = epd_pow(dx, m->p);
-    } else if ((s->lobes & CTD_LOBE_SPECULAR) && G > 0.0) {
-        double D;
-        if (ch >= 1e-3) {
-            /* D = N/beta^2 exp(-(tan^2/beta^2)^p) / cos^4: no overflow here */
-            double ic2 = 1.0 / (ch * ch), y = epd_pow(sh2 * ic2 * s->inv_beta2, m->p);
-            /* e^-y is 0 beyond y = 745.2; skipping exp there avoids its slow
-             * underflow path (far lobe tails, most random directions) */
-            D = y < 746.0 ? s->norm * exp(-y) * (ic2 * ic2) : 0.0;
-        } else {
-            /* ln D = ln(N/beta^2) - (tan^2/beta^2)^p - 4 ln cos theta_h, so
-             * that tiny cosines give exp(-huge) = 0 rather than 0/0 */
-            double lnd = s->ln_norm - 4.0 * log(ch);
-            if (sh2 > 0.0)
-                lnd -= exp(m->p * (log(sh2 / (ch * ch)) - 2.0 * log(m->beta)));
-            D = exp(lnd);
-        }
-        ct_geom = D * G / (4.0 * ci * co);
-        if (!fin(ct_geom))
-            ct_geom = 0.0;
-    }
-    if (s->need_diffuse && !s->spectral_ior) {
-        f_i = fresnel_ef(ci, s->fe, s->f4);
-        f_o = fresnel_ef(co, s->fe, s->f4);
-    }
-    if (s->fast) {
-        wl_fast(s, cd, sd2, sh2, G, ct_geom, dm, dx, dk, f_d, (1.0 - f_i) * (1.0 - f_o) / PI,
-                out, &cl);
-        if (clamped != NULL)
-            *clamped = cl;
-        return CTD_OK;
-    }
-
-    /* Per wavelength, in blocks and in phases (all renorm lookups, then
-     * all A_spec, then all conv lookups, then all lobe shapes), so that
-     * the independent chains of the wavelengths overlap in the CPU. */
-    for (j0 = 0; j0 < s->nw; j0 += WB) {
-        size_t nb = s->nw - j0 < WB ? s->nw - j0 : WB, q;
-        double T[WB], oma[WB], F[WB], fi[WB], fo[WB], r0[WB], r1[WB], C[WB];
-        int direct[WB], dif[WB];
-        const wlc *w[WB];
-        wlc wtmp[WB];
-        for (q = 0; q < nb; q++) {
-            w[q] = s->wc != NULL ? &s->wc[j0 + q] : (wl_const(s, j0 + q, &wtmp[q]), &wtmp[q]);
-            T[q] = 1.0;
-            oma[q] = 0.0;
-            C[q] = 0.0;
-            F[q] = f_d;
-            fi[q] = f_i;
-            fo[q] = f_o;
-        }
-        if (s->spectral_ior && (s->need_g || s->need_diffuse))
-            for (q = 0; q < nb; q++) {
-                F[q] = fresnel_ef(cd, w[q]->fe, w[q]->f4);
-                if (s->need_diffuse) {
-                    fi[q] = fresnel_ef(ci, w[q]->fe, w[q]->f4);
-                    fo[q] = fresnel_ef(co, w[q]->fe, w[q]->f4);
-                }
-            }
-        if (s->need_t) {
-            if (s->rns != NULL && !(s->t.flags & CTD_FALLBACK_DIRECT)) {
-                /* slices without fallback: the cell of sd once, then values */
-                if (!loc.done && s->rn_sq) {
-                    /* w = sin^2 theta_d = (1 - cd)(1 + cd): no square root */
-                    loc.bits = 0;
-                    sax_place(&s->rns[0].ax, rn_w2(s, sd2, &loc.bits), &loc.L);
-                    loc.done = 1;
-                } else if (!loc.done) {
-                    loc.bits = 0;
-                    sax_locate(&s->rns[0].ax, sqrt(sd2), &loc.L, &loc.bits);
-                    loc.done = 1;
-                }
-                for (q = 0; q < nb; q++) {
-                    const slice *r = &s->rns[j0 + q];
-                    T[q] = slice_value(r, &loc.L, 0);
-                    if ((loc.bits | r->fixed_bits) != 0)
-                        cl |= CTD_BRDF_RENORM;
-                }
-            } else {
-                for (q = 0; q < nb; q++)
-                    if ((rc = renorm_of(s, j0 + q, sqrt(sd2), w[q]->B, &loc, &T[q], &cl)) !=
-                        CTD_OK)
-                        return rc;
-            }
-            for (q = 0; q < nb; q++)
-                oma[q] = one_minus_exp_neg((w[q]->kx * cd * cd) * T[q]);
-        }
-        if (s->need_conv && G > 0.0 && s->cvs != NULL && !(s->t.flags & CTD_FALLBACK_DIRECT)) {
-            const slice *cv = s->cvs;
-            for (q = 0; q < nb; q++) {
-                dif[q] = oma[q] > 0.0 && T[q] > 0.0;
-                if (dif[q]) {
-                    sloc L;
-                    unsigned bits = cv->fixed_bits;
-                    sax_locate(&cv->ax, w[q]->B * cd, &L, &bits);
-                    if (bits != 0)
-                        cl |= CTD_BRDF_CONV;
-                    r0[q] = slice_value(cv, &L, 0);
-                    r1[q] = slice_value(cv, &L, 1);
-                }
-            }
-            for (q = 0; q < nb; q++)
-                if (dif[q])
-                    C[q] = r0[q] * pow_el(1.0 + 4.0 * r1[q] * r1[q] * sh2, s->cexp);
-        } else if (s->need_conv && G > 0.0) {
-            for (q = 0; q < nb; q++) {
-                dif[q] = oma[q] > 0.0 && T[q] > 0.0;
-                if (dif[q] && (rc = conv_pair(s, w[q]->B * cd, sh2, ch, &r0[q], &r1[q],
-                                              &direct[q], &cl)) != CTD_OK)
-                    return rc;
-            }
-            for (q = 0; q < nb; q++)
-                if (dif[q])
-                    C[q] = direct[q] ? r0[q]
-                                     : r0[q] * pow_el(1.0 + 4.0 * r1[q] * r1[q] * sh2, s->cexp);
-        }
-        for (q = 0; q < nb; q++) {
-            double v = 0.0;
-            if (s->lobes & CTD_LOBE_SPECULAR)
-                v += (1.0 - oma[q]) * F[q] * ct_geom;
-            if (C[q] > 0.0) {
-                double d = oma[q] * F[q] * G * C[q] * w[q]->kd / T[q];
-                if (fin(d))
-                    v += d;
-            }
-            if (s->need_diffuse)
-                v += w[q]->alb / PI * (1.0 - fi[q]) * (1.0 - fo[q]);
-            out[j0 + q] = fin(v) && v > 0.0 ? v : 0.0;
-        }
-    }
-    if (clamped != NULL)
-        *clamped = cl;
-    return CTD_OK;
-}
-
-/* ---- the common plan, straight-line ------------------------------------------- */
-
 /* slice_value for a one-channel slice (channel 0) on an axis of n >= 2
  * nodes, with the slice's kind passed in (plan constants held in locals, so
  * that they stay in registers across libm calls): cubic (4 weights) or
@@ -1428,7 +1097,10 @@ HOT_INLINE double q_value1(const slice *r, const sloc *L, int cubic, int limit, 
     return decode(enc, x);
 }
 
-/* At most this many wavelengths; loops over them unrolled completely. */
+/* ---- the model, written once ---------------------------------------------------- */
+
+/* At most this many wavelengths for the straight-line specialisations; their
+ * loops over the wavelengths unroll completely. */
 #define QUICK_MAX 4
 #if defined(__GNUC__) && !defined(__clang__)
 #define QUICK_UNROLL _Pragma("GCC unroll 4")
@@ -1438,178 +1110,326 @@ HOT_INLINE double q_value1(const slice *r, const sloc *L, int cubic, int limit, 
 #define QUICK_UNROLL
 #endif
 
-/* eval_one for a plan of the common kind (set up in ctd_brdf_plan_create:
- * s->fast, G1 on the fused rational warp, renorm on the x^2 warp when
- * sigma_s > 0, a cv_lin2 conv slice when diffraction is asked for, at most
- * QUICK_MAX wavelengths), with nw a constant after inlining, so that the
- * wavelength loops unroll (QUICK_UNROLL: GCC -O2 does not peel them) and no
- * branch depends on a wavelength; the plan's constants (table kinds, lobes)
- * are tested once per call and always go the same way.  The formulas of
- * eval_one and wl_fast, the same to rounding, with less work:
+/* How a specialisation of model() reaches the tables (its constant argument
+ * LK):
+ *  LK_ANY   g1_of, renorm_of, conv_pair: slices where the plan has them,
+ *           else the typed lookups or the direct evaluators, with
+ *           CTD_FALLBACK_DIRECT; one Fresnel index or one per wavelength;
+ *  LK_SLICE every lookup a slice, no fallback, one Fresnel index (s->fast);
+ *  LK_QUICK LK_SLICE on the layouts of the default and compact sets: G1 on
+ *           the fused rational warp, renorm on the x^2 warp when sigma_s > 0,
+ *           a cv_lin2 conv slice when diffraction is asked for.  Such a
+ *           specialisation leaves the rare pairs of the edge cases to the
+ *           others (returns DEFER, having written nothing): a direction along
+ *           the normal, a G1 argument outside the fused range, |h| tiny,
+ *           cos theta_h < 1e-3, G = 0, or a wavelength with 1 - A_spec = 0
+ *           (cos theta_d = 0) or T = 0 under diffraction. */
+enum { LK_ANY, LK_SLICE, LK_QUICK };
+#define DEFER 1
+
+/* One direction pair: out[nw], for unit wi, wo above the horizon.  The one
+ * source of the model; ctd_brdf_eval, the plans' general path and their
+ * straight-line paths are its specialisations (eval_any, eval_slice,
+ * eval_quick1..4), with LK and NWC (the number of wavelengths, or 0 for
+ * s->nw) constants after inlining, so that the branches on them vanish and,
+ * for NWC = 1..4, the wavelength loops unroll (QUICK_UNROLL: GCC -O2 does not
+ * peel them).  The plan's constants (table kinds, lobes) are tested once per
+ * call and always go the same way.  Algebra, the same as the formulas of the
+ * file's head to rounding, with little work:
  *  - cos theta_d = |h|/2 (for unit wi, wo: i.h = 1 + i.o = |i + o|^2 / 2),
  *    one square root; relative error ~ 1e-16/|h|, where (i.h)/|h| had
  *    1e-16/|h|^2 from the rounding of |wi|^2 - |wo|^2;
  *  - 1/hz^2 and 1/|h|^2 from one division q = 1/(hz^2 |h|^2), so
  *    tan^2 theta_h = hxy^2/hz^2, 1/cos^2 theta_h = |h|^2/hz^2 and
  *    sin^2 theta_h = hxy^2/|h|^2 need no square root (D's chain starts
- *    without waiting for one);
+ *    without waiting for one); below cos theta_h = 1e-3 D is taken in logs;
  *  - phi = atan2(|a x b|, a . b) of the unnormalised azimuth vectors (well
  *    conditioned at 0 and pi, no division, no square root);
- *  - slice values through q_value1 (the kind of each slice in locals);
- *  - the phases of wl_fast (renorm values, 1 - A_spec, conv warps and
- *    cells, the lobes' logs, their exps, sums) after G1, G and D.
- * Returns 0, having written nothing, for the rare pairs left to eval_one:
- * a direction along the normal, a G1 argument outside the fused range,
- * |h| tiny, cos theta_h < 1e-3, G = 0, or a wavelength with 1 - A_spec = 0
- * (cos theta_d = 0) or T = 0 under diffraction.  tests/test_brdf_plan.c
- * checks it against the general plan path (a plan of nw + 4 wavelengths)
- * and against the model in plain libm. */
-HOT_INLINE int quick_core(const prep *s, const double *wi, const double *wo, double *out,
-                          unsigned *clamped, const size_t nw)
+ *  - D G / (4 cos theta_i cos theta_o) = dk e^-y, y = dx^p, 0 without any
+ *    call beyond dx_cut (plans: y > 746);
+ *  - the per-wavelength work in blocks and phases (renorm values, 1 - A_spec,
+ *    conv warps and cells, the lobes' logs, their exps, sums), so that the
+ *    independent libm chains of the wavelengths overlap in the CPU; slice
+ *    values of the straight-line paths through q_value1 (each slice's kind
+ *    in locals).
+ * Returns CTD_OK, the status of a failed lookup or direct evaluation
+ * (LK_ANY), or DEFER (LK_QUICK). */
+HOT_INLINE int model(const prep *s, const double *wi, const double *wo, double *out,
+                     unsigned *clamped, const size_t NWC, const int LK)
 {
-    const sax *ax = &s->g1s->ax;
+    const int quick = LK == LK_QUICK, slices = LK != LK_ANY;
+    const int spectral = LK == LK_ANY && s->spectral_ior, need_t = s->need_t;
+    const size_t nw = NWC ? NWC : s->nw;
     const wlc *wc = s->wc;
     double ix = wi[0], iy = wi[1], ci = wi[2], ox = wo[0], oy = wo[1], co = wo[2];
     double hx = ix + ox, hy = iy + oy, hz = ci + co;
     double hxy2 = hx * hx + hy * hy, hz2 = hz * hz, hl2 = hxy2 + hz2;
     double si2 = ix * ix + iy * iy, so2 = ox * ox + oy * oy;
-    double qd, rz2, sh2, dic2, dx, cd, cd2, sd2, si, so, Xi, Xo, ai, ao, gi, go, ga, gb;
-    double G, F, FG, spec = 0.0, dif = 0.0, lam = 0.0;
-    double T[QUICK_MAX], oma[QUICK_MAX], iT[QUICK_MAX], C[QUICK_MAX];
-    unsigned cl = 0, rb = 0, cb = 0;
-    const int g_cub = ax->cubic, g_lim = s->g1s->limit, g_enc = s->g1s->enc[0],
-              g_pos = s->g1s->pos;
-    const int r_cub = s->need_t ? s->rns[0].ax.cubic : 0, r_lim = s->need_t ? s->rns[0].limit : 0,
-              r_enc = s->need_t ? s->rns[0].enc[0] : 0, r_pos = s->rn_pos;
-    size_t q;
-    sloc L;
-
+    double sh2, ch = 0.0, dic2 = 0.0, dx = 0.0, cd, cd2, sd2, sd = 0.0;
+    double G = 0.0, F = 0.0, FG, ct_geom = 0.0, spec, dif = 0.0;
     /* |h|^2 > 1e-100 and cos^2 theta_h >= 1e-6 keep hz^2 |h|^2 >= 1e-206 */
-    if (!(hl2 > 1e-100) || !(hz2 >= 1e-6 * hl2) || !(si2 > 0.0) || !(so2 > 0.0) ||
-        !(ci > 1e-150) || !(co > 1e-150))
-        return 0;
-    qd = 1.0 / (hz2 * hl2);
-    rz2 = hl2 * qd;          /* 1 / hz^2 */
-    sh2 = hxy2 * (hz2 * qd); /* sin^2 theta_h */
-    dic2 = hl2 * rz2;        /* 1 / cos^2 theta_h */
-    dx = hxy2 * rz2 * s->inv_beta2;
+    const int near = hl2 > 1e-100 && hz2 >= 1e-6 * hl2;
+    unsigned cl = 0, rb = 0, cb = 0, c_any = 0;
+    size_t j0, q;
+    rloc loc;
+    int rc, conv;
+
+    if (quick && (!near || !(si2 > 0.0) || !(so2 > 0.0) || !(ci > 1e-150) || !(co > 1e-150)))
+        return DEFER;
+    loc.done = 0;
+    if (near) {
+        double qd = 1.0 / (hz2 * hl2), rz2 = hl2 * qd; /* rz2 = 1 / hz^2 */
+        sh2 = hxy2 * (hz2 * qd);
+        dic2 = hl2 * rz2;
+        dx = hxy2 * rz2 * s->inv_beta2;
+        if (LK == LK_ANY && s->need_conv && s->t.conv == NULL)
+            ch = sqrt(hz2 * (hz2 * qd)); /* for the direct convolution only */
+    } else {
+        /* cos theta_h < 1e-3 or |h| tiny: h scaled so that its square does
+         * not underflow (wi, wo above the horizon: hz > 0) */
+        double sc = hl2 < 1e-200 ? 0x1p500 : 1.0, ax = hx * sc, ay = hy * sc, az = hz * sc;
+        double a2 = ax * ax + ay * ay + az * az;
+        ch = a2 > 0.0 ? az / sqrt(a2) : 0.0;
+        sh2 = a2 > 0.0 ? (ax * ax + ay * ay) / a2 : 0.0;
+    }
     cd = 0.5 * sqrt(hl2);
     if (cd > 1.0)
         cd = 1.0;
     cd2 = cd * cd;
     sd2 = (1.0 - cd) * (1.0 + cd);
 
-    /* G1 at wi and wo: t = beta sin / cos on the rational warp of t / f */
-    si = sqrt(si2);
-    so = sqrt(so2);
-    Xi = s->g1_xs * si;
-    Xo = s->g1_xs * so;
-    if (!(Xi >= ax->lo * ci && Xi <= ax->hi * ci && Xo >= ax->lo * co && Xo <= ax->hi * co))
-        return 0;
-    ai = Xi + ax->warp_a * ci;
-    ao = Xo + ax->warp_a * co;
-    /* two divisions, not one for both: near the horizon w -> 1 and G1 is
-     * proportional to 1 - w, so w's rounding must be the lookup's own */
-    sax_place(ax, Xi / ai, &L);
-    gi = q_value1(s->g1s, &L, g_cub, g_lim, g_enc, g_pos);
-    sax_place(ax, Xo / ao, &L);
-    go = q_value1(s->g1s, &L, g_cub, g_lim, g_enc, g_pos);
-    gi = gi > 1.0 ? 1.0 : (gi > 0.0 ? gi : 0.0);
-    go = go > 1.0 ? 1.0 : (go > 0.0 ? go : 0.0);
-    if (s->g1s->fixed_bits != 0)
-        cl |= CTD_BRDF_G1;
-    ga = gi < go ? gi : go;
-    gb = gi < go ? go : gi;
-    if (!(ga > 0.0))
-        return 0;
-    if (gb < 1.0) {
-        double phi = atan2(fabs(ix * oy - iy * ox), ix * ox + iy * oy);
-        lam = 4.41 * phi / (4.41 * phi + 1.0);
+    if (quick || s->need_g) {
+        /* G = 1 / (1 + La + lam Lb) with La = 1/ga - 1 >= Lb = 1/gb - 1,
+         *   = ga gb / (gb + lam ga (1 - gb)): one division. */
+        double si = sqrt(si2), so = sqrt(so2), gi, go, ga, gb, lam = 0.0;
+        if (quick) {
+            /* t = beta sin / cos on the rational warp of t / f */
+            const sax *ax = &s->g1s->ax;
+            const int g_cub = ax->cubic, g_lim = s->g1s->limit, g_enc = s->g1s->enc[0],
+                      g_pos = s->g1s->pos;
+            double Xi = s->g1_xs * si, Xo = s->g1_xs * so;
+            sloc L;
+            if (!(Xi >= ax->lo * ci && Xi <= ax->hi * ci && Xo >= ax->lo * co &&
+                  Xo <= ax->hi * co))
+                return DEFER;
+            /* two divisions, not one for both: near the horizon w -> 1 and G1
+             * is proportional to 1 - w, so w's rounding must be the lookup's */
+            sax_place(ax, Xi / (Xi + ax->warp_a * ci), &L);
+            gi = q_value1(s->g1s, &L, g_cub, g_lim, g_enc, g_pos);
+            sax_place(ax, Xo / (Xo + ax->warp_a * co), &L);
+            go = q_value1(s->g1s, &L, g_cub, g_lim, g_enc, g_pos);
+            gi = gi > 1.0 ? 1.0 : (gi > 0.0 ? gi : 0.0);
+            go = go > 1.0 ? 1.0 : (go > 0.0 ? go : 0.0);
+            if (s->g1s->fixed_bits != 0)
+                cl |= CTD_BRDF_G1;
+        } else if (slices || (s->g1s != NULL && !(s->t.flags & CTD_FALLBACK_DIRECT))) {
+            gi = g1_slice(s, ci, si, &cl);
+            go = g1_slice(s, co, so, &cl);
+        } else {
+            if ((rc = g1_of(s, ci, si, &gi, &cl)) != CTD_OK)
+                return rc;
+            if ((rc = g1_of(s, co, so, &go, &cl)) != CTD_OK)
+                return rc;
+        }
+        ga = gi < go ? gi : go;
+        gb = gi < go ? go : gi;
+        if (quick && !(ga > 0.0))
+            return DEFER;
+        if (gb < 1.0 && ga > 0.0) {
+            /* both masked, so both tilted */
+            double phi = atan2(fabs(ix * oy - iy * ox), ix * ox + iy * oy);
+            lam = 4.41 * phi / (4.41 * phi + 1.0);
+        }
+        G = ga > 0.0 ? ga * gb / (gb + lam * ga * (1.0 - gb)) : 0.0;
+        if (!quick && !fin(G))
+            G = 0.0;
+        if (!spectral)
+            F = fresnel_ef(cd, s->fe, s->f4);
     }
-    G = ga * gb / (gb + lam * ga * (1.0 - gb));
-    F = fresnel_ef(cd, s->fe, s->f4);
     FG = F * G;
+    conv = s->need_conv && (quick || G > 0.0); /* need_conv implies need_t */
 
-    if (s->lobes & CTD_LOBE_SPECULAR) {
-        /* D G / (4 ci co) = dk e^-y, y = dx^p; 0 beyond dx_cut (y > 746) */
-        if (dx < s->dx_cut) {
-            double dk = s->norm * (dic2 * dic2) * G / (4.0 * ci * co), y, ctg;
-            y = s->p_gen ? exp(s->m.p * log(dx)) : epd_pow(dx, s->m.p);
-            ctg = y < 746.0 ? dk * exp(-y) : 0.0;
-            spec = fin(ctg) ? F * ctg : 0.0;
+    if ((s->lobes & CTD_LOBE_SPECULAR) && (quick || G > 0.0)) {
+        double ctg = 0.0;
+        if (quick || near) {
+            /* D G / (4 ci co) = dk e^-y, y = dx^p; 0 beyond dx_cut (y > 746);
+             * e^-y is 0 beyond y = 745.2: skipping exp there avoids its slow
+             * underflow path (far lobe tails, most random directions) */
+            if (dx < s->dx_cut) {
+                double dk = s->norm * (dic2 * dic2) * G / (4.0 * ci * co), y;
+                y = s->p_gen ? exp(s->m.p * log(dx)) : epd_pow(dx, s->m.p);
+                ctg = y < 746.0 ? dk * exp(-y) : 0.0;
+            }
+        } else {
+            /* ln D = ln(N/beta^2) - (tan^2/beta^2)^p - 4 ln cos theta_h, so
+             * that tiny cosines give exp(-huge) = 0 rather than 0/0 */
+            double lnd = s->ln_norm - 4.0 * log(ch);
+            if (sh2 > 0.0)
+                lnd -= exp(s->m.p * (log(sh2 / (ch * ch)) - 2.0 * log(s->m.beta)));
+            ctg = exp(lnd) * G / (4.0 * ci * co);
         }
+        ct_geom = fin(ctg) ? ctg : 0.0;
     }
-    if (s->need_diffuse)
+    spec = F * ct_geom;
+    if (s->need_diffuse && !spectral)
         dif = (1.0 - fresnel_ef(ci, s->fe, s->f4)) * (1.0 - fresnel_ef(co, s->fe, s->f4)) / PI;
-
-    QUICK_UNROLL for (q = 0; q < nw; q++) {
-        T[q] = 1.0;
-        oma[q] = 0.0;
-        C[q] = 0.0;
-        iT[q] = 0.0;
+    if (LK == LK_ANY && need_t)
+        sd = sqrt(sd2);
+    /* the cell of sin theta_d once, on the first renorm slice (renorm_of:
+     * when first needed); sax_place sets every field */
+    if (!quick) {
+        loc.L.i = loc.L.j0 = 0;
+        loc.L.m = 1;
+        loc.L.wt[0] = 1.0;
+        loc.L.wt[1] = loc.L.wt[2] = loc.L.wt[3] = 0.0;
     }
-    if (s->need_t) {
-        sax_place(&s->rns[0].ax, rn_w2(s, sd2, &rb), &L);
-        QUICK_UNROLL for (q = 0; q < nw; q++) {
-            T[q] = q_value1(&s->rns[q], &L, r_cub, r_lim, r_enc, r_pos);
-            rb |= s->rns[q].fixed_bits;
+    if (slices && need_t) {
+        if (quick || s->rn_sq) {
+            /* w = sin^2 theta_d = (1 - cd)(1 + cd): no square root */
+            double w2 = rn_w2(s, sd2, &rb);
+            if (quick || s->rns[0].ax.n >= 2)
+                sax_place(&s->rns[0].ax, w2, &loc.L);
+        } else {
+            sax_locate(&s->rns[0].ax, sqrt(sd2), &loc.L, &rb);
         }
-        QUICK_UNROLL for (q = 0; q < nw; q++)
-            oma[q] = one_minus_exp_neg((wc[q].kx * cd2) * T[q]);
-        if (rb != 0)
-            cl |= CTD_BRDF_RENORM;
     }
-    if (s->need_conv) {
-        const slice *cv = s->cvs;
-        double w[QUICK_MAX], r0[QUICK_MAX], r1[QUICK_MAX];
-        QUICK_UNROLL for (q = 0; q < nw; q++)
-            if (!(oma[q] > 0.0 && T[q] > 0.0))
-                return 0;
-        QUICK_UNROLL for (q = 0; q < nw; q++)
-            w[q] = sax_warp(&cv->ax, wc[q].B * cd, &cb);
-        QUICK_UNROLL for (q = 0; q < nw; q++)
-            slice_lin2(cv, w[q], &r0[q], &r1[q]);
-        QUICK_UNROLL for (q = 0; q < nw; q++)
-            iT[q] = 1.0 / T[q];
-        QUICK_UNROLL for (q = 0; q < nw; q++)
-            C[q] = s->cexp * log(1.0 + 4.0 * r1[q] * r1[q] * sh2);
-        QUICK_UNROLL for (q = 0; q < nw; q++)
-            C[q] = r0[q] * ctd__fexp(C[q]);
-        if ((cb | cv->fixed_bits) != 0)
-            cl |= CTD_BRDF_CONV;
+
+    for (j0 = 0; j0 < nw; j0 += NWC ? NWC : WB) {
+        const size_t nb = NWC ? NWC : (nw - j0 < WB ? nw - j0 : WB);
+        double T[WB], oma[WB], iT[WB], C[WB], Fs[WB], difs[WB];
+        int dv[WB], direct[WB];
+        const wlc *w;
+        wlc wtmp[WB];
+        if (LK == LK_ANY && wc == NULL) {
+            for (q = 0; q < nb; q++)
+                wl_const(s, j0 + q, &wtmp[q]);
+            w = wtmp;
+        } else {
+            w = wc + j0;
+        }
+        /* over the whole arrays: GCC turns a loop of run-time length nb
+         * into rep stos, slow to start */
+        for (q = 0; q < (NWC ? NWC : WB); q++) {
+            T[q] = 1.0;
+            oma[q] = 0.0;
+            C[q] = 0.0;
+            iT[q] = 0.0;
+            direct[q] = 0;
+        }
+        if (spectral)
+            for (q = 0; q < nb; q++) {
+                Fs[q] = s->need_g ? fresnel_ef(cd, w[q].fe, w[q].f4) : 0.0;
+                difs[q] = s->need_diffuse ? (1.0 - fresnel_ef(ci, w[q].fe, w[q].f4)) *
+                                                (1.0 - fresnel_ef(co, w[q].fe, w[q].f4)) / PI
+                                          : 0.0;
+            }
+        if (need_t) {
+            if (slices) {
+                const slice *r = s->rns + j0;
+                if (quick) {
+                    const int r_cub = s->rns[0].ax.cubic, r_lim = s->rns[0].limit,
+                              r_enc = s->rns[0].enc[0], r_pos = s->rn_pos;
+                    QUICK_UNROLL for (q = 0; q < nb; q++)
+                        T[q] = q_value1(&r[q], &loc.L, r_cub, r_lim, r_enc, r_pos);
+                } else {
+                    for (q = 0; q < nb; q++)
+                        T[q] = slice_value(&r[q], &loc.L, 0);
+                }
+                QUICK_UNROLL for (q = 0; q < nb; q++)
+                    rb |= r[q].fixed_bits;
+            } else {
+                for (q = 0; q < nb; q++)
+                    if ((rc = renorm_of(s, j0 + q, sd, w[q].B, &loc, &T[q], &cl)) != CTD_OK)
+                        return rc;
+            }
+            QUICK_UNROLL for (q = 0; q < nb; q++)
+                oma[q] = one_minus_exp_neg((w[q].kx * cd2) * T[q]);
+        }
+        if (conv) {
+            const slice *cv = s->cvs;
+            double r0[WB], r1[WB];
+            QUICK_UNROLL for (q = 0; q < nb; q++)
+                dv[q] = oma[q] > 0.0 && T[q] > 0.0;
+            if (quick) {
+                QUICK_UNROLL for (q = 0; q < nb; q++)
+                    if (!dv[q])
+                        return DEFER;
+            }
+            if (quick || (slices && s->cv_lin2)) {
+                double wv[WB];
+                QUICK_UNROLL for (q = 0; q < nb; q++)
+                    wv[q] = quick || dv[q] ? sax_warp(&cv->ax, w[q].B * cd, &cb) : 0.0;
+                QUICK_UNROLL for (q = 0; q < nb; q++)
+                    if (quick || dv[q]) {
+                        c_any = 1;
+                        slice_lin2(cv, wv[q], &r0[q], &r1[q]);
+                    }
+            } else if (slices) {
+                for (q = 0; q < nb; q++)
+                    if (dv[q]) {
+                        sloc Lc;
+                        c_any = 1;
+                        sax_locate(&cv->ax, w[q].B * cd, &Lc, &cb);
+                        r0[q] = slice_value(cv, &Lc, 0);
+                        r1[q] = slice_value(cv, &Lc, 1);
+                    }
+            } else {
+                for (q = 0; q < nb; q++) {
+                    int dq = 0;
+                    if (dv[q] && (rc = conv_pair(s, w[q].B * cd, sh2, ch, &r0[q], &r1[q], &dq,
+                                                 &cl)) != CTD_OK)
+                        return rc;
+                    direct[q] = dq;
+                }
+            }
+            QUICK_UNROLL for (q = 0; q < nb; q++)
+                iT[q] = quick || dv[q] ? 1.0 / T[q] : 0.0;
+            /* (1 + 4 uprime^2 sin^2 theta_h)^cexp as e^(cexp ln(.)), in two
+             * phases (the direct convolution gives C itself) */
+            QUICK_UNROLL for (q = 0; q < nb; q++)
+                C[q] = (quick || dv[q]) && (slices || !direct[q])
+                           ? s->cexp * log(1.0 + 4.0 * r1[q] * r1[q] * sh2)
+                           : (dv[q] ? r0[q] : 0.0);
+            QUICK_UNROLL for (q = 0; q < nb; q++)
+                if ((quick || dv[q]) && (slices || !direct[q]))
+                    C[q] = r0[q] * ctd__fexp(C[q]);
+        }
+        QUICK_UNROLL for (q = 0; q < nb; q++) {
+            double Fq = spectral ? Fs[q] : F, v, d;
+            v = (1.0 - oma[q]) * (spectral ? Fq * ct_geom : spec);
+            d = oma[q] * (spectral ? Fq * G : FG) * C[q] * w[q].kd * iT[q];
+            if (C[q] > 0.0 && fin(d))
+                v += d;
+            v += w[q].alb * (spectral ? difs[q] : dif);
+            out[j0 + q] = fin(v) && v > 0.0 ? v : 0.0;
+        }
     }
-    QUICK_UNROLL for (q = 0; q < nw; q++) {
-        double v = (1.0 - oma[q]) * spec, d = oma[q] * FG * C[q] * wc[q].kd * iT[q];
-        if (C[q] > 0.0 && fin(d))
-            v += d;
-        v += wc[q].alb * dif;
-        out[q] = fin(v) && v > 0.0 ? v : 0.0;
-    }
+    if (rb != 0)
+        cl |= CTD_BRDF_RENORM;
+    if (c_any && (cb | s->cvs->fixed_bits) != 0)
+        cl |= CTD_BRDF_CONV;
     if (clamped != NULL)
         *clamped = cl;
-    return 1;
+    return CTD_OK;
 }
 
-static int eval_quick1(const prep *s, const double *wi, const double *wo, double *out,
-                       unsigned *clamped)
-{
-    return quick_core(s, wi, wo, out, clamped, 1);
-}
-static int eval_quick2(const prep *s, const double *wi, const double *wo, double *out,
-                       unsigned *clamped)
-{
-    return quick_core(s, wi, wo, out, clamped, 2);
-}
-static int eval_quick3(const prep *s, const double *wi, const double *wo, double *out,
-                       unsigned *clamped)
-{
-    return quick_core(s, wi, wo, out, clamped, 3);
-}
-static int eval_quick4(const prep *s, const double *wi, const double *wo, double *out,
-                       unsigned *clamped)
-{
-    return quick_core(s, wi, wo, out, clamped, 4);
-}
+/* The specialisations: every plan's straight-line path (ctd_brdf_plan_create
+ * picks one for its number of wavelengths), the general path of plans whose
+ * lookups are all slices, and the general path of everything else
+ * (ctd_brdf_eval, plans with typed lookups or direct evaluators). */
+#define SPECIALISE(name, nwc, lk)                                                        \
+    static int name(const prep *s, const double *wi, const double *wo, double *out,       \
+                    unsigned *clamped)                                                    \
+    {                                                                                     \
+        return model(s, wi, wo, out, clamped, nwc, lk);                                   \
+    }
+SPECIALISE(eval_quick1, 1, LK_QUICK)
+SPECIALISE(eval_quick2, 2, LK_QUICK)
+SPECIALISE(eval_quick3, 3, LK_QUICK)
+SPECIALISE(eval_quick4, 4, LK_QUICK)
+SPECIALISE(eval_slice, 0, LK_SLICE)
+SPECIALISE(eval_any, 0, LK_ANY)
+#undef SPECIALISE
 
 /* Normalises v into u; returns 0 for a zero, NaN or infinite vector.
  * Inputs already unit to 1e-8 (the common case) skip the square root and
@@ -1669,9 +1489,9 @@ static int eval_point(const prep *s, const double *wi_raw, const double *wo_raw,
             out[j] = 0.0;
         return CTD_OK;                 /* at or below the horizon */
     }
-    if (s->quick != NULL && s->quick(s, wi, wo, out, clamped))
+    if (s->quick != NULL && s->quick(s, wi, wo, out, clamped) == CTD_OK)
         return CTD_OK;
-    rc = eval_one(s, wi, wo, out, clamped);
+    rc = s->fast ? eval_slice(s, wi, wo, out, clamped) : eval_any(s, wi, wo, out, clamped);
     if (rc != CTD_OK) {
         for (j = 0; j < s->nw; j++)
             out[j] = 0.0;
@@ -1884,7 +1704,6 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
                          c->ax.n >= 2;
         }
     }
-    s->p_gen = s->m.p != 1.0 && s->m.p != 2.0 && s->m.p != 0.5;
     /* x >= 746^(1/p) (1 + 1e-6) gives x^p >= 746 (1 + 1e-6)^p, above 746
      * by far more than the rounding of e^(p ln x) for the p a table holds */
     s->dx_cut = pow(746.0, 1.0 / s->m.p) * (1.0 + 1e-6);

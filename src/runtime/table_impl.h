@@ -269,7 +269,7 @@ int ctd__typed_eval(const ctd_table *t, int kind, const double *coords, double *
                     unsigned *clamped);
 
 /* For tests (src/runtime/brdf.c): the plan's wavelength count when it runs the
- * straight-line path of common plans (quick_core), 0 when it runs the
+ * straight-line path of common plans (eval_quick1..4), 0 when it runs the
  * general one. */
 int ctd__brdf_plan_quick(const ctd_brdf_plan *plan);
 
