@@ -43,6 +43,14 @@ static const double WL[NW] = {0.645, 0.526, 0.444};
 static int reps = 9;
 static double *wi, *wo, *out;
 
+/* Per-lane inputs (ctd_brdf_plan_eval_lanes): the same direction pairs as
+ * separate component arrays (float64 and float32), per-lane material
+ * parameters drawn around the bench material (a texture), per-lane
+ * wavelengths. */
+enum { LV_NONE = 0, LV_TEXTURE = 1, LV_ALL = 2, LV_WL = 4 };
+static double *cmp64[6], *lp[8], *lwl;
+static float *cmp32[6];
+
 static double cpu(void)
 {
     struct timespec ts;
@@ -115,6 +123,52 @@ static int run(int mode, const ctd_brdf_tables *tabs, const ctd_material *m, uns
         t[r] = (cpu() - t0) / NPAIR;
     }
     for (i = 0; i < NPAIR * (int)nw; i++)
+        sum += out[i];
+    ctd_brdf_plan_free(plan);
+    *res = summarise(t, sum);
+    return 0;
+}
+
+/* ctd_brdf_plan_eval_lanes over the NPAIR pairs as lanes: components f32
+ * or f64, parameters varying per lane as `vary` says. */
+static int run_lanes(const ctd_brdf_tables *tabs, const ctd_material *m, int f32, int vary,
+                     stat3 *res)
+{
+    double t[MAXREPS], sum = 0.0;
+    ctd_brdf_plan *plan = NULL;
+    ctd_brdf_lanes L;
+    int r, i, d;
+    if (ctd_brdf_plan_create(&plan, tabs, m, NW, WL, CTD_LOBE_ALL) != CTD_OK)
+        return 1;
+    memset(&L, 0, sizeof L);
+    L.size = sizeof L;
+    L.n = NPAIR;
+    L.dtype = f32 ? CTD_F32 : CTD_F64;
+    for (d = 0; d < 3; d++) {
+        L.wi[d] = f32 ? (const void *)cmp32[d] : (const void *)cmp64[d];
+        L.wo[d] = f32 ? (const void *)cmp32[3 + d] : (const void *)cmp64[3 + d];
+    }
+    if (vary & (LV_TEXTURE | LV_ALL)) {
+        L.beta = lp[0];
+        L.p = lp[1];
+        L.sigma_s = lp[2];
+        L.albedo = lp[7];
+    }
+    if (vary & LV_ALL) {
+        L.b = lp[3];
+        L.c = lp[4];
+        L.eta = lp[5];
+        L.k = lp[6];
+    }
+    if (vary & LV_WL)
+        L.wavelength = lwl;
+    for (r = 0; r < reps; r++) {
+        double t0 = cpu();
+        if (ctd_brdf_plan_eval_lanes(plan, &L, out, NULL, NULL) != CTD_OK)
+            return 1;
+        t[r] = (cpu() - t0) / NPAIR;
+    }
+    for (i = 0; i < NPAIR * NW; i++)
         sum += out[i];
     ctd_brdf_plan_free(plan);
     *res = summarise(t, sum);
@@ -194,6 +248,17 @@ int main(int argc, char **argv)
     la = malloc(sizeof(lk_args) * NPAIR);
     if (wi == NULL || wo == NULL || out == NULL || la == NULL)
         return 1;
+    for (i = 0; i < 6; i++) {
+        cmp64[i] = malloc(sizeof(double) * NPAIR);
+        cmp32[i] = malloc(sizeof(float) * NPAIR);
+        if (cmp64[i] == NULL || cmp32[i] == NULL)
+            return 1;
+    }
+    for (i = 0; i < 8; i++)
+        if ((lp[i] = malloc(sizeof(double) * NPAIR)) == NULL)
+            return 1;
+    if ((lwl = malloc(sizeof(double) * NW * NPAIR)) == NULL)
+        return 1;
     memset(&tabs, 0, sizeof tabs);
     tabs.size = sizeof tabs;
     if (argc > 1) {
@@ -246,6 +311,36 @@ int main(int argc, char **argv)
         v[1] = sn * sin(6.283185307179586 * u[1]);
         v[2] = ct;
     }
+    /* the same pairs as lanes; per-lane parameters around the material
+     * (beta 0.1-0.2, p 1.4-1.6, sigma_s 0.01-0.03, albedo 0-0.2; b 1-2,
+     * c 2.4-2.6, eta 1.9-2.1, k 3.5-4: inside the generated conv's range),
+     * wavelengths 0.4-0.7 um */
+    for (i = 0; i < NPAIR; i++) {
+        double u[9];
+        int k;
+        for (k = 0; k < 3; k++) {
+            cmp64[k][i] = wi[3 * i + k];
+            cmp64[3 + k][i] = wo[3 * i + k];
+            cmp32[k][i] = (float)wi[3 * i + k];
+            cmp32[3 + k][i] = (float)wo[3 * i + k];
+        }
+        for (k = 0; k < 9; k++) {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            u[k] = (double)(seed >> 11) / 9007199254740992.0;
+        }
+        lp[0][i] = 0.1 + 0.1 * u[0];
+        lp[1][i] = 1.4 + 0.2 * u[1];
+        lp[2][i] = 0.01 + 0.02 * u[2];
+        lp[3][i] = 1.0 + u[3];
+        lp[4][i] = 2.4 + 0.2 * u[4];
+        lp[5][i] = 1.9 + 0.2 * u[5];
+        lp[6][i] = 3.5 + 0.5 * u[6];
+        lp[7][i] = 0.2 * u[7];
+        for (k = 0; k < NW; k++)
+            lwl[NW * i + k] = 0.4 + 0.3 * u[8] + 0.01 * k;
+    }
     /* the lookup arguments of each pair, as src/runtime/brdf.c forms them */
     for (i = 0; i < NPAIR; i++) {
         const double *a = wi + 3 * i, *b = wo + 3 * i;
@@ -283,6 +378,27 @@ int main(int argc, char **argv)
     printf("  %-34s median %7.2f us  (min %7.2f, max %7.2f)\n", "ctd_brdf_plan_create + free",
            s.med * 1e6, s.lo * 1e6, s.hi * 1e6);
 
+    printf("per-lane evaluation (ctd_brdf_plan_eval_lanes; ratio to ctd_brdf_plan_eval above):\n");
+    {
+        static const struct {
+            const char *name;
+            int f32, vary;
+        } lv[] = {{"lanes, plan's material, f64", 0, LV_NONE},
+                  {"lanes, plan's material, f32", 1, LV_NONE},
+                  {"lanes, texture beta p sigma_s albedo", 1, LV_TEXTURE},
+                  {"lanes, every field per lane", 1, LV_ALL},
+                  {"lanes, wavelengths per lane", 1, LV_WL},
+                  {"lanes, texture + wavelengths", 1, LV_TEXTURE | LV_WL}};
+        size_t q;
+        for (q = 0; q < sizeof lv / sizeof lv[0]; q++) {
+            char note[32];
+            if (run_lanes(&tabs, &m, lv[q].f32, lv[q].vary, &s))
+                return 1;
+            snprintf(note, sizeof note, "  (%.2fx)", s.med / sp.med);
+            line(lv[q].name, s, note);
+        }
+    }
+
     printf("budget of the stateless path:\n");
     s = lookups_only(&tabs, &m, la);
     line("its 8 typed lookups alone", s, "");
@@ -312,5 +428,12 @@ int main(int argc, char **argv)
     free(wo);
     free(out);
     free(la);
+    for (i = 0; i < 6; i++) {
+        free(cmp64[i]);
+        free(cmp32[i]);
+    }
+    for (i = 0; i < 8; i++)
+        free(lp[i]);
+    free(lwl);
     return 0;
 }

@@ -543,6 +543,63 @@ CTD_API int ctd_brdf_plan_pdf_batch(const ctd_brdf_plan *plan, size_t n, const d
 CTD_API int ctd_brdf_plan_albedo_batch(const ctd_brdf_plan *plan, size_t n,
                                        const double *cos_theta_i, unsigned lobes, double *out);
 
+/* Per-lane inputs of a wavefront: n lanes, each with its own directions,
+ * material and (optionally) wavelengths, for ctd_brdf_plan_eval_lanes.  The
+ * plan gives the tables, the lobes, the number of wavelengths nw and the
+ * defaults: every pointer left NULL means "the plan's value for every lane".
+ * Arrays are read at element i * stride for lane i (stride 0 means 1, or nw
+ * for wavelength).  Set size = sizeof(ctd_brdf_lanes) after zeroing the
+ * struct, so that fields added later default to NULL / 0.  The same struct
+ * is meant for per-lane sampling and pdf. */
+typedef struct ctd_brdf_lanes {
+    size_t size;            /* sizeof(ctd_brdf_lanes)                          */
+    size_t n;               /* lanes                                            */
+    /* Directions (local frame, normal +z; normalised here) as separate
+     * component arrays x, y, z, all of element type dtype. */
+    int dtype;              /* CTD_F32 or CTD_F64                               */
+    const void *wi[3], *wo[3];
+    size_t dir_stride;
+    /* Materials: lane i uses materials[material[i]] (an index >= n_materials
+     * is a bad material), or materials[i] when material is NULL (then
+     * n_materials >= n), or the plan's material when materials is NULL.
+     * Spectral arrays of a material hold nw values. */
+    const ctd_material *materials;
+    size_t n_materials;
+    const uint32_t *material;
+    /* Per-lane parameters that textures vary; a non-NULL array overrides the
+     * field of the lane's material (and its spectral array, for eta, k,
+     * albedo: one value for all wavelengths). */
+    const double *beta, *p, *sigma_s, *b, *c, *eta, *k, *albedo;
+    size_t param_stride;
+    /* Wavelengths in um: nw per lane, lane i's at wavelength[i * wl_stride
+     * + j]; NULL: the plan's. */
+    const double *wavelength;
+    size_t wl_stride;
+} ctd_brdf_lanes;
+
+/* Per-lane status of ctd_brdf_plan_eval_lanes besides CTD_OK and the
+ * statuses of a failed lookup: */
+#define CTD_LANE_BAD_DIRECTION CTD_E_INVAL  /* NaN, infinite or zero direction */
+#define CTD_LANE_BAD_MATERIAL  CTD_E_DOMAIN /* a parameter outside its domain
+                                               (ctd_material_problem's), a bad
+                                               material index or wavelength */
+/* Bit of clamped: a direction at or below the horizon (out 0, status OK). */
+#define CTD_BRDF_HORIZON 8u
+
+/* Evaluates every lane: out is n x nw (row i for lane i), status (may be
+ * NULL) and clamped (may be NULL) n entries each.  A lane whose direction or
+ * material is bad gets zeros and its status; the other lanes are evaluated
+ * as ctd_brdf_eval would evaluate them with the lane's material and
+ * wavelengths (the same values to rounding).  Returns CTD_OK when every lane
+ * has status CTD_OK, else the status of the first lane that failed; CTD_E_INVAL
+ * (nothing evaluated, outputs zeroed when not NULL) for a NULL plan, lanes
+ * or out, a wrong size or dtype, or a NULL direction component.  Table
+ * lookups the lane's parameters leave unchanged use the plan's slices; the
+ * others go through per-lane stencils of the same tables.  Allocates
+ * nothing, takes no locks, formats nothing; thread safe on the same plan. */
+int ctd_brdf_plan_eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes,
+                             double *out, int *status, unsigned *clamped);
+
 /* Unpolarised Fresnel reflectance at cos_theta in [0, 1] for the complex
  * index eta + i k (k = 0: dielectric, with total internal reflection when
  * eta < 1).  Exact; out in [0, 1]. */

@@ -1431,6 +1431,23 @@ SPECIALISE(eval_slice, 0, LK_SLICE)
 SPECIALISE(eval_any, 0, LK_ANY)
 #undef SPECIALISE
 
+/* Which specialisation of model() a plan (or a lane) runs, from its slices
+ * and flags: s->fast (every lookup a slice: eval_slice) and s->quick (the
+ * straight-line path for its wavelength count). */
+static void choose_paths(prep *s)
+{
+    static int (*const quick[QUICK_MAX])(const prep *, const double *, const double *,
+                                         double *, unsigned *) = {eval_quick1, eval_quick2,
+                                                                  eval_quick3, eval_quick4};
+    s->fast = !(s->t.flags & CTD_FALLBACK_DIRECT) && !s->spectral_ior && s->need_g &&
+              s->g1s != NULL && (!s->need_t || (s->rns != NULL && s->t.renorm != NULL)) &&
+              (!s->need_conv || (s->cvs != NULL && s->t.conv != NULL));
+    s->quick = s->fast && s->g1_fused && (!s->need_t || (s->rn_sq && s->rns[0].ax.n >= 2)) &&
+                       (!s->need_conv || s->cv_lin2) && s->nw <= QUICK_MAX && s->wc != NULL
+                   ? quick[s->nw - 1]
+                   : NULL;
+}
+
 /* Normalises v into u; returns 0 for a zero, NaN or infinite vector.
  * Inputs already unit to 1e-8 (the common case) skip the square root and
  * the division: with d = |v|^2 - 1, 1/|v| = 1 - d/2 + 3d^2/8 - O(d^3), and
@@ -1709,16 +1726,7 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
     s->dx_cut = pow(746.0, 1.0 / s->m.p) * (1.0 + 1e-6);
     if (!(s->dx_cut < HUGE_VAL))
         s->dx_cut = HUGE_VAL;
-    s->fast = !(s->t.flags & CTD_FALLBACK_DIRECT) && !s->spectral_ior && s->need_g &&
-              s->g1s != NULL && (!s->need_t || (s->rns != NULL && s->t.renorm != NULL)) &&
-              (!s->need_conv || (s->cvs != NULL && s->t.conv != NULL));
-    if (s->fast && s->g1_fused && (!s->need_t || (s->rn_sq && s->rns[0].ax.n >= 2)) &&
-        (!s->need_conv || s->cv_lin2) && nw <= QUICK_MAX) {
-        static int (*const quick[QUICK_MAX])(const prep *, const double *, const double *,
-                                             double *, unsigned *) = {
-            eval_quick1, eval_quick2, eval_quick3, eval_quick4};
-        s->quick = quick[nw - 1];
-    }
+    choose_paths(s);
     if (sampling && (rc = ctd__sampler_build(p, &p->smp)) != CTD_OK) /* sample.c */
         goto fail;
     *out = p;
@@ -1737,6 +1745,244 @@ size_t ctd_brdf_plan_wavelengths(const ctd_brdf_plan *plan)
 int ctd__brdf_plan_quick(const ctd_brdf_plan *plan)
 {
     return plan != NULL && plan->s.quick != NULL ? (int)plan->s.nw : 0;
+}
+
+/* ---- per-lane evaluation ------------------------------------------------------ */
+
+/* At most this many wavelengths get per-lane constants on the stack (the
+ * straight-line paths need them); beyond, model() derives them per block. */
+#define LANE_WC 16
+
+/* Everything a lane changes in a copy of the plan's prep, compared with the
+ * plan so that the slices (and the constants) that still apply are kept:
+ * g1's slice is at the plan's p, renorm's at its (b/lambda_j, c), conv's at
+ * its (p, beta, c).  Tables whose fixed coordinates the lane moves are
+ * looked up through the typed lookups (LK_ANY).  *cache holds N(p) and the
+ * D cut-off of the last p seen (textures repeat values).  Returns CTD_OK or
+ * CTD_LANE_BAD_MATERIAL / CTD_E_NOTFOUND (a table the lane needs and the
+ * plan did not). */
+typedef struct lane_cache {
+    double p, ln_n, dx_cut;
+} lane_cache;
+
+static int lane_prep(prep *s, const prep *P, const ctd_material *m, const double *wl,
+                     wlc *wbuf, lane_cache *cache)
+{
+    size_t j, nw = P->nw;
+    int same_p = m->p == P->m.p, same_beta = m->beta == P->m.beta, same_c = m->c == P->m.c;
+    int same_wl = wl == P->wl, same_bl;
+    if (material_problem(m, nw) != NULL)
+        return CTD_LANE_BAD_MATERIAL;
+    for (j = 0; j < nw && !same_wl; j++)
+        if (!(wl[j] > 0.0) || !fin(wl[j]))
+            return CTD_LANE_BAD_MATERIAL;
+    if (!same_wl) {
+        same_wl = 1;
+        for (j = 0; j < nw; j++)
+            same_wl &= wl[j] == P->wl[j];
+    }
+    same_bl = same_wl && m->b == P->m.b;
+    s->m = *m;
+    s->wl = wl;
+    s->q = m->q_scale > 0.0 ? m->q_scale : 1.0;
+    if (same_p && same_beta) {
+        s->norm = P->norm;
+        s->ln_norm = P->ln_norm;
+        s->inv_beta2 = P->inv_beta2;
+    } else {
+        if (m->p != cache->p) {
+            double ln_n;
+            if (ctd_epd_log_norm(m->p, &ln_n) != CTD_OK)
+                return CTD_LANE_BAD_MATERIAL;
+            cache->p = m->p;
+            cache->ln_n = ln_n;
+            /* where (.)^p > 746 (1 + 1e-6)^p: D = 0 without the calls */
+            cache->dx_cut = exp(log(746.0) / m->p) * (1.0 + 1e-6);
+            if (!(cache->dx_cut < HUGE_VAL))
+                cache->dx_cut = HUGE_VAL;
+        }
+        s->ln_norm = cache->ln_n - 2.0 * log(m->beta);
+        s->norm = exp(s->ln_norm);
+        s->inv_beta2 = 1.0 / (m->beta * m->beta);
+        if (!fin(s->norm) || !fin(s->inv_beta2))
+            return CTD_LANE_BAD_MATERIAL;
+    }
+    s->p_gen = m->p != 1.0 && m->p != 2.0 && m->p != 0.5;
+    s->dx_cut = same_p ? P->dx_cut : cache->dx_cut;
+    s->cexp = -0.5 * (m->c + 1.0);
+    s->fe = fresnel_e(m->eta, m->k);
+    s->f4 = fresnel_f4(m->eta, m->k);
+    s->need_t = s->need_g && m->sigma_s > 0.0;
+    s->need_conv = (s->lobes & CTD_LOBE_DIFFRACTION) != 0 && m->sigma_s > 0.0;
+    s->need_diffuse = (s->lobes & CTD_LOBE_DIFFUSE) != 0 &&
+                      (m->albedo_wl != NULL || m->albedo > 0.0);
+    s->spectral_ior = m->eta_wl != NULL || m->k_wl != NULL;
+    if (s->t.direct == NULL && ((s->need_t && s->t.renorm == NULL) ||
+                                (s->need_conv && s->t.conv == NULL)))
+        return CTD_E_NOTFOUND;
+    /* the plan's slices where the lane keeps their fixed coordinates */
+    s->g1s = same_p ? P->g1s : NULL;
+    s->g1_fused = s->g1s != NULL && P->g1_fused;
+    if (s->g1s != NULL)
+        s->g1_xs = m->beta * s->g1s->ax.inv_rel_f;
+    s->rns = same_bl && same_c ? P->rns : NULL;
+    s->cvs = same_p && same_beta && same_c ? P->cvs : NULL;
+    s->cv_lin2 = s->cvs != NULL && P->cv_lin2;
+    if (nw <= LANE_WC) {
+        s->wc = wbuf;
+        for (j = 0; j < nw; j++)
+            wl_const(s, j, &wbuf[j]);
+    } else {
+        s->wc = NULL;
+    }
+    choose_paths(s);
+    return CTD_OK;
+}
+
+/* Component c of direction array a at lane i. */
+HOT_INLINE double lane_comp(const void *a, int f32, size_t at)
+{
+    return f32 ? (double)((const float *)a)[at] : ((const double *)a)[at];
+}
+
+/* A lane's parameter: its array's element, or the material's field. */
+HOT_INLINE double lane_param(const double *a, size_t at, double field)
+{
+    return a != NULL ? a[at] : field;
+}
+
+int ctd_brdf_plan_eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes,
+                             double *out, int *status, unsigned *clamped)
+{
+    const prep *P;
+    ctd_brdf_lanes L;
+    prep s;
+    wlc wbuf[LANE_WC];
+    lane_cache cache;
+    const ctd_material *last = NULL;
+    ctd_material mb, prev;
+    const double *prev_wl = NULL;
+    size_t i, j, nw, ds, ps, ws;
+    int first = CTD_OK, f32, bad_args, prev_rc = CTD_OK, have_prev = 0, varies;
+
+    bad_args = plan == NULL || lanes == NULL || out == NULL || lanes->size != sizeof L;
+    if (!bad_args) {
+        L = *lanes;
+        nw = plan->s.nw;
+        bad_args = (L.dtype != CTD_F32 && L.dtype != CTD_F64) || L.n > (size_t)-1 / nw ||
+                   L.wi[0] == NULL || L.wi[1] == NULL || L.wi[2] == NULL || L.wo[0] == NULL ||
+                   L.wo[1] == NULL || L.wo[2] == NULL ||
+                   (L.materials != NULL && L.material == NULL && L.n_materials < L.n);
+    }
+    if (bad_args) {
+        if (plan != NULL && lanes != NULL && lanes->size == sizeof L &&
+            lanes->n <= (size_t)-1 / plan->s.nw) {
+            for (i = 0; out != NULL && i < lanes->n * plan->s.nw; i++)
+                out[i] = 0.0;
+            for (i = 0; i < lanes->n; i++) {
+                if (status != NULL)
+                    status[i] = CTD_E_INVAL;
+                if (clamped != NULL)
+                    clamped[i] = 0;
+            }
+        }
+        return CTD_E_INVAL;
+    }
+    P = &plan->s;
+    s = *P;
+    cache.p = NAN;
+    cache.ln_n = cache.dx_cut = 0.0;
+    f32 = L.dtype == CTD_F32;
+    ds = L.dir_stride ? L.dir_stride : 1;
+    ps = L.param_stride ? L.param_stride : 1;
+    ws = L.wl_stride ? L.wl_stride : nw;
+    /* nothing per lane but the directions: the plan's own prep (quick) */
+    varies = L.materials != NULL || L.wavelength != NULL || L.beta != NULL || L.p != NULL ||
+             L.sigma_s != NULL || L.b != NULL || L.c != NULL || L.eta != NULL || L.k != NULL ||
+             L.albedo != NULL;
+    for (i = 0; i < L.n; i++) {
+        double *o = out + i * nw, vi[3], vo[3], wi[3], wo[3];
+        size_t d;
+        unsigned cl = 0;
+        int rc = CTD_OK;
+        for (d = 0; d < 3; d++) {
+            vi[d] = lane_comp(L.wi[d], f32, i * ds);
+            vo[d] = lane_comp(L.wo[d], f32, i * ds);
+        }
+        if (varies) {
+            /* the lane's material: its entry of materials (or the plan's),
+             * then the per-lane parameters over it */
+            const ctd_material *src = &P->m;
+            const double *wl = L.wavelength != NULL ? L.wavelength + i * ws : P->wl;
+            size_t at = i * ps;
+            ctd_material m;
+            if (L.materials != NULL) {
+                size_t k = L.material != NULL ? L.material[i] : i;
+                src = k < L.n_materials ? &L.materials[k] : NULL;
+            }
+            if (src != last) {
+                /* a caller's material of another size (or the plan's own) */
+                last = src != NULL && load_material(src, &mb) == CTD_OK ? src : NULL;
+            }
+            if (last == NULL) {
+                rc = CTD_LANE_BAD_MATERIAL;
+            } else {
+                m = mb;
+                m.beta = lane_param(L.beta, at, m.beta);
+                m.p = lane_param(L.p, at, m.p);
+                m.sigma_s = lane_param(L.sigma_s, at, m.sigma_s);
+                m.b = lane_param(L.b, at, m.b);
+                m.c = lane_param(L.c, at, m.c);
+                if (L.eta != NULL) {
+                    m.eta = L.eta[at];
+                    m.eta_wl = NULL;
+                }
+                if (L.k != NULL) {
+                    m.k = L.k[at];
+                    m.k_wl = NULL;
+                }
+                if (L.albedo != NULL) {
+                    m.albedo = L.albedo[at];
+                    m.albedo_wl = NULL;
+                }
+                /* a lane with the previous lane's material and wavelengths
+                 * (a texture's flat regions) keeps its prep */
+                if (have_prev && memcmp(&m, &prev, sizeof m) == 0 &&
+                    (wl == prev_wl || memcmp(wl, prev_wl, sizeof(double) * nw) == 0)) {
+                    rc = prev_rc;
+                } else {
+                    rc = lane_prep(&s, P, &m, wl, wbuf, &cache);
+                    prev = m;
+                    prev_wl = wl;
+                    prev_rc = rc;
+                    have_prev = 1;
+                }
+            }
+        }
+        if (rc == CTD_OK && (!unit(vi, wi) || !unit(vo, wo)))
+            rc = CTD_LANE_BAD_DIRECTION;
+        if (rc == CTD_OK) {
+            if (!(wi[2] > 0.0) || !(wo[2] > 0.0)) {
+                for (j = 0; j < nw; j++)
+                    o[j] = 0.0;
+                cl = CTD_BRDF_HORIZON;
+            } else if (s.quick == NULL || s.quick(&s, wi, wo, o, &cl) != CTD_OK) {
+                rc = s.fast ? eval_slice(&s, wi, wo, o, &cl) : eval_any(&s, wi, wo, o, &cl);
+            }
+        }
+        if (rc != CTD_OK) {
+            for (j = 0; j < nw; j++)
+                o[j] = 0.0;
+            cl = 0;
+            if (first == CTD_OK)
+                first = rc;
+        }
+        if (status != NULL)
+            status[i] = rc;
+        if (clamped != NULL)
+            clamped[i] = cl;
+    }
+    return first;
 }
 
 int ctd_brdf_plan_eval(const ctd_brdf_plan *plan, const double wi[3], const double wo[3],
