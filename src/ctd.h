@@ -593,12 +593,14 @@ typedef struct ctd_brdf_lanes {
  * wavelengths (the same values to rounding).  Returns CTD_OK when every lane
  * has status CTD_OK, else the status of the first lane that failed; CTD_E_INVAL
  * (nothing evaluated, outputs zeroed when not NULL) for a NULL plan, lanes
- * or out, a wrong size or dtype, or a NULL direction component.  Table
- * lookups the lane's parameters leave unchanged use the plan's slices; the
- * others go through per-lane stencils of the same tables.  Allocates
- * nothing, takes no locks, formats nothing; thread safe on the same plan. */
-int ctd_brdf_plan_eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes,
-                             double *out, int *status, unsigned *clamped);
+ * or out, a wrong size or dtype, or a NULL direction component.  Cost: a
+ * table whose fixed coordinates the lane keeps (g1: p; renorm: b/lambda_j,
+ * c; conv: p, beta, c) is read from the plan's slices, the others through
+ * the typed lookups; consecutive lanes with the same material and
+ * wavelengths share their set-up.  Allocates nothing, takes no locks,
+ * formats nothing; thread safe on the same plan. */
+CTD_API int ctd_brdf_plan_eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes,
+                                     double *out, int *status, unsigned *clamped);
 
 /* Unpolarised Fresnel reflectance at cos_theta in [0, 1] for the complex
  * index eta + i k (k = 0: dielectric, with total internal reflection when

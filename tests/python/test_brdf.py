@@ -239,3 +239,68 @@ def test_missing_table_is_an_error(tables):
     a = ctd.brdf(part, m, wi, wo, WL, lobes="diffraction", direct=True)
     b = ctd.brdf(None, m, wi, wo, WL, lobes="diffraction")
     np.testing.assert_allclose(a, b, rtol=1e-3)   # only g1 and renorm from tables
+
+
+def test_texture_and_per_point_wavelengths(tables):
+    """Material fields as arrays (a texture) and per-point wavelengths give,
+    point by point, what a scalar Material at that point's values gives."""
+    rng = np.random.default_rng(7)
+    n = 60
+    wi, wo = dirs(rng, n), dirs(rng, n)
+    beta = rng.uniform(0.1, 0.25, n)
+    p = rng.uniform(1.2, 1.8, n)
+    sig = rng.uniform(0.0, 0.04, n)
+    alb = rng.uniform(0.0, 1.0, (n, 1))
+    wl = rng.uniform(0.4, 0.7, (n, 3))
+    tex = ctd.Material(beta, p, sig, 2.0, 2.5, eta=1.6, k=0.0, albedo=alb)
+    got = ctd.brdf(tables, tex, wi, wo, wl)
+    assert got.shape == (n, 3)
+    for i in range(n):
+        m = ctd.Material(beta[i], p[i], sig[i], 2.0, 2.5, eta=1.6, k=0.0, albedo=alb[i, 0])
+        ref = ctd.brdf(tables, m, wi[i], wo[i], wl[i])
+        np.testing.assert_allclose(got[i], ref, rtol=1e-12, atol=1e-300)
+    # a texture broadcast against directions: one roughness per row
+    g2 = ctd.brdf(tables, ctd.Material(beta[:4, None], 1.5, 0.02, 2.0, 2.5), wi[None, :5],
+                  wo[None, :5], WL)
+    assert g2.shape == (4, 5, 3)
+
+
+def test_float32_components_and_status(tables):
+    """float32 directions are read in place and give the float64 result of
+    the same (rounded) values; bad points read 0 with their status, the rest
+    keep their values."""
+    rng = np.random.default_rng(3)
+    m = ctd.Material(0.15, 1.5, 0.02, 2.0, 2.5, eta=1.98, k=3.74)
+    wi = dirs(rng, 40).astype(np.float32)
+    wo = dirs(rng, 40).astype(np.float32)
+    plan = ctd.BrdfPlan(tables, m, WL)
+    np.testing.assert_allclose(plan(wi, wo), plan(wi.astype(np.float64), wo.astype(np.float64)),
+                               rtol=1e-13, atol=1e-300)
+    good = plan(wi, wo)
+    wi[3] = np.nan
+    wo[5] = 0.0
+    wo[7, 2] = -wo[7, 2]                       # below the horizon: 0, status 0
+    out, st = plan(wi, wo, return_status=True)
+    assert st[3] != 0 and st[5] != 0 and st[7] == 0
+    assert (out[[3, 5, 7]] == 0).all()
+    keep = np.setdiff1d(np.arange(40), [3, 5, 7])
+    np.testing.assert_array_equal(out[keep], good[keep])
+    with pytest.raises(ValueError):
+        plan(wi, wo)
+    tex = ctd.Material(np.array([0.15, -1.0, 0.2]), 1.5, 0.02, 2.0, 2.5)
+    out, st = ctd.brdf(tables, tex, wi[:3].astype(np.float64) * 0 + [0, 0, 1], wo[:3], WL,
+                       return_status=True)
+    assert st[1] != 0 and (out[1] == 0).all() and st[0] == 0
+
+
+def test_thread_policy():
+    """ctd.set_threads sets the default once for the process."""
+    from ctd import _util
+    try:
+        ctd.set_threads(1)
+        assert _util.default_threads() == 1
+        with pytest.raises(ValueError):
+            ctd.set_threads(0)
+    finally:
+        ctd.set_threads(None)
+    assert _util.default_threads() >= 1

@@ -18,11 +18,12 @@ from ._lib import ctd_version as _ctd_version
 from ._tables import Table, generate, load, loads, save
 from ._direct import conv_direct, conv_fit, epd_norm, fresnel, g1, g1_lambda, sigma_rel2
 from ._brdf import BrdfPlan, Material, brdf
+from ._util import set_threads
 
 __version__ = "0.1.0"
 library_version = _ctd_version().decode()
 
 __all__ = ["CtdError", "Table", "load", "loads", "save", "generate", "g1", "g1_lambda",
            "sigma_rel2", "conv_direct", "conv_fit", "epd_norm", "fresnel", "Material", "brdf",
-           "BrdfPlan",
+           "BrdfPlan", "set_threads",
            "lib_path", "library_version"]

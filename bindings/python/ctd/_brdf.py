@@ -7,6 +7,14 @@ local frame, normal +z; they are normalised in C) and returns
 ctd_brdf_plan (material constants, one-dimensional table slices) per call;
 ctd.BrdfPlan keeps one plan for many calls, and also draws directions in
 proportion to the BRDF (BrdfPlan.sample, .pdf, .albedo; docs/sampling.md).
+
+Textures and spectral renderers: Material fields given as arrays broadcast
+with the directions (one value per point), and wavelength_um of shape
+(..., nw) gives each point its own nw wavelengths; such calls, and float32
+directions (read in place, without a float64 copy), go through
+ctd_brdf_plan_eval_lanes.  return_status=True returns a per-point status
+(0, or the ctd status of a bad direction or material, whose point reads 0)
+instead of raising.
 """
 import ctypes
 import math
@@ -29,6 +37,16 @@ def _problem(m, nw):
         return ""
 
 
+_TEXTURE = ("beta", "p", "sigma_s", "b", "c", "eta", "k", "albedo")
+
+
+def _base_value(a):
+    """The plan's value of a textured field: its median (the plan's slices
+    serve the points that have it)."""
+    f = a[np.isfinite(a)]
+    return float(np.median(f)) if f.size else 1.0
+
+
 class Material:
     """A two-scale material (lengths in micrometres).
 
@@ -39,20 +57,36 @@ class Material:
                   per wavelength of the brdf() call
     albedo        diffuse albedo of a plastic's base (scalar or per wavelength)
     q_scale       Q = q_scale F; 0 means 1 (see ctd.h)
+
+    Textures: beta, p, sigma_s, b, c may be arrays (any shape that broadcasts
+    with the directions' leading shape: one value per point); eta, k and
+    albedo too, given with a trailing axis of length 1 (shape (..., 1)), since
+    a 1-D array of theirs holds one value per wavelength.  Textured values are
+    checked per point by the evaluation (a point outside the domain reads 0,
+    with its status), not here.
     """
 
     def __init__(self, beta, p, sigma_s=0.0, b=None, c=None, eta=1.5, k=0.0, albedo=0.0,
                  q_scale=0.0):
-        self.beta = float(beta)
-        self.p = float(p)
-        self.sigma_s = float(sigma_s)
-        if self.sigma_s > 0 and (b is None or c is None):
+        self.texture = {}
+        if as_real(sigma_s, "sigma_s", check=False).max(initial=0.0) > 0 and (
+                b is None or c is None):
             raise ValueError("Material: b and c are required when sigma_s > 0")
-        self.b = 0.0 if b is None else float(b)
-        self.c = 0.0 if c is None else float(c)
-        self.eta = self._spec(eta, "eta")
-        self.k = self._spec(k, "k")
-        self.albedo = self._spec(albedo, "albedo")
+        for name, v in (("beta", beta), ("p", p), ("sigma_s", sigma_s),
+                        ("b", 0.0 if b is None else b), ("c", 0.0 if c is None else c)):
+            a = as_real(v, name, check=False)
+            if a.ndim == 0:
+                setattr(self, name, float(a))
+            else:
+                self.texture[name] = a
+                setattr(self, name, _base_value(a))
+        for name, v in (("eta", eta), ("k", k), ("albedo", albedo)):
+            a = as_real(v, name, check=False)
+            if a.ndim >= 2 and a.shape[-1] == 1:
+                self.texture[name] = a[..., 0]
+                setattr(self, name, _base_value(a))
+            else:
+                setattr(self, name, self._spec(v, name))
         self.q_scale = float(q_scale)
         for name in ("beta", "p", "sigma_s", "b", "c", "q_scale"):
             if not math.isfinite(getattr(self, name)):
@@ -70,8 +104,9 @@ class Material:
         return float(a) if a.ndim == 0 else a
 
     def _desc(self):
-        return ", ".join("%s=%r" % (k, getattr(self, k)) for k in
-                         ("beta", "p", "sigma_s", "b", "c", "eta", "k", "albedo"))
+        return ", ".join("%s=%s" % (k, "texture %s" % (self.texture[k].shape,)
+                                    if k in self.texture else repr(getattr(self, k)))
+                         for k in _TEXTURE)
 
     def __repr__(self):
         return "ctd.Material(%s)" % self._desc()
@@ -181,15 +216,20 @@ class BrdfPlan:
         ptr = ctypes.c_void_p()
         rc = L.fn("ctd_brdf_plan_create")(ctypes.byref(ptr), ctypes.byref(t), ctypes.byref(m),
                                           wl.size, wl.ctypes.data, mask)
-        detail = _problem(m, wl.size) if rc != 0 else ""
-        if rc == L.CTD_E_NOTFOUND and not detail:
-            detail = ("a lobe needs a table that was not given; pass it, or direct=True to "
-                      "compute that term by the direct evaluators (exact, much slower)")
+        if rc != 0:                               # nothing formatted on success
+            detail = _problem(m, wl.size)
+            if rc == L.CTD_E_NOTFOUND and not detail:
+                detail = ("a lobe needs a table that was not given; pass it, or direct=True "
+                          "to compute that term by the direct evaluators (exact, much slower)")
+            raise L.CtdError(rc, "ctd_brdf_plan_create(%r)" % material, detail)
         del keep                                  # copied by the plan
-        L.check(rc, "ctd_brdf_plan_create(%r)" % material, detail)
         self._ptr = ptr.value
         self._free = L.fn("ctd_brdf_plan_free")
         self._eval = L.fn("ctd_brdf_plan_eval_batch")
+        try:
+            self._lanes = L.fn("ctd_brdf_plan_eval_lanes")
+        except AttributeError:                    # a library older than lanes
+            self._lanes = None
         self.n_wavelengths = int(wl.size)
         self.wavelength_um = wl.copy()
         # The sampling plan (CTD_PLAN_SAMPLING: albedo tables, inverse CDFs)
@@ -307,9 +347,20 @@ class BrdfPlan:
                 L.check(rc, "ctd_brdf_plan_albedo_batch")
         return out.reshape(shape + (nw,))
 
-    def __call__(self, wi, wo, return_clamped=False, threads=None):
+    def __call__(self, wi, wo, return_clamped=False, threads=None, texture=None,
+                 wavelength_um=None, return_status=False):
         """rho(wi, wo) in 1/sr, shape broadcast(wi, wo)[:-1] + (n_wavelengths,);
-        see ctd.brdf for the arguments."""
+        see ctd.brdf for the arguments.  texture: {field: array} of per-point
+        material fields (beta, p, sigma_s, b, c, eta, k, albedo) over the
+        plan's material; wavelength_um: per-point wavelengths, shape
+        (..., n_wavelengths)."""
+        f32 = (getattr(wi, "dtype", None) == np.float32 and
+               getattr(wo, "dtype", None) == np.float32)
+        if (texture or wavelength_um is not None or return_status or f32) and self._lanes:
+            return self._call_lanes(wi, wo, texture or {}, wavelength_um, return_clamped,
+                                    return_status, threads)
+        if texture or wavelength_um is not None or return_status:
+            raise L.CtdError(L.CTD_E_UNSUPPORTED, "BrdfPlan", "this libctd has no lanes")
         wi = as_real(wi, "wi", copy=False)
         wo = as_real(wo, "wo", copy=False)
         if wi.ndim < 1 or wi.shape[-1] != 3 or wo.ndim < 1 or wo.shape[-1] != 3:
@@ -340,9 +391,84 @@ class BrdfPlan:
             return out, cl.reshape(shape)
         return out
 
+    def _call_lanes(self, wi, wo, texture, wavelength_um, return_clamped, return_status,
+                    threads):
+        """ctd_brdf_plan_eval_lanes: directions read in place as strided
+        component arrays (float32 or float64), per-point fields and
+        wavelengths broadcast with them."""
+        nw = self.n_wavelengths
+        dirs = []
+        for name, v in (("wi", wi), ("wo", wo)):
+            a = np.asarray(v)
+            if a.dtype.kind not in "iuf":
+                raise TypeError("%s: expected real numbers, got dtype %s" % (name, a.dtype))
+            if a.ndim < 1 or a.shape[-1] != 3:
+                raise ValueError("wi and wo must have shape (..., 3)")
+            dirs.append(a)
+        dt = np.float32 if all(a.dtype == np.float32 for a in dirs) else np.float64
+        tex = {}
+        for name, v in texture.items():
+            if name not in _TEXTURE:
+                raise ValueError("unknown texture field %r (use %s)" % (name, _TEXTURE))
+            tex[name] = as_real(v, name, copy=False, check=False)
+        wl = None
+        if wavelength_um is not None:
+            wl = as_real(wavelength_um, "wavelength_um", copy=False, check=False)
+            if wl.ndim < 1 or wl.shape[-1] != nw:
+                raise ValueError("wavelength_um must have shape (..., %d)" % nw)
+        shape = np.broadcast_shapes(dirs[0].shape[:-1], dirs[1].shape[:-1],
+                                    *(t.shape for t in tex.values()),
+                                    *(() if wl is None else (wl.shape[:-1],)))
+        n = math.prod(shape)
+        # views when already of the full shape, C-contiguous and of the type
+        a, b = (np.ascontiguousarray(np.broadcast_to(x.astype(dt, copy=False), shape + (3,)))
+                for x in dirs)
+        tex = {k: np.ascontiguousarray(np.broadcast_to(v, shape)).reshape(-1)
+               for k, v in tex.items()}
+        if wl is not None:
+            wl = np.ascontiguousarray(np.broadcast_to(wl, shape + (nw,))).reshape(n, nw)
+        out = np.empty((n, nw), dtype=np.float64)
+        st = np.empty(n, dtype=np.intc)
+        cl = np.empty(n, dtype=np.uintc) if return_clamped else None
+        f, ptr, sz = self._lanes, self._ptr, np.dtype(dt).itemsize
+        pa, pb = a.ctypes.data, b.ctypes.data
+        ptex = {k: v.ctypes.data for k, v in tex.items()}
+        pwl = None if wl is None else wl.ctypes.data
+        po, pst = out.ctypes.data, st.ctypes.data
+        pc = None if cl is None else cl.ctypes.data
+
+        def call(s, e):
+            ln = L.BrdfLanes()
+            ln.size = ctypes.sizeof(L.BrdfLanes)
+            ln.n = e - s
+            ln.dtype = L.CTD_F32 if dt == np.float32 else L.CTD_F64
+            for d in range(3):
+                ln.wi[d] = pa + sz * (3 * s + d)
+                ln.wo[d] = pb + sz * (3 * s + d)
+            ln.dir_stride = 3
+            for k, p in ptex.items():
+                setattr(ln, k, p + 8 * s)
+            if pwl is not None:
+                ln.wavelength = pwl + 8 * nw * s
+            return f(ptr, ctypes.byref(ln), po + 8 * nw * s, pst + st.itemsize * s,
+                     None if pc is None else pc + cl.itemsize * s)
+        rc = run_chunked(n, threads, call) if n else 0
+        if rc != 0 and not return_status:
+            i = int(np.flatnonzero(st)[0])
+            raise ValueError("point %d: %s" % (i, "wi and wo must be finite non-zero vectors"
+                                               if st[i] == L.CTD_E_INVAL else
+                                               "material field or wavelength outside its "
+                                               "domain (%s)" % L.strerror(int(st[i]))))
+        res = [out.reshape(shape + (nw,))]
+        if return_clamped:
+            res.append(cl.reshape(shape))
+        if return_status:
+            res.append(st.reshape(shape))
+        return res[0] if len(res) == 1 else tuple(res)
+
 
 def brdf(tables, material, wi, wo, wavelength_um, lobes="all", return_clamped=False,
-         fallback_direct=False, threads=None, direct=None):
+         fallback_direct=False, threads=None, direct=None, return_status=False):
     """rho(wi, wo) in 1/sr, shape broadcast(wi, wo)[:-1] + (n_wavelengths,).
 
     tables: the dict from ctd.load (only "g1", "renorm", "conv" are used), an
@@ -355,6 +481,17 @@ def brdf(tables, material, wi, wo, wavelength_um, lobes="all", return_clamped=Fa
     returns per point the bits {g1: 1, renorm: 2, conv: 4} of tables whose
     lookups were clamped.  fallback_direct: answer out-of-range lookups with
     the direct evaluator (CTD_FALLBACK_DIRECT).  Calls over the same
-    material and wavelengths are cheaper through one ctd.BrdfPlan."""
-    return BrdfPlan(tables, material, wavelength_um, lobes, fallback_direct, direct)(
-        wi, wo, return_clamped=return_clamped, threads=threads)
+    material and wavelengths are cheaper through one ctd.BrdfPlan.
+
+    Per point: Material fields given as arrays (a texture, see Material) and
+    wavelength_um of shape (..., nw) broadcast with the directions;
+    return_status=True also returns per point 0 or the status of a bad
+    direction or material (that point reads 0) instead of raising.  threads
+    defaults to ctd.set_threads() / $CTD_THREADS, else the CPUs (at most 8)."""
+    wl = np.asarray(wavelength_um)
+    per_point = wl.ndim >= 2
+    base_wl = np.median(wl.reshape(-1, wl.shape[-1]), axis=0) if per_point else wl
+    plan = BrdfPlan(tables, material, base_wl, lobes, fallback_direct, direct)
+    return plan(wi, wo, return_clamped=return_clamped, threads=threads,
+                texture=material.texture or None,
+                wavelength_um=wl if per_point else None, return_status=return_status)

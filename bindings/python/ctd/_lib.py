@@ -25,7 +25,7 @@ WARPS = {"linear": 0, "log": 1, "reciprocal": 2, "rational": 3, "expinvpow": 4, 
 WARP_NAMES = {v: k for k, v in WARPS.items()}
 CTD_CLAMP_INVALID = 0x80000000
 CTD_FALLBACK_DIRECT = 1
-CTD_E_NOTFOUND = -11
+CTD_E_NOTFOUND, CTD_E_UNSUPPORTED = -11, -13
 LOBES = {"specular": 1, "diffraction": 2, "diffuse": 4, "all": 7}
 CTD_PLAN_SAMPLING = 0x100
 CTD_E_INVAL, CTD_E_DOMAIN = -1, -12
@@ -120,6 +120,18 @@ class MaterialC(ctypes.Structure):
                 ("q_scale", ctypes.c_double)]
 
 
+class BrdfLanes(ctypes.Structure):
+    _fields_ = [("size", ctypes.c_size_t), ("n", ctypes.c_size_t), ("dtype", ctypes.c_int),
+                ("wi", ctypes.c_void_p * 3), ("wo", ctypes.c_void_p * 3),
+                ("dir_stride", ctypes.c_size_t), ("materials", ctypes.c_void_p),
+                ("n_materials", ctypes.c_size_t), ("material", ctypes.c_void_p),
+                ("beta", ctypes.c_void_p), ("p", ctypes.c_void_p), ("sigma_s", ctypes.c_void_p),
+                ("b", ctypes.c_void_p), ("c", ctypes.c_void_p), ("eta", ctypes.c_void_p),
+                ("k", ctypes.c_void_p), ("albedo", ctypes.c_void_p),
+                ("param_stride", ctypes.c_size_t), ("wavelength", ctypes.c_void_p),
+                ("wl_stride", ctypes.c_size_t)]
+
+
 class BrdfTables(ctypes.Structure):
     _fields_ = [("size", ctypes.c_size_t), ("g1", ctypes.c_void_p),
                 ("renorm", ctypes.c_void_p), ("conv", ctypes.c_void_p),
@@ -197,6 +209,7 @@ _LAZY = {
     "ctd_brdf_plan_sample_batch": (_INT, [_VP, _SZ, _VP, _VP, _VP, _VP, _VP, _VP]),
     "ctd_brdf_plan_pdf_batch": (_INT, [_VP, _SZ, _VP, _VP, _VP]),
     "ctd_brdf_plan_albedo_batch": (_INT, [_VP, _SZ, _VP, ctypes.c_uint, _VP]),
+    "ctd_brdf_plan_eval_lanes": (_INT, [_VP, _VP, _VP, _VP, _VP]),
 }
 _lazy_cache = {}
 

@@ -73,7 +73,32 @@ def out_array(out, shape, name="out"):
     return out
 
 
+_threads = None  # set_threads(); None: CTD_THREADS, else the CPUs
+
+
+def set_threads(n):
+    """Sets, for the whole process, how many threads a call splits its work
+    over when it is not given threads= (None: back to the default).  A
+    renderer that runs its own threads calls ctd.set_threads(1) once (or sets
+    the environment variable CTD_THREADS=1 before importing ctd): every call
+    then runs on the calling thread alone."""
+    global _threads
+    if n is not None and int(n) < 1:
+        raise ValueError("threads must be >= 1")
+    _threads = None if n is None else int(n)
+
+
 def default_threads():
+    """set_threads()'s value, else $CTD_THREADS, else the CPUs available
+    (at most 8)."""
+    if _threads is not None:
+        return _threads
+    env = os.environ.get("CTD_THREADS", "")
+    if env.strip():
+        try:
+            return max(1, int(env))
+        except ValueError:
+            pass
     try:
         n = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
@@ -86,9 +111,9 @@ _MIN_CHUNK = 1 << 16
 
 def run_chunked(n, threads, call):
     """Runs call(start, stop) -> status over [0, n) split into contiguous
-    slices on up to `threads` threads (None or 0: the CPUs available, at
-    most 8, as threads=0 means in generate()).  Returns the first non-zero
-    status in slice order, else 0."""
+    slices on up to `threads` threads (None or 0: default_threads(), as
+    threads=0 means in generate()).  Returns the first non-zero status in
+    slice order, else 0."""
     if threads is None or (not isinstance(threads, bool) and threads == 0):
         threads = default_threads()
     threads = int(threads)
