@@ -773,6 +773,10 @@ typedef struct prep {
     const slice *g1s; /* plans: 1-D slices, or NULL for typed lookups   */
     const slice *rns; /* nw slices                                      */
     const slice *cvs;
+    /* Lanes (ctd_brdf_plan_eval_lanes) whose p (g1), or p, beta, c (conv)
+     * differ from the plan's: the table at the lane's fixed coordinates
+     * along the plan's slice axis, or NULL */
+    const struct lfix *g1x, *cvx;
     int g1_fused;     /* g1 slice on a rational warp, exact uniform, n >= 2 */
     double g1_xs;     /* beta / f: X = g1_xs sin theta                  */
     int fast;         /* plan whose lookups are all slices: eval_slice() */
@@ -846,6 +850,7 @@ static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *m
     if ((rc = load_tables(tables, &s->t, s->need_g, s->need_t, s->need_conv)) != CTD_OK)
         return rc;
     s->g1s = s->rns = s->cvs = NULL;
+    s->g1x = s->cvx = NULL;
     s->g1_fused = s->rn_sq = s->fast = s->cv_lin2 = 0;
     s->rn_pos = 0;
     s->quick = NULL;
@@ -878,6 +883,126 @@ static void wl_const(const prep *s, size_t j, wlc *w)
 
 /* G1(beta tan theta, p) in [0, 1] for a direction with cos theta = c > 0
  * and sin theta = sn, from the g1 table or as 1 / (1 + Lambda) directly. */
+/* A table at a lane's fixed coordinates along the free axis of one of the
+ * plan's slices, without building the slice: every combination of the
+ * fixed axes' stencils (weight cw, offset coff), clamped as in a lookup,
+ * and the free axis's 1/f when it is relative to a fixed one.  A value is
+ * then the sum over the combinations of the free axis's stencil (the
+ * slice's sax_locate) on the stored values, limited over the whole stencil
+ * (tables with a cubic axis, spec 7.2) and decoded: what ctd_table_eval
+ * computes, the sums in another order. */
+typedef struct lfix {
+    const slice *sl;   /* the plan's slice: free axis, encodings, limiter */
+    const double *v;   /* the table's stored values                      */
+    size_t stride;     /* of the free axis                               */
+    int nc;
+    double rel_scale;  /* the lane's 1/f over the plan's (relative axis) */
+    unsigned bits;     /* clamp bits of the fixed coordinates            */
+    int ch[2];         /* the slice's channels in the table              */
+    double cw[MAX_COMBOS];
+    size_t coff[MAX_COMBOS];
+} lfix;
+
+/* The lfix of table t (sliced along axis sd by sl, channels ch) at coords;
+ * CTD_E_UNSUPPORTED for what slice_build would not slice either. */
+static int lfix_build(lfix *f, const slice *sl, const ctd_table *t, int sd,
+                      const double *coords, const int *ch)
+{
+    ctd__stencil st[CTD_MAX_RANK];
+    int rank = t->rank, d;
+    size_t nc = 1;
+    f->sl = sl;
+    f->v = t->values;
+    f->stride = t->stride[sd];
+    f->bits = 0;
+    f->ch[0] = ch[0];
+    f->ch[1] = sl->nch > 1 ? ch[1] : ch[0];
+    f->rel_scale = 1.0;
+    if (t->axes[sd].rel_n > 0)
+        f->rel_scale = 1.0 / ctd__rel_factor(&t->axes[sd], coords[t->axes[sd].rel_axis]) /
+                       sl->ax.inv_rel_f;
+    for (d = 0; d < rank; d++) {
+        const ctd__axis_impl *a = &t->axes[d];
+        double x = coords[d];
+        if (d == sd)
+            continue;
+        if (a->rel_n > 0)
+            x /= ctd__rel_factor(a, coords[a->rel_axis]);
+        if (!(x >= a->clamp_lo)) {
+            x = a->clamp_lo;
+            f->bits |= 1u << d;
+        } else if (x > a->clamp_hi) {
+            x = a->clamp_hi;
+            f->bits |= 1u << d;
+        }
+        ctd__axis_stencil(a, x, &st[d]);
+        nc *= (size_t)st[d].m;
+    }
+    if (nc > MAX_COMBOS || !fin(f->rel_scale))
+        return CTD_E_UNSUPPORTED;
+    /* the tensor product, one fixed axis at a time (no divisions) */
+    f->nc = 1;
+    f->cw[0] = 1.0;
+    f->coff[0] = 0;
+    for (d = 0; d < rank; d++) {
+        int e, k, n0 = f->nc;
+        if (d == sd)
+            continue;
+        for (e = st[d].m - 1; e >= 0; e--)
+            for (k = 0; k < n0; k++) {
+                f->cw[e * n0 + k] = f->cw[k] * st[d].wt[e];
+                f->coff[e * n0 + k] = f->coff[k] + (st[d].j0 + (size_t)e) * t->stride[d];
+            }
+        f->nc = n0 * st[d].m;
+    }
+    return CTD_OK;
+}
+
+/* The slice's channels (1 or 2) of an lfix at absolute coordinate x of
+ * the free axis, into out; the free axis's clamp bit added to *bits. */
+static void lfix_values(const lfix *f, double x, double *out, unsigned *bits)
+{
+    const slice *sl = f->sl;
+    sloc L;
+    int q, e, c;
+    sax_locate(&sl->ax, x * f->rel_scale, &L, bits);
+    if (L.m == 2 && !sl->limit) {
+        /* linear along the free axis, no limiter: the common layouts */
+        const size_t st = f->stride;
+        const double w0 = L.wt[0], w1 = L.wt[1];
+        for (c = 0; c < sl->nch; c++) {
+            const double *v = f->v + L.j0 * st + (size_t)f->ch[c];
+            double r = 0.0;
+            for (q = 0; q < f->nc; q++)
+                r += f->cw[q] * (w0 * v[f->coff[q]] + w1 * v[f->coff[q] + st]);
+            out[c] = sl->enc[c] == CTD_ENC_IDENTITY ? r : decode(sl->enc[c], r);
+        }
+        return;
+    }
+    for (c = 0; c < sl->nch; c++) {
+        const double *v = f->v + L.j0 * f->stride + (size_t)f->ch[c];
+        double r = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
+        for (q = 0; q < f->nc; q++) {
+            const double *vq = v + f->coff[q];
+            double part = 0.0;
+            for (e = 0; e < L.m; e++) {
+                double y = vq[(size_t)e * f->stride];
+                part += L.wt[e] * y;
+                lo = y < lo ? y : lo;
+                hi = y > hi ? y : hi;
+            }
+            r += f->cw[q] * part;
+        }
+        if (sl->limit) {
+            if (!(r >= lo))
+                r = lo;
+            if (r > hi)
+                r = hi;
+        }
+        out[c] = sl->enc[c] == CTD_ENC_IDENTITY ? r : decode(sl->enc[c], r);
+    }
+}
+
 static int g1_of(const prep *s, double c, double sn, double *g1, unsigned *cl)
 {
     double t, g;
@@ -890,6 +1015,11 @@ static int g1_of(const prep *s, double c, double sn, double *g1, unsigned *cl)
     if (!fin(t)) {
         *g1 = 0.0;                         /* at the horizon: G1 = 0, so G = 0 */
         return CTD_OK;
+    }
+    if (s->g1x != NULL) {
+        lfix_values(s->g1x, t, &g, &bits);
+        bits |= s->g1x->bits;
+        goto have_g;
     }
     if (s->t.g1 == NULL) {
         double lam;
@@ -1005,6 +1135,14 @@ static int conv_pair(const prep *s, double u, double sh2, double ch, double *r0,
         *direct = 1;
         *r1 = 0.0;
         return s->t.direct->conv_direct(atan2(sqrt(sh2), ch), s->m.p, s->m.beta, s->m.c, u, r0);
+    }
+    if (s->cvx != NULL) {
+        double r[2];
+        lfix_values(s->cvx, u, r, &bits);
+        bits |= s->cvx->bits;
+        *r0 = r[0];
+        *r1 = r[1];
+        goto have_r;
     }
     if (s->cvs != NULL) {
         sloc L;
@@ -1555,6 +1693,7 @@ struct ctd_brdf_plan {
     size_t n_rns;        /* renorm slices built                          */
     int have_g1s, have_cvs;
     ctd__sampler *smp;   /* sampling and albedo tables (sample.c)        */
+    int g1_ch, cv_ch[2]; /* the slices' channels in their tables          */
 };
 
 void ctd_brdf_plan_free(ctd_brdf_plan *p)
@@ -1655,6 +1794,7 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
         x[1] = 0.0;
         if (ch >= 0 && (rc = try_slice(&p->g1s, &p->have_g1s, s->t.g1, 1, x, &ch, 1)) != CTD_OK)
             goto fail;
+        p->g1_ch = ch;
         if (p->have_g1s) {
             const sax *a = &p->g1s.ax;
             s->g1s = &p->g1s;
@@ -1713,6 +1853,8 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
         if (ch[0] >= 0 && ch[1] >= 0 &&
             (rc = try_slice(&p->cvs, &p->have_cvs, s->t.conv, 3, x, ch, 2)) != CTD_OK)
             goto fail;
+        p->cv_ch[0] = ch[0];
+        p->cv_ch[1] = ch[1];
         if (p->have_cvs) {
             const slice *c = &p->cvs;
             s->cvs = c;
@@ -1763,11 +1905,14 @@ int ctd__brdf_plan_quick(const ctd_brdf_plan *plan)
  * plan did not). */
 typedef struct lane_cache {
     double p, ln_n, dx_cut;
+    double g1_p, cv_p, cv_beta, cv_c; /* where g1x, cvx were built (NaN: not) */
+    lfix g1x, cvx;
 } lane_cache;
 
-static int lane_prep(prep *s, const prep *P, const ctd_material *m, const double *wl,
-                     wlc *wbuf, lane_cache *cache)
+static int lane_prep(prep *s, const ctd_brdf_plan *plan, const ctd_material *m,
+                     const double *wl, wlc *wbuf, lane_cache *cache)
 {
+    const prep *P = &plan->s;
     size_t j, nw = P->nw;
     int same_p = m->p == P->m.p, same_beta = m->beta == P->m.beta, same_c = m->c == P->m.c;
     int same_wl = wl == P->wl, same_bl;
@@ -1828,6 +1973,42 @@ static int lane_prep(prep *s, const prep *P, const ctd_material *m, const double
     s->rns = same_bl && same_c ? P->rns : NULL;
     s->cvs = same_p && same_beta && same_c ? P->cvs : NULL;
     s->cv_lin2 = s->cvs != NULL && P->cv_lin2;
+    /* the others at the lane's coordinates along the plan's slice axes
+     * (none under CTD_FALLBACK_DIRECT: the typed lookups then) */
+    s->g1x = s->cvx = NULL;
+    if (!(s->t.flags & CTD_FALLBACK_DIRECT)) {
+        if (s->g1s == NULL && P->g1s != NULL && s->need_g) {
+            if (cache->g1_p != m->p) {
+                double x[2];
+                x[0] = m->p;
+                x[1] = 0.0;
+                cache->g1_p = lfix_build(&cache->g1x, P->g1s, s->t.g1, 1, x, &plan->g1_ch) ==
+                                      CTD_OK
+                                  ? m->p
+                                  : NAN;
+            }
+            if (cache->g1_p == m->p)
+                s->g1x = &cache->g1x;
+        }
+        if (s->cvs == NULL && P->cvs != NULL && s->need_conv) {
+            if (cache->cv_p != m->p || cache->cv_beta != m->beta || cache->cv_c != m->c) {
+                double x[4];
+                x[0] = m->p;
+                x[1] = m->beta;
+                x[2] = m->c;
+                x[3] = 0.0;
+                if (lfix_build(&cache->cvx, P->cvs, s->t.conv, 3, x, plan->cv_ch) == CTD_OK) {
+                    cache->cv_p = m->p;
+                    cache->cv_beta = m->beta;
+                    cache->cv_c = m->c;
+                } else {
+                    cache->cv_p = NAN;
+                }
+            }
+            if (cache->cv_p == m->p && cache->cv_beta == m->beta && cache->cv_c == m->c)
+                s->cvx = &cache->cvx;
+        }
+    }
     if (nw <= LANE_WC) {
         s->wc = wbuf;
         for (j = 0; j < nw; j++)
@@ -1890,7 +2071,7 @@ int ctd_brdf_plan_eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *la
     }
     P = &plan->s;
     s = *P;
-    cache.p = NAN;
+    cache.p = cache.g1_p = cache.cv_p = cache.cv_beta = cache.cv_c = NAN;
     cache.ln_n = cache.dx_cut = 0.0;
     f32 = L.dtype == CTD_F32;
     ds = L.dir_stride ? L.dir_stride : 1;
@@ -1951,7 +2132,7 @@ int ctd_brdf_plan_eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *la
                     (wl == prev_wl || memcmp(wl, prev_wl, sizeof(double) * nw) == 0)) {
                     rc = prev_rc;
                 } else {
-                    rc = lane_prep(&s, P, &m, wl, wbuf, &cache);
+                    rc = lane_prep(&s, plan, &m, wl, wbuf, &cache);
                     prev = m;
                     prev_wl = wl;
                     prev_rc = rc;
