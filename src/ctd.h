@@ -595,8 +595,9 @@ typedef struct ctd_brdf_lanes {
  * (nothing evaluated, outputs zeroed when not NULL) for a NULL plan, lanes
  * or out, a wrong size or dtype, or a NULL direction component.  Cost: a
  * table whose fixed coordinates the lane keeps (g1: p; renorm: b/lambda_j,
- * c; conv: p, beta, c) is read from the plan's slices, the others through
- * the typed lookups; consecutive lanes with the same material and
+ * c; conv: p, beta, c) is read from the plan's slices; g1 and conv at other
+ * coordinates along the same slice axes, renorm at other b/lambda or c
+ * through its typed lookup; consecutive lanes with the same material and
  * wavelengths share their set-up.  Allocates nothing, takes no locks,
  * formats nothing; thread safe on the same plan. */
 CTD_API int ctd_brdf_plan_eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes,

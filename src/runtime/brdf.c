@@ -2032,31 +2032,25 @@ HOT_INLINE double lane_param(const double *a, size_t at, double field)
     return a != NULL ? a[at] : field;
 }
 
+/* The lanes of ctd_brdf_plan_eval_lanes with checked arguments, for one
+ * element type of the directions (F32 a constant after inlining). */
+HOT_INLINE int eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes, double *out,
+                          int *status, unsigned *clamped, const int F32);
+
 int ctd_brdf_plan_eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes,
                              double *out, int *status, unsigned *clamped)
 {
-    const prep *P;
-    ctd_brdf_lanes L;
-    prep s;
-    wlc wbuf[LANE_WC];
-    lane_cache cache;
-    const ctd_material *last = NULL;
-    ctd_material mb, prev;
-    const double *prev_wl = NULL;
-    size_t i, j, nw, ds, ps, ws;
-    int first = CTD_OK, f32, bad_args, prev_rc = CTD_OK, have_prev = 0, varies;
-
-    bad_args = plan == NULL || lanes == NULL || out == NULL || lanes->size != sizeof L;
-    if (!bad_args) {
-        L = *lanes;
-        nw = plan->s.nw;
-        bad_args = (L.dtype != CTD_F32 && L.dtype != CTD_F64) || L.n > (size_t)-1 / nw ||
-                   L.wi[0] == NULL || L.wi[1] == NULL || L.wi[2] == NULL || L.wo[0] == NULL ||
-                   L.wo[1] == NULL || L.wo[2] == NULL ||
-                   (L.materials != NULL && L.material == NULL && L.n_materials < L.n);
-    }
-    if (bad_args) {
-        if (plan != NULL && lanes != NULL && lanes->size == sizeof L &&
+    size_t i;
+    int bad = plan == NULL || lanes == NULL || out == NULL || lanes->size != sizeof *lanes;
+    if (!bad)
+        bad = (lanes->dtype != CTD_F32 && lanes->dtype != CTD_F64) ||
+              lanes->n > (size_t)-1 / plan->s.nw || lanes->wi[0] == NULL ||
+              lanes->wi[1] == NULL || lanes->wi[2] == NULL || lanes->wo[0] == NULL ||
+              lanes->wo[1] == NULL || lanes->wo[2] == NULL ||
+              (lanes->materials != NULL && lanes->material == NULL &&
+               lanes->n_materials < lanes->n);
+    if (bad) {
+        if (plan != NULL && lanes != NULL && lanes->size == sizeof *lanes &&
             lanes->n <= (size_t)-1 / plan->s.nw) {
             for (i = 0; out != NULL && i < lanes->n * plan->s.nw; i++)
                 out[i] = 0.0;
@@ -2069,11 +2063,29 @@ int ctd_brdf_plan_eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *la
         }
         return CTD_E_INVAL;
     }
+    return lanes->dtype == CTD_F32 ? eval_lanes(plan, lanes, out, status, clamped, 1)
+                                   : eval_lanes(plan, lanes, out, status, clamped, 0);
+}
+
+HOT_INLINE int eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes, double *out,
+                          int *status, unsigned *clamped, const int F32)
+{
+    const prep *P;
+    ctd_brdf_lanes L;
+    prep s;
+    wlc wbuf[LANE_WC];
+    lane_cache cache;
+    const ctd_material *last = NULL;
+    ctd_material mb, prev;
+    const double *prev_wl = NULL;
+    size_t i, j, nw = plan->s.nw, ds, ps, ws;
+    int first = CTD_OK, prev_rc = CTD_OK, have_prev = 0, varies;
+
+    L = *lanes;
     P = &plan->s;
     s = *P;
     cache.p = cache.g1_p = cache.cv_p = cache.cv_beta = cache.cv_c = NAN;
     cache.ln_n = cache.dx_cut = 0.0;
-    f32 = L.dtype == CTD_F32;
     ds = L.dir_stride ? L.dir_stride : 1;
     ps = L.param_stride ? L.param_stride : 1;
     ws = L.wl_stride ? L.wl_stride : nw;
@@ -2087,8 +2099,8 @@ int ctd_brdf_plan_eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *la
         unsigned cl = 0;
         int rc = CTD_OK;
         for (d = 0; d < 3; d++) {
-            vi[d] = lane_comp(L.wi[d], f32, i * ds);
-            vo[d] = lane_comp(L.wo[d], f32, i * ds);
+            vi[d] = lane_comp(L.wi[d], F32, i * ds);
+            vo[d] = lane_comp(L.wo[d], F32, i * ds);
         }
         if (varies) {
             /* the lane's material: its entry of materials (or the plan's),
