@@ -1591,12 +1591,21 @@ static void choose_paths(prep *s)
  * the division: with d = |v|^2 - 1, 1/|v| = 1 - d/2 + 3d^2/8 - O(d^3), and
  * 3d^2/8 < 3.8e-17 is below half an ulp of 1, so 1/|v| = 1.5 - |v|^2/2 (one
  * multiplication and one subtraction on the critical path) gives u the
- * same to rounding. */
+ * same to rounding.  Unit vectors rounded to float32 (|d| up to ~4e-7) take
+ * the next term: below |d| = 4e-6 the rest, 5|d|^3/16 < 2e-17, is below half
+ * an ulp too. */
 HOT_INLINE int unit(const double *v, double *u)
 {
     double l, il, n2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2], d = n2 - 1.0;
     if (fabs(d) < 1e-8) {
         il = 1.5 - 0.5 * n2;
+        u[0] = v[0] * il;
+        u[1] = v[1] * il;
+        u[2] = v[2] * il;
+        return 1;
+    }
+    if (fabs(d) < 4e-6) {
+        il = 1.0 + d * (0.375 * d - 0.5);
         u[0] = v[0] * il;
         u[1] = v[1] * il;
         u[2] = v[2] * il;
