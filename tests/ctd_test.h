@@ -73,4 +73,20 @@ static inline ctd_table *gen_table(const char *id, const char *range, int thread
     return t;
 }
 
+/* Table id of the compact range with the overrides, every overridden axis
+ * of interpolation order interp (1 or 3); a status, for group set-ups. */
+static inline int gen_compact_interp(const char *id, int interp, size_t nov,
+                                     ctd_axis_override *ov, ctd_table **out)
+{
+    ctd_gen_opts o;
+    size_t i;
+    for (i = 0; i < nov; i++)
+        ov[i].interp = interp;
+    ctd_gen_opts_init(&o);
+    o.range = "compact";
+    o.n_overrides = nov;
+    o.overrides = ov;
+    return ctd_generate(id, &o, out);
+}
+
 #endif

@@ -37,19 +37,6 @@ static ctd_brdf_tables SET[3];
 static int NSET = 2;
 static ctd_file *FILE_DEFAULT;
 
-static int gen(const char *id, int interp, size_t nov, ctd_axis_override *ov, ctd_table **out)
-{
-    ctd_gen_opts o;
-    size_t i;
-    for (i = 0; i < nov; i++)
-        ov[i].interp = interp;
-    ctd_gen_opts_init(&o);
-    o.range = "compact";
-    o.n_overrides = nov;
-    o.overrides = ov;
-    return ctd_generate(id, &o, out);
-}
-
 static int setup(void **state)
 {
     const char *dir = getenv("CTD_TEST_DIR");
@@ -66,9 +53,9 @@ static int setup(void **state)
                                    {"beta", 0.05, 0.5, 4, -1, 0.0, 0},
                                    {"c", 1.5, 3.2, 3, -1, 0.0, 0},
                                    {"u", 0.0, 12.0, 7, -1, 0.0, 0}};
-        if (gen("g1", interp, 2, g1, &TAB[k][0]) != CTD_OK ||
-            gen("renorm", interp, 3, rn, &TAB[k][1]) != CTD_OK ||
-            gen("conv", interp, 4, cv, &TAB[k][2]) != CTD_OK)
+        if (gen_compact_interp("g1", interp, 2, g1, &TAB[k][0]) != CTD_OK ||
+            gen_compact_interp("renorm", interp, 3, rn, &TAB[k][1]) != CTD_OK ||
+            gen_compact_interp("conv", interp, 4, cv, &TAB[k][2]) != CTD_OK)
             return -1;
         memset(&SET[k], 0, sizeof SET[k]);
         SET[k].size = sizeof SET[k];
