@@ -1,7 +1,8 @@
 /*
  * bench_renorm.c - speed of table renorm: generation of the hp17 grid
  * (10^6 exact values) on 1 and 2 threads, lookups in the hp17, default and
- * compact tables (cubic, format 1.1) next to linear tables on the same
+ * compact tables (cubic, format 1.1; default and compact also in f32, held
+ * as float) next to linear tables on the same
  * nodes, one point at a time (ctd_renorm_eval) and as a batch
  * (ctd_table_eval_batch: staged kernels for cubic tables), the error of each table (recorded, and an independent random
  * check), and the direct evaluator ctd_sigma_rel2 at tol 1e-6 and 1e-12
@@ -420,8 +421,8 @@ static ctd_table *linear_copy(const ctd_table *t)
         exit(1);
     }
     ctd_table_set_encoding(l, 0, ctd_table_encoding(t, 0));
-    memcpy(ctd_table_values(l), ctd_table_values_const(t),
-           ctd_table_value_count(t) * sizeof(double));
+    /* (t may hold float: f32; l, being filled, holds double) */
+    ctd_table_values_copy(t, 0, ctd_table_value_count(t), ctd_table_values(l));
     return l;
 }
 
@@ -473,9 +474,10 @@ static double random_check(const ctd_table *t, size_t n)
 int main(int argc, char **argv)
 {
     int reps = argc > 1 ? atoi(argv[1]) : 5, k, th;
-    const char *ranges[4] = {"hp17", "default", "compact", "compact"};
-    ctd_table *tab[4];
-    double gen[4], r[64];
+    /* the presets in f64, compact and default also in f32 (held as float) */
+    const char *ranges[5] = {"hp17", "default", "compact", "compact", "default"};
+    ctd_table *tab[5];
+    double gen[5], r[64];
 
     if (reps < 1 || reps > 63)
         reps = 5;
@@ -494,42 +496,45 @@ int main(int argc, char **argv)
         printf("generate hp17 (10^6 values, tol 1e-12), %d thread%s: %.3f s wall, "
                "%.3f s cpu\n", th, th > 1 ? "s" : "", median(r, reps), median(rc, reps));
     }
-    for (k = 0; k < 4; k++) {
-        gen_dtype = k == 3 ? CTD_F32 : CTD_F64;
+    for (k = 0; k < 5; k++) {
+        gen_dtype = k >= 3 ? CTD_F32 : CTD_F64;
         tab[k] = generate(ranges[k], 0, &gen[k]);
         printf("generate %-7s %s (%zu values, %zu bytes, all CPUs): %.3f s wall, %.3f s cpu, "
                "max abs error %s recorded, %.3e random check (200,000 points)\n",
-               ranges[k], k == 3 ? "f32" : "f64", ctd_table_value_count(tab[k]),
-               ctd_table_value_count(tab[k]) * (k == 3 ? 4 : 8), gen[k], last_cpu,
+               ranges[k], k >= 3 ? "f32" : "f64", ctd_table_value_count(tab[k]),
+               ctd_table_value_count(tab[k]) * (k >= 3 ? 4 : 8), gen[k], last_cpu,
                ctd_table_meta_get(tab[k], "error.max_abs.sigma_rel2"),
                random_check(tab[k], 200000));
     }
     gen_dtype = CTD_F64;
-    for (k = 0; k < 4; k++) {
+    for (k = 0; k < 5; k++) {
         ctd_table *lin = linear_copy(tab[k]);
         double w, wc, wl, wlc;
-        make_points(k >= 2 ? 2 : 0);
+        int compact = k == 2 || k == 3;
+        make_points(compact ? 2 : 0);
         w = lookup_ns(tab[k], reps);
         wc = med_cpu;
         wl = lookup_ns(lin, reps);
         wlc = med_cpu;
         printf("lookup %-7s %s: %s %.1f ns wall, %.1f ns cpu; same nodes linear %.1f ns wall, "
                "%.1f ns cpu, error %.3e (random points of the %s range)\n", ranges[k],
-               k == 3 ? "f32" : "f64", k == 0 ? "linear (preset)" : "cubic", w, wc, wl, wlc,
-               random_check(lin, 20000), k >= 2 ? "compact" : "HP17");
+               k >= 3 ? "f32" : "f64", k == 0 ? "linear (preset)" : "cubic", w, wc, wl, wlc,
+               random_check(lin, 20000), compact ? "compact" : "HP17");
         printf("batch  %-7s %s: %s %.1f ns cpu per point (ctd_table_eval_batch, the same "
-               "points); same nodes linear %.1f ns\n", ranges[k], k == 3 ? "f32" : "f64",
+               "points); same nodes linear %.1f ns\n", ranges[k], k >= 3 ? "f32" : "f64",
                k == 0 ? "linear (preset)" : "cubic", batch_ns(tab[k], reps),
                batch_ns(lin, reps));
-        if (k == 1) {
-            /* the default table (26.5 MB, beyond the caches): random order
-             * waits on memory; the same points in cell order */
+        if (k == 1 || k == 4) {
+            /* the default table (26.5 MB in f64, 13.3 MB in f32, beyond the
+             * caches): random order waits on memory; the same points in
+             * cell order */
             double sc, sl;
             sort_points_by_cell(tab[k]);
             sc = batch_ns(tab[k], reps);
             sl = batch_ns(lin, reps);
-            printf("batch  %-7s f64: cubic %.1f ns cpu per point, the same points in the order "
-                   "of their cells; same nodes linear %.1f ns\n", ranges[k], sc, sl);
+            printf("batch  %-7s %s: cubic %.1f ns cpu per point, the same points in the order "
+                   "of their cells; same nodes linear %.1f ns\n", ranges[k],
+                   k >= 3 ? "f32" : "f64", sc, sl);
         }
         ctd_table_free(lin);
     }
@@ -572,7 +577,7 @@ int main(int argc, char **argv)
                    ctd_table_meta_get(t, "error.max_abs.sigma_rel2"));
         ctd_table_free(t);
     }
-    for (k = 0; k < 4; k++)
+    for (k = 0; k < 5; k++)
         ctd_table_free(tab[k]);
     return 0;
 }

@@ -92,7 +92,9 @@ CTD_API unsigned ctd_version_number(void);
 /* Tables                                                              */
 /* ------------------------------------------------------------------ */
 
-/* Element types of a stored payload.  In memory, values are always double. */
+/* Element types of a stored payload.  In memory an f32 table's values are
+ * float once they are those of a file (loaded or generated), double while
+ * a caller fills them; lookups always compute in double. */
 enum ctd_dtype { CTD_F32 = 1, CTD_F64 = 2 };
 
 /* Axis warps: the interpolation coordinate w(x) in which lookups are
@@ -182,10 +184,18 @@ CTD_API int ctd_encode_value(int encoding, double x, double *v);
 /* Values in row-major order: axis 0 slowest, channel fastest, i.e. index
  * ((i0 * n1 + i1) * n2 + i2 ...) * nchannels + ch.  Mutable access is for
  * generators, before the table is shared.  These are the stored (encoded)
- * values; they equal the channel values for CTD_ENC_IDENTITY. */
+ * values; they equal the channel values for CTD_ENC_IDENTITY.
+ * ctd_table_values() and ctd_table_values_const() return the values held
+ * as double: every table made by ctd_table_create() and every f64 table;
+ * NULL for an f32 table held as float (read from a file, or made by
+ * ctd_generate()), whose values ctd_table_values_copy() reads. */
 CTD_API double *ctd_table_values(ctd_table *t);
 CTD_API const double *ctd_table_values_const(const ctd_table *t);
 CTD_API size_t ctd_table_value_count(const ctd_table *t); /* nodes product * channels */
+/* Copies values first .. first + count - 1 into out as double (exact),
+ * however the table holds them.  CTD_E_INVAL for a NULL table, a range
+ * beyond the values, or out NULL with count > 0.  Thread safe. */
+CTD_API int ctd_table_values_copy(const ctd_table *t, size_t first, size_t count, double *out);
 
 CTD_API const char *ctd_table_id(const ctd_table *t);
 CTD_API int ctd_table_dtype(const ctd_table *t);

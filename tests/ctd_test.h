@@ -12,6 +12,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <cmocka.h>
 
@@ -36,6 +37,33 @@
             fail();                                                                  \
         }                                                                            \
     } while (0)
+
+/* Value i of a table as double, however the table holds its values (an
+ * f32 table read or generated holds float: ctd_table_values_const() is
+ * NULL for it). */
+static inline double tval(const ctd_table *t, size_t i)
+{
+    double v = NAN;
+    if (ctd_table_values_copy(t, i, 1, &v) != CTD_OK)
+        fail();
+    return v;
+}
+
+/* Every value of a table as double: a copy, valid until the fourth next
+ * call (a ring of four, so that a test can compare two tables' values
+ * without freeing anything). */
+static inline const double *tvals(const ctd_table *t)
+{
+    static double *ring[4];
+    static unsigned next;
+    double **slot = &ring[next++ % 4u];
+    size_t n = ctd_table_value_count(t);
+    free(*slot);
+    *slot = (double *)malloc((n ? n : 1) * sizeof(double));
+    if (*slot == NULL || ctd_table_values_copy(t, 0, n, *slot) != CTD_OK)
+        fail();
+    return *slot;
+}
 
 /* An absolute axis of unit "1" whose clamp range is the node range. */
 static inline ctd_axis axis_of(const char *name, int warp, double a, size_t n,

@@ -355,12 +355,12 @@ static void test_generate_small(void **state)
     assert_int_equal(ctd_table_nchannels(t1), 3);
     assert_string_equal(ctd_table_channel(t1, 2), "resid");
     assert_int_equal(ctd_table_value_count(t1), ctd_table_value_count(t2));
-    assert_memory_equal(ctd_table_values_const(t1), ctd_table_values_const(t2),
+    assert_memory_equal(tvals(t1), tvals(t2),
                         ctd_table_value_count(t1) * sizeof(double));
     for (a = 0; a < 4; a++)
         assert_ok(ctd_table_axis(t1, a, &ax[a]));
     assert_string_equal(ax[1].name, "beta");
-    v = ctd_table_values_const(t1);
+    v = tvals(t1);
     for (i0 = 0; i0 < 2; i0++)
         for (i3 = 0; i3 < 3; i3 += 2) {
             double sc, up, r;
@@ -495,7 +495,7 @@ static void test_generate_narrow(void **state)
     assert_ok(ctd_generate("conv", &o, &t));
     for (a = 0; a < 4; a++)
         assert_ok(ctd_table_axis(t, a, &ax[a]));
-    v = ctd_table_values_const(t);
+    v = tvals(t);
     for (i0 = 0; i0 < 2; i0++)
         for (i1 = 0; i1 < 2; i1++)
             for (i2 = 0; i2 < 2; i2++)

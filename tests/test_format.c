@@ -204,7 +204,7 @@ static void assert_same_table(const ctd_table *a, const ctd_table *b)
     }
     assert_int_equal(ctd_table_value_count(a), ctd_table_value_count(b));
     for (i = 0; i < ctd_table_value_count(a); i++) {
-        double va = ctd_table_values_const(a)[i], vb = ctd_table_values_const(b)[i];
+        double va = tval(a, i), vb = tval(b, i);
         if (ctd_table_dtype(a) == CTD_F32)
             va = (double)(float)va;
         assert_memory_equal(&va, &vb, sizeof va);
@@ -299,7 +299,7 @@ static void test_add_replace(void **state)
     ctd_table_values(t)[1] = 2.0;
     assert_ok(ctd_file_add(f, t));
     assert_int_equal(ctd_file_count(f), 1);
-    assert_true(ctd_table_values_const(ctd_file_get(f, "a"))[1] == 2.0);
+    assert_true(tval(ctd_file_get(f, "a"), 1) == 2.0);
     assert_int_equal(ctd_file_add(f, NULL), CTD_E_INVAL);
     assert_int_equal(ctd_file_add(NULL, NULL), CTD_E_INVAL);
     /* Values that are not finite (or overflow f32) are refused by the writer. */
@@ -424,7 +424,7 @@ static void test_cubic_exact(void **state)
         static const double x[3] = {1.3, 1.0, 2.0};
         double out[2];
         assert_ok(ctd_table_eval(tb, x, out, NULL));
-        assert_true(out[0] == ctd_table_values_const(tb)[((3 * 6 + 3) * 4 + 2) * 2]);
+        assert_true(out[0] == tval(tb, ((3 * 6 + 3) * 4 + 2) * 2));
     }
     ctd_table_free(tb);
 
@@ -1186,7 +1186,7 @@ static void test_golden_small(void **state)
     assert_int_equal(ax.warp, CTD_WARP_RATIONAL);
     assert_true(ax.warp_a == 1.0 && ax.nodes[3] == 3.0 && isinf(ax.nodes[4]));
     assert_true(isinf(ax.clamp_hi));
-    v = ctd_table_values_const(t);
+    v = tvals(t);
     for (i = 0; i < 5; i++)
         for (j = 0; j < 5; j++)
             assert_true(v[i * 5 + j] == 1.0 - (double)j / 8.0 + (double)i / 64.0);
@@ -1229,7 +1229,7 @@ static void test_golden_small(void **state)
     assert_ok(ctd_table_axis(t, 3, &ax));
     assert_int_equal(ax.warp, CTD_WARP_POW);
     assert_true(ax.warp_a == 0.5 && ax.clamp_lo == 0.5 && ax.clamp_hi == 8.0);
-    v = ctd_table_values_const(t);
+    v = tvals(t);
     for (i = 0; i < 3; i++)
         for (j = 0; j < 3; j++)
             for (k = 0; k < 2; k++)
@@ -1260,7 +1260,7 @@ static void test_golden_small(void **state)
     assert_int_equal(ax.warp, CTD_WARP_EXPINVPOW);
     assert_true(ax.warp_a == 20.0 && ax.n == 1 && ax.nodes[0] == 0.5);
     assert_int_equal(ctd_table_encoding(t, 0), CTD_ENC_LOG1M);
-    assert_true(ctd_table_values_const(t)[0] == 0.5);
+    assert_true(tval(t, 0) == 0.5);
     {
         double x = 0.5, got;
         assert_ok(ctd_table_eval(t, &x, &got, NULL));

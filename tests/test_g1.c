@@ -207,7 +207,7 @@ static void test_gen_hp17(void **state)
 {
     ctd_table *t = gen_table("g1", "hp17", 2, 0.0, 0, NULL);
     ctd_axis ap = {0}, at = {0};
-    const double *v = ctd_table_values_const(t);
+    const double *v = tvals(t);
     size_t r, s;
     (void)state;
     assert_string_equal(ctd_table_id(t), "g1");

@@ -214,7 +214,7 @@ static void test_hp17_nodes(void **state)
 {
     ctd_table *t = gen_table("renorm", "hp17", 0, 0, 0, NULL);
     ctd_axis s = {0}, b = {0}, c = {0};
-    const double *v = ctd_table_values_const(t);
+    const double *v = tvals(t);
     uint64_t st = 3;
     int i;
     (void)state;
@@ -302,7 +302,7 @@ static void test_compact(void **state)
      * return it. */
     {
         size_t is = 5, ib = 7, ic = 3;
-        double v = ctd_table_values_const(t)[((is * a[1].n) + ib) * a[2].n + ic], got;
+        double v = tval(t, ((is * a[1].n) + ib) * a[2].n + ic), got;
         double want = direct(a[0].nodes[is], a[1].nodes[ib], a[2].nodes[ic], 0);
         assert_close(v, -log1p(-want), 0, 1e-12);
         assert_close(-expm1(-v), want, 0, 1e-12);
@@ -316,7 +316,7 @@ static void test_compact(void **state)
     }
     /* Bytes independent of the thread count. */
     t1 = gen_table("renorm", "compact", 1, 0, 0, NULL);
-    assert_memory_equal(ctd_table_values_const(t), ctd_table_values_const(t1), n * sizeof(double));
+    assert_memory_equal(tvals(t), tvals(t1), n * sizeof(double));
     ctd_table_free(t1);
     ctd_table_free(t);
 }
@@ -536,7 +536,7 @@ static void test_f32(void **state)
     o.range = "compact";
     o.dtype = CTD_F32;
     assert_ok(ctd_generate("renorm", &o, &t));
-    v = ctd_table_values_const(t);
+    v = tvals(t);
     /* Stored v = -ln(1 - T) is rounded to float; it decodes into [0, 1]. */
     for (i = 0; i < ctd_table_value_count(t); i++) {
         assert_true(v[i] == (double)(float)v[i]);

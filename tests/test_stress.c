@@ -1109,7 +1109,7 @@ static void test_random_misc(void **state)
         if (rc == CTD_OK) { /* an override the generator could honour */
             size_t e, n = ctd_table_value_count(t);
             for (e = 0; e < n; e++)
-                assert_finite(ctd_table_values_const(t)[e]);
+                assert_finite(tval(t, e));
             ctd_table_free(t);
         } else {
             assert_null(t);

@@ -567,7 +567,7 @@ static void check_multilinear_rank(int rank)
          * v0 + s (v1 - v0) at s = 1 may differ from v1 by an ulp of the
          * corner values. */
         {
-            const double *v = ctd_table_values_const(t);
+            const double *v = tvals(t);
             size_t k, total = ctd_table_value_count(t) / 3;
             double vmax = 0.0;
             for (k = 0; k < 3 * total; k++)
@@ -1154,7 +1154,9 @@ static void test_columns_equal_batch(void **state)
     ctd_table_free(t);
 }
 
-/* The same table under another id: no typed kind, so no kernel. */
+/* The same table under another id: no typed kind, but the same kernel,
+ * which is chosen by layout; then switched to the generic instance (LIN,
+ * or CUBIC for a cubic table), to compare the kernel against it. */
 static ctd_table *generic_copy(const ctd_table *t)
 {
     ctd_axis ax[CTD_MAX_RANK] = {{0}};
@@ -1167,9 +1169,12 @@ static ctd_table *generic_copy(const ctd_table *t)
         ch[k] = ctd_table_channel(t, k);
     assert_ok(ctd_table_create(&c, "generic", ctd_table_dtype(t), ctd_table_rank(t), ax,
                                ctd_table_nchannels(t), ch));
-    memcpy(ctd_table_values(c), ctd_table_values_const(t),
-           ctd_table_value_count(t) * sizeof(double));
-    assert_int_equal(c->fast, 0);
+    assert_ok(ctd_table_values_copy(t, 0, ctd_table_value_count(t), ctd_table_values(c)));
+    for (k = 0; k < ctd_table_nchannels(t); k++)
+        assert_ok(ctd_table_set_encoding(c, k, ctd_table_encoding(t, k)));
+    assert_int_equal(c->kind, CTD__KIND_NONE);
+    assert_int_equal(c->kern, t->kern);
+    c->kern = t->any_cubic ? CTD__KERN_CUBIC : CTD__KERN_LIN;
     return c;
 }
 
@@ -1189,8 +1194,10 @@ static void test_typed_kernel_matches_generic(void **state)
         ctd_table *g = generic_copy(t);
         uint64_t seed = 12345;
         int k, nclamp = 0;
-        /* compact has the kernel's layout; hp17 (expinvpow t) does not */
-        assert_int_equal(t->fast, r == 0 ? CTD__KIND_G1 : 0);
+        /* compact: every axis uniform, t relative to p */
+        if (r == 0)
+            assert_int_equal(t->kern, CTD__KERN_LIN_U);
+        assert_int_equal(t->kern == CTD__KERN_CUBIC, r == 2);
         assert_int_equal(t->any_cubic, r == 2);
         for (k = 0; k < 20000; k++) {
             double x[2], a, b;
@@ -1228,7 +1235,7 @@ static void test_typed_kernel_matches_generic(void **state)
     }
 }
 
-/* renorm and conv kernels (uniform_fast) against the generic lookup of a
+/* renorm and conv kernels (the LIN_UABS instance) against the generic lookup of a
  * copy, bit for bit, on small tables with uniform linear-interpolated axes. */
 static void test_uniform_kernels_match_generic(void **state)
 {
@@ -1247,8 +1254,7 @@ static void test_uniform_kernels_match_generic(void **state)
         ctd_table *g = generic_copy(t);
         uint64_t seed = 777;
         int k, nbad = 0;
-        assert_int_equal(t->fast, which == 0 ? CTD__KIND_RENORM : CTD__KIND_CONV);
-        assert_int_equal(t->fast_all, 1);
+        assert_int_equal(t->kern, CTD__KERN_LIN_UABS);
         for (k = 0; k < 5000; k++) {
             double x[4], a[3] = {0, 0, 0}, b[3] = {0, 0, 0};
             unsigned ca = 5, cb = 6;
@@ -1335,23 +1341,43 @@ static void test_threads(void **state)
     ctd_table_free(t);
 }
 
-/* f32 tables hold float-rounded doubles once quantised. */
+/* f32 tables hold their values as float once quantised (as double before:
+ * ctd_table_values() then NULL); a value float cannot hold keeps them
+ * double, rounded. */
 static void test_quantize(void **state)
 {
     static const double n0[] = {0.0, 1.0, 2.0};
     ctd_axis ax = axis_of("x", CTD_WARP_LINEAR, 0.0, 3, n0);
     ctd_table *t;
-    double *v;
+    double *v, out[3];
     (void)state;
     assert_ok(ctd_table_create(&t, "q", CTD_F32, 1, &ax, 1, CH1));
     v = ctd_table_values(t);
+    assert_non_null(v);
     v[0] = 0.1;
     v[1] = 1.0 / 3.0;
     v[2] = -2.5;
     ctd__table_quantize(t);
-    assert_true(v[0] == (double)0.1f);
-    assert_true(v[1] == (double)(float)(1.0 / 3.0));
-    assert_true(v[2] == -2.5);
+    assert_int_equal(t->vf32, 1);
+    assert_null(ctd_table_values(t));
+    assert_null(ctd_table_values_const(t));
+    assert_ok(ctd_table_values_copy(t, 0, 3, out));
+    assert_true(out[0] == (double)0.1f);
+    assert_true(out[1] == (double)(float)(1.0 / 3.0));
+    assert_true(out[2] == -2.5);
+    assert_int_equal(ctd_table_values_copy(t, 2, 2, out), CTD_E_INVAL);
+    assert_int_equal(ctd_table_values_copy(t, 4, 0, out), CTD_E_INVAL);
+    assert_ok(ctd_table_values_copy(t, 3, 0, NULL));
+    ctd__table_quantize(t); /* again: nothing to do */
+    assert_true(tval(t, 1) == (double)(float)(1.0 / 3.0));
+    ctd_table_free(t);
+    assert_ok(ctd_table_create(&t, "q", CTD_F32, 1, &ax, 1, CH1));
+    v = ctd_table_values(t);
+    v[0] = 0.1;
+    v[1] = 1e300;
+    ctd__table_quantize(t);
+    assert_int_equal(t->vf32, 0);
+    assert_true(ctd_table_values(t) == v && v[0] == (double)0.1f && v[1] == 1e300);
     ctd_table_free(t);
 }
 
@@ -1368,7 +1394,7 @@ static double brute_cubic3(const ctd_table *t, const double *x, int ch, const in
     size_t j0[3], n[3], str[3];
     double wt[3][4], sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL, v, r;
     int d, a, b, c, nch = ctd_table_nchannels(t);
-    const double *vals = ctd_table_values_const(t);
+    const double *vals = tvals(t);
     for (d = 0; d < 3; d++) {
         ctd_axis ax = {0};
         double xc, w, wn[4];
@@ -1499,7 +1525,7 @@ static void test_cubic3_lookup(void **state)
             ax[d].interp = 3;
         }
         assert_ok(ctd_table_create(&t, "c3", CTD_F64, 3, ax, nch, CH2));
-        assert_true(t->cubic3);
+        assert_int_equal(t->kern, CTD__KERN_CUBIC3);
         if (rep % 3 == 1)
             assert_ok(ctd_table_set_encoding(t, 0, CTD_ENC_LOG1M));
         nv = ctd_table_value_count(t);

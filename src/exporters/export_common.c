@@ -36,13 +36,16 @@ double *ctdexp_channel_values(const ctd_table *t)
 {
     size_t n = ctd_table_value_count(t), k;
     int nch = ctd_table_nchannels(t), c;
-    const double *v = ctd_table_values_const(t);
     double *x = malloc((n ? n : 1) * sizeof *x);
     if (x == NULL)
         return NULL;
+    if (ctd_table_values_copy(t, 0, n, x) != CTD_OK) { /* the stored values, as double */
+        free(x);
+        return NULL;
+    }
     for (k = 0; k < n; k++) {
         c = (int)(k % (size_t)nch);
-        x[k] = ctdexp_decode(ctd_table_encoding(t, c), v[k]);
+        x[k] = ctdexp_decode(ctd_table_encoding(t, c), x[k]);
     }
     return x;
 }

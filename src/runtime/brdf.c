@@ -364,13 +364,12 @@ static int slice_build(slice *s, const ctd_table *t, int sd, const double *coord
     ctd__stencil st[CTD_MAX_RANK]; /* of the fixed axes, as ctd__eval_cubic builds them */
     size_t stride[CTD_MAX_RANK], coff[MAX_COMBOS], n, k, ncell, q, nc = 1;
     double cw[MAX_COMBOS], *cmin, *cmax;
-    const double *vals = ctd_table_values_const(t);
     int rank = ctd_table_rank(t), tnch = ctd_table_nchannels(t), d, c;
     sax *a = &s->ax;
 
     memset(s, 0, sizeof *s);
     if (rank < 1 || rank > CTD_MAX_RANK || sd < 0 || sd >= rank || tnch < 1 ||
-        vals == NULL || nch < 1 || nch > 2)
+        nch < 1 || nch > 2)
         return CTD_E_UNSUPPORTED;
     for (d = 0; d < rank; d++) {
         if (ctd_table_axis(t, d, &ax[d]) != CTD_OK || ax[d].n < 1)
@@ -456,7 +455,7 @@ static int slice_build(slice *s, const ctd_table *t, int sd, const double *coord
         for (c = 0; c < nch; c++) {
             double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
             for (q = 0; q < nc; q++) {
-                double v = vals[coff[q] + k * stride[sd] + (size_t)ch[c]];
+                double v = ctd__value(t, coff[q] + k * stride[sd] + (size_t)ch[c]);
                 sum += cw[q] * v;
                 lo = v < lo ? v : lo;
                 hi = v > hi ? v : hi;

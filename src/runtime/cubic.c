@@ -1,5 +1,5 @@
 /*
- * interp.c - the cubic lookup of format 1.1 (spec/ctd-format.md 7.2).
+ * cubic.c - the cubic lookup of format 1.1 (spec/ctd-format.md 7.2).
  *
  * Owns ctd__eval_cubic, which ctd_table_eval and friends call for a table
  * with at least one axis of interpolation order 3.  Along such an axis with
@@ -37,191 +37,9 @@
 #endif
 
 
-/* The warps inline (the same expressions as ctd__warp, so the same values);
- * the rare ones through it.  warp_kind with a constant kind (W_*) is one
- * warp's expression, so that loops over points can be unswitched. */
-enum { W_LINEAR, W_LOG, W_SQUARE, W_LOG1PSQ, W_OTHER };
-
-static CTD__INLINE int warp_kind_of(const ctd__axis_impl *a)
-{
-    switch (a->warp) {
-    case CTD_WARP_LINEAR: return W_LINEAR;
-    case CTD_WARP_LOG: return W_LOG;
-    case CTD_WARP_POW: return a->warp_a == 2.0 ? W_SQUARE : W_OTHER;
-    case CTD_WARP_LOG1PSQ: return W_LOG1PSQ;
-    default: return W_OTHER;
-    }
-}
-
-static CTD__INLINE double warp_kind(const ctd__axis_impl *a, double x, const int kind)
-{
-    switch (kind) {
-    case W_LINEAR:
-        return x;
-    case W_LOG:
-        return log(x + a->warp_a);
-    case W_SQUARE:
-        return x * x;
-    case W_LOG1PSQ: {
-        double y = (x / a->warp_a) * (x / a->warp_a);
-        return y < 1.0 ? log1p(y) : log(1.0 + y);
-    }
-    default:
-        return ctd__warp(a->warp, a->warp_a, x);
-    }
-}
-
-static CTD__INLINE double warp_inline(const ctd__axis_impl *a, double x)
-{
-    return warp_kind(a, x, warp_kind_of(a));
-}
-
-/* The 4-node stencil from j0 of cell i at warped coordinate w on a cubic
- * axis of n >= 4 nodes, and the count of its nodes <= w. */
-static CTD__INLINE int cubic_stencil_k(const ctd__axis_impl *a, size_t i, double w,
-                                       ctd__stencil *st, const int uniform)
-{
-    size_t j0 = i - (i > 0), jmax = a->n - 4;
-    j0 = j0 < jmax ? j0 : jmax;
-    st->j0 = j0;
-    st->m = 4;
-    st->cell = (int)(i - j0);
-    if (uniform) {
-        /* equally spaced nodes 0, 1, 2, 3 at u = (w - w_j0)/dw */
-        ctd__lagrange4_uniform((w - a->w0) * a->inv_dw - (double)j0, st->wt);
-        return st->cell + 1;
-    } else {
-        /* Lagrange weights with the reciprocal denominators rden[m] =
-         * 1 / prod_{k != m} (wn[m] - wn[k]) (table.c, multiplied in the
-         * numerators' order): at a node its weight is 1 to rounding and
-         * the others exactly 0. */
-        const double *wn = a->lag_rden + 8 * j0, *rd = wn + 4;
-        double d0 = w - wn[0], d1 = w - wn[1], d2 = w - wn[2], d3 = w - wn[3];
-        st->wt[0] = d1 * d2 * d3 * rd[0];
-        st->wt[1] = d0 * d2 * d3 * rd[1];
-        st->wt[2] = d0 * d1 * d3 * rd[2];
-        st->wt[3] = d0 * d1 * d2 * rd[3];
-        if (a->cell_exact)
-            return st->cell + 1; /* not needed */
-        return (d0 >= 0.0) + (d1 >= 0.0) + (d2 >= 0.0) + (d3 >= 0.0);
-    }
-}
-
-/* The same for any axis (uniform or not, known at run time). */
-static CTD__INLINE int cubic_stencil(const ctd__axis_impl *a, size_t i, double w,
-                                     ctd__stencil *st)
-{
-    return a->uniform ? cubic_stencil_k(a, i, w, st, 1) : cubic_stencil_k(a, i, w, st, 0);
-}
-
-/* cubic_weights when the bucket's guess i was off (w rounded into a
- * neighbouring bucket): the cell with wnodes[i] <= w < wnodes[i + 1]. */
-static CTD__NOINLINE void cubic_refit(const ctd__axis_impl *a, size_t i, double w,
-                                      ctd__stencil *st)
-{
-    size_t last = a->n - 2;
-    while (i > 0 && a->wnodes[i] > w)
-        i--;
-    while (i < last && a->wnodes[i + 1] <= w)
-        i++;
-    (void)cubic_stencil(a, i, w, st);
-}
-
-/* The stencil of cell i (cell_at) at warped coordinate w (limited to the
- * nodes) on a cubic axis of n >= 4 nodes.  On uniform and cell_exact axes
- * i is right by construction.  Elsewhere the nodes <= w among the four say
- * which of their cells holds w: cell + 1 of them, or all 4 at the last
- * node; otherwise (never with ctd__search_cell's exact cells) the stencil
- * is refitted. */
-static CTD__INLINE void cubic_weights(const ctd__axis_impl *a, size_t i, double w,
-                                      ctd__stencil *st)
-{
-    int below = cubic_stencil(a, i, w, st);
-    if (CTD__UNLIKELY(below != st->cell + 1 && !(below == 4 && i == a->n - 2)))
-        cubic_refit(a, i, w, st);
-}
-
-/* The cell of a clamped x, warped w (limited to the nodes'), on an axis of
- * n >= 2 nodes: computed on uniform axes; on others with cell_next, the
- * bucket's cell or the next (exact on cell_exact axes, else checked by
- * cubic_weights against the nodes it reads anyway); else the last
- * node <= x (ctd__search_cell). */
-enum { C_UNIFORM, C_BUCKET, C_SEARCH };
-
-static CTD__INLINE int cell_kind_of(const ctd__axis_impl *a)
-{
-    return a->uniform ? C_UNIFORM : a->cell_next != NULL ? C_BUCKET : C_SEARCH;
-}
-
-static CTD__INLINE size_t cell_kind(const ctd__axis_impl *a, double x, double w, const int kind)
-{
-    double g;
-    if (kind == C_UNIFORM)
-        return ctd__uniform_cell(a, w, &g); /* (g: its fraction, unused) */
-    if (kind == C_BUCKET) {
-        long b;
-        g = (w - a->wnodes[0]) * a->cell_inv_bw;
-        g = g > 0.0 ? g : 0.0;
-        g = g < a->cell_bmax ? g : a->cell_bmax;
-        b = (long)g;
-        return a->cell_bucket[b] + (size_t)(w >= a->cell_next[b]);
-    }
-    return ctd__search_cell(a, x, w);
-}
-
-static CTD__INLINE size_t cell_at(const ctd__axis_impl *a, double x, double w)
-{
-    return cell_kind(a, x, w, cell_kind_of(a));
-}
-
-/* w limited to the nodes' warped range: rounding of the warp never makes
- * the weights extrapolate. */
-static CTD__INLINE double in_nodes(const ctd__axis_impl *a, double w)
-{
-    w = w < a->wnodes[0] ? a->wnodes[0] : w;
-    return w > a->wnodes[a->n - 1] ? a->wnodes[a->n - 1] : w;
-}
-
-/* Cell of a clamped x on an axis of n >= 2 nodes; *w its warped
- * coordinate, limited to the nodes'. */
-static CTD__INLINE size_t cell_of(const ctd__axis_impl *a, double x, double *w)
-{
-    *w = in_nodes(a, warp_inline(a, x));
-    return cell_at(a, x, *w);
-}
-
-/* The stencil of a clamped coordinate x (within the nodes) on axis a. */
-static CTD__INLINE void stencil(const ctd__axis_impl *a, double x, ctd__stencil *st)
-{
-    size_t i;
-    double w, s;
-    if (a->n == 1) {
-        st->j0 = 0;
-        st->m = 1;
-        st->cell = 0;
-        st->wt[0] = 1.0;
-        return;
-    }
-    i = cell_of(a, x, &w);
-    if (a->interp == 3 && a->n >= 4) {
-        cubic_weights(a, i, w, st);
-        return;
-    }
-    s = (w - a->wnodes[i]) / (a->wnodes[i + 1] - a->wnodes[i]);
-    if (!(s >= 0.0))
-        s = 0.0;
-    if (s > 1.0)
-        s = 1.0;
-    st->j0 = i;
-    st->m = 2;
-    st->cell = 0;
-    st->wt[0] = 1.0 - s;
-    st->wt[1] = s;
-}
-
 void ctd__axis_stencil(const ctd__axis_impl *a, double x, ctd__stencil *st)
 {
-    stencil(a, x, st);
+    ctd__axis_stencil_inline(a, x, st);
 }
 
 /* The limiter: sum within [lo, hi] (NaN: lo). */
@@ -250,27 +68,29 @@ static CTD__INLINE double finish(int encoding, double sum, double lo, double hi)
 /* Tables of more values than this (8 MB of doubles) are prefetched. */
 #define CTD__PREFETCH_VALUES ((size_t)1 << 20)
 
-/* A coordinate that is not NaN clamped to axis a, with bit set in *flags
- * when it was outside: the comparisons of eval_rank, without branches. */
-static CTD__INLINE double clamp_x(const ctd__axis_impl *a, double x, unsigned bit,
-                                  unsigned *flags)
+/* Values i, i + 1 of storage v as two doubles (widened from float when
+ * f32: exact). */
+#if CTD__SIMD
+static CTD__INLINE __m128d ld2(const void *v, size_t i, const int f32)
 {
-    unsigned out = (unsigned)(x < a->clamp_lo) | (unsigned)(x > a->clamp_hi);
-    *flags |= bit & (0u - out);
-    x = x < a->clamp_lo ? a->clamp_lo : x;
-    return x > a->clamp_hi ? a->clamp_hi : x;
+    if (f32)
+        return _mm_cvtps_pd(
+            _mm_castsi128_ps(_mm_loadl_epi64((const __m128i *)(const void *)((const float *)v + i))));
+    return _mm_loadu_pd((const double *)v + i);
 }
+#endif
 
-/* The tensor product of three 4-node stencils from vb (strides s0, s1,
- * s2), in one fixed order: for each position k of the last axis,
+/* The tensor product of three 4-node stencils from value b of v (strides
+ * s0, s1, s2), in one fixed order: for each position k of the last axis,
  * a_k(i1) = sum_i0 w0[i0] v[i0][i1][k] and t_k = sum_i1 w1[i1] a_k(i1)
  * (each from 0, terms in index order), then
  * sum = (w2[0] t_0 + w2[2] t_2) + (w2[1] t_1 + w2[3] t_3).
  * The four k are independent lanes: two SSE2 registers where there is SSE2
  * and the rows are contiguous (s2 = 1), the same operations in C
- * otherwise, so the same bits either way. */
-static CTD__INLINE double sum444(const double *vb, size_t s0, size_t s1, size_t s2,
-                                 const double *w0, const double *w1, const double *w2)
+ * otherwise, so the same bits either way, and for either element type. */
+static CTD__INLINE double sum444(const void *v, size_t b, size_t s0, size_t s1, size_t s2,
+                                 const double *w0, const double *w1, const double *w2,
+                                 const int f32)
 {
     int i0, i1, k;
 #if CTD__SIMD
@@ -279,10 +99,10 @@ static CTD__INLINE double sum444(const double *vb, size_t s0, size_t s1, size_t 
         for (i1 = 0; i1 < 4; i1++) {
             __m128d al = _mm_setzero_pd(), ah = _mm_setzero_pd(), wv;
             for (i0 = 0; i0 < 4; i0++) {
-                const double *r = vb + (size_t)i0 * s0 + (size_t)i1 * s1;
+                size_t r = b + (size_t)i0 * s0 + (size_t)i1 * s1;
                 wv = _mm_set1_pd(w0[i0]);
-                al = _mm_add_pd(al, _mm_mul_pd(wv, _mm_loadu_pd(r)));
-                ah = _mm_add_pd(ah, _mm_mul_pd(wv, _mm_loadu_pd(r + 2)));
+                al = _mm_add_pd(al, _mm_mul_pd(wv, ld2(v, r, f32)));
+                ah = _mm_add_pd(ah, _mm_mul_pd(wv, ld2(v, r + 2, f32)));
             }
             wv = _mm_set1_pd(w1[i1]);
             tl = _mm_add_pd(tl, _mm_mul_pd(wv, al));
@@ -297,9 +117,9 @@ static CTD__INLINE double sum444(const double *vb, size_t s0, size_t s1, size_t 
         for (i1 = 0; i1 < 4; i1++) {
             double ak[4] = {0.0, 0.0, 0.0, 0.0};
             for (i0 = 0; i0 < 4; i0++) {
-                const double *r = vb + (size_t)i0 * s0 + (size_t)i1 * s1;
+                size_t r = b + (size_t)i0 * s0 + (size_t)i1 * s1;
                 for (k = 0; k < 4; k++)
-                    ak[k] = ak[k] + w0[i0] * r[(size_t)k * s2];
+                    ak[k] = ak[k] + w0[i0] * ctd__ld(v, r + (size_t)k * s2, f32);
             }
             for (k = 0; k < 4; k++)
                 tk[k] = tk[k] + w1[i1] * ak[k];
@@ -313,20 +133,21 @@ static CTD__INLINE double sum444(const double *vb, size_t s0, size_t s1, size_t 
  * table's last stride (its channel count), a constant 1 where the caller
  * knows it. */
 static CTD__INLINE double cubic3_limited(const ctd_table *t, const ctd__stencil *st, int k,
-                                         const size_t s2)
+                                         const size_t s2, const int f32)
 {
     const size_t s0 = t->stride[0], s1 = t->stride[1];
-    const double *vb = t->values + st[0].j0 * s0 + st[1].j0 * s1 + st[2].j0 * s2 + (size_t)k;
+    const void *v = t->values;
+    const size_t vb = st[0].j0 * s0 + st[1].j0 * s1 + st[2].j0 * s2 + (size_t)k;
     /* the cell's first corner, within the stencil */
-    const double *q =
+    const size_t q =
         vb + (size_t)st[0].cell * s0 + (size_t)st[1].cell * s1 + (size_t)st[2].cell * s2;
-    double sum = sum444(vb, s0, s1, s2, st[0].wt, st[1].wt, st[2].wt), lo, hi;
+    double sum = sum444(v, vb, s0, s1, s2, st[0].wt, st[1].wt, st[2].wt, f32), lo, hi;
     /* the range of the cell's 8 corners (min and max are exact, in any
      * order); the whole stencil's only when the sum leaves it */
 #if CTD__SIMD
     if (s2 == 1) {
-        __m128d a = _mm_loadu_pd(q), b = _mm_loadu_pd(q + s1), c = _mm_loadu_pd(q + s0),
-                d = _mm_loadu_pd(q + s0 + s1);
+        __m128d a = ld2(v, q, f32), b = ld2(v, q + s1, f32), c = ld2(v, q + s0, f32),
+                d = ld2(v, q + s0 + s1, f32);
         __m128d mn = _mm_min_pd(_mm_min_pd(a, b), _mm_min_pd(c, d));
         __m128d mx = _mm_max_pd(_mm_max_pd(a, b), _mm_max_pd(c, d));
         lo = _mm_cvtsd_f64(_mm_min_sd(mn, _mm_unpackhi_pd(mn, mn)));
@@ -336,9 +157,9 @@ static CTD__INLINE double cubic3_limited(const ctd_table *t, const ctd__stencil 
     {
         const size_t off[8] = {0, s2, s1, s1 + s2, s0, s0 + s2, s0 + s1, s0 + s1 + s2};
         int m;
-        lo = hi = q[0];
+        lo = hi = ctd__ld(v, q, f32);
         for (m = 1; m < 8; m++) {
-            double x = q[off[m]];
+            double x = ctd__ld(v, q + off[m], f32);
             lo = x < lo ? x : lo;
             hi = x > hi ? x : hi;
         }
@@ -352,8 +173,8 @@ static CTD__INLINE double cubic3_limited(const ctd_table *t, const ctd__stencil 
             __m128d mn = _mm_set1_pd(lo), mx = _mm_set1_pd(hi);
             for (j0 = 0; j0 < 4; j0++)
                 for (j1 = 0; j1 < 4; j1++) {
-                    const double *r = vb + (size_t)j0 * s0 + (size_t)j1 * s1;
-                    __m128d a = _mm_loadu_pd(r), b = _mm_loadu_pd(r + 2);
+                    size_t r = vb + (size_t)j0 * s0 + (size_t)j1 * s1;
+                    __m128d a = ld2(v, r, f32), b = ld2(v, r + 2, f32);
                     mn = _mm_min_pd(mn, _mm_min_pd(a, b));
                     mx = _mm_max_pd(mx, _mm_max_pd(a, b));
                 }
@@ -364,7 +185,8 @@ static CTD__INLINE double cubic3_limited(const ctd_table *t, const ctd__stencil 
             for (j0 = 0; j0 < 4; j0++)
                 for (j1 = 0; j1 < 4; j1++)
                     for (j2 = 0; j2 < 4; j2++) {
-                        double x = vb[(size_t)j0 * s0 + (size_t)j1 * s1 + (size_t)j2 * s2];
+                        double x = ctd__ld(v, vb + (size_t)j0 * s0 + (size_t)j1 * s1 +
+                                                  (size_t)j2 * s2, f32);
                         lo = x < lo ? x : lo;
                         hi = x > hi ? x : hi;
                     }
@@ -375,12 +197,13 @@ static CTD__INLINE double cubic3_limited(const ctd_table *t, const ctd__stencil 
 
 /* The channels ch[0..nk-1] (ch NULL: 0..nk-1; ch[c] < 0 reads 0). */
 static CTD__INLINE void cubic3_sum(const ctd_table *t, const ctd__stencil *st, const int *ch,
-                                   int nk, double *out)
+                                   int nk, double *out, const int f32)
 {
     int c;
     for (c = 0; c < nk; c++) {
         int k = ch != NULL ? ch[c] : c;
-        out[c] = k < 0 ? 0.0 : decoded(t->enc[k], cubic3_limited(t, st, k, t->stride[2]));
+        out[c] = k < 0 ? 0.0
+                       : decoded(t->enc[k], cubic3_limited(t, st, k, t->stride[2], f32));
     }
 }
 
@@ -400,11 +223,14 @@ int ctd__eval_cubic3(const ctd_table *t, const double *coords, double *out,
                 *clamped = CTD_CLAMP_INVALID;
             return CTD_E_INVAL;
         }
-        x = clamp_x(a, x, 1u << d, &flags);
-        w = in_nodes(a, warp_inline(a, x));
-        cubic_weights(a, cell_at(a, x, w), w, &st[d]);
+        x = ctd__clamp_x(a, x, 1u << d, &flags);
+        w = ctd__in_nodes(a, ctd__axis_warp(a, x));
+        ctd__cubic_weights(a, ctd__cell_at(a, x, w), w, &st[d]);
     }
-    cubic3_sum(t, st, ch, nk, out);
+    if (t->vf32)
+        cubic3_sum(t, st, ch, nk, out, 1);
+    else
+        cubic3_sum(t, st, ch, nk, out, 0);
     if (clamped)
         *clamped = flags;
     return CTD_OK;
@@ -422,7 +248,7 @@ int ctd__eval_cubic3(const ctd_table *t, const double *coords, double *out,
  * if some point had a NaN coordinate. */
 static CTD__INLINE int cubic3_block(const ctd_table *t, const double *x,
                                     const double *const *cols, const int by_cols, double *out,
-                                    size_t ostride, unsigned *clamped)
+                                    size_t ostride, unsigned *clamped, const int f32)
 {
     const int m = CTD__CUBIC3_BLOCK;
     ctd__stencil st[CTD__CUBIC3_BLOCK][3];
@@ -443,49 +269,49 @@ static CTD__INLINE int cubic3_block(const ctd_table *t, const double *x,
             bad[p] = 1;                                                                  \
             v = a->clamp_lo;                                                             \
         }                                                                                \
-        xc[p][d] = v = clamp_x(a, v, 1u << d, &fl[p]);                                   \
-        w[p][d] = in_nodes(a, warp_kind(a, v, KIND));                                    \
+        xc[p][d] = v = ctd__clamp_x(a, v, 1u << d, &fl[p]);                              \
+        w[p][d] = ctd__in_nodes(a, ctd__axis_warp_k(a, v, KIND));                        \
     }
     for (d = 0; d < 3; d++) {
         const ctd__axis_impl *a = &t->axes[d];
         const double *xd = by_cols ? cols[d] : x + d;
         const size_t xs = by_cols ? 1 : 3;
-        switch (warp_kind_of(a)) {
-        case W_LINEAR: CUBIC3_CLAMP_WARP(W_LINEAR) break;
-        case W_LOG: CUBIC3_CLAMP_WARP(W_LOG) break;
-        case W_SQUARE: CUBIC3_CLAMP_WARP(W_SQUARE) break;
-        case W_LOG1PSQ: CUBIC3_CLAMP_WARP(W_LOG1PSQ) break;
-        default: CUBIC3_CLAMP_WARP(W_OTHER) break;
+        switch (a->wkind) {
+        case CTD__W_LINEAR: CUBIC3_CLAMP_WARP(CTD__W_LINEAR) break;
+        case CTD__W_LOG: CUBIC3_CLAMP_WARP(CTD__W_LOG) break;
+        case CTD__W_SQUARE: CUBIC3_CLAMP_WARP(CTD__W_SQUARE) break;
+        case CTD__W_LOG1PSQ: CUBIC3_CLAMP_WARP(CTD__W_LOG1PSQ) break;
+        default: CUBIC3_CLAMP_WARP(a->wkind) break;
         }
     }
 #undef CUBIC3_CLAMP_WARP
     for (d = 0; d < 3; d++) {
         const ctd__axis_impl *a = &t->axes[d];
-        switch (cell_kind_of(a)) {
-        case C_UNIFORM:
+        switch (ctd__cell_kind_of(a)) {
+        case CTD__C_UNIFORM:
             for (p = 0; p < m; p++)
-                ci[p][d] = cell_kind(a, xc[p][d], w[p][d], C_UNIFORM);
+                ci[p][d] = ctd__cell_k(a, xc[p][d], w[p][d], CTD__C_UNIFORM);
             break;
-        case C_BUCKET:
+        case CTD__C_BUCKET:
             for (p = 0; p < m; p++)
-                ci[p][d] = cell_kind(a, xc[p][d], w[p][d], C_BUCKET);
+                ci[p][d] = ctd__cell_k(a, xc[p][d], w[p][d], CTD__C_BUCKET);
             break;
         default:
             for (p = 0; p < m; p++)
-                ci[p][d] = cell_kind(a, xc[p][d], w[p][d], C_SEARCH);
+                ci[p][d] = ctd__cell_k(a, xc[p][d], w[p][d], CTD__C_SEARCH);
         }
     }
     for (d = 0; d < 3; d++) {
         const ctd__axis_impl *a = &t->axes[d];
         if (a->uniform) /* cells right by construction */
             for (p = 0; p < m; p++)
-                (void)cubic_stencil_k(a, ci[p][d], w[p][d], &st[p][d], 1);
+                (void)ctd__cubic_stencil_k(a, ci[p][d], w[p][d], &st[p][d], 1);
         else if (a->cell_exact)
             for (p = 0; p < m; p++)
-                (void)cubic_stencil_k(a, ci[p][d], w[p][d], &st[p][d], 0);
+                (void)ctd__cubic_stencil_k(a, ci[p][d], w[p][d], &st[p][d], 0);
         else
             for (p = 0; p < m; p++)
-                cubic_weights(a, ci[p][d], w[p][d], &st[p][d]);
+                ctd__cubic_weights(a, ci[p][d], w[p][d], &st[p][d]);
     }
 #if defined(__GNUC__)
     if (t->nvalues > CTD__PREFETCH_VALUES) {
@@ -493,15 +319,16 @@ static CTD__INLINE int cubic3_block(const ctd_table *t, const double *x,
          * every point of the block before summing any, so that the
          * memory's latencies overlap. */
         const size_t s0 = t->stride[0], s1 = t->stride[1], s2 = t->stride[2];
+        const size_t es = f32 ? sizeof(float) : sizeof(double);
+        const char *v = t->values;
         for (p = 0; p < m; p++) {
-            const double *vb = t->values + st[p][0].j0 * s0 + st[p][1].j0 * s1 +
-                               st[p][2].j0 * s2;
+            size_t vb = st[p][0].j0 * s0 + st[p][1].j0 * s1 + st[p][2].j0 * s2;
             int i0, i1;
             for (i0 = 0; i0 < 4; i0++)
                 for (i1 = 0; i1 < 4; i1++) {
-                    const double *r = vb + (size_t)i0 * s0 + (size_t)i1 * s1;
-                    __builtin_prefetch(r);
-                    __builtin_prefetch(r + 3 * s2 + (size_t)nk - 1);
+                    size_t r = vb + (size_t)i0 * s0 + (size_t)i1 * s1;
+                    __builtin_prefetch(v + es * r);
+                    __builtin_prefetch(v + es * (r + 3 * s2 + (size_t)nk - 1));
                 }
         }
     }
@@ -510,7 +337,7 @@ static CTD__INLINE int cubic3_block(const ctd_table *t, const double *x,
         /* the sums, then the decodings: independent calls of exp */
         double r[CTD__CUBIC3_BLOCK];
         for (p = 0; p < m; p++)
-            r[p] = cubic3_limited(t, st[p], 0, 1); /* one channel: s2 = 1 */
+            r[p] = cubic3_limited(t, st[p], 0, 1, f32); /* one channel: s2 = 1 */
         if (t->enc[0] == CTD_ENC_IDENTITY)
             for (p = 0; p < m; p++)
                 out[(size_t)p * ostride] = bad[p] ? 0.0 : decoded(CTD_ENC_IDENTITY, r[p]);
@@ -527,7 +354,7 @@ static CTD__INLINE int cubic3_block(const ctd_table *t, const double *x,
                 for (c = 0; c < nk; c++)
                     o[c] = 0.0;
             else
-                cubic3_sum(t, st[p], NULL, nk, o);
+                cubic3_sum(t, st[p], NULL, nk, o, f32);
         }
     }
     for (p = 0; p < m; p++) {
@@ -539,6 +366,17 @@ static CTD__INLINE int cubic3_block(const ctd_table *t, const double *x,
             clamped[p] = fl[p];
     }
     return status;
+}
+
+/* A full block, for the table's element type. */
+static int cubic3_full(const ctd_table *t, const double *x, const double *const *cols,
+                       double *out, size_t ostride, unsigned *clamped)
+{
+    if (cols != NULL)
+        return t->vf32 ? cubic3_block(t, NULL, cols, 1, out, ostride, clamped, 1)
+                       : cubic3_block(t, NULL, cols, 1, out, ostride, clamped, 0);
+    return t->vf32 ? cubic3_block(t, x, NULL, 0, out, ostride, clamped, 1)
+                   : cubic3_block(t, x, NULL, 0, out, ostride, clamped, 0);
 }
 
 /* A partial block of m points through a padded copy of a full one. */
@@ -554,7 +392,7 @@ static int cubic3_partial(const ctd_table *t, int m, const double *x,
             int q = p < m ? p : 0;
             xp[3 * p + d] = cols != NULL ? cols[d][q] : x[3 * q + d];
         }
-    rc = cubic3_block(t, xp, NULL, 0, op, (size_t)t->nch, fp);
+    rc = cubic3_full(t, xp, NULL, op, (size_t)t->nch, fp);
     for (p = 0; p < m; p++) {
         for (c = 0; c < t->nch; c++)
             out[(size_t)p * ostride + (size_t)c] = op[p * t->nch + c];
@@ -568,7 +406,7 @@ int ctd__eval_cubic3_block(const ctd_table *t, int m, const double *x, double *o
                            size_t ostride, unsigned *clamped)
 {
     if (m == CTD__CUBIC3_BLOCK)
-        return cubic3_block(t, x, NULL, 0, out, ostride, clamped);
+        return cubic3_full(t, x, NULL, out, ostride, clamped);
     return cubic3_partial(t, m, x, NULL, out, ostride, clamped);
 }
 
@@ -576,8 +414,94 @@ int ctd__eval_cubic3_cols(const ctd_table *t, int m, const double *const *cols, 
                           size_t ostride, unsigned *clamped)
 {
     if (m == CTD__CUBIC3_BLOCK)
-        return cubic3_block(t, NULL, cols, 1, out, ostride, clamped);
+        return cubic3_full(t, NULL, cols, out, ostride, clamped);
     return cubic3_partial(t, m, NULL, cols, out, ostride, clamped);
+}
+
+/* The tensor products of a table with some cubic axis, its stencils st
+ * located (base: the value offset of their first nodes). */
+static CTD__INLINE void cubic_sums(const ctd_table *t, const ctd__stencil *st, size_t base,
+                                   double *out, const int f32)
+{
+    const void *vals = t->values;
+    int d, c, rank = t->rank, nch = t->nch;
+    if (rank == 3) {
+        /* Nested sums, last axis innermost: the same tensor product. */
+        const size_t s0 = t->stride[0], s1 = t->stride[1], s2 = t->stride[2];
+        for (c = 0; c < nch; c++) {
+            const size_t vb = base + (size_t)c;
+            double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
+            int i0, i1, i2;
+            if (st[0].m == 4 && st[1].m == 4 && st[2].m == 4) {
+                /* every axis cubic: the 64 terms as cubic3 sums them */
+                sum = sum444(vals, vb, s0, s1, s2, st[0].wt, st[1].wt, st[2].wt, f32);
+            } else {
+                for (i0 = 0; i0 < st[0].m; i0++) {
+                    double a1 = 0.0;
+                    for (i1 = 0; i1 < st[1].m; i1++) {
+                        const size_t r = vb + (size_t)i0 * s0 + (size_t)i1 * s1;
+                        double a2 = 0.0;
+                        for (i2 = 0; i2 < st[2].m; i2++)
+                            a2 += st[2].wt[i2] * ctd__ld(vals, r + (size_t)i2 * s2, f32);
+                        a1 += st[1].wt[i1] * a2;
+                    }
+                    sum += st[0].wt[i0] * a1;
+                }
+            }
+            /* The limiter's range is that of all stencil values; the cell's
+             * corners are among them, so a sum inside the corners' range is
+             * inside it too and is kept as it is.  Only other sums need the
+             * whole stencil's range. */
+            for (i0 = st[0].cell; i0 < st[0].cell + (st[0].m > 1 ? 2 : 1); i0++)
+                for (i1 = st[1].cell; i1 < st[1].cell + (st[1].m > 1 ? 2 : 1); i1++)
+                    for (i2 = st[2].cell; i2 < st[2].cell + (st[2].m > 1 ? 2 : 1); i2++) {
+                        double x = ctd__ld(vals, vb + (size_t)i0 * s0 + (size_t)i1 * s1 +
+                                                     (size_t)i2 * s2, f32);
+                        lo = x < lo ? x : lo;
+                        hi = x > hi ? x : hi;
+                    }
+            if (!(sum >= lo && sum <= hi))
+                for (i0 = 0; i0 < st[0].m; i0++)
+                    for (i1 = 0; i1 < st[1].m; i1++)
+                        for (i2 = 0; i2 < st[2].m; i2++) {
+                            double x = ctd__ld(vals, vb + (size_t)i0 * s0 +
+                                                         (size_t)i1 * s1 + (size_t)i2 * s2,
+                                               f32);
+                            lo = x < lo ? x : lo;
+                            hi = x > hi ? x : hi;
+                        }
+            out[c] = finish(t->enc[c], sum, lo, hi);
+        }
+        return;
+    }
+    for (c = 0; c < nch; c++) {
+        /* Tensor product over the stencil, odometer order (last axis
+         * fastest); lo/hi track the stencil values for the limiter. */
+        int idx[CTD_MAX_RANK] = {0, 0, 0, 0};
+        double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
+        for (;;) {
+            size_t off = base + (size_t)c;
+            double wgt = 1.0, v;
+            for (d = 0; d < rank; d++) {
+                off += (size_t)idx[d] * t->stride[d];
+                wgt *= st[d].wt[idx[d]];
+            }
+            v = ctd__ld(vals, off, f32);
+            sum += wgt * v;
+            if (v < lo)
+                lo = v;
+            if (v > hi)
+                hi = v;
+            for (d = rank - 1; d >= 0; d--) {
+                if (++idx[d] < st[d].m)
+                    break;
+                idx[d] = 0;
+            }
+            if (d < 0)
+                break;
+        }
+        out[c] = finish(t->enc[c], sum, lo, hi);
+    }
 }
 
 int ctd__eval_cubic(const ctd_table *t, const double *coords, double *out,
@@ -609,86 +533,13 @@ int ctd__eval_cubic(const ctd_table *t, const double *coords, double *out,
             x = a->clamp_hi;
             flags |= 1u << d;
         }
-        stencil(a, x, &st[d]);
+        ctd__axis_stencil_inline(a, x, &st[d]);
         base += st[d].j0 * t->stride[d];
     }
-    if (rank == 3) {
-        /* Nested sums, last axis innermost: the same tensor product. */
-        const size_t s0 = t->stride[0], s1 = t->stride[1], s2 = t->stride[2];
-        for (c = 0; c < nch; c++) {
-            const double *vb = t->values + base + (size_t)c;
-            double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
-            int i0, i1, i2;
-            if (st[0].m == 4 && st[1].m == 4 && st[2].m == 4) {
-                /* every axis cubic: the 64 terms as cubic3 sums them */
-                sum = sum444(vb, s0, s1, s2, st[0].wt, st[1].wt, st[2].wt);
-            } else {
-                for (i0 = 0; i0 < st[0].m; i0++) {
-                    double a1 = 0.0;
-                    for (i1 = 0; i1 < st[1].m; i1++) {
-                        const double *v = vb + (size_t)i0 * s0 + (size_t)i1 * s1;
-                        double a2 = 0.0;
-                        for (i2 = 0; i2 < st[2].m; i2++)
-                            a2 += st[2].wt[i2] * v[(size_t)i2 * s2];
-                        a1 += st[1].wt[i1] * a2;
-                    }
-                    sum += st[0].wt[i0] * a1;
-                }
-            }
-            /* The limiter's range is that of all stencil values; the cell's
-             * corners are among them, so a sum inside the corners' range is
-             * inside it too and is kept as it is.  Only other sums need the
-             * whole stencil's range. */
-            for (i0 = st[0].cell; i0 < st[0].cell + (st[0].m > 1 ? 2 : 1); i0++)
-                for (i1 = st[1].cell; i1 < st[1].cell + (st[1].m > 1 ? 2 : 1); i1++)
-                    for (i2 = st[2].cell; i2 < st[2].cell + (st[2].m > 1 ? 2 : 1); i2++) {
-                        double x = vb[(size_t)i0 * s0 + (size_t)i1 * s1 + (size_t)i2 * s2];
-                        lo = x < lo ? x : lo;
-                        hi = x > hi ? x : hi;
-                    }
-            if (!(sum >= lo && sum <= hi))
-                for (i0 = 0; i0 < st[0].m; i0++)
-                    for (i1 = 0; i1 < st[1].m; i1++)
-                        for (i2 = 0; i2 < st[2].m; i2++) {
-                            double x =
-                                vb[(size_t)i0 * s0 + (size_t)i1 * s1 + (size_t)i2 * s2];
-                            lo = x < lo ? x : lo;
-                            hi = x > hi ? x : hi;
-                        }
-            out[c] = finish(t->enc[c], sum, lo, hi);
-        }
-        if (clamped)
-            *clamped = flags;
-        return CTD_OK;
-    }
-    for (c = 0; c < nch; c++) {
-        /* Tensor product over the stencil, odometer order (last axis
-         * fastest); lo/hi track the stencil values for the limiter. */
-        int idx[CTD_MAX_RANK] = {0, 0, 0, 0};
-        double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
-        for (;;) {
-            size_t off = base + (size_t)c;
-            double wgt = 1.0, v;
-            for (d = 0; d < rank; d++) {
-                off += (size_t)idx[d] * t->stride[d];
-                wgt *= st[d].wt[idx[d]];
-            }
-            v = t->values[off];
-            sum += wgt * v;
-            if (v < lo)
-                lo = v;
-            if (v > hi)
-                hi = v;
-            for (d = rank - 1; d >= 0; d--) {
-                if (++idx[d] < st[d].m)
-                    break;
-                idx[d] = 0;
-            }
-            if (d < 0)
-                break;
-        }
-        out[c] = finish(t->enc[c], sum, lo, hi);
-    }
+    if (t->vf32)
+        cubic_sums(t, st, base, out, 1);
+    else
+        cubic_sums(t, st, base, out, 0);
     if (clamped)
         *clamped = flags;
     return CTD_OK;

@@ -335,12 +335,12 @@ int ctd_file_encode(const ctd_file *f, void **bufp, size_t *lenp)
         size_t k;
         if (t->any_cubic && minor < MINOR_CUBIC)
             minor = MINOR_CUBIC;
-        for (k = 0; k < t->nvalues; k++)
-            if (!isfinite(t->values[k]) ||
-                (t->dtype == CTD_F32 && !isfinite((float)t->values[k])) ||
-                (t->enc[k % (size_t)t->nch] != CTD_ENC_IDENTITY &&
-                 !(fabs(t->values[k]) <= ENC_MAX_ABS)))
+        for (k = 0; k < t->nvalues; k++) {
+            double v = ctd__value(t, k);
+            if (!isfinite(v) || (t->dtype == CTD_F32 && !isfinite((float)v)) ||
+                (t->enc[k % (size_t)t->nch] != CTD_ENC_IDENTITY && !(fabs(v) <= ENC_MAX_ABS)))
                 return CTD_E_VALUE;
+        }
     }
     doff = calloc(4 * f->count, sizeof(size_t));
     if (doff == NULL)
@@ -373,10 +373,10 @@ int ctd_file_encode(const ctd_file *f, void **bufp, size_t *lenp)
         put_desc(buf + doff[i], t, dsz[i]);
         if (t->dtype == CTD_F32)
             for (k = 0; k < t->nvalues; k++)
-                wrf32(pl + 4 * k, (float)t->values[k]);
+                wrf32(pl + 4 * k, (float)ctd__value(t, k));
         else
             for (k = 0; k < t->nvalues; k++)
-                wrf64(pl + 8 * k, t->values[k]);
+                wrf64(pl + 8 * k, ctd__value(t, k));
         wr64(de, doff[i]);
         wr64(de + 8, dsz[i]);
         wr64(de + 16, poff[i]);
@@ -767,6 +767,10 @@ static int decode_table(const unsigned char *file, size_t doff, size_t dsz,
     if (r.pos != r.len)
         FAIL(CTD_E_FORMAT, "table '%s': %lu unexplained bytes at the end of the descriptor "
              "(offset 0x%lx)", id, (unsigned long)(r.len - r.pos), (unsigned long)(doff + r.pos));
+    /* The values as the file holds them: float for f32 (half the memory
+     * of double, which the lookups' reads are bound by). */
+    if ((rc = ctd__table_hold_native(t)) != CTD_OK)
+        FAIL(rc, "out of memory");
     for (k = 0; k < (size_t)nvalues; k++) {
         const unsigned char *q = file + poff + esize * k;
         double v = dtype == CTD_F32 ? (double)rdf32(q) : rdf64(q);
@@ -777,7 +781,10 @@ static int decode_table(const unsigned char *file, size_t doff, size_t dsz,
             FAIL(CTD_E_VALUE, "table '%s': value %lu (offset 0x%lx) outside +-%.2f, where its "
                  "encoding would overflow", id, (unsigned long)k,
                  (unsigned long)(poff + esize * k), ENC_MAX_ABS);
-        t->values[k] = v;
+        if (dtype == CTD_F32)
+            ((float *)t->values)[k] = (float)v; /* exact: v came from a float */
+        else
+            ((double *)t->values)[k] = v;
     }
 out:
     for (i = 0; i < CTD_MAX_RANK; i++) {

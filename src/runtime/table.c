@@ -9,12 +9,14 @@
  *     s_d = (w(x_d) - w(x_{i_d})) / (w(x_{i_d + 1}) - w(x_{i_d})),
  * with x_d first clamped to the axis clamp range.  A relative axis stores
  * x / f(y), f piecewise linear in the coordinate y of another axis.
- * Values live as doubles whatever the stored element type; f32 tables are
- * rounded to float when generated (ctd__table_quantize) or loaded.
+ * Values of an f32 table are held as float once rounded (generated:
+ * ctd__table_quantize, or loaded), else as double; the kernels are
+ * instantiated for either (a constant f32 argument) and compute in double.
  */
 #include "runtime/table_impl.h"
 
 #include <float.h>
+#include <stdint.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -447,8 +449,10 @@ int ctd__table_create(ctd_table **out, const char *id, int dtype, int rank,
             goto nomem;
         ai->warp = a->warp;
         ai->warp_a = a->warp_a;
+        ai->wkind = ctd__warp_kind_of(a->warp, a->warp_a);
         ai->n = a->n;
         ai->interp = a->interp == 3 ? 3 : 1;
+        ai->cubic = ai->interp == 3 && a->n >= 4;
         if (ai->interp == 3)
             t->any_cubic = 1;
         memcpy(ai->nodes, a->nodes, a->n * sizeof(double));
@@ -532,13 +536,41 @@ int ctd_table_create(ctd_table **out, const char *id, int dtype, int rank,
 void ctd__table_quantize(const ctd_table *t)
 {
     size_t i;
-    if (t == NULL || t->dtype != CTD_F32)
+    int fits = 1;
+    double *v;
+    float *f;
+    if (t == NULL || t->dtype != CTD_F32 || t->vf32)
         return;
+    v = t->values;
     for (i = 0; i < t->nvalues; i++) {
-        double v = t->values[i];
-        if (isfinite(v) && fabs(v) <= FLT_MAX)
-            t->values[i] = (double)(float)v;
+        if (isfinite(v[i]) && fabs(v[i]) <= FLT_MAX)
+            v[i] = (double)(float)v[i];
+        else
+            fits = 0;
     }
+    /* Held as float from here on: the same numbers, half the bytes.  A
+     * value float cannot hold keeps the table double, for the writer to
+     * reject as before.  (The handle is const by design, see above.) */
+    if (!fits || (f = malloc(t->nvalues * sizeof *f)) == NULL)
+        return;
+    for (i = 0; i < t->nvalues; i++)
+        f[i] = (float)v[i];
+    free(v);
+    ((ctd_table *)(uintptr_t)t)->values = f;
+    ((ctd_table *)(uintptr_t)t)->vf32 = 1;
+}
+
+int ctd__table_hold_native(ctd_table *t)
+{
+    void *v;
+    int f32 = t->dtype == CTD_F32;
+    v = calloc(t->nvalues, f32 ? sizeof(float) : sizeof(double));
+    if (v == NULL)
+        return CTD_E_NOMEM;
+    free(t->values);
+    t->values = v;
+    t->vf32 = f32;
+    return CTD_OK;
 }
 
 /* ---- channel encodings --------------------------------------------------- */
@@ -602,8 +634,22 @@ int ctd_table_encoding(const ctd_table *t, int ch)
 
 /* ---- accessors ------------------------------------------------------------ */
 
-double *ctd_table_values(ctd_table *t) { return t ? t->values : NULL; }
-const double *ctd_table_values_const(const ctd_table *t) { return t ? t->values : NULL; }
+double *ctd_table_values(ctd_table *t) { return t && !t->vf32 ? t->values : NULL; }
+const double *ctd_table_values_const(const ctd_table *t) { return t && !t->vf32 ? t->values : NULL; }
+
+int ctd_table_values_copy(const ctd_table *t, size_t first, size_t count, double *out)
+{
+    size_t i;
+    if (t == NULL || first > t->nvalues || count > t->nvalues - first ||
+        (count > 0 && out == NULL))
+        return CTD_E_INVAL;
+    if (t->vf32)
+        for (i = 0; i < count; i++)
+            out[i] = ctd__ld(t->values, first + i, 1);
+    else if (count > 0)
+        memcpy(out, (const double *)t->values + first, count * sizeof *out);
+    return CTD_OK;
+}
 size_t ctd_table_value_count(const ctd_table *t) { return t ? t->nvalues : 0; }
 const char *ctd_table_id(const ctd_table *t) { return t ? t->id : NULL; }
 int ctd_table_dtype(const ctd_table *t) { return t ? t->dtype : CTD_E_INVAL; }
@@ -805,40 +851,17 @@ static int uniform_in(const double *x, size_t n, int warp, double a, double *u0,
     return 1;
 }
 
-/* Warps with an inline evaluation in the kernels below. */
-static int warp_cheap(int warp)
+/* Every axis uniform in w with >= 2 nodes (and, with absolute, none
+ * relative): the layouts of the LIN_U and LIN_UABS kernels. */
+static int all_uniform(const ctd_table *t, int absolute)
 {
-    return warp == CTD_WARP_LINEAR || warp == CTD_WARP_RATIONAL || warp == CTD_WARP_RECIPROCAL;
-}
-
-/* The layout of g1_fast: p uniform in a cheap warp; t uniform in the
- * rational warp and relative to p through knots uniform in a cheap warp
- * (or in p's own warp over p's range); g1 channel unencoded.  ctd's
- * default and compact g1 tables have it. */
-static int g1_layout_fast(const ctd_table *t)
-{
-    const ctd__axis_impl *a = &t->axes[0], *b = &t->axes[1];
-    return t->kch[0] >= 0 && t->enc[t->kch[0]] == CTD_ENC_IDENTITY && a->rel_n == 0 &&
-           a->n >= 2 && a->uniform && warp_cheap(a->warp) && b->n >= 2 && b->uniform &&
-           b->warp == CTD_WARP_RATIONAL && b->rel_n >= 2 && b->rel_axis == 0 &&
-           (b->rel_share || (b->rel_uniform && warp_cheap(b->rel_warp)));
-}
-
-/* The layout of uniform_fast: every axis absolute, uniform, >= 2 nodes; the
- * kind's channels adjacent and unencoded (ctd's renorm and conv presets,
- * except HP17's conv with its relative beta axis). */
-static int uniform_layout_fast(const ctd_table *t, int nk)
-{
-    int d, k;
+    int d;
     for (d = 0; d < t->rank; d++) {
         const ctd__axis_impl *a = &t->axes[d];
-        if (a->rel_n != 0 || a->n < 2 || !a->uniform)
+        if (a->n < 2 || !a->uniform || (absolute && a->rel_n != 0))
             return 0;
     }
-    for (k = 0; k < nk; k++)
-        if (t->kch[k] != t->kch[0] + k || t->enc[t->kch[k]] != CTD_ENC_IDENTITY)
-            return 0;
-    return t->kch[0] >= 0;
+    return 1;
 }
 
 /* Lookup accelerators that depend only on the axes and channels: slopes and
@@ -865,6 +888,7 @@ static int prepare_lookup(ctd_table *t)
             a->rel_warp_a = r->warp_a;
             a->rel_share = a->rel_axis < d && r->n >= 2 && a->rel_x[0] == r->clamp_lo &&
                            a->rel_x[n - 1] == r->clamp_hi;
+            a->rel_wkind = ctd__warp_kind_of(a->rel_warp, a->rel_warp_a);
             continue;
         }
         for (k = 0; k < 3; k++)
@@ -872,6 +896,7 @@ static int prepare_lookup(ctd_table *t)
                 a->rel_uniform = 1;
                 a->rel_warp = try_warp[k];
                 a->rel_warp_a = 0.0;
+                a->rel_wkind = ctd__warp_kind_of(a->rel_warp, 0.0);
                 break;
             }
     }
@@ -978,43 +1003,21 @@ static int prepare_lookup(ctd_table *t)
         t->kch[1] = ctd_table_channel_index(t, "uprime");
         t->kch[2] = ctd_table_channel_index(t, "resid");
     }
-    t->cubic3 = t->any_cubic && t->rank == 3;
-    for (d = 0; d < t->rank && t->cubic3; d++)
-        if (t->axes[d].interp != 3 || t->axes[d].n < 4 || t->axes[d].rel_n > 0)
-            t->cubic3 = 0;
-    t->fast = 0;
-    if (t->any_cubic)
-        ; /* the kernels are multilinear */
-    else if (t->kind == CTD__KIND_G1 && g1_layout_fast(t))
-        t->fast = CTD__KIND_G1;
-    else if ((t->kind == CTD__KIND_RENORM && uniform_layout_fast(t, 1)) ||
-             (t->kind == CTD__KIND_CONV && uniform_layout_fast(t, 3)))
-        t->fast = t->kind;
-    {
-        int nk = t->kind == CTD__KIND_CONV ? 3 : 1;
-        t->fast_all = t->fast != 0 && t->nch == nk && t->kch[0] == 0 &&
-                      (nk == 1 || (t->kch[1] == 1 && t->kch[2] == 2));
+    /* The kernel, by layout only: a table under any id with renorm's
+     * layout runs renorm's kernel. */
+    if (t->any_cubic) {
+        t->kern = t->rank == 3 ? CTD__KERN_CUBIC3 : CTD__KERN_CUBIC;
+        for (d = 0; d < t->rank; d++)
+            if (!t->axes[d].cubic || t->axes[d].rel_n > 0)
+                t->kern = CTD__KERN_CUBIC;
+    } else if (all_uniform(t, 1)) {
+        t->kern = CTD__KERN_LIN_UABS;
+    } else if (all_uniform(t, 0)) {
+        t->kern = CTD__KERN_LIN_U;
+    } else {
+        t->kern = CTD__KERN_LIN;
     }
     return CTD_OK;
-}
-
-/* f on knot interval j of a relative axis found from u = rel_warp(y):
- * x_0 < y < x_(n-1).  The computed index is corrected against the knots, so
- * rounding in u never picks a wrong interval. */
-static CTD__INLINE double rel_on_interval(const ctd__axis_impl *a, double y, double u)
-{
-    long last = (long)a->rel_n - 2, j;
-    double g = (u - a->rel_u0) * a->rel_inv_du;
-    if (!(g > 0.0))
-        g = 0.0;
-    if (g > (double)last)
-        g = (double)last;
-    j = (long)g;
-    while (j > 0 && y < a->rel_x[j])
-        j--;
-    while (j < last && y >= a->rel_x[j + 1])
-        j++;
-    return a->rel_y[j] + a->rel_slope[j] * (y - a->rel_x[j]);
 }
 
 /* Piecewise-linear f through the knots, constant beyond the ends. */
@@ -1026,7 +1029,7 @@ double ctd__rel_factor(const ctd__axis_impl *a, double y)
     if (y >= a->rel_x[hi])
         return a->rel_y[hi];
     if (a->rel_uniform)
-        return rel_on_interval(a, y, ctd__warp(a->rel_warp, a->rel_warp_a, y));
+        return ctd__rel_on_interval(a, y, ctd__warp(a->rel_warp, a->rel_warp_a, y));
     {
         /* The bucket of y bounds the knot interval: bucket b starts in
          * interval rel_bucket[b] and ends in rel_bucket[b + 1]. */
@@ -1053,117 +1056,64 @@ double ctd__rel_factor(const ctd__axis_impl *a, double y)
     return a->rel_y[lo] + a->rel_slope[lo] * (y - a->rel_x[lo]);
 }
 
-/* The interpolation coordinate w(x), the common warps inline. */
-static CTD__INLINE double warp_fast(const ctd__axis_impl *a, double x)
-{
-    switch (a->warp) {
-    case CTD_WARP_LINEAR:
-        return x;
-    case CTD_WARP_RATIONAL:
-        return x < INFINITY ? x / (x + a->warp_a) : 1.0;
-    case CTD_WARP_RECIPROCAL:
-        return -1.0 / (x + a->warp_a);
-    case CTD_WARP_LOG:
-        return log(x + a->warp_a); /* x + a > 0 on the clamp range */
-    case CTD_WARP_POW:
-        if (a->warp_a == 2.0)
-            return x * x;
-        return ctd__warp(a->warp, a->warp_a, x);
-    default:
-        return ctd__warp(a->warp, a->warp_a, x);
-    }
-}
-
-/* Cell index i and fraction s for a clamped coordinate x on axis a, and its
- * warped coordinate *wout.  On an axis uniform in w the cell is computed,
- * not searched. */
-static CTD__INLINE void locate(const ctd__axis_impl *a, double x, size_t *idx, double *frac,
-                               double *wout)
-{
-    double w, s;
-    size_t lo;
-    if (a->n == 1) {
-        *idx = 0;
-        *frac = 0.0;
-        *wout = 0.0;
-        return;
-    }
-    *wout = w = warp_fast(a, x);
-    if (a->uniform) {
-        *idx = ctd__uniform_cell(a, w, frac);
-        return;
-    }
-    lo = ctd__search_cell(a, x, w);
-    s = (w - a->wnodes[lo]) / (a->wnodes[lo + 1] - a->wnodes[lo]);
-    *idx = lo;
-    if (!(s >= 0.0))
-        s = 0.0;
-    if (s > 1.0)
-        s = 1.0;
-    *frac = s;
-}
-
-/* w(x) of the knots' warp of a relative axis (rel_uniform). */
-static CTD__INLINE double rel_warp_fast(const ctd__axis_impl *a, double y)
-{
-    switch (a->rel_warp) {
-    case CTD_WARP_LINEAR:
-        return y;
-    case CTD_WARP_RECIPROCAL:
-        return -1.0 / (y + a->rel_warp_a);
-    default:
-        return ctd__warp(a->rel_warp, a->rel_warp_a, y);
-    }
-}
-
 /* lerp, exact at s = 0 and s = 1 */
 #define CTD__L(x, y, s) ((1.0 - (s)) * (x) + (s) * (y))
 
 /* The multilinear value from the 2^rank corner values of a cell, written
  * out per rank: along the last axis first (corner bit rank-1), then the
- * one before, ...  coff[k] is the offset of corner k. */
-static CTD__INLINE double reduce(const double *vb, const size_t *coff, const double *s,
-                                 const int rank)
+ * one before, ...  The cell's first corner is value b of v (held as float
+ * when f32), coff[k] the offset of corner k. */
+#define VB(o) ctd__ld(v, b + (o), f32)
+static CTD__INLINE double reduce(const void *v, size_t b, const size_t *coff, const double *s,
+                                 const int rank, const int f32)
 {
     if (rank == 1)
-        return CTD__L(vb[0], vb[coff[1]], s[0]);
+        return CTD__L(VB(0), VB(coff[1]), s[0]);
     if (rank == 2) {
-        double a0 = CTD__L(vb[0], vb[coff[2]], s[1]);
-        double a1 = CTD__L(vb[coff[1]], vb[coff[3]], s[1]);
+        double a0 = CTD__L(VB(0), VB(coff[2]), s[1]);
+        double a1 = CTD__L(VB(coff[1]), VB(coff[3]), s[1]);
         return CTD__L(a0, a1, s[0]);
     }
     if (rank == 3) {
-        double a0 = CTD__L(vb[0], vb[coff[4]], s[2]);
-        double a1 = CTD__L(vb[coff[1]], vb[coff[5]], s[2]);
-        double a2 = CTD__L(vb[coff[2]], vb[coff[6]], s[2]);
-        double a3 = CTD__L(vb[coff[3]], vb[coff[7]], s[2]);
+        double a0 = CTD__L(VB(0), VB(coff[4]), s[2]);
+        double a1 = CTD__L(VB(coff[1]), VB(coff[5]), s[2]);
+        double a2 = CTD__L(VB(coff[2]), VB(coff[6]), s[2]);
+        double a3 = CTD__L(VB(coff[3]), VB(coff[7]), s[2]);
         double b0 = CTD__L(a0, a2, s[1]), b1 = CTD__L(a1, a3, s[1]);
         return CTD__L(b0, b1, s[0]);
     }
     {
-        double a0 = CTD__L(vb[0], vb[coff[8]], s[3]);
-        double a1 = CTD__L(vb[coff[1]], vb[coff[9]], s[3]);
-        double a2 = CTD__L(vb[coff[2]], vb[coff[10]], s[3]);
-        double a3 = CTD__L(vb[coff[3]], vb[coff[11]], s[3]);
-        double a4 = CTD__L(vb[coff[4]], vb[coff[12]], s[3]);
-        double a5 = CTD__L(vb[coff[5]], vb[coff[13]], s[3]);
-        double a6 = CTD__L(vb[coff[6]], vb[coff[14]], s[3]);
-        double a7 = CTD__L(vb[coff[7]], vb[coff[15]], s[3]);
+        double a0 = CTD__L(VB(0), VB(coff[8]), s[3]);
+        double a1 = CTD__L(VB(coff[1]), VB(coff[9]), s[3]);
+        double a2 = CTD__L(VB(coff[2]), VB(coff[10]), s[3]);
+        double a3 = CTD__L(VB(coff[3]), VB(coff[11]), s[3]);
+        double a4 = CTD__L(VB(coff[4]), VB(coff[12]), s[3]);
+        double a5 = CTD__L(VB(coff[5]), VB(coff[13]), s[3]);
+        double a6 = CTD__L(VB(coff[6]), VB(coff[14]), s[3]);
+        double a7 = CTD__L(VB(coff[7]), VB(coff[15]), s[3]);
         double b0 = CTD__L(a0, a4, s[2]), b1 = CTD__L(a1, a5, s[2]);
         double b2 = CTD__L(a2, a6, s[2]), b3 = CTD__L(a3, a7, s[2]);
         return CTD__L(CTD__L(b0, b2, s[1]), CTD__L(b1, b3, s[1]), s[0]);
     }
 }
+#undef VB
+
+/* How much of the layout a LIN kernel instance knows (a constant): LAY_ANY
+ * nothing; LAY_U every axis uniform with >= 2 nodes; LAY_UABS that and
+ * none relative (prepare_lookup picks the instance from the table's
+ * kern). */
+enum { LAY_ANY, LAY_U, LAY_UABS };
 
 /* Locates coordinate d: the clamp flag, the cell offset and fraction.
  * Returns 0, or -1 for a NaN coordinate. */
 static CTD__INLINE int axis_cell(const ctd_table *t, int d, const double *coords, double *xc,
-                                 double *wv, size_t *base, double *s, unsigned *flags)
+                                 double *wv, size_t *base, double *s, unsigned *flags,
+                                 const int lay)
 {
     const ctd__axis_impl *a = &t->axes[d];
     double x = coords[d];
     size_t i;
-    if (a->rel_n > 0) {
+    if (lay != LAY_UABS && a->rel_n > 0) {
         double f;
         if (a->rel_share) {
             /* The reference axis, already located, spans the knots:
@@ -1171,7 +1121,7 @@ static CTD__INLINE int axis_cell(const ctd_table *t, int d, const double *coords
             double y = xc[a->rel_axis];
             f = !(y > a->rel_x[0])             ? a->rel_y[0]
                 : y >= a->rel_x[a->rel_n - 1] ? a->rel_y[a->rel_n - 1]
-                                               : rel_on_interval(a, y, wv[a->rel_axis]);
+                                               : ctd__rel_on_interval(a, y, wv[a->rel_axis]);
         } else {
             double y = coords[a->rel_axis];
             if (isnan(y))
@@ -1181,7 +1131,8 @@ static CTD__INLINE int axis_cell(const ctd_table *t, int d, const double *coords
             else if (y >= a->rel_x[a->rel_n - 1])
                 f = a->rel_y[a->rel_n - 1];
             else if (a->rel_uniform)
-                f = rel_on_interval(a, y, rel_warp_fast(a, y));
+                f = ctd__rel_on_interval(a, y, ctd__warp_k(a->rel_warp, a->rel_warp_a, y,
+                                                           a->rel_wkind));
             else
                 f = ctd__rel_factor(a, y);
         }
@@ -1199,14 +1150,23 @@ static CTD__INLINE int axis_cell(const ctd_table *t, int d, const double *coords
         *flags |= 1u << d;
     }
     xc[d] = x;
-    locate(a, x, &i, &s[d], &wv[d]);
+    if (lay == LAY_ANY)
+        ctd__locate(a, x, &i, &s[d], &wv[d]);
+    else
+        i = ctd__uniform_cell(a, wv[d] = ctd__axis_warp(a, x), &s[d]);
     *base += i * t->stride[d];
     return 0;
 }
 
-/* The lookup of channels ch[0..nk-1] (all channels when ch is NULL). */
-static CTD__INLINE int eval_rank(const ctd_table *t, const double *coords, double *out,
-                                 unsigned *clamped, const int rank, const int *ch, int nk)
+/* The multilinear lookup of channels ch[0..nk-1] (all channels when ch is
+ * NULL; ch[c] < 0 reads 0): the one source of every LIN kernel, one
+ * instance per rank, layout (lay) and element type (f32), so that the
+ * loops over axes and corners unroll and what the layout settles costs
+ * nothing.  Every instance does the same arithmetic in the same order, so
+ * they agree bit for bit (tests/test_table.c). */
+static CTD__INLINE int eval_lin(const ctd_table *t, const double *coords, double *out,
+                                unsigned *clamped, const int rank, const int *ch, int nk,
+                                const int f32, const int lay)
 {
     double s[CTD_MAX_RANK] = {0.0};
     double xc[CTD_MAX_RANK] = {0.0}, wv[CTD_MAX_RANK] = {0.0}; /* read only when set */
@@ -1214,13 +1174,13 @@ static CTD__INLINE int eval_rank(const ctd_table *t, const double *coords, doubl
     unsigned flags = 0;
     int c, bad;
 
-    bad = axis_cell(t, 0, coords, xc, wv, &base, s, &flags);
+    bad = axis_cell(t, 0, coords, xc, wv, &base, s, &flags, lay);
     if (rank > 1)
-        bad |= axis_cell(t, 1, coords, xc, wv, &base, s, &flags);
+        bad |= axis_cell(t, 1, coords, xc, wv, &base, s, &flags, lay);
     if (rank > 2)
-        bad |= axis_cell(t, 2, coords, xc, wv, &base, s, &flags);
+        bad |= axis_cell(t, 2, coords, xc, wv, &base, s, &flags, lay);
     if (rank > 3)
-        bad |= axis_cell(t, 3, coords, xc, wv, &base, s, &flags);
+        bad |= axis_cell(t, 3, coords, xc, wv, &base, s, &flags, lay);
     if (bad) {
         for (c = 0; c < nk; c++)
             out[c] = 0.0;
@@ -1235,7 +1195,7 @@ static CTD__INLINE int eval_rank(const ctd_table *t, const double *coords, doubl
             out[c] = 0.0;
             continue;
         }
-        r = reduce(t->values + base + k, t->coff, s, rank);
+        r = reduce(t->values, base + (size_t)k, t->coff, s, rank, f32);
         if (t->enc[k] != CTD_ENC_IDENTITY)
             r = ctd__decode(t->enc[k], r);
         out[c] = isfinite(r) ? r : 0.0;
@@ -1245,147 +1205,34 @@ static CTD__INLINE int eval_rank(const ctd_table *t, const double *coords, doubl
     return CTD_OK;
 }
 
-/* A cheap warp inline (warp_cheap). */
-static CTD__INLINE double cheap_warp(int warp, double a, double x)
-{
-    if (warp == CTD_WARP_RATIONAL)
-        return x < INFINITY ? x / (x + a) : 1.0;
-    if (warp == CTD_WARP_RECIPROCAL)
-        return -1.0 / (x + a);
-    return x;
-}
+/* The LIN instance of the table's kernel at rank RANK. */
+#define LIN_KERN(RANK, CH, NK, F32)                                                      \
+    switch (t->kern) {                                                                   \
+    case CTD__KERN_LIN_UABS:                                                             \
+        return eval_lin(t, coords, out, clamped, RANK, CH, NK, F32, LAY_UABS);           \
+    case CTD__KERN_LIN_U:                                                                \
+        return eval_lin(t, coords, out, clamped, RANK, CH, NK, F32, LAY_U);              \
+    default:                                                                             \
+        return eval_lin(t, coords, out, clamped, RANK, CH, NK, F32, LAY_ANY);            \
+    }
 
-/* g1 on the layout g1_layout_fast accepts: the generic lookup written out
- * for it, with the same arithmetic in the same order, so the two agree
- * bit for bit (tests/test_table.c). */
-static CTD__INLINE int g1_fast(const ctd_table *t, const double *coords, double *out, unsigned *clamped)
-{
-    const ctd__axis_impl *A = &t->axes[0], *B = &t->axes[1];
-    double p = coords[0], x = coords[1], wp, f, s0, s1, r;
-    const double *vb;
-    size_t i, j;
-    unsigned flags = 0;
-
-    if (!(p >= A->clamp_lo)) {
-        if (isnan(p))
-            goto nan;
-        p = A->clamp_lo;
-        flags = 1u;
-    } else if (p > A->clamp_hi) {
-        p = A->clamp_hi;
-        flags = 1u;
-    }
-    wp = cheap_warp(A->warp, A->warp_a, p);
-    i = ctd__uniform_cell(A, wp, &s0);
-    if (B->rel_share) {
-        f = !(p > B->rel_x[0])             ? B->rel_y[0]
-            : p >= B->rel_x[B->rel_n - 1] ? B->rel_y[B->rel_n - 1]
-                                           : rel_on_interval(B, p, wp);
-    } else {
-        double y = coords[0];
-        f = !(y > B->rel_x[0])             ? B->rel_y[0]
-            : y >= B->rel_x[B->rel_n - 1] ? B->rel_y[B->rel_n - 1]
-                                           : rel_on_interval(B, y,
-                                                             cheap_warp(B->rel_warp,
-                                                                        B->rel_warp_a, y));
-    }
-    x /= f;
-    if (!(x >= B->clamp_lo)) {
-        if (isnan(coords[1]))
-            goto nan;
-        x = isnan(x) ? B->clamp_hi : B->clamp_lo;
-        flags |= 2u;
-    } else if (x > B->clamp_hi) {
-        x = B->clamp_hi;
-        flags |= 2u;
-    }
-    j = ctd__uniform_cell(B, x < INFINITY ? x / (x + B->warp_a) : 1.0, &s1);
-    vb = t->values + i * t->stride[0] + j * t->stride[1] + t->kch[0];
-    r = CTD__L(CTD__L(vb[0], vb[t->coff[2]], s1), CTD__L(vb[t->coff[1]], vb[t->coff[3]], s1),
-               s0);
-    *out = isfinite(r) ? r : 0.0;
-    if (clamped)
-        *clamped = flags;
-    return CTD_OK;
-nan:
-    *out = 0.0;
-    if (clamped)
-        *clamped = CTD_CLAMP_INVALID;
-    return CTD_E_INVAL;
-}
-
-/* Coordinate d of uniform_fast's layout: clamp flag, cell offset, fraction.
- * 0, or -1 for NaN. */
-static CTD__INLINE int uniform_axis(const ctd_table *t, int d, double x, size_t *base,
-                                    double *s, unsigned *flags)
-{
-    const ctd__axis_impl *a = &t->axes[d];
-    if (!(x >= a->clamp_lo)) {
-        if (isnan(x))
-            return -1;
-        x = a->clamp_lo;
-        *flags |= 1u << d;
-    } else if (x > a->clamp_hi) {
-        x = a->clamp_hi;
-        *flags |= 1u << d;
-    }
-    *base += ctd__uniform_cell(a, warp_fast(a, x), s) * t->stride[d];
-    return 0;
-}
-
-/* renorm (rank 3, one channel) and conv (rank 4, three adjacent channels)
- * on uniform absolute layouts: eval_rank's arithmetic in its order, the
- * channels of a corner read together. */
-static CTD__INLINE int uniform_fast(const ctd_table *t, const double *coords, double *out,
-                                    unsigned *clamped, const int rank, const int nk)
-{
-    double s[4] = {0.0, 0.0, 0.0, 0.0};
-    size_t base = 0;
-    unsigned flags = 0;
-    const size_t *co = t->coff;
-    const double *vb;
-    int bad, c;
-    bad = uniform_axis(t, 0, coords[0], &base, &s[0], &flags);
-    bad |= uniform_axis(t, 1, coords[1], &base, &s[1], &flags);
-    bad |= uniform_axis(t, 2, coords[2], &base, &s[2], &flags);
-    if (rank > 3)
-        bad |= uniform_axis(t, 3, coords[3], &base, &s[3], &flags);
-    if (bad) {
-        for (c = 0; c < nk; c++)
-            out[c] = 0.0;
-        if (clamped)
-            *clamped = CTD_CLAMP_INVALID;
-        return CTD_E_INVAL;
-    }
-    vb = t->values + base + t->kch[0];
-    for (c = 0; c < nk; c++) {
-        double r = reduce(vb + c, co, s, rank);
-        out[c] = isfinite(r) ? r : 0.0;
-    }
-    if (clamped)
-        *clamped = flags;
-    return CTD_OK;
-}
-
-/* One instance per rank, so that the loops over axes and corners unroll. */
+/* Every channel of one point through the table's kernel. */
 static CTD__INLINE int eval_one(const ctd_table *t, const double *coords, double *out,
-                                unsigned *clamped)
+                                unsigned *clamped, const int f32)
 {
-    if (t->cubic3) return ctd__eval_cubic3(t, coords, out, clamped, NULL, t->nch);
-    if (t->any_cubic) return ctd__eval_cubic(t, coords, out, clamped);
-    if (t->fast_all) {
-        /* a kernel whose channels are all the table's, in order */
-        if (t->fast == CTD__KIND_G1)
-            return g1_fast(t, coords, out, clamped);
-        if (t->fast == CTD__KIND_RENORM)
-            return uniform_fast(t, coords, out, clamped, 3, 1);
-        return uniform_fast(t, coords, out, clamped, 4, 3);
-    }
+    if (t->kern == CTD__KERN_CUBIC3)
+        return ctd__eval_cubic3(t, coords, out, clamped, NULL, t->nch);
+    if (t->kern == CTD__KERN_CUBIC)
+        return ctd__eval_cubic(t, coords, out, clamped);
     switch (t->rank) {
-    case 1: return eval_rank(t, coords, out, clamped, 1, NULL, t->nch);
-    case 2: return eval_rank(t, coords, out, clamped, 2, NULL, t->nch);
-    case 3: return eval_rank(t, coords, out, clamped, 3, NULL, t->nch);
-    default: return eval_rank(t, coords, out, clamped, 4, NULL, t->nch);
+    case 1:
+        /* (rank 1 has no relative axis: LIN_U is LIN_UABS) */
+        if (t->kern == CTD__KERN_LIN_UABS)
+            return eval_lin(t, coords, out, clamped, 1, NULL, t->nch, f32, LAY_UABS);
+        return eval_lin(t, coords, out, clamped, 1, NULL, t->nch, f32, LAY_ANY);
+    case 2: LIN_KERN(2, NULL, t->nch, f32)
+    case 3: LIN_KERN(3, NULL, t->nch, f32)
+    default: LIN_KERN(4, NULL, t->nch, f32)
     }
 }
 
@@ -1394,7 +1241,32 @@ int ctd_table_eval(const ctd_table *t, const double *coords, double *out,
 {
     if (t == NULL || coords == NULL || out == NULL)
         return CTD_E_INVAL;
-    return eval_one(t, coords, out, clamped);
+    return t->vf32 ? eval_one(t, coords, out, clamped, 1) : eval_one(t, coords, out, clamped, 0);
+}
+
+/* Points k = 0..n-1 at coords + k rank, or (cols) coordinate d of point k
+ * at cols[d][k]. */
+static CTD__INLINE int eval_many(const ctd_table *t, size_t n, const double *coords,
+                                 const double *const *cols, double *out, unsigned *clamped,
+                                 const int f32)
+{
+    size_t k;
+    int d, rank = t->rank, status = CTD_OK;
+    for (k = 0; k < n; k++) {
+        double x[CTD_MAX_RANK];
+        const double *xk = coords + k * (size_t)rank;
+        unsigned f;
+        if (cols != NULL) {
+            for (d = 0; d < rank; d++)
+                x[d] = cols[d][k];
+            xk = x;
+        }
+        if (eval_one(t, xk, out + k * (size_t)t->nch, &f, f32) != CTD_OK)
+            status = CTD_E_INVAL;
+        if (clamped)
+            clamped[k] = f;
+    }
+    return status;
 }
 
 int ctd_table_eval_batch(const ctd_table *t, size_t n, const double *coords,
@@ -1404,7 +1276,7 @@ int ctd_table_eval_batch(const ctd_table *t, size_t n, const double *coords,
     int status = CTD_OK;
     if (t == NULL || (n > 0 && (coords == NULL || out == NULL)))
         return CTD_E_INVAL;
-    if (t->cubic3) {
+    if (t->kern == CTD__KERN_CUBIC3) {
         for (k = 0; k < n; k += CTD__CUBIC3_BLOCK) {
             int m = n - k < CTD__CUBIC3_BLOCK ? (int)(n - k) : CTD__CUBIC3_BLOCK;
             if (ctd__eval_cubic3_block(t, m, coords + 3 * k, out + k * (size_t)t->nch,
@@ -1413,14 +1285,8 @@ int ctd_table_eval_batch(const ctd_table *t, size_t n, const double *coords,
         }
         return status;
     }
-    for (k = 0; k < n; k++) {
-        unsigned f;
-        if (eval_one(t, coords + k * (size_t)t->rank, out + k * (size_t)t->nch, &f) != CTD_OK)
-            status = CTD_E_INVAL;
-        if (clamped)
-            clamped[k] = f;
-    }
-    return status;
+    return t->vf32 ? eval_many(t, n, coords, NULL, out, clamped, 1)
+                   : eval_many(t, n, coords, NULL, out, clamped, 0);
 }
 
 int ctd_table_eval_columns(const ctd_table *t, size_t n, const double *const *cols,
@@ -1434,7 +1300,7 @@ int ctd_table_eval_columns(const ctd_table *t, size_t n, const double *const *co
     for (d = 0; d < rank && n > 0; d++)
         if (cols[d] == NULL)
             return CTD_E_INVAL;
-    if (t->cubic3) {
+    if (t->kern == CTD__KERN_CUBIC3) {
         for (k = 0; k < n; k += CTD__CUBIC3_BLOCK) {
             int m = n - k < CTD__CUBIC3_BLOCK ? (int)(n - k) : CTD__CUBIC3_BLOCK;
             const double *x[3];
@@ -1446,23 +1312,24 @@ int ctd_table_eval_columns(const ctd_table *t, size_t n, const double *const *co
         }
         return status;
     }
-    for (k = 0; k < n; k++) {
-        double x[CTD_MAX_RANK];
-        unsigned f;
-        for (d = 0; d < rank; d++)
-            x[d] = cols[d][k];
-        if (eval_one(t, x, out + k * (size_t)t->nch, &f) != CTD_OK)
-            status = CTD_E_INVAL;
-        if (clamped)
-            clamped[k] = f;
-    }
-    return status;
+    return t->vf32 ? eval_many(t, n, NULL, cols, out, clamped, 1)
+                   : eval_many(t, n, NULL, cols, out, clamped, 0);
 }
 
-/* The typed lookups that no kernel covers. */
-/* Kept out of line: inlined, it would crowd the kernels' registers. */
-static CTD__NOINLINE int typed_slow(const ctd_table *t, int kind, const double *coords, double *out,
-                      unsigned *clamped)
+/* The typed lookup of a table of its kind: the table's kernel for the
+ * kind's channels (the kinds fix the rank: one instance each). */
+static CTD__INLINE int typed_kern(const ctd_table *t, int kind, const double *coords,
+                                  double *out, unsigned *clamped, const int f32)
+{
+    if (kind == CTD__KIND_G1)
+        LIN_KERN(2, t->kch, 1, f32)
+    if (kind == CTD__KIND_RENORM)
+        LIN_KERN(3, t->kch, 1, f32)
+    LIN_KERN(4, t->kch, 3, f32)
+}
+
+int ctd__typed_eval(const ctd_table *t, int kind, const double *coords, double *out,
+                    unsigned *clamped)
 {
     int k, nk = kind == CTD__KIND_CONV ? 3 : 1;
     if (t == NULL || t->kind != kind || t->kch[0] < 0 ||
@@ -1473,39 +1340,15 @@ static CTD__NOINLINE int typed_slow(const ctd_table *t, int kind, const double *
             *clamped = 0;
         return t == NULL || t->kind != kind ? CTD_E_INVAL : CTD_E_NOTFOUND;
     }
-    if (t->cubic3)
+    if (t->kern == CTD__KERN_CUBIC3)
         return ctd__eval_cubic3(t, coords, out, clamped, t->kch, nk);
-    if (t->any_cubic) {
+    if (t->kern == CTD__KERN_CUBIC) {
         double v[CTD_MAX_CHANNELS];
-        int rc = eval_one(t, coords, v, clamped);
+        int rc = ctd__eval_cubic(t, coords, v, clamped);
         for (k = 0; k < nk; k++)
             out[k] = rc == CTD_OK && t->kch[k] >= 0 ? v[t->kch[k]] : 0.0;
         return rc;
     }
-    /* The kinds fix the rank: one specialised instance each. */
-    if (kind == CTD__KIND_G1)
-        return eval_rank(t, coords, out, clamped, 2, t->kch, 1);
-    if (kind == CTD__KIND_RENORM)
-        return eval_rank(t, coords, out, clamped, 3, t->kch, 1);
-    return eval_rank(t, coords, out, clamped, 4, t->kch, 3);
-}
-
-int ctd__typed_eval(const ctd_table *t, int kind, const double *coords, double *out,
-                    unsigned *clamped)
-{
-    if (t != NULL && t->fast == kind) {
-        if (kind == CTD__KIND_G1)
-            return g1_fast(t, coords, out, clamped);
-        if (kind == CTD__KIND_RENORM)
-            return uniform_fast(t, coords, out, clamped, 3, 1);
-        if (t->kch[2] == t->kch[0] + 2)
-            return uniform_fast(t, coords, out, clamped, 4, 3);
-        {
-            /* conv without resid: two channels, resid reads 0 */
-            int rc = uniform_fast(t, coords, out, clamped, 4, 2);
-            out[2] = 0.0;
-            return rc;
-        }
-    }
-    return typed_slow(t, kind, coords, out, clamped);
+    return t->vf32 ? typed_kern(t, kind, coords, out, clamped, 1)
+                   : typed_kern(t, kind, coords, out, clamped, 0);
 }

@@ -6,77 +6,16 @@
 #define CTD_TABLE_IMPL_H
 
 #include "ctd.h"
+#include "runtime/axis.h"
 #include "runtime/fastmath.h"
 
 #include <math.h>
-
-#if defined(__GNUC__)
-#define CTD__INLINE __attribute__((always_inline)) inline
-#define CTD__NOINLINE __attribute__((noinline))
-#define CTD__UNLIKELY(x) __builtin_expect(!!(x), 0)
-#define CTD__LIKELY(x) __builtin_expect(!!(x), 1)
-#else
-#define CTD__INLINE inline
-#define CTD__NOINLINE
-#define CTD__UNLIKELY(x) (x)
-#define CTD__LIKELY(x) (x)
-#endif
 
 #define CTD__MAX_NAME 255u          /* bytes in an id, name, unit or key  */
 #define CTD__MAX_VALUE 65535u       /* bytes in a metadata value           */
 #define CTD__MAX_META 4096u         /* metadata entries per table          */
 #define CTD__MAX_KNOTS 65536u       /* knots of a relative axis            */
 #define CTD__DEFAULT_MAX_VALUES ((uint64_t)1 << 31)
-
-typedef struct ctd__axis_impl {
-    char *name, *unit;
-    int warp;
-    double warp_a;
-    size_t n;
-    double *nodes;   /* physical positions                       */
-    double *wnodes;  /* w(nodes), the interpolation coordinates   */
-    double clamp_lo, clamp_hi;
-    int rel_axis;    /* -1 when absolute                          */
-    size_t rel_n;
-    double *rel_x, *rel_y;
-    /* Knot search accelerator: bucket b of width 1/rel_inv_bw from rel_x[0]
-     * starts in knot interval rel_bucket[b]; rel_nb buckets. */
-    uint32_t *rel_bucket;
-    size_t rel_nb;
-    double rel_inv_bw;
-    /* Knots uniform in rel_warp (rel_uniform = 1): the knot interval is
-     * computed from u = warp(y), (u - rel_u0) * rel_inv_du; rel_share = 1
-     * when that warp and range are those of the reference axis, so that its
-     * warped coordinate is reused.  rel_slope[j] = dy/dx on interval j. */
-    int rel_uniform, rel_share, rel_warp;
-    double rel_warp_a, rel_u0, rel_inv_du;
-    double *rel_slope;
-    /* Non-uniform axes (n >= 3): bucket b of width 1/cell_inv_bw in w from
-     * wnodes[0] starts in cell cell_bucket[b]; cell_nb buckets (table.c).
-     * cell_fine = 1 when no bucket is wider than the narrowest cell, so
-     * that a bucket holds at most one node and the cell is its first cell
-     * or the next. */
-    uint32_t *cell_bucket;
-    size_t cell_nb;
-    double cell_inv_bw;
-    double cell_bmax; /* cell_nb - 1, as a double */
-    int cell_fine;
-    /* Cubic axes with cell_fine: the warped node inside bucket b (+inf if
-     * none), so that the cell of w is cell_bucket[b] + (w >= cell_next[b])
-     * (src/runtime/cubic.c); NULL otherwise. */
-    double *cell_next;
-    int cell_exact;  /* ... and no node near a bucket edge: the cell of w is
-                        exactly that, unchecked (table.c cell_exact_count) */
-    /* Cubic non-uniform axes: for the stencil starting at node j, its four
-     * warped nodes w_j..w_{j+3} at lag_rden[8 j .. 8 j + 3] and their
-     * reciprocal Lagrange denominators 1 / prod_{k != m} (w_m - w_k) at
-     * lag_rden[8 j + 4 + m - j] (one cache line per stencil, src/runtime/cubic.c);
-     * NULL otherwise. */
-    double *lag_rden;
-    int interp;      /* 1 linear, 3 cubic (format 1.1)            */
-    int uniform;     /* wnodes equally spaced: direct cell index  */
-    double w0, inv_dw, gmax; /* gmax = n - 1 */
-} ctd__axis_impl;
 
 typedef struct ctd__meta {
     char *key, *value;
@@ -87,21 +26,29 @@ struct ctd_table {
     int dtype, rank, nch;
     char *channels[CTD_MAX_CHANNELS];
     int enc[CTD_MAX_CHANNELS]; /* enum ctd_encoding per channel */
-    int any_cubic;   /* some axis has interp 3: ctd__eval_cubic */
-    int cubic3;      /* ... and ctd__eval_cubic3 applies            */
+    int any_cubic;   /* some axis has interp 3 (format 1.1)          */
+    /* The lookup kernel (CTD__KERN_*), chosen from the layout alone (rank,
+     * interpolation orders, uniformity, relative axes) when the table is
+     * made or loaded; every lookup, generic or typed, runs it. */
+    int kern;
     /* Typed lookups (ctd_g1_eval, ...): kind is CTD__KIND_* when the id,
      * rank and channels are those the typed lookup needs; kch[] are the
-     * channels it returns, in its order (-1: absent, reads 0). */
+     * channels it returns, in its order (-1: absent, reads 0).  Only the
+     * typed API's argument check uses it, never the kernel choice. */
     int kind;
     int kch[3];
-    int fast;        /* CTD__KIND_* of the hand-written kernel for the layout, or 0 */
-    int fast_all;    /* ... and it returns every channel in order: generic
-                        lookups (ctd_table_eval, batch, columns) use it too */
     ctd__axis_impl axes[CTD_MAX_RANK];
-    size_t stride[CTD_MAX_RANK]; /* in doubles, channel stride 1 */
+    size_t stride[CTD_MAX_RANK]; /* in values, channel stride 1 */
     size_t coff[1u << CTD_MAX_RANK]; /* offset of cell corner k: bit d = axis d (0 for 1-node axes) */
     size_t nvalues;
-    double *values;
+    /* The nvalues values, as float when vf32, else as double.  An f32
+     * table is held as float once its values are those of a file: loaded,
+     * or rounded by ctd__table_quantize; while it is being filled (from
+     * ctd_table_create) it is held as double, as f64 tables always are.
+     * Lookups widen each value as they load it (ctd__ld: exact), so their
+     * results do not depend on it; f32 halves the memory they read. */
+    void *values;
+    int vf32;
     ctd__meta *meta; /* sorted by key, bytewise */
     size_t nmeta, meta_cap;
 };
@@ -120,36 +67,30 @@ int ctd__table_create(ctd_table **out, const char *id, int dtype, int rank,
                       char *why, size_t whylen);
 
 /* Rounds the values of an f32 table to float, so that what is measured is
- * what a file holds.  Values are owned through a const handle by design:
- * only generators, before sharing, call it. */
+ * what a file holds, and holds them as float (vf32) when every one is
+ * finite and within float's range (else they stay double, and the writer
+ * rejects the table, as it always did).  Values are owned through a const
+ * handle by design: only generators, before sharing, call it.  Out of
+ * memory for the float copy, the rounded values stay double. */
 void ctd__table_quantize(const ctd_table *t);
 
-/* The factor f(y) of a relative axis (rel_n > 0): piecewise linear through
- * its knots, constant beyond the ends; O(1) through the knot buckets. */
-double ctd__rel_factor(const ctd__axis_impl *a, double y);
+/* Replaces the values of table t by zeroed storage of its element type
+ * (float for an f32 table): the reader, which then fills it.  0 or
+ * CTD_E_NOMEM (the table unchanged). */
+int ctd__table_hold_native(ctd_table *t);
 
-/* The weights of one axis at a clamped coordinate x (spec 7.2): m = 1
- * node on a one-node axis, the 4-node Lagrange stencil from j0 on a cubic
- * axis of n >= 4 nodes (cell: the stencil index of the cell's first node),
- * else the 2 nodes of the cell.  src/runtime/cubic.c; src/runtime/brdf.c builds its
- * slices with it. */
-typedef struct ctd__stencil {
-    size_t j0;
-    int m;
-    int cell;
-    double wt[4];
-} ctd__stencil;
-void ctd__axis_stencil(const ctd__axis_impl *a, double x, ctd__stencil *st);
-
-/* The cubic Lagrange weights on equally spaced nodes 0, 1, 2, 3 at u: no
- * divisions, exact (0 or 1) at the nodes (src/runtime/cubic.c, src/runtime/brdf.c). */
-static CTD__INLINE void ctd__lagrange4_uniform(double u, double *wt)
+/* Value i of storage v held as float (f32, a constant where the caller is
+ * specialised) or double, widened to double: exact, so that a kernel's
+ * arithmetic, and its result, is the same for either. */
+static CTD__INLINE double ctd__ld(const void *v, size_t i, const int f32)
 {
-    double u1 = u - 1.0, u2 = u - 2.0, u3 = u - 3.0;
-    wt[0] = -(u1 * u2 * u3) * (1.0 / 6.0);
-    wt[1] = u * u2 * u3 * 0.5;
-    wt[2] = -(u * u1 * u3) * 0.5;
-    wt[3] = u * u1 * u2 * (1.0 / 6.0);
+    return f32 ? (double)((const float *)v)[i] : ((const double *)v)[i];
+}
+
+/* Value i of a table, as double. */
+static CTD__INLINE double ctd__value(const ctd_table *t, size_t i)
+{
+    return t->vf32 ? ctd__ld(t->values, i, 1) : ctd__ld(t->values, i, 0);
 }
 
 /* The channel value of stored value v under an encoding (spec 5.6). */
@@ -166,58 +107,18 @@ static CTD__INLINE double ctd__decode_inline(int encoding, double v)
     }
 }
 
-/* Cell and fraction on a uniform axis from the warped coordinate w:
- * g = (w - w_0)/dw, i = floor(g) limited to the last cell, s = g - i. */
-static CTD__INLINE size_t ctd__uniform_cell(const ctd__axis_impl *a, double w, double *frac)
-{
-    double g = (w - a->w0) * a->inv_dw;
-    long last = (long)a->n - 2, i;
-    if (!(g > 0.0))
-        g = 0.0;
-    if (g > a->gmax)
-        g = a->gmax;
-    i = (long)g;
-    if (i > last)
-        i = last;
-    *frac = g - (double)i; /* in [0, 1]: g was limited to [0, n - 1] */
-    return (size_t)i;
-}
-
-/* The cell of x (warped: w) on an axis without uniform spacing: the last
- * node <= x, limited to the last cell.  The bucket of w gives a first
- * guess; on a fine bucketing (cell_fine) one conditional step, without a
- * branch, makes it right, and a walk over the nodes (taken only when
- * rounding put w in a neighbouring bucket, or the bucketing is coarse)
- * checks it, so the result is that of a bisection over the nodes, in O(1). */
-static CTD__INLINE size_t ctd__search_cell(const ctd__axis_impl *a, double x, double w)
-{
-    size_t i, last = a->n - 2;
-    if (a->cell_nb > 0) {
-        double g = (w - a->wnodes[0]) * a->cell_inv_bw;
-        g = g > 0.0 ? g : 0.0; /* also NaN */
-        g = g < a->cell_bmax ? g : a->cell_bmax;
-        i = a->cell_bucket[(long)g];
-        i += (size_t)((i < last) & (a->nodes[i + 1] <= x));
-        if (CTD__UNLIKELY(a->nodes[i] > x || (a->nodes[i + 1] <= x && i < last) ||
-                          !a->cell_fine)) {
-            while (i > 0 && a->nodes[i] > x)
-                i--;
-            while (i < last && a->nodes[i + 1] <= x)
-                i++;
-        }
-        return i;
-    } else {
-        size_t lo = 0, hi = a->n - 1;
-        while (hi - lo > 1) {
-            size_t mid = lo + (hi - lo) / 2;
-            if (a->nodes[mid] <= x)
-                lo = mid;
-            else
-                hi = mid;
-        }
-        return lo;
-    }
-}
+/* Lookup kernels, by layout (table.c prepare_lookup):
+ *   CUBIC3   rank 3, every axis cubic with >= 4 nodes, none relative:
+ *            ctd__eval_cubic3 and its blocks (cubic.c);
+ *   CUBIC    some other axis cubic: ctd__eval_cubic (cubic.c);
+ *   LIN_UABS multilinear, every axis uniform in w with >= 2 nodes and
+ *            absolute: cells computed, no search, no relative factors;
+ *   LIN_U    ... every axis uniform with >= 2 nodes, some relative;
+ *   LIN      any other multilinear table.
+ * The LIN kernels are one source (table.c eval_lin) instantiated per
+ * layout, rank and element type. */
+enum { CTD__KERN_LIN = 0, CTD__KERN_LIN_U, CTD__KERN_LIN_UABS, CTD__KERN_CUBIC,
+       CTD__KERN_CUBIC3 };
 
 /* The lookup of a table with some cubic axis (any_cubic), src/runtime/cubic.c:
  * same contract, clamping, flags and NaN handling as the multilinear one. */
@@ -252,11 +153,6 @@ void ctd__say(char *why, size_t whylen, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)))
 #endif
     ;
-
-/* Warp w(x) of enum ctd_warp with parameter a, and its inverse.  Shared by
- * the lookups and the generators. */
-double ctd__warp(int warp, double a, double x);
-double ctd__warp_inv(int warp, double a, double w);
 
 /* The typed lookup behind ctd_g1_eval, ctd_renorm_eval and ctd_conv_eval.
  * A table has a kind when its id and rank are those of the typed lookup

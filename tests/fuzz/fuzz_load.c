@@ -55,8 +55,11 @@ static void probe(const ctd_table *t)
         prod *= ax[d].n;
     }
     check(ctd_table_value_count(t) == prod * (size_t)nch, "value count");
-    for (k = 0; k < ctd_table_value_count(t); k++)
-        check(isfinite(ctd_table_values_const(t)[k]), "stored value not finite");
+    for (k = 0; k < ctd_table_value_count(t); k++) {
+        double v = NAN;
+        check(ctd_table_values_copy(t, k, 1, &v) == CTD_OK && isfinite(v),
+              "stored value not finite");
+    }
     for (c = 0; c < nch; c++) {
         int e = ctd_table_encoding(t, c);
         check(ctd_table_channel(t, c) != NULL &&
@@ -116,8 +119,13 @@ static void same_table(const ctd_table *a, const ctd_table *b)
     for (d = 0; d < ctd_table_nchannels(a); d++)
         check(ctd_table_encoding(a, d) == ctd_table_encoding(b, d), "encodings");
     check(ctd_table_value_count(a) == ctd_table_value_count(b), "value count");
-    check(memcmp(ctd_table_values_const(a), ctd_table_values_const(b),
-                 ctd_table_value_count(a) * sizeof(double)) == 0, "values");
+    for (k = 0; k < ctd_table_value_count(a); k++) {
+        double va = NAN, vb = NAN;
+        check(ctd_table_values_copy(a, k, 1, &va) == CTD_OK &&
+                  ctd_table_values_copy(b, k, 1, &vb) == CTD_OK &&
+                  memcmp(&va, &vb, sizeof va) == 0,
+              "values");
+    }
     for (d = 0; d < ctd_table_rank(a); d++) {
         ctd_axis x = {0}, y = {0};
         ctd_table_axis(a, d, &x);

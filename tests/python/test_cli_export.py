@@ -79,8 +79,11 @@ int main(int argc, char **argv)
             }
         }
         printf("values %lu", (unsigned long)ctd_table_value_count(t));
-        for (i = 0; i < ctd_table_value_count(t); i++)
-            printf(" %.17g", ctd_table_values_const(t)[i]);
+        for (i = 0; i < ctd_table_value_count(t); i++) {
+            double v = 0.0;
+            ctd_table_values_copy(t, i, 1, &v);
+            printf(" %.17g", v);
+        }
         printf("\n");
     }
     ctd_file_free(f);

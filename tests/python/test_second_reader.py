@@ -50,6 +50,7 @@ def lib():
                                  ctypes.POINTER(CAxis), I, ctypes.POINTER(ctypes.c_char_p)]),
         "ctd_table_values": (ctypes.POINTER(D), [P]),
         "ctd_table_values_const": (ctypes.POINTER(D), [P]),
+        "ctd_table_values_copy": (I, [P, S, S, ctypes.POINTER(D)]),
         "ctd_table_value_count": (S, [P]), "ctd_table_id": (ctypes.c_char_p, [P]),
         "ctd_table_dtype": (I, [P]), "ctd_table_rank": (I, [P]),
         "ctd_table_nchannels": (I, [P]), "ctd_table_channel": (ctypes.c_char_p, [P, I]),
@@ -110,7 +111,9 @@ def lib_tables(L, f):
             key, val = ctypes.c_char_p(), ctypes.c_char_p()
             assert L.ctd_table_meta_at(t, k, ctypes.byref(key), ctypes.byref(val)) == 0
             meta.append((key.value.decode(), val.value.decode("utf-8")))
-        v = L.ctd_table_values_const(t)
+        nv = L.ctd_table_value_count(t)
+        v = (ctypes.c_double * nv)()  # as double, however the table holds them (f32: float)
+        assert L.ctd_table_values_copy(t, 0, nv, v) == 0
         nch = L.ctd_table_nchannels(t)
         out.append(cr.Table(L.ctd_table_id(t).decode(), L.ctd_table_dtype(t), axes,
                             [L.ctd_table_channel(t, c).decode() for c in range(nch)],

@@ -126,8 +126,10 @@ class Table:
     def values(self):
         """Copy of the node values, shape axes + (channels,)."""
         n = L.ctd_table_value_count(self._ptr)
-        p = ctypes.cast(L.ctd_table_values_const(self._ptr), L.c_double_p)
-        return np.ctypeslib.as_array(p, shape=(n,)).copy().reshape(self.shape)
+        out = np.empty(n, dtype=np.float64)
+        # a copy as double, whether the table holds float (f32) or double
+        L.check(L.ctd_table_values_copy(self._ptr, 0, n, out.ctypes.data), "ctd_table_values_copy")
+        return out.reshape(self.shape)
 
     def __repr__(self):
         return "<ctd.Table %r axes=%s channels=%s>" % (
@@ -239,7 +241,9 @@ def _copy(t):
         n = L.ctd_table_value_count(t._ptr)
         if n != L.ctd_table_value_count(new):
             raise L.CtdError(-8, "copy of table %r" % t.id)
-        ctypes.memmove(L.ctd_table_values(new), L.ctd_table_values_const(t._ptr), 8 * n)
+        # the new table, being filled, holds double; t may hold float (f32)
+        L.check(L.ctd_table_values_copy(t._ptr, 0, n, L.ctd_table_values(new)),
+                "ctd_table_values_copy")
         for key, value in t.meta.items():
             L.check(L.ctd_table_meta_set(new, L.enc(key), L.enc(value)), "ctd_table_meta_set")
     except BaseException:
