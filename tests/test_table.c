@@ -1381,6 +1381,205 @@ static void test_quantize(void **state)
     ctd_table_free(t);
 }
 
+/* ---- f32 held as float; kernels by layout ------------------------------------- */
+
+/* A copy of t under id, held as double (a table being filled is), with its
+ * axes, channels, encodings and values. */
+static ctd_table *copy_as(const ctd_table *t, const char *id)
+{
+    ctd_axis ax[CTD_MAX_RANK];
+    const char *ch[CTD_MAX_CHANNELS];
+    ctd_table *c = NULL;
+    int d, k;
+    for (d = 0; d < ctd_table_rank(t); d++)
+        assert_ok(ctd_table_axis(t, d, &ax[d]));
+    for (k = 0; k < ctd_table_nchannels(t); k++)
+        ch[k] = ctd_table_channel(t, k);
+    assert_ok(ctd_table_create(&c, id, ctd_table_dtype(t), ctd_table_rank(t), ax,
+                               ctd_table_nchannels(t), ch));
+    assert_ok(ctd_table_values_copy(t, 0, ctd_table_value_count(t), ctd_table_values(c)));
+    for (k = 0; k < ctd_table_nchannels(t); k++)
+        assert_ok(ctd_table_set_encoding(c, k, ctd_table_encoding(t, k)));
+    assert_int_equal(c->vf32, 0);
+    return c;
+}
+
+/* The typed lookup of t's kind (CTD_E_INVAL for a table of none). */
+static int typed_of(const ctd_table *t, const char *kind, const double *x, double *out,
+                    unsigned *cl)
+{
+    if (strcmp(kind, "g1") == 0)
+        return ctd_g1_lookup(t, x[0], x[1], out, cl);
+    if (strcmp(kind, "renorm") == 0)
+        return ctd_renorm_lookup(t, x[0], x[1], x[2], out, cl);
+    return ctd_conv_lookup(t, x[0], x[1], x[2], x[3], out, cl);
+}
+
+/* Table t (held as float) against its copy held as double under another id:
+ * the copy gets t's kernel (chosen by layout, not id) and no typed kind;
+ * single, batch, column and typed lookups agree bit for bit, flags and
+ * statuses included, at points inside, outside, at infinity and NaN. */
+static void check_held_as_float(const ctd_table *t, const char *kind)
+{
+    enum { NP = 3 * CTD__CUBIC3_BLOCK + 5 }; /* full and partial blocks */
+    ctd_table *c = copy_as(t, "not-a-kind");
+    int rank = ctd_table_rank(t), nch = ctd_table_nchannels(t), d, k, rep;
+    uint64_t seed = 4242;
+    assert_int_equal(t->vf32, 1);
+    assert_null(ctd_table_values_const(t));
+    assert_int_equal(c->kern, t->kern);
+    assert_int_equal(c->kind, CTD__KIND_NONE);
+    for (rep = 0; rep < 40; rep++) {
+        double pts[NP * CTD_MAX_RANK], colv[CTD_MAX_RANK][NP];
+        const double *cols[CTD_MAX_RANK];
+        double oa[NP * CTD_MAX_CHANNELS], ob[NP * CTD_MAX_CHANNELS];
+        unsigned fa[NP], fb[NP];
+        for (k = 0; k < NP; k++)
+            for (d = 0; d < rank; d++) {
+                ctd_axis a;
+                double lo, hi, u;
+                uint64_t z = (seed += 0x9E3779B97F4A7C15ull);
+                z = (z ^ (z >> 31)) * 0xBF58476D1CE4E5B9ull;
+                u = (double)(z >> 11) * 0x1.0p-53;
+                assert_ok(ctd_table_axis(t, d, &a));
+                lo = a.nodes[0];
+                hi = isfinite(a.nodes[a.n - 1]) ? a.nodes[a.n - 1] : lo + 100.0;
+                if (a.rel_n > 0) /* absolute: times the largest factor */
+                    hi *= a.rel_y[a.rel_n - 1] > a.rel_y[0] ? a.rel_y[a.rel_n - 1] : a.rel_y[0];
+                pts[k * rank + d] = lo - 0.1 * (hi - lo) + 1.2 * (hi - lo) * u;
+                if ((k + 3 * rep + d) % 53 == 0)
+                    pts[k * rank + d] = (k + d) % 2 ? INFINITY : -INFINITY;
+                if ((k + 7 * rep + d) % 71 == 0)
+                    pts[k * rank + d] = NAN;
+                if ((k + rep) % 29 == 0)
+                    pts[k * rank + d] = a.nodes[(size_t)(k + rep) % a.n]; /* at a node */
+                colv[d][k] = pts[k * rank + d];
+            }
+        for (d = 0; d < rank; d++)
+            cols[d] = colv[d];
+        for (k = 0; k < NP; k++) {
+            int ra = ctd_table_eval(t, pts + k * rank, oa, &fa[0]);
+            int rb = ctd_table_eval(c, pts + k * rank, ob, &fb[0]);
+            assert_int_equal(ra, rb);
+            assert_int_equal(fa[0], fb[0]);
+            assert_memory_equal(oa, ob, (size_t)nch * sizeof(double));
+            if (kind != NULL) {
+                double ta[3] = {0, 0, 0}, tb[3] = {0, 0, 0};
+                ra = typed_of(t, kind, pts + k * rank, ta, &fa[0]);
+                assert_int_equal(ra, rb); /* the typed lookup: the same kernel */
+                assert_memory_equal(ta, oa, sizeof(double)); /* its first channel */
+                assert_int_equal(typed_of(c, kind, pts + k * rank, tb, NULL), CTD_E_INVAL);
+            }
+        }
+        k = ctd_table_eval_batch(t, NP, pts, oa, fa);
+        assert_int_equal(k, ctd_table_eval_batch(c, NP, pts, ob, fb));
+        assert_memory_equal(oa, ob, NP * (size_t)nch * sizeof(double));
+        assert_memory_equal(fa, fb, sizeof fa);
+        assert_int_equal(ctd_table_eval_columns(t, NP, cols, ob, fb), k);
+        assert_memory_equal(oa, ob, NP * (size_t)nch * sizeof(double));
+        assert_memory_equal(fa, fb, sizeof fa);
+    }
+    ctd_table_free(c);
+}
+
+/* f32 tables are held as float in memory (half the bytes) and look up the
+ * same bits as when held as double: the committed tables (g1: LIN_U,
+ * renorm: CUBIC3, conv) and generated f32 tables of the other kernels. */
+static void test_f32_held_as_float(void **state)
+{
+    static const char *files[2] = {"ctd-default.ctd", "ctd-compact.ctd"};
+    static const char *kinds[3] = {"g1", "renorm", "conv"};
+    ctd_axis_override rn[3] = {{"sin_theta", 0.0, 0.99, 7, CTD_WARP_POW, 2.0, 1},
+                               {"b", 0.2, 50.0, 6, CTD_WARP_LOG, 0.0, 1},
+                               {"c", 1.5, 3.0, 4, CTD_WARP_LOG, -1.0, 1}};
+    ctd_axis_override gc[1] = {{"t", NAN, NAN, 0, -1, 0.0, 3}};
+    const char *dir_env = getenv("CTD_TEST_DIR");
+    int f, k, seen = 0;
+    (void)state;
+    for (f = 0; f < 2; f++) {
+        char path[1024];
+        ctd_file *cf = ctd_file_new();
+        snprintf(path, sizeof path, "%s/../tables/%s", dir_env && *dir_env ? dir_env : "tests",
+                 files[f]);
+        assert_non_null(cf);
+        if (ctd_file_read(cf, path) != CTD_OK) {
+            print_message("%s not readable: skipped\n", path);
+            ctd_file_free(cf);
+            continue;
+        }
+        for (k = 0; k < 3; k++) {
+            const ctd_table *t = ctd_file_get(cf, kinds[k]);
+            assert_non_null(t);
+            seen |= 1 << t->kern;
+            check_held_as_float(t, kinds[k]);
+        }
+        ctd_file_free(cf);
+    }
+    for (k = 0; k < 4; k++) {
+        /* linear uniform renorm (LIN_UABS), hp17 g1 (relative, expinvpow),
+         * g1 with a cubic t axis (CUBIC), hp17 renorm (LIN_UABS) */
+        static const char *ids[4] = {"renorm", "g1", "g1", "renorm"};
+        static const char *ranges[4] = {"compact", "hp17", "compact", "hp17"};
+        ctd_gen_opts o;
+        ctd_table *t = NULL;
+        ctd_gen_opts_init(&o);
+        o.range = ranges[k];
+        o.dtype = CTD_F32;
+        o.n_overrides = k == 0 ? 3 : k == 2 ? 1 : 0;
+        o.overrides = k == 0 ? rn : gc;
+        assert_ok(ctd_generate(ids[k], &o, &t));
+        seen |= 1 << t->kern;
+        check_held_as_float(t, ids[k]);
+        ctd_table_free(t);
+    }
+    assert_true(seen & (1 << CTD__KERN_LIN_U));
+    assert_true(seen & (1 << CTD__KERN_LIN_UABS));
+    assert_true(seen & (1 << CTD__KERN_CUBIC3));
+    assert_true(seen & (1 << CTD__KERN_CUBIC));
+}
+
+/* The kernel is chosen by layout: a table under any id with g1's layout
+ * (uniform axes, t relative to p) runs LIN_U, with renorm's (three cubic
+ * axes) CUBIC3, one non-uniform axis LIN; the id only decides whether the
+ * typed lookups accept it. */
+static void test_kernel_by_layout(void **state)
+{
+    static const double un[4] = {0.0, 1.0, 2.0, 3.0}, nu[4] = {0.0, 1.0, 3.0, 7.0};
+    static const double kx[2] = {0.0, 3.0}, ky[2] = {1.0, 2.0};
+    ctd_axis ax[3];
+    ctd_table *t;
+    int d;
+    (void)state;
+    for (d = 0; d < 3; d++)
+        ax[d] = axis_of(d == 0 ? "x" : d == 1 ? "y" : "z", CTD_WARP_LINEAR, 0.0, 4, un);
+    assert_ok(ctd_table_create(&t, "anything", CTD_F64, 3, ax, 1, CH1));
+    assert_int_equal(t->kern, CTD__KERN_LIN_UABS);
+    ctd_table_free(t);
+    ax[1].nodes = nu;
+    assert_ok(ctd_table_create(&t, "renorm", CTD_F64, 3, ax, 1, CH1));
+    assert_int_equal(t->kern, CTD__KERN_LIN);
+    assert_int_equal(t->kind, CTD__KIND_RENORM); /* the typed API's check, by id */
+    ctd_table_free(t);
+    ax[1].nodes = un;
+    ax[1].rel_axis = 0;
+    ax[1].rel_n = 2;
+    ax[1].rel_x = kx;
+    ax[1].rel_y = ky;
+    assert_ok(ctd_table_create(&t, "anything", CTD_F64, 3, ax, 1, CH1));
+    assert_int_equal(t->kern, CTD__KERN_LIN_U);
+    ctd_table_free(t);
+    ax[1].rel_n = 0;
+    for (d = 0; d < 3; d++)
+        ax[d].interp = 3;
+    assert_ok(ctd_table_create(&t, "anything", CTD_F32, 3, ax, 1, CH1));
+    assert_int_equal(t->kern, CTD__KERN_CUBIC3);
+    ctd_table_free(t);
+    ax[2].n = 3; /* a cubic axis of 3 nodes is linear: not CUBIC3 */
+    assert_ok(ctd_table_create(&t, "anything", CTD_F32, 3, ax, 1, CH1));
+    assert_int_equal(t->kern, CTD__KERN_CUBIC);
+    ctd_table_free(t);
+}
+
 /* ---- cubic3: rank 3, every axis cubic ----------------------------------------- */
 
 /* The cubic rule of spec 7.2 written from its definition, for one channel
@@ -1817,6 +2016,8 @@ int main(void)
         cmocka_unit_test(test_uniform_kernels_match_generic),
         cmocka_unit_test(test_threads),
         cmocka_unit_test(test_quantize),
+        cmocka_unit_test(test_f32_held_as_float),
+        cmocka_unit_test(test_kernel_by_layout),
         cmocka_unit_test(test_cubic3_lookup),
         cmocka_unit_test(test_cubic_bucket_edges),
         cmocka_unit_test(test_encodings),
