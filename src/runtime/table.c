@@ -902,7 +902,7 @@ static int prepare_lookup(ctd_table *t)
     }
     for (d = 0; d < t->rank; d++) {
         /* Reciprocal Lagrange denominators of cubic non-uniform axes,
-         * multiplied in the order interp.c multiplies the numerators
+         * multiplied in the order axis.h multiplies the numerators
          * (k ascending), so that at a node its weight is 1 to rounding and
          * the others are exactly 0.  A multiplication where a division
          * was: 12 fewer divisions in a rank-3 cubic lookup. */
