@@ -1154,24 +1154,14 @@ static void test_columns_equal_batch(void **state)
     ctd_table_free(t);
 }
 
+static ctd_table *copy_as(const ctd_table *t, const char *id);
+
 /* The same table under another id: no typed kind, but the same kernel,
  * which is chosen by layout; then switched to the generic instance (LIN,
  * or CUBIC for a cubic table), to compare the kernel against it. */
 static ctd_table *generic_copy(const ctd_table *t)
 {
-    ctd_axis ax[CTD_MAX_RANK] = {{0}};
-    const char *ch[CTD_MAX_CHANNELS];
-    ctd_table *c = NULL;
-    int d, k;
-    for (d = 0; d < ctd_table_rank(t); d++)
-        assert_ok(ctd_table_axis(t, d, &ax[d]));
-    for (k = 0; k < ctd_table_nchannels(t); k++)
-        ch[k] = ctd_table_channel(t, k);
-    assert_ok(ctd_table_create(&c, "generic", ctd_table_dtype(t), ctd_table_rank(t), ax,
-                               ctd_table_nchannels(t), ch));
-    assert_ok(ctd_table_values_copy(t, 0, ctd_table_value_count(t), ctd_table_values(c)));
-    for (k = 0; k < ctd_table_nchannels(t); k++)
-        assert_ok(ctd_table_set_encoding(c, k, ctd_table_encoding(t, k)));
+    ctd_table *c = copy_as(t, "generic");
     assert_int_equal(c->kind, CTD__KIND_NONE);
     assert_int_equal(c->kern, t->kern);
     c->kern = t->any_cubic ? CTD__KERN_CUBIC : CTD__KERN_LIN;
@@ -1387,7 +1377,7 @@ static void test_quantize(void **state)
  * axes, channels, encodings and values. */
 static ctd_table *copy_as(const ctd_table *t, const char *id)
 {
-    ctd_axis ax[CTD_MAX_RANK];
+    ctd_axis ax[CTD_MAX_RANK] = {{0}};
     const char *ch[CTD_MAX_CHANNELS];
     ctd_table *c = NULL;
     int d, k;
@@ -1439,6 +1429,7 @@ static void check_held_as_float(const ctd_table *t, const char *kind)
                 ctd_axis a;
                 double lo, hi, u;
                 uint64_t z = (seed += 0x9E3779B97F4A7C15ull);
+                memset(&a, 0, sizeof a);
                 z = (z ^ (z >> 31)) * 0xBF58476D1CE4E5B9ull;
                 u = (double)(z >> 11) * 0x1.0p-53;
                 assert_ok(ctd_table_axis(t, d, &a));

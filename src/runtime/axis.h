@@ -209,6 +209,30 @@ double ctd__rel_factor(const ctd__axis_impl *a, double y);
 
 /* ---- cell ----------------------------------------------------------------- */
 
+/* Bisection: the last k in [lo, hi) with v[k] <= x, for v[lo] <= x < v[hi]
+ * (or k = lo when x < v[lo]; hi - 1 when x >= v[hi]). */
+static CTD__INLINE size_t ctd__bisect(const double *v, size_t lo, size_t hi, double x)
+{
+    while (hi - lo > 1) {
+        size_t mid = lo + (hi - lo) / 2;
+        if (v[mid] <= x)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return lo;
+}
+
+/* The fraction s = (w - w_i)/(w_{i+1} - w_i) of w in cell i, limited to
+ * [0, 1] (rounding of the warp never makes the rule extrapolate). */
+static CTD__INLINE double ctd__cell_frac(const ctd__axis_impl *a, size_t i, double w)
+{
+    double s = (w - a->wnodes[i]) / (a->wnodes[i + 1] - a->wnodes[i]);
+    if (!(s >= 0.0))
+        s = 0.0;
+    return s > 1.0 ? 1.0 : s;
+}
+
 /* Cell and fraction on a uniform axis from the warped coordinate w:
  * g = (w - w_0)/dw, i = floor(g) limited to the last cell, s = g - i. */
 static CTD__INLINE size_t ctd__uniform_cell(const ctd__axis_impl *a, double w, double *frac)
@@ -249,17 +273,8 @@ static CTD__INLINE size_t ctd__search_cell(const ctd__axis_impl *a, double x, do
                 i++;
         }
         return i;
-    } else {
-        size_t lo = 0, hi = a->n - 1;
-        while (hi - lo > 1) {
-            size_t mid = lo + (hi - lo) / 2;
-            if (a->nodes[mid] <= x)
-                lo = mid;
-            else
-                hi = mid;
-        }
-        return lo;
     }
+    return ctd__bisect(a->nodes, 0, a->n - 1, x);
 }
 
 /* On an axis with cell_next (cubic, fine buckets): the bucket's cell or
@@ -327,17 +342,8 @@ static CTD__INLINE size_t ctd__cell_of_w(const ctd__axis_impl *a, double w, doub
         g = g < a->cell_bmax ? g : a->cell_bmax;
         i = a->cell_bucket[(long)g];
         return ctd__walk_cell(a, i, w);
-    } else {
-        size_t lo = 0, hi = a->n - 1;
-        while (hi - lo > 1) {
-            size_t mid = lo + (hi - lo) / 2;
-            if (a->wnodes[mid] <= w)
-                lo = mid;
-            else
-                hi = mid;
-        }
-        return lo;
     }
+    return ctd__bisect(a->wnodes, 0, a->n - 1, w);
 }
 
 /* Cell index i and fraction s of the multilinear rule for a clamped
@@ -347,8 +353,7 @@ static CTD__INLINE size_t ctd__cell_of_w(const ctd__axis_impl *a, double w, doub
 static CTD__INLINE void ctd__locate(const ctd__axis_impl *a, double x, size_t *idx,
                                     double *frac, double *wout)
 {
-    double w, s;
-    size_t lo;
+    double w;
     if (a->n == 1) {
         *idx = 0;
         *frac = 0.0;
@@ -360,14 +365,8 @@ static CTD__INLINE void ctd__locate(const ctd__axis_impl *a, double x, size_t *i
         *idx = ctd__uniform_cell(a, w, frac);
         return;
     }
-    lo = ctd__search_cell(a, x, w);
-    s = (w - a->wnodes[lo]) / (a->wnodes[lo + 1] - a->wnodes[lo]);
-    *idx = lo;
-    if (!(s >= 0.0))
-        s = 0.0;
-    if (s > 1.0)
-        s = 1.0;
-    *frac = s;
+    *idx = ctd__search_cell(a, x, w);
+    *frac = ctd__cell_frac(a, *idx, w);
 }
 
 /* ---- stencil -------------------------------------------------------------- */
@@ -490,11 +489,7 @@ static CTD__INLINE void ctd__axis_stencil_inline(const ctd__axis_impl *a, double
         ctd__cubic_weights(a, i, w, st);
         return;
     }
-    s = (w - a->wnodes[i]) / (a->wnodes[i + 1] - a->wnodes[i]);
-    if (!(s >= 0.0))
-        s = 0.0;
-    if (s > 1.0)
-        s = 1.0;
+    s = ctd__cell_frac(a, i, w);
     st->j0 = i;
     st->m = 2;
     st->cell = 0;

@@ -1046,13 +1046,7 @@ double ctd__rel_factor(const ctd__axis_impl *a, double y)
         while (hi < a->rel_n - 1 && a->rel_x[hi] < y)
             hi++;
     }
-    while (hi - lo > 1) {
-        size_t mid = lo + (hi - lo) / 2;
-        if (a->rel_x[mid] <= y)
-            lo = mid;
-        else
-            hi = mid;
-    }
+    lo = ctd__bisect(a->rel_x, lo, hi, y);
     return a->rel_y[lo] + a->rel_slope[lo] * (y - a->rel_x[lo]);
 }
 
