@@ -1057,10 +1057,15 @@ double ctd__rel_factor(const ctd__axis_impl *a, double y)
  * out per rank: along the last axis first (corner bit rank-1), then the
  * one before, ...  The cell's first corner is value b of v (held as float
  * when f32), coff[k] the offset of corner k. */
-#define VB(o) ctd__ld(v, b + (o), f32)
+#define VB(o) (f32 ? (double)fb[o] : db[o])
 static CTD__INLINE double reduce(const void *v, size_t b, const size_t *coff, const double *s,
                                  const int rank, const int f32)
 {
+    /* the cell's first corner as a pointer of the element type, so that
+     * each corner is one load at its offset (and, for float, one exact
+     * widening) */
+    const float *fb = (const float *)v + b;
+    const double *db = (const double *)v + b;
     if (rank == 1)
         return CTD__L(VB(0), VB(coff[1]), s[0]);
     if (rank == 2) {
