@@ -892,7 +892,7 @@ static void wl_const(const prep *s, size_t j, wlc *w)
  * computes, the sums in another order. */
 typedef struct lfix {
     const slice *sl;   /* the plan's slice: free axis, encodings, limiter */
-    const double *v;   /* the table's stored values                      */
+    const ctd_table *t; /* the table (its values as float or double: ctd__value) */
     size_t stride;     /* of the free axis                               */
     int nc;
     double rel_scale;  /* the lane's 1/f over the plan's (relative axis) */
@@ -911,7 +911,7 @@ static int lfix_build(lfix *f, const slice *sl, const ctd_table *t, int sd,
     int rank = t->rank, d;
     size_t nc = 1;
     f->sl = sl;
-    f->v = t->values;
+    f->t = t;
     f->stride = t->stride[sd];
     f->bits = 0;
     f->ch[0] = ch[0];
@@ -970,22 +970,23 @@ static void lfix_values(const lfix *f, double x, double *out, unsigned *bits)
         const size_t st = f->stride;
         const double w0 = L.wt[0], w1 = L.wt[1];
         for (c = 0; c < sl->nch; c++) {
-            const double *v = f->v + L.j0 * st + (size_t)f->ch[c];
+            const size_t v = L.j0 * st + (size_t)f->ch[c];
             double r = 0.0;
             for (q = 0; q < f->nc; q++)
-                r += f->cw[q] * (w0 * v[f->coff[q]] + w1 * v[f->coff[q] + st]);
+                r += f->cw[q] * (w0 * ctd__value(f->t, v + f->coff[q]) +
+                                 w1 * ctd__value(f->t, v + f->coff[q] + st));
             out[c] = sl->enc[c] == CTD_ENC_IDENTITY ? r : decode(sl->enc[c], r);
         }
         return;
     }
     for (c = 0; c < sl->nch; c++) {
-        const double *v = f->v + L.j0 * f->stride + (size_t)f->ch[c];
+        const size_t v = L.j0 * f->stride + (size_t)f->ch[c];
         double r = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
         for (q = 0; q < f->nc; q++) {
-            const double *vq = v + f->coff[q];
+            const size_t vq = v + f->coff[q];
             double part = 0.0;
             for (e = 0; e < L.m; e++) {
-                double y = vq[(size_t)e * f->stride];
+                double y = ctd__value(f->t, vq + (size_t)e * f->stride);
                 part += L.wt[e] * y;
                 lo = y < lo ? y : lo;
                 hi = y > hi ? y : hi;
