@@ -241,6 +241,9 @@ def _copy(t):
         n = L.ctd_table_value_count(t._ptr)
         if n != L.ctd_table_value_count(new):
             raise L.CtdError(-8, "copy of table %r" % t.id)
+        for ch in range(nch):  # the stored values are encoded: keep each channel's encoding
+            L.check(L.ctd_table_set_encoding(new, ch, L.ctd_table_encoding(t._ptr, ch)),
+                    "ctd_table_set_encoding")
         # the new table, being filled, holds double; t may hold float (f32)
         L.check(L.ctd_table_values_copy(t._ptr, 0, n, L.ctd_table_values(new)),
                 "ctd_table_values_copy")
