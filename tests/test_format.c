@@ -1302,7 +1302,8 @@ static void test_golden_dump(void **state)
     ctd_table_values(t)[0] = 1.0;
     ctd_table_values(t)[1] = 0.5;
     ctd_table_values(t)[2] = 0.25;
-    assert_ok(ctd_table_meta_set(t, "writer", "libctd " CTD_VERSION_STRING));
+    /* the spec's annotated example file was written by libctd 0.1.0 */
+    assert_ok(ctd_table_meta_set(t, "writer", "libctd 0.1.0"));
     assert_ok(ctd_file_add(f, t));
     assert_ok(ctd_file_encode(f, &mine, &nmine));
     assert_int_equal(nmine, n);

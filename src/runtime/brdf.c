@@ -1702,6 +1702,9 @@ struct ctd_brdf_plan {
     size_t n_rns;        /* renorm slices built                          */
     int have_g1s, have_cvs;
     ctd__sampler *smp;   /* sampling and albedo tables (sample.c)        */
+    void (*smp_free)(ctd__sampler *); /* ... and their destructor, set by
+                                         sample.c with them (brdf.c does not
+                                         call into sample.c)             */
     int g1_ch, cv_ch[2]; /* the slices' channels in their tables          */
 };
 
@@ -1710,7 +1713,8 @@ void ctd_brdf_plan_free(ctd_brdf_plan *p)
     size_t j;
     if (p == NULL)
         return;
-    ctd__sampler_free(p->smp);
+    if (p->smp_free != NULL)
+        p->smp_free(p->smp);
     slice_free(&p->g1s);
     slice_free(&p->cvs);
     for (j = 0; j < p->n_rns; j++)
@@ -1750,18 +1754,18 @@ static int try_slice(slice *s, int *have, const ctd_table *t, int sd, const doub
     return rc == CTD_E_NOMEM ? rc : CTD_OK;
 }
 
-int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
-                         const ctd_material *m, size_t n_wavelengths,
-                         const double *wavelengths_um, unsigned lobes)
+/* ctd_brdf_plan_create without the sampling tables: sample.c's public
+ * ctd_brdf_plan_create calls it, then builds and attaches those when
+ * CTD_PLAN_SAMPLING asks for them. */
+int ctd__brdf_plan_make(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
+                        const ctd_material *m, size_t n_wavelengths,
+                        const double *wavelengths_um, unsigned lobes)
 {
     ctd_brdf_plan *p;
     prep *s;
     size_t j, nw = n_wavelengths;
     int rc, fail = 0;
 
-    unsigned sampling = lobes & CTD_PLAN_SAMPLING; /* sample.c's tables, on request */
-
-    lobes &= ~CTD_PLAN_SAMPLING;
     if (out == NULL)
         return CTD_E_INVAL;
     *out = NULL;
@@ -1878,8 +1882,6 @@ int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
     if (!(s->dx_cut < HUGE_VAL))
         s->dx_cut = HUGE_VAL;
     choose_paths(s);
-    if (sampling && (rc = ctd__sampler_build(p, &p->smp)) != CTD_OK) /* sample.c */
-        goto fail;
     *out = p;
     return CTD_OK;
 fail:
@@ -2252,7 +2254,7 @@ int ctd_brdf_eval_batch(const ctd_brdf_tables *tables, const ctd_material *m,
             clamped[i] = 0;
     if (wi == NULL || wo == NULL)
         return CTD_E_INVAL;
-    rc = ctd_brdf_plan_create(&plan, tables, m, n_wavelengths, wavelengths_um, lobes);
+    rc = ctd__brdf_plan_make(&plan, tables, m, n_wavelengths, wavelengths_um, lobes);
     if (rc == CTD_OK) {
         rc = ctd_brdf_plan_eval_batch(plan, n, wi, wo, out, clamped);
         ctd_brdf_plan_free(plan);
@@ -2275,11 +2277,19 @@ int ctd_brdf_eval_batch(const ctd_brdf_tables *tables, const ctd_material *m,
 /* ---- accessors for sample.c ---- */
 /* What src/runtime/sample.c (sampling, pdf, albedo) reads of a plan;
  * declared in src/runtime/brdf_impl.h.  The sampler itself hangs off the
- * plan (struct ctd_brdf_plan's smp, built by ctd_brdf_plan_create). */
+ * plan (struct ctd_brdf_plan's smp, built and attached by sample.c's
+ * ctd_brdf_plan_create). */
 
 const ctd__sampler *ctd__brdf_plan_sampler(const ctd_brdf_plan *plan)
 {
     return plan != NULL ? plan->smp : NULL;
+}
+
+void ctd__brdf_plan_attach(ctd_brdf_plan *plan, ctd__sampler *smp,
+                           void (*smp_free)(ctd__sampler *))
+{
+    plan->smp = smp;
+    plan->smp_free = smp_free;
 }
 
 void ctd__brdf_plan_info(const ctd_brdf_plan *plan, ctd__plan_info *info)

@@ -11,10 +11,17 @@
 
 #include <stddef.h>
 
-/* The sampling tables of a plan (sample.c), built when the plan is created. */
+/* The sampling tables of a plan (sample.c), built when the plan is created
+ * with CTD_PLAN_SAMPLING.  sample.c sits above brdf.c: its public
+ * ctd_brdf_plan_create makes the plan with ctd__brdf_plan_make, then builds
+ * the tables and attaches them with their destructor, which
+ * ctd_brdf_plan_free calls; brdf.c never calls sample.c. */
 typedef struct ctd__sampler ctd__sampler;
-int ctd__sampler_build(const ctd_brdf_plan *plan, ctd__sampler **out);
-void ctd__sampler_free(ctd__sampler *smp);
+int ctd__brdf_plan_make(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
+                        const ctd_material *m, size_t n_wavelengths,
+                        const double *wavelengths_um, unsigned lobes);
+void ctd__brdf_plan_attach(ctd_brdf_plan *plan, ctd__sampler *smp,
+                           void (*smp_free)(ctd__sampler *));
 const ctd__sampler *ctd__brdf_plan_sampler(const ctd_brdf_plan *plan);
 
 /* A plan's material and lobes, as its evaluation uses them. */

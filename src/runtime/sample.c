@@ -619,7 +619,7 @@ static int albedo_node(const ctd_brdf_plan *plan, const ctd__sampler *m, double 
     return CTD_OK;
 }
 
-void ctd__sampler_free(ctd__sampler *smp)
+static void sampler_free(ctd__sampler *smp)
 {
     if (smp != NULL) {
         free(smp->alb);
@@ -627,7 +627,7 @@ void ctd__sampler_free(ctd__sampler *smp)
     }
 }
 
-int ctd__sampler_build(const ctd_brdf_plan *plan, ctd__sampler **out)
+static int sampler_build(const ctd_brdf_plan *plan, ctd__sampler **out)
 {
     ctd__plan_info in;
     ctd__sampler *m;
@@ -711,10 +711,31 @@ int ctd__sampler_build(const ctd_brdf_plan *plan, ctd__sampler **out)
         }
     }
     if (rc != CTD_OK) {
-        ctd__sampler_free(m);
+        sampler_free(m);
         return rc;
     }
     *out = m;
+    return CTD_OK;
+}
+
+/* The public plan constructor: the plan of brdf.c, and with
+ * CTD_PLAN_SAMPLING its sampling and albedo tables, attached with their
+ * destructor (ctd_brdf_plan_free, in brdf.c, calls it). */
+int ctd_brdf_plan_create(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
+                         const ctd_material *m, size_t n_wavelengths,
+                         const double *wavelengths_um, unsigned lobes)
+{
+    ctd__sampler *smp = NULL;
+    int rc = ctd__brdf_plan_make(out, tables, m, n_wavelengths, wavelengths_um,
+                                 lobes & ~CTD_PLAN_SAMPLING);
+    if (rc != CTD_OK || !(lobes & CTD_PLAN_SAMPLING))
+        return rc;
+    if ((rc = sampler_build(*out, &smp)) != CTD_OK) {
+        ctd_brdf_plan_free(*out);
+        *out = NULL;
+        return rc;
+    }
+    ctd__brdf_plan_attach(*out, smp, sampler_free);
     return CTD_OK;
 }
 
