@@ -13,10 +13,12 @@ $CC -std=c99 -pedantic -Wall -Wextra -Werror -O2 -Isrc -o "$OUT" docs/examples/e
 # The link map names every archive member pulled in: "LIB(member.o)".
 objs=$(grep -o "libctd\.a([a-z_0-9]*\.o)" "$OUT.map" | sed 's/.*(\(.*\))/\1/' | sort -u | tr '\n' ' ')
 echo "engine: libctd objects linked: $objs"
+# The runtime's objects are those of src/runtime/*.c.
+runtime=$(for f in src/runtime/*.c; do basename "$f" .c; done | sed 's/$/.o/' | tr '\n' ' ')
 bad=0
 for o in $objs; do
-    case $o in
-    table.o|format.o|cubic.o|typed.o|brdf.o|epd_norm.o|sample.o) ;;
+    case " $runtime " in
+    *" $o "*) ;;
     *) echo "engine: FAIL: links $o, which is not a runtime object"; bad=1 ;;
     esac
 done
