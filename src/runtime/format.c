@@ -713,6 +713,7 @@ static int decode_table(const unsigned char *file, size_t doff, size_t dsz,
         FAIL(rc, "table '%s': %s", id, sub);
     for (i = 0; i < nch; i++)
         t->enc[i] = enc[i];
+    ctd__typed_prepare(t);
     /* ctd_axis treats a NaN or 0/0 clamp as "the node range"; in the file the
      * range is explicit (spec 5.3), so take it verbatim and check it. */
     for (i = 0; i < rank; i++) {

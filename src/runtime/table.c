@@ -562,6 +562,7 @@ int ctd_table_set_encoding(ctd_table *t, int ch, int encoding)
         encoding > CTD_ENC_LOG)
         return CTD_E_INVAL;
     t->enc[ch] = encoding;
+    ctd__typed_prepare(t); /* (the typed lookup's channels: tnk) */
     return CTD_OK;
 }
 
@@ -957,9 +958,45 @@ static int prepare_lookup(ctd_table *t)
     } else {
         t->kern = CTD__KERN_LIN;
     }
+    t->urel = t->kern == CTD__KERN_LIN_U && t->rank == 2 && t->axes[0].rel_n == 0 &&
+              t->axes[1].rel_n > 0 && t->axes[1].rel_axis == 0;
+    t->wsig = 0;
+    for (d = 0; d < t->rank; d++) {
+        const ctd__axis_impl *a = &t->axes[d];
+        t->wsig |= a->wkind << (4 * d);
+        if (a->rel_n > 0 && a->rel_uniform)
+            t->wsig |= a->rel_wkind << (16 + 4 * d);
+    }
+    ctd__typed_prepare(t);
     return CTD_OK;
 }
 
+static int typed_instance(const ctd_table *t);
+
+void ctd__typed_prepare(ctd_table *t)
+{
+    int k;
+    t->typed = -1; /* (never a kind, CTD__KIND_NONE included) */
+    t->tnk = 0;
+    if (t->kind != CTD__KIND_NONE && t->kch[0] >= 0 &&
+        (t->kind != CTD__KIND_CONV || t->kch[1] >= 0)) {
+        int nk = t->kind != CTD__KIND_CONV ? 1 : t->kch[2] >= 0 ? 3 : 2;
+        t->typed = t->kind;
+        t->tnk = nk;
+        for (k = 0; k < nk; k++)
+            if (t->kch[k] != t->kch[0] + k || t->enc[t->kch[k]] != CTD_ENC_IDENTITY)
+                t->tnk = 0;
+    }
+    t->tkern = typed_instance(t);
+}
+
+/* eval_lin's arrays (fractions, coordinates) are not zeroed: an element
+ * is read only after it is set (s[d] for d < rank; xc, wv at a relative
+ * axis's reference, located first), which GCC cannot always prove. */
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 
 /* lerp, exact at s = 0 and s = 1 */
 #define CTD__L(x, y, s) ((1.0 - (s)) * (x) + (s) * (y))
@@ -1010,30 +1047,47 @@ static CTD__INLINE double reduce(const void *v, size_t b, const size_t *coff, co
 
 /* How much of the layout a LIN kernel instance knows (a constant): LAY_ANY
  * nothing; LAY_U every axis uniform with >= 2 nodes; LAY_UABS that and
- * none relative (prepare_lookup picks the instance from the table's
- * kern). */
-enum { LAY_ANY, LAY_U, LAY_UABS };
+ * none relative; LAY_UREL that of LAY_U at rank 2 with axis 0 absolute and
+ * axis 1 relative to axis 0 (urel: g1's layout), so that the reference
+ * axis is a constant (prepare_lookup picks the instance from the table's
+ * kern and urel). */
+enum { LAY_ANY, LAY_U, LAY_UABS, LAY_UREL };
+
+/* The axes' warp kinds an instance knows (a constant, wsig's packing:
+ * CTD__W_* of axis d at bit 4 d, of its uniform relative knots at bit
+ * 16 + 4 d), or WK_DYN: each axis's wkind and rel_wkind, read at run time.
+ * The instances with constant kinds are those of ctd's presets: g1
+ * (default, compact: rational p and t, t's knots uniform in 1/p) and
+ * conv. */
+#define WK_DYN (-1)
+#define WK2(a, b) ((a) | (b) << 4)
+#define WK4(a, b, c, d) (WK2(a, b) | WK2(c, d) << 8)
+#define WK_G1 (WK2(CTD__W_RATIONAL, CTD__W_RATIONAL) | WK2(0, CTD__W_RECIPROCAL) << 16)
+#define WK_CONV WK4(CTD__W_LINEAR, CTD__W_LOG, CTD__W_LINEAR, CTD__W_LOG)
 
 /* Locates coordinate d: the clamp flag, the cell offset and fraction.
  * Returns 0, or -1 for a NaN coordinate. */
-static CTD__INLINE int axis_cell(const ctd_table *t, int d, const double *coords, double *xc,
-                                 double *wv, size_t *base, double *s, unsigned *flags,
-                                 const int lay)
+static CTD__INLINE int axis_cell(const ctd_table *t, const int d, const double *coords,
+                                 double *xc, double *wv, size_t *base, double *s,
+                                 unsigned *flags, const int lay, const int wk)
 {
     const ctd__axis_impl *a = &t->axes[d];
     double x = coords[d];
     size_t i;
-    if (lay != LAY_UABS && a->rel_n > 0) {
+    /* relative (a constant on LAY_UABS and LAY_UREL), and to which axis */
+    const int rel = lay == LAY_UABS ? 0 : lay == LAY_UREL ? d == 1 : a->rel_n > 0;
+    if (rel) {
+        const int ra = lay == LAY_UREL ? 0 : a->rel_axis;
         double f;
         if (a->rel_share) {
             /* The reference axis, already located, spans the knots:
              * its clamped coordinate and warp give the interval. */
-            double y = xc[a->rel_axis];
+            double y = xc[ra];
             f = !(y > a->rel_x[0])             ? a->rel_y[0]
                 : y >= a->rel_x[a->rel_n - 1] ? a->rel_y[a->rel_n - 1]
-                                               : ctd__rel_on_interval(a, y, wv[a->rel_axis]);
+                                               : ctd__rel_on_interval(a, y, wv[ra]);
         } else {
-            double y = coords[a->rel_axis];
+            double y = coords[ra];
             if (isnan(y))
                 f = a->rel_y[0];
             else if (!(y > a->rel_x[0]))
@@ -1041,8 +1095,10 @@ static CTD__INLINE int axis_cell(const ctd_table *t, int d, const double *coords
             else if (y >= a->rel_x[a->rel_n - 1])
                 f = a->rel_y[a->rel_n - 1];
             else if (a->rel_uniform)
-                f = ctd__rel_on_interval(a, y, ctd__warp_k(a->rel_warp, a->rel_warp_a, y,
-                                                           a->rel_wkind));
+                f = ctd__rel_on_interval(
+                    a, y,
+                    ctd__warp_k(a->rel_warp, a->rel_warp_a, y,
+                                wk == WK_DYN ? a->rel_wkind : (wk >> (16 + 4 * d)) & 15));
             else
                 f = ctd__rel_factor(a, y);
         }
@@ -1063,34 +1119,39 @@ static CTD__INLINE int axis_cell(const ctd_table *t, int d, const double *coords
     if (lay == LAY_ANY)
         ctd__locate(a, x, &i, &s[d], &wv[d]);
     else
-        i = ctd__uniform_cell(a, wv[d] = ctd__axis_warp(a, x), &s[d]);
+        i = ctd__uniform_cell(
+            a, wv[d] = ctd__axis_warp_k(a, x, wk == WK_DYN ? a->wkind : (wk >> (4 * d)) & 15),
+            &s[d]);
     *base += i * t->stride[d];
     return 0;
 }
 
 /* The multilinear lookup of channels ch[0..nk-1] (all channels when ch is
- * NULL; ch[c] < 0 reads 0): the one source of every LIN kernel, one
- * instance per rank, layout (lay) and element type (f32), so that the
- * loops over axes and corners unroll and what the layout settles costs
- * nothing.  Every instance does the same arithmetic in the same order, so
- * they agree bit for bit (tests/test_table.c). */
+ * NULL; ch[c] < 0 reads 0; plain: channels ch[0] + c, unencoded, the
+ * table's tnk): the one source of every LIN kernel, one instance per rank,
+ * layout (lay), warp kinds (wk), channels (plain) and element type (f32),
+ * so that the loops over axes and corners unroll and what the layout
+ * settles costs nothing.  Every instance does the same arithmetic in the
+ * same order, so they agree bit for bit (tests/test_table.c). */
 static CTD__INLINE int eval_lin(const ctd_table *t, const double *coords, double *out,
                                 unsigned *clamped, const int rank, const int *ch, int nk,
-                                const int f32, const int lay)
+                                const int plain, const int f32, const int lay, const int wk)
 {
-    double s[CTD_MAX_RANK] = {0.0};
-    double xc[CTD_MAX_RANK] = {0.0}, wv[CTD_MAX_RANK] = {0.0}; /* read only when set */
+    /* Not zeroed: axis_cell sets s[d], xc[d] and wv[d] for each d < rank,
+     * and reads xc, wv only at a reference axis, located before. */
+    double s[CTD_MAX_RANK], xc[CTD_MAX_RANK], wv[CTD_MAX_RANK];
     size_t base = 0;
     unsigned flags = 0;
     int c, bad;
+    const int k0 = plain ? ch[0] : 0;
 
-    bad = axis_cell(t, 0, coords, xc, wv, &base, s, &flags, lay);
+    bad = axis_cell(t, 0, coords, xc, wv, &base, s, &flags, lay, wk);
     if (rank > 1)
-        bad |= axis_cell(t, 1, coords, xc, wv, &base, s, &flags, lay);
+        bad |= axis_cell(t, 1, coords, xc, wv, &base, s, &flags, lay, wk);
     if (rank > 2)
-        bad |= axis_cell(t, 2, coords, xc, wv, &base, s, &flags, lay);
+        bad |= axis_cell(t, 2, coords, xc, wv, &base, s, &flags, lay, wk);
     if (rank > 3)
-        bad |= axis_cell(t, 3, coords, xc, wv, &base, s, &flags, lay);
+        bad |= axis_cell(t, 3, coords, xc, wv, &base, s, &flags, lay, wk);
     if (bad) {
         for (c = 0; c < nk; c++)
             out[c] = 0.0;
@@ -1099,14 +1160,14 @@ static CTD__INLINE int eval_lin(const ctd_table *t, const double *coords, double
         return CTD_E_INVAL;
     }
     for (c = 0; c < nk; c++) {
-        int k = ch != NULL ? ch[c] : c;
+        int k = plain ? k0 + c : ch != NULL ? ch[c] : c;
         double r;
-        if (k < 0) {
+        if (!plain && k < 0) {
             out[c] = 0.0;
             continue;
         }
         r = reduce(t->values, base + (size_t)k, t->coff, s, rank, f32);
-        if (t->enc[k] != CTD_ENC_IDENTITY)
+        if (!plain && t->enc[k] != CTD_ENC_IDENTITY)
             r = ctd__decode(t->enc[k], r);
         out[c] = isfinite(r) ? r : 0.0;
     }
@@ -1115,15 +1176,32 @@ static CTD__INLINE int eval_lin(const ctd_table *t, const double *coords, double
     return CTD_OK;
 }
 
-/* The LIN instance of the table's kernel at rank RANK. */
-#define LIN_KERN(RANK, CH, NK, F32)                                                      \
-    switch (t->kern) {                                                                   \
-    case CTD__KERN_LIN_UABS:                                                             \
-        return eval_lin(t, coords, out, clamped, RANK, CH, NK, F32, LAY_UABS);           \
-    case CTD__KERN_LIN_U:                                                                \
-        return eval_lin(t, coords, out, clamped, RANK, CH, NK, F32, LAY_U);              \
-    default:                                                                             \
-        return eval_lin(t, coords, out, clamped, RANK, CH, NK, F32, LAY_ANY);            \
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+
+/* The LIN instance of the table's kernel at rank RANK: by kern, urel and
+ * the warp kinds (wsig) of the instances that have them constant. */
+#define LIN_KERN(RANK, CH, NK, PLAIN, F32)                                                \
+    switch (t->kern) {                                                                    \
+    case CTD__KERN_LIN_UABS:                                                              \
+        if ((RANK) == 4 && t->wsig == WK_CONV)                                            \
+            return eval_lin(t, coords, out, clamped, RANK, CH, NK, PLAIN, F32, LAY_UABS,  \
+                            WK_CONV);                                                     \
+        return eval_lin(t, coords, out, clamped, RANK, CH, NK, PLAIN, F32, LAY_UABS,      \
+                        WK_DYN);                                                          \
+    case CTD__KERN_LIN_U:                                                                 \
+        if ((RANK) == 2 && t->urel) {                                                     \
+            if (t->wsig == WK_G1)                                                         \
+                return eval_lin(t, coords, out, clamped, RANK, CH, NK, PLAIN, F32,        \
+                                LAY_UREL, WK_G1);                                         \
+            return eval_lin(t, coords, out, clamped, RANK, CH, NK, PLAIN, F32, LAY_UREL,  \
+                            WK_DYN);                                                      \
+        }                                                                                 \
+        return eval_lin(t, coords, out, clamped, RANK, CH, NK, PLAIN, F32, LAY_U, WK_DYN); \
+    default:                                                                              \
+        return eval_lin(t, coords, out, clamped, RANK, CH, NK, PLAIN, F32, LAY_ANY,       \
+                        WK_DYN);                                                          \
     }
 
 /* Every channel of one point through the table's kernel. */
@@ -1138,11 +1216,12 @@ static CTD__INLINE int eval_one(const ctd_table *t, const double *coords, double
     case 1:
         /* (rank 1 has no relative axis: LIN_U is LIN_UABS) */
         if (t->kern == CTD__KERN_LIN_UABS)
-            return eval_lin(t, coords, out, clamped, 1, NULL, t->nch, f32, LAY_UABS);
-        return eval_lin(t, coords, out, clamped, 1, NULL, t->nch, f32, LAY_ANY);
-    case 2: LIN_KERN(2, NULL, t->nch, f32)
-    case 3: LIN_KERN(3, NULL, t->nch, f32)
-    default: LIN_KERN(4, NULL, t->nch, f32)
+            return eval_lin(t, coords, out, clamped, 1, NULL, t->nch, 0, f32, LAY_UABS,
+                            WK_DYN);
+        return eval_lin(t, coords, out, clamped, 1, NULL, t->nch, 0, f32, LAY_ANY, WK_DYN);
+    case 2: LIN_KERN(2, NULL, t->nch, 0, f32)
+    case 3: LIN_KERN(3, NULL, t->nch, 0, f32)
+    default: LIN_KERN(4, NULL, t->nch, 0, f32)
     }
 }
 
@@ -1226,24 +1305,53 @@ int ctd_table_eval_columns(const ctd_table *t, size_t n, const double *const *co
                    : eval_many(t, n, NULL, cols, out, clamped, 0);
 }
 
-/* The typed lookup of a table of its kind: the table's kernel for the
- * kind's channels (the kinds fix the rank: one instance each). */
+/* The typed lookup of a table of its kind (t->typed) with a LIN kernel:
+ * the table's kernel for the kind's channels (the kinds fix the rank: one
+ * instance each, and one for the channels of tnk). */
 static CTD__INLINE int typed_kern(const ctd_table *t, int kind, const double *coords,
                                   double *out, unsigned *clamped, const int f32)
 {
-    if (kind == CTD__KIND_G1)
-        LIN_KERN(2, t->kch, 1, f32)
-    if (kind == CTD__KIND_RENORM)
-        LIN_KERN(3, t->kch, 1, f32)
-    LIN_KERN(4, t->kch, 3, f32)
+    if (kind == CTD__KIND_G1) {
+        if (t->tnk)
+            LIN_KERN(2, t->kch, 1, 1, f32)
+        LIN_KERN(2, t->kch, 1, 0, f32)
+    }
+    if (kind == CTD__KIND_RENORM) {
+        if (t->tnk)
+            LIN_KERN(3, t->kch, 1, 1, f32)
+        LIN_KERN(3, t->kch, 1, 0, f32)
+    }
+    if (t->tnk == 3)
+        LIN_KERN(4, t->kch, 3, 1, f32)
+    if (t->tnk == 2) {
+        /* conv without resid: two adjacent channels, resid reads 0 */
+        int rc;
+        out[2] = 0.0;
+        switch (t->kern) {
+        case CTD__KERN_LIN_UABS:
+            rc = t->wsig == WK_CONV
+                     ? eval_lin(t, coords, out, clamped, 4, t->kch, 2, 1, f32, LAY_UABS, WK_CONV)
+                     : eval_lin(t, coords, out, clamped, 4, t->kch, 2, 1, f32, LAY_UABS, WK_DYN);
+            break;
+        case CTD__KERN_LIN_U:
+            rc = eval_lin(t, coords, out, clamped, 4, t->kch, 2, 1, f32, LAY_U, WK_DYN);
+            break;
+        default:
+            rc = eval_lin(t, coords, out, clamped, 4, t->kch, 2, 1, f32, LAY_ANY, WK_DYN);
+        }
+        return rc;
+    }
+    LIN_KERN(4, t->kch, 3, 0, f32)
 }
 
-int ctd__typed_eval(const ctd_table *t, int kind, const double *coords, double *out,
-                    unsigned *clamped)
+/* The typed lookups no LIN kernel covers: a table not of the kind, or
+ * without its channels (the error), and the cubic kernels.  Kept out of
+ * line, so that the common path stays straight. */
+static CTD__NOINLINE int typed_other(const ctd_table *t, int kind, const double *coords,
+                                     double *out, unsigned *clamped)
 {
     int k, nk = kind == CTD__KIND_CONV ? 3 : 1;
-    if (t == NULL || t->kind != kind || t->kch[0] < 0 ||
-        (kind == CTD__KIND_CONV && t->kch[1] < 0)) {
+    if (t == NULL || t->typed != kind) {
         for (k = 0; k < nk; k++)
             out[k] = 0.0;
         if (clamped)
@@ -1252,13 +1360,52 @@ int ctd__typed_eval(const ctd_table *t, int kind, const double *coords, double *
     }
     if (t->kern == CTD__KERN_CUBIC3)
         return ctd__eval_cubic3(t, coords, out, clamped, t->kch, nk);
-    if (t->kern == CTD__KERN_CUBIC) {
+    {
         double v[CTD_MAX_CHANNELS];
         int rc = ctd__eval_cubic(t, coords, v, clamped);
         for (k = 0; k < nk; k++)
             out[k] = rc == CTD_OK && t->kch[k] >= 0 ? v[t->kch[k]] : 0.0;
         return rc;
     }
-    return t->vf32 ? typed_kern(t, kind, coords, out, clamped, 1)
-                   : typed_kern(t, kind, coords, out, clamped, 0);
+}
+
+/* The typed instance of a table (tkern), chosen with typed and tnk so that
+ * the common typed lookups take one switch to their instance: TI_G1 for
+ * g1's layout and warps (LIN_U, urel, WK_G1) with its channel unencoded;
+ * TI_CONV for conv's (LIN_UABS, WK_CONV) with its three channels adjacent
+ * and unencoded; TI_NONE otherwise (typed_kern chooses). */
+enum { TI_NONE = 0, TI_G1, TI_CONV };
+
+static int typed_instance(const ctd_table *t)
+{
+    if (t->typed == CTD__KIND_G1 && t->tnk == 1 && t->kern == CTD__KERN_LIN_U && t->urel &&
+        t->wsig == WK_G1)
+        return TI_G1;
+    if (t->typed == CTD__KIND_CONV && t->tnk == 3 && t->kern == CTD__KERN_LIN_UABS &&
+        t->wsig == WK_CONV)
+        return TI_CONV;
+    return TI_NONE;
+}
+
+int ctd__typed_eval(const ctd_table *t, int kind, const double *coords, double *out,
+                    unsigned *clamped)
+{
+    /* typed: the kind and its channels, checked when the table was made */
+    if (CTD__LIKELY(t != NULL && t->typed == kind)) {
+        switch (2 * t->tkern + (t->vf32 != 0)) {
+        case 2 * TI_G1 + 1:
+            return eval_lin(t, coords, out, clamped, 2, t->kch, 1, 1, 1, LAY_UREL, WK_G1);
+        case 2 * TI_G1:
+            return eval_lin(t, coords, out, clamped, 2, t->kch, 1, 1, 0, LAY_UREL, WK_G1);
+        case 2 * TI_CONV + 1:
+            return eval_lin(t, coords, out, clamped, 4, t->kch, 3, 1, 1, LAY_UABS, WK_CONV);
+        case 2 * TI_CONV:
+            return eval_lin(t, coords, out, clamped, 4, t->kch, 3, 1, 0, LAY_UABS, WK_CONV);
+        default:
+            if (t->kern < CTD__KERN_CUBIC)
+                return t->vf32 ? typed_kern(t, kind, coords, out, clamped, 1)
+                               : typed_kern(t, kind, coords, out, clamped, 0);
+        }
+    }
+    return typed_other(t, kind, coords, out, clamped);
 }

@@ -37,6 +37,17 @@ struct ctd_table {
      * typed API's argument check uses it, never the kernel choice. */
     int kind;
     int kch[3];
+    /* Set with kind and kern (table.c prepare_lookup), so that no lookup
+     * works them out: typed = kind when ctd__typed_eval accepts the table
+     * (its kind's channels present), else -1; tnk > 0 when
+     * the kind's present channels are kch[0], kch[0] + 1, ... (tnk of
+     * them: conv without resid 2), all unencoded, so that the kernel reads
+     * them from kch[0] without the channel indirection (0 otherwise).
+     * urel = 1 on LIN_U rank 2 with axis 0 absolute and axis 1 relative to
+     * axis 0 (g1's layout); wsig the axes' warp kinds CTD__W_*, 4 bits an
+     * axis (axis d at bit 4 d), for the instances with them constant. */
+    int typed, tnk, urel, wsig;
+    int tkern; /* the typed lookup's instance, with typed (table.c TI_*) */
     ctd__axis_impl axes[CTD_MAX_RANK];
     size_t stride[CTD_MAX_RANK]; /* in values, channel stride 1 */
     size_t coff[1u << CTD_MAX_RANK]; /* offset of cell corner k: bit d = axis d (0 for 1-node axes) */
@@ -163,6 +174,9 @@ void ctd__say(char *why, size_t whylen, const char *fmt, ...)
 enum { CTD__KIND_NONE = 0, CTD__KIND_G1, CTD__KIND_RENORM, CTD__KIND_CONV };
 int ctd__typed_eval(const ctd_table *t, int kind, const double *coords, double *out,
                     unsigned *clamped);
+/* Sets t->typed and t->tnk from kind, kch and the encodings: when a table
+ * is made (prepare_lookup) and whenever an encoding changes. */
+void ctd__typed_prepare(ctd_table *t);
 
 /* For tests (src/runtime/brdf.c): the plan's wavelength count when it runs the
  * straight-line path of common plans (eval_quick1..4), 0 when it runs the
