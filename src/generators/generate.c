@@ -35,9 +35,11 @@ const ctd_axis_override *ctd__override(const ctd_gen_opts *o, const char *name)
     size_t i;
     if (o == NULL || name == NULL)
         return NULL;
-    for (i = 0; i < o->n_overrides; i++)
-        if (ctd__override_at(o, i)->name != NULL && strcmp(ctd__override_at(o, i)->name, name) == 0)
-            return ctd__override_at(o, i);
+    for (i = 0; i < o->n_overrides; i++) {
+        const ctd_axis_override *ov = ctd__override_at(o, i);
+        if (ov->name != NULL && strcmp(ov->name, name) == 0)
+            return ov;
+    }
     return NULL;
 }
 
