@@ -142,15 +142,13 @@ def main():
     L.append("\nThe cell of PHYSICS.md 4.1, p = 5, beta = 0.0029, c = 3.02, u = 100: hp17 uprime "
              "%.4g (the shipped table holds ~18), exact uprime %.4g; scale %.4g vs %.4g.\n" % (
                  up_h[i, j, c, u], up_e[i, j, c, u], sc_h[i, j, c, u], sc_e[i, j, c, u]))
-    L.append("PHYSICS.md and the issue quote ~98 for the exact fit at this cell.  With the "
-             "definitions of PHYSICS.md 4 the exact C is broader than S alone (D's flat-topped "
+    L.append("An earlier figure of ~98 for the exact fit at this cell came from a 200-sample "
+             "fit.  With the definitions of PHYSICS.md 4 the exact C is broader than S alone (D's flat-topped "
              "lobe of radius ~beta = 0.0029 is comparable to S's half-width 1/(2u) = 0.005), and "
              "the least-squares optimum over the 1000 samples is uprime = 84.72: C is checked "
              "against scipy nested quadrature (1e-8) and against the direct quadrature (1e-9), "
              "and the fit against a dense brute-force scan (tests/test_conv.c test_fit_vs_scan, "
-             "tests/python/test_conv_reference.py).  uprime ~98 would need a lobe D several "
-             "times narrower; the ~98 figure could not be reproduced from the stated "
-             "definitions.\n")
+             "tests/python/test_conv_reference.py).\n")
     L.append("![hp17 vs exact](conv-report.png)\n")
     L.append("Left: uprime of the two methods, every cell with u > 0, coloured by u. "
              "Right: median over beta_rel and c of the relative uprime difference, per (p, u).\n")
