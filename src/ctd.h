@@ -314,8 +314,11 @@ CTD_API int ctd_conv_direct(double theta_h, double p, double beta, double c,
                     double u, double *out);
 
 /* Fit of C(theta_h) ~ scale (1 + 4 uprime^2 sin^2 theta_h)^(-(c+1)/2).
- * method: "exact" (default when NULL) or "hp17".  resid (may be NULL) is the
- * maximum absolute misfit over theta_h divided by the peak of C. */
+ * method: "exact" (unweighted least squares; default when NULL), "energy"
+ * (the fit of the default tables: the lobe's integral equals C's, shape by
+ * least squares in ln C where C > 1e-3 of its peak; docs/conv.md) or "hp17".
+ * resid (may be NULL) is the maximum absolute misfit over theta_h divided by
+ * the peak of C. */
 CTD_API int ctd_conv_fit(double p, double beta, double c, double u, const char *method,
                  double *scale, double *uprime, double *resid);
 

@@ -741,6 +741,22 @@ static int quick_vs_general(const ctd_brdf_tables *tabs, const ctd_material *m, 
  * general shapes p = 1.5, the spelled-out powers p = 1, 2, 1/2, sigma_s = 0
  * (no renorm), a dielectric with a diffuse base, clamping materials; 1 to 4
  * wavelengths. */
+/* Whether the straight-line path handles this conv table: every axis
+ * linear and both lobe channels stored as they are. */
+static int conv_takes_quick(const ctd_table *conv)
+{
+    int d, ch;
+    for (d = 0; d < ctd_table_rank(conv); d++) {
+        ctd_axis a;
+        if (ctd_table_axis(conv, d, &a) != CTD_OK || a.interp == 3)
+            return 0;
+    }
+    for (ch = 0; ch < 2; ch++)
+        if (ctd_table_encoding(conv, ch) != CTD_ENC_IDENTITY)
+            return 0;
+    return 1;
+}
+
 static void test_plan_quick_matches_general(void **state)
 {
     static const char *files[2] = {"ctd-default.ctd", "ctd-compact.ctd"};
@@ -794,8 +810,11 @@ static void test_plan_quick_matches_general(void **state)
             }
         for (nw = 1; nw <= 4; nw++) {
             q = quick_vs_general(&sets[k], &mats[0], CTD_LOBE_ALL, nw, 60);
-            /* the multilinear set and the committed files take the path */
-            if (k != 1)
+            /* the multilinear set and the committed files take the path,
+             * when their conv table is one it takes (multilinear, identity
+             * encodings: not the default conv tables, which store ln scale
+             * on cubic axes) */
+            if (k != 1 && conv_takes_quick(sets[k].conv))
                 assert_int_equal(q, (int)nw);
         }
     }

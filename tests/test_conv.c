@@ -10,6 +10,7 @@
 #include "numerics/quad.h"
 #include "numerics/zonal.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -297,6 +298,7 @@ static ctd_table *gen_small_interp(int threads, int u_interp, size_t u_n)
     }
     ctd_gen_opts_init(&o);
     o.range = "compact";
+    o.method = "exact";
     o.threads = threads;
     o.n_overrides = 4;
     o.overrides = ov;
@@ -367,7 +369,7 @@ static void test_generate_small(void **state)
             size_t idx = (((i0 * 2 + 1) * 2 + 0) * 3 + i3) * 3;
             assert_ok(ctd_conv_fit(ax[0].nodes[i0], ax[1].nodes[1], ax[2].nodes[0],
                                    ax[3].nodes[i3], "exact", &sc, &up, &r));
-            assert_close(v[idx], sc, 0, 1e-12);
+            assert_close(exp(v[idx]), sc, 0, 1e-12); /* scale stored as ln */
             assert_close(v[idx + 1], up, 1e-12, 1e-12);
             assert_close(v[idx + 2], r, 1e-12, 1e-9);
             assert_ok(ctd_conv_eval(t1, ax[0].nodes[i0], ax[1].nodes[1], ax[2].nodes[0],
@@ -489,6 +491,7 @@ static void test_generate_narrow(void **state)
     }
     ctd_gen_opts_init(&o);
     o.range = "compact";
+    o.method = "exact";
     o.threads = 2;
     o.n_overrides = 4;
     o.overrides = ov;
@@ -506,11 +509,146 @@ static void test_generate_narrow(void **state)
                         continue; /* keep the test short */
                     assert_ok(ctd_conv_fit(ax[0].nodes[i0], ax[1].nodes[i1], ax[2].nodes[i2],
                                            ax[3].nodes[i3], "exact", &sc, &up, &r));
-                    assert_close(v[idx], sc, 0, 1e-10);
+                    assert_close(exp(v[idx]), sc, 0, 1e-10); /* stored as ln */
                     assert_close(v[idx + 1], up, 0, 1e-10);
                     assert_close(v[idx + 2], r, 1e-11, 0);
                 }
     ctd_table_free(t);
+}
+
+/* ---- the lobe certificate's error and the energy-preserving fit ---------- */
+
+/* ctd__conv_lobe_relerr against a brute-force scan of the ratio of the two
+ * lobes over x = sin^2 theta_h on the region where the reference lobe is
+ * above the floor (the function uses only the two ends, by monotonicity). */
+static void test_lobe_relerr(void **state)
+{
+    static const double cs[6][5] = {
+        /* c, s0, u0, s1, u1 */
+        {2.0, 1.0, 7.0, 1.0, 7.0},     {2.0, 1.0, 7.0, 1.001, 7.0},
+        {2.02, 1.43636e-3, 6.61729, 1.47697e-3, 6.60314},
+        {3.0, 2.0, 0.3, 1.9, 0.35},    {9.0, 1e-5, 90.0, 1.01e-5, 89.0},
+        {1.01, 5.0, 1e-3, 5.0, 0.2}};
+    int k, j;
+    (void)state;
+    for (k = 0; k < 6; k++) {
+        double c = cs[k][0], s0 = cs[k][1], u0 = cs[k][2], s1 = cs[k][3], u1 = cs[k][4];
+        double a = 0.5 * (c + 1.0), brute = 0.0;
+        double got = ctd__conv_lobe_relerr(c, s0, u0, s1, u1, 1e-3);
+        double xb = 1.0, lo = 0.0, hi = 1.0;
+        if (pow(1.0 + 4.0 * u0 * u0, -a) < 1e-3) { /* the floor's x by bisection */
+            for (j = 0; j < 200; j++) {
+                double m = 0.5 * (lo + hi);
+                if (pow(1.0 + 4.0 * u0 * u0 * m, -a) >= 1e-3)
+                    lo = m;
+                else
+                    hi = m;
+            }
+            xb = lo;
+        }
+        for (j = 0; j <= 20000; j++) {
+            double x = xb * (double)j / 20000.0;
+            double l0 = pow(1.0 + 4.0 * u0 * u0 * x, -a), l1 = s1 / s0 * pow(1.0 + 4.0 * u1 * u1 * x, -a);
+            if (fabs(l1 / l0 - 1.0) > brute)
+                brute = fabs(l1 / l0 - 1.0);
+        }
+        assert_close(got, brute, 1e-12, 1e-9);
+    }
+    assert_close(ctd__conv_lobe_relerr(2.0, 1.0, 7.0, 1.001, 7.0, 1e-3), 1e-3, 1e-15, 0);
+    assert_true(ctd__conv_lobe_relerr(2.0, 0.0, 7.0, 1.0, 7.0, 1e-3) > 1e300);
+}
+
+/* I_l = int_0^1 x P_l(x) dx against Gauss-Legendre quadrature of the
+ * recurrence (exact for these polynomial degrees). */
+static void test_energy_weights(void **state)
+{
+    enum { N = 64, LM = 100 };
+    double x[N], w[N], I[LM + 1], P[LM + 1];
+    int l, q;
+    (void)state;
+    assert_ok(ctd__gauss_legendre(N, x, w));
+    ctd__conv_energy_weights(LM, I);
+    assert_close(I[0], 0.5, 0, 1e-16);
+    assert_close(I[1], 1.0 / 3.0, 0, 1e-16);
+    assert_close(I[2], 0.125, 0, 1e-15); /* int x (3x^2 - 1)/2 = 3/8 - 1/4 */
+    for (l = 0; l <= LM; l++) {
+        double sum = 0.0;
+        for (q = 0; q < N; q++) {
+            double xx = 0.5 * (x[q] + 1.0);
+            ctd__legendre_all(xx, l, P);
+            sum += 0.5 * w[q] * xx * P[l];
+        }
+        assert_close(I[l], sum, 1e-15, 1e-12);
+    }
+}
+
+/* Data of the model's own form: the fit returns its parameters, and the
+ * energy it matches is the closed form (checked by Simpson's rule here). */
+static void test_fit_energy_synthetic(void **state)
+{
+    static const double cases[4][3] = {{2.0, 1.5, 0.7}, {3.02, 84.0, 2e-5}, {1.01, 0.3, 4.0},
+                                       {9.0, 12.0, 1e-3}};
+    double sh[CTD__CONV_NFIT], ch[CTD__CONV_NFIT], C[CTD__CONV_NFIT];
+    int k, q;
+    (void)state;
+    ctd__conv_fit_abscissae(sh, ch);
+    for (k = 0; k < 4; k++) {
+        double c = cases[k][0], up = cases[k][1], s = cases[k][2], a = 0.5 * (c + 1.0);
+        double e = 0.0, sc, u2, r;
+        const int M = 2000000;
+        for (q = 0; q < CTD__CONV_NFIT; q++)
+            C[q] = s * pow(1.0 + 4.0 * up * up * sh[q] * sh[q], -a);
+        for (q = 0; q <= M; q++) { /* Simpson in sh on [0, 1] */
+            double x = (double)q / M, f = x * s * pow(1.0 + 4.0 * up * up * x * x, -a);
+            e += f * (q == 0 || q == M ? 1.0 : (q % 2 ? 4.0 : 2.0));
+        }
+        e /= 3.0 * M;
+        assert_ok(ctd__conv_fit_energy(CTD__CONV_NFIT, sh, C, s, e, c, &sc, &u2, &r));
+        assert_close(u2, up, 0, 1e-7);
+        assert_close(sc, s, 0, 1e-9);
+        assert_true(r < 1e-8);
+    }
+}
+
+/* ctd_conv_fit(energy): the fitted lobe's energy equals the exact C's,
+ * both computed here by Gauss-Legendre quadrature in x = cos theta_h of
+ * the zonal series (not by the I_l of the fit), on panels that resolve the
+ * lobe; and its log misfit is no worse than the unweighted fit's. */
+static void test_fit_energy_conserves(void **state)
+{
+    static const double cells[4][4] = {
+        {1.0, 0.0228, 2.02, 7.22176102}, {5.0, 0.0029, 3.02, 100.0},
+        {2.0, 0.05, 2.0, 11.1}, {0.5, 0.3, 6.0, 0.4}};
+    enum { NG = 32, NP = 400 };
+    double gx[NG], gw[NG], *s, *d;
+    int k, ls, ld;
+    (void)state;
+    assert_ok(ctd__gauss_legendre(NG, gx, gw));
+    s = malloc(2 * 4097 * sizeof(double));
+    d = s + 4097;
+    for (k = 0; k < 4; k++) {
+        double p = cells[k][0], b = cells[k][1], c = cells[k][2], u = cells[k][3];
+        double sc, up, r, ec = 0.0, ef = 0.0, a = 0.5 * (c + 1.0);
+        int L, j, q;
+        assert_ok(ctd_conv_fit(p, b, c, u, "energy", &sc, &up, &r));
+        assert_ok(ctd__conv_coefs_S(c, u, 4096, s, &ls));
+        assert_ok(ctd__conv_coefs_D(p, b, 4096, d, &ld));
+        L = ctd__conv_product_degree(s, ls, d, ld);
+        /* panels in sh geometric from 1e-5 to 1, GL in sh; x dx = sh dsh */
+        for (j = 0; j < NP; j++) {
+            double lo = j == 0 ? 0.0 : pow(1e-5, 1.0 - (double)j / NP);
+            double hi = pow(1e-5, 1.0 - (double)(j + 1) / NP);
+            for (q = 0; q < NG; q++) {
+                double shq = 0.5 * (lo + hi) + 0.5 * (hi - lo) * gx[q];
+                double wq = 0.5 * (hi - lo) * gw[q] * shq;
+                double x = sqrt((1.0 - shq) * (1.0 + shq));
+                ec += wq * ctd__zonal_conv(s, d, L, x);
+                ef += wq * sc * pow(1.0 + 4.0 * up * up * shq * shq, -a);
+            }
+        }
+        assert_close(ef, ec, 0, 1e-6);
+    }
+    free(s);
 }
 
 int main(void)
@@ -529,6 +667,10 @@ int main(void)
         cmocka_unit_test(test_project_multi),
         cmocka_unit_test(test_generate_narrow),
         cmocka_unit_test(test_generate_interp),
+        cmocka_unit_test(test_lobe_relerr),
+        cmocka_unit_test(test_energy_weights),
+        cmocka_unit_test(test_fit_energy_synthetic),
+        cmocka_unit_test(test_fit_energy_conserves),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -9,6 +9,7 @@
 #include "generators/generate.h"
 #include "physics/conv.h"
 #include "numerics/zonal.h"
+#include "runtime/table_impl.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -36,7 +37,8 @@ static int rb_item(void *vctx, size_t k);
 
 
 struct conv_gen {
-    int hp17, rel;
+    int hp17, energy, rel;
+    double *iw;             /* energy: I_l of ctd__conv_energy_weights, l <= LFIT */
     size_t n[4];            /* p, beta, c, u */
     double *ax[4];          /* node positions (beta: beta_rel when rel) */
     size_t ls;              /* coefficient stride, lcap + 1 */
@@ -390,9 +392,24 @@ static int gen_cell_item(void *vctx, size_t i)
         L[iu] = Lu;
     }
     rc = series_at_samples(nu, t, g->ls, L, !g->hp17, CTD__CONV_NFIT, g->ch, g->sh, C);
-    for (iu = 0; iu < nu && rc == CTD_OK; iu++)
-        rc = ctd__conv_fit_from_samples(g->hp17, g->ax[3][iu], c, dscale, g->sh, C + iu * CTD__CONV_NFIT,
-                              g->val + ((ipb * g->n[2] + ic) * nu + iu) * 3);
+    for (iu = 0; iu < nu && rc == CTD_OK; iu++) {
+        double *out = g->val + ((ipb * g->n[2] + ic) * nu + iu) * 3;
+        if (g->energy) {
+            /* C(0) = sum t_l and the energy sum t_l I_l, to the full degree */
+            const double *tu = t + iu * g->ls;
+            double c0 = 0.0, ec = 0.0;
+            int l;
+            for (l = 0; l <= L[iu]; l++) {
+                c0 += tu[l];
+                ec += tu[l] * g->iw[l];
+            }
+            rc = ctd__conv_fit_energy(CTD__CONV_NFIT, g->sh, C + iu * CTD__CONV_NFIT, c0, ec, c,
+                                      &out[0], &out[1], &out[2]);
+        } else {
+            rc = ctd__conv_fit_from_samples(g->hp17, g->ax[3][iu], c, dscale, g->sh,
+                                            C + iu * CTD__CONV_NFIT, out);
+        }
+    }
     g->celldeg[i] = deg;
     free(t);
     return rc;
@@ -511,13 +528,13 @@ static int hp17_project_all(conv_gen *g, int threads, ctd_progress_fn progress, 
 }
 
 typedef struct err_ref {
-    int hp17;
+    const char *method;
 } err_ref;
 
 static int conv_ref_point(void *vctx, const double *x, double *v)
 {
     const err_ref *e = vctx;
-    return ctd_conv_fit(x[0], x[1], x[2], x[3], e->hp17 ? "hp17" : "exact", &v[0], &v[1],
+    return ctd_conv_fit(x[0], x[1], x[2], x[3], e->method, &v[0], &v[1],
                         &v[2]);
 }
 
@@ -526,28 +543,193 @@ static const double hp17_u[43] = {
     0.75, 0.8, 0.85, 0.9, 0.95, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0,
     15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0};
 
-/* Axis presets of the default and compact ranges (docs/conv.md). */
+/* Presets of the default and compact ranges (docs/conv.md): axes, the
+ * interpolation order along each, the channel encodings and the number of
+ * random points of the lobe certificate. */
 typedef struct conv_preset {
     ctd__axis_plan plan[4];
+    int interp[4];
+    int enc[3];          /* scale, uprime, resid */
+    size_t cert_points;
+    int pad;             /* one node beyond each end where the domain allows */
 } conv_preset;
+
+/* Whether x is a usable node of axis a beyond the clamp range (inside the
+ * fit's domain, ctd__conv_args_ok, for that coordinate). */
+static int pad_ok(int a, double x)
+{
+    double pt[4] = {1.0, 0.1, 2.0, 1.0};
+    if (!isfinite(x))
+        return 0;
+    pt[a] = x;
+    return ctd__conv_args_ok(pt[0], pt[1], pt[2], pt[3]) == CTD_OK;
+}
 
 static void preset(const char *range, conv_preset *ps)
 {
     int compact = range != NULL && strcmp(range, "compact") == 0;
-    ctd__axis_plan p = {0.2, 5.0, 25, CTD_WARP_LINEAR, 0.0};
-    ctd__axis_plan b = {0.002, 0.5, 20, CTD_WARP_LOG, 0.0};
-    ctd__axis_plan c = {1.02, 3.02, 11, CTD_WARP_LINEAR, 0.0};
-    ctd__axis_plan u = {0.0, 100.0, 32, CTD_WARP_LOG, 0.5};
+    ctd__axis_plan p = {0.2, 5.0, 22, CTD_WARP_RECIPROCAL, 0.0};
+    ctd__axis_plan b = {0.002, 0.5, 26, CTD_WARP_LOG, 0.0};
+    ctd__axis_plan c = {1.01, 7.0, 12, CTD_WARP_LOG, -0.9};
+    ctd__axis_plan u = {0.0, 100.0, 28, CTD_WARP_LOG, 0.5};
+    int a;
     if (compact) {
-        p.n = 13;
+        p.n = 12;
         b.n = 12;
         c.n = 6;
-        u.n = 20;
+        u.n = 16;
     }
     ps->plan[0] = p;
     ps->plan[1] = b;
     ps->plan[2] = c;
     ps->plan[3] = u;
+    for (a = 0; a < 4; a++)
+        ps->interp[a] = 3;
+    ps->enc[0] = CTD_ENC_LOG;
+    ps->enc[1] = CTD_ENC_IDENTITY;
+    ps->enc[2] = CTD_ENC_IDENTITY;
+    ps->cert_points = 2000;
+    ps->pad = 1;
+}
+
+/* ------------------------------------------------------------------ */
+/* The lobe certificate                                                */
+/* ------------------------------------------------------------------ */
+
+/* At cert_points random points, uniform in the warped coordinate of every
+ * axis over its whole range (splitmix64, fixed seed per point, so the set
+ * does not depend on the threads), the lobe the table gives is compared
+ * with the lobe of ctd_conv_fit at the same parameters:
+ *     err = max |L_table(theta_h) / L_fit(theta_h) - 1|
+ * over the theta_h where L_fit >= CERT_FLOOR L_fit(0) (ctd__conv_lobe_relerr). */
+#define CERT_FLOOR 1e-3
+#define CERT_SEED 0x636F6E7631396Cull
+
+typedef struct cert_ctx {
+    const ctd_table *t;
+    const char *method;
+    ctd_axis ax[4];
+    double *rel;   /* npts */
+    double *x;     /* npts x 4 */
+    double *dch;   /* npts x 4: |table - fit| of scale, uprime, resid; of scale relative */
+} cert_ctx;
+
+static int cert_item(void *vctx, size_t k)
+{
+    cert_ctx *e = vctx;
+    uint64_t seed = CERT_SEED + (uint64_t)k * 0x9E3779B97F4A7C15ull;
+    double *x = e->x + 4 * k, ref[3], got[3];
+    int d, rc;
+    for (d = 0; d < 4; d++) {
+        const ctd_axis *a = &e->ax[d];
+        /* over the clamp range (the nodes beyond it only centre stencils) */
+        double w0 = ctd__warp(a->warp, a->warp_a, a->clamp_lo);
+        double w1 = ctd__warp(a->warp, a->warp_a, a->clamp_hi);
+        double r = (double)(ctd__splitmix64(&seed) >> 11) * (1.0 / 9007199254740992.0);
+        x[d] = a->n > 1 ? ctd__warp_inv(a->warp, a->warp_a, w0 + r * (w1 - w0)) : a->clamp_lo;
+        if (!(x[d] >= a->clamp_lo))
+            x[d] = a->clamp_lo;
+        if (!(x[d] <= a->clamp_hi))
+            x[d] = a->clamp_hi;
+    }
+    if ((rc = ctd_conv_fit(x[0], x[1], x[2], x[3], e->method, &ref[0], &ref[1], &ref[2])) !=
+        CTD_OK)
+        return rc;
+    if ((rc = ctd_table_eval(e->t, x, got, NULL)) != CTD_OK)
+        return rc;
+    e->rel[k] = ctd__conv_lobe_relerr(x[2], ref[0], ref[1], got[0], got[1], CERT_FLOOR);
+    e->dch[4 * k] = fabs(got[0] - ref[0]);
+    e->dch[4 * k + 1] = fabs(got[1] - ref[1]);
+    e->dch[4 * k + 2] = fabs(got[2] - ref[2]);
+    e->dch[4 * k + 3] = ref[0] > 0.0 ? fabs(got[0] / ref[0] - 1.0) : fabs(got[0]);
+    return CTD_OK;
+}
+
+static int cmp_dbl(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y ? 1 : 0;
+}
+
+/* Runs the certificate and records it in t's metadata:
+ *   error.lobe_rel.max / .p99 / .median   the relative lobe error above
+ *   error.lobe_rel.worst                   the point of the maximum
+ *   error.max_rel.scale, error.max_abs.scale / .uprime / .resid
+ *   error.points, error.method. */
+static int conv_certify(ctd_table *t, const ctd_gen_opts *o, const char *method, size_t npts)
+{
+    cert_ctx e;
+    double *sorted = NULL, mx[4] = {0.0, 0.0, 0.0, 0.0};
+    size_t k, kw = 0;
+    int d, rc;
+
+    memset(&e, 0, sizeof e);
+    e.t = t;
+    e.method = method;
+    for (d = 0; d < 4; d++)
+        ctd_table_axis(t, d, &e.ax[d]);
+    ctd__table_quantize(t); /* certify what the file will hold */
+    e.rel = malloc(npts * 10 * sizeof(double));
+    if (e.rel == NULL)
+        return CTD_E_NOMEM;
+    e.x = e.rel + npts;
+    e.dch = e.x + 4 * npts;
+    sorted = e.dch + 4 * npts;
+    rc = ctd__parallel_for(npts, o->threads, cert_item, &e, o->progress, o->progress_user,
+                           "conv: lobe certificate");
+    if (rc != CTD_OK)
+        goto done;
+    for (k = 0; k < npts; k++) {
+        if (e.rel[k] > e.rel[kw])
+            kw = k;
+        for (d = 0; d < 4; d++)
+            if (e.dch[4 * k + (size_t)d] > mx[d])
+                mx[d] = e.dch[4 * k + (size_t)d];
+        sorted[k] = e.rel[k];
+    }
+    qsort(sorted, npts, sizeof(double), cmp_dbl);
+    if ((rc = ctd__meta_setf(t, "error.lobe_rel.max", "%.3e", e.rel[kw])) != CTD_OK ||
+        (rc = ctd__meta_setf(t, "error.lobe_rel.p99", "%.3e",
+                             sorted[(size_t)floor(0.99 * (double)(npts - 1))])) != CTD_OK ||
+        (rc = ctd__meta_setf(t, "error.lobe_rel.median", "%.3e", sorted[(npts - 1) / 2])) !=
+            CTD_OK ||
+        (rc = ctd__meta_setf(t, "error.lobe_rel.worst", "p=%.9g beta=%.9g c=%.9g u=%.9g",
+                             e.x[4 * kw], e.x[4 * kw + 1], e.x[4 * kw + 2],
+                             e.x[4 * kw + 3])) != CTD_OK ||
+        (rc = ctd__meta_setf(t, "error.max_rel.scale", "%.3e", mx[3])) != CTD_OK ||
+        (rc = ctd__meta_setf(t, "error.max_abs.scale", "%.3e", mx[0])) != CTD_OK ||
+        (rc = ctd__meta_setf(t, "error.max_abs.uprime", "%.3e", mx[1])) != CTD_OK ||
+        (rc = ctd__meta_setf(t, "error.max_abs.resid", "%.3e", mx[2])) != CTD_OK ||
+        (rc = ctd__meta_setf(t, "error.points", "%lu", (unsigned long)npts)) != CTD_OK)
+        goto done;
+    rc = ctd__meta_setf(t, "error.method",
+                        "lobe certificate: at %lu points uniform in every axis's warped "
+                        "coordinate over its range (splitmix64, fixed seed), max over theta_h "
+                        "of |L_table / L_fit - 1|, L = scale (1 + 4 uprime^2 sin^2 theta_h)^"
+                        "(-(c+1)/2), where L_fit >= %g of its peak; L_fit from "
+                        "ctd_conv_fit(%s) at the point; lookups of the stored (rounded) "
+                        "values",
+                        (unsigned long)npts, CERT_FLOOR, method);
+done:
+    free(e.rel);
+    return rc;
+}
+
+/* Encodes channel ch of every cell in place (ctd_encode_value). */
+static int encode_channel(ctd_table *t, int ch, int enc)
+{
+    size_t i, nv = ctd_table_value_count(t);
+    double *v = ctd_table_values(t);
+    int rc;
+    if (enc == CTD_ENC_IDENTITY)
+        return CTD_OK;
+    if ((rc = ctd_table_set_encoding(t, ch, enc)) != CTD_OK)
+        return rc;
+    for (i = (size_t)ch; i < nv; i += 3) {
+        if ((rc = ctd_encode_value(enc, v[i], &v[i])) != CTD_OK)
+            return rc;
+    }
+    return CTD_OK;
 }
 
 int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
@@ -560,18 +742,24 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
     const char *range;
     double maxabs[3];
     size_t npts = 0, k, ncell, nitems;
-    int rc, hp17, a, maxd = 0, maxs = 0;
+    int rc, hp17, code, a, maxd = 0, maxs = 0;
+    const char *mname;
     err_ref er;
+    conv_preset ps;
+    int pad_lo[4] = {0, 0, 0, 0}, pad_hi[4] = {0, 0, 0, 0};
 
     if (o == NULL || out == NULL)
         return CTD_E_INVAL;
     *out = NULL;
-    if ((rc = ctd__conv_method_code(o->method, &hp17)) != CTD_OK)
+    /* the generator's default is the energy-preserving fit */
+    if ((rc = ctd__conv_method_code(o->method != NULL ? o->method : "energy", &code)) != CTD_OK)
         return rc;
+    hp17 = code == CTD__CONV_HP17;
     range = o->range != NULL ? o->range : "default";
     memset(&g, 0, sizeof g);
     memset(axes, 0, sizeof axes);
     g.hp17 = hp17;
+    g.energy = code == CTD__CONV_ENERGY;
     rc = CTD_E_NOMEM;
     if (strcmp(range, "hp17") == 0) {
         /* PHYSICS.md 4.1, ascending; overrides do not apply to a recipe. */
@@ -592,18 +780,46 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
         for (k = 0; k < 43; k++)
             g.ax[3][k] = hp17_u[k];
     } else {
-        conv_preset ps;
         preset(range, &ps);
         for (a = 0; a < 4; a++) {
+            const ctd__axis_plan *pl = &ps.plan[a];
+            double w0, dw;
+            size_t k0, j;
             ctd__plan_apply(&ps.plan[a], o, names[a]);
-            g.n[a] = ps.plan[a].n;
-            if ((g.ax[a] = malloc(g.n[a] * sizeof(double))) == NULL)
+            /* nodes uniform in the warped coordinate over [lo, hi] (the clamp
+             * range), plus one more on each side where the fit's domain has
+             * room (ps.pad), so that the cubic stencils of the end cells are
+             * centred instead of one-sided */
+            if (pl->n == 0) {
+                rc = CTD_E_INVAL;
                 goto done;
-            if ((rc = ctd__plan_nodes(&ps.plan[a], g.ax[a])) != CTD_OK)
+            }
+            w0 = ctd__warp(pl->warp, pl->warp_a, pl->lo);
+            dw = pl->n > 1 ? (ctd__warp(pl->warp, pl->warp_a, pl->hi) - w0) / (double)(pl->n - 1)
+                           : 0.0;
+            pad_lo[a] = ps.pad && pl->n >= 4 && pad_ok(a, ctd__warp_inv(pl->warp, pl->warp_a, w0 - dw));
+            pad_hi[a] = ps.pad && pl->n >= 4 &&
+                        pad_ok(a, ctd__warp_inv(pl->warp, pl->warp_a, w0 + (double)pl->n * dw));
+            g.n[a] = pl->n + (size_t)pad_lo[a] + (size_t)pad_hi[a];
+            if ((g.ax[a] = malloc(g.n[a] * sizeof(double))) == NULL) {
+                rc = CTD_E_NOMEM;
                 goto done;
-            axes[a].warp = ps.plan[a].warp;
-            axes[a].warp_a = ps.plan[a].warp_a;
-            axes[a].interp = ctd__plan_interp(o, names[a], 1);
+            }
+            k0 = (size_t)pad_lo[a];
+            if ((rc = ctd__plan_nodes(pl, g.ax[a] + k0)) != CTD_OK)
+                goto done;
+            if (pad_lo[a])
+                g.ax[a][0] = ctd__warp_inv(pl->warp, pl->warp_a, w0 - dw);
+            if (pad_hi[a])
+                g.ax[a][g.n[a] - 1] = ctd__warp_inv(pl->warp, pl->warp_a, w0 + (double)pl->n * dw);
+            for (j = 1; j < g.n[a]; j++)
+                if (!(g.ax[a][j] > g.ax[a][j - 1])) {
+                    rc = CTD_E_NODES;
+                    goto done;
+                }
+            axes[a].warp = pl->warp;
+            axes[a].warp_a = pl->warp_a;
+            axes[a].interp = ctd__plan_interp(o, names[a], ps.interp[a]);
             rc = CTD_E_NOMEM;
         }
         if (ctd__conv_args_ok(g.ax[0][0], g.ax[1][0], g.ax[2][0], g.ax[3][0]) != CTD_OK ||
@@ -618,8 +834,8 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
         axes[a].unit = "1";
         axes[a].n = g.n[a];
         axes[a].nodes = g.ax[a];
-        axes[a].clamp_lo = NAN;
-        axes[a].clamp_hi = NAN;
+        axes[a].clamp_lo = pad_lo[a] || pad_hi[a] ? ps.plan[a].lo : NAN;
+        axes[a].clamp_hi = pad_lo[a] || pad_hi[a] ? ps.plan[a].hi : NAN;
         axes[a].rel_axis = 0;
     }
     if (g.rel) {
@@ -642,7 +858,10 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
     g.sl = calloc(g.n[2] * g.n[3], sizeof(int));
     nitems = g.n[0] * g.n[1] * g.n[2];
     g.celldeg = calloc(nitems, sizeof(int));
-    if (g.dco == NULL || g.sco == NULL || g.dl == NULL || g.sl == NULL || g.celldeg == NULL)
+    g.iw = malloc(((size_t)LFIT + 1) * sizeof(double));
+    if (g.iw != NULL)
+        ctd__conv_energy_weights(LFIT, g.iw);
+    if (g.iw == NULL || g.dco == NULL || g.sco == NULL || g.dl == NULL || g.sl == NULL || g.celldeg == NULL)
         goto done;
     if (hp17) {
         if ((rc = hp17_project_all(&g, o->threads, o->progress, o->progress_user)) != CTD_OK)
@@ -672,7 +891,8 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
     ncell = nitems * g.n[3];
 
     /* Metadata. */
-    if ((rc = ctd__meta_common(t, o, range, hp17 ? "hp17" : "exact")) != CTD_OK)
+    mname = hp17 ? "hp17" : g.energy ? "energy" : "exact";
+    if ((rc = ctd__meta_common(t, o, range, mname)) != CTD_OK)
         goto done;
     if (hp17)
         rc = ctd__meta_setf(t, "quadrature",
@@ -696,13 +916,22 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
                             g.maxdeg, LFIT);
     if (rc != CTD_OK)
         goto done;
-    if ((rc = ctd__meta_setf(t, "fit",
-                             "unweighted least squares of scale (1 + 4 uprime^2 sh^2)^(-(c+1)/2) "
-                             "at sh = 1 - q/1000, q = 0..999; scale closed form, uprime in "
-                             "[0, 1e5] by a 26-point log scan and Newton polish of the two best "
-                             "minima%s; resid = max |fit - C| / max C",
-                             hp17 ? "; u = 0: uprime = 0, scale = mean of the samples" : ""))
-        != CTD_OK)
+    if (g.energy)
+        rc = ctd__meta_setf(t, "fit",
+                            "energy-preserving: scale (1 + 4 uprime^2 sh^2)^(-(c+1)/2) with the "
+                            "integral of C over sh d sh (sin theta_h cos theta_h d theta_h) on "
+                            "[0, 1], C's from its zonal series; uprime in [1e-3, 1e5] minimising "
+                            "sum w (ln fit - ln C)^2 at sh = 0 and sh = 1 - q/1000, q = 0..999, "
+                            "w = min(1, log10(C / (1e-3 C(0)))) where positive; 33-point log scan "
+                            "and Brent; resid = max |fit - C| / max C");
+    else
+        rc = ctd__meta_setf(t, "fit",
+                            "unweighted least squares of scale (1 + 4 uprime^2 sh^2)^(-(c+1)/2) "
+                            "at sh = 1 - q/1000, q = 0..999; scale closed form, uprime in "
+                            "[0, 1e5] by a 26-point log scan and Newton polish of the two best "
+                            "minima%s; resid = max |fit - C| / max C",
+                            hp17 ? "; u = 0: uprime = 0, scale = mean of the samples" : "");
+    if (rc != CTD_OK)
         goto done;
     if ((rc = ctd__meta_setf(t, "tolerance",
                              hp17 ? "recipe (no tolerance): degrees 0..99, 600000 Riemann steps"
@@ -717,13 +946,30 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
                                           "(docs/betamax.tsv), in the beta_rel axis record"))
         != CTD_OK)
         goto done;
-    er.hp17 = hp17;
+    if (!hp17 && !g.rel) {
+        /* default and compact ranges, exact method: encodings and the
+         * lobe certificate (the hp17 method and range keep their recipe) */
+        for (a = 0; a < 3 && rc == CTD_OK; a++)
+            rc = encode_channel(t, a, ps.enc[a]);
+        if (rc == CTD_OK)
+            rc = ctd__meta_setf(t, "encoding", "scale %s, uprime %s, resid identity",
+                                ps.enc[0] == CTD_ENC_LOG ? "ln" : "identity",
+                                ps.enc[1] == CTD_ENC_LOG ? "ln" : "identity");
+        /* tiny tables (tests, probes): two points per cell, at least 16 */
+        if (rc == CTD_OK)
+            rc = conv_certify(t, o, mname,
+                              ps.cert_points < 2 * ncell ? ps.cert_points
+                                                         : (2 * ncell > 16 ? 2 * ncell : 16));
+        goto done;
+    }
+    er.method = mname;
     if ((rc = ctd__measure_error(t, conv_ref_point, &er, o->threads, hp17 ? 16 : 24, maxabs,
                                  NULL, &npts)) != CTD_OK)
         goto done;
     rc = ctd__meta_error(t, maxabs, npts,
                          hp17 ? "ctd_conv_fit(hp17) at sampled cell points"
-                              : "ctd_conv_fit(exact) at sampled cell points");
+                              : g.energy ? "ctd_conv_fit(energy) at sampled cell points"
+                                         : "ctd_conv_fit(exact) at sampled cell points");
 done:
     for (a = 0; a < 4; a++)
         free(g.ax[a]);
@@ -732,6 +978,7 @@ done:
     free(g.dl);
     free(g.sl);
     free(g.celldeg);
+    free(g.iw);
     if (rc != CTD_OK) {
         ctd_table_free(t);
         return rc;

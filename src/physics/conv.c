@@ -686,6 +686,248 @@ int ctd__conv_fit_samples(size_t n, const double *sh, const double *C, double c,
     free(s2);
     return CTD_OK;
 }
+double ctd__conv_lobe_relerr(double c, double s0, double u0, double s1, double u1,
+                             double floor)
+{
+    double a = 0.5 * (c + 1.0), xmax = 1.0, e0, e1, lr;
+    if (!(s0 > 0.0))
+        return s1 == s0 ? 0.0 : HUGE_VAL;
+    if (!(s1 > 0.0))
+        return 1.0;
+    if (u0 > 0.0) {
+        /* (1 + 4 u0^2 x)^(-a) >= floor  <=>  x <= (floor^(-1/a) - 1) / (4 u0^2) */
+        double xm = expm1(-log(floor) / a) / (4.0 * u0 * u0);
+        if (xm < xmax)
+            xmax = xm;
+    }
+    lr = log(s1 / s0);
+    e0 = fabs(expm1(lr));
+    e1 = fabs(expm1(lr - a * (log1p(4.0 * u1 * u1 * xmax) - log1p(4.0 * u0 * u0 * xmax))));
+    return e0 > e1 ? e0 : e1;
+}
+
+/* ------------------------------------------------------------------ */
+/* The energy-preserving fit (method "energy")                         */
+/* ------------------------------------------------------------------ */
+
+/* I_l = int_0^1 x P_l(x) dx, l = 0..L (x = cos theta_h, so x dx is the
+ * measure sin theta_h cos theta_h d theta_h = sh d sh).  From
+ * x P_l = ((l+1) P_{l+1} + l P_{l-1}) / (2l+1) and
+ * J_n = int_0^1 P_n = (P_{n-1}(0) - P_{n+1}(0)) / (2n+1) (n >= 1), J_0 = 1,
+ * with P_n(0) = 0 for odd n and P_n(0) = -(n-1)/n P_{n-2}(0). */
+void ctd__conv_energy_weights(int L, double *I)
+{
+    double pm = 1.0, p0 = 0.0, pp; /* P_{n-1}(0), P_n(0), P_{n+1}(0) at n = 1 */
+    double jm = 1.0, j0, jp;       /* J_{l-1}, J_l, J_{l+1} */
+    int l;
+    if (L < 0 || I == NULL)
+        return;
+    /* J_1 = (P_0(0) - P_2(0)) / 3 = (1 + 1/2) / 3 = 1/2 */
+    pp = -0.5;
+    j0 = (pm - pp) / 3.0;
+    I[0] = 0.5;
+    for (l = 1; l <= L; l++) {
+        /* advance n = l -> l + 1: P_{l+2}(0) = -(l+1)/(l+2) P_l(0) */
+        double pn = -(double)(l + 1) / (double)(l + 2) * p0;
+        pm = p0;
+        p0 = pp;
+        pp = pn;
+        jp = (pm - pp) / (double)(2 * l + 3);
+        I[l] = ((double)(l + 1) * jp + (double)l * jm) / (double)(2 * l + 1);
+        jm = j0;
+        j0 = jp;
+    }
+}
+
+/* int_0^1 s (1 + 4 v s^2)^(-a) ds = -expm1((1 - a) ln(1 + 4 v)) / (8 v (a - 1)),
+ * a > 1; 1/2 at v = 0. */
+static double lobe_energy(double v, double a)
+{
+    double l;
+    if (!(v > 1e-12))
+        return 0.5 - 0.5 * a * 2.0 * v; /* 1/2 - a v + O(v^2) */
+    l = log1p(4.0 * v);
+    return -expm1((1.0 - a) * l) / (8.0 * v * (a - 1.0));
+}
+
+typedef struct efit {
+    size_t n, stride;  /* samples used: 0, stride, 2 stride, ... and n - 1 */
+    const double *s2, *lc, *w; /* sh^2, ln C, weights (0 outside the region) */
+    double a, ec;              /* (c+1)/2, energy of C */
+} efit;
+
+/* Weighted squared log misfit at lv = ln v, with the scale the energy sets;
+ * *ls receives ln scale. */
+static double efit_obj(const efit *f, double lv, double *ls)
+{
+    double v = exp(lv), l0 = log(f->ec / lobe_energy(v, f->a)), e = 0.0;
+    size_t q;
+    for (q = 0; q < f->n; q += f->stride) {
+        double r;
+        if (f->w[q] == 0.0)
+            continue;
+        r = l0 - f->a * log1p(4.0 * v * f->s2[q]) - f->lc[q];
+        e += f->w[q] * r * r;
+    }
+    if (f->stride > 1 && (f->n - 1) % f->stride != 0 && f->w[f->n - 1] != 0.0) {
+        double r = l0 - f->a * log1p(4.0 * v * f->s2[f->n - 1]) - f->lc[f->n - 1];
+        e += f->w[f->n - 1] * r * r; /* theta_h = 0 is always in */
+    }
+    if (ls != NULL)
+        *ls = l0;
+    return e;
+}
+
+/* Brent's minimisation (golden section with parabolic steps) of efit_obj
+ * on [lo, hi] in ln v, to |dx| <= tol. */
+static double efit_brent(const efit *f, double lo, double hi, double x, double tol)
+{
+    const double cg = 0.3819660112501051;
+    double a = lo, b = hi, v = x, w = x, fx = efit_obj(f, x, NULL), fv = fx, fw = fx;
+    double d = 0.0, e = 0.0;
+    int it;
+    for (it = 0; it < 200; it++) {
+        double m = 0.5 * (a + b), t1 = tol + 1e-15 * fabs(x), t2 = 2.0 * t1, u, fu;
+        if (fabs(x - m) <= t2 - 0.5 * (b - a))
+            break;
+        if (fabs(e) > t1) {
+            double r = (x - w) * (fx - fv), q = (x - v) * (fx - fw), p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if (q > 0.0)
+                p = -p;
+            q = fabs(q);
+            r = e;
+            e = d;
+            if (fabs(p) < fabs(0.5 * q * r) && p > q * (a - x) && p < q * (b - x)) {
+                d = p / q;
+                u = x + d;
+                if (u - a < t2 || b - u < t2)
+                    d = x < m ? t1 : -t1;
+            } else {
+                e = (x < m ? b : a) - x;
+                d = cg * e;
+            }
+        } else {
+            e = (x < m ? b : a) - x;
+            d = cg * e;
+        }
+        u = fabs(d) >= t1 ? x + d : x + (d > 0.0 ? t1 : -t1);
+        fu = efit_obj(f, u, NULL);
+        if (fu <= fx) {
+            if (u < x)
+                b = x;
+            else
+                a = x;
+            v = w; fv = fw;
+            w = x; fw = fx;
+            x = u; fx = fu;
+        } else {
+            if (u < x)
+                a = u;
+            else
+                b = u;
+            if (fu <= fw || w == x) {
+                v = w; fv = fw;
+                w = u; fw = fu;
+            } else if (fu <= fv || v == x || v == w) {
+                v = u; fv = fu;
+            }
+        }
+    }
+    return x;
+}
+
+#define EFIT_NGRID 33
+
+int ctd__conv_fit_energy(size_t n, const double *sh, const double *C, double c0, double ec,
+                         double c, double *scale, double *uprime, double *resid)
+{
+    double *s2, *lc, *w, lo, hi, best, eb = HUGE_VAL, ls, cmax = c0, r = 0.0;
+    double lv[EFIT_NGRID];
+    efit f;
+    size_t q;
+    int k, kb = 0;
+
+    if (scale) *scale = 0.0;
+    if (uprime) *uprime = 0.0;
+    if (resid) *resid = 0.0;
+    if (n < 1 || sh == NULL || C == NULL || !(c > 1.0) || scale == NULL || uprime == NULL ||
+        !(c0 > 0.0) || !(ec > 0.0) || !isfinite(c0) || !isfinite(ec))
+        return CTD_E_INVAL;
+    s2 = malloc(3 * (n + 1) * sizeof(double));
+    if (s2 == NULL)
+        return CTD_E_NOMEM;
+    lc = s2 + n + 1;
+    w = lc + n + 1;
+    /* the samples and theta_h = 0; weight 1 where C >= 1e-2 C(0), tapering
+     * to 0 at 1e-3 C(0) by the quintic smoothstep of t = log10(C / (1e-3
+     * C(0))), so that the objective, and the fit, are twice continuously
+     * differentiable in the parameters (samples enter and leave smoothly) */
+    for (q = 0; q <= n; q++) {
+        double cq = q < n ? C[q] : c0, sq = q < n ? sh[q] : 0.0, t;
+        if (!isfinite(cq) || !isfinite(sq)) {
+            free(s2);
+            return CTD_E_INVAL;
+        }
+        if (cq > cmax)
+            cmax = cq;
+        s2[q] = sq * sq;
+        t = cq > 0.0 ? log10(cq / (EFIT_FLOOR * c0)) : 0.0;
+        t = t > 1.0 ? 1.0 : (t > 0.0 ? t : 0.0);
+        w[q] = t * t * t * (10.0 + t * (6.0 * t - 15.0)); /* C^2 in t */
+        lc[q] = cq > 0.0 ? log(cq) : 0.0;
+    }
+    f.n = n + 1;
+    f.s2 = s2;
+    f.lc = lc;
+    f.w = w;
+    f.a = 0.5 * (c + 1.0);
+    f.ec = ec;
+    /* the scan on every 8th sample when more than 256 carry weight */
+    f.stride = 1;
+    {
+        size_t nw = 0;
+        for (q = 0; q <= n; q++)
+            nw += w[q] > 0.0;
+        if (nw > 256)
+            f.stride = 8;
+    }
+    /* uprime on a log grid 10^(-3 + k/4), k = 0..32 (1e-3 .. 1e5), then
+     * Brent between the neighbours of the best grid point */
+    for (k = 0; k < EFIT_NGRID; k++) {
+        double e;
+        lv[k] = 2.0 * log(10.0) * (-3.0 + 0.25 * (double)k);
+        e = efit_obj(&f, lv[k], NULL);
+        if (e < eb) {
+            eb = e;
+            kb = k;
+        }
+    }
+    lo = lv[kb > 0 ? kb - 1 : 0];
+    hi = lv[kb < EFIT_NGRID - 1 ? kb + 1 : EFIT_NGRID - 1];
+    if (f.stride > 1) { /* polish on the subset, then on every sample */
+        best = efit_brent(&f, lo, hi, lv[kb], 1e-4);
+        f.stride = 1;
+        best = efit_brent(&f, lo, hi, best, 1e-10);
+    } else {
+        best = efit_brent(&f, lo, hi, lv[kb], 1e-10);
+    }
+    efit_obj(&f, best, &ls);
+    *scale = exp(ls);
+    *uprime = exp(0.5 * best);
+    if (resid != NULL) {
+        for (q = 0; q <= n; q++) {
+            double cq = q < n ? C[q] : c0;
+            double e = fabs(*scale * exp(-f.a * log1p(4.0 * exp(best) * s2[q])) - cq);
+            if (e > r)
+                r = e;
+        }
+        *resid = cmax > 0.0 ? r / cmax : 0.0;
+    }
+    free(s2);
+    return isfinite(*scale) && isfinite(*uprime) ? CTD_OK : CTD_E_NOCONV;
+}
+
 /* betamax(p) of HP17 (PHYSICS.md 4.1), the 98 knots of /work/shared/betamax.tsv
  * (ctd/shared/betamax.tsv), p ascending 0.15 .. 5.00 step 0.05. */
 const double ctd__conv_betamax_p[98] = {
@@ -783,12 +1025,14 @@ int ctd__conv_args_ok(double p, double beta, double c, double u)
     return CTD_OK;
 }
 
-int ctd__conv_method_code(const char *method, int *hp17)
+int ctd__conv_method_code(const char *method, int *code)
 {
     if (method == NULL || strcmp(method, "exact") == 0)
-        *hp17 = 0;
+        *code = CTD__CONV_EXACT;
     else if (strcmp(method, "hp17") == 0)
-        *hp17 = 1;
+        *code = CTD__CONV_HP17;
+    else if (strcmp(method, "energy") == 0)
+        *code = CTD__CONV_ENERGY;
     else
         return CTD_E_INVAL;
     return CTD_OK;
@@ -825,8 +1069,8 @@ int ctd_conv_fit(double p, double beta, double c, double u, const char *method,
                  double *scale, double *uprime, double *resid)
 {
     double sh[CTD__CONV_NFIT], ch[CTD__CONV_NFIT], C[CTD__CONV_NFIT], out[3];
-    double *s, *d, dscale;
-    int hp17, rc, ls = 0, ld = 0, L, q;
+    double *s, *d, *iw, dscale;
+    int code, hp17, rc, ls = 0, ld = 0, L, q;
 
     if (scale != NULL)
         *scale = 0.0;
@@ -836,14 +1080,16 @@ int ctd_conv_fit(double p, double beta, double c, double u, const char *method,
         *resid = 0.0;
     if (scale == NULL || uprime == NULL)
         return CTD_E_INVAL;
-    if ((rc = ctd__conv_method_code(method, &hp17)) != CTD_OK)
+    if ((rc = ctd__conv_method_code(method, &code)) != CTD_OK)
         return rc;
+    hp17 = code == CTD__CONV_HP17;
     if ((rc = ctd__conv_args_ok(p, beta, c, u)) != CTD_OK)
         return rc;
-    s = malloc(2 * ((size_t)LFIT + 1) * sizeof(double));
+    s = malloc(3 * ((size_t)LFIT + 1) * sizeof(double));
     if (s == NULL)
         return CTD_E_NOMEM;
     d = s + LFIT + 1;
+    iw = d + LFIT + 1;
     rc = ctd__conv_project_S(hp17, c, u, s, &ls);
     if (rc == CTD_OK)
         rc = ctd__conv_project_D(hp17, p, beta, d, &ld);
@@ -852,8 +1098,21 @@ int ctd_conv_fit(double p, double beta, double c, double u, const char *method,
         ctd__conv_fit_abscissae(sh, ch);
         for (q = 0; q < CTD__CONV_NFIT; q++)
             C[q] = ctd__zonal_conv(s, d, L, ch[q]);
-        dscale = hp17 ? exp(ctd__conv_log_norm(p)) / (beta * beta) : 1.0;
-        rc = ctd__conv_fit_from_samples(hp17, u, c, dscale, sh, C, out);
+        if (code == CTD__CONV_ENERGY) {
+            double c0 = 0.0, ec = 0.0;
+            int l;
+            ctd__conv_energy_weights(L, iw);
+            for (l = 0; l <= L; l++) {
+                double t = (double)(2 * l + 1) / (4.0 * PI) * s[l] * d[l];
+                c0 += t;
+                ec += t * iw[l];
+            }
+            rc = ctd__conv_fit_energy(CTD__CONV_NFIT, sh, C, c0, ec, c, &out[0], &out[1],
+                                      &out[2]);
+        } else {
+            dscale = hp17 ? exp(ctd__conv_log_norm(p)) / (beta * beta) : 1.0;
+            rc = ctd__conv_fit_from_samples(hp17, u, c, dscale, sh, C, out);
+        }
     }
     free(s);
     if (rc != CTD_OK)
@@ -864,4 +1123,3 @@ int ctd_conv_fit(double p, double beta, double c, double u, const char *method,
         *resid = out[2];
     return CTD_OK;
 }
-

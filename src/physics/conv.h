@@ -35,6 +35,14 @@ int ctd__conv_zonal(double theta_h, double p, double beta, double c, double u,
 int ctd__conv_fit_samples(size_t n, const double *sh, const double *C, double c,
                           double *scale, double *uprime, double *resid);
 
+/* Relative error of a lobe L1 = s1 (1 + 4 u1^2 x)^(-(c+1)/2) against
+ * L0 = s0 (1 + 4 u0^2 x)^(-(c+1)/2), x = sin^2 theta_h in [0, 1]:
+ * max |L1/L0 - 1| over the x where L0 >= floor L0(0).  L1/L0 is monotone in
+ * x, so the maximum is at x = 0 or at the end of that range.  s0 <= 0 gives
+ * 0 when s1 == s0, else HUGE_VAL. */
+double ctd__conv_lobe_relerr(double c, double s0, double u0, double s1, double u1,
+                             double floor);
+
 /* The 1000 fit abscissae sh = 1 - q/1000 of PHYSICS.md 4.1. */
 #define CTD__CONV_NFIT 1000
 
@@ -78,8 +86,27 @@ void ctd__conv_fit_abscissae(double *sh, double *ch);
  * dscale is the factor already inside D (N(p)/beta^2 for HP17, else 1). */
 int ctd__conv_fit_from_samples(int hp17, double u, double c, double dscale,
                                const double *sh, const double *C, double *out);
-/* "exact" (or NULL) -> *hp17 = 0, "hp17" -> 1, else CTD_E_UNSUPPORTED. */
-int ctd__conv_method_code(const char *method, int *hp17);
+/* Fit methods: "exact" (or NULL) -> CTD__CONV_EXACT, "hp17" ->
+ * CTD__CONV_HP17, "energy" -> CTD__CONV_ENERGY, else CTD_E_INVAL. */
+#define CTD__CONV_EXACT 0
+#define CTD__CONV_HP17 1
+#define CTD__CONV_ENERGY 2
+int ctd__conv_method_code(const char *method, int *code);
+
+/* The energy-preserving fit (method "energy", docs/conv.md): the lobe
+ * scale (1 + 4 uprime^2 sh^2)^(-(c+1)/2) whose integral over the hemisphere
+ * in sin theta_h cos theta_h d theta_h equals ec, the same integral of C, and
+ * whose uprime minimises the squared misfit of ln C at the samples sh[n] and
+ * at theta_h = 0 (C(0) = c0), each weighted by the quintic smoothstep of
+ * t = log10(C / (EFIT_FLOOR c0)) clamped to [0, 1]: 1 above 1e-2 of the peak,
+ * 0 below 1e-3.
+ * uprime in [1e-3, 1e5]; resid = max |fit - C| / max C over the samples. */
+#define EFIT_FLOOR 1e-3
+int ctd__conv_fit_energy(size_t n, const double *sh, const double *C, double c0, double ec,
+                         double c, double *scale, double *uprime, double *resid);
+/* I[l] = int_0^1 x P_l(x) dx, l = 0..L, so that the energy of a zonal series
+ * sum t_l P_l(cos theta_h) is sum t_l I_l. */
+void ctd__conv_energy_weights(int L, double *I);
 /* CTD_OK when (p, beta, c, u) is in the domain of the fit. */
 int ctd__conv_args_ok(double p, double beta, double c, double u);
 /* HP17's betamax(p) knots (PHYSICS.md 4.1) and the function through them. */

@@ -76,9 +76,12 @@ def conv_direct(theta_h, p, beta, c, u):
 
 
 def conv_fit(p, beta, c, u, method="exact"):
-    """(scale, uprime, resid) of the fit C ~ scale (1 + 4 uprime^2 sin^2)^(-(c+1)/2)."""
-    if method not in ("exact", "hp17"):
-        raise ValueError("method must be 'exact' or 'hp17'")
+    """(scale, uprime, resid) of the fit C ~ scale (1 + 4 uprime^2 sin^2)^(-(c+1)/2).
+
+    method: "exact" (unweighted least squares of the exact C), "energy" (the
+    energy-preserving fit of the default tables) or "hp17" (HP17's recipe)."""
+    if method not in ("exact", "hp17", "energy"):
+        raise ValueError("method must be 'exact', 'energy' or 'hp17'")
     return _loop("conv_fit", "ctd_conv_fit", 3,
                  [("p", p), ("beta", beta), ("c", c), ("u", u)], extra=(L.enc(method),))
 
