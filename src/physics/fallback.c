@@ -46,7 +46,9 @@ int ctd_conv_eval(const ctd_table *conv, double p, double beta, double c, double
     if (rc == CTD_OK && cl != 0 && (flags & CTD_FALLBACK_DIRECT) != 0) {
         double r = 0.0;
         int has_resid = ctd_table_channel_index(conv, "resid") >= 0;
-        rc = ctd_conv_fit(p, beta, c, u, "exact", &out[0], &out[1], &r);
+        /* the fit the table holds (its "method"; tables without one: exact) */
+        const char *method = ctd_table_meta_get(conv, "method");
+        rc = ctd_conv_fit(p, beta, c, u, method != NULL ? method : "exact", &out[0], &out[1], &r);
         if (rc != CTD_OK) {
             out[0] = out[1] = out[2] = 0.0;
             return rc;

@@ -1158,8 +1158,12 @@ static int conv_pair(const prep *s, double u, double sh2, double ch, double *r0,
     {
         double r[3];
         rc = ctd_conv_lookup(s->t.conv, s->m.p, s->m.beta, s->m.c, u, r, &bits);
-        if (rc == CTD_OK && bits != 0 && (s->t.flags & CTD_FALLBACK_DIRECT))
-            rc = s->t.direct->conv_fit(s->m.p, s->m.beta, s->m.c, u, "exact", &r[0], &r[1], &r[2]);
+        if (rc == CTD_OK && bits != 0 && (s->t.flags & CTD_FALLBACK_DIRECT)) {
+            /* the fit the table holds: its "method" metadata (none: exact) */
+            const char *mth = ctd_table_meta_get(s->t.conv, "method");
+            rc = s->t.direct->conv_fit(s->m.p, s->m.beta, s->m.c, u, mth != NULL ? mth : "exact",
+                                       &r[0], &r[1], &r[2]);
+        }
         if (rc != CTD_OK)
             return rc;
         *r0 = r[0];
