@@ -62,11 +62,12 @@ def grid(n=3000):
 def free_exponent(C, sh2, lw, mu, energy):
     """scale (1 + a sh^2)^(-e), log least squares (weights lw), scale from the
     energy when energy is set."""
-    lC = np.log(C)
+    lC = np.log(np.maximum(C, 1e-300))  # weights are 0 where C is below 1e-3 of its peak
 
     def obj(z):
         g = -np.exp(z[1]) * np.log1p(np.exp(z[0]) * sh2)
-        ls = np.log((C * mu).sum() / (np.exp(g) * mu).sum()) if energy else ((lC - g) * lw).sum() / lw.sum()
+        ls = (np.log((C * mu).sum() / (np.exp(g) * mu).sum()) if energy
+              else ((lC - g) * lw).sum() / lw.sum())
         return ((ls + g - lC) ** 2 * lw).sum(), ls, g
     best = min((minimize(lambda z: obj(z)[0], [z0, 0.0], method="Nelder-Mead",
                          options={"xatol": 1e-9, "fatol": 1e-14, "maxiter": 4000})
