@@ -7,12 +7,10 @@ docs/conv-lobes.png.
 
     CTD_LIB=build/libctd.so /usr/bin/python3 bench/conv_lobes.py [out.png]
 
-C comes from libctd's converged zonal coefficients (ctd__conv_coefs_S/D, internal
-symbols of the shared library, through ctypes), summed here by the Legendre
-recurrence on a grid of 3000 theta_h (geometric from 1e-5, then uniform); the
-errors are max |fit/C - 1| where C >= 1e-3 C(0); the energies are ratios of
-int C sin theta_h cos theta_h d theta_h (trapezoid on that grid)."""
-import ctypes
+C is ctd.conv_direct (the direct quadrature, 1e-8) on a grid of 480 theta_h
+(geometric from 1e-5 to 0.3, then uniform); the errors are max |fit/C - 1|
+where C >= 1e-3 C(0); the energies are ratios of int C sin theta_h cos theta_h
+d theta_h (trapezoid on that grid)."""
 import os
 import sys
 
@@ -23,33 +21,16 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "bindings", "python"))
 import ctd  # noqa: E402
 
-lib = ctypes.CDLL(os.environ.get("CTD_LIB", os.path.join(HERE, "..", "build", "libctd.so")))
-for n in ("ctd__conv_coefs_S", "ctd__conv_coefs_D"):
-    getattr(lib, n).argtypes = [ctypes.c_double, ctypes.c_double, ctypes.c_int,
-                                np.ctypeslib.ndpointer(np.float64), ctypes.POINTER(ctypes.c_int)]
-
 CELLS = [  # p, beta, c, u: narrow and wide lobes, small and large u
     (2.0, 0.05, 2.0, 11.1), (5.0, 0.0029, 3.02, 100.0), (0.5, 0.02, 2.0, 7.0),
     (1.5, 0.15, 2.5, 3.0), (1.0, 0.3, 1.5, 1.0), (0.3, 0.1, 3.0, 30.0)]
 
 
-def exact_C(p, beta, c, u, th, lcap=4096):
-    s, d = np.zeros(lcap + 1), np.zeros(lcap + 1)
-    ls, ld = ctypes.c_int(), ctypes.c_int()
-    assert lib.ctd__conv_coefs_S(c, u, lcap, s, ctypes.byref(ls)) == 0
-    assert lib.ctd__conv_coefs_D(p, beta, lcap, d, ctypes.byref(ld)) == 0
-    L = min(ls.value, ld.value)
-    t = (2 * np.arange(L + 1) + 1) / (4 * np.pi) * s[:L + 1] * d[:L + 1]
-    x = np.cos(th)
-    p0, p1 = np.ones_like(x), x.copy()
-    acc = t[0] + t[1] * x
-    for l in range(1, L):
-        p0, p1 = p1, ((2 * l + 1) * x * p1 - l * p0) / (l + 1)
-        acc += t[l + 1] * p1
-    return acc
+def exact_C(p, beta, c, u, th):
+    return np.array([float(ctd.conv_direct(t, p, beta, c, u)) for t in th])
 
 
-def grid(n=3000):
+def grid(n=480):
     a = np.concatenate([np.geomspace(1e-5, 0.3, n // 2), np.linspace(0.3, np.pi / 2, n // 2)[1:]])
     th = np.concatenate([[0.0], a])
     w = np.zeros_like(th)
