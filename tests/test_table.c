@@ -1232,10 +1232,11 @@ static void test_uniform_kernels_match_generic(void **state)
     ctd_axis_override rn[3] = {{"sin_theta", 0.0, 0.99, 7, CTD_WARP_POW, 2.0, 1},
                                {"b", 0.2, 50.0, 6, CTD_WARP_LOG, 0.0, 1},
                                {"c", 1.5, 3.0, 4, CTD_WARP_LOG, -1.0, 1}};
-    ctd_axis_override cv[4] = {{"p", 1.0, 2.0, 2, -1, 0.0, 0},
-                               {"beta", 0.15, 0.2, 2, -1, 0.0, 0},
-                               {"c", 2.5, 3.0, 2, -1, 0.0, 0},
-                               {"u", 0.0, 7.0, 5, -1, 0.0, 0}};
+    /* linear (interp 1): the conv presets are cubic, which the kernel does not take */
+    ctd_axis_override cv[4] = {{"p", 1.0, 2.0, 2, -1, 0.0, 1},
+                               {"beta", 0.15, 0.2, 2, -1, 0.0, 1},
+                               {"c", 2.5, 3.0, 2, -1, 0.0, 1},
+                               {"u", 0.0, 7.0, 5, -1, 0.0, 1}};
     int which;
     (void)state;
     for (which = 0; which < 2; which++) {
