@@ -58,3 +58,30 @@ def test_certificate(name):
     # the certificate is a sample statistic: 24 other points must not be far off it
     assert errs.max() <= 2 * emax, (errs.max(), emax)
     assert np.median(errs) <= 4 * emed, (np.median(errs), emed)
+
+
+def test_default_tables_cover_fitted_materials():
+    """Materials as people fit them (beta 0.005-0.4, p 0.3-4, c 1.5-4, b 0.5-20 um)
+    at uniformly random direction pairs, RGB wavelengths: no lookup of the default
+    tables clamps (with conv limited to c <= 3.02, as before, most of these clamped
+    in conv; with renorm's sin_theta limited to 0.99, grazing pairs did)."""
+    path = os.path.join(ROOT, "tables", "ctd-default.ctd")
+    tabs = ctd.load(path)
+    rng = np.random.default_rng(18)
+
+    def dirs(n):
+        z = rng.uniform(0.0, 1.0, n)
+        ph = rng.uniform(0.0, 2 * np.pi, n)
+        r = np.sqrt(1 - z * z)
+        return np.stack([r * np.cos(ph), r * np.sin(ph), z], -1)
+    high_c = 0
+    for _ in range(40):
+        m = dict(beta=float(np.exp(rng.uniform(np.log(0.005), np.log(0.4)))),
+                 p=float(rng.uniform(0.3, 4.0)), sigma_s=float(rng.uniform(0.01, 0.3)),
+                 b=float(np.exp(rng.uniform(np.log(0.5), np.log(20.0)))),
+                 c=float(rng.uniform(1.5, 4.0)), eta=0.2, k=3.0)
+        high_c += m["c"] > 3.02
+        _, cl = ctd.brdf(tabs, ctd.Material(**m), dirs(2000), dirs(2000), [0.645, 0.526, 0.444],
+                         return_clamped=True)
+        assert not np.any(cl), (m, np.unique(cl))
+    assert high_c >= 10  # the draw does reach past HP17's c range
