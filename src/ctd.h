@@ -613,6 +613,55 @@ typedef struct ctd_brdf_lanes {
 CTD_API int ctd_brdf_plan_eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes,
                                      double *out, int *status, unsigned *clamped);
 
+/* Per-lane evaluation with the density, and per-lane sampling, on a plan
+ * with sampling tables (CTD_PLAN_SAMPLING), for a renderer's wavefront:
+ * every lane its own directions, material fields and wavelengths as for
+ * ctd_brdf_plan_eval_lanes, and active (may be NULL: every lane) one byte
+ * per lane, 0 for a lane to skip: its outputs (status included) are left as
+ * they are, so that calls with disjoint active masks (one plan each) fill
+ * one set of arrays, and it costs nothing (active lanes are gathered in
+ * blocks).
+ *
+ * The proposal is the plan's: sample draws as ctd_brdf_plan_sample draws
+ * for the plan's material, and pdf is that draw's density
+ * (ctd_brdf_plan_pdf), whatever the lane's material; the weight is the
+ * lane's own rho (its material and wavelengths) cos theta_o / pdf.  So
+ * sample and pdf agree for any lanes and the estimate is unbiased, and the
+ * closer the plan's material is to the lanes', the lower its variance (a
+ * renderer with textured materials groups lanes by a nearby material and
+ * calls once per group with active marking the group).  The plan must have
+ * every lobe the lanes have (sigma_s > 0 for a diffraction lobe, an albedo
+ * > 0 for a diffuse base): the proposal has no component for a lobe its
+ * plan lacks.
+ *
+ * ctd_brdf_plan_eval_pdf_lanes: out (n x nw) as ctd_brdf_plan_eval_lanes
+ * (rho, not times cos theta_o), pdf (may be NULL: none computed) n entries,
+ * 0 where rho's status is not CTD_OK or a direction is at or below the
+ * horizon; status (may be NULL) n entries as ctd_brdf_plan_eval_lanes.
+ * ctd_brdf_plan_sample_lanes: u[3] the components of each lane's three
+ * uniform numbers in [0, 1) and wo[3] the components of the drawn unit
+ * direction, both of the lanes' dtype and read or written at i *
+ * dir_stride (lanes->wo is not read); pdf n, weight n x nw, lobe (may be
+ * NULL) n, status (may be NULL) n.  A lane whose wi is at or below the
+ * horizon, or whose draw leaves the hemisphere, gets zeros and CTD_OK; a
+ * NaN, infinite or zero wi or a u outside [0, 1) gets zeros and
+ * CTD_LANE_BAD_DIRECTION; a bad material zeros and CTD_LANE_BAD_MATERIAL.
+ * Both return CTD_OK when every lane has status CTD_OK, else the first
+ * failing lane's status; CTD_E_INVAL (nothing done, outputs zeroed when not
+ * NULL) for a NULL plan, lanes or required output, a plan without sampling
+ * tables or of more than 64 wavelengths, a wrong size or dtype, or a NULL
+ * direction component.  They allocate nothing and are thread safe on the
+ * same plan; their values equal ctd_brdf_plan_eval_lanes' and
+ * ctd_brdf_plan_pdf's (sample: ctd_brdf_plan_sample's for the plan's
+ * material) at the same float64 directions. */
+CTD_API int ctd_brdf_plan_eval_pdf_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes,
+                                         const unsigned char *active, double *out, double *pdf,
+                                         int *status);
+CTD_API int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes,
+                                       const unsigned char *active, const void *const u[3],
+                                       void *const wo[3], double *pdf, double *weight,
+                                       unsigned *lobe, int *status);
+
 /* Unpolarised Fresnel reflectance at cos_theta in [0, 1] for the complex
  * index eta + i k (k = 0: dielectric, with total internal reflection when
  * eta < 1).  Exact; out in [0, 1]. */

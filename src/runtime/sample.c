@@ -957,3 +957,336 @@ int ctd_brdf_plan_albedo_batch(const ctd_brdf_plan *plan, size_t n, const double
     }
     return first;
 }
+
+/* ---- per-lane sampling and density (ctd_brdf_plan_sample_lanes, _eval_pdf_lanes) -- */
+
+/* Lanes are done in blocks of LB: a block whose lanes are all active is
+ * handed to ctd_brdf_plan_eval_lanes in place (its arrays at the block's
+ * offset); otherwise its active lanes are gathered into float64 buffers
+ * first, so that inactive lanes cost nothing (and are not written). */
+#define LB 64
+
+static inline double lane_rd(const void *a, int f32, size_t at)
+{
+    return f32 ? (double)((const float *)a)[at] : ((const double *)a)[at];
+}
+
+static inline void lane_wr(void *a, int f32, size_t at, double v)
+{
+    if (f32)
+        ((float *)a)[at] = (float)v;
+    else
+        ((double *)a)[at] = v;
+}
+
+/* A block of the caller's lanes as a ctd_brdf_lanes of its own. */
+typedef struct lane_block {
+    ctd_brdf_lanes L;
+    size_t m, idx[LB];          /* lanes of the block (caller's indices)   */
+    double wi[3 * LB], wo[3 * LB], prm[8][LB];
+    uint32_t mat[LB];
+} lane_block;
+
+/* The per-lane parameter arrays of ctd_brdf_lanes, in struct order. */
+static const double **lane_param_field(ctd_brdf_lanes *L, int f)
+{
+    const double **p[8];
+    p[0] = &L->beta;
+    p[1] = &L->p;
+    p[2] = &L->sigma_s;
+    p[3] = &L->b;
+    p[4] = &L->c;
+    p[5] = &L->eta;
+    p[6] = &L->k;
+    p[7] = &L->albedo;
+    return p[f];
+}
+
+/* Sets up block B over lanes idx[0 .. m-1] of `lanes` (increasing), with
+ * their directions gathered into B->wi (and B->wo when gather_wo) as
+ * float64 rows, their parameters, material indices and wavelengths
+ * gathered, or, when the block is lanes i0 .. i0+m-1 of a caller's arrays
+ * and direct is set, B->L pointing into those arrays. */
+static void block_setup(lane_block *B, const ctd_brdf_lanes *lanes, size_t nw, int direct,
+                        int gather_wo, double *wl_buf)
+{
+    const int f32 = lanes->dtype == CTD_F32;
+    const size_t ds = lanes->dir_stride ? lanes->dir_stride : 1;
+    const size_t ps = lanes->param_stride ? lanes->param_stride : 1;
+    const size_t ws = lanes->wl_stride ? lanes->wl_stride : nw;
+    const size_t sz = f32 ? sizeof(float) : sizeof(double), m = B->m;
+    size_t q, d, j;
+    int f;
+    B->L = *lanes;
+    B->L.n = m;
+    if (direct) {
+        size_t i0 = B->idx[0];
+        for (d = 0; d < 3; d++) {
+            B->L.wi[d] = (const char *)lanes->wi[d] + i0 * ds * sz;
+            if (lanes->wo[d] != NULL)
+                B->L.wo[d] = (const char *)lanes->wo[d] + i0 * ds * sz;
+        }
+        for (f = 0; f < 8; f++) {
+            const double **p = lane_param_field(&B->L, f);
+            if (*p != NULL)
+                *p += i0 * ps;
+        }
+        if (lanes->materials != NULL) {
+            if (lanes->material != NULL)
+                B->L.material = lanes->material + i0;
+            else {
+                B->L.materials = lanes->materials + i0;
+                B->L.n_materials = lanes->n_materials - i0;
+            }
+        }
+        if (lanes->wavelength != NULL)
+            B->L.wavelength = lanes->wavelength + i0 * ws;
+        return;
+    }
+    B->L.dtype = CTD_F64;
+    B->L.dir_stride = 3;
+    for (d = 0; d < 3; d++) {
+        B->L.wi[d] = B->wi + d;
+        B->L.wo[d] = B->wo + d;
+    }
+    for (q = 0; q < m; q++) {
+        size_t i = B->idx[q];
+        for (d = 0; d < 3; d++) {
+            B->wi[3 * q + d] = lane_rd(lanes->wi[d], f32, i * ds);
+            if (gather_wo)
+                B->wo[3 * q + d] = lane_rd(lanes->wo[d], f32, i * ds);
+        }
+    }
+    B->L.param_stride = 1;
+    for (f = 0; f < 8; f++) {
+        const double **p = lane_param_field(&B->L, f);
+        if (*p != NULL) {
+            for (q = 0; q < m; q++)
+                B->prm[f][q] = (*p)[B->idx[q] * ps];
+            *p = B->prm[f];
+        }
+    }
+    if (lanes->materials != NULL) {
+        for (q = 0; q < m; q++) {
+            size_t k = lanes->material != NULL ? lanes->material[B->idx[q]] : B->idx[q];
+            /* an index beyond n_materials stays one (a bad material) */
+            B->mat[q] = k < lanes->n_materials ? (uint32_t)k : UINT32_MAX;
+        }
+        B->L.material = B->mat;
+        if (B->L.n_materials > UINT32_MAX)
+            B->L.n_materials = UINT32_MAX;
+    }
+    if (lanes->wavelength != NULL) {
+        for (q = 0; q < m; q++)
+            for (j = 0; j < nw; j++)
+                wl_buf[q * nw + j] = lanes->wavelength[B->idx[q] * ws + j];
+        B->L.wavelength = wl_buf;
+        B->L.wl_stride = nw;
+    }
+}
+
+/* The checks both lane functions share: CTD_E_INVAL for a NULL plan or
+ * lanes, a wrong size or dtype, a plan without sampling tables, or NULL
+ * wi components. */
+static int lanes_bad(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes)
+{
+    size_t nw;
+    if (plan == NULL || lanes == NULL || lanes->size != sizeof *lanes)
+        return 1;
+    nw = ctd_brdf_plan_wavelengths(plan);
+    if (ctd__brdf_plan_sampler(plan) == NULL || nw == 0 || nw > 64 ||
+        lanes->n > (size_t)-1 / (3 * nw) || (lanes->dtype != CTD_F32 && lanes->dtype != CTD_F64))
+        return 1;
+    if (lanes->wi[0] == NULL || lanes->wi[1] == NULL || lanes->wi[2] == NULL)
+        return 1;
+    if (lanes->materials != NULL && lanes->material == NULL && lanes->n_materials < lanes->n)
+        return 1;
+    return 0;
+}
+
+/* The next block of lanes from lane *next on: its active lanes (all when
+ * active is NULL) in B->idx[0 .. B->m - 1]; returns whether every lane of
+ * the block is active (so that the caller's arrays can be read in place). */
+static int block_next(lane_block *B, size_t n, const unsigned char *active, size_t *next)
+{
+    size_t i0 = *next, e = n - i0 > LB ? i0 + LB : n, i, m = 0;
+    for (i = i0; i < e; i++)
+        if (active == NULL || active[i])
+            B->idx[m++] = i;
+    B->m = m;
+    *next = e;
+    return m == e - i0;
+}
+
+/* The outputs of a call refused with CTD_E_INVAL, zeroed where they can
+ * be (status CTD_E_INVAL): rows (n x nw), pdf, status, and for sampling wo
+ * (lanes' dtype) and lobe; all may be NULL. */
+static void lanes_fail(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes, double *rows,
+                       double *pdf, int *status, void *const wo[3], unsigned *lobe)
+{
+    size_t nw, q, j, d, ds;
+    if (plan == NULL || lanes == NULL || lanes->size != sizeof *lanes ||
+        (nw = ctd_brdf_plan_wavelengths(plan)) == 0 || lanes->n > (size_t)-1 / (3 * nw))
+        return;
+    ds = lanes->dir_stride ? lanes->dir_stride : 1;
+    for (q = 0; q < lanes->n; q++) {
+        for (j = 0; rows != NULL && j < nw; j++)
+            rows[q * nw + j] = 0.0;
+        for (d = 0; wo != NULL && d < 3; d++)
+            if (wo[d] != NULL && (lanes->dtype == CTD_F32 || lanes->dtype == CTD_F64))
+                lane_wr(wo[d], lanes->dtype == CTD_F32, q * ds, 0.0);
+        if (pdf != NULL)
+            pdf[q] = 0.0;
+        if (lobe != NULL)
+            lobe[q] = 0;
+        if (status != NULL)
+            status[q] = CTD_E_INVAL;
+    }
+}
+
+int ctd_brdf_plan_eval_pdf_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes,
+                                 const unsigned char *active, double *out, double *pdf,
+                                 int *status)
+{
+    const ctd__sampler *smp;
+    lane_block B;
+    double obuf[LB * 64], wlb[LB * 64];
+    int sbuf[LB], first = CTD_OK, f32;
+    size_t n, nw, next = 0, q, j, ds;
+
+    if (lanes_bad(plan, lanes) || out == NULL || lanes->wo[0] == NULL ||
+        lanes->wo[1] == NULL || lanes->wo[2] == NULL) {
+        lanes_fail(plan, lanes, out, pdf, status, NULL, NULL);
+        return CTD_E_INVAL;
+    }
+    smp = ctd__brdf_plan_sampler(plan);
+    nw = ctd_brdf_plan_wavelengths(plan);
+    n = lanes->n;
+    f32 = lanes->dtype == CTD_F32;
+    ds = lanes->dir_stride ? lanes->dir_stride : 1;
+    while (next < n) {
+        size_t i0 = next;
+        int direct = block_next(&B, n, active, &next), rc;
+        double *o;
+        const int *st;
+        if (B.m == 0)
+            continue;
+        block_setup(&B, lanes, nw, direct, 1, wlb);
+        o = direct ? out + i0 * nw : obuf;
+        rc = ctd_brdf_plan_eval_lanes(plan, &B.L, o, sbuf, NULL);
+        if (rc != CTD_OK && first == CTD_OK)
+            first = rc;
+        st = sbuf;
+        for (q = 0; q < B.m; q++) {
+            size_t i = B.idx[q], d;
+            if (!direct)
+                for (j = 0; j < nw; j++)
+                    out[i * nw + j] = o[q * nw + j];
+            if (status != NULL)
+                status[i] = st[q];
+            if (pdf != NULL) {
+                double vi[3], vo[3], a[3], b[3], pd = 0.0;
+                at_wi w;
+                for (d = 0; d < 3; d++) {
+                    vi[d] = direct ? lane_rd(lanes->wi[d], f32, i * ds) : B.wi[3 * q + d];
+                    vo[d] = direct ? lane_rd(lanes->wo[d], f32, i * ds) : B.wo[3 * q + d];
+                }
+                if (st[q] == CTD_OK && unit_dir(vi, a) && unit_dir(vo, b) && a[2] > 0.0 &&
+                    b[2] > 0.0) {
+                    at_wi_of(smp, a, &w);
+                    pd = pdf_mix(smp, &w.f, w.r, w.k, a, b, C_NONE, 0.0);
+                }
+                pdf[i] = pd;
+            }
+        }
+    }
+    return first;
+}
+
+int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes,
+                               const unsigned char *active, const void *const u[3],
+                               void *const wo[3], double *pdf, double *weight, unsigned *lobe,
+                               int *status)
+{
+    const ctd__sampler *smp;
+    lane_block B;
+    double obuf[LB * 64], wlb[LB * 64], pds[LB];
+    int sbuf[LB], own_st[LB], first = CTD_OK, f32;
+    unsigned lbs[LB];
+    size_t n, nw, next = 0, q, j, d, ds;
+
+    if (lanes_bad(plan, lanes) || u == NULL || wo == NULL || pdf == NULL || weight == NULL ||
+        u[0] == NULL || u[1] == NULL || u[2] == NULL || wo[0] == NULL || wo[1] == NULL ||
+        wo[2] == NULL) {
+        lanes_fail(plan, lanes, weight, pdf, status, wo, lobe);
+        return CTD_E_INVAL;
+    }
+    smp = ctd__brdf_plan_sampler(plan);
+    nw = ctd_brdf_plan_wavelengths(plan);
+    n = lanes->n;
+    f32 = lanes->dtype == CTD_F32;
+    ds = lanes->dir_stride ? lanes->dir_stride : 1;
+    while (next < n) {
+        size_t i;
+        block_next(&B, n, active, &next);
+        if (B.m == 0)
+            continue;
+        block_setup(&B, lanes, nw, 0, 0, wlb);
+        /* the draws, from the plan's proposal */
+        for (q = 0; q < B.m; q++) {
+            double a[3], uu[3], *o = B.wo + 3 * q, q_own;
+            at_wi w;
+            int own;
+            i = B.idx[q];
+            for (d = 0; d < 3; d++)
+                uu[d] = lane_rd(u[d], f32, i * ds);
+            pds[q] = 0.0;
+            lbs[q] = 0;
+            o[0] = o[1] = 0.0;
+            o[2] = 1.0; /* evaluated, not used, when nothing is drawn */
+            own_st[q] = CTD_OK;
+            if (!unit_dir(B.wi + 3 * q, a) || bad_u(uu)) {
+                own_st[q] = CTD_E_INVAL;
+                continue;
+            }
+            if (!(a[2] > 0.0))
+                continue; /* wi at or below the horizon: nothing drawn */
+            at_wi_of(smp, a, &w);
+            lbs[q] = draw(smp, &w.f, w.r, w.k, a, uu, o, &own, &q_own);
+            if (!(o[2] > 0.0) || !unit_dir(o, o) || !(o[2] > 0.0)) {
+                o[0] = o[1] = 0.0;
+                o[2] = 1.0;
+                continue; /* the proposal's mass below the horizon */
+            }
+            pds[q] = pdf_mix(smp, &w.f, w.r, w.k, a, o, own, q_own);
+        }
+        /* rho of each lane's own material at the drawn directions */
+        ctd_brdf_plan_eval_lanes(plan, &B.L, obuf, sbuf, NULL);
+        for (q = 0; q < B.m; q++) {
+            double pd = pds[q], ipd, *o = B.wo + 3 * q;
+            int st = own_st[q] != CTD_OK ? own_st[q] : sbuf[q];
+            i = B.idx[q];
+            if (st != CTD_OK || !(pd > 0.0)) {
+                for (d = 0; d < 3; d++)
+                    lane_wr(wo[d], f32, i * ds, 0.0);
+                for (j = 0; j < nw; j++)
+                    weight[i * nw + j] = 0.0;
+                pdf[i] = 0.0;
+                if (st != CTD_OK && first == CTD_OK)
+                    first = st;
+            } else {
+                ipd = o[2] / pd;
+                for (d = 0; d < 3; d++)
+                    lane_wr(wo[d], f32, i * ds, o[d]);
+                for (j = 0; j < nw; j++)
+                    weight[i * nw + j] = fin_pos(obuf[q * nw + j] * ipd);
+                pdf[i] = pd;
+            }
+            if (lobe != NULL)
+                lobe[i] = st == CTD_OK ? lbs[q] : 0;
+            if (status != NULL)
+                status[i] = st;
+        }
+    }
+    return first;
+}

@@ -213,6 +213,8 @@ _LAZY = {
     "ctd_brdf_plan_pdf_batch": (_INT, [_VP, _SZ, _VP, _VP, _VP]),
     "ctd_brdf_plan_albedo_batch": (_INT, [_VP, _SZ, _VP, ctypes.c_uint, _VP]),
     "ctd_brdf_plan_eval_lanes": (_INT, [_VP, _VP, _VP, _VP, _VP]),
+    "ctd_brdf_plan_eval_pdf_lanes": (_INT, [_VP, _VP, _VP, _VP, _VP, _VP]),
+    "ctd_brdf_plan_sample_lanes": (_INT, [_VP, _VP, _VP, _VP, _VP, _VP, _VP, _VP, _VP]),
 }
 _lazy_cache = {}
 

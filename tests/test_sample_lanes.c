@@ -1,0 +1,348 @@
+/*
+ * test_sample_lanes.c - per-lane density and sampling on a sampling plan
+ * (ctd_brdf_plan_eval_pdf_lanes, ctd_brdf_plan_sample_lanes,
+ * src/runtime/sample.c): values against ctd_brdf_plan_eval_lanes,
+ * ctd_brdf_plan_pdf and ctd_brdf_plan_sample, lane by lane, for float32
+ * and float64 component arrays; inactive lanes left untouched; lanes with
+ * their own beta and albedo sampled from the plan's proposal and weighted
+ * by their own rho; bad lanes and bad arguments.
+ */
+#include "ctd_test.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#define NL 300
+#define NW 3
+
+static const double WL[NW] = {0.645, 0.526, 0.444};
+static ctd_table *TAB[3];
+static ctd_brdf_tables SET;
+
+static uint64_t rng_state = 0x2545F4914F6CDD1Dull;
+static double rnd(void)
+{
+    rng_state ^= rng_state << 13;
+    rng_state ^= rng_state >> 7;
+    rng_state ^= rng_state << 17;
+    return (double)(rng_state >> 11) * (1.0 / 9007199254740992.0);
+}
+
+static int setup(void **state)
+{
+    ctd_axis_override g1[2] = {{"p", 0.5, 3.0, 8, -1, 0.0, 0}, {"t", NAN, NAN, 0, -1, 0.0, 0}};
+    ctd_axis_override rn[3] = {{"sin_theta", NAN, NAN, 12, -1, 0.0, 0},
+                               {"b", 0.5, 8.0, 8, -1, 0.0, 0},
+                               {"c", 1.5, 3.2, 5, -1, 0.0, 0}};
+    ctd_axis_override cv[4] = {{"p", 0.5, 3.0, 4, -1, 0.0, 0},
+                               {"beta", 0.05, 0.5, 4, -1, 0.0, 0},
+                               {"c", 1.5, 3.2, 3, -1, 0.0, 0},
+                               {"u", 0.0, 12.0, 7, -1, 0.0, 0}};
+    (void)state;
+    if (gen_compact_interp("g1", 1, 2, g1, &TAB[0]) != CTD_OK ||
+        gen_compact_interp("renorm", 1, 3, rn, &TAB[1]) != CTD_OK ||
+        gen_compact_interp("conv", 1, 4, cv, &TAB[2]) != CTD_OK)
+        return -1;
+    memset(&SET, 0, sizeof SET);
+    SET.size = sizeof SET;
+    SET.g1 = TAB[0];
+    SET.renorm = TAB[1];
+    SET.conv = TAB[2];
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    int i;
+    (void)state;
+    for (i = 0; i < 3; i++)
+        ctd_table_free(TAB[i]);
+    return 0;
+}
+
+static ctd_material plastic(void)
+{
+    ctd_material m;
+    memset(&m, 0, sizeof m);
+    m.size = sizeof m;
+    m.beta = 0.2;
+    m.p = 1.5;
+    m.sigma_s = 0.02;
+    m.b = 1.5;
+    m.c = 2.5;
+    m.eta = 1.5;
+    m.albedo = 0.5;
+    return m;
+}
+
+/* Directions (some grazing), uniform numbers, as doubles and floats. */
+typedef struct soa {
+    double wi[3][NL], wo[3][NL], u[3][NL];
+    float fwi[3][NL], fwo[3][NL], fu[3][NL];
+} soa;
+
+static void fill(soa *s)
+{
+    int i, d;
+    for (i = 0; i < NL; i++) {
+        double a[3], b[3], na = 0.0, nb = 0.0;
+        for (d = 0; d < 3; d++) {
+            a[d] = rnd() * 2.0 - 1.0;
+            b[d] = rnd() * 2.0 - 1.0;
+        }
+        a[2] = i % 7 == 0 ? 1e-3 * rnd() : 0.05 + rnd();
+        b[2] = i % 11 == 0 ? -0.2 : rnd();
+        for (d = 0; d < 3; d++) {
+            na += a[d] * a[d];
+            nb += b[d] * b[d];
+        }
+        for (d = 0; d < 3; d++) {
+            /* float-exact values: the float32 lanes read the same numbers */
+            s->fwi[d][i] = (float)(a[d] / sqrt(na));
+            s->fwo[d][i] = (float)(b[d] / sqrt(nb));
+            s->fu[d][i] = (float)rnd();
+            s->wi[d][i] = s->fwi[d][i];
+            s->wo[d][i] = s->fwo[d][i];
+            s->u[d][i] = s->fu[d][i];
+        }
+    }
+}
+
+static void lanes_of(ctd_brdf_lanes *L, soa *s, int f32)
+{
+    int d;
+    memset(L, 0, sizeof *L);
+    L->size = sizeof *L;
+    L->n = NL;
+    L->dtype = f32 ? CTD_F32 : CTD_F64;
+    for (d = 0; d < 3; d++) {
+        L->wi[d] = f32 ? (const void *)s->fwi[d] : (const void *)s->wi[d];
+        L->wo[d] = f32 ? (const void *)s->fwo[d] : (const void *)s->wo[d];
+    }
+}
+
+static ctd_brdf_plan *sampling_plan(const ctd_material *m)
+{
+    ctd_brdf_plan *pl = NULL;
+    assert_ok(ctd_brdf_plan_create(&pl, &SET, m, NW, WL, CTD_LOBE_ALL | CTD_PLAN_SAMPLING));
+    return pl;
+}
+
+/* eval_pdf_lanes = eval_lanes and ctd_brdf_plan_pdf lane by lane; inactive
+ * lanes keep what their outputs held. */
+static void test_eval_pdf_lanes(void **state)
+{
+    static soa s;
+    ctd_material m = plastic();
+    ctd_brdf_plan *pl = sampling_plan(&m);
+    static double out[NL * NW], ref[NL * NW], pdf[NL];
+    static unsigned char act[NL];
+    int st[NL], f32, i, j;
+    (void)state;
+    fill(&s);
+    for (i = 0; i < NL; i++)
+        act[i] = (unsigned char)(i % 5 != 3 && !(i >= 64 && i < 128 && i % 2));
+    for (f32 = 0; f32 < 2; f32++) {
+        ctd_brdf_lanes L;
+        int masked;
+        lanes_of(&L, &s, f32);
+        assert_ok(ctd_brdf_plan_eval_lanes(pl, &L, ref, NULL, NULL));
+        for (masked = 0; masked < 2; masked++) {
+            int nz = 0;
+            for (i = 0; i < NL; i++) {
+                pdf[i] = -7.0;
+                st[i] = 99;
+                for (j = 0; j < NW; j++)
+                    out[i * NW + j] = -7.0;
+            }
+            assert_ok(ctd_brdf_plan_eval_pdf_lanes(pl, &L, masked ? act : NULL, out, pdf, st));
+            for (i = 0; i < NL; i++) {
+                double a[3] = {s.wi[0][i], s.wi[1][i], s.wi[2][i]};
+                double b[3] = {s.wo[0][i], s.wo[1][i], s.wo[2][i]}, p;
+                if (masked && !act[i]) {
+                    assert_true(pdf[i] == -7.0 && st[i] == 99 && out[i * NW] == -7.0);
+                    continue;
+                }
+                assert_int_equal(st[i], CTD_OK);
+                assert_int_equal(ctd_brdf_plan_pdf(pl, a, b, &p), b[2] > 0.0 ? CTD_OK
+                                                                               : CTD_E_DOMAIN);
+                assert_close(pdf[i], p, 0.0, 1e-14);
+                nz += p > 0.0;
+                for (j = 0; j < NW; j++)
+                    assert_close(out[i * NW + j], ref[i * NW + j], 0.0, 1e-14);
+            }
+            assert_true(nz > NL / 2);
+        }
+    }
+    ctd_brdf_plan_free(pl);
+}
+
+/* sample_lanes on the plan's own material = ctd_brdf_plan_sample. */
+static void test_sample_lanes_plan(void **state)
+{
+    static soa s;
+    ctd_material m = plastic();
+    ctd_brdf_plan *pl = sampling_plan(&m);
+    static double wo[3][NL], w[NL * NW], pdf[NL];
+    static float fwo[3][NL];
+    unsigned lobe[NL];
+    int st[NL], f32, i, j, d, drawn = 0;
+    (void)state;
+    fill(&s);
+    for (f32 = 0; f32 < 2; f32++) {
+        ctd_brdf_lanes L;
+        const void *u[3];
+        void *o[3];
+        lanes_of(&L, &s, f32);
+        L.wo[0] = L.wo[1] = L.wo[2] = NULL; /* not read */
+        for (d = 0; d < 3; d++) {
+            u[d] = f32 ? (const void *)s.fu[d] : (const void *)s.u[d];
+            o[d] = f32 ? (void *)fwo[d] : (void *)wo[d];
+        }
+        assert_ok(ctd_brdf_plan_sample_lanes(pl, &L, NULL, u, o, pdf, w, lobe, st));
+        for (i = 0; i < NL; i++) {
+            double a[3] = {s.wi[0][i], s.wi[1][i], s.wi[2][i]};
+            double uu[3] = {s.u[0][i], s.u[1][i], s.u[2][i]}, rw[3], rp, rwt[NW];
+            unsigned rl;
+            assert_int_equal(st[i], CTD_OK);
+            assert_ok(ctd_brdf_plan_sample(pl, a, uu, rw, &rp, rwt, &rl));
+            assert_close(pdf[i], rp, 0.0, 1e-13);
+            assert_int_equal(lobe[i], rl);
+            for (d = 0; d < 3; d++)
+                assert_close(f32 ? (double)fwo[d][i] : wo[d][i], rw[d], f32 ? 1e-7 : 1e-15, 0.0);
+            for (j = 0; j < NW; j++)
+                assert_close(w[i * NW + j], rwt[j], 0.0, 1e-13);
+            drawn += rp > 0.0;
+        }
+    }
+    assert_true(drawn > NL);
+    ctd_brdf_plan_free(pl);
+}
+
+/* Lanes with their own beta and albedo: drawn from the plan's proposal
+ * (its pdf at wo), weighted by the lane's rho; a NaN wi, a u of 1 and a
+ * bad beta give zeros and their status. */
+static void test_sample_lanes_textured(void **state)
+{
+    static soa s;
+    ctd_material m = plastic();
+    ctd_brdf_plan *pl = sampling_plan(&m);
+    static double wo[3][NL], w[NL * NW], pdf[NL], beta[NL], alb[NL], rho[NL * NW];
+    static double pdf2[NL];
+    unsigned lobe[NL];
+    int st[NL], i, j, d, drawn = 0;
+    ctd_brdf_lanes L, E;
+    const void *u[3];
+    void *o[3];
+    (void)state;
+    fill(&s);
+    for (i = 0; i < NL; i++) {
+        beta[i] = 0.1 + 0.3 * rnd();
+        alb[i] = rnd();
+    }
+    beta[5] = -1.0;
+    s.wi[0][6] = NAN;
+    s.u[1][7] = 1.0;
+    lanes_of(&L, &s, 0);
+    L.beta = beta;
+    L.albedo = alb;
+    for (d = 0; d < 3; d++) {
+        u[d] = s.u[d];
+        o[d] = wo[d];
+    }
+    assert_int_equal(ctd_brdf_plan_sample_lanes(pl, &L, NULL, u, o, pdf, w, lobe, st),
+                     CTD_LANE_BAD_MATERIAL);
+    assert_int_equal(st[5], CTD_LANE_BAD_MATERIAL);
+    assert_int_equal(st[6], CTD_LANE_BAD_DIRECTION);
+    assert_int_equal(st[7], CTD_LANE_BAD_DIRECTION);
+    for (i = 5; i < 8; i++) {
+        assert_true(pdf[i] == 0.0 && wo[2][i] == 0.0 && lobe[i] == 0);
+        for (j = 0; j < NW; j++)
+            assert_true(w[i * NW + j] == 0.0);
+    }
+    /* rho of each lane at its drawn wo, and the plan's pdf there */
+    E = L;
+    for (d = 0; d < 3; d++)
+        E.wo[d] = wo[d];
+    for (i = 0; i < NL; i++)
+        if (!(pdf[i] > 0.0))
+            wo[2][i] = 1.0; /* evaluated, not compared */
+    ctd_brdf_plan_eval_pdf_lanes(pl, &E, NULL, rho, pdf2, NULL);
+    for (i = 0; i < NL; i++) {
+        if (i >= 5 && i < 8)
+            continue;
+        assert_int_equal(st[i], CTD_OK);
+        if (!(pdf[i] > 0.0))
+            continue;
+        drawn++;
+        assert_close(pdf[i], pdf2[i], 0.0, 1e-12);
+        for (j = 0; j < NW; j++)
+            assert_close(w[i * NW + j] * pdf[i], rho[i * NW + j] * wo[2][i], 1e-300, 1e-12);
+    }
+    assert_true(drawn > NL / 2);
+    /* the lanes' own albedo shows: a lane's weight differs from the plan's */
+    {
+        double a[3] = {s.wi[0][0], s.wi[1][0], s.wi[2][0]};
+        double b[3] = {wo[0][0], wo[1][0], wo[2][0]}, r[NW];
+        assert_ok(ctd_brdf_plan_eval(pl, a, b, r, NULL));
+        assert_true(fabs(r[0] * b[2] - w[0] * pdf[0]) > 1e-6 * r[0]);
+    }
+    ctd_brdf_plan_free(pl);
+}
+
+static void test_lanes_args(void **state)
+{
+    static soa s;
+    ctd_material m = plastic();
+    ctd_brdf_plan *pl = sampling_plan(&m), *ev = NULL;
+    static double out[NL * NW], pdf[NL], wo[3][NL];
+    int st[NL];
+    ctd_brdf_lanes L;
+    const void *u[3];
+    void *o[3];
+    int d;
+    (void)state;
+    fill(&s);
+    assert_ok(ctd_brdf_plan_create(&ev, &SET, &m, NW, WL, CTD_LOBE_ALL));
+    lanes_of(&L, &s, 0);
+    for (d = 0; d < 3; d++) {
+        u[d] = s.u[d];
+        o[d] = wo[d];
+    }
+    out[0] = pdf[0] = 5.0;
+    st[0] = 0;
+    assert_int_equal(ctd_brdf_plan_eval_pdf_lanes(ev, &L, NULL, out, pdf, st), CTD_E_INVAL);
+    assert_true(out[0] == 0.0 && pdf[0] == 0.0 && st[0] == CTD_E_INVAL);
+    assert_int_equal(ctd_brdf_plan_eval_pdf_lanes(NULL, &L, NULL, out, pdf, st), CTD_E_INVAL);
+    assert_int_equal(ctd_brdf_plan_eval_pdf_lanes(pl, NULL, NULL, out, pdf, st), CTD_E_INVAL);
+    assert_int_equal(ctd_brdf_plan_eval_pdf_lanes(pl, &L, NULL, NULL, pdf, st), CTD_E_INVAL);
+    assert_int_equal(ctd_brdf_plan_sample_lanes(pl, &L, NULL, NULL, o, pdf, out, NULL, st),
+                     CTD_E_INVAL);
+    assert_int_equal(ctd_brdf_plan_sample_lanes(ev, &L, NULL, u, o, pdf, out, NULL, st),
+                     CTD_E_INVAL);
+    L.dtype = 7;
+    assert_int_equal(ctd_brdf_plan_sample_lanes(pl, &L, NULL, u, o, pdf, out, NULL, st),
+                     CTD_E_INVAL);
+    L.dtype = CTD_F64;
+    L.size = 1;
+    assert_int_equal(ctd_brdf_plan_eval_pdf_lanes(pl, &L, NULL, out, pdf, st), CTD_E_INVAL);
+    L.size = sizeof L;
+    L.wo[1] = NULL;
+    assert_int_equal(ctd_brdf_plan_eval_pdf_lanes(pl, &L, NULL, out, pdf, st), CTD_E_INVAL);
+    /* no lanes: nothing to do */
+    L.n = 0;
+    assert_ok(ctd_brdf_plan_sample_lanes(pl, &L, NULL, u, o, pdf, out, NULL, st));
+    ctd_brdf_plan_free(pl);
+    ctd_brdf_plan_free(ev);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_eval_pdf_lanes),
+        cmocka_unit_test(test_sample_lanes_plan),
+        cmocka_unit_test(test_sample_lanes_textured),
+        cmocka_unit_test(test_lanes_args),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
