@@ -65,8 +65,7 @@ def _settle(f):
 
 
 def instrument(cls):
-    for name in ("c_eval", "c_pdf", "c_sample"):
-        setattr(cm, name, _timed(getattr(cm, name), "c"))
+    cm._run = _timed(cm._run, "c")      # every threaded call into libctd
     for name in ("eval", "pdf", "eval_pdf", "sample"):
         setattr(cls, name, _settle(_timed(getattr(cls, name), "plugin")))
 
@@ -115,7 +114,7 @@ def libctd_per_point(n=100000):
     """CPU time per point of the three batch calls a path makes, one thread,
     on the plan of the Beckmann material (the plugin's own cached plan)."""
     m = cm.Model(None, **{k: v for k, v in BECKMANN.items() if k != "type"})
-    pl = m._plan(m.base["beta"], m.base["p"], m.base["sigma_s"], cm.RGB_WAVELENGTHS_UM)
+    pl = m.base_plan(cm.RGB_WAVELENGTHS_UM)
     r = np.random.default_rng(0)
     wi, wo = (x / np.linalg.norm(x, axis=1, keepdims=True) for x in
               (np.abs(r.normal(size=(n, 3))), np.abs(r.normal(size=(n, 3)))))

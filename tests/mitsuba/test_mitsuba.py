@@ -171,28 +171,48 @@ def test_scalar_matches_plan():
 
 
 def test_spectral():
+    """Each lane at its own four wavelengths: equal to the plan of the
+    material at that wavelength (eta and k per RGB wavelength interpolated
+    linearly in wavelength); sample's weight is rho cos / pdf at each."""
     variant("llvm_ad_spectral")
-    d = {"type": "ctd", "beta": 0.15, "p": 1.5, "sigma_s": 0.03, "b": 1.5, "c": 2.5,
-         "eta": 1.9, "k": 3.5}
-    bsdf = mi.load_dict(d)
-    n = 500
-    wi, wo = rng_dirs(n, 6), rng_dirs(n, 7)
-    si = si_of(wi, n)
-    lam = np.random.default_rng(8).uniform(400, 700, size=(n, 4)).astype(np.float32)
-    si.wavelengths = mi.Spectrum(np.ascontiguousarray(lam.T))
-    ctx = mi.BSDFContext()
-    wom = mi.Vector3f(np.ascontiguousarray(wo.T, dtype=np.float32))
-    val = np.asarray(bsdf.eval(ctx, si, wom).numpy()).T
-    wi32, wo32 = wi.astype(np.float32).astype(np.float64), wo.astype(np.float32).astype(np.float64)
-    m = material(d)
-    for i in range(0, n, 50):          # each wavelength at its 1 nm bin
-        for j in range(4):
-            q = round(float(lam[i, j])) * 1e-3
-            r = ctd.BrdfPlan(cm.tables(), m, [q])(wi32[i], wo32[i])[0] * wo32[i, 2]
-            assert math.isclose(val[i, j], r, rel_tol=2e-6, abs_tol=1e-7)
-    img = render(sphere_scene(d, res=16, spp=4), seed=1)
-    assert np.isfinite(img).all() and 0.2 < img.mean() < 1.0
-    # eta and k per RGB wavelength (interpolated), and the scalar variant
+    for d in ({"type": "ctd", "beta": 0.15, "p": 1.5, "sigma_s": 0.03, "b": 1.5, "c": 2.5,
+               "eta": 1.9, "k": 3.5},
+              {"type": "ctd", "beta": 0.15, "p": 1.5, "sigma_s": 0.03, "b": 1.5, "c": 2.5,
+               **NI}):
+        bsdf = mi.load_dict(d)
+        n = 500
+        wi, wo = rng_dirs(n, 6), rng_dirs(n, 7)
+        si = si_of(wi, n)
+        lam = np.random.default_rng(8).uniform(360, 830, size=(n, 4)).astype(np.float32)
+        si.wavelengths = mi.Spectrum(np.ascontiguousarray(lam.T))
+        ctx = mi.BSDFContext()
+        wom = mi.Vector3f(np.ascontiguousarray(wo.T, dtype=np.float32))
+        val = np.asarray(bsdf.eval(ctx, si, wom).numpy()).T
+        u = np.random.default_rng(9).random((n, 3)).astype(np.float32)
+        bs, w = bsdf.sample(ctx, si, mi.Float(u[:, 0]),
+                            mi.Vector2f(np.ascontiguousarray(u[:, 1:].T)))
+        ws, ps = np.asarray(w.numpy()).T, np.asarray(bs.pdf.numpy())
+        wos = np.asarray(bs.wo.numpy()).T.astype(np.float64)
+        wi32, wo32 = (x.astype(np.float32).astype(np.float64) for x in (wi, wo))
+        order = np.argsort(WL)
+        for i in range(0, n, 50):
+            for j in range(4):
+                lum = float(lam[i, j]) * 1e-3
+                kw = {k: v for k, v in d.items() if k != "type"}
+                for f in ("eta", "k"):
+                    if isinstance(kw[f], list):
+                        kw[f] = float(np.interp(lum, np.asarray(WL)[order],
+                                                np.asarray(kw[f])[order]))
+                pl = ctd.BrdfPlan(cm.tables(), ctd.Material(**kw), [lum])
+                r = pl(wi32[i], wo32[i])[0] * wo32[i, 2]
+                assert math.isclose(val[i, j], r, rel_tol=2e-6, abs_tol=1e-7)
+                if ps[i] > 0:
+                    rs = pl(wi32[i], wos[i])[0] * wos[i, 2]
+                    assert math.isclose(ws[i, j] * ps[i], rs, rel_tol=2e-4, abs_tol=1e-6)
+        assert (ps > 0).mean() > 0.9
+        img = render(sphere_scene(d, res=16, spp=4), seed=1)
+        assert np.isfinite(img).all() and 0.2 < img.mean() < 1.0
+    # the scalar variant
     variant("scalar_spectral")
     img = render(sphere_scene(dict(d, **NI), res=8, spp=2), seed=1)
     assert np.isfinite(img).all() and 0.2 < img.mean() < 1.0
@@ -205,14 +225,34 @@ CHI2 = [({"type": "ctd", "beta": 0.15, "p": 1.5, "sigma_s": 0.03, "b": 1.5, "c":
         ({"type": "ctd", "beta": 0.1, "p": 0.3, "eta": 1.98, "k": 3.74}, (30.0, 80.0)),
         ({"type": "ctd", "beta": 0.5, "p": 0.5, "sigma_s": 0.1, "b": 0.8, "c": 2.0, "eta": 1.5,
           "albedo": 0.5}, (0.0, 45.0, 75.0)),
-        ({"type": "ctd", "beta": 0.3, "p": 4.0, "eta": 1.98, "k": 3.74}, (50.0,))]
+        ({"type": "ctd", "beta": 0.3, "p": 4.0, "eta": 1.98, "k": 3.74}, (50.0,)),
+        # textured: the lanes' own values, the proposal of their rounded ones
+        ("textured plastic", (30.0,)),
+        ("textured conductor", (70.0,))]
 N_CHI2 = sum(len(x[1]) for x in CHI2)
+
+
+def const_tex(v):
+    """A texture of one value everywhere (a float, or 3 values: RGB)."""
+    data = np.full((2, 2, 3 if np.ndim(v) else 1), v, dtype=np.float32)
+    return {"type": "bitmap", "data": data, "raw": True, "filter_type": "nearest"}
+
+
+def textured_case(name):
+    if name == "textured plastic":
+        return {"type": "ctd", "beta": const_tex(0.23), "p": 1.5, "sigma_s": const_tex(0.04),
+                "b": const_tex(1.2), "c": 2.5, "eta": const_tex(1.45), "albedo": const_tex(0.6)}
+    return {"type": "ctd", "beta": 0.12, "p": const_tex(0.7), "c": const_tex(2.2),
+            "sigma_s": 0.03, "b": 1.5, "eta": const_tex([1.98, 1.76, 1.66]),
+            "k": const_tex([3.74, 3.29, 2.87])}
 
 
 @pytest.mark.parametrize("d,deg", [(d, t) for d, ts in CHI2 for t in ts],
                          ids=["m%d-%g" % (i, t) for i, (_, ts) in enumerate(CHI2) for t in ts])
 def test_chi2(d, deg):
     variant("llvm_ad_rgb")
+    if isinstance(d, str):
+        d = textured_case(d)
     from mitsuba.chi2 import BSDFAdapter, ChiSquareTest, SphericalDomain
     # The pdf of each cell is integrated by the trapezoid rule on ires^2
     # points: 10 resolve these lobes, 20 the peaks at the horizon of grazing
@@ -224,8 +264,9 @@ def test_chi2(d, deg):
                          sample_dim=3, sample_count=200000, res=41,
                          ires=20 if deg >= 80 else 10, seed=int(deg))
     ok = chi2.run(significance_level=0.01, test_count=N_CHI2, quiet=True)
-    print("chi2 %s at %g deg: p-value %.4g" % ({k: v for k, v in d.items() if k != "type"},
-                                                deg, chi2.p_value))
+    print("chi2 %s at %g deg: p-value %.4g" % (
+        {k: (v if not isinstance(v, dict) else "texture") for k, v in d.items() if k != "type"},
+        deg, chi2.p_value))
     assert ok, chi2.messages
 
 
@@ -384,38 +425,118 @@ def checker(v0, v1):
             "to_uv": mi.ScalarTransform4f().scale([4.0, 4.0, 1.0])}
 
 
-def test_textures_lane_by_lane():
-    """Textured beta, p and sigma_s: each lane equals the uniform material of
-    its texel's values."""
-    variant("llvm_ad_rgb")
-    base = {"type": "ctd", "b": 1.5, "c": 2.5, **NI}
-    tex = mi.load_dict(dict(base, beta=checker(0.1, 0.3), p=checker(1.5, 0.8),
-                            sigma_s=checker(0.03, 0.0)))
-    n = 2000
-    wi, wo = rng_dirs(n, 12), rng_dirs(n, 13)
-    uv = np.random.default_rng(14).random((n, 2)).astype(np.float32)
+def lanes_uv(n, seed):
+    wi, wo = rng_dirs(n, seed), rng_dirs(n, seed + 1)
+    uv = np.random.default_rng(seed + 2).random((n, 2)).astype(np.float32)
     si, ctx = si_of(wi, n), mi.BSDFContext()
     si.uv = mi.Point2f(np.ascontiguousarray(uv.T))
     wom = mi.Vector3f(np.ascontiguousarray(wo.T, dtype=np.float32))
+    return si, ctx, wom
+
+
+def proposal_plan(d):
+    """The plan whose proposal lanes of d's constant values sample: the
+    values of fields in TEXTURED rounded as the plugin rounds them."""
+    kw = {k: v for k, v in d.items() if k != "type"}
+    for f in TEXTURED & set(kw):
+        v = np.float64(np.float32(kw[f]) if np.ndim(kw[f]) == 0 else
+                       np.mean(np.float32(kw[f])))
+        kw[f] = float(cm._proposal_value(f, np.array([v]))[0])
+    return ctd.BrdfPlan(cm.tables(), material(dict(kw, type="ctd")), WL)
+
+
+TEXTURED = set()
+
+
+@pytest.mark.parametrize("fields", ["beta p sigma_s", "eta k albedo b c"])
+def test_textures_lane_by_lane(fields):
+    """Textured fields (bitmaps; eta and k RGB-valued): each lane's
+    value equals the uniform material of its texel, and its pdf equals the
+    proposal's, the plan of the texel's values rounded to the grid."""
+    variant("llvm_ad_rgb")
+    if fields == "beta p sigma_s":
+        base = {"type": "ctd", "b": 1.5, "c": 2.5, **NI}
+        t0 = dict(beta=0.1, p=1.5, sigma_s=0.03)
+        t1 = dict(beta=0.3, p=0.8, sigma_s=0.0)
+    else:
+        base = {"type": "ctd", "beta": 0.2, "p": 1.3, "sigma_s": 0.02}
+        t0 = dict(eta=[1.98, 1.76, 1.66], k=[3.74, 3.29, 2.87], albedo=0.0, b=1.5, c=2.5)
+        t1 = dict(eta=[1.5, 1.5, 1.5], k=[0.0, 0.0, 0.0], albedo=0.7, b=0.8, c=3.0)
+    tex = mi.load_dict(dict(base, **{f: pattern(t0[f], t1[f]) for f in t0}))
+    n = 2000
+    si, ctx, wom = lanes_uv(n, 12)
     v = np.asarray(tex.eval(ctx, si, wom).numpy()).T
-    p = np.asarray(tex.pdf(ctx, si, wom).numpy())
+    v2, p = tex.eval_pdf(ctx, si, wom)
+    v2, p = np.asarray(v2.numpy()).T, np.asarray(p.numpy())
+    assert np.array_equal(v, v2)
     # which texel each lane reads: the checkerboard itself, evaluated
-    cell = np.asarray(mi.load_dict(checker(0.1, 0.3)).eval_1(si).numpy()) > 0.2
+    cell = np.asarray(mi.load_dict(pattern(0.1, 0.3)).eval_1(si).numpy()) > 0.2
     assert 0.3 < cell.mean() < 0.7
-    for c, (beta, pp, s) in ((False, (0.1, 1.5, 0.03)), (True, (0.3, 0.8, 0.0))):
-        uni = mi.load_dict(dict(base, beta=beta, p=pp, sigma_s=s))
+    TEXTURED.clear()
+    TEXTURED.update(t0)
+    for c, t in ((False, t0), (True, t1)):
+        d = dict(base, **t)
+        uni = mi.load_dict(d)
         vu = np.asarray(uni.eval(ctx, si, wom).numpy()).T
-        pu = np.asarray(uni.pdf(ctx, si, wom).numpy())
         # (texels hold float32 values: 0.1 there is 0.1 + 1.5e-9)
         assert np.allclose(v[cell == c], vu[cell == c], rtol=1e-5, atol=1e-9)
-        assert np.allclose(p[cell == c], pu[cell == c], rtol=1e-5, atol=1e-9)
         assert not np.allclose(v[cell != c], vu[cell != c])
+        a = np.asarray(si.wi.numpy()).T.astype(np.float64)[cell == c]
+        b = np.asarray(wom.numpy()).T.astype(np.float64)[cell == c]
+        assert np.allclose(p[cell == c], proposal_plan(d).pdf(a, b), rtol=1e-5, atol=1e-9)
     assert np.isfinite(v).all() and np.isfinite(p).all()
 
 
+def pattern(v0, v1, res=4):
+    """A nearest-filtered res x res bitmap alternating v0 and v1 (floats or
+    RGB values, unbounded).  (Mitsuba 3.6.4's checkerboard gives color1
+    through eval_1 where eval gives color0, so it cannot stand for mixed
+    float and RGB fields.)"""
+    v0, v1 = np.atleast_1d(np.float32(v0)), np.atleast_1d(np.float32(v1))
+    i, j = np.meshgrid(np.arange(res), np.arange(res), indexing="ij")
+    data = np.where(((i + j) % 2 == 0)[..., None], v0, v1).astype(np.float32)
+    return {"type": "bitmap", "data": data, "raw": True, "filter_type": "nearest"}
+
+
+def test_textures_same_image_as_constants():
+    """A BSDF whose eta, k, albedo, beta, b and c are textures of one value
+    renders the image of the same constants (direct light, emitter sampling:
+    eval alone), in llvm_ad_rgb and scalar_rgb; an RGB bitmap of albedo
+    (bilinear, every lane distinct) equals per-lane plans lane by lane."""
+    for var in ("llvm_ad_rgb", "scalar_rgb"):
+        variant(var)
+        for const in ({"type": "ctd", "beta": 0.25, "p": 1.5, "sigma_s": 0.03, "b": 1.5,
+                       "c": 2.5, "eta": 1.5, "albedo": [0.5, 0.25, 0.75]},
+                      {"type": "ctd", "beta": 0.125, "p": 1.0, "eta": [2.0, 1.75, 1.625],
+                       "k": [3.75, 3.25, 2.875]}):
+            tex = {k: (const_tex(v) if k not in ("type", "p", "sigma_s") else v)
+                   for k, v in const.items()}
+            a = render(direct_scene(const, res=16 if var == "scalar_rgb" else 24), seed=3)
+            b = render(direct_scene(tex, res=16 if var == "scalar_rgb" else 24), seed=3)
+            assert a.max() > 0.05
+            assert np.allclose(a, b, rtol=1e-5, atol=1e-6 * a.max()), np.abs(a - b).max()
+    variant("llvm_ad_rgb")
+    data = np.random.default_rng(20).uniform(0.1, 0.9, size=(8, 8, 3)).astype(np.float32)
+    d = {"type": "ctd", "beta": 0.2, "p": 1.5, "eta": 1.5,
+         "albedo": {"type": "bitmap", "data": data, "raw": True, "filter_type": "bilinear"}}
+    bsdf = mi.load_dict(d)
+    n = 400
+    si, ctx, wom = lanes_uv(n, 30)
+    v = np.asarray(bsdf.eval(ctx, si, wom).numpy()).T
+    alb = np.asarray(mi.load_dict(d["albedo"]).eval(si).numpy()).T
+    assert len(np.unique(alb[:, 0])) > n // 2
+    a = np.asarray(si.wi.numpy()).T.astype(np.float64)
+    b = np.asarray(wom.numpy()).T.astype(np.float64)
+    for i in range(0, n, 20):
+        pl = ctd.BrdfPlan(cm.tables(), ctd.Material(beta=0.2, p=1.5, eta=1.5,
+                                                    albedo=alb[i].astype(np.float64)), WL)
+        assert np.allclose(v[i], pl(a[i], b[i]) * b[i, 2], rtol=1e-5, atol=1e-9)
+
+
 def test_textures_render():
-    """A textured sphere (checkerboards, and a bilinear bitmap, whose every
-    lane differs) renders finite in llvm_ad_rgb and scalar_rgb."""
+    """Textured spheres (checkerboards, and bilinear bitmaps, whose every
+    lane differs) render finite in llvm_ad_rgb and scalar_rgb, with few
+    plans: the proposals' grid bounds them."""
     for v in ("llvm_ad_rgb", "scalar_rgb"):
         variant(v)
         d = {"type": "ctd", "b": 1.5, "c": 2.5, **NI, "beta": checker(0.05, 0.3),
@@ -424,8 +545,13 @@ def test_textures_render():
         assert np.isfinite(img).all() and img.max() > 0.05
     variant("llvm_ad_rgb")
     data = np.array([[0.05, 0.4], [0.2, 0.1]], dtype=np.float32)[..., None]
-    d = {"type": "ctd", **NI, "p": 1.2,
-         "beta": {"type": "bitmap", "data": data, "raw": True, "filter_type": "bilinear"}}
-    with pytest.warns(UserWarning, match="distinct materials"):
-        img = render(sphere_scene(d, res=16, spp=2), seed=6)
+    rgb = np.random.default_rng(21).uniform(0.0, 1.0, size=(4, 4, 3)).astype(np.float32)
+    d = {"type": "ctd", "p": 1.2, "eta": 1.5, "sigma_s": 0.02, "b": 1.5, "c": 2.5,
+         "beta": {"type": "bitmap", "data": data, "raw": True, "filter_type": "bilinear"},
+         "albedo": {"type": "bitmap", "data": rgb, "raw": True, "filter_type": "bilinear"}}
+    cm.clear_caches()
+    img = render(sphere_scene(d, res=16, spp=2), seed=6)
     assert np.isfinite(img).all() and img.max() > 0.05
+    # beta over [0.05, 0.4] and albedo over [0, 1]: a few hundred grid cells
+    # at most, far fewer than the 500 distinct lanes
+    assert len(cm._plans) < 400, len(cm._plans)

@@ -8,20 +8,19 @@
                          "b": 1.5, "c": 2.5, "eta": [1.98, 1.76, 1.66],
                          "k": [3.74, 3.29, 2.87]})
 
-Evaluation, sampling and the density are libctd's (ctd_brdf_plan_eval_batch,
-ctd_brdf_plan_sample_batch, ctd_brdf_plan_pdf_batch) on plans made once per
-distinct material and cached; Mitsuba's arrays are handed to C as float64
-numpy arrays, one conversion per direction array and call.  The BSDF is
+Evaluation, sampling and the density are libctd's per-lane routines
+(ctd_brdf_plan_eval_pdf_lanes, ctd_brdf_plan_sample_lanes): Mitsuba's
+float32 component arrays are read in place (numpy views of the evaluated
+Dr.Jit arrays), each lane with its own material fields (textures) and
+wavelengths (spectral variants), inactive lanes skipped.  The BSDF is
 one-sided like Mitsuba's conductors (zero when either direction is below
 the surface; wrap it in "twosided" for both sides).
 
 Parameters (lengths in micrometres, as ctd.Material):
-    beta, p, sigma_s   floats, or Mitsuba textures (per-lane values; see below)
-    b, c               small-scale correlation length and exponent (needed
-                       when sigma_s > 0)
-    eta, k             complex index: a float, or 3 values (one per RGB
-                       wavelength) in RGB variants; floats in spectral ones
-    albedo             diffuse albedo of a plastic's base: float or 3 values
+    beta, p, sigma_s, b, c   floats, or Mitsuba textures (read with eval_1)
+    eta, k, albedo     a float, 3 values (one per RGB wavelength), or a
+                       texture (an RGB texture gives one value per channel
+                       in RGB variants, one per wavelength in spectral ones)
     q_scale            Q = q_scale F (0 means 1, ctd's default)
     lobes              "all" (default), "specular", "diffraction",
                        "diffuse" or a sum such as "specular+diffuse"
@@ -31,15 +30,14 @@ Parameters (lengths in micrometres, as ctd.Material):
     wavelengths        RGB variants: the three wavelengths in um (default
                        0.645, 0.526, 0.444)
 
-Per-lane parameters: libctd's plans hold one material at fixed wavelengths,
-so lanes are grouped by their exact (beta, p, sigma_s) values (and, in
-spectral variants, by wavelength) and each group is evaluated by its own
-cached plan.  That is exact, and cheap when a call holds few distinct
-values (a checkerboard, a nearest-filtered bitmap with few texels).
-Smoothly varying textures make one plan per lane and are slow; a warning
-says so.  Spectral variants quantise each lane's wavelengths to
-SPECTRAL_STEP_NM and sample with the first (hero) wavelength's plan, the
-other three being weighted by their own BRDF over that density.
+Sampling and the density come from a plan's proposal (its sampling tables).
+An untextured BSDF uses its own material's plan, exactly.  Textured lanes
+are evaluated with their own values; their proposal is the plan of the
+material with the textured values rounded to a grid (PROPOSAL_STEP apart in
+the logarithm), one plan per grid cell that occurs, so that any texture
+makes a bounded number of plans.  The rounding is a function of the lane's
+values alone, so sample and pdf agree and the estimate stays unbiased; it
+only costs a little variance.
 """
 import collections
 import ctypes
@@ -56,9 +54,13 @@ from ._tables import load
 from ._util import default_threads
 
 RGB_WAVELENGTHS_UM = (0.645, 0.526, 0.444)
-SPECTRAL_STEP_NM = 1.0        # wavelength quantum of the spectral variants
+# The spectral variants' plans: four wavelengths standing for the lanes'
+# own (the proposal's diffraction lobe width is that of these).
+SPECTRAL_PLAN_UM = (0.45, 0.52, 0.59, 0.66)
+PROPOSAL_STEP = 0.08          # textured fields: proposal grid, in ln(value)
 MAX_PLANS = 4096              # plans kept (least recently used dropped)
-MANY_GROUPS = 256             # distinct materials in one call worth a warning
+FIELDS = ("beta", "p", "sigma_s", "b", "c", "eta", "k", "albedo")
+SPECTRAL_FIELDS = ("eta", "k", "albedo")
 
 _lock = threading.Lock()
 _tables = {}                  # absolute path -> dict from ctd.load
@@ -92,10 +94,10 @@ def tables(path=None):
     return t
 
 
-def plan(path, material_args, wavelengths_um, lobes):
+def plan(path, material_args, wavelengths_um, lobes, quiet=False):
     """The cached ctd.BrdfPlan (with its sampling tables) of a material
     given as a tuple of ctd.Material keyword items, lobes a CTD_LOBE_* mask; None when libctd
-    rejects the material (those lanes reflect nothing)."""
+    rejects the material (a warning says why unless quiet)."""
     key = (path, material_args, tuple(wavelengths_um), lobes)
     with _lock:
         pl = _plans.get(key, False)
@@ -108,7 +110,8 @@ def plan(path, material_args, wavelengths_um, lobes):
         pl = BrdfPlan(tables(path), Material(**kw), list(wavelengths_um), names)
         pl._sampling()
     except (L.CtdError, ValueError) as e:
-        warnings.warn("ctd.mitsuba: material %r rejected (%s); it reflects nothing" % (kw, e))
+        if not quiet:
+            warnings.warn("ctd.mitsuba: material %r rejected (%s); it reflects nothing" % (kw, e))
         pl = None
     with _lock:
         _plans[key] = pl
@@ -124,7 +127,7 @@ def clear_caches():
         _tables.clear()
 
 
-# --- the numpy core: lanes grouped by plan ---------------------------------
+# --- the numpy core: per-lane calls --------------------------------------------
 
 _F = {}
 
@@ -166,248 +169,242 @@ def _check(rc, what):
         L.check(rc, what)
 
 
-def c_eval(pl, wi, wo, out):
-    """rho (1/sr) into out (n, nw) for float64 (n, 3) wi, wo."""
-    f, ptr, nw = _c("ctd_brdf_plan_eval_batch"), pl._sampling(), out.shape[1]
-    pa, pb, po = wi.ctypes.data, wo.ctypes.data, out.ctypes.data
-
-    def call(s, e):
-        return f(ptr, e - s, pa + 24 * s, pb + 24 * s, po + 8 * nw * s, None)
-    _check(_run(len(wi), call), "ctd_brdf_plan_eval_batch")
+# ctd_material as a numpy record: per-lane materials whose spectral arrays
+# (eta_wl, k_wl, albedo_wl) point at rows of (n, nw) arrays.
+MATERIAL_DTYPE = np.dtype([("size", np.uint64)] + [(f, np.float64) for f in FIELDS] +
+                          [("eta_wl", np.uint64), ("k_wl", np.uint64),
+                           ("albedo_wl", np.uint64), ("q_scale", np.float64)])
+assert MATERIAL_DTYPE.itemsize == ctypes.sizeof(L.MaterialC)
 
 
-def c_pdf(pl, wi, wo, out):
-    f, ptr = _c("ctd_brdf_plan_pdf_batch"), pl._sampling()
-    pa, pb, po = wi.ctypes.data, wo.ctypes.data, out.ctypes.data
+class Lanes:
+    """The inputs of one call for n lanes: wi, wo (3 component arrays each,
+    float32 or float64, wo may be None), active (uint8 or None), params
+    {field: float64 (n,)}, spectra {eta|k|albedo: float64 (n, nw)}, wl
+    float64 (n, nw) um or None; base is the plan's material as keyword
+    arguments (the fields of a lane that no array gives)."""
 
-    def call(s, e):
-        return f(ptr, e - s, pa + 24 * s, pb + 24 * s, po + 8 * s)
-    _check(_run(len(wi), call), "ctd_brdf_plan_pdf_batch")
+    def __init__(self, wi, wo=None, active=None, params=None, spectra=None, wl=None):
+        self.wi, self.wo = wi, wo
+        self.n = len(wi[0])
+        self.f32 = wi[0].dtype == np.float32
+        self.active = active
+        self.params = params or {}
+        self.spectra = spectra or {}
+        self.wl = wl
+        self.mats = None
+
+    def set_materials(self, base, nw):
+        """Per-lane materials for the spectra (rows of self.spectra), the
+        other fields those of base (a ctd.Material keyword dict)."""
+        if not self.spectra:
+            return
+        n = self.n
+        m = np.zeros(n, dtype=MATERIAL_DTYPE)
+        m["size"] = ctypes.sizeof(L.MaterialC)
+        for f in FIELDS:
+            v = base.get(f)
+            if f in SPECTRAL_FIELDS and v is not None and np.ndim(v) > 0:
+                v = np.asarray(v, dtype=np.float64)
+                if f not in self.spectra:
+                    # the plan's per-wavelength values, one row for every lane
+                    self.spectra[f] = np.ascontiguousarray(np.broadcast_to(v, (n, nw)))
+                v = 0.0
+            m[f] = 0.0 if v is None else v
+        m["q_scale"] = base.get("q_scale", 0.0)
+        for f, a in self.spectra.items():
+            a = self.spectra[f] = np.ascontiguousarray(a, dtype=np.float64)
+            m[f + "_wl"] = a.ctypes.data + 8 * nw * np.arange(n, dtype=np.uint64)
+        self.mats = m
+
+    def struct(self, s, e, nw):
+        """The ctd_brdf_lanes of lanes [s, e)."""
+        ln = L.BrdfLanes()
+        ln.size = ctypes.sizeof(L.BrdfLanes)
+        ln.n = e - s
+        ln.dtype = L.CTD_F32 if self.f32 else L.CTD_F64
+        sz = 4 if self.f32 else 8
+        for d in range(3):
+            ln.wi[d] = self.wi[d].ctypes.data + sz * s
+            if self.wo is not None:
+                ln.wo[d] = self.wo[d].ctypes.data + sz * s
+        ln.dir_stride = 1
+        for f, a in self.params.items():
+            setattr(ln, f, a.ctypes.data + 8 * s)
+        ln.param_stride = 1
+        if self.mats is not None:
+            ln.materials = self.mats.ctypes.data + MATERIAL_DTYPE.itemsize * s
+            ln.n_materials = e - s
+        if self.wl is not None:
+            ln.wavelength = self.wl.ctypes.data + 8 * nw * s
+            ln.wl_stride = nw
+        return ln
 
 
-def c_sample(pl, wi, u, wo, weight, pdf, lobe):
-    f, ptr, nw = _c("ctd_brdf_plan_sample_batch"), pl._sampling(), weight.shape[1]
-    pa, pu, po, pw, pp, pl_ = (x.ctypes.data for x in (wi, u, wo, weight, pdf, lobe))
-
-    def call(s, e):
-        return f(ptr, e - s, pa + 24 * s, pu + 24 * s, po + 24 * s, pp + 8 * s,
-                 pw + 8 * nw * s, pl_ + 4 * s)
-    _check(_run(len(wi), call), "ctd_brdf_plan_sample_batch")
+def _ptr(a, s, size):
+    return None if a is None else a.ctypes.data + size * s
 
 
-def _groups(keys):
-    """Groups of equal rows of keys (n, K): a list of (row tuple, index
-    array)."""
-    if len(keys) == 0:
-        return []
-    first = keys[0]
-    if (keys == first).all():
-        return [(tuple(first.tolist()), None)]
-    uniq, inv = np.unique(keys, axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
-    order = np.argsort(inv, kind="stable")
-    bounds = np.searchsorted(inv[order], np.arange(len(uniq) + 1))
-    return [(tuple(uniq[g].tolist()), order[bounds[g]:bounds[g + 1]])
-            for g in range(len(uniq))]
-
-
-def _take(a, idx):
-    return a if idx is None else np.ascontiguousarray(a[idx])
-
-
-def _put(dst, idx, src):
-    if idx is None:
-        dst[...] = src
-    else:
-        dst[idx] = src
+def _proposal_value(f, v):
+    """The proposal's value of field f for lane values v (float64 array):
+    on a grid PROPOSAL_STEP apart in ln v (ln(c - 1) for c), 0 kept at 0;
+    NaN where v is outside the field's domain."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if f == "c":
+            x = v - 1.0
+        else:
+            x = v
+        q = np.exp(np.round(np.log(x) / PROPOSAL_STEP) * PROPOSAL_STEP)
+        if f in ("sigma_s", "k", "albedo"):
+            q = np.where(x == 0.0, 0.0, q)
+        if f == "albedo":
+            q = np.minimum(q, 1.0)
+        if f == "c":
+            q = q + 1.0
+        return np.where(np.isfinite(q) & (x >= 0.0), q, np.nan)
 
 
 class Model:
     """The material of one BSDF instance, independent of Mitsuba: constant
-    parameters, plus per-lane (beta, p, sigma_s) and wavelengths given to
-    each call.  The numpy side of the plugin (and of its tests)."""
+    parameters, plus per-lane fields and wavelengths given to each call.
+    The numpy side of the plugin (and of its tests)."""
 
-    def __init__(self, path, beta, p, sigma_s=0.0, b=None, c=None, eta=1.5, k=0.0,
-                 albedo=0.0, q_scale=0.0, lobes="all"):
+    def __init__(self, path, beta, p=1.0, sigma_s=0.0, b=None, c=None, eta=1.5, k=0.0,
+                 albedo=0.0, q_scale=0.0, lobes="all", wavelengths=RGB_WAVELENGTHS_UM):
         self.path = os.path.abspath(path or default_tables_path())
         self.mask = _lobe_mask(lobes)
         self.lobes = lobes
+        self.wl = tuple(float(x) for x in wavelengths)
         self.base = dict(beta=float(beta), p=float(p), sigma_s=float(sigma_s),
                          b=None if b is None else float(b), c=None if c is None else float(c),
                          q_scale=float(q_scale))
         self.spectral_args = {}
         for name, v in (("eta", eta), ("k", k), ("albedo", albedo)):
             a = np.atleast_1d(np.asarray(v, dtype=np.float64))
+            if a.size not in (1, 3):
+                raise ValueError("ctd.mitsuba: %s must be a float or 3 values" % name)
             self.spectral_args[name] = a
-        Material(**self._kw(self.base, 3 if self._per_wl() else None))   # validates now
+        Material(**self.kw(None))   # validates now
+        self._warned = False
 
-    def _per_wl(self):
-        return any(a.size > 1 for a in self.spectral_args.values())
-
-    def _kw(self, base, nw, wl_index=None):
-        kw = dict(base)
+    def kw(self, nw):
+        """The base material as ctd.Material keywords: 3-valued fields as
+        arrays for the RGB plan (nw == 3), else their mean (spectral plans,
+        whose lanes get their own values as per-lane spectra)."""
+        kw = dict(self.base)
         for name, a in self.spectral_args.items():
-            if a.size == 1:
-                kw[name] = float(a[0])
-            elif wl_index is not None:
-                kw[name] = float(a[wl_index])
-            else:
-                if nw is not None and a.size != nw:
-                    raise ValueError("ctd.mitsuba: %s has %d values for %d wavelengths"
-                                     % (name, a.size, nw))
-                kw[name] = a
+            kw[name] = float(a[0]) if a.size == 1 else (a if nw == 3 else float(a.mean()))
+        if kw["sigma_s"] <= 0:
+            kw["b"] = kw["c"] = None
         return kw
 
-    def _args(self, beta, p, sigma_s, nw, wl_index=None):
-        base = dict(self.base, beta=beta, p=p, sigma_s=sigma_s)
-        if sigma_s <= 0:
-            base["b"] = base["c"] = None
-        kw = self._kw(base, nw, wl_index)
-        return tuple(sorted((key, tuple(v.tolist()) if isinstance(v, np.ndarray) else v)
-                            for key, v in kw.items() if v is not None))
+    def per_wl(self):
+        return any(a.size > 1 for a in self.spectral_args.values())
 
-    def _plan(self, beta, p, sigma_s, wl):
-        pl = plan(self.path, self._args(beta, p, sigma_s, len(wl)), wl, self.mask)
-        return pl
+    def _key(self, kw):
+        return tuple(sorted((k, tuple(v.tolist()) if isinstance(v, np.ndarray) else v)
+                            for k, v in kw.items() if v is not None))
 
-    def _warn_groups(self, n):
-        if n > MANY_GROUPS and not getattr(self, "_warned", False):
+    def base_plan(self, wl):
+        return plan(self.path, self._key(self.kw(len(wl))), wl, self.mask)
+
+    def proposals(self, lanes, wl):
+        """[(plan, active uint8 or None)]: the plans whose proposals the
+        lanes sample, with the lanes of each."""
+        fields = [f for f in FIELDS if f in lanes.params or f in lanes.spectra]
+        if not fields:
+            return [(self.base_plan(wl), lanes.active)]
+        n = lanes.n
+        cols = []
+        for f in fields:
+            v = lanes.params[f] if f in lanes.params else lanes.spectra[f].mean(axis=1)
+            cols.append(_proposal_value(f, v))
+        q = np.column_stack(cols)
+        ok = np.isfinite(q).all(axis=1)
+        if lanes.active is not None:
+            ok &= lanes.active.view(bool)
+        if not ok.any():
+            return []
+        # lanes grouped by their proposal values (one dense int key)
+        key = np.zeros(n, dtype=np.int64)
+        for j in range(len(fields)):
+            u, inv = np.unique(np.where(ok, q[:, j], 0.0), return_inverse=True)
+            key = key * len(u) + inv.reshape(-1)
+            if j + 1 < len(fields):
+                key = np.unique(key, return_inverse=True)[1].reshape(-1)
+        uk, first, inv = np.unique(np.where(ok, key, -1), return_index=True,
+                                   return_inverse=True)
+        inv = inv.reshape(-1)
+        out = []
+        base = self.kw(len(wl))
+        for g, i in enumerate(first):
+            if uk[g] < 0:
+                continue
+            kw = dict(base)
+            for j, f in enumerate(fields):
+                kw[f] = float(q[i, j])
+            if kw["sigma_s"] <= 0:
+                kw["b"] = kw["c"] = None
+            pl = plan(self.path, self._key(kw), wl, self.mask, quiet=True)
+            if pl is None:
+                continue
+            act = (inv == g).view(np.uint8) if len(uk) > 1 else \
+                (ok.view(np.uint8) if not ok.all() else None)
+            out.append((pl, act))
+        return out
+
+    def _warn(self, rc):
+        if rc == L.CTD_E_DOMAIN and not self._warned:
             self._warned = True
-            warnings.warn("ctd.mitsuba: %d distinct materials in one call (per-lane textures "
-                          "make one plan each and are slow)" % n)
+            warnings.warn("ctd.mitsuba: lanes with a material field outside its domain "
+                          "(a texel with beta <= 0, say) reflect nothing")
 
-    # params: None (uniform) or float64 (n, 3) columns beta, p, sigma_s.
-    def _keys(self, params):
-        if params is None:
-            return [((self.base["beta"], self.base["p"], self.base["sigma_s"]), None)]
-        gs = _groups(params)
-        self._warn_groups(len(gs))
-        return gs
+    def eval_pdf(self, lanes, wl, want_pdf=True):
+        """(rho (n, nw) in 1/sr, pdf (n,) or None) of the lanes with the
+        plan wavelengths wl (the lanes' own when lanes.wl is given)."""
+        n, nw = lanes.n, len(wl)
+        lanes.set_materials(self.kw(nw), nw)
+        rho = np.zeros((n, nw))
+        pdf = np.zeros(n) if want_pdf else None
+        f = _c("ctd_brdf_plan_eval_pdf_lanes")
+        rc_all = 0
+        for pl, act in self.proposals(lanes, wl):
+            ptr = pl._sampling()
 
-    def eval(self, wi, wo, params=None, wl=RGB_WAVELENGTHS_UM):
-        """rho (n, len(wl)) for float64 (n, 3) wi, wo (fixed wavelengths)."""
-        out = np.zeros((len(wi), len(wl)))
-        for (beta, p, s), idx in self._keys(params):
-            pl = self._plan(beta, p, s, wl)
-            if pl is None:
-                continue
-            if idx is None:                  # one material: straight into out
-                c_eval(pl, wi, wo, out)
-                break
-            o = np.empty((len(idx), len(wl)))
-            c_eval(pl, _take(wi, idx), _take(wo, idx), o)
-            _put(out, idx, o)
-        return out
+            def call(s, e):
+                ln = lanes.struct(s, e, nw)
+                return f(ptr, ctypes.byref(ln), _ptr(act, s, 1), rho.ctypes.data + 8 * nw * s,
+                         _ptr(pdf, s, 8), None)
+            rc = _run(n, call)
+            rc_all = rc_all or rc
+        self._warn(rc_all)
+        return rho, pdf
 
-    def pdf(self, wi, wo, params=None, wl=RGB_WAVELENGTHS_UM):
-        out = np.zeros(len(wi))
-        for (beta, p, s), idx in self._keys(params):
-            pl = self._plan(beta, p, s, wl)
-            if pl is None:
-                continue
-            if idx is None:
-                c_pdf(pl, wi, wo, out)
-                break
-            o = np.empty(len(idx))
-            c_pdf(pl, _take(wi, idx), _take(wo, idx), o)
-            _put(out, idx, o)
-        return out
-
-    def sample(self, wi, u, params=None, wl=RGB_WAVELENGTHS_UM):
-        """(wo (n, 3), weight (n, nw), pdf (n,), lobe (n,) uint32)."""
-        n, nw = len(wi), len(wl)
-        wo, w = np.zeros((n, 3)), np.zeros((n, nw))
-        pdf, lobe = np.zeros(n), np.zeros(n, dtype=np.uint32)
-        for (beta, p, s), idx in self._keys(params):
-            pl = self._plan(beta, p, s, wl)
-            if pl is None:
-                continue
-            if idx is None:
-                c_sample(pl, wi, u, wo, w, pdf, lobe)
-                break
-            m = len(idx)
-            o, ow, op, ol = np.empty((m, 3)), np.empty((m, nw)), np.empty(m), \
-                np.empty(m, dtype=np.uint32)
-            c_sample(pl, _take(wi, idx), _take(u, idx), o, ow, op, ol)
-            _put(wo, idx, o)
-            _put(w, idx, ow)
-            _put(pdf, idx, op)
-            _put(lobe, idx, ol)
-        return wo, w, pdf, lobe
-
-    # Spectral: wl_nm (n, W) per lane; one single-wavelength plan per
-    # (material, wavelength bin).  The first column is the hero wavelength
-    # whose plan samples and gives the pdf.
-    def _spectral_keys(self, params, wl_nm, col):
-        n = len(wl_nm)
-        q = np.round(wl_nm[:, col] / SPECTRAL_STEP_NM) * SPECTRAL_STEP_NM
-        if params is None:
-            b = self.base
-            params = np.broadcast_to(np.array([b["beta"], b["p"], b["sigma_s"]]), (n, 3))
-        return _groups(np.column_stack([params, q]))
-
-    def _splan(self, beta, p, s, wl_nm):
-        lam = wl_nm * 1e-3
-        args = self._args(beta, p, s, 1, wl_index=0)
-        if self._per_wl():
-            # Values given per RGB wavelength: interpolated linearly in
-            # wavelength between them, constant beyond.
-            order = np.argsort(RGB_WAVELENGTHS_UM)
-            x = np.asarray(RGB_WAVELENGTHS_UM)[order]
-            d = dict(args)
-            for name, a in self.spectral_args.items():
-                if a.size == 3:
-                    d[name] = float(np.interp(lam, x, a[order]))
-            args = tuple(sorted(d.items()))
-        return plan(self.path, args, (lam,), self.mask)
-
-    def eval_spectral(self, wi, wo, params, wl_nm):
-        n, W = wl_nm.shape
-        out = np.zeros((n, W))
-        for j in range(W):
-            for (beta, p, s, lam), idx in self._spectral_keys(params, wl_nm, j):
-                pl = self._splan(beta, p, s, lam)
-                if pl is None:
-                    continue
-                o = np.empty((n if idx is None else len(idx), 1))
-                c_eval(pl, _take(wi, idx), _take(wo, idx), o)
-                if idx is None:
-                    out[:, j] = o[:, 0]
-                else:
-                    out[idx, j] = o[:, 0]
-        return out
-
-    def pdf_spectral(self, wi, wo, params, wl_nm):
-        out = np.zeros(len(wi))
-        for (beta, p, s, lam), idx in self._spectral_keys(params, wl_nm, 0):
-            pl = self._splan(beta, p, s, lam)
-            if pl is None:
-                continue
-            o = np.empty(len(wi) if idx is None else len(idx))
-            c_pdf(pl, _take(wi, idx), _take(wo, idx), o)
-            _put(out, idx, o)
-        return out
-
-    def sample_spectral(self, wi, u, params, wl_nm):
-        n, W = wl_nm.shape
-        wo, pdf = np.zeros((n, 3)), np.zeros(n)
+    def sample(self, lanes, u, wl):
+        """(wo (3 arrays of the lanes' dtype), weight (n, nw), pdf (n,),
+        lobe (n,) uint32) for u, 3 component arrays of the lanes' dtype."""
+        n, nw = lanes.n, len(wl)
+        lanes.set_materials(self.kw(nw), nw)
+        dt = np.float32 if lanes.f32 else np.float64
+        wo = [np.zeros(n, dtype=dt) for _ in range(3)]
+        w = np.zeros((n, nw))
+        pdf = np.zeros(n)
         lobe = np.zeros(n, dtype=np.uint32)
-        for (beta, p, s, lam), idx in self._spectral_keys(params, wl_nm, 0):
-            pl = self._splan(beta, p, s, lam)
-            if pl is None:
-                continue
-            m = n if idx is None else len(idx)
-            o, ow, op, ol = np.empty((m, 3)), np.empty((m, 1)), np.empty(m), \
-                np.empty(m, dtype=np.uint32)
-            c_sample(pl, _take(wi, idx), _take(u, idx), o, ow, op, ol)
-            _put(wo, idx, o)
-            _put(pdf, idx, op)
-            _put(lobe, idx, ol)
-        ok = pdf > 0
-        wo_safe = np.where(ok[:, None], wo, np.array([0.0, 0.0, 1.0]))
-        rho = self.eval_spectral(wi, wo_safe, params, wl_nm)
-        w = np.where(ok[:, None], rho * np.maximum(wo_safe[:, 2:3], 0.0)
-                     / np.where(ok, pdf, 1.0)[:, None], 0.0)
+        f = _c("ctd_brdf_plan_sample_lanes")
+        sz = np.dtype(dt).itemsize
+        rc_all = 0
+        for pl, act in self.proposals(lanes, wl):
+            ptr = pl._sampling()
+
+            def call(s, e):
+                ln = lanes.struct(s, e, nw)
+                pu = (ctypes.c_void_p * 3)(*[x.ctypes.data + sz * s for x in u])
+                po = (ctypes.c_void_p * 3)(*[x.ctypes.data + sz * s for x in wo])
+                return f(ptr, ctypes.byref(ln), _ptr(act, s, 1), pu, po, pdf.ctypes.data + 8 * s,
+                         w.ctypes.data + 8 * nw * s, lobe.ctypes.data + 4 * s, None)
+            rc = _run(n, call)
+            rc_all = rc_all or rc
+        self._warn(rc_all)
         return wo, w, pdf, lobe
 
 
@@ -421,8 +418,9 @@ def _first(x):
         return float(np.asarray(x).ravel()[0])
 
 
-_SCALAR_PARAMS = ("b", "c", "q_scale")
-_TEXTURE_PARAMS = ("beta", "p", "sigma_s")
+# field -> (the bound its values exceed, a value standing for a texture)
+_STAND_IN = {"beta": (0.0, 0.1), "p": (0.0, 1.0), "sigma_s": (-1.0, 0.0), "b": (0.0, 1.0),
+             "c": (1.0, 2.0), "eta": (0.0, 1.5), "k": (-1.0, 0.0), "albedo": (-1.0, 0.0)}
 
 
 def _bsdf_class(mi, dr):
@@ -437,46 +435,62 @@ def _bsdf_class(mi, dr):
                          "scalar or llvm)" % variant)
     Glossy = mi.BSDFFlags.GlossyReflection
     Diffuse = mi.BSDFFlags.DiffuseReflection
+    glossy_u32, diffuse_u32 = int(+Glossy), int(+Diffuse)
+    W = 4 if spectral else 3
 
     def width(*xs):
         return 1 if scalar else max(dr.width(x) for x in xs)
 
-    def vec64(v, n):
-        """(n, 3) float64 C array of a Mitsuba 3-vector (broadcast to n).
-        Component by component: each .numpy() of an evaluated LLVM array is
-        a view, and filling the columns is ~15x faster than transposing
-        v.numpy() (which also packs the components in a kernel first)."""
+    def comp(x, n):
+        """A Dr.Jit Float (or a Python float) as an (n,) numpy array: float32
+        views of evaluated LLVM arrays, read by C in place; float64 in the
+        scalar variants."""
         if scalar:
-            return np.array([[v[0], v[1], v[2]]], dtype=np.float64)
-        a = np.empty((n, 3))
-        a[:, 0] = v.x.numpy()
-        a[:, 1] = v.y.numpy()
-        a[:, 2] = v.z.numpy()
+            return np.full(n, float(x))
+        if isinstance(x, (int, float)):
+            return np.full(n, x, dtype=np.float32)
+        a = x.numpy()
+        if a.size != n:
+            a = np.full(n, a.reshape(-1)[0], dtype=np.float32)
         return a
 
-    def flt64(x, n):
+    def vec(v, n):
         if scalar:
-            return np.array([float(x)], dtype=np.float64)
-        a = np.asarray(x.numpy() if not isinstance(x, (int, float)) else x, dtype=np.float64)
-        return np.broadcast_to(a, (n,)) if a.size != n else a
+            return [np.full(n, float(v[d])) for d in range(3)]
+        return [comp(v.x, n), comp(v.y, n), comp(v.z, n)]
 
     def mask_np(m, n):
         if scalar:
             return np.array([bool(m)])
         if isinstance(m, bool):
             return np.full(n, m)
-        a = np.asarray(m.numpy(), dtype=bool)
-        return np.broadcast_to(a, (n,)) if a.size != n else a
+        a = m.numpy()
+        return np.full(n, bool(a.reshape(-1)[0])) if a.size != n else a
 
-    def spectrum(a):
-        """Mitsuba Spectrum (Color3f or 4 wavelengths) from (n, W)."""
+    def spectrum(rows):
+        """Mitsuba Spectrum from rows (W, n) (any float dtype)."""
         if scalar:
-            return mi.Spectrum(*[float(x) for x in a[0]])
-        return mi.Spectrum(*[mi.Float(np.ascontiguousarray(a[:, j], dtype=np.float32))
-                             for j in range(a.shape[1])])
+            return mi.Spectrum(*[float(x) for x in rows[:, 0]])
+        return mi.Spectrum(*[mi.Float(np.ascontiguousarray(r, dtype=np.float32))
+                             for r in rows])
 
     def to_float(a):
         return float(a[0]) if scalar else mi.Float(np.asarray(a, dtype=np.float32))
+
+    def tex_values(t, si, active, n, spectral_field):
+        """A texture's values per lane: float64 (n,) from eval_1, or for eta,
+        k and albedo (n, W) from eval (one per channel or wavelength), or
+        (n,) when every lane's channels are equal."""
+        if not spectral_field:
+            return comp(t.eval_1(si, active), n).astype(np.float64)
+        v = t.eval(si, active)
+        if scalar:
+            a = np.array([[float(x) for x in v]], dtype=np.float64)
+        else:
+            a = np.column_stack([comp(v[j], n) for j in range(W)]).astype(np.float64)
+        if (a == a[:, :1]).all():
+            return np.ascontiguousarray(a[:, 0])
+        return a
 
     class CtdBSDF(mi.BSDF):
         """The two-scale reflectance model of libctd (see ctd.mitsuba)."""
@@ -486,171 +500,127 @@ def _bsdf_class(mi, dr):
             get = props.get
             kw = {}
             self._tex = {}
-            for name, default in (("beta", None), ("p", 1.0), ("sigma_s", 0.0)):
-                v = get(name, default) if props.has_property(name) or default is not None \
-                    else None
-                if v is None:
-                    raise ValueError("ctd BSDF: parameter 'beta' is required")
+            for name in FIELDS:
+                if not props.has_property(name):
+                    if name == "beta":
+                        raise ValueError("ctd BSDF: parameter 'beta' is required")
+                    continue
+                v = get(name)
                 if isinstance(v, mi.Texture):
                     self._tex[name] = v
-                    kw[name] = _first(v.mean())
+                    # the texture's mean stands for it where one value is
+                    # needed (validation; the lanes carry their own), or a
+                    # value of the field's domain when the mean is outside it
+                    # (scalar variants report 0 for one-channel bitmaps)
+                    m = _first(v.mean())
+                    lo, stand_in = _STAND_IN[name]
+                    kw[name] = m if math.isfinite(m) and m > lo else stand_in
+                elif name in SPECTRAL_FIELDS and hasattr(v, "__len__"):
+                    kw[name] = [float(x) for x in v]
                 else:
                     kw[name] = float(v)
-            for name in _SCALAR_PARAMS:
-                if props.has_property(name):
-                    kw[name] = float(get(name))
-            for name, default in (("eta", 1.5), ("k", 0.0), ("albedo", 0.0)):
-                v = get(name, default)
-                if isinstance(v, mi.Texture):
-                    raise ValueError("ctd BSDF: %s must be a float or 3 floats" % name)
-                kw[name] = [float(x) for x in v] if hasattr(v, "__len__") else float(v)
+            if props.has_property("q_scale"):
+                kw["q_scale"] = float(get("q_scale"))
             self._lobes = str(get("lobes", "all"))
             wl = get("wavelengths", None)
             self._wl = RGB_WAVELENGTHS_UM if wl is None else tuple(float(x) for x in wl)
+            if spectral:
+                self._wl = SPECTRAL_PLAN_UM
             path = get("tables", "") or None
-            if self._tex and "sigma_s" in self._tex and "b" not in kw:
+            if "sigma_s" in self._tex and "b" not in kw:
                 raise ValueError("ctd BSDF: b and c are required with a sigma_s texture")
-            # The constant values stand for the textured ones in validation.
+            # The textures' means stand for them in validation.
             self.model = Model(path, lobes=self._lobes, **kw)
             tables(self.model.path)        # read now: errors at load time, not mid-render
             mask = self.model.mask
             flags = mi.BSDFFlags.FrontSide
             if mask & 3:
                 flags = flags | Glossy
-            if mask & 4 and np.any(self.model.spectral_args["albedo"] > 0):
+            if mask & 4 and (np.any(self.model.spectral_args["albedo"] > 0) or
+                             "albedo" in self._tex):
                 flags = flags | Diffuse
             self.m_flags = flags
             self.m_components = [flags]
             self._kw = kw
 
-        # Per-lane parameters (float64 (n, 3)) or None when uniform.
-        def _params(self, si, active, valid, n):
-            if not self._tex:
-                return None
-            cols = []
-            for name in _TEXTURE_PARAMS:
-                t = self._tex.get(name)
-                if t is None:
-                    cols.append(np.full(n, self.model.base[name]))
-                else:
-                    cols.append(flt64(t.eval_1(si, active), n))
-            prm = np.column_stack(cols)
-            if valid is not None and not valid.all():
-                prm[~valid] = prm[valid][0] if valid.any() else \
-                    [self.model.base[x] for x in _TEXTURE_PARAMS]
-            return prm
-
-        def _wl_nm(self, si, n):
-            w = np.asarray(si.wavelengths.numpy() if not scalar else
-                           [[float(x) for x in si.wavelengths]], dtype=np.float64)
-            if not scalar:
-                w = w.T
-            return np.ascontiguousarray(np.broadcast_to(w, (n, w.shape[1])))
-
         def _enabled(self, ctx):
             return ctx.is_enabled(Glossy) or ctx.is_enabled(Diffuse)
 
-        def _inputs(self, si, active, *others):
-            """wi (n, 3) with unusable lanes replaced by +z, the valid mask and
-            n, the width of the call (si.wi and others broadcast)."""
-            n = width(si.wi, si.uv, *others)
-            wi = vec64(si.wi, n)
-            valid = mask_np(active, n) & (wi[:, 2] > 0)
-            if not math.isfinite(float(np.sum(wi))):
-                valid &= np.isfinite(wi).all(axis=1)
-            if not valid.all():
-                wi[~valid] = (0.0, 0.0, 1.0)
-            return wi, valid, n
-
-        def _rho(self, si, wi, wo, prm, n):
-            if spectral:
-                return self.model.eval_spectral(wi, wo, prm, self._wl_nm(si, n))
-            return self.model.eval(wi, wo, prm, self._wl)
-
-        def _pdf(self, si, wi, wo, prm, n):
-            if spectral:
-                return self.model.pdf_spectral(wi, wo, prm, self._wl_nm(si, n))
-            return self.model.pdf(wi, wo, prm, self._wl)
-
-        def _value_pdf(self, ctx, si, wo, active, want_value, want_pdf):
-            wi, valid, n = self._inputs(si, active, wo)
-            wo64 = vec64(wo, n)
-            # wo at or below the horizon gives 0 in libctd; NaN, infinite or
-            # zero ones are replaced (and their lanes zeroed).
-            if not (math.isfinite(float(np.sum(wo64))) and np.abs(wo64).max(axis=1).all()):
-                okw = np.isfinite(wo64).all(axis=1) & (np.abs(wo64).max(axis=1) > 0)
-                valid &= okw
-                wo64[~okw] = (0.0, 0.0, 1.0)
-            prm = self._params(si, active, valid, n)
+        def _lanes(self, ctx, si, active, wo, *others):
+            """The call's Lanes: directions, active lanes (None: all),
+            textured fields, per-lane wavelengths and spectra."""
+            n = width(si.wi, si.uv, *(x for x in (wo,) + others if x is not None))
+            wi = vec(si.wi, n)
+            wo_ = None if wo is None else vec(wo, n)
+            act = None
             if not self._enabled(ctx):
-                valid[:] = False
-            bad = None if valid.all() else ~valid
-            value = pdf = None
-            if want_value:
-                value = self._rho(si, wi, wo64, prm, n)
-                value *= np.maximum(wo64[:, 2:3], 0.0)
-                if bad is not None:
-                    value[bad] = 0.0
-            if want_pdf:
-                pdf = self._pdf(si, wi, wo64, prm, n)
-                if bad is not None:
-                    pdf[bad] = 0.0
+                act = np.zeros(n, dtype=np.uint8)
+            elif not (active is True):
+                m = mask_np(active, n)
+                if not m.all():
+                    act = np.ascontiguousarray(m).view(np.uint8)
+            params, spectra, wl = {}, {}, None
+            for name, t in self._tex.items():
+                v = tex_values(t, si, active, n, name in SPECTRAL_FIELDS)
+                (params if v.ndim == 1 else spectra)[name] = v
+            if spectral:
+                if scalar:
+                    wl = np.array([[float(x) for x in si.wavelengths]], dtype=np.float64)
+                else:
+                    wl = np.column_stack([comp(si.wavelengths[j], n) for j in range(W)])
+                wl = np.ascontiguousarray(wl, dtype=np.float64) * 1e-3
+                # values given per RGB wavelength: linear in wavelength between
+                # them, constant beyond
+                order = np.argsort(RGB_WAVELENGTHS_UM)
+                x = np.asarray(RGB_WAVELENGTHS_UM)[order]
+                for name, a in self.model.spectral_args.items():
+                    if a.size == 3 and name not in params and name not in spectra:
+                        spectra[name] = np.interp(wl, x, a[order])
+            return Lanes(wi, wo_, act, params, spectra, wl), n
+
+        def _value_pdf(self, ctx, si, wo, active, want_pdf):
+            lanes, n = self._lanes(ctx, si, active, wo)
+            rho, pdf = self.model.eval_pdf(lanes, self._wl, want_pdf)
+            # rho is 0 at or below the horizon: value = rho cos theta_o
+            value = np.multiply(rho.T, lanes.wo[2], dtype=np.float32)
             return value, pdf
 
         def eval(self, ctx, si, wo, active=True):
-            value, _ = self._value_pdf(ctx, si, wo, active, True, False)
+            value, _ = self._value_pdf(ctx, si, wo, active, False)
             return spectrum(value)
 
         def pdf(self, ctx, si, wo, active=True):
-            _, pdf = self._value_pdf(ctx, si, wo, active, False, True)
+            lanes, n = self._lanes(ctx, si, active, wo)
+            _, pdf = self.model.eval_pdf(lanes, self._wl, True)
             return to_float(pdf)
 
         def eval_pdf(self, ctx, si, wo, active=True):
-            value, pdf = self._value_pdf(ctx, si, wo, active, True, True)
+            value, pdf = self._value_pdf(ctx, si, wo, active, True)
             return spectrum(value), to_float(pdf)
 
         def sample(self, ctx, si, sample1, sample2, active=True):
-            wi, valid, n = self._inputs(si, active, sample1, sample2)
-            if not self._enabled(ctx):
-                valid[:] = False
-            u = np.empty((n, 3))
-            u[:, 0] = flt64(sample1, n)
+            lanes, n = self._lanes(ctx, si, active, None, sample1, sample2)
             if scalar:
-                u[:, 1], u[:, 2] = float(sample2[0]), float(sample2[1])
+                u = [np.full(1, float(sample1)), np.full(1, float(sample2[0])),
+                     np.full(1, float(sample2[1]))]
             else:
-                u[:, 1] = sample2.x.numpy()
-                u[:, 2] = sample2.y.numpy()
-            # float32 samples are < 1; clip anyway (and NaN to 0) for libctd's [0, 1).
-            np.clip(np.nan_to_num(u, nan=0.0), 0.0, 1.0 - 2.0 ** -53, out=u)
-            prm = self._params(si, active, valid, n)
-            if spectral:
-                wo, w, pdf, lobe = self.model.sample_spectral(wi, u, prm, self._wl_nm(si, n))
-            else:
-                wo, w, pdf, lobe = self.model.sample(wi, u, prm, self._wl)
-            # libctd zeroes wo, weight and pdf of the draws that leave the
-            # hemisphere; the lanes replaced in _inputs are zeroed here.
-            if not valid.all():
-                bad = ~valid
-                pdf[bad] = 0.0
-                w[bad] = 0.0
-                wo[bad] = 0.0
-            diffuse = lobe == 4
+                u = [comp(sample1, n), comp(sample2.x, n), comp(sample2.y, n)]
+            wo, w, pdf, lobe = self.model.sample(lanes, u, self._wl)
             bs = mi.BSDFSample3f() if scalar else dr.zeros(mi.BSDFSample3f, n)
             if scalar:
-                bs.wo = mi.Vector3f(*[float(x) for x in wo[0]])
+                bs.wo = mi.Vector3f(*[float(x[0]) for x in wo])
                 bs.pdf = float(pdf[0])
                 bs.eta = 1.0
-                bs.sampled_type = int(+(Diffuse if diffuse[0] else Glossy))
+                bs.sampled_type = diffuse_u32 if lobe[0] == 4 else glossy_u32
                 bs.sampled_component = 0
             else:
-                bs.wo = mi.Vector3f(*[mi.Float(np.ascontiguousarray(wo[:, j], dtype=np.float32))
-                                      for j in range(3)])
+                bs.wo = mi.Vector3f(*[mi.Float(x) for x in wo])
                 bs.pdf = mi.Float(pdf.astype(np.float32))
                 bs.eta = mi.Float(1.0)
-                bs.sampled_type = mi.UInt32(np.where(diffuse, int(+Diffuse), int(+Glossy))
-                                            .astype(np.uint32))
+                bs.sampled_type = mi.UInt32(np.where(lobe == 4, np.uint32(diffuse_u32),
+                                                     np.uint32(glossy_u32)))
                 bs.sampled_component = mi.UInt32(0)
-            return bs, spectrum(w)
+            return bs, spectrum(w.T)
 
         def traverse(self, callback):
             pass
@@ -683,7 +653,8 @@ class _Buffers(threading.local):
 
 def _scalar_rgb_class(mi, Base, Glossy, Diffuse):
     """scalar_rgb: one point per call, straight to libctd's batch routines
-    with n = 1 on per-thread ctypes buffers (no numpy on this path)."""
+    with n = 1 on per-thread ctypes buffers (no numpy on this path); textured
+    BSDFs take the generic (lanes) path with n = 1."""
     ev, pd, sa = (_c(x) for x in ("ctd_brdf_plan_eval_batch", "ctd_brdf_plan_pdf_batch",
                                   "ctd_brdf_plan_sample_batch"))
     buffers = _Buffers()
@@ -692,24 +663,17 @@ def _scalar_rgb_class(mi, Base, Glossy, Diffuse):
     class CtdBSDFScalar(Base):
         __doc__ = Base.__doc__
 
-        def _ptr(self, si):
-            m = self.model
-            if self._tex:
-                v = [float(self._tex[x].eval_1(si)) if x in self._tex else m.base[x]
-                     for x in _TEXTURE_PARAMS]
-                pl = m._plan(v[0], v[1], v[2], self._wl)
-            else:
-                pl = getattr(self, "_uniform", None)
-                if pl is None:
-                    b = m.base
-                    pl = self._uniform = m._plan(b["beta"], b["p"], b["sigma_s"], self._wl)
+        def _ptr(self):
+            pl = getattr(self, "_uniform", None)
+            if pl is None:
+                pl = self._uniform = self.model.base_plan(self._wl)
             return None if pl is None else pl._sampling()
 
         def _prep(self, ctx, si, wo):
             wi = si.wi
             if not (wi[2] > 0.0) or not self._enabled(ctx):
                 return None, None
-            ptr = self._ptr(si)
+            ptr = self._ptr()
             if ptr is None:
                 return None, None
             b = buffers
@@ -727,12 +691,16 @@ def _scalar_rgb_class(mi, Base, Glossy, Diffuse):
             return mi.Color3f(r[0] * c, r[1] * c, r[2] * c)
 
         def eval(self, ctx, si, wo, active=True):
+            if self._tex:                # per-lane fields: the generic path, n = 1
+                return Base.eval(self, ctx, si, wo, active)
             ptr, b = self._prep(ctx, si, wo)
             if ptr is None or not active:
                 return mi.Color3f(0.0)
             return self._value(ptr, b, wo)
 
         def pdf(self, ctx, si, wo, active=True):
+            if self._tex:                # per-lane fields: the generic path, n = 1
+                return Base.pdf(self, ctx, si, wo, active)
             ptr, b = self._prep(ctx, si, wo)
             if ptr is None or not active or not (wo[2] > 0.0):
                 return 0.0
@@ -740,6 +708,8 @@ def _scalar_rgb_class(mi, Base, Glossy, Diffuse):
             return b.pdf[0]
 
         def eval_pdf(self, ctx, si, wo, active=True):
+            if self._tex:                # per-lane fields: the generic path, n = 1
+                return Base.eval_pdf(self, ctx, si, wo, active)
             ptr, b = self._prep(ctx, si, wo)
             if ptr is None or not active or not (wo[2] > 0.0):
                 return mi.Color3f(0.0), 0.0
@@ -748,6 +718,8 @@ def _scalar_rgb_class(mi, Base, Glossy, Diffuse):
             return v, b.pdf[0]
 
         def sample(self, ctx, si, sample1, sample2, active=True):
+            if self._tex:                # per-lane fields: the generic path, n = 1
+                return Base.sample(self, ctx, si, sample1, sample2, active)
             bs = mi.BSDFSample3f()
             ptr, b = self._prep(ctx, si, None)
             if ptr is None or not active:
