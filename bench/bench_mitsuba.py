@@ -1,12 +1,13 @@
 """Render time and noise of the ctd BSDF against Mitsuba's built-in BSDFs.
 
     CTD_LIB=build/libctd.so PYTHONPATH=bindings/python \\
-        build/venv/bin/python bench/bench_mitsuba.py [--res 128] [--spp 16] [--repeat 3]
+        build/venv/bin/python bench/bench_mitsuba.py [--res 128] [--spp 16] [--repeat 7]
 
 llvm_ad_rgb, the scene of docs/examples/render_spheres.py.  For each pair
-(ctd material, built-in BSDF) it prints the median wall time of --repeat
-renders at the same resolution and spp (after one warm-up render that
-compiles the kernels and makes the plans), the built-in both in evaluated
+(ctd material, built-in BSDF) it prints the median wall and CPU time of
+--repeat renders at the same resolution and spp, rendered in turn with the
+built-in's (after one warm-up render each that compiles the kernels and
+makes the plans), and the median of the rounds' ratios; the built-in both in evaluated
 (wavefront) mode, which the plugin needs and register() switches on for
 the whole process, and in Mitsuba's default symbolic mode; where the
 plugin's time goes (inside libctd, in the plugin's Python and conversions,
@@ -16,6 +17,8 @@ there), as the mean over the sphere's pixels of the variance divided by
 the mean image's squared mean.
 """
 import argparse
+import gc
+import math
 import os
 import statistics
 import sys
@@ -27,6 +30,7 @@ import drjit as dr
 import mitsuba as mi
 
 mi.set_variant("llvm_ad_rgb")
+import ctd  # noqa: E402
 import ctd.mitsuba as cm  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "docs", "examples"))
@@ -75,17 +79,32 @@ def symbolic(on):
     dr.set_flag(dr.JitFlag.SymbolicCalls, on)
 
 
-def timed_render(sc, repeat, seed0=1):
-    """Median wall time and median process CPU time (all threads: Dr.Jit's
-    pool, the plugin's and Python's) of repeat renders."""
-    mi.render(sc, seed=0)                       # kernels, plans
-    ts, cs = [], []
+def one_render(sc, seed):
+    """Wall and process CPU time (all threads: Dr.Jit's pool, the plugin's
+    and Python's) of one render."""
+    t, c = time.perf_counter(), time.process_time()
+    np.array(mi.render(sc, seed=seed))
+    return time.perf_counter() - t, time.process_time() - c
+
+
+def alternated(scenes, repeat):
+    """{name: [(wall, cpu)] * repeat} for scenes {name: (scene, symbolic)},
+    rendered in turn (A, B, C, A, B, C, ...) after one warm-up render each
+    (kernels, plans), so that a change of the machine's load falls on all."""
+    for sc, sym in scenes.values():
+        symbolic(sym)
+        mi.render(sc, seed=0)
+    out = {k: [] for k in scenes}
     for i in range(repeat):
-        t, c = time.perf_counter(), time.process_time()
-        np.array(mi.render(sc, seed=seed0 + i))
-        ts.append(time.perf_counter() - t)
-        cs.append(time.process_time() - c)
-    return statistics.median(ts), statistics.median(cs)
+        for k, (sc, sym) in scenes.items():
+            symbolic(sym)
+            out[k].append(one_render(sc, 1 + i))
+    symbolic(False)
+    return out
+
+
+def med(xs):
+    return statistics.median(xs)
 
 
 def sky_scene(bsdf, res, spp):
@@ -111,23 +130,33 @@ def rel_variance(bsdf, res, spp, seeds):
 
 
 def libctd_per_point(n=100000):
-    """CPU time per point of the three batch calls a path makes, one thread,
-    on the plan of the Beckmann material (the plugin's own cached plan)."""
+    """CPU time per lane of the two calls a path makes at each bounce
+    (ctd_brdf_plan_eval_pdf_lanes, ctd_brdf_plan_sample_lanes), one thread,
+    float32 component arrays, on the Beckmann material's own plan."""
     m = cm.Model(None, **{k: v for k, v in BECKMANN.items() if k != "type"})
-    pl = m.base_plan(cm.RGB_WAVELENGTHS_UM)
     r = np.random.default_rng(0)
-    wi, wo = (x / np.linalg.norm(x, axis=1, keepdims=True) for x in
+    wi, wo = ([np.ascontiguousarray(c, dtype=np.float32) for c in x.T] for x in
               (np.abs(r.normal(size=(n, 3))), np.abs(r.normal(size=(n, 3)))))
-    u = r.random((n, 3))
+    wi = [c / np.sqrt(wi[0] ** 2 + wi[1] ** 2 + wi[2] ** 2) for c in wi]
+    wo = [c / np.sqrt(wo[0] ** 2 + wo[1] ** 2 + wo[2] ** 2) for c in wo]
+    u = [r.random(n).astype(np.float32) for _ in range(3)]
+    wl = cm.RGB_WAVELENGTHS_UM
     out = {}
-    for name, f in (("sample", lambda: pl.sample(wi, u, threads=1)),
-                    ("eval", lambda: pl(wi, wo, threads=1)),
-                    ("pdf", lambda: pl.pdf(wi, wo, threads=1))):
-        f()
-        c = time.process_time()
-        for _ in range(3):
+    from ctd import _util
+    threads = _util._threads
+    ctd.set_threads(1)
+    try:
+        for name, f in (("eval_pdf", lambda: m.eval_pdf(cm.Lanes(wi, wo), wl)),
+                        ("sample", lambda: m.sample(cm.Lanes(wi), u, wl))):
             f()
-        out[name] = (time.process_time() - c) / (3 * n) * 1e9
+            best = math.inf
+            for _ in range(5):
+                c = time.process_time()
+                f()
+                best = min(best, time.process_time() - c)
+            out[name] = best / n * 1e9
+    finally:
+        ctd.set_threads(threads)
     return out
 
 
@@ -135,32 +164,40 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--res", type=int, default=128)
     ap.add_argument("--spp", type=int, default=16)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--seeds", type=int, default=8)
     a = ap.parse_args(argv)
     cls = cm.register()
     instrument(cls)
-    print("mitsuba %s, llvm_ad_rgb, %dx%d, %d spp, median of %d renders; load average %.1f"
+    print("mitsuba %s, llvm_ad_rgb, %dx%d, %d spp, median of %d alternated renders; "
+          "load average %.1f"
           % (mi.__version__, a.res, a.res, a.spp, a.repeat, os.getloadavg()[0]))
     pp = libctd_per_point()
-    print("libctd, CPU per point, 1 thread: sample %.0f ns, eval %.0f ns, pdf %.0f ns"
-          % (pp["sample"], pp["eval"], pp["pdf"]))
+    print("libctd, CPU per lane, 1 thread, best of 5: eval_pdf %.0f ns, sample %.0f ns"
+          % (pp["eval_pdf"], pp["sample"]))
     for label, ours, name, ref in PAIRS:
-        symbolic(False)
         _t["c"] = _t["plugin"] = _t["mitsuba_inputs"] = 0.0
-        t_ctd, c_ctd = timed_render(rs.scene(ours, a.res, a.spp), a.repeat)
+        runs = alternated({"ctd": (rs.scene(ours, a.res, a.spp), False),
+                           "wf": (rs.scene(ref, a.res, a.spp), False)}, a.repeat)
+        # Symbolic mode records every BSDF instance alive (a ctd one cannot
+        # be recorded): after the ctd scene is gone, on its own.
+        gc.collect()
+        runs.update(alternated({"sym": (rs.scene(ref, a.res, a.spp), True)}, a.repeat))
         # the counters include the warm-up render: scale to one render
         c, py = _t["c"] / (a.repeat + 1), (_t["plugin"] - _t["c"]) / (a.repeat + 1)
-        t_wf, c_wf = timed_render(rs.scene(ref, a.res, a.spp), a.repeat)
-        symbolic(True)
-        t_sym, c_sym = timed_render(rs.scene(ref, a.res, a.spp), a.repeat)
-        symbolic(False)
+        w = {k: med([x[0] for x in v]) for k, v in runs.items()}
+        u = {k: med([x[1] for x in v]) for k, v in runs.items()}
+        # against wavefront: the median of the rounds' ratios (each round's
+        # two renders adjacent); against symbolic: the ratio of the medians
+        rw = med([x[0] / y[0] for x, y in zip(runs["ctd"], runs["wf"])])
+        rc = med([x[1] / y[1] for x, y in zip(runs["ctd"], runs["wf"])])
         print("%s vs %s" % (label, name))
         print("    wall: ctd %.3f s (in libctd %.3f s, plugin Python %.3f s, Mitsuba %.3f s); "
               "%s %.3f s wavefront, %.3f s symbolic; ratio %.2f / %.2f"
-              % (t_ctd, c, py, t_ctd - c - py, name, t_wf, t_sym, t_ctd / t_wf, t_ctd / t_sym))
+              % (w["ctd"], c, py, w["ctd"] - c - py, name, w["wf"], w["sym"], rw,
+                 w["ctd"] / w["sym"]))
         print("    CPU:  ctd %.3f s; %s %.3f s wavefront, %.3f s symbolic; ratio %.2f / %.2f"
-              % (c_ctd, name, c_wf, c_sym, c_ctd / c_wf, c_ctd / c_sym))
+              % (u["ctd"], name, u["wf"], u["sym"], rc, u["ctd"] / u["sym"]))
     r = a.res // 2
     print("relative per-pixel variance across %d seeds, uniform sky, %dx%d, %d spp:"
           % (a.seeds, r, r, a.spp))

@@ -134,6 +134,7 @@ typedef struct icdf {
 struct ctd__sampler {
     size_t nw;
     double beta, p, inv2p, ce, ln_norm, eplus;
+    int p1;                     /* p == 1: |s|^(2p) = |s|^2               */
     int spec, diffr, diffuse; /* the lobes of the mixture; cosine sampling
                                  (diffuse) also when the plan has no lobe
                                  that is not identically 0                */
@@ -384,7 +385,8 @@ static double pdf_spec(const ctd__sampler *m, const frame *f, double alpha, cons
     sx = (hx * f->ex + hy * f->ey) / (hz * m->beta);
     sy = (hy * f->ex - hx * f->ey) / (hz * m->beta);
     r2 = sx * sx + sy * sy;
-    return spec_density(m, f, alpha, sx, r2 > 0.0 ? ctd__fexp(m->p * ctd__flog(r2)) : 0.0,
+    return spec_density(m, f, alpha, sx,
+                        m->p1 ? r2 : (r2 > 0.0 ? ctd__fexp(m->p * ctd__flog(r2)) : 0.0),
                         hz * il, (wi[0] * hx + wi[1] * hy + wi[2] * hz) * il);
 }
 
@@ -652,6 +654,7 @@ static int sampler_build(const ctd_brdf_plan *plan, ctd__sampler **out)
     m->beta = in.beta;
     m->p = in.p;
     m->inv2p = 0.5 / in.p;
+    m->p1 = in.p == 1.0;
     m->ce = 0.5 * (in.c - 1.0);
     m->ln_norm = in.ln_norm;
     m->spec = in.spec;
@@ -746,9 +749,12 @@ static int unit_dir(const double *v, double *u)
 {
     double mx, l, n2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
     int k;
-    if (fabs(n2 - 1.0) < 1e-8) {
-        /* unit to 1e-8 (the common case): 1/|v| = 1.5 - |v|^2/2 to 0.4 ulp */
-        l = 1.5 - 0.5 * n2;
+    double e = n2 - 1.0;
+    if (fabs(e) < 4e-6) {
+        /* unit to 4e-6 (the common case, float32-rounded unit vectors
+         * included): 1/|v| = 1 - e/2 + 3e^2/8, the rest (5/16 |e|^3 < 2e-17)
+         * below half an ulp */
+        l = 1.0 - e * (0.5 - 0.375 * e);
         for (k = 0; k < 3; k++)
             u[k] = v[k] * l;
         return 1;
