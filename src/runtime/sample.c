@@ -989,6 +989,8 @@ static inline void lane_wr(void *a, int f32, size_t at, double v)
 typedef struct lane_block {
     ctd_brdf_lanes L;
     size_t m, idx[LB];          /* lanes of the block (caller's indices)   */
+    int f32;                    /* the caller's directions are float32     */
+    size_t ds;                  /* and their stride                        */
     double wi[3 * LB], wo[3 * LB], prm[8][LB];
     uint32_t mat[LB];
 } lane_block;
@@ -1025,6 +1027,8 @@ static void block_setup(lane_block *B, const ctd_brdf_lanes *lanes, size_t nw, i
     int f;
     B->L = *lanes;
     B->L.n = m;
+    B->f32 = f32;
+    B->ds = ds;
     if (direct) {
         size_t i0 = B->idx[0];
         for (d = 0; d < 3; d++) {
@@ -1157,8 +1161,8 @@ int ctd_brdf_plan_eval_pdf_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes
     const ctd__sampler *smp;
     lane_block B;
     double obuf[LB * 64], wlb[LB * 64];
-    int sbuf[LB], first = CTD_OK, f32;
-    size_t n, nw, next = 0, q, j, ds;
+    int sbuf[LB], first = CTD_OK;
+    size_t nw, next = 0, q, j;
 
     if (lanes_bad(plan, lanes) || out == NULL || lanes->wo[0] == NULL ||
         lanes->wo[1] == NULL || lanes->wo[2] == NULL) {
@@ -1167,12 +1171,9 @@ int ctd_brdf_plan_eval_pdf_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes
     }
     smp = ctd__brdf_plan_sampler(plan);
     nw = ctd_brdf_plan_wavelengths(plan);
-    n = lanes->n;
-    f32 = lanes->dtype == CTD_F32;
-    ds = lanes->dir_stride ? lanes->dir_stride : 1;
-    while (next < n) {
+    while (next < lanes->n) {
         size_t i0 = next;
-        int direct = block_next(&B, n, active, &next), rc;
+        int direct = block_next(&B, lanes->n, active, &next), rc;
         double *o;
         const int *st;
         if (B.m == 0)
@@ -1194,8 +1195,8 @@ int ctd_brdf_plan_eval_pdf_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes
                 double vi[3], vo[3], a[3], b[3], pd = 0.0;
                 at_wi w;
                 for (d = 0; d < 3; d++) {
-                    vi[d] = direct ? lane_rd(lanes->wi[d], f32, i * ds) : B.wi[3 * q + d];
-                    vo[d] = direct ? lane_rd(lanes->wo[d], f32, i * ds) : B.wo[3 * q + d];
+                    vi[d] = direct ? lane_rd(lanes->wi[d], B.f32, i * B.ds) : B.wi[3 * q + d];
+                    vo[d] = direct ? lane_rd(lanes->wo[d], B.f32, i * B.ds) : B.wo[3 * q + d];
                 }
                 if (st[q] == CTD_OK && unit_dir(vi, a) && unit_dir(vo, b) && a[2] > 0.0 &&
                     b[2] > 0.0) {
@@ -1217,9 +1218,9 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
     const ctd__sampler *smp;
     lane_block B;
     double obuf[LB * 64], wlb[LB * 64], pds[LB];
-    int sbuf[LB], own_st[LB], first = CTD_OK, f32;
+    int sbuf[LB], own_st[LB], first = CTD_OK;
     unsigned lbs[LB];
-    size_t n, nw, next = 0, q, j, d, ds;
+    size_t nw, next = 0, q, j, d;
 
     if (lanes_bad(plan, lanes) || u == NULL || wo == NULL || pdf == NULL || weight == NULL ||
         u[0] == NULL || u[1] == NULL || u[2] == NULL || wo[0] == NULL || wo[1] == NULL ||
@@ -1229,12 +1230,9 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
     }
     smp = ctd__brdf_plan_sampler(plan);
     nw = ctd_brdf_plan_wavelengths(plan);
-    n = lanes->n;
-    f32 = lanes->dtype == CTD_F32;
-    ds = lanes->dir_stride ? lanes->dir_stride : 1;
-    while (next < n) {
+    while (next < lanes->n) {
         size_t i;
-        block_next(&B, n, active, &next);
+        block_next(&B, lanes->n, active, &next);
         if (B.m == 0)
             continue;
         block_setup(&B, lanes, nw, 0, 0, wlb);
@@ -1245,7 +1243,7 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
             int own;
             i = B.idx[q];
             for (d = 0; d < 3; d++)
-                uu[d] = lane_rd(u[d], f32, i * ds);
+                uu[d] = lane_rd(u[d], B.f32, i * B.ds);
             pds[q] = 0.0;
             lbs[q] = 0;
             o[0] = o[1] = 0.0;
@@ -1274,7 +1272,7 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
             i = B.idx[q];
             if (st != CTD_OK || !(pd > 0.0)) {
                 for (d = 0; d < 3; d++)
-                    lane_wr(wo[d], f32, i * ds, 0.0);
+                    lane_wr(wo[d], B.f32, i * B.ds, 0.0);
                 for (j = 0; j < nw; j++)
                     weight[i * nw + j] = 0.0;
                 pdf[i] = 0.0;
@@ -1283,7 +1281,7 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
             } else {
                 ipd = o[2] / pd;
                 for (d = 0; d < 3; d++)
-                    lane_wr(wo[d], f32, i * ds, o[d]);
+                    lane_wr(wo[d], B.f32, i * B.ds, o[d]);
                 for (j = 0; j < nw; j++)
                     weight[i * nw + j] = fin_pos(obuf[q * nw + j] * ipd);
                 pdf[i] = pd;
