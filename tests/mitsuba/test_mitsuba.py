@@ -472,6 +472,10 @@ def test_textures_lane_by_lane(fields):
     # which texel each lane reads: the checkerboard itself, evaluated
     cell = np.asarray(mi.load_dict(pattern(0.1, 0.3)).eval_1(si).numpy()) > 0.2
     assert 0.3 < cell.mean() < 0.7
+    u = np.random.default_rng(15).random((n, 3)).astype(np.float32)
+    bs, w = tex.sample(ctx, si, mi.Float(u[:, 0]), mi.Vector2f(np.ascontiguousarray(u[:, 1:].T)))
+    ws, ps = np.asarray(w.numpy()).T, np.asarray(bs.pdf.numpy())
+    wos = np.asarray(bs.wo.numpy()).T.astype(np.float64)
     TEXTURED.clear()
     TEXTURED.update(t0)
     for c, t in ((False, t0), (True, t1)):
@@ -483,7 +487,15 @@ def test_textures_lane_by_lane(fields):
         assert not np.allclose(v[cell != c], vu[cell != c])
         a = np.asarray(si.wi.numpy()).T.astype(np.float64)[cell == c]
         b = np.asarray(wom.numpy()).T.astype(np.float64)[cell == c]
-        assert np.allclose(p[cell == c], proposal_plan(d).pdf(a, b), rtol=1e-5, atol=1e-9)
+        pp = proposal_plan(d)
+        assert np.allclose(p[cell == c], pp.pdf(a, b), rtol=1e-5, atol=1e-9)
+        # sample: the proposal's draw and density, the texel's own BRDF
+        k = (cell == c) & (ps > 0)
+        assert k.sum() > 0.8 * (cell == c).sum()
+        a = np.asarray(si.wi.numpy()).T.astype(np.float64)[k]
+        assert np.allclose(ps[k], pp.pdf(a, wos[k]), rtol=1e-4, atol=1e-7)
+        ref = ctd.BrdfPlan(cm.tables(), material(d), WL)(a, wos[k]) * wos[k, 2:3]
+        assert np.allclose(ws[k] * ps[k, None], ref, rtol=2e-4, atol=1e-6)
     assert np.isfinite(v).all() and np.isfinite(p).all()
 
 

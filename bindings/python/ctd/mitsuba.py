@@ -37,7 +37,7 @@ material with the textured values rounded to a grid (PROPOSAL_STEP apart in
 the logarithm), one plan per grid cell that occurs, so that any texture
 makes a bounded number of plans.  The rounding is a function of the lane's
 values alone, so sample and pdf agree and the estimate stays unbiased; it
-only costs a little variance.
+changes only the variance.
 """
 import collections
 import ctypes
@@ -57,7 +57,10 @@ RGB_WAVELENGTHS_UM = (0.645, 0.526, 0.444)
 # The spectral variants' plans: four wavelengths standing for the lanes'
 # own (the proposal's diffraction lobe width is that of these).
 SPECTRAL_PLAN_UM = (0.45, 0.52, 0.59, 0.66)
-PROPOSAL_STEP = 0.08          # textured fields: proposal grid, in ln(value)
+# Textured fields: the proposal grid, in ln(value) (ln(c - 1) for c): fine for
+# the fields that shape the lobes, coarser for those that only weigh them.
+PROPOSAL_STEP = {"beta": 0.08, "p": 0.08, "sigma_s": 0.15, "b": 0.15, "c": 0.15,
+                 "eta": 0.15, "k": 0.3, "albedo": 0.3}
 MAX_PLANS = 4096              # plans kept (least recently used dropped)
 FIELDS = ("beta", "p", "sigma_s", "b", "c", "eta", "k", "albedo")
 SPECTRAL_FIELDS = ("eta", "k", "albedo")
@@ -193,6 +196,19 @@ class Lanes:
         self.spectra = spectra or {}
         self.wl = wl
         self.mats = None
+        self.u = None
+
+    def take(self, idx):
+        """The lanes idx (an index array), as Lanes of their own (every one
+        active, per-lane materials to be set again)."""
+        t = Lanes([x[idx] for x in self.wi], None if self.wo is None else
+                  [x[idx] for x in self.wo], None,
+                  {k: np.ascontiguousarray(v[idx]) for k, v in self.params.items()},
+                  {k: np.ascontiguousarray(v[idx]) for k, v in self.spectra.items()},
+                  None if self.wl is None else np.ascontiguousarray(self.wl[idx]))
+        if self.u is not None:
+            t.u = [x[idx] for x in self.u]
+        return t
 
     def set_materials(self, base, nw):
         """Per-lane materials for the spectra (rows of self.spectra), the
@@ -247,14 +263,15 @@ def _ptr(a, s, size):
 
 def _proposal_value(f, v):
     """The proposal's value of field f for lane values v (float64 array):
-    on a grid PROPOSAL_STEP apart in ln v (ln(c - 1) for c), 0 kept at 0;
+    on a grid PROPOSAL_STEP[f] apart in ln v (ln(c - 1) for c), 0 kept at 0;
     NaN where v is outside the field's domain."""
     with np.errstate(divide="ignore", invalid="ignore"):
         if f == "c":
             x = v - 1.0
         else:
             x = v
-        q = np.exp(np.round(np.log(x) / PROPOSAL_STEP) * PROPOSAL_STEP)
+        h = PROPOSAL_STEP[f]
+        q = np.exp(np.round(np.log(x) / h) * h)
         if f in ("sigma_s", "k", "albedo"):
             q = np.where(x == 0.0, 0.0, q)
         if f == "albedo":
@@ -309,11 +326,12 @@ class Model:
         return plan(self.path, self._key(self.kw(len(wl))), wl, self.mask)
 
     def proposals(self, lanes, wl):
-        """[(plan, active uint8 or None)]: the plans whose proposals the
-        lanes sample, with the lanes of each."""
+        """The plans whose proposals the lanes sample: ([(plan, None)], active)
+        when one plan serves every lane that has one (active: uint8 or None,
+        the lanes it serves), else ([(plan, lane indices)], None)."""
         fields = [f for f in FIELDS if f in lanes.params or f in lanes.spectra]
         if not fields:
-            return [(self.base_plan(wl), lanes.active)]
+            return [(self.base_plan(wl), None)], lanes.active
         n = lanes.n
         cols = []
         for f in fields:
@@ -324,7 +342,7 @@ class Model:
         if lanes.active is not None:
             ok &= lanes.active.view(bool)
         if not ok.any():
-            return []
+            return [], None
         # lanes grouped by their proposal values (one dense int key)
         key = np.zeros(n, dtype=np.int64)
         for j in range(len(fields)):
@@ -332,26 +350,54 @@ class Model:
             key = key * len(u) + inv.reshape(-1)
             if j + 1 < len(fields):
                 key = np.unique(key, return_inverse=True)[1].reshape(-1)
-        uk, first, inv = np.unique(np.where(ok, key, -1), return_index=True,
-                                   return_inverse=True)
-        inv = inv.reshape(-1)
-        out = []
+        key = np.where(ok, key, -1)
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        starts = np.flatnonzero(np.r_[True, ks[1:] != ks[:-1]])
+        ends = np.r_[starts[1:], n]
         base = self.kw(len(wl))
-        for g, i in enumerate(first):
-            if uk[g] < 0:
+        out = []
+        for s0, e0 in zip(starts, ends):
+            if ks[s0] < 0:
                 continue
+            i = order[s0]
             kw = dict(base)
             for j, f in enumerate(fields):
                 kw[f] = float(q[i, j])
             if kw["sigma_s"] <= 0:
                 kw["b"] = kw["c"] = None
             pl = plan(self.path, self._key(kw), wl, self.mask, quiet=True)
-            if pl is None:
-                continue
-            act = (inv == g).view(np.uint8) if len(uk) > 1 else \
-                (ok.view(np.uint8) if not ok.all() else None)
-            out.append((pl, act))
-        return out
+            if pl is not None:
+                out.append((pl, order[s0:e0]))
+        if len(out) == 1 and len(out[0][1]) == n:
+            return [(out[0][0], None)], None
+        if len(out) == 1:
+            mask = np.zeros(n, dtype=np.uint8)
+            mask[out[0][1]] = 1
+            return [(out[0][0], None)], mask
+        return out, None
+
+    def _calls(self, lanes, wl, alloc, call):
+        """Runs call(plan_ptr, lanes_, active, s, e, bufs) -> status over the
+        lanes of each proposal's plan, lanes_ being the lanes or, with
+        several plans, the lanes permuted so that each plan's are
+        consecutive; bufs = alloc(lanes_), made once before the calls.
+        Returns (bufs, the permutation or None, the first status)."""
+        groups, act = self.proposals(lanes, wl)
+        order = None
+        if len(groups) > 1:
+            order = np.concatenate([idx for _, idx in groups])
+            lanes = lanes.take(order)
+            lanes.set_materials(self.kw(len(wl)), len(wl))
+            act = None
+        bufs = alloc(lanes)
+        rc_all, s0 = 0, 0
+        for pl, idx in groups:
+            ptr, m = pl._sampling(), lanes.n if idx is None else len(idx)
+            rc = _run(m, lambda s, e, s0=s0, ptr=ptr: call(ptr, lanes, act, s0 + s, s0 + e, bufs))
+            rc_all = rc_all or rc
+            s0 += m
+        return bufs, order, rc_all
 
     def _warn(self, rc):
         if rc == L.CTD_E_DOMAIN and not self._warned:
@@ -364,48 +410,55 @@ class Model:
         plan wavelengths wl (the lanes' own when lanes.wl is given)."""
         n, nw = lanes.n, len(wl)
         lanes.set_materials(self.kw(nw), nw)
-        rho = np.zeros((n, nw))
-        pdf = np.zeros(n) if want_pdf else None
         f = _c("ctd_brdf_plan_eval_pdf_lanes")
-        rc_all = 0
-        for pl, act in self.proposals(lanes, wl):
-            ptr = pl._sampling()
 
-            def call(s, e):
-                ln = lanes.struct(s, e, nw)
-                return f(ptr, ctypes.byref(ln), _ptr(act, s, 1), rho.ctypes.data + 8 * nw * s,
-                         _ptr(pdf, s, 8), None)
-            rc = _run(n, call)
-            rc_all = rc_all or rc
-        self._warn(rc_all)
-        return rho, pdf
+        def alloc(ln_):
+            return np.zeros((ln_.n, nw)), np.zeros(ln_.n) if want_pdf else None
+
+        def call(ptr, ln_, act, s, e, bufs):
+            rho, pdf = bufs
+            st = ln_.struct(s, e, nw)
+            return f(ptr, ctypes.byref(st), _ptr(act, s, 1), rho.ctypes.data + 8 * nw * s,
+                     _ptr(pdf, s, 8), None)
+        bufs, order, rc = self._calls(lanes, wl, alloc, call)
+        self._warn(rc)
+        return bufs if order is None else _unpermute(bufs, order, n, alloc(lanes))
 
     def sample(self, lanes, u, wl):
         """(wo (3 arrays of the lanes' dtype), weight (n, nw), pdf (n,),
         lobe (n,) uint32) for u, 3 component arrays of the lanes' dtype."""
         n, nw = lanes.n, len(wl)
         lanes.set_materials(self.kw(nw), nw)
+        lanes.u = u
         dt = np.float32 if lanes.f32 else np.float64
-        wo = [np.zeros(n, dtype=dt) for _ in range(3)]
-        w = np.zeros((n, nw))
-        pdf = np.zeros(n)
-        lobe = np.zeros(n, dtype=np.uint32)
-        f = _c("ctd_brdf_plan_sample_lanes")
         sz = np.dtype(dt).itemsize
-        rc_all = 0
-        for pl, act in self.proposals(lanes, wl):
-            ptr = pl._sampling()
+        f = _c("ctd_brdf_plan_sample_lanes")
 
-            def call(s, e):
-                ln = lanes.struct(s, e, nw)
-                pu = (ctypes.c_void_p * 3)(*[x.ctypes.data + sz * s for x in u])
-                po = (ctypes.c_void_p * 3)(*[x.ctypes.data + sz * s for x in wo])
-                return f(ptr, ctypes.byref(ln), _ptr(act, s, 1), pu, po, pdf.ctypes.data + 8 * s,
-                         w.ctypes.data + 8 * nw * s, lobe.ctypes.data + 4 * s, None)
-            rc = _run(n, call)
-            rc_all = rc_all or rc
-        self._warn(rc_all)
-        return wo, w, pdf, lobe
+        def alloc(ln_):
+            m = ln_.n
+            return (np.zeros(m, dtype=dt), np.zeros(m, dtype=dt), np.zeros(m, dtype=dt),
+                    np.zeros((m, nw)), np.zeros(m), np.zeros(m, dtype=np.uint32))
+
+        def call(ptr, ln_, act, s, e, bufs):
+            st = ln_.struct(s, e, nw)
+            pu = (ctypes.c_void_p * 3)(*[x.ctypes.data + sz * s for x in ln_.u])
+            po = (ctypes.c_void_p * 3)(*[x.ctypes.data + sz * s for x in bufs[:3]])
+            return f(ptr, ctypes.byref(st), _ptr(act, s, 1), pu, po, bufs[4].ctypes.data + 8 * s,
+                     bufs[3].ctypes.data + 8 * nw * s, bufs[5].ctypes.data + 4 * s, None)
+        bufs, order, rc = self._calls(lanes, wl, alloc, call)
+        self._warn(rc)
+        if order is not None:
+            bufs = _unpermute(bufs, order, n, alloc(lanes))
+        return list(bufs[:3]), bufs[3], bufs[4], bufs[5]
+
+
+def _unpermute(bufs, order, n, full):
+    """Arrays of the permuted lanes (row i for lane order[i]) put back in
+    lane order, into full (zeros for the lanes no plan served)."""
+    for a, b in zip(full, bufs):
+        if a is not None:
+            a[order] = b
+    return full
 
 
 # --- the Mitsuba side --------------------------------------------------------
