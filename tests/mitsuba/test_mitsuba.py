@@ -434,18 +434,16 @@ def lanes_uv(n, seed):
     return si, ctx, wom
 
 
-def proposal_plan(d):
-    """The plan whose proposal lanes of d's constant values sample: the
-    values of fields in TEXTURED rounded as the plugin rounds them."""
+def proposal_plan(d, textured):
+    """The plan whose proposal lanes of d's constant values sample when the
+    fields `textured` are textures: their values rounded as the plugin
+    rounds them."""
     kw = {k: v for k, v in d.items() if k != "type"}
-    for f in TEXTURED & set(kw):
+    for f in set(textured) & set(kw):
         v = np.float64(np.float32(kw[f]) if np.ndim(kw[f]) == 0 else
                        np.mean(np.float32(kw[f])))
         kw[f] = float(cm._proposal_value(f, np.array([v]))[0])
     return ctd.BrdfPlan(cm.tables(), material(dict(kw, type="ctd")), WL)
-
-
-TEXTURED = set()
 
 
 @pytest.mark.parametrize("fields", ["beta p sigma_s", "eta k albedo b c"])
@@ -476,8 +474,6 @@ def test_textures_lane_by_lane(fields):
     bs, w = tex.sample(ctx, si, mi.Float(u[:, 0]), mi.Vector2f(np.ascontiguousarray(u[:, 1:].T)))
     ws, ps = np.asarray(w.numpy()).T, np.asarray(bs.pdf.numpy())
     wos = np.asarray(bs.wo.numpy()).T.astype(np.float64)
-    TEXTURED.clear()
-    TEXTURED.update(t0)
     for c, t in ((False, t0), (True, t1)):
         d = dict(base, **t)
         uni = mi.load_dict(d)
@@ -487,7 +483,7 @@ def test_textures_lane_by_lane(fields):
         assert not np.allclose(v[cell != c], vu[cell != c])
         a = np.asarray(si.wi.numpy()).T.astype(np.float64)[cell == c]
         b = np.asarray(wom.numpy()).T.astype(np.float64)[cell == c]
-        pp = proposal_plan(d)
+        pp = proposal_plan(d, t0)
         assert np.allclose(p[cell == c], pp.pdf(a, b), rtol=1e-5, atol=1e-9)
         # sample: the proposal's draw and density, the texel's own BRDF
         k = (cell == c) & (ps > 0)
