@@ -302,8 +302,11 @@ def expected_albedo(d, res, sub=6):
 
 # Materials whose own albedo exceeds 1 somewhere: white conductors with a
 # diffraction lobe (with Q = F the lobe carries about, not at most, the
-# (1 - A_spec) F G the specular lobe loses): index in SWEEP -> max albedo.
-ABOVE_ONE = {0: 1.043, 3: 1.032}
+# (1 - A_spec) F G the specular lobe loses; with the shipped energy-fitted conv
+# tables, whose two-parameter lobe still has too much energy at grazing
+# incidence, docs/conv.md): index in SWEEP -> max albedo (1.043 and 1.032 with
+# the previous, unweighted fit).
+ABOVE_ONE = {0: 1.0166, 3: 1.0263}
 
 
 @pytest.mark.parametrize("white", [False, True], ids=["sweep", "white"])
