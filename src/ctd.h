@@ -284,6 +284,12 @@ CTD_API int ctd_file_encode(const ctd_file *f, void **buf, size_t *len);
  * such file or directory").  Thread safe: several threads may write files
  * (also the same ctd_file) at once. */
 CTD_API int ctd_file_write(const ctd_file *f, const char *path, char *detail, size_t detail_size);
+/* Whether ctd_file_write (or any writer that creates its file beside path)
+ * could create a file at path: its directory exists, is a directory and
+ * this process may create files in it.  CTD_OK, or CTD_E_IO with one
+ * sentence in detail (as ctd_file_write's).  Nothing is created: a cheap
+ * check before work whose result is to be written. */
+CTD_API int ctd_file_check_dir(const char *path, char *detail, size_t detail_size);
 
 /* ------------------------------------------------------------------ */
 /* Direct evaluators (physics; docs/physics.md)                        */
@@ -665,7 +671,19 @@ typedef struct ctd_gen_opts {
      * why ("override 'b': lo = -1 is outside the axis's domain"). */
     char *detail;
     size_t detail_size;
+    /* CTD_GEN_PLAN or 0. */
+    unsigned flags;
 } ctd_gen_opts;
+
+/* ctd_gen_opts.flags: plan only.  The table gets the axes, nodes, channels
+ * and provenance metadata that a generation with the same options would
+ * start from, zero values, and the metadata key "plan"; no
+ * value is computed, no error measured (no error.* keys) and no tolerance
+ * refined, so it costs milliseconds where a generation may take minutes.
+ * Its shape and byte size are those of the generated table unless a
+ * tolerance (tol, or the preset's error.target) refines the counts.  For
+ * sizing only: it is not a table to look up or write. */
+#define CTD_GEN_PLAN 1u
 
 /* Initialises opts to the defaults (size set, everything else unset). */
 CTD_API void ctd_gen_opts_init(ctd_gen_opts *opts);
@@ -679,6 +697,15 @@ CTD_API void ctd_gen_opts_init(ctd_gen_opts *opts);
  * overrides set counts, warps or interpolation; a miss refines the counts,
  * and a target that cannot be met gives CTD_E_NOCONV or CTD_E_LIMIT. */
 CTD_API int ctd_generate(const char *id, const ctd_gen_opts *opts, ctd_table **out);
+
+/* The tables ctd_generate makes, NULL-terminated: "g1", "renorm", "conv". */
+CTD_API const char *const *ctd_gen_tables(void);
+/* The axis names that overrides of table id may use (those of every range:
+ * conv's hp17 range has beta_rel where the others have beta), or its
+ * generator methods with the default first; NULL-terminated, static.  NULL
+ * for an id that ctd_generate does not know. */
+CTD_API const char *const *ctd_gen_axes(const char *id);
+CTD_API const char *const *ctd_gen_methods(const char *id);
 
 #endif /* CTD_EXPERIMENTAL */
 

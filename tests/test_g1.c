@@ -394,6 +394,90 @@ static void test_gen_tol_and_overrides(void **state)
     assert_int_equal(ctd_generate("g1", &o, &t), CTD_E_UNSUPPORTED);
 }
 
+/* CTD_GEN_PLAN: the axes, nodes, channels and size of the generated table,
+ * zero values, no error measured; the lists of ctd_gen_axes/methods. */
+static void test_gen_plan(void **state)
+{
+    static const char *const cases[][2] = {{"g1", "compact"}, {"renorm", "compact"},
+                                           {"g1", "hp17"}};
+    const char *const *ax;
+    char why[200];
+    size_t c, i;
+    (void)state;
+    for (c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        ctd_gen_opts o;
+        ctd_table *real = NULL, *plan = NULL;
+        int d;
+        ctd_gen_opts_init(&o);
+        o.range = cases[c][1];
+        o.dtype = CTD_F32;
+        assert_ok(ctd_generate(cases[c][0], &o, &real));
+        o.flags = CTD_GEN_PLAN;
+        assert_ok(ctd_generate(cases[c][0], &o, &plan));
+        assert_int_equal(ctd_table_rank(plan), ctd_table_rank(real));
+        assert_int_equal(ctd_table_nchannels(plan), ctd_table_nchannels(real));
+        assert_int_equal(ctd_table_dtype(plan), ctd_table_dtype(real));
+        assert_int_equal(ctd_table_value_count(plan), ctd_table_value_count(real));
+        for (d = 0; d < ctd_table_rank(real); d++) {
+            ctd_axis a = {0}, b = {0};
+            assert_ok(ctd_table_axis(real, d, &a));
+            assert_ok(ctd_table_axis(plan, d, &b));
+            assert_string_equal(a.name, b.name);
+            assert_int_equal(a.n, b.n);
+            assert_int_equal(a.warp, b.warp);
+            assert_int_equal(a.interp, b.interp);
+            assert_memory_equal(a.nodes, b.nodes, a.n * sizeof(double));
+        }
+        assert_non_null(ctd_table_meta_get(plan, "plan"));
+        assert_null(ctd_table_meta_get(real, "plan"));
+        assert_null(ctd_table_meta_get(plan, "error.points"));
+        assert_non_null(ctd_table_meta_get(real, "error.points"));
+        assert_string_equal(ctd_table_meta_get(plan, "preset.target"),
+                            ctd_table_meta_get(real, "preset.target"));
+        ctd_table_free(real);
+        ctd_table_free(plan);
+    }
+    {
+        ctd_gen_opts o;
+        ctd_table *t = NULL;
+        ctd_gen_opts_init(&o);
+        o.flags = 2;
+        o.detail = why;
+        o.detail_size = sizeof why;
+        assert_int_equal(ctd_generate("g1", &o, &t), CTD_E_INVAL);
+        assert_null(t);
+        assert_non_null(strstr(why, "flags"));
+    }
+    /* the one list of axes and methods, which ctd_generate checks */
+    for (c = 0; ctd_gen_tables()[c] != NULL; c++) {
+        const char *id = ctd_gen_tables()[c];
+        assert_non_null(ctd_gen_axes(id));
+        assert_non_null(ctd_gen_methods(id));
+        assert_non_null(ctd_gen_methods(id)[0]);
+    }
+    assert_int_equal(c, 3);
+    ax = ctd_gen_axes("renorm");
+    assert_string_equal(ax[0], "sin_theta");
+    assert_string_equal(ax[1], "b");
+    assert_string_equal(ax[2], "c");
+    assert_null(ax[3]);
+    assert_string_equal(ctd_gen_methods("conv")[0], "energy"); /* the default */
+    assert_null(ctd_gen_axes("brdf"));
+    assert_null(ctd_gen_methods(NULL));
+    for (ax = ctd_gen_axes("g1"), i = 0; ax[i] != NULL; i++) {
+        ctd_axis_override ov = {NULL, NAN, NAN, 0, -1, 0.0, 0};
+        ctd_gen_opts o;
+        ctd_table *t = NULL;
+        ov.name = ax[i];
+        ctd_gen_opts_init(&o);
+        o.n_overrides = 1;
+        o.overrides = &ov;
+        o.flags = CTD_GEN_PLAN;
+        assert_ok(ctd_generate("g1", &o, &t));
+        ctd_table_free(t);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -405,6 +489,7 @@ int main(void)
         cmocka_unit_test(test_gen_hp17),
         cmocka_unit_test(test_gen_compact),
         cmocka_unit_test(test_gen_tol_and_overrides),
+        cmocka_unit_test(test_gen_plan),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

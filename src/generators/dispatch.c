@@ -22,22 +22,54 @@ void ctd_gen_opts_init(ctd_gen_opts *o)
  * detail buffer is the output) and returns rc. */
 #define REJECT(rc, ...) (ctd__gen_say(&o, __VA_ARGS__), (rc))
 
+/* The tables, their axes (every range's) and methods (the default first):
+ * the one list that ctd_generate checks overrides against and that
+ * ctd_gen_axes / ctd_gen_methods give to the CLI and the bindings. */
+static const char *const ids[] = {"g1", "renorm", "conv", NULL};
+static const struct {
+    const char *axes[6];
+    const char *methods[4];
+} tables[] = {/* in the order of ids */
+              {{"p", "t", NULL}, {"direct", NULL}},
+              {{"sin_theta", "b", "c", NULL}, {"exact", NULL}},
+              {{"p", "beta", "beta_rel", "c", "u", NULL}, {"energy", "exact", "hp17", NULL}}};
+
+static int table_index(const char *id)
+{
+    int i;
+    for (i = 0; id != NULL && ids[i] != NULL; i++)
+        if (strcmp(ids[i], id) == 0)
+            return i;
+    return -1;
+}
+
+const char *const *ctd_gen_tables(void)
+{
+    return ids;
+}
+
+const char *const *ctd_gen_axes(const char *id)
+{
+    int i = table_index(id);
+    return i < 0 ? NULL : tables[i].axes;
+}
+
+const char *const *ctd_gen_methods(const char *id)
+{
+    int i = table_index(id);
+    return i < 0 ? NULL : tables[i].methods;
+}
+
 /* Every override must name an axis of the table, once, with an
  * interpolation order the format has: a misspelt name would otherwise leave
  * the preset unchanged without a word.  CTD_E_NOTFOUND for an unknown name,
  * CTD_E_INVAL for the rest; an unknown table id is left to the dispatch. */
 static int check_override_names(const char *id, const ctd_gen_opts *op)
 {
-    static const struct { const char *id; const char *axes[6]; } tables[] = {
-        {"g1", {"p", "t", NULL}},
-        {"renorm", {"sin_theta", "b", "c", NULL}},
-        {"conv", {"p", "beta", "beta_rel", "c", "u", NULL}}};
     ctd_gen_opts o = *op; /* REJECT writes through o's detail buffer */
-    size_t i, j, k;
-    for (i = 0; i < sizeof tables / sizeof tables[0]; i++)
-        if (strcmp(tables[i].id, id) == 0)
-            break;
-    if (i == sizeof tables / sizeof tables[0])
+    size_t j, k;
+    int i = table_index(id);
+    if (i < 0)
         return CTD_OK;
     for (k = 0; k < o.n_overrides; k++) {
         const ctd_axis_override *ov = ctd__override_at(&o, k);
@@ -99,6 +131,8 @@ int ctd_generate(const char *id, const ctd_gen_opts *opts, ctd_table **out)
                       o.threads);
     if (!(o.tol >= 0.0) || o.tol > 1.0)
         return REJECT(CTD_E_INVAL, "tol = %g: use 0 (the preset's) or a target in (0, 1]", o.tol);
+    if ((o.flags & ~CTD_GEN_PLAN) != 0)
+        return REJECT(CTD_E_INVAL, "flags = %#x: use 0 or CTD_GEN_PLAN (1)", o.flags);
     if (o.n_overrides > 0 && o.overrides == NULL)
         return REJECT(CTD_E_INVAL, "n_overrides = %zu with a NULL overrides array",
                       o.n_overrides);

@@ -849,6 +849,12 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
     }
     if ((rc = ctd_table_create(&t, "conv", o->dtype, 4, axes, 3, chans)) != CTD_OK)
         goto done;
+    if (o->flags & CTD_GEN_PLAN) { /* the axes only (ctd.h) */
+        if ((rc = ctd__meta_common(t, o, range, hp17 ? "hp17" : g.energy ? "energy" : "exact")) ==
+            CTD_OK)
+            rc = ctd__meta_plan(t);
+        goto done;
+    }
     rc = CTD_E_NOMEM;
     g.val = ctd_table_values(t);
     g.ls = (size_t)(hp17 ? HP17_L : LFIT) + 1;

@@ -189,6 +189,8 @@ static int g1_build(const g1_layout *L, const ctd_gen_opts *o, ctd_table **out,
     if (L->encoding != CTD_ENC_IDENTITY &&
         (rc = ctd_table_set_encoding(t, 0, L->encoding)) != CTD_OK)
         goto done;
+    if (o->flags & CTD_GEN_PLAN)
+        goto done;
     fill.encoding = L->encoding;
     fill.p = pn;
     fill.t = tn;
@@ -258,7 +260,7 @@ int ctd__gen_g1(const ctd_gen_opts *o, ctd_table **out)
     ctd_table *t = NULL;
     double err = 0.0, target, preset_target, tol, worst[2] = {0.0, 0.0};
     size_t npts = 0, i;
-    int rc, iter, user_grid = 0;
+    int rc, iter, user_grid = 0, plan = (o->flags & CTD_GEN_PLAN) != 0;
 
     if (out == NULL)
         return CTD_E_INVAL;
@@ -288,7 +290,7 @@ int ctd__gen_g1(const ctd_gen_opts *o, ctd_table **out)
         double grow;
         if ((rc = g1_build(&L, o, &t, &err, worst, &npts)) != CTD_OK)
             return rc;
-        if (!(tol > 0.0) || err <= tol)
+        if (plan || !(tol > 0.0) || err <= tol)
             break;
         if (iter >= 8) {
             ctd__gen_say(o, "g1: error %.3e still above the target %.3e after %d refinements",
@@ -327,14 +329,17 @@ int ctd__gen_g1(const ctd_gen_opts *o, ctd_table **out)
             CTD_OK ||
         (rc = preset_target > 0.0 ? ctd__meta_setf(t, "preset.target", "%.3e", preset_target)
                                   : ctd_table_meta_set(t, "preset.target", "none")) != CTD_OK ||
-        (rc = ctd__meta_error(t, &err, npts,
-                              "max |table - ctd_g1_direct| over the centre (in warped "
-                              "coordinates) of every cell, or a seeded sample of cells "
-                              "each displaced from its centre by up to 1/4 cell")) != CTD_OK) {
+        (rc = plan ? ctd__meta_plan(t)
+                   : ctd__meta_error(t, &err, npts,
+                                     "max |table - ctd_g1_direct| over the centre (in warped "
+                                     "coordinates) of every cell, or a seeded sample of cells "
+                                     "each displaced from its centre by up to 1/4 cell")) !=
+            CTD_OK) {
         ctd_table_free(t);
         return rc;
     }
-    if ((rc = ctd__meta_setf(t, "error.worst", "p=%.6g t=%.6g", worst[0], worst[1])) != CTD_OK) {
+    if (!plan &&
+        (rc = ctd__meta_setf(t, "error.worst", "p=%.6g t=%.6g", worst[0], worst[1])) != CTD_OK) {
         ctd_table_free(t);
         return rc;
     }

@@ -228,7 +228,7 @@ static int build(const axis_lay lay[3], int encoding, const ctd_gen_opts *o,
         rc = CTD_E_LIMIT;
     if (rc == CTD_OK)
         rc = ctd_table_create(&t, "renorm", o->dtype, 3, ax, 1, chan);
-    if (rc == CTD_OK) {
+    if (rc == CTD_OK && !(o->flags & CTD_GEN_PLAN)) {
         g.x[0] = nodes[0];
         g.x[1] = nodes[1];
         g.x[2] = nodes[2];
@@ -246,7 +246,7 @@ static int build(const axis_lay lay[3], int encoding, const ctd_gen_opts *o,
         size_t i, nv = ctd_table_value_count(t);
         double *v = ctd_table_values(t);
         rc = ctd_table_set_encoding(t, 0, encoding);
-        for (i = 0; i < nv && rc == CTD_OK; i++)
+        for (i = 0; i < nv && rc == CTD_OK && !(o->flags & CTD_GEN_PLAN); i++)
             rc = ctd_encode_value(encoding, v[i], &v[i]);
     }
     for (d = 0; d < 3; d++)
@@ -385,7 +385,7 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
     int encoding;
     double err = 0.0, worst[3] = {0.0, 0.0, 0.0}, target, tol;
     ctd_table *t = NULL;
-    int d, iter, rc, user_grid = 0;
+    int d, iter, rc, user_grid = 0, plan = (o->flags & CTD_GEN_PLAN) != 0;
 
     if (out == NULL)
         return CTD_E_INVAL;
@@ -419,6 +419,8 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
         size_t total = 1;
         if ((rc = build(lay, encoding, o, &t)) != CTD_OK)
             return rc;
+        if (plan)
+            break;
         rc = ctd__measure_error(t, exact_point, NULL, o->threads, max_points, &err,
                                 worst, &npts);
         if (rc != CTD_OK)
@@ -488,12 +490,14 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
     if (rc == CTD_OK)
         rc = target > 0.0 ? ctd__meta_setf(t, "preset.target", "%.3e", target)
                           : ctd_table_meta_set(t, "preset.target", "none");
-    if (rc == CTD_OK)
+    if (rc == CTD_OK && plan)
+        rc = ctd__meta_plan(t);
+    else if (rc == CTD_OK)
         rc = ctd__meta_error(t, &err, npts,
                              "max |table - ctd_sigma_rel2| between the nodes "
                              "(ctd__measure_error: warped cell centres, or seeded "
                              "random cells and offsets when there are more cells)");
-    if (rc == CTD_OK)
+    if (rc == CTD_OK && !plan)
         rc = ctd__meta_setf(t, "error.worst", "sin_theta=%.9g b=%.9g c=%.9g", worst[0],
                             worst[1], worst[2]);
     if (rc != CTD_OK) {

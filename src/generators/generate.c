@@ -125,6 +125,12 @@ int ctd__meta_common(ctd_table *t, const ctd_gen_opts *o, const char *range,
     return CTD_OK;
 }
 
+int ctd__meta_plan(ctd_table *t)
+{
+    return ctd_table_meta_set(t, "plan", "axes only (CTD_GEN_PLAN): the values are zeros, not "
+                                         "computed, and no error was measured");
+}
+
 /* splitmix64: the fixed-seed generator for sample points. */
 uint64_t ctd__splitmix64(uint64_t *s)
 {

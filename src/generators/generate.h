@@ -69,6 +69,10 @@ int ctd__meta_setf(ctd_table *t, const char *key, const char *fmt, ...)
 #endif
     ;
 
+/* With CTD_GEN_PLAN: records metadata "plan" (the values were not
+ * computed) on a table that stops at its axes. */
+int ctd__meta_plan(ctd_table *t);
+
 /* Measures the maximum absolute interpolation error of every channel of t
  * against fn, which computes all channels at a point (same layout as
  * ctd_table_eval), at points between the nodes: the centre, in warped

@@ -514,6 +514,30 @@ int ctd_file_write(const ctd_file *f, const char *path, char *detail, size_t det
     return rc;
 }
 
+int ctd_file_check_dir(const char *path, char *detail, size_t detail_size)
+{
+    char dir[4096], why[128];
+    struct stat st;
+    if (detail != NULL && detail_size > 0)
+        detail[0] = '\0';
+    if (path == NULL || *path == '\0') {
+        ctd__say(detail, detail_size, "empty or NULL path");
+        return CTD_E_INVAL;
+    }
+    dir_of(path, dir, sizeof dir);
+    if (stat(dir, &st) != 0 || (S_ISDIR(st.st_mode) && access(dir, W_OK | X_OK) != 0)) {
+        sys_reason(errno, why, sizeof why);
+        ctd__say(detail, detail_size, "%s: cannot create a file in directory '%s': %s", path,
+                 dir, why);
+        return CTD_E_IO;
+    }
+    if (!S_ISDIR(st.st_mode)) {
+        ctd__say(detail, detail_size, "%s: '%s' is not a directory", path, dir);
+        return CTD_E_IO;
+    }
+    return CTD_OK;
+}
+
 /* ---- decoding ------------------------------------------------------------------- */
 
 typedef struct reader {

@@ -192,6 +192,9 @@ except AttributeError:
 ctd_epd_norm = _fn("ctd_epd_norm", _INT, [_D, _PD])
 ctd_gen_opts_init = _fn("ctd_gen_opts_init", None, [ctypes.POINTER(GenOpts)])
 ctd_generate = _fn("ctd_generate", _INT, [_S, ctypes.POINTER(GenOpts), ctypes.POINTER(_VP)])
+# The generators' axis names and methods (NULL-terminated static lists).
+ctd_gen_axes = _fn("ctd_gen_axes", ctypes.POINTER(ctypes.c_char_p), [_S])
+ctd_gen_methods = _fn("ctd_gen_methods", ctypes.POINTER(ctypes.c_char_p), [_S])
 
 # Evaluators implemented by other modules; looked up lazily so that the
 # table/format half of the bindings works even with a partial library.

@@ -281,10 +281,19 @@ def save(tables, path):
 
 
 _INTERP = {"linear": 1, "cubic": 3}  # ctd_axis_override.interp (0: the preset's)
-# The generators' axes and methods (ctd_generate checks the names too).
-_AXES = {"g1": ("p", "t"), "renorm": ("sin_theta", "b", "c"),
-         "conv": ("p", "beta", "beta_rel", "c", "u")}
-_METHODS = {"g1": ("direct",), "renorm": ("exact",), "conv": ("exact", "hp17")}
+
+
+def _names(fn, id):
+    """The library's NULL-terminated list fn(id) (ctd_gen_axes, ctd_gen_methods)
+    as a tuple, or None for a table the generators do not know."""
+    p = fn(L.enc(id)) if isinstance(id, str) else None
+    if not p:
+        return None
+    out, i = [], 0
+    while p[i] is not None:
+        out.append(L.dec(p[i]))
+        i += 1
+    return tuple(out)
 
 
 def _override(name, spec):
@@ -334,14 +343,16 @@ def generate(id, range="compact", overrides=None, threads=0, method=None, dtype=
     {"lo", "hi", "n", "warp", "warp_a", "interp"} (any subset; interp "linear" or
     "cubic"), (lo, hi, n) or n.
     progress: optional callable(stage, fraction) called from this thread."""
-    known = id in _AXES   # else ctd_generate says CTD_E_NOTFOUND
+    axes = _names(L.ctd_gen_axes, id)       # None: ctd_generate says CTD_E_NOTFOUND
+    methods = _names(L.ctd_gen_methods, id)
     if range not in (None, "hp17", "default", "compact"):
         raise ValueError("generate: range must be 'hp17', 'default' or 'compact', not %r"
                          % (range,))
-    if known and method is not None and method not in _METHODS[id]:
+    if methods and method is not None and method not in methods:
+        listed = methods[0] if len(methods) == 1 else \
+            "%s or %s" % (", ".join(methods[:-1]), methods[-1])
         raise ValueError("generate: table %r has method%s %s, not %r"
-                         % (id, "s" if len(_METHODS[id]) > 1 else "",
-                            " or ".join(_METHODS[id]), method))
+                         % (id, "s" if len(methods) > 1 else "", listed, method))
     if dtype not in ("f32", "f64"):
         raise ValueError("generate: dtype must be 'f32' or 'f64', not %r" % (dtype,))
     if int(threads) < 0:
@@ -351,9 +362,9 @@ def generate(id, range="compact", overrides=None, threads=0, method=None, dtype=
         raise ValueError("generate: tol must be a number in [0, 1] (0: the preset's "
                          "target), not %r" % (tol,))
     for name in (overrides or {}):
-        if known and name not in _AXES[id]:
+        if axes and name not in axes:
             raise ValueError("generate: table %r has no axis %r (its axes: %s)"
-                             % (id, name, ", ".join(_AXES[id])))
+                             % (id, name, ", ".join(axes)))
     opts = L.GenOpts()
     L.ctd_gen_opts_init(ctypes.byref(opts))
     opts.size = ctypes.sizeof(L.GenOpts)
