@@ -4,8 +4,8 @@
 # Called by `make bench` after every bench/*.c has been built as build/bench/<name>.
 # Runs, in order: each build/bench/* program (bench_brdf also with
 # tables/ctd-default.ctd; bench_sample reads tables/ctd-default.ctd),
-# `ctdgen --dry-run` for every table and range (its size and time
-# estimates), then the Python benchmarks
+# `ctdgen --dry-run` for every table and range (the presets' shapes and
+# sizes), then the Python benchmarks
 # (bench/bench_python.py, with generated tables and with tables/ctd-default.ctd,
 # bench/gen_tradeoff.py if present, bench/baseline_scipy.py, bench/sample_furnace.py:
 # docs/sampling-furnace.png),
@@ -95,12 +95,10 @@ done
 [ -x "$B/bench/bench_brdf" ] && [ -f tables/ctd-default.ctd ] &&
     step bench_brdf_default "$B/bench/bench_brdf" tables/ctd-default.ctd
 
-# ctdgen's own size and time estimate for every preset (it times a few probe cells).
+# The shape and size of every preset, from ctdgen's plan-only dry run.
 dryrun() {
     for t in g1 renorm conv; do
         for r in compact default hp17; do
-            # conv's hp17 dry run probed for over 4 minutes in the recorded run
-            [ "$t/$r" = conv/hp17 ] && continue
             echo "## ctdgen --table $t --range $r --dry-run"
             "$CTDGEN" --table "$t" --range "$r" --dry-run 2>&1 || return 1
         done

@@ -9,17 +9,13 @@
  * 0 success, 1 failure (I/O, generation, bad input file, bad scene file),
  * 2 usage error (one line on stderr).
  */
-#define _GNU_SOURCE 1 /* sched_getaffinity, for the CPU count of --dry-run */
 #include "cli/cli.h"
 
-#include <errno.h>
 #include <math.h>
-#include <sched.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #define MAX_AXIS_OPTS 64
@@ -29,21 +25,13 @@ enum fmt { FMT_CTD, FMT_EXR, FMT_HDF5, FMT_HEADER };
 static const char *const fmt_names[] = {"ctd", "exr", "hdf5", "header"};
 static const char *const fmt_ext[] = {"ctd", "exr", "h5", "h"};
 
-/* The pinned table ids and axis names of docs/physics.md / the format spec,
- * used to reject a misspelt --axis before any work is done. */
-static const struct {
-    const char *id;
-    const char *axes[6];
-} known_tables[] = {
-    {"g1", {"p", "t", NULL}},
-    {"renorm", {"sin_theta", "b", "c", NULL}},
-    {"conv", {"p", "beta", "beta_rel", "c", "u", NULL}},
-};
-/* The generator methods of each table, in its order: the first is the
- * default. */
-static const char *const known_methods[][3] = {
-    {"direct", NULL}, {"exact", NULL}, {"exact", "hp17", NULL}};
+/* The tables, their axes and their methods are the library's
+ * (ctd_gen_tables, ctd_gen_axes, ctd_gen_methods), so that a misspelt
+ * --axis or --method is rejected before any work is done.  Table ti is
+ * TABLE_ID(ti): g1, renorm, conv, the order of want[] and of the scene's
+ * needs. */
 #define N_TABLES 3
+#define TABLE_ID(ti) (ctd_gen_tables()[ti])
 
 typedef struct options {
     int want[N_TABLES];
@@ -114,13 +102,14 @@ static void print_help(void)
         "                     pow:A, log1psq:A, neglog:A), interp (linear or cubic)\n"
         "                     e.g. --axis t:lo=0,hi=inf,n=200,warp=rational:1\n"
         "  --method [TABLE=]NAME  generator method: g1 direct; renorm exact;\n"
-        "                     conv exact or hp17 (e.g. conv=hp17)\n"
+        "                     conv energy (the default), exact or hp17 (e.g. conv=hp17)\n"
         "  --tol X            target maximum interpolation error; node counts are chosen\n"
         "                     to meet it and the achieved error is recorded\n"
         "  --dtype T          f32 or f64 (ctd, hdf5, header), half (exr only)\n"
         "  --threads N        worker threads, 0 = every CPU this process may use (default);\n"
         "                     the output bytes do not depend on N\n"
-        "  --dry-run          print sizes, memory and estimated time; write nothing\n"
+        "  --dry-run          print each table's axes and sizes (computes no value);\n"
+        "                     write nothing\n"
         "  --scene FILE       derive tables and ranges from a scene file (docs/scene.md)\n"
         "\n"
         "Output:\n"
@@ -137,16 +126,17 @@ static int table_index(const char *id)
 {
     int i;
     for (i = 0; i < N_TABLES; i++)
-        if (strcmp(id, known_tables[i].id) == 0)
+        if (strcmp(id, TABLE_ID(i)) == 0)
             return i;
     return -1;
 }
 
 static int table_has_axis(int ti, const char *name)
 {
+    const char *const *axes = ctd_gen_axes(TABLE_ID(ti));
     int k;
-    for (k = 0; known_tables[ti].axes[k] != NULL; k++)
-        if (strcmp(known_tables[ti].axes[k], name) == 0)
+    for (k = 0; axes != NULL && axes[k] != NULL; k++)
+        if (strcmp(axes[k], name) == 0)
             return 1;
     return 0;
 }
@@ -438,7 +428,7 @@ typedef struct plan {
 static int build_plan(const options *o, const ctdcli_scene_ranges *sr, int ti, plan *pl)
 {
     size_t i, j;
-    const char *id = known_tables[ti].id;
+    const char *id = TABLE_ID(ti);
     memset(pl, 0, sizeof *pl);
     pl->ti = ti;
     if (sr != NULL)
@@ -513,7 +503,9 @@ static int widen_single(plan *pl)
     return changed;
 }
 
-/* After generation: every override must be visible in the result. */
+/* After generation: every override must be visible in the result.  lo, hi
+ * and n are those of the axis's clamp range: conv adds a pad node beyond
+ * each end where its domain has room. */
 static int check_overrides(const ctd_table *t, const plan *pl, double tol)
 {
     size_t j;
@@ -522,13 +514,16 @@ static int check_overrides(const ctd_table *t, const plan *pl, double tol)
         ctd_axis ax = {0};
         int d, found = 0;
         for (d = 0; d < ctd_table_rank(t); d++) {
+            size_t i, inside = 0;
             if (ctd_table_axis(t, d, &ax) != CTD_OK || strcmp(ax.name, a->name) != 0)
                 continue;
             found = 1;
+            for (i = 0; i < ax.n; i++)
+                inside += ax.nodes[i] >= ax.clamp_lo && ax.nodes[i] <= ax.clamp_hi;
             /* a tolerance refines the counts it starts from */
-            if ((a->n > 0 && ax.n != a->n && !(tol > 0.0)) ||
-                (!isnan(a->lo) && ax.nodes[0] != a->lo) ||
-                (!isnan(a->hi) && ax.nodes[ax.n - 1] != a->hi) ||
+            if ((a->n > 0 && inside != a->n && !(tol > 0.0)) ||
+                (!isnan(a->lo) && ax.clamp_lo != a->lo) ||
+                (!isnan(a->hi) && ax.clamp_hi != a->hi) ||
                 (a->warp >= 0 && (ax.warp != a->warp || ax.warp_a != a->warp_a)))
                 return failure("table %s: the generator did not apply the override of axis %s",
                                ctd_table_id(t), a->name);
@@ -565,133 +560,29 @@ static size_t table_bytes(const ctd_table *t, int dtype)
     return ctd_table_value_count(t) * elem;
 }
 
-/* One probe generation for --dry-run: the plan's overrides, with every
- * known axis except `keep` forced to 3 nodes (keep = -1: all of them, even
- * those the plan sizes), or,
- * when pin is given, to the 2 nodes pin[2d], pin[2d+1] (NaN: not pinned;
- * 2 rather than 1 because some generators need two nodes per axis).
- * Adds the nodes made and the seconds spent. */
-static int probe(const options *o, const plan *pl, int gen_dtype, int keep, const double *pin,
-                 ctd_table **out, double *cells, double *secs)
+/* The generator options of a plan; the caller adds detail, command,
+ * progress and flags. */
+static void plan_opts(const options *o, const plan *pl, int gen_dtype, ctd_gen_opts *g)
+{
+    ctd_gen_opts_init(g);
+    g->range = o->range;
+    g->method = pl->method;
+    g->dtype = gen_dtype;
+    g->threads = o->threads;
+    g->tol = o->tol > 0.0 ? o->tol : pl->tol;
+    g->n_overrides = pl->n_ax;
+    g->overrides = pl->n_ax ? pl->ov : NULL;
+}
+
+/* A plan-only generation (CTD_GEN_PLAN, ctd.h): the axes, nodes and
+ * channels the generation of pl starts from, with zero values, in
+ * milliseconds.  Returns the status of ctd_generate. */
+static int plan_table(const options *o, const plan *pl, int gen_dtype, ctd_table **out)
 {
     ctd_gen_opts g;
-    ctd_axis_override ov[MAX_AXIS_OPTS + 8];
-    size_t n_ov = pl->n_ax, j;
-    int d, rc;
-    double t0;
-    memcpy(ov, pl->ov, n_ov * sizeof ov[0]);
-    for (d = 0; known_tables[pl->ti].axes[d] != NULL; d++) {
-        const char *an = known_tables[pl->ti].axes[d];
-        for (j = 0; j < n_ov; j++)
-            if (strcmp(ov[j].name, an) == 0)
-                break;
-        if (j == n_ov) {
-            ov[n_ov].name = an;
-            ov[n_ov].lo = ov[n_ov].hi = NAN;
-            ov[n_ov].warp = -1;
-            ov[n_ov].warp_a = 0.0;
-            ov[n_ov].interp = 0;
-            ov[n_ov].n = 0;
-            n_ov++;
-        }
-        if (d == keep)
-            continue;
-        if (pin != NULL && !isnan(pin[2 * d])) {
-            ov[j].lo = pin[2 * d];
-            ov[j].hi = pin[2 * d + 1];
-            ov[j].n = ov[j].lo == ov[j].hi ? 1 : 2;
-        } else if (!isnan(ov[j].lo) && ov[j].lo == ov[j].hi) {
-            ov[j].n = 1;
-        } else if (ov[j].n == 0 || (keep < 0 && ov[j].n > 3)) {
-            ov[j].n = 3;
-        }
-    }
-    ctd_gen_opts_init(&g);
-    g.range = o->range;
-    g.method = pl->method;
-    g.dtype = gen_dtype;
-    g.threads = o->threads;
-    g.tol = 0.0;
-    g.n_overrides = n_ov;
-    g.overrides = ov;
-    t0 = now_s();
-    rc = ctd_generate(known_tables[pl->ti].id, &g, out);
-    *secs += now_s() - t0;
-    if (rc == CTD_OK)
-        *cells += (double)(ctd_table_value_count(*out) / (size_t)ctd_table_nchannels(*out));
-    return rc;
-}
-
-/* The CPUs this process may use (what --threads 0 means to libctd). */
-static int cpu_count(void)
-{
-#if defined(__linux__) && defined(CPU_COUNT)
-    cpu_set_t set;
-    if (sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) > 0)
-        return CPU_COUNT(&set);
-#endif
-    {
-        long n = sysconf(_SC_NPROCESSORS_ONLN);
-        return n > 0 ? (int)n : 1;
-    }
-}
-
-/* What probing revealed about a table's plan. */
-typedef struct axis_info {
-    char name[32];
-    double lo, hi, warp_a;
-    int warp;
-    size_t n;
-} axis_info;
-
-typedef struct table_info {
-    int rank, nch;
-    axis_info ax[CTD_MAX_RANK];
-    double pcells, psecs; /* probe nodes and seconds, for the time estimate */
-    double pc[16], ps[16]; /* each probe's nodes and seconds */
-    int np;
-    double target; /* the preset's error target (metadata preset.target), 0: none */
-} table_info;
-
-/* Appends the last probe (the growth of the running sums) to ti's list. */
-static void note_probe(table_info *ti, double cells0, double secs0)
-{
-    if (ti->np < 16) {
-        ti->pc[ti->np] = ti->pcells - cells0;
-        ti->ps[ti->np] = ti->psecs - secs0;
-        ti->np++;
-    }
-}
-
-/* Seconds for `cells` nodes: the probes fitted by least squares to
- * a + b cells (a: what a generation costs whatever its size, such as the
- * error measurement's fixed sample or shared projections; b: per node),
- * with a >= 0.  The probes ran on the same threads as the generation
- * will.  Falls back to the mean cost per node over the threads (the
- * estimate of earlier versions) when the probes' sizes or their timing
- * noise do not separate a from b. */
-static double estimate_secs(const table_info *ti, double cells, int th)
-{
-    double sx = 0, sy = 0, sxx = 0, sxy = 0, n = ti->np, a, b, den;
-    int k;
-    for (k = 0; k < ti->np; k++) {
-        sx += ti->pc[k];
-        sy += ti->ps[k];
-        sxx += ti->pc[k] * ti->pc[k];
-        sxy += ti->pc[k] * ti->ps[k];
-    }
-    den = n * sxx - sx * sx;
-    if (ti->np < 2 || !(den > 1e-9 * n * sxx)) /* one size only */
-        return ti->psecs / (ti->pcells > 0 ? ti->pcells : 1.0) * cells / th;
-    b = (n * sxy - sx * sy) / den;
-    if (!(b > 0.0)) /* timing noise larger than the per-node cost */
-        return ti->psecs / (ti->pcells > 0 ? ti->pcells : 1.0) * cells / th;
-    a = (sy - b * sx) / n;
-    if (a < 0.0) { /* no fixed cost: a line through 0 */
-        a = 0.0;
-        b = sxy / sxx;
-    }
-    return a + b * cells;
+    plan_opts(o, pl, gen_dtype, &g);
+    g.flags = CTD_GEN_PLAN;
+    return ctd_generate(TABLE_ID(pl->ti), &g, out);
 }
 
 /* The preset's error target a generator records ("1.000e-06" or "none"
@@ -702,92 +593,6 @@ static double preset_target(const ctd_table *t)
     char *end;
     double v = tv != NULL ? strtod(tv, &end) : 0.0;
     return tv != NULL && end != tv && v > 0.0 && v <= 1.0 ? v : 0.0;
-}
-
-/* Learns a table's axes (names, ranges, warps) and node counts without
- * generating it.  The library has no planning call, so the plan is
- * measured with probe generations: one with every axis at 3 nodes (it
- * reveals the axes, ranges and warps), then, for every axis the plan does
- * not size, one with that axis at its preset count and the others pinned
- * to one node (then two, then three: some generators need more) inside the
- * first probe's range (it reveals the count).  Costs about the sum of the
- * counts in nodes. */
-static int learn(const options *o, const plan *pl, int gen_dtype, table_info *ti)
-{
-    ctd_table *t = NULL;
-    int d, rc, kd, e;
-    size_t j;
-    memset(ti, 0, sizeof *ti);
-    rc = probe(o, pl, gen_dtype, -1, NULL, &t, &ti->pcells, &ti->psecs);
-    note_probe(ti, 0.0, 0.0);
-    if (rc != CTD_OK)
-        return failure("probing table %s failed: %s", known_tables[pl->ti].id, ctd_strerror(rc));
-    ti->rank = ctd_table_rank(t);
-    ti->nch = ctd_table_nchannels(t);
-    ti->target = preset_target(t);
-    for (d = 0; d < ti->rank; d++) {
-        ctd_axis ax = {0};
-        axis_info *ai = &ti->ax[d];
-        ctd_table_axis(t, d, &ax);
-        snprintf(ai->name, sizeof ai->name, "%s", ax.name);
-        ai->lo = ax.nodes[0];
-        ai->hi = ax.nodes[ax.n - 1];
-        ai->warp = ax.warp;
-        ai->warp_a = ax.warp_a;
-        for (j = 0; j < pl->n_ax; j++)
-            if (strcmp(pl->ax[j].name, ax.name) == 0 && pl->ax[j].n > 0)
-                ai->n = pl->ax[j].n;
-    }
-    for (d = 0; d < ti->rank; d++) {
-        axis_info *ai = &ti->ax[d];
-        int attempt;
-        if (ai->n > 0)
-            continue;
-        for (kd = 0; known_tables[pl->ti].axes[kd] != NULL; kd++)
-            if (strcmp(known_tables[pl->ti].axes[kd], ai->name) == 0)
-                break;
-        rc = CTD_E_INVAL;
-        for (attempt = 0; attempt < 3 && rc != CTD_OK; attempt++) {
-            ctd_table *t1 = NULL;
-            double pin[16];
-            for (e = 0; e < 16; e++)
-                pin[e] = NAN;
-            for (e = 0; e < ti->rank; e++) {
-                int ke;
-                ctd_axis a0 = {0};
-                if (e == d)
-                    continue;
-                ctd_table_axis(t, e, &a0);
-                for (ke = 0; known_tables[pl->ti].axes[ke] != NULL; ke++)
-                    if (strcmp(known_tables[pl->ti].axes[ke], a0.name) == 0) {
-                        size_t m = a0.n > 1 ? (a0.n - 1) / 2 : 0;
-                        pin[2 * ke] = a0.nodes[m];
-                        pin[2 * ke + 1] =
-                            attempt == 0 ? a0.nodes[m] : a0.nodes[a0.n > 1 ? m + 1 : 0];
-                    }
-            }
-            double c0 = ti->pcells, s0 = ti->psecs;
-            rc = probe(o, pl, gen_dtype, kd, attempt < 2 ? pin : NULL, &t1, &ti->pcells,
-                       &ti->psecs);
-            note_probe(ti, c0, s0);
-            if (rc == CTD_OK)
-                for (e = 0; e < ctd_table_rank(t1); e++) {
-                    ctd_axis a1 = {0};
-                    ctd_table_axis(t1, e, &a1);
-                    if (strcmp(a1.name, ai->name) == 0)
-                        ai->n = a1.n;
-                }
-            ctd_table_free(t1);
-        }
-        if (rc != CTD_OK) {
-            failure("probing axis %s of table %s failed: %s", ai->name, known_tables[pl->ti].id,
-                    ctd_strerror(rc));
-            ctd_table_free(t);
-            return CTDCLI_EXIT_FAIL;
-        }
-    }
-    ctd_table_free(t);
-    return 0;
 }
 
 /* The warps of ctd.h, to measure what fraction of a preset's warped range
@@ -808,7 +613,7 @@ static double warp_of(int warp, double a, double x)
 }
 
 /* After CTD_E_DOMAIN from a generation: names the overridden warp that is
- * undefined on its axis's range, learned from a probe without that warp.
+ * undefined on its axis's range, learned from a plan without that warp.
  * Returns the exit status when it found one, else -1. */
 static int explain_domain(const options *o, const plan *pl, int gen_dtype)
 {
@@ -816,14 +621,13 @@ static int explain_domain(const options *o, const plan *pl, int gen_dtype)
     for (j = 0; j < pl->n_ax; j++) {
         plan q = *pl;
         ctd_table *t = NULL;
-        double cells = 0.0, secs = 0.0;
         int d, warp = pl->ax[j].warp;
         double a = pl->ax[j].warp_a;
         if (warp < 0)
             continue;
         q.ax[j].warp = -1;
         q.ov[j].warp = -1;
-        if (probe(o, &q, gen_dtype, -1, NULL, &t, &cells, &secs) != CTD_OK)
+        if (plan_table(o, &q, gen_dtype, &t) != CTD_OK)
             continue;
         for (d = 0; d < ctd_table_rank(t); d++) {
             ctd_axis ax;
@@ -841,7 +645,7 @@ static int explain_domain(const options *o, const plan *pl, int gen_dtype)
                                               : "it is not finite and increasing there";
                 ctd_table_free(t);
                 return usage_error("--axis %s.%s: warp=%s:%g is not defined on the axis's "
-                                   "range [%g, %g]: %s", known_tables[pl->ti].id,
+                                   "range [%g, %g]: %s", TABLE_ID(pl->ti),
                                    pl->ax[j].name, ctdexp_warp_name(warp), a, lo, hi, why);
             }
         }
@@ -858,141 +662,150 @@ static int explain_domain(const options *o, const plan *pl, int gen_dtype)
  * holds only the user's --axis options. */
 static int size_scene_plan(const options *o, plan *pl, const plan *preset, int gen_dtype)
 {
-    table_info ti;
+    ctd_table *t = NULL;
     size_t j;
-    int d, need = 0, rc, user_grid = 0;
-    for (j = 0; j < pl->n_ax; j++)
-        if (pl->ax[j].n == 0)
-            need = 1;
+    int d, rc, user_grid = 0;
     /* --axis counts, warps or interpolation: the user chose the grid, as
      * without --scene, and the table records its error with no target. */
     for (j = 0; j < preset->n_ax; j++)
         if (preset->ax[j].n > 0 || preset->ax[j].warp >= 0 || preset->ax[j].interp != 0)
             user_grid = 1;
-    if (!need) {
-        /* Counts all given: only the target is needed, from one small probe
-         * (conv records none, and its probes are slow). */
-        ctd_table *t = NULL;
-        double cells = 0.0, secs = 0.0;
-        if (strcmp(known_tables[pl->ti].id, "conv") == 0)
-            return 0;
-        if (!user_grid && probe(o, preset, gen_dtype, -1, NULL, &t, &cells, &secs) == CTD_OK)
-            pl->tol = preset_target(t);
-        ctd_table_free(t);
-        return 0;
-    }
-    if ((rc = learn(o, preset, gen_dtype, &ti)) != 0)
-        return rc;
+    if ((rc = plan_table(o, preset, gen_dtype, &t)) != CTD_OK)
+        return failure("planning table %s failed: %s", TABLE_ID(pl->ti), ctd_strerror(rc));
     /* The scene's counts keep the preset's spacing only approximately
      * (layouts are not all uniform in the warp): hold the scene's table to
      * the preset's target, refining where the spacing falls short. */
-    pl->tol = user_grid ? 0.0 : ti.target;
+    pl->tol = user_grid ? 0.0 : preset_target(t);
     for (j = 0; j < pl->n_ax; j++) {
         ctdcli_axis_opt *a = &pl->ax[j];
         if (a->n != 0 || isnan(a->lo) || isnan(a->hi))
             continue;
-        for (d = 0; d < ti.rank; d++) {
-            const axis_info *ai = &ti.ax[d];
+        for (d = 0; d < ctd_table_rank(t); d++) {
+            ctd_axis ax = {0};
             double w0, w1, W0, W1, f;
-            int warp = a->warp >= 0 ? a->warp : ai->warp;
-            double wa = a->warp >= 0 ? a->warp_a : ai->warp_a;
-            if (strcmp(ai->name, a->name) != 0 || ai->n < 2)
+            int warp;
+            double wa;
+            if (ctd_table_axis(t, d, &ax) != CTD_OK || strcmp(ax.name, a->name) != 0 || ax.n < 2)
                 continue;
+            warp = a->warp >= 0 ? a->warp : ax.warp;
+            wa = a->warp >= 0 ? a->warp_a : ax.warp_a;
             w0 = warp_of(warp, wa, a->lo);
             w1 = warp_of(warp, wa, a->hi);
-            W0 = warp_of(warp, wa, ai->lo);
-            W1 = warp_of(warp, wa, ai->hi);
+            W0 = warp_of(warp, wa, ax.nodes[0]);
+            W1 = warp_of(warp, wa, ax.nodes[ax.n - 1]);
             f = (w1 - w0) / (W1 - W0);
             if (!isfinite(f) || !(f > 0.0))
                 continue;
             if (f > 1.0)
                 f = 1.0;
-            a->n = (size_t)ceil(f * (double)(ai->n - 1) - 1e-9) + 1;
+            a->n = (size_t)ceil(f * (double)(ax.n - 1) - 1e-9) + 1;
             if (a->n < 2)
                 a->n = 2;
             pl->ov[j].n = a->n;
         }
     }
+    ctd_table_free(t);
     return 0;
 }
 
-/* --dry-run: learn() every table, print its plan, sizes and a time
- * estimate (the probes' cost per node times the node count over the
- * threads: rough, since the cost of a node varies over the domain and a
- * probe also measures its error on every cell).  With --tol the counts are
- * the starting point of the refinement.  See docs/ctdgen.md. */
-static int dry_run(const options *o, plan *plans, size_t nplans, int gen_dtype, int out_dtype,
-                   const char *out_path)
+/* Generates table pl (flags: 0, or CTD_GEN_PLAN for --dry-run): *t on
+ * success (returns -1), else the exit status after saying why.  A scene's
+ * single-valued axes are widened when the generator needs two nodes. */
+static int generate(const options *o, plan *pl, int have_scene, int gen_dtype, unsigned flags,
+                    const char *command, progress *pr, ctd_table **t)
+{
+    const char *id = TABLE_ID(pl->ti);
+    ctd_gen_opts g;
+    char why[512];
+    int rc, status;
+    why[0] = '\0';
+    plan_opts(o, pl, gen_dtype, &g);
+    g.detail = why;
+    g.detail_size = sizeof why;
+    g.command = command;
+    g.flags = flags;
+    if (pr != NULL) {
+        g.progress = progress_cb;
+        g.progress_user = pr;
+        pr->stage[0] = '\0';
+    }
+    rc = ctd_generate(id, &g, t);
+    if (pr != NULL)
+        progress_end(pr);
+    if ((rc == CTD_E_LIMIT || rc == CTD_E_INVAL) && have_scene && widen_single(pl) > 0) {
+        /* Some generators need two nodes per axis: a single scene value
+         * v becomes the 2-node interval [v, v (1 + 1e-6)]. */
+        if (!o->quiet)
+            fprintf(stderr, "%s: table %s needs 2 nodes per axis: single-valued scene "
+                            "ranges widened by 1e-6 (relative)\n", progname, id);
+        rc = ctd_generate(id, &g, t);
+        if (pr != NULL)
+            progress_end(pr);
+    }
+    if (rc == CTD_E_DOMAIN && (status = explain_domain(o, pl, gen_dtype)) >= 0)
+        return status;
+    if ((rc == CTD_E_NOCONV || rc == CTD_E_LIMIT) && g.tol > 0.0)
+        return failure("generating table %s: the error target %.3g (%s) was not met: %s", id,
+                       g.tol, o->tol > 0.0 ? "--tol" : "the preset's",
+                       why[0] ? why : ctd_strerror(rc));
+    if (rc != CTD_OK)
+        return failure("generating table %s: %s", id, why[0] ? why : ctd_strerror(rc));
+    if (check_overrides(*t, pl, g.tol) != 0 || (have_scene && check_coverage(*t, pl) != 0)) {
+        ctd_table_free(*t);
+        *t = NULL;
+        return CTDCLI_EXIT_FAIL;
+    }
+    return -1;
+}
+
+/* --dry-run: a plan-only generation (CTD_GEN_PLAN) of every table, whose
+ * axes, counts and sizes are printed: those of the real run, unless a
+ * target (--tol, or the preset's for --scene) refines the counts.  No
+ * value is computed, so it takes milliseconds.  See docs/ctdgen.md. */
+static int dry_run(const options *o, plan *plans, size_t nplans, int have_scene, int gen_dtype,
+                   int out_dtype, const char *out_path)
 {
     size_t k;
-    double total_s = 0.0, total_bytes = 0.0, total_mem = 0.0;
-    int th = o->threads > 0 ? o->threads : cpu_count();
+    double total_bytes = 0.0, total_mem = 0.0;
     printf("dry run: nothing is written\n");
     printf("output: %s (format %s)\n", out_path, fmt_names[o->format]);
     for (k = 0; k < nplans; k++) {
         plan *pl = &plans[k];
-        const char *id = known_tables[pl->ti].id;
-        table_info ti;
-        double cells = 1.0, bytes, mem, est;
-        int d;
-        if (learn(o, pl, gen_dtype, &ti) != 0)
-            return CTDCLI_EXIT_FAIL;
-        printf("\ntable %s%s%s:\n", id, pl->method ? " method " : "", pl->method ? pl->method : "");
-        for (d = 0; d < ti.rank; d++) {
-            const axis_info *ai = &ti.ax[d];
+        ctd_table *t = NULL;
+        double bytes, mem;
+        size_t nodes;
+        int d, nch, status;
+        if ((status = generate(o, pl, have_scene, gen_dtype, CTD_GEN_PLAN, NULL, NULL, &t)) >= 0)
+            return status;
+        printf("\ntable %s%s%s:\n", TABLE_ID(pl->ti), pl->method ? " method " : "",
+               pl->method ? pl->method : "");
+        for (d = 0; d < ctd_table_rank(t); d++) {
+            ctd_axis ax = {0};
             char lo[32], hi[32];
-            ctdexp_fmt_double(lo, sizeof lo, ai->lo, 6);
-            ctdexp_fmt_double(hi, sizeof hi, ai->hi, 6);
-            printf("  axis %-10s [%s, %s] warp %s", ai->name, lo, hi, ctdexp_warp_name(ai->warp));
-            if (ai->warp != CTD_WARP_LINEAR)
-                printf(":%g", ai->warp_a);
-            printf("  n %lu%s\n", (unsigned long)ai->n,
+            ctd_table_axis(t, d, &ax);
+            ctdexp_fmt_double(lo, sizeof lo, ax.clamp_lo, 6);
+            ctdexp_fmt_double(hi, sizeof hi, ax.clamp_hi, 6);
+            printf("  axis %-10s [%s, %s] warp %s", ax.name, lo, hi, ctdexp_warp_name(ax.warp));
+            if (ax.warp != CTD_WARP_LINEAR)
+                printf(":%g", ax.warp_a);
+            printf("  n %lu%s\n", (unsigned long)ax.n,
                    o->tol > 0.0   ? " (start; --tol may refine)"
                    : pl->tol > 0.0 ? " (start; the preset's target may refine)"
                                    : "");
-            cells *= (double)ai->n;
         }
-        bytes = cells * ti.nch *
-                (out_dtype == CTD_F32 ? 4.0 : out_dtype == CTDEXP_HALF ? 2.0 : 8.0);
-        mem = cells * ti.nch * 8.0;
-        est = estimate_secs(&ti, cells, th);
-        printf("  %.0f nodes x %d channel%s: %.3g MB on disk, %.3g MB in memory\n", cells, ti.nch,
-               ti.nch == 1 ? "" : "s", bytes / 1e6, mem / 1e6);
-        printf("  estimated time %.3g s on %d thread%s (probes: %.0f nodes in %.3g s)%s\n", est,
-               th, th == 1 ? "" : "s", ti.pcells, ti.psecs,
-               o->tol > 0.0 || pl->tol > 0.0 ? "; more if the target refines" : "");
-        total_s += est;
+        nch = ctd_table_nchannels(t);
+        nodes = ctd_table_value_count(t) / (size_t)nch;
+        bytes = (double)table_bytes(t, out_dtype);
+        mem = (double)ctd_table_value_count(t) * 8.0;
+        printf("  %lu nodes x %d channel%s: %.3g MB on disk (%.0f bytes of values), %.3g MB in "
+               "memory\n", (unsigned long)nodes, nch, nch == 1 ? "" : "s", bytes / 1e6, bytes,
+               mem / 1e6);
         total_bytes += bytes;
         total_mem += mem;
+        ctd_table_free(t);
     }
-    printf("\ntotal: %.3g MB on disk, %.3g MB in memory, about %.3g s\n", total_bytes / 1e6,
-           total_mem / 1e6, total_s);
+    printf("\ntotal: %.3g MB on disk, %.3g MB in memory\n", total_bytes / 1e6, total_mem / 1e6);
     return CTDCLI_EXIT_OK;
-}
-
-/* Fails before any generation starts when the output's directory does not
- * exist or cannot take a new file: generating a large table only to fail
- * at the write wastes minutes. */
-static int check_output_dir(const char *path)
-{
-    const char *slash = strrchr(path, '/');
-    char dir[4096];
-    struct stat st;
-    if (slash == NULL)
-        snprintf(dir, sizeof dir, ".");
-    else if (slash == path)
-        snprintf(dir, sizeof dir, "/");
-    else
-        snprintf(dir, sizeof dir, "%.*s", (int)(slash - path), path);
-    if (stat(dir, &st) != 0)
-        return failure("%s: cannot write into directory '%s': %s (nothing generated)", path, dir,
-                       strerror(errno));
-    if (!S_ISDIR(st.st_mode))
-        return failure("%s: '%s' is not a directory (nothing generated)", path, dir);
-    if (access(dir, W_OK | X_OK) != 0)
-        return failure("%s: cannot write into directory '%s': %s (nothing generated)", path, dir,
-                       strerror(errno));
-    return 0;
 }
 
 static int write_output(const ctd_file *f, const options *o, int out_dtype, const char *path,
@@ -1068,7 +881,7 @@ static char *default_output(const options *o, const char *scene_base)
             for (ti = 0; ti < N_TABLES; ti++)
                 if (o->want[ti]) {
                     len += (size_t)snprintf(buf + len, sizeof buf - len, "%s%s", first ? "" : "-",
-                                            known_tables[ti].id);
+                                            TABLE_ID(ti));
                     first = 0;
                 }
         }
@@ -1211,7 +1024,7 @@ static int run(int argc, char **argv)
         int hit = 0;
         for (ti = 0; ti < N_TABLES; ti++)
             if (o.want[ti] && (o.axis[k].table[0] == '\0' ||
-                               strcmp(o.axis[k].table, known_tables[ti].id) == 0) &&
+                               strcmp(o.axis[k].table, TABLE_ID(ti)) == 0) &&
                 table_has_axis(ti, o.axis[k].name))
                 hit = 1;
         if (!hit) {
@@ -1233,17 +1046,22 @@ static int run(int argc, char **argv)
             goto done;
         }
         for (ti = 0; ti < N_TABLES; ti++) {
-            const char *const *m = known_methods[ti];
+            const char *const *m = ctd_gen_methods(TABLE_ID(ti));
+            char list[128];
+            size_t len = 0;
             int j, ok = 0;
             if (!o.want[ti] || (o.method[k].table[0] != '\0' &&
-                                strcmp(o.method[k].table, known_tables[ti].id) != 0))
+                                strcmp(o.method[k].table, TABLE_ID(ti)) != 0))
                 continue;
-            for (j = 0; m[j] != NULL; j++)
+            list[0] = '\0';
+            for (j = 0; m[j] != NULL; j++) {
                 ok |= strcmp(m[j], o.method[k].name) == 0;
+                len += (size_t)snprintf(list + len, sizeof list - len, "%s%s",
+                                        j == 0 ? "" : m[j + 1] == NULL ? " or " : ", ", m[j]);
+            }
             if (!ok) {
-                status = usage_error("--method %s: table %s has method%s %s%s%s",
-                                     o.method[k].name, known_tables[ti].id, m[1] ? "s" : "",
-                                     m[0], m[1] ? " or " : "", m[1] ? m[1] : "");
+                status = usage_error("--method %s: table %s has method%s %s",
+                                     o.method[k].name, TABLE_ID(ti), m[1] ? "s" : "", list);
                 goto done;
             }
         }
@@ -1284,16 +1102,21 @@ static int run(int argc, char **argv)
                 (unsigned long)sr.n_diffracting, (unsigned long)scene.n_wl,
                 scene.n_wl == 1 ? "" : "s");
         for (k = 0; k < nplans; k++)
-            fprintf(stderr, " %s", known_tables[plans[k].ti].id);
+            fprintf(stderr, " %s", TABLE_ID(plans[k].ti));
         fputc('\n', stderr);
     }
     if (o.dry_run) {
-        status = dry_run(&o, plans, nplans, gen_dtype, out_dtype, out_path);
+        status = dry_run(&o, plans, nplans, have_scene, gen_dtype, out_dtype, out_path);
         goto done;
     }
 
-    if (check_output_dir(out_path) != 0)
-        goto done;
+    {
+        char why[600];
+        if (ctd_file_check_dir(out_path, why, sizeof why) != CTD_OK) {
+            status = failure("%s (nothing generated)", why);
+            goto done;
+        }
+    }
     file = ctd_file_new();
     if (file == NULL)
         goto oom;
@@ -1301,55 +1124,14 @@ static int run(int argc, char **argv)
     pr.enabled = !o.quiet && isatty(2);
     for (k = 0; k < nplans; k++) {
         plan *pl = &plans[k];
-        const char *id = known_tables[pl->ti].id;
-        ctd_gen_opts g;
+        const char *id = TABLE_ID(pl->ti);
         ctd_table *t = NULL;
         double t0 = now_s();
-        char why[512];
-        why[0] = '\0';
-        ctd_gen_opts_init(&g);
-        g.detail = why;
-        g.detail_size = sizeof why;
-        g.range = o.range;
-        g.method = pl->method;
-        g.dtype = gen_dtype;
-        g.threads = o.threads;
-        g.tol = o.tol > 0.0 ? o.tol : pl->tol;
-        g.n_overrides = pl->n_ax;
-        g.overrides = pl->n_ax ? pl->ov : NULL;
-        g.command = command;
-        g.progress = progress_cb;
-        g.progress_user = &pr;
         snprintf(pr.label, sizeof pr.label, "%s (%lu/%lu)", id, (unsigned long)(k + 1),
                  (unsigned long)nplans);
-        pr.stage[0] = '\0';
-        rc = ctd_generate(id, &g, &t);
-        progress_end(&pr);
-        if ((rc == CTD_E_LIMIT || rc == CTD_E_INVAL) && have_scene && widen_single(pl) > 0) {
-            /* Some generators need two nodes per axis: a single scene value
-             * v becomes the 2-node interval [v, v (1 + 1e-6)]. */
-            if (!o.quiet)
-                fprintf(stderr, "%s: table %s needs 2 nodes per axis: single-valued scene "
-                                "ranges widened by 1e-6 (relative)\n", progname, id);
-            rc = ctd_generate(id, &g, &t);
-            progress_end(&pr);
-        }
-        if (rc == CTD_E_DOMAIN && (status = explain_domain(&o, pl, gen_dtype)) >= 0)
+        if ((status = generate(&o, pl, have_scene, gen_dtype, 0, command, &pr, &t)) >= 0)
             goto done;
-        if ((rc == CTD_E_NOCONV || rc == CTD_E_LIMIT) && g.tol > 0.0) {
-            status = failure("generating table %s: the error target %.3g (%s) was not met: %s",
-                             id, g.tol, o.tol > 0.0 ? "--tol" : "the preset's",
-                             why[0] ? why : ctd_strerror(rc));
-            goto done;
-        }
-        if (rc != CTD_OK) {
-            status = failure("generating table %s: %s", id, why[0] ? why : ctd_strerror(rc));
-            goto done;
-        }
-        if (check_overrides(t, pl, g.tol) != 0 || (have_scene && check_coverage(t, pl) != 0)) {
-            ctd_table_free(t);
-            goto done;
-        }
+        status = CTDCLI_EXIT_FAIL;
         if (have_scene) {
             rc = ctd_table_meta_set(t, "scene", o.scene);
             if (rc != CTD_OK) {

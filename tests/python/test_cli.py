@@ -167,13 +167,76 @@ def test_dry_run_writes_nothing(tmp_path):
     r = run(SMALL_RENORM + ["--dry-run", "-o", "x.ctd"], tmp_path, check=0)
     assert "dry run" in r.stdout
     assert re.search(r"axis sin_theta .* n 5", r.stdout)
-    assert re.search(r"120 nodes x 1 channel: .* MB on disk", r.stdout)
-    assert "estimated time" in r.stdout
+    assert re.search(r"120 nodes x 1 channel: .* MB on disk \(960 bytes of values\)", r.stdout)
     assert os.listdir(tmp_path) == []
     # The HP17 grid is published: its counts are known without generating it.
     r = run(["--table", "renorm", "--range", "hp17", "--dry-run"], tmp_path, check=0)
     assert "1000000 nodes x 1 channel: 8 MB on disk" in r.stdout
     assert os.listdir(tmp_path) == []
+
+
+def dry_tables(text):
+    """{table: ({axis: (lo, hi, warp, n)}, channels, bytes)} of --dry-run output."""
+    out = {}
+    for block in text.split("\ntable ")[1:]:
+        name = block.split(":", 1)[0].split()[0]
+        axes = {m.group(1): (float(m.group(2)), float(m.group(3)), m.group(4), int(m.group(5)))
+                for m in re.finditer(r"axis (\S+)\s+\[(\S+), (\S+)\] warp (\S+)\s+n (\d+)", block)}
+        m = re.search(r"(\d+) nodes x (\d+) channels?: \S+ MB on disk \((\d+) bytes of values\)",
+                      block)
+        assert m, block
+        nodes = 1
+        for a in axes.values():
+            nodes *= a[3]
+        assert int(m.group(1)) == nodes
+        out[name] = (axes, int(m.group(2)), int(m.group(3)))
+    return out
+
+
+def info_tables(text):
+    """The same from --info of the generated file (the axis range is the clamp range)."""
+    out = {}
+    for block in text.split("\ntable ")[1:]:
+        m = re.match(r"(\S+): rank \d+, (\d+) channels?, \S+, \d+ values \((\d+) bytes", block)
+        assert m, block
+        axes = {a.group(1): (float(a.group(4)), float(a.group(5)), a.group(3), int(a.group(2)))
+                for a in re.finditer(r"axis \d+ (\S+)\s+unit \S+\s+n (\d+)\s+nodes \[[^]]*\]"
+                                     r"\s+warp (\S+)\s+clamp \[(\S+), (\S+)\]", block)}
+        out[m.group(1)] = (axes, int(m.group(2)), int(m.group(3)))
+    return out
+
+
+@pytest.mark.parametrize("args", [
+    SMALL_RENORM,                                                      # overrides set the grid
+    SMALL_RENORM + ["--dtype", "f32"],
+    ["--table", "g1,renorm", "--range", "compact"],                    # the presets, one file
+    ["--table", "g1", "--axis", "p:lo=0.5,hi=2,n=5", "--axis", "t:hi=10,n=9,warp=log:1",
+     "--format", "header"],                                            # ranges, warps, f32
+    # a scene: renorm sized by the scene rule, conv's p with its pad nodes
+    ["--scene", os.path.join(REPO, "docs", "example.scene"), "--axis", "conv.p:n=4",
+     "--axis", "beta:n=2", "--axis", "conv.c:n=2", "--axis", "u:n=2", "--axis", "g1.p:n=3",
+     "--axis", "t:n=5"],
+])
+def test_dry_run_matches_real(tmp_path, args):
+    """--dry-run computes no value (a plan-only generation) yet prints the
+    shapes and byte sizes of the real run's tables."""
+    dry = dry_tables(run(args + ["--dry-run", "-o", "x.ctd"], tmp_path, check=0).stdout)
+    assert os.listdir(tmp_path) == []
+    real = args + ["-q", "-o", "x.ctd"]
+    if "header" in args:                # a header stores f32: its ctd twin, to read back
+        real = [a for a in args if a not in ("--format", "header")] + ["-q", "--dtype", "f32",
+                                                                         "-o", "x.ctd"]
+    run(real, tmp_path, check=0)
+    got = info_tables(run(["--info", "x.ctd"], tmp_path, check=0).stdout)
+    assert sorted(got) == sorted(dry)
+    for t, (axes, nch, nbytes) in dry.items():
+        raxes, rnch, rbytes = got[t]
+        assert (nch, nbytes) == (rnch, rbytes), t
+        assert list(axes) == list(raxes), t
+        for name, (lo, hi, w, n) in axes.items():
+            rlo, rhi, rw, rn = raxes[name]
+            assert (w, n) == (rw, rn), (t, name)
+            assert (lo, hi) == pytest.approx((rlo, rhi), rel=1e-5), (t, name)
 
 
 # ---- --compare ----------------------------------------------------------------------
