@@ -19,6 +19,10 @@
  * checked against the rounded node values, which is the same function up to
  * 6e-8 relative).
  *
+ * It ends with "floor" lines: the same lookups written inline without the
+ * library's checks, at the shapes of the range presets (read from plan-only
+ * generations, so they follow the presets), and the memory's rate.
+ *
  * Each case is timed R times (default 11; env CTD_BENCH_REPS) over a fixed
  * set of 2^15 seeded query points, once through ctd_table_eval point by point
  * ("single") and once through ctd_table_eval_batch ("batch").  Two access
@@ -521,6 +525,36 @@ static void memory_floor(int reps)
     free(v);
 }
 
+/* The node counts of table id's range preset, from a plan-only generation
+ * (CTD_GEN_PLAN: no value computed), so that the floors follow the presets.
+ * 0, or 1 after saying why. */
+static int preset_shape(const char *id, const char *range, int rank, size_t *shape)
+{
+    ctd_gen_opts o;
+    ctd_table *t = NULL;
+    char why[256] = "";
+    int d, rc;
+    ctd_gen_opts_init(&o);
+    o.range = range;
+    o.flags = CTD_GEN_PLAN;
+    o.detail = why;
+    o.detail_size = sizeof why;
+    rc = ctd_generate(id, &o, &t);
+    if (rc != CTD_OK || ctd_table_rank(t) != rank) {
+        fprintf(stderr, "bench_core: the %s %s preset: %s\n", id, range,
+                rc != CTD_OK ? why : "unexpected rank");
+        ctd_table_free(t);
+        return 1;
+    }
+    for (d = 0; d < rank; d++) {
+        ctd_axis ax = {0};
+        ctd_table_axis(t, d, &ax);
+        shape[d] = ax.n;
+    }
+    ctd_table_free(t);
+    return 0;
+}
+
 int main(void)
 {
     static const bcase cases[] = {
@@ -549,11 +583,20 @@ int main(void)
                 for (loc = 0; loc <= 1; loc++)
                     fail |= run_case(&cases[c], (enum kind)k, dt, loc, reps);
     }
-    bare_floor(38, 192, reps);
-    bare_floor(360, 2560, reps);
     {
-        static const size_t rn[3] = {44, 50, 20}, cv[4] = {25, 20, 11, 32};
-        static const size_t c3c[3] = {48, 44, 21}, c3d[3] = {110, 260, 116};
+        /* The floors at the presets' shapes: bilinear at g1 compact's and
+         * default's, multilinear at the linear layouts of renorm and conv
+         * (hp17), cubic at renorm compact's and default's. */
+        size_t g1c[4], g1d[4], rn[4], cv[4], c3c[4], c3d[4];
+        if (preset_shape("g1", "compact", 2, g1c) != 0 ||
+            preset_shape("g1", "default", 2, g1d) != 0 ||
+            preset_shape("renorm", "hp17", 3, rn) != 0 ||
+            preset_shape("conv", "hp17", 4, cv) != 0 ||
+            preset_shape("renorm", "compact", 3, c3c) != 0 ||
+            preset_shape("renorm", "default", 3, c3d) != 0)
+            return 1;
+        bare_floor(g1c[0], g1c[1], reps);
+        bare_floor(g1d[0], g1d[1], reps);
         bare_floor_nd(3, rn, 1, reps);
         bare_floor_nd(4, cv, 3, reps);
         bare_floor_cubic3(c3c, reps);
