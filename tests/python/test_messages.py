@@ -42,7 +42,14 @@ def test_cli_messages(tmp_path, args, status, words):
 def test_help_lists_interp_and_methods():
     out = subprocess.run([CTDGEN, "--help"], capture_output=True, text=True).stdout
     assert "interp (linear or cubic)" in out
-    assert "renorm exact" in out and "conv exact or hp17" in out
+    assert "renorm exact" in out and "conv energy (the default), exact or hp17" in out
+    # the methods ctdgen accepts are the library's (ctd_gen_methods)
+    p = subprocess.run([CTDGEN, "--table", "conv", "--method", "bogus", "--dry-run"],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "table conv has methods energy, exact or hp17" in p.stderr
+    p = subprocess.run([CTDGEN, "--table", "conv", "--method", "energy", "--dry-run"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0 and "table conv method energy:" in p.stdout, p.stderr
 
 
 @pytest.mark.parametrize("kw,words", [
