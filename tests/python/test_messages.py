@@ -68,6 +68,14 @@ def test_generate_messages(kw, words):
         assert w in str(e.value), (w, str(e.value))
 
 
+def test_generate_lists_come_from_the_library():
+    # the bindings check methods and axis names against ctd_gen_methods/axes
+    with pytest.raises(ValueError, match="table 'conv' has methods energy, exact or hp17"):
+        ctd.generate("conv", method="bogus")
+    with pytest.raises(ValueError, match=r"its axes: p, beta, beta_rel, c, u\)"):
+        ctd.generate("conv", overrides={"zz": 3})
+
+
 def test_save_checks_ids(tmp_path):
     t = ctd.generate("renorm", range="compact",
                      overrides={"b": (1.0, 1.0, 1), "c": (2.0, 2.0, 1), "sin_theta": {"n": 8}})
