@@ -1105,17 +1105,17 @@ static int run(int argc, char **argv)
             fprintf(stderr, " %s", TABLE_ID(plans[k].ti));
         fputc('\n', stderr);
     }
-    if (o.dry_run) {
-        status = dry_run(&o, plans, nplans, have_scene, gen_dtype, out_dtype, out_path);
-        goto done;
-    }
-
     {
+        /* also for --dry-run, which then fails as the real run would */
         char why[600];
         if (ctd_file_check_dir(out_path, why, sizeof why) != CTD_OK) {
             status = failure("%s (nothing generated)", why);
             goto done;
         }
+    }
+    if (o.dry_run) {
+        status = dry_run(&o, plans, nplans, have_scene, gen_dtype, out_dtype, out_path);
+        goto done;
     }
     file = ctd_file_new();
     if (file == NULL)

@@ -169,6 +169,9 @@ def test_dry_run_writes_nothing(tmp_path):
     assert re.search(r"axis sin_theta .* n 5", r.stdout)
     assert re.search(r"120 nodes x 1 channel: .* MB on disk \(960 bytes of values\)", r.stdout)
     assert os.listdir(tmp_path) == []
+    # It checks what the real run checks before generating: the output directory.
+    r = run(SMALL_RENORM + ["--dry-run", "-o", "nodir/x.ctd"], tmp_path, check=1)
+    assert "cannot create a file in directory 'nodir'" in r.stderr and r.stdout == ""
     # The HP17 grid is published: its counts are known without generating it.
     r = run(["--table", "renorm", "--range", "hp17", "--dry-run"], tmp_path, check=0)
     assert "1000000 nodes x 1 channel: 8 MB on disk" in r.stdout
