@@ -837,6 +837,7 @@ static int write_output(const ctd_file *f, const options *o, int out_dtype, cons
 
 static void summary(const ctd_table *t, double secs)
 {
+    const char *lobe_max, *lobe_med;
     size_t k;
     int d;
     fprintf(stderr, "%s: %s", progname, ctd_table_id(t));
@@ -846,6 +847,13 @@ static void summary(const ctd_table *t, double secs)
         fprintf(stderr, "%s%lu", d ? "x" : " ", (unsigned long)ax.n);
     }
     fprintf(stderr, " in %.2f s", secs);
+    lobe_max = ctd_table_meta_get(t, "error.lobe_rel.max");
+    lobe_med = ctd_table_meta_get(t, "error.lobe_rel.median");
+    if (lobe_max != NULL && lobe_med != NULL) {
+        /* conv's certificate: the relative error of the lobe the BRDF uses */
+        fprintf(stderr, ", lobe error max %s, median %s\n", lobe_max, lobe_med);
+        return;
+    }
     for (k = 0; k < ctd_table_meta_count(t); k++) {
         const char *key, *val;
         if (ctd_table_meta_at(t, k, &key, &val) == CTD_OK &&
