@@ -1646,6 +1646,128 @@ static double brute_cubic3(const ctd_table *t, const double *x, int ch, const in
     }
 }
 
+/* The same rule at rank 4 (every axis cubic, n >= 4), without cell shifts:
+ * for points away from the nodes. */
+static double brute_cubic4(const ctd_table *t, const double *x, int ch, double *wmag)
+{
+    size_t j0[4], n[4], str[4];
+    double wt[4][4], sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL, v, r;
+    int d, a, b, c, e, nch = ctd_table_nchannels(t);
+    const double *vals = tvals(t);
+    *wmag = 1.0;
+    for (d = 0; d < 4; d++) {
+        ctd_axis ax = {0};
+        double xc, w, wn[4];
+        size_t i = 0, k, q;
+        assert_ok(ctd_table_axis(t, d, &ax));
+        n[d] = ax.n;
+        xc = x[d] < ax.clamp_lo ? ax.clamp_lo : x[d] > ax.clamp_hi ? ax.clamp_hi : x[d];
+        w = my_warp(ax.warp, ax.warp_a, xc);
+        while (i + 2 < ax.n && my_warp(ax.warp, ax.warp_a, ax.nodes[i + 1]) <= w)
+            i++;
+        j0[d] = i == 0 ? 0 : i - 1;
+        if (j0[d] > ax.n - 4)
+            j0[d] = ax.n - 4;
+        for (k = 0; k < 4; k++)
+            wn[k] = my_warp(ax.warp, ax.warp_a, ax.nodes[j0[d] + k]);
+        for (k = 0; k < 4; k++) {
+            double num = 1.0, den = 1.0;
+            for (q = 0; q < 4; q++)
+                if (q != k) {
+                    num *= w - wn[q];
+                    den *= wn[k] - wn[q];
+                }
+            wt[d][k] = num / den;
+        }
+        *wmag *= fabs(wt[d][0]) + fabs(wt[d][1]) + fabs(wt[d][2]) + fabs(wt[d][3]);
+    }
+    str[3] = (size_t)nch;
+    for (d = 2; d >= 0; d--)
+        str[d] = n[d + 1] * str[d + 1];
+    for (a = 0; a < 4; a++)
+        for (b = 0; b < 4; b++)
+            for (c = 0; c < 4; c++)
+                for (e = 0; e < 4; e++) {
+                    v = vals[(j0[0] + a) * str[0] + (j0[1] + b) * str[1] + (j0[2] + c) * str[2] +
+                             (j0[3] + e) * str[3] + (size_t)ch];
+                    sum += wt[0][a] * wt[1][b] * wt[2][c] * wt[3][e] * v;
+                    lo = v < lo ? v : lo;
+                    hi = v > hi ? v : hi;
+                }
+    r = sum < lo ? lo : sum > hi ? hi : sum;
+    switch (ctd_table_encoding(t, ch)) {
+    case CTD_ENC_LOG1M: return -expm1(-r);
+    case CTD_ENC_LOG: return exp(r);
+    default: return r;
+    }
+}
+
+/* Rank 4 with every axis cubic (the conv presets' layout) against
+ * brute_cubic4: random tables of 1 to 3 channels (ln-encoded ones among
+ * them), noise so that the limiter acts, points inside the range and
+ * beyond it, none within 1e-9 (warped) of a node. */
+static void test_cubic4_lookup(void **state)
+{
+    static const int warps[] = {CTD_WARP_LINEAR, CTD_WARP_LOG, CTD_WARP_RECIPROCAL};
+    static const double wa[] = {0.0, 0.5, 0.0};
+    static const char *const NAMES4[] = {"a", "b", "c"};
+    int rep, limited = 0;
+    (void)state;
+    for (rep = 0; rep < 6; rep++) {
+        double nodes[4][12], vmax = 0.0;
+        ctd_axis ax[4] = {{0}};
+        ctd_table *t;
+        size_t k, nv;
+        int d, c, nch = 1 + rep % 3;
+        for (d = 0; d < 4; d++) {
+            int wi = (rep + d) % 3, uni = (rep + d) % 2 == 0;
+            size_t nn = 4 + (size_t)(urand() * 8.0), i;
+            nodes[d][0] = 0.2 + urand();
+            for (i = 1; i < nn; i++)
+                nodes[d][i] = nodes[d][i - 1] + (uni ? 0.25 : 0.05 + urand());
+            ax[d] = axis_of(d == 0 ? "w" : d == 1 ? "x" : d == 2 ? "y" : "z", warps[wi], wa[wi],
+                            nn, nodes[d]);
+            ax[d].interp = 3;
+        }
+        assert_ok(ctd_table_create(&t, "c4", CTD_F64, 4, ax, nch, NAMES4));
+        if (rep % 2 == 1)
+            assert_ok(ctd_table_set_encoding(t, 0, CTD_ENC_LOG));
+        nv = ctd_table_value_count(t);
+        for (k = 0; k < nv; k++) {
+            double v = sin(0.013 * (double)k) + (rep % 3 == 0 ? 0.4 * urand() : 0.0);
+            ctd_table_values(t)[k] = v;
+            vmax = fabs(v) > vmax ? fabs(v) : vmax;
+        }
+        for (k = 0; k < 3000; k++) {
+            double x[4], one[3], wm;
+            unsigned f;
+            for (d = 0; d < 4; d++) {
+                const double *nd = nodes[d];
+                size_t nn = ax[d].n, j;
+                double span = nd[nn - 1] - nd[0];
+                int near;
+                do {
+                    x[d] = nd[0] - 0.05 * span + 1.1 * span * urand();
+                    near = 0;
+                    for (j = 0; j < nn; j++)
+                        near |= fabs(my_warp(ax[d].warp, ax[d].warp_a, x[d]) -
+                                     my_warp(ax[d].warp, ax[d].warp_a, nd[j])) < 1e-9;
+                } while (near);
+            }
+            assert_ok(ctd_table_eval(t, x, one, &f));
+            for (c = 0; c < nch; c++) {
+                double want = brute_cubic4(t, x, c, &wm);
+                double tol = 64 * DBL_EPSILON * (vmax + 1.0) * wm *
+                             (ctd_table_encoding(t, c) == CTD_ENC_LOG ? fabs(want) : 1.0);
+                assert_close(one[c], want, tol, 0);
+                limited += rep % 3 == 0 && (one[c] == 0.0 || fabs(one[c]) >= vmax - 0.5);
+            }
+        }
+        ctd_table_free(t);
+    }
+    assert_true(limited > 0);
+}
+
 /* On a cell_exact axis (no check of the bucket's cell against the nodes)
  * the stencil's cell must hold w = warp(x) (ctd__warp: the lookup's
  * expressions, limited to the nodes) wherever rounding could make it wrong:
@@ -2011,6 +2133,7 @@ int main(void)
         cmocka_unit_test(test_f32_held_as_float),
         cmocka_unit_test(test_kernel_by_layout),
         cmocka_unit_test(test_cubic3_lookup),
+        cmocka_unit_test(test_cubic4_lookup),
         cmocka_unit_test(test_cubic_bucket_edges),
         cmocka_unit_test(test_encodings),
     };

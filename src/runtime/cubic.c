@@ -474,6 +474,41 @@ static CTD__INLINE void cubic_sums(const ctd_table *t, const ctd__stencil *st, s
         }
         return;
     }
+    if (rank == 4 && st[0].m == 4 && st[1].m == 4 && st[2].m == 4 && st[3].m == 4) {
+        /* Every axis cubic (the conv presets): the first axis outermost,
+         * over the 64-term sums of the other three as cubic3 sums them, from
+         * 0 in index order; the limiter as at rank 3 (the 16 corners first). */
+        const size_t s0 = t->stride[0], s1 = t->stride[1], s2 = t->stride[2],
+                     s3 = t->stride[3];
+        for (c = 0; c < nch; c++) {
+            const size_t vb = base + (size_t)c;
+            double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
+            int i0, i1, i2, i3, full;
+            for (i0 = 0; i0 < 4; i0++)
+                sum += st[0].wt[i0] * sum444(vals, vb + (size_t)i0 * s0, s1, s2, s3, st[1].wt,
+                                             st[2].wt, st[3].wt, f32);
+            for (full = 0; full < 2; full++) {
+                const int a0 = full ? 0 : st[0].cell, n0 = full ? 4 : 2;
+                const int a1 = full ? 0 : st[1].cell, n1 = full ? 4 : 2;
+                const int a2 = full ? 0 : st[2].cell, n2 = full ? 4 : 2;
+                const int a3 = full ? 0 : st[3].cell, n3 = full ? 4 : 2;
+                for (i0 = a0; i0 < a0 + n0; i0++)
+                    for (i1 = a1; i1 < a1 + n1; i1++)
+                        for (i2 = a2; i2 < a2 + n2; i2++)
+                            for (i3 = a3; i3 < a3 + n3; i3++) {
+                                double x = ctd__ld(vals, vb + (size_t)i0 * s0 + (size_t)i1 * s1 +
+                                                             (size_t)i2 * s2 + (size_t)i3 * s3,
+                                                   f32);
+                                lo = x < lo ? x : lo;
+                                hi = x > hi ? x : hi;
+                            }
+                if (sum >= lo && sum <= hi)
+                    break;
+            }
+            out[c] = finish(t->enc[c], sum, lo, hi);
+        }
+        return;
+    }
     for (c = 0; c < nch; c++) {
         /* Tensor product over the stencil, odometer order (last axis
          * fastest); lo/hi track the stencil values for the limiter. */
