@@ -25,6 +25,10 @@
  * Usage: bench_brdf [file.ctd]  (a file with g1, renorm and conv; default:
  * the compact g1 and renorm and a small conv generated here, around the
  * material; lookup cost does not depend much on table size).
+ *        bench_brdf A.ctd B.ctd  ctd_brdf_plan_eval with the tables of A
+ * and of B, alternated REPS x 4 times in one run (A, B, A, B, ...): the
+ * medians and the median of the per-round ratios A/B, so that the load of
+ * a shared machine falls on both alike.
  */
 #define _POSIX_C_SOURCE 200809L
 #include "ctd.h"
@@ -209,6 +213,75 @@ static stat3 lookups_only(const ctd_brdf_tables *tabs, const ctd_material *m,
     return summarise(t, sum);
 }
 
+/* The tables of file path into *tabs (the file kept open in *f). */
+static int load_file(const char *path, ctd_file **f, ctd_brdf_tables *tabs)
+{
+    int rc;
+    *f = ctd_file_new();
+    if (*f == NULL)
+        return 1;
+    if ((rc = ctd_file_read(*f, path)) != CTD_OK) {
+        fprintf(stderr, "%s: %s (%s)\n", path, ctd_strerror(rc), ctd_file_detail(*f));
+        return 1;
+    }
+    memset(tabs, 0, sizeof *tabs);
+    tabs->size = sizeof *tabs;
+    tabs->g1 = ctd_file_get(*f, "g1");
+    tabs->renorm = ctd_file_get(*f, "renorm");
+    tabs->conv = ctd_file_get(*f, "conv");
+    if (tabs->g1 == NULL || tabs->renorm == NULL || tabs->conv == NULL) {
+        fprintf(stderr, "%s: need tables g1, renorm and conv\n", path);
+        return 1;
+    }
+    return 0;
+}
+
+/* ctd_brdf_plan_eval with two table sets, alternated round by round. */
+static int compare_files(const char *pa, const char *pb, const ctd_material *m)
+{
+    enum { ROUNDS = 4 * MAXREPS };
+    static double t[2][ROUNDS], ratio[ROUNDS];
+    ctd_file *f[2] = {NULL, NULL};
+    ctd_brdf_tables tabs[2];
+    ctd_brdf_plan *plan[2] = {NULL, NULL};
+    double sum[2] = {0.0, 0.0};
+    int nr = 4 * reps, r, k, i, bad = 0;
+    for (k = 0; k < 2 && !bad; k++)
+        bad = load_file(k == 0 ? pa : pb, &f[k], &tabs[k]) ||
+              ctd_brdf_plan_create(&plan[k], &tabs[k], m, NW, WL, CTD_LOBE_ALL) != CTD_OK;
+    for (r = 0; r < nr && !bad; r++)
+        for (k = 0; k < 2; k++) {
+            double t0 = cpu();
+            for (i = 0; i < NPAIR; i++)
+                if (ctd_brdf_plan_eval(plan[k], wi + 3 * i, wo + 3 * i, out + NW * i, NULL) !=
+                    CTD_OK)
+                    bad = 1;
+            t[k][r] = (cpu() - t0) / NPAIR;
+            if (r == 0)
+                for (i = 0; i < NPAIR * NW; i++)
+                    sum[k] += out[i];
+        }
+    if (!bad) {
+        stat3 s[2], q;
+        for (r = 0; r < nr; r++)
+            ratio[r] = t[0][r] / t[1][r];
+        reps = nr;
+        printf("bench_brdf: ctd_brdf_plan_eval, %d pairs, %d alternating rounds, 3 wavelengths,\n"
+               "  all lobes, nickel-like material with diffraction\n", NPAIR, nr);
+        for (k = 0; k < 2; k++) {
+            s[k] = summarise(t[k], sum[k]);
+            line(k == 0 ? pa : pb, s[k], "");
+        }
+        q = summarise(ratio, 0.0);
+        printf("  ratio A/B per round: median %.3f (min %.3f, max %.3f)\n", q.med, q.lo, q.hi);
+    }
+    for (k = 0; k < 2; k++) {
+        ctd_brdf_plan_free(plan[k]);
+        ctd_file_free(f[k]);
+    }
+    return bad;
+}
+
 static stat3 plan_create_time(const ctd_brdf_tables *tabs, const ctd_material *m)
 {
     double t[MAXREPS];
@@ -262,14 +335,8 @@ int main(int argc, char **argv)
     memset(&tabs, 0, sizeof tabs);
     tabs.size = sizeof tabs;
     if (argc > 1) {
-        f = ctd_file_new();
-        if ((rc = ctd_file_read(f, argv[1])) != CTD_OK) {
-            fprintf(stderr, "%s: %s (%s)\n", argv[1], ctd_strerror(rc), ctd_file_detail(f));
+        if (load_file(argv[1], &f, &tabs))
             return 1;
-        }
-        tabs.g1 = ctd_file_get(f, "g1");
-        tabs.renorm = ctd_file_get(f, "renorm");
-        tabs.conv = ctd_file_get(f, "conv");
     } else {
         ctd_gen_opts o;
         ctd_gen_opts_init(&o);
@@ -310,6 +377,12 @@ int main(int argc, char **argv)
         v[0] = sn * cos(6.283185307179586 * u[1]);
         v[1] = sn * sin(6.283185307179586 * u[1]);
         v[2] = ct;
+    }
+    if (argc > 2) {
+        /* two files: the plan path alone, alternated */
+        rc = compare_files(argv[1], argv[2], &m);
+        ctd_file_free(f);
+        return rc;
     }
     /* the same pairs as lanes; per-lane parameters around the material
      * (beta 0.1-0.2, p 1.4-1.6, sigma_s 0.01-0.03, albedo 0-0.2; b 1-2,

@@ -741,22 +741,6 @@ static int quick_vs_general(const ctd_brdf_tables *tabs, const ctd_material *m, 
  * general shapes p = 1.5, the spelled-out powers p = 1, 2, 1/2, sigma_s = 0
  * (no renorm), a dielectric with a diffuse base, clamping materials; 1 to 4
  * wavelengths. */
-/* Whether the straight-line path handles this conv table: every axis
- * linear and both lobe channels stored as they are. */
-static int conv_takes_quick(const ctd_table *conv)
-{
-    int d, ch;
-    for (d = 0; d < ctd_table_rank(conv); d++) {
-        ctd_axis a;
-        if (ctd_table_axis(conv, d, &a) != CTD_OK || a.interp == 3)
-            return 0;
-    }
-    for (ch = 0; ch < 2; ch++)
-        if (ctd_table_encoding(conv, ch) != CTD_ENC_IDENTITY)
-            return 0;
-    return 1;
-}
-
 static void test_plan_quick_matches_general(void **state)
 {
     static const char *files[2] = {"ctd-default.ctd", "ctd-compact.ctd"};
@@ -810,18 +794,175 @@ static void test_plan_quick_matches_general(void **state)
             }
         for (nw = 1; nw <= 4; nw++) {
             q = quick_vs_general(&sets[k], &mats[0], CTD_LOBE_ALL, nw, 60);
-            /* the multilinear set and the committed files take the path,
-             * when their conv table is one it takes (multilinear, identity
-             * encodings: not the default conv tables, which store ln scale
-             * on cubic axes) */
-            if (k != 1 && conv_takes_quick(sets[k].conv))
-                assert_int_equal(q, (int)nw);
+            /* every set takes the path: the generated ones (ln scale on
+             * linear, resp. cubic axes) and the committed files (ln scale,
+             * cubic axes with pad nodes) */
+            assert_int_equal(q, (int)nw);
         }
     }
     print_message("%d of %d (set, material, lobes) plans took the straight-line path\n", used,
                   nsets * 7 * 5);
     for (f = 0; f < 2; f++)
         ctd_file_free(cf[f]);
+}
+
+/* ---- conv slices of the shipped tables' layout, the limiter acting ---------- */
+
+/* A conv table of the shipped tables' layout (every axis cubic, p warped
+ * by the reciprocal, beta and c by logs, u by log:0.5 uniformly; nodes
+ * beyond the clamp range on every axis; scale stored as its ln), with
+ * values that make the limiter of spec 7.2 act along u: nearly flat in p,
+ * beta and c, with spikes at single u nodes (ln scale +2 at node 3, -1.5 at
+ * node 7, uprime x3 at node 5), so that the cubic through a spike
+ * undershoots (overshoots) its neighbours' range in the cells two nodes
+ * away, which the limiter cuts.  f64, values arbitrary but finite and
+ * positive where they must be. */
+static ctd_table *spiky_conv(void)
+{
+    static const char *const ch[3] = {"scale", "uprime", "resid"};
+    enum { NP = 6, NB = 6, NC = 5, NU = 12 };
+    static const int nn[4] = {NP, NB, NC, NU};
+    double nodes[4][NU], *v;
+    ctd_axis ax[4];
+    ctd_table *t = NULL;
+    int d, k, ip, ib, ic, iu;
+    memset(ax, 0, sizeof ax);
+    for (k = 0; k < NP; k++) /* -1/p uniform from p = 0.6 to 4 */
+        nodes[0][k] = -1.0 / (-1.0 / 0.6 + k * (1.0 / 0.6 - 1.0 / 4.0) / (NP - 1));
+    for (k = 0; k < NB; k++)
+        nodes[1][k] = exp(log(0.03) + k * (log(0.6) - log(0.03)) / (NB - 1));
+    for (k = 0; k < NC; k++)
+        nodes[2][k] = -0.9 + exp(log(1.05 + 0.9) + k * (log(4.0 + 0.9) - log(1.05 + 0.9)) / (NC - 1));
+    nodes[0][0] = 0.6;
+    nodes[0][NP - 1] = 4.0;
+    nodes[2][0] = 1.05;
+    nodes[2][NC - 1] = 4.0;
+    for (k = 0; k < NU; k++) /* log(u + 0.5) uniform from u = 0 */
+        nodes[3][k] = exp(log(0.5) + k * 0.22) - 0.5;
+    nodes[3][0] = 0.0;
+    for (d = 0; d < 4; d++) {
+        static const char *const names[4] = {"p", "beta", "c", "u"};
+        static const int warp[4] = {CTD_WARP_RECIPROCAL, CTD_WARP_LOG, CTD_WARP_LOG, CTD_WARP_LOG};
+        static const double wa[4] = {0.0, 0.0, -0.9, 0.5};
+        static const double lo[4] = {0.7, 0.05, 1.2, 0.0}, hi[4] = {3.0, 0.4, 3.5, 3.0};
+        ax[d].size = sizeof ax[d];
+        ax[d].name = names[d];
+        ax[d].unit = "1";
+        ax[d].warp = warp[d];
+        ax[d].warp_a = wa[d];
+        ax[d].n = (size_t)nn[d];
+        ax[d].nodes = nodes[d];
+        ax[d].clamp_lo = lo[d];
+        ax[d].clamp_hi = hi[d];
+        ax[d].rel_axis = -1;
+        ax[d].interp = 3;
+    }
+    assert_ok(ctd_table_create(&t, "conv", CTD_F64, 4, ax, 3, ch));
+    assert_ok(ctd_table_set_encoding(t, 0, CTD_ENC_LOG));
+    v = ctd_table_values(t);
+    assert_non_null(v);
+    for (ip = 0; ip < NP; ip++)
+        for (ib = 0; ib < NB; ib++)
+            for (ic = 0; ic < NC; ic++)
+                for (iu = 0; iu < NU; iu++) {
+                    double *x = v + 3 * (size_t)(((ip * NB + ib) * NC + ic) * NU + iu);
+                    double base_v = 0.02 * sin(1.3 * ip + 0.7 * ib + 0.4 * ic);
+                    x[0] = base_v + (iu == 3 ? 2.0 : iu == 7 ? -1.5 : 0.0);
+                    x[1] = (0.8 + 0.01 * (ip + ib + ic)) * (iu == 5 ? 3.0 : 1.0);
+                    x[2] = 0.01;
+                }
+    return t;
+}
+
+/* Plans on spiky_conv: the straight-line path against the general one and
+ * against ctd_brdf_eval (the typed lookups, ctd_conv_lookup's own cubic
+ * rule and limiter), 1e-12 relative with identical clamp bits, at random
+ * pairs (u = b/lambda cos theta_d sweeps the spikes and clamps beyond 3)
+ * for materials inside the table and clamping on p, beta and c; and
+ * per-lane materials (ctd_brdf_plan_eval_lanes: beta, p, c per lane, the
+ * table read at each lane's coordinates) against ctd_brdf_eval. */
+static void test_plan_conv_limiter(void **state)
+{
+    enum { NL = 300 };
+    static double lwi[3][NL], lwo[3][NL], lbeta[NL], lp[NL], lc[NL], lout[NL * NW];
+    static int lst[NL];
+    static unsigned lcl[NL];
+    ctd_table *cv = spiky_conv();
+    ctd_brdf_tables t = SET[1];
+    ctd_material mats[4];
+    ctd_brdf_plan *plan = NULL;
+    ctd_brdf_lanes L;
+    unsigned seen = 0;
+    int im, n, j, d;
+    (void)state;
+    t.conv = cv;
+    mats[0] = base(0.15, 1.5, 0.02, 1.5, 2.5);
+    mats[1] = base(0.1, 1.3, 0.03, 2.2, 2.3);
+    mats[2] = base(0.25, 1.7, 0.02, 1.0, 2.7);
+    mats[3] = base(0.45, 1.5, 0.03, 1.5, 3.8); /* clamps beta and c */
+    for (im = 0; im < 4; im++) {
+        assert_int_equal(quick_vs_general(&t, &mats[im], CTD_LOBE_ALL, NW, 300), NW);
+        assert_int_equal(quick_vs_general(&t, &mats[im], CTD_LOBE_DIFFRACTION, 2, 100), 2);
+        assert_ok(ctd_brdf_plan_create(&plan, &t, &mats[im], NW, WL, CTD_LOBE_ALL));
+        for (n = 0; n < 400; n++) {
+            double wi[3], wo[3], a[NW], b[NW];
+            unsigned ca = 0, cb = 0;
+            random_pair(n, 4, wi, wo);
+            assert_ok(ctd_brdf_eval(&t, &mats[im], wi, wo, NW, WL, CTD_LOBE_ALL, a, &ca));
+            assert_ok(ctd_brdf_plan_eval(plan, wi, wo, b, &cb));
+            assert_int_equal(ca, cb);
+            seen |= ca;
+            for (j = 0; j < NW; j++)
+                assert_close(b[j], a[j], 1e-300, 1e-12);
+        }
+        ctd_brdf_plan_free(plan);
+        plan = NULL;
+    }
+    assert_true((seen & CTD_BRDF_CONV) != 0);
+    /* lanes: every third keeps the plan's beta, p or c */
+    memset(&L, 0, sizeof L);
+    L.size = sizeof L;
+    L.n = NL;
+    L.dtype = CTD_F64;
+    for (n = 0; n < NL; n++) {
+        double wi[3], wo[3];
+        random_pair(n, 4, wi, wo);
+        for (d = 0; d < 3; d++) {
+            lwi[d][n] = wi[d];
+            lwo[d][n] = wo[d];
+        }
+        lbeta[n] = n % 3 == 0 ? mats[0].beta : 0.04 + 0.4 * rnd();
+        lp[n] = n % 3 == 1 ? mats[0].p : 1.1 + 0.8 * rnd();
+        lc[n] = n % 3 == 2 ? mats[0].c : 1.1 + 2.5 * rnd();
+    }
+    for (d = 0; d < 3; d++) {
+        L.wi[d] = lwi[d];
+        L.wo[d] = lwo[d];
+    }
+    L.beta = lbeta;
+    L.p = lp;
+    L.c = lc;
+    assert_ok(ctd_brdf_plan_create(&plan, &t, &mats[0], NW, WL, CTD_LOBE_ALL));
+    assert_ok(ctd_brdf_plan_eval_lanes(plan, &L, lout, lst, lcl));
+    for (n = 0; n < NL; n++) {
+        ctd_material mi = mats[0];
+        double wi[3], wo[3], ref[NW];
+        unsigned cr = 0;
+        for (d = 0; d < 3; d++) {
+            wi[d] = lwi[d][n];
+            wo[d] = lwo[d][n];
+        }
+        mi.beta = lbeta[n];
+        mi.p = lp[n];
+        mi.c = lc[n];
+        assert_int_equal(lst[n], CTD_OK);
+        assert_ok(ctd_brdf_eval(&t, &mi, wi, wo, NW, WL, CTD_LOBE_ALL, ref, &cr));
+        assert_int_equal(lcl[n], cr);
+        for (j = 0; j < NW; j++)
+            assert_close(lout[n * NW + j], ref[j], 1e-300, 1e-12);
+    }
+    ctd_brdf_plan_free(plan);
+    ctd_table_free(cv);
 }
 
 int main(void)
@@ -831,6 +972,7 @@ int main(void)
         cmocka_unit_test(test_plan_matches_eval),
         cmocka_unit_test(test_plan_matches_libm_reference),
         cmocka_unit_test(test_plan_quick_matches_general),
+        cmocka_unit_test(test_plan_conv_limiter),
         cmocka_unit_test(test_plan_spectral),
         cmocka_unit_test(test_plan_fallback_direct),
         cmocka_unit_test(test_plan_missing_table),

@@ -49,7 +49,10 @@
  * cell of the free axis.  In exact arithmetic a slice returns what
  * ctd_table_eval returns; in floating point the sums are taken in another
  * order, so the two agree to rounding (tests/test_brdf_plan.c checks 1e-11
- * on whole BRDF values, linear and cubic tables).  Layouts a slice cannot
+ * on whole BRDF values, linear and cubic tables).  The conv slice of the
+ * shipped tables (cubic u on log(u + 0.5), uniform) also holds each cell's
+ * cubic in the cell's own coordinate, so that the straight-line path takes
+ * a value in one Horner evaluation (slice_poly).  Layouts a slice cannot
  * reproduce (a fixed axis relative to the free one, more than 64 stencil
  * points) and queries that clamp under CTD_FALLBACK_DIRECT go through the
  * typed lookups instead.
@@ -350,6 +353,12 @@ typedef struct slice {
                           value over the cell's full stencil            */
     int pos;           /* channel 0 interpolates to >= 0: its node values
                           (linear) or its limiter's minima (cubic) are    */
+    double *pc;        /* 2-channel slices on an exact uniform axis (conv,
+                          slice_poly), or NULL: per cell 12 values, the
+                          cubic in t = g - i of each channel (4
+                          coefficients, constant first), then the
+                          limiter's lo, hi of each (+-inf: none)          */
+    int pc_lim;        /* some cell's cubic leaves its limiter's range    */
 } slice;
 
 /* Builds the slice of table t along axis sd with every other axis d at
@@ -544,9 +553,110 @@ static int slice_build(slice *s, const ctd_table *t, int sd, const double *coord
     return CTD_OK;
 }
 
+/* The cubic of every cell of a two-channel slice on an exact uniform axis,
+ * in the cell's own coordinate t = g - i in [0, 1] (g = (w - w0)/dw), with
+ * the cell's limiter range (none: +-inf): a value is then one Horner
+ * evaluation and two comparisons (slice_cub2).  A linear axis gives
+ * v_i + t (v_(i+1) - v_i).  On a cubic axis the stencil's
+ * Lagrange weights at u = t + s (s = i - j0: 0, 1 or 2, the cell's place in
+ * its stencil) are L_j(u) = prod_{e != j} (t + s - e) / prod_{e != j} (j - e),
+ * so the coefficient of t^k is sum_j y_j P_jk / den_j with P_jk the
+ * (integer) coefficients of the product of the three linear factors:
+ * the same polynomial as slice_value's weights, summed in another order
+ * (they agree to a few ulps of the stencil's largest |value|). */
+static int poly_within(const double *c, double lo, double hi);
+
+static int slice_poly(slice *s)
+{
+    const sax *a = &s->ax;
+    size_t n = a->n, i, j, e;
+    int c, k;
+    if (s->nch != 2 || !a->exact || n < 2)
+        return CTD_OK;
+    s->pc = malloc(sizeof(double) * 12 * (n - 1));
+    if (s->pc == NULL)
+        return CTD_E_NOMEM;
+    for (i = 0; i + 1 < n; i++) {
+        double *pc = s->pc + 12 * i;
+        size_t j0 = i >= 1 ? i - 1 : 0;
+        double sh;
+        if (j0 > n - 4)
+            j0 = n - 4;
+        sh = (double)(i - j0);
+        for (k = 0; k < 8; k++)
+            pc[k] = 0.0;
+        for (c = 0; c < 2 && !a->cubic; c++) {
+            pc[4 * c] = s->v[i * 2 + (size_t)c];
+            pc[4 * c + 1] = s->v[(i + 1) * 2 + (size_t)c] - s->v[i * 2 + (size_t)c];
+        }
+        for (j = 0; j < 4 && a->cubic; j++) {
+            /* P_j(t) = prod_{e != j} (t + sh - e) = t^3 + b2 t^2 + b1 t + b0 */
+            double r[3], den = 1.0, b[4];
+            int m = 0;
+            for (e = 0; e < 4; e++)
+                if (e != j) {
+                    r[m++] = sh - (double)e;
+                    den *= (double)j - (double)e;
+                }
+            b[3] = 1.0;
+            b[2] = r[0] + r[1] + r[2];
+            b[1] = r[0] * r[1] + r[1] * r[2] + r[0] * r[2];
+            b[0] = r[0] * r[1] * r[2];
+            for (c = 0; c < 2; c++) {
+                double y = s->v[(j0 + j) * 2 + (size_t)c] / den;
+                for (k = 0; k < 4; k++)
+                    pc[4 * c + k] += y * b[k];
+            }
+        }
+        for (c = 0; c < 2; c++) {
+            pc[8 + 2 * c] = s->limit ? s->clo[i * 2 + (size_t)c] : -HUGE_VAL;
+            pc[9 + 2 * c] = s->limit ? s->chi[i * 2 + (size_t)c] : HUGE_VAL;
+            if (!poly_within(pc + 4 * c, pc[8 + 2 * c], pc[9 + 2 * c]))
+                s->pc_lim = 1;
+        }
+    }
+    return CTD_OK;
+}
+
+/* Whether c0 + c1 t + c2 t^2 + c3 t^3 stays in [lo, hi] for t in [0, 1]:
+ * its values at the ends and at the roots of its derivative in (0, 1).
+ * Where every cell's do, the limiter never acts on the slice and the
+ * straight-line path skips it; an extremum that rounding put inside the
+ * range by a few ulps leaves a value outside by as little. */
+static int poly_within(const double *c, double lo, double hi)
+{
+    double t[4], qa = 3.0 * c[3], qb = 2.0 * c[2], qc = c[1];
+    int nt = 2, k;
+    t[0] = 0.0;
+    t[1] = 1.0;
+    if (qa != 0.0) {
+        double disc = qb * qb - 4.0 * qa * qc;
+        if (disc >= 0.0) {
+            /* the roots without cancellation: q = -(b + sign(b) sqrt(disc))/2 */
+            double sq = sqrt(disc), qq = -0.5 * (qb + (qb >= 0.0 ? sq : -sq));
+            t[nt++] = qq / qa;
+            if (qq != 0.0)
+                t[nt++] = qc / qq;
+        }
+    } else if (qb != 0.0) {
+        t[nt++] = -qc / qb;
+    }
+    for (k = 0; k < nt; k++) {
+        double x = t[k], v;
+        if (!(x >= 0.0 && x <= 1.0))
+            continue;
+        v = ((c[3] * x + c[2]) * x + c[1]) * x + c[0];
+        if (!(v >= lo && v <= hi))
+            return 0;
+    }
+    return 1;
+}
+
 static void slice_free(slice *s)
 {
     if (s != NULL) {
+        free(s->pc);
+        s->pc = NULL;
         free(s->ax.bucket);
         s->ax.bucket = NULL;
         free(s->ax.wn);
@@ -578,6 +688,21 @@ static inline double warp_of(int warp, double a, double x)
 }
 
 HOT_INLINE void sax_place(const sax *a, double w, sloc *L);
+
+/* On an exact uniform axis: the cell i of warped coordinate w, g = (w -
+ * w0)/dw limited to [0, n - 1], i = floor(g) limited to the last cell, and
+ * the fraction g - i. */
+HOT_INLINE size_t sax_ucell(const sax *a, double w, double *frac)
+{
+    double g = (w - a->w0) * a->inv_dw;
+    size_t i;
+    g = g > 0.0 ? (g < a->gmax ? g : a->gmax) : 0.0;
+    i = (size_t)(long)g;
+    if (i > a->n - 2)
+        i = a->n - 2;
+    *frac = g - (double)i;
+    return i;
+}
 
 /* Absolute coordinate x on a slice's axis, made relative if the axis is,
  * and clamped; sets the axis's clamp bit in *bits when it was clamped. */
@@ -619,25 +744,20 @@ HOT_INLINE void sax_place(const sax *a, double w, sloc *L)
     size_t n = a->n, i;
     double f;
     if (a->exact) {
-        /* g = (w - w0)/dw in [0, n - 1]: cell i = floor(g), and the
-         * weights from g directly (no loads of the nodes) */
-        double g = (w - a->w0) * a->inv_dw;
-        g = g > 0.0 ? (g < a->gmax ? g : a->gmax) : 0.0;
-        i = (size_t)(long)g;
-        if (i > n - 2)
-            i = n - 2;
+        /* the weights from g = (w - w0)/dw directly (no loads of the nodes) */
+        i = sax_ucell(a, w, &f);
         L->i = i;
         if (a->cubic) {
             size_t j0 = i >= 1 ? i - 1 : 0;
             if (j0 > n - 4)
                 j0 = n - 4;
-            /* Lagrange weights on the nodes 0, 1, 2, 3 at u = g - j0 */
+            /* Lagrange weights on the nodes 0, 1, 2, 3 at u = g - j0 =
+             * f + (i - j0), exactly (g - j0 is a multiple of ulp(g) below g) */
             L->j0 = j0;
             L->m = 4;
-            ctd__lagrange4_uniform(g - (double)j0, L->wt);
+            ctd__lagrange4_uniform(f + (double)(i - j0), L->wt);
             return;
         }
-        f = g - (double)i;
         L->j0 = i;
         L->m = 2;
         L->wt[0] = 1.0 - f;
@@ -783,6 +903,11 @@ typedef struct prep {
     double dx_cut;    /* (tan^2/beta^2) beyond which (.)^p > 746: D = 0 */
     int cv_lin2;      /* conv slice: 2 channels, linear, exact uniform,
                          no limiter, identity encodings                 */
+    int cv_cub2;      /* else: 2 channels, exact uniform, per-cell
+                         cubics (slice_poly), uprime identity,
+                         scale identity or ln (cv_ln)                    */
+    int cv_ln;        /* ... scale stored as its ln: the straight-line
+                         path folds it into the lobe's exp              */
     int rn_sq;        /* renorm slices on the warp w = x^2, x >= 0      */
     double rn_lo2, rn_hi2; /* their clamp range, squared                */
     int rn_pos;       /* every renorm slice's pos                       */
@@ -850,7 +975,7 @@ static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *m
         return rc;
     s->g1s = s->rns = s->cvs = NULL;
     s->g1x = s->cvx = NULL;
-    s->g1_fused = s->rn_sq = s->fast = s->cv_lin2 = 0;
+    s->g1_fused = s->rn_sq = s->fast = s->cv_lin2 = s->cv_cub2 = s->cv_ln = 0;
     s->rn_pos = 0;
     s->quick = NULL;
     s->p_gen = s->m.p != 1.0 && s->m.p != 2.0 && s->m.p != 0.5;
@@ -1202,18 +1327,34 @@ HOT_INLINE double sax_warp(const sax *a, double x, unsigned *bits)
  * coordinate w (sax_warp). */
 HOT_INLINE void slice_lin2(const slice *s, double w, double *r0, double *r1)
 {
-    const sax *a = &s->ax;
     const double *v;
-    double g = (w - a->w0) * a->inv_dw, f;
-    size_t i;
-    g = g > 0.0 ? (g < a->gmax ? g : a->gmax) : 0.0;
-    i = (size_t)(long)g;
-    if (i > a->n - 2)
-        i = a->n - 2;
-    f = g - (double)i;
+    double f;
+    size_t i = sax_ucell(&s->ax, w, &f);
     v = s->v + 2 * i;
     *r0 = (1.0 - f) * v[0] + f * v[2];
     *r1 = (1.0 - f) * v[1] + f * v[3];
+}
+
+/* Channels 0 and 1 of a slice with per-cell cubics (slice_poly, cv_cub2)
+ * at warped coordinate w (sax_warp): the cell and t = g - i as in
+ * sax_place's exact branch, Horner, the limiter where some cell needs it
+ * (lim: the slice's pc_lim, held in a local by the caller). */
+HOT_INLINE void slice_cub2(const slice *s, double w, double *r0, double *r1, int lim)
+{
+    const double *pc;
+    double t, x0, x1;
+    size_t i = sax_ucell(&s->ax, w, &t);
+    pc = s->pc + 12 * i;
+    x0 = ((pc[3] * t + pc[2]) * t + pc[1]) * t + pc[0];
+    x1 = ((pc[7] * t + pc[6]) * t + pc[5]) * t + pc[4];
+    if (lim) {
+        x0 = x0 >= pc[8] ? x0 : pc[8];
+        x0 = x0 <= pc[9] ? x0 : pc[9];
+        x1 = x1 >= pc[10] ? x1 : pc[10];
+        x1 = x1 <= pc[11] ? x1 : pc[11];
+    }
+    *r0 = x0;
+    *r1 = x1;
 }
 
 /* slice_value for a one-channel slice (channel 0) on an axis of n >= 2
@@ -1260,7 +1401,9 @@ HOT_INLINE double q_value1(const slice *r, const sloc *L, int cubic, int limit, 
  *  LK_SLICE every lookup a slice, no fallback, one Fresnel index (s->fast);
  *  LK_QUICK LK_SLICE on the layouts of the default and compact sets: G1 on
  *           the fused rational warp, renorm on the x^2 warp when sigma_s > 0,
- *           a cv_lin2 conv slice when diffraction is asked for.  Such a
+ *           a conv slice on an exact uniform axis when diffraction is asked
+ *           for (cv_lin2, or per-cell cubics cv_cub2 with the ln scale folded
+ *           into the lobe's exp).  Such a
  *           specialisation leaves the rare pairs of the edge cases to the
  *           others (returns DEFER, having written nothing): a direction along
  *           the normal, a G1 argument outside the fused range, |h| tiny,
@@ -1498,13 +1641,18 @@ HOT_INLINE int model(const prep *s, const double *wi, const double *wo, double *
                         return DEFER;
             }
             if (quick || (slices && s->cv_lin2)) {
+                /* quick: cv_lin2 or cv_cub2 (choose_paths) */
+                const int cub = quick && s->cv_cub2, clim = cv->pc_lim;
                 double wv[WB];
                 QUICK_UNROLL for (q = 0; q < nb; q++)
                     wv[q] = quick || dv[q] ? sax_warp(&cv->ax, w[q].B * cd, &cb) : 0.0;
                 QUICK_UNROLL for (q = 0; q < nb; q++)
                     if (quick || dv[q]) {
                         c_any = 1;
-                        slice_lin2(cv, wv[q], &r0[q], &r1[q]);
+                        if (cub)
+                            slice_cub2(cv, wv[q], &r0[q], &r1[q], clim);
+                        else
+                            slice_lin2(cv, wv[q], &r0[q], &r1[q]);
                     }
             } else if (slices) {
                 for (q = 0; q < nb; q++)
@@ -1527,14 +1675,22 @@ HOT_INLINE int model(const prep *s, const double *wi, const double *wo, double *
             QUICK_UNROLL for (q = 0; q < nb; q++)
                 iT[q] = quick || dv[q] ? 1.0 / T[q] : 0.0;
             /* (1 + 4 uprime^2 sin^2 theta_h)^cexp as e^(cexp ln(.)), in two
-             * phases (the direct convolution gives C itself) */
+             * phases (the direct convolution gives C itself); the
+             * straight-line path on a scale stored as ln s takes
+             * C = e^(ln s + cexp ln(.)), one exp for the decoding and the
+             * power (the same to rounding: a few ulps of |ln C|) */
             QUICK_UNROLL for (q = 0; q < nb; q++)
                 C[q] = (quick || dv[q]) && (slices || !direct[q])
                            ? s->cexp * log(1.0 + 4.0 * r1[q] * r1[q] * sh2)
                            : (dv[q] ? r0[q] : 0.0);
-            QUICK_UNROLL for (q = 0; q < nb; q++)
-                if ((quick || dv[q]) && (slices || !direct[q]))
-                    C[q] = r0[q] * ctd__fexp(C[q]);
+            if (quick && s->cv_ln) {
+                QUICK_UNROLL for (q = 0; q < nb; q++)
+                    C[q] = ctd__fexp(r0[q] + C[q]);
+            } else {
+                QUICK_UNROLL for (q = 0; q < nb; q++)
+                    if ((quick || dv[q]) && (slices || !direct[q]))
+                        C[q] = r0[q] * ctd__fexp(C[q]);
+            }
         }
         QUICK_UNROLL for (q = 0; q < nb; q++) {
             double Fq = spectral ? Fs[q] : F, v, d;
@@ -1585,7 +1741,8 @@ static void choose_paths(prep *s)
               s->g1s != NULL && (!s->need_t || (s->rns != NULL && s->t.renorm != NULL)) &&
               (!s->need_conv || (s->cvs != NULL && s->t.conv != NULL));
     s->quick = s->fast && s->g1_fused && (!s->need_t || (s->rn_sq && s->rns[0].ax.n >= 2)) &&
-                       (!s->need_conv || s->cv_lin2) && s->nw <= QUICK_MAX && s->wc != NULL
+                       (!s->need_conv || s->cv_lin2 || s->cv_cub2) && s->nw <= QUICK_MAX &&
+                       s->wc != NULL
                    ? quick[s->nw - 1]
                    : NULL;
 }
@@ -1878,6 +2035,13 @@ int ctd__brdf_plan_make(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
             s->cv_lin2 = c->nch == 2 && !c->limit && c->enc[0] == CTD_ENC_IDENTITY &&
                          c->enc[1] == CTD_ENC_IDENTITY && c->ax.exact && !c->ax.cubic &&
                          c->ax.n >= 2;
+            /* the shipped tables' kind (cubic u uniform in log(u + a), the
+             * limiter, ln scale), or any other exact uniform u axis */
+            if (!s->cv_lin2 && (rc = slice_poly(&p->cvs)) != CTD_OK)
+                goto fail;
+            s->cv_cub2 = !s->cv_lin2 && c->pc != NULL && c->enc[1] == CTD_ENC_IDENTITY &&
+                         (c->enc[0] == CTD_ENC_IDENTITY || c->enc[0] == CTD_ENC_LOG);
+            s->cv_ln = s->cv_cub2 && c->enc[0] == CTD_ENC_LOG;
         }
     }
     /* x >= 746^(1/p) (1 + 1e-6) gives x^p >= 746 (1 + 1e-6)^p, above 746
@@ -1988,6 +2152,8 @@ static int lane_prep(prep *s, const ctd_brdf_plan *plan, const ctd_material *m,
     s->rns = same_bl && same_c ? P->rns : NULL;
     s->cvs = same_p && same_beta && same_c ? P->cvs : NULL;
     s->cv_lin2 = s->cvs != NULL && P->cv_lin2;
+    s->cv_cub2 = s->cvs != NULL && P->cv_cub2;
+    s->cv_ln = s->cv_cub2 && P->cv_ln;
     /* the others at the lane's coordinates along the plan's slice axes
      * (none under CTD_FALLBACK_DIRECT: the typed lookups then) */
     s->g1x = s->cvx = NULL;
