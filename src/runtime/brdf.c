@@ -42,7 +42,8 @@
  * decoded.  So g1 at the material's p is a slice along t, renorm at
  * (b/lambda_j, c) one slice along sin theta per wavelength, and conv at the
  * material's (p, beta, c) one slice along u; a lookup is then one warp, one
- * cell index and one interpolation.  The cubic rule of spec 7.2 factors the
+ * cell index and one interpolation, located on the table's own axis
+ * through runtime/axis.h, as the table's lookups locate it.  The cubic rule of spec 7.2 factors the
  * same way: the tensor sum over the fixed axes' Lagrange stencils gives V_k,
  * the free axis keeps its four-node stencil, and the limiter's range (min
  * and max of the stored values over the whole stencil) is precomputed per
@@ -314,24 +315,22 @@ static int load_tables(const ctd_brdf_tables *src, ctd_brdf_tables *t, int need_
 
 /* ---- one-dimensional slices of a table ------------------------------------ */
 
-/* The free axis of a slice: clamp range, warp, warped nodes, stencils. */
+/* The free axis of a slice: the table's own axis (runtime/axis.h: warped
+ * nodes, cells, stencils; the plan's tables outlive it), the clamp range of
+ * its stored coordinate and, for a relative axis, the fixed 1/f; a few of
+ * the axis's fields copied, for the paths that test them on every call. */
 typedef struct sax {
+    const ctd__axis_impl *ax;
     size_t n;
     int warp;
     double warp_a;
     double lo, hi;     /* clamp range of the stored coordinate          */
     int rel;           /* relative axis: stored coordinate = x / f      */
     double inv_rel_f;  /* 1 / f                                         */
-    int uniform;       /* wn equally spaced (to 1e-6 of a step)         */
-    int exact;         /* ... to 1e-12 of a step: cell position computed */
-    double w0, inv_dw, gmax; /* gmax = n - 1                            */
+    int exact;         /* ax->uniform: nodes uniform in w to 1e-12 of a
+                          step, cell and weights computed from w        */
     unsigned bit;      /* clamp bit of this axis in the table           */
-    int cubic;         /* interpolation order 3 with n >= 4 nodes       */
-    double *wn;        /* n warped nodes                                */
-    double *iw;        /* n - 1 inverse cell widths 1 / (wn[i+1] - wn[i]) */
-    double *ild;       /* cubic: 4 (n - 1) inverse Lagrange denominators */
-    size_t nb;         /* non-uniform axes: nb buckets uniform in w, each */
-    size_t *bucket;    /* holding the cell of its lower edge              */
+    int cubic;         /* ax->cubic: order 3 with n >= 4 nodes          */
 } sax;
 
 /* Position on a slice's axis: stencil of m nodes from j0 with weights wt,
@@ -361,110 +360,117 @@ typedef struct slice {
     int pc_lim;        /* some cell's cubic leaves its limiter's range    */
 } slice;
 
-/* Builds the slice of table t along axis sd with every other axis d at
- * coords[d] (absolute coordinates, as for ctd_table_eval), keeping the
- * channels ch[0..nch-1].  CTD_E_UNSUPPORTED when the table is not one the
- * slice reproduces (a fixed axis relative to the free one). */
 #define MAX_COMBOS 64 /* 4^3 stencil points of three fixed cubic axes */
-static int slice_build(slice *s, const ctd_table *t, int sd, const double *coords,
-                       const int *ch, int nch)
+
+/* Every combination of the stencils of table t's axes other than sd at
+ * coords (absolute coordinates, as for ctd_table_eval; clamped as in a
+ * lookup, relative axes divided by their factor): the products of the
+ * weights cw[q] and the value offsets coff[q], q < *nc, the last axis
+ * fastest, and the clamp bits of those coordinates (*bits).
+ * CTD_E_UNSUPPORTED for what a slice along sd cannot reproduce (a fixed
+ * axis relative to sd) and for more than MAX_COMBOS points. */
+static int fixed_stencils(const ctd_table *t, int sd, const double *coords, double *cw,
+                          size_t *coff, int *nc, unsigned *bits)
 {
-    ctd_axis ax[CTD_MAX_RANK] = {{0}};
-    ctd__stencil st[CTD_MAX_RANK]; /* of the fixed axes, as ctd__eval_cubic builds them */
-    size_t stride[CTD_MAX_RANK], coff[MAX_COMBOS], n, k, ncell, q, nc = 1;
-    double cw[MAX_COMBOS], *cmin, *cmax;
-    int rank = ctd_table_rank(t), tnch = ctd_table_nchannels(t), d, c;
-    sax *a = &s->ax;
-
-    memset(s, 0, sizeof *s);
-    if (rank < 1 || rank > CTD_MAX_RANK || sd < 0 || sd >= rank || tnch < 1 ||
-        nch < 1 || nch > 2)
-        return CTD_E_UNSUPPORTED;
-    for (d = 0; d < rank; d++) {
-        if (ctd_table_axis(t, d, &ax[d]) != CTD_OK || ax[d].n < 1)
-            return CTD_E_UNSUPPORTED;
-        if (ax[d].interp == 3)
-            s->limit = 1;
-        if (ax[d].rel_n > 0 && (ax[d].rel_axis < 0 || ax[d].rel_axis >= rank ||
-                                ax[d].rel_axis == d || (d != sd && ax[d].rel_axis == sd)))
-            return CTD_E_UNSUPPORTED;
-    }
-    for (c = 0; c < nch; c++) {
-        if (ch[c] < 0 || ch[c] >= tnch || (s->enc[c] = ctd_table_encoding(t, ch[c])) < 0)
-            return CTD_E_UNSUPPORTED;
-    }
-    stride[rank - 1] = (size_t)tnch;
-    for (d = rank - 2; d >= 0; d--)
-        stride[d] = stride[d + 1] * ax[d + 1].n;
-
-    /* The stencil of every fixed coordinate, clamped as in a lookup. */
-    for (d = 0; d < rank; d++) {
+    ctd__stencil st[CTD_MAX_RANK];
+    int d, n = 1;
+    *bits = 0;
+    for (d = 0; d < t->rank; d++) {
+        const ctd__axis_impl *a = &t->axes[d];
         double x = coords[d];
         if (d == sd)
             continue;
-        if (ax[d].rel_n > 0)
-            x /= ctd__rel_factor(&t->axes[d], coords[ax[d].rel_axis]);
-        if (!(x >= ax[d].clamp_lo)) {
-            x = ax[d].clamp_lo;
-            s->fixed_bits |= 1u << d;
-        } else if (x > ax[d].clamp_hi) {
-            x = ax[d].clamp_hi;
-            s->fixed_bits |= 1u << d;
+        if (a->rel_n > 0) {
+            if (a->rel_axis == sd)
+                return CTD_E_UNSUPPORTED;
+            x /= ctd__rel_factor(a, coords[a->rel_axis]);
         }
-        ctd__axis_stencil(&t->axes[d], x, &st[d]);
-        nc *= (size_t)st[d].m;
+        if (!(x >= a->clamp_lo)) {
+            x = a->clamp_lo;
+            *bits |= 1u << d;
+        } else if (x > a->clamp_hi) {
+            x = a->clamp_hi;
+            *bits |= 1u << d;
+        }
+        ctd__axis_stencil(a, x, &st[d]);
+        n *= st[d].m;
     }
-    if (nc > MAX_COMBOS)
+    if (n > MAX_COMBOS)
         return CTD_E_UNSUPPORTED;
-    /* Every combination of the fixed stencils: weight and offset. */
-    for (q = 0; q < nc; q++) {
-        size_t r = q, off = 0;
-        double w = 1.0;
-        for (d = rank - 1; d >= 0; d--) {
-            size_t e;
-            if (d == sd)
-                continue;
-            e = r % (size_t)st[d].m;
-            r /= (size_t)st[d].m;
-            w *= st[d].wt[e];
-            off += (st[d].j0 + e) * stride[d];
-        }
-        cw[q] = w;
-        coff[q] = off;
+    /* the tensor product, one axis at a time from the last (no divisions):
+     * cw = ((1 wt_(rank-1)) wt_(rank-2)) ... */
+    cw[0] = 1.0;
+    coff[0] = 0;
+    n = 1;
+    for (d = t->rank - 1; d >= 0; d--) {
+        int e, k, n0 = n;
+        if (d == sd)
+            continue;
+        for (e = st[d].m - 1; e >= 0; e--)
+            for (k = 0; k < n0; k++) {
+                cw[e * n0 + k] = cw[k] * st[d].wt[e];
+                coff[e * n0 + k] = coff[k] + (st[d].j0 + (size_t)e) * t->stride[d];
+            }
+        n = n0 * st[d].m;
     }
+    *nc = n;
+    return CTD_OK;
+}
 
-    n = ax[sd].n;
+/* Builds the slice of table t along axis sd with every other axis d at
+ * coords[d] (absolute coordinates, as for ctd_table_eval), keeping the
+ * channels ch[0..nch-1].  CTD_E_UNSUPPORTED when the table is not one the
+ * slice reproduces (fixed_stencils). */
+static int slice_build(slice *s, const ctd_table *t, int sd, const double *coords,
+                       const int *ch, int nch)
+{
+    const ctd__axis_impl *x;
+    size_t coff[MAX_COMBOS], n, k, ncell, stride;
+    double cw[MAX_COMBOS], *cmin, *cmax;
+    int nc, q, c, rc;
+    sax *a = &s->ax;
+
+    memset(s, 0, sizeof *s);
+    if (sd < 0 || sd >= t->rank || nch < 1 || nch > 2)
+        return CTD_E_UNSUPPORTED;
+    for (c = 0; c < nch; c++) {
+        if (ch[c] < 0 || ch[c] >= t->nch || (s->enc[c] = ctd_table_encoding(t, ch[c])) < 0)
+            return CTD_E_UNSUPPORTED;
+    }
+    if ((rc = fixed_stencils(t, sd, coords, cw, coff, &nc, &s->fixed_bits)) != CTD_OK)
+        return rc;
+    x = &t->axes[sd];
+    stride = t->stride[sd];
+    n = x->n;
     ncell = n > 1 ? n - 1 : 1;
-    a->cubic = ax[sd].interp == 3 && n >= 4;
-    /* wn[n], iw[n], v[n nch], clo/chi[n nch] each (per node, then per
-     * cell), ild[4 ncell] */
-    a->wn = malloc(sizeof(double) * (2 * n + 3 * n * (size_t)nch + 4 * ncell));
+    s->limit = t->any_cubic;
+    /* v[n nch], clo/chi[n nch] each (per node, then per cell) */
+    s->v = malloc(sizeof(double) * 3 * n * (size_t)nch);
     cmin = malloc(sizeof(double) * 2 * ncell * (size_t)nch);
-    if (a->wn == NULL || cmin == NULL) {
+    if (s->v == NULL || cmin == NULL) {
         free(cmin);
         return CTD_E_NOMEM;
     }
     cmax = cmin + ncell * (size_t)nch;
-    a->iw = a->wn + n;
-    s->v = a->iw + n;
     s->clo = s->v + n * (size_t)nch;
     s->chi = s->clo + n * (size_t)nch;
-    a->ild = s->chi + n * (size_t)nch;
     s->nch = nch;
+    a->ax = x;
     a->n = n;
-    a->warp = ax[sd].warp;
-    a->warp_a = ax[sd].warp_a;
-    a->lo = ax[sd].clamp_lo;
-    a->hi = ax[sd].clamp_hi;
+    a->warp = x->warp;
+    a->warp_a = x->warp_a;
+    a->lo = x->clamp_lo;
+    a->hi = x->clamp_hi;
     a->bit = 1u << sd;
-    a->rel = ax[sd].rel_n > 0;
-    a->inv_rel_f = a->rel ? 1.0 / ctd__rel_factor(&t->axes[sd], coords[ax[sd].rel_axis]) : 1.0;
+    a->rel = x->rel_n > 0;
+    a->inv_rel_f = a->rel ? 1.0 / ctd__rel_factor(x, coords[x->rel_axis]) : 1.0;
+    a->cubic = x->cubic;
+    a->exact = x->uniform && n >= 2;
     for (k = 0; k < n; k++) {
-        a->wn[k] = ctd__warp(a->warp, a->warp_a, ax[sd].nodes[k]);
         for (c = 0; c < nch; c++) {
             double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
             for (q = 0; q < nc; q++) {
-                double v = ctd__value(t, coff[q] + k * stride[sd] + (size_t)ch[c]);
+                double v = ctd__value(t, coff[q] + k * stride + (size_t)ch[c]);
                 sum += cw[q] * v;
                 lo = v < lo ? v : lo;
                 hi = v > hi ? v : hi;
@@ -474,27 +480,9 @@ static int slice_build(slice *s, const ctd_table *t, int sd, const double *coord
             s->chi[k * (size_t)nch + (size_t)c] = hi;
         }
     }
-    for (k = 0; k + 1 < n; k++) {
-        double dw = a->wn[k + 1] - a->wn[k];
-        a->iw[k] = dw > 0.0 ? 1.0 / dw : 0.0; /* 0: a cell that rounding collapsed */
-    }
-    /* Per cell: the stencil along the free axis, its Lagrange denominators
-     * and the limiter range over the whole stencil (free x fixed). */
+    /* Per cell: the limiter range over its whole stencil (free x fixed). */
     for (k = 0; k < ncell; k++) {
-        size_t j0 = k, m = n > 1 ? 2 : 1, j, e;
-        if (a->cubic) {
-            j0 = k >= 1 ? k - 1 : 0;
-            if (j0 > n - 4)
-                j0 = n - 4;
-            m = 4;
-            for (j = 0; j < 4; j++) {
-                double den = 1.0;
-                for (e = 0; e < 4; e++)
-                    if (e != j)
-                        den *= a->wn[j0 + j] - a->wn[j0 + e];
-                a->ild[4 * k + j] = 1.0 / den;
-            }
-        }
+        size_t j0 = a->cubic ? ctd__stencil_j0(x, k) : k, m = a->cubic ? 4 : (n > 1 ? 2 : 1), j;
         for (c = 0; c < nch; c++) {
             double lo = HUGE_VAL, hi = -HUGE_VAL;
             for (j = j0; j < j0 + m; j++) {
@@ -513,43 +501,6 @@ static int slice_build(slice *s, const ctd_table *t, int sd, const double *coord
     for (k = 0; k < (s->limit ? ncell : n); k++)
         if (!((s->limit ? s->clo : s->v)[k * (size_t)nch] >= 0.0))
             s->pos = 0;
-    if (n >= 2) {
-        double dw = (a->wn[n - 1] - a->wn[0]) / (double)(n - 1);
-        a->uniform = dw > 0.0 && fin(dw);
-        for (k = 0; k < n && a->uniform; k++)
-            if (!(fabs(a->wn[k] - (a->wn[0] + (double)k * dw)) <= 1e-6 * dw))
-                a->uniform = 0;
-        /* exact: uniform to 1e-12 of a step, so that the position in the
-         * cell, (w - w0)/dw - i, equals (w - w_i)/(w_{i+1} - w_i) to within
-         * 1e-12, and the interpolated value to within 1e-12 of the
-         * neighbours' difference: the rounding of w itself (generated
-         * tables hold w(w^-1(uniform)), off by a few ulps) */
-        a->exact = a->uniform;
-        for (k = 0; k < n && a->exact; k++)
-            if (!(fabs(a->wn[k] - (a->wn[0] + (double)k * dw)) <= 1e-12 * dw))
-                a->exact = 0;
-        a->w0 = a->wn[0];
-        a->inv_dw = a->uniform ? 1.0 / dw : 0.0;
-        a->gmax = (double)(n - 1);
-        if (!a->uniform && dw > 0.0 && fin(dw)) {
-            /* Cell search without a data-dependent binary search: 4n
-             * buckets of width bw in w; bucket b starts in cell bucket[b],
-             * and a short forward scan finds the cell. */
-            size_t b, cell = 0, nb = 4 * n;
-            double bw = (a->wn[n - 1] - a->wn[0]) / (double)nb;
-            a->bucket = malloc(sizeof(size_t) * (nb + 1));
-            if (a->bucket == NULL)
-                return CTD_E_NOMEM;
-            for (b = 0; b <= nb; b++) {
-                double lo = a->wn[0] + (double)b * bw;
-                while (cell + 2 < n && a->wn[cell + 1] <= lo)
-                    cell++;
-                a->bucket[b] = cell;
-            }
-            a->nb = nb;
-            a->inv_dw = 1.0 / bw;
-        }
-    }
     return CTD_OK;
 }
 
@@ -656,52 +607,9 @@ static void slice_free(slice *s)
 {
     if (s != NULL) {
         free(s->pc);
-        s->pc = NULL;
-        free(s->ax.bucket);
-        s->ax.bucket = NULL;
-        free(s->ax.wn);
-        s->ax.wn = s->ax.iw = s->ax.ild = s->v = s->clo = s->chi = NULL;
+        free(s->v);
+        s->pc = s->v = s->clo = s->chi = NULL;
     }
-}
-
-/* w(x): the warps a generated table uses inline, the others through
- * ctd__warp (the same expressions, so the same values). */
-static inline double warp_of(int warp, double a, double x)
-{
-    switch (warp) {
-    case CTD_WARP_LINEAR:
-        return x;
-    case CTD_WARP_LOG:
-        return log(x + a);
-    case CTD_WARP_RATIONAL:
-        if (x < HUGE_VAL)
-            return x / (x + a);
-        break;
-    case CTD_WARP_POW:
-        if (a == 2.0)
-            return x * x;
-        break;
-    default:
-        break;
-    }
-    return ctd__warp(warp, a, x);
-}
-
-HOT_INLINE void sax_place(const sax *a, double w, sloc *L);
-
-/* On an exact uniform axis: the cell i of warped coordinate w, g = (w -
- * w0)/dw limited to [0, n - 1], i = floor(g) limited to the last cell, and
- * the fraction g - i. */
-HOT_INLINE size_t sax_ucell(const sax *a, double w, double *frac)
-{
-    double g = (w - a->w0) * a->inv_dw;
-    size_t i;
-    g = g > 0.0 ? (g < a->gmax ? g : a->gmax) : 0.0;
-    i = (size_t)(long)g;
-    if (i > a->n - 2)
-        i = a->n - 2;
-    *frac = g - (double)i;
-    return i;
 }
 
 /* Absolute coordinate x on a slice's axis, made relative if the axis is,
@@ -720,11 +628,62 @@ HOT_INLINE double sax_clamp(const sax *a, double x, unsigned *bits)
     return x;
 }
 
+/* On an exact uniform axis: the cell i of warped coordinate w and the
+ * fraction g - i, g = (w - w0)/dw (axis.h's ctd__uniform_cell). */
+HOT_INLINE size_t sax_ucell(const sax *a, double w, double *frac)
+{
+    return ctd__uniform_cell(a->ax, w, frac);
+}
+
+/* The stencil at warped coordinate w of a clamped x on an axis of n >= 2
+ * nodes, through axis.h: on exact uniform axes the cell and the weights
+ * from g = (w - w0)/dw (no loads of the nodes); elsewhere w limited to the
+ * nodes, its cell (buckets, or bisection) and the fraction, or the cubic
+ * stencil with its reciprocal Lagrange denominators.  L->i is the cell
+ * (the limiter's), L->j0 the stencil's first node. */
+HOT_INLINE void sax_place(const sax *a, double w, sloc *L)
+{
+    const ctd__axis_impl *x = a->ax;
+    size_t i;
+    double f;
+    if (a->exact) {
+        i = sax_ucell(a, w, &f);
+        if (a->cubic) {
+            size_t j0 = ctd__stencil_j0(x, i);
+            /* Lagrange weights on the nodes 0, 1, 2, 3 at u = g - j0 =
+             * f + (i - j0), exactly (g - j0 is a multiple of ulp(g) below g) */
+            L->i = i;
+            L->j0 = j0;
+            L->m = 4;
+            ctd__lagrange4_uniform(f + (double)(i - j0), L->wt);
+            return;
+        }
+    } else {
+        w = ctd__in_nodes(x, w);
+        i = ctd__cell_of_w(x, w, &f);
+        if (a->cubic) {
+            /* i is w's cell (walked to it): no refit to check for */
+            ctd__stencil st;
+            (void)ctd__cubic_stencil_k(x, i, w, &st, 0);
+            L->i = st.j0 + (size_t)st.cell;
+            L->j0 = st.j0;
+            L->m = 4;
+            memcpy(L->wt, st.wt, sizeof L->wt);
+            return;
+        }
+        f = ctd__cell_frac(x, i, w);
+    }
+    L->i = L->j0 = i;
+    L->m = 2;
+    L->wt[0] = 1.0 - f;
+    L->wt[1] = f;
+    L->wt[2] = L->wt[3] = 0.0; /* unused; keeps every weight defined */
+}
+
 /* Stencil of absolute coordinate x on a slice's axis; sets the axis's clamp
  * bit in *bits when x was clamped. */
 HOT_INLINE void sax_locate(const sax *a, double x, sloc *L, unsigned *bits)
 {
-    double w;
     x = sax_clamp(a, x, bits);
     if (a->n == 1) {
         L->i = L->j0 = 0;
@@ -733,100 +692,7 @@ HOT_INLINE void sax_locate(const sax *a, double x, sloc *L, unsigned *bits)
         L->wt[1] = L->wt[2] = L->wt[3] = 0.0;
         return;
     }
-    w = warp_of(a->warp, a->warp_a, x);
-    sax_place(a, w, L);
-}
-
-/* The stencil at warped coordinate w of a clamped x on an axis of n >= 2
- * nodes. */
-HOT_INLINE void sax_place(const sax *a, double w, sloc *L)
-{
-    size_t n = a->n, i;
-    double f;
-    if (a->exact) {
-        /* the weights from g = (w - w0)/dw directly (no loads of the nodes) */
-        i = sax_ucell(a, w, &f);
-        L->i = i;
-        if (a->cubic) {
-            size_t j0 = i >= 1 ? i - 1 : 0;
-            if (j0 > n - 4)
-                j0 = n - 4;
-            /* Lagrange weights on the nodes 0, 1, 2, 3 at u = g - j0 =
-             * f + (i - j0), exactly (g - j0 is a multiple of ulp(g) below g) */
-            L->j0 = j0;
-            L->m = 4;
-            ctd__lagrange4_uniform(f + (double)(i - j0), L->wt);
-            return;
-        }
-        L->j0 = i;
-        L->m = 2;
-        L->wt[0] = 1.0 - f;
-        L->wt[1] = f;
-        L->wt[2] = L->wt[3] = 0.0; /* unused; keeps every weight defined */
-        return;
-    }
-    if (a->uniform) {
-        double g = (w - a->w0) * a->inv_dw;
-        /* via long: x86-64 has no direct double -> unsigned conversion */
-        i = g > 0.0 ? (g < (double)(n - 2) ? (size_t)(long)g : n - 2) : 0;
-        if (i > 0 && w < a->wn[i])
-            i--;
-        else if (i + 2 < n && w >= a->wn[i + 1])
-            i++;
-    } else if (a->bucket != NULL) {
-        double g = (w - a->w0) * a->inv_dw;
-        size_t b = g > 0.0 ? (g < (double)a->nb ? (size_t)(long)g : a->nb) : 0;
-        i = a->bucket[b];
-        while (i > 0 && w < a->wn[i]) /* rounding of g at a bucket edge */
-            i--;
-        while (i + 2 < n && w >= a->wn[i + 1])
-            i++;
-    } else {
-        size_t lo = 0, hi = n - 1;
-        while (hi - lo > 1) {
-            size_t mid = lo + (hi - lo) / 2;
-            if (a->wn[mid] <= w)
-                lo = mid;
-            else
-                hi = mid;
-        }
-        i = lo;
-    }
-    L->i = i;
-    if (a->cubic) {
-        /* Lagrange weights prod_{k != j} (w - w_k) / prod_{k != j} (w_j - w_k) */
-        const double *wn, *ild = a->ild + 4 * i;
-        double d0, d1, d2, d3;
-        size_t j0 = i >= 1 ? i - 1 : 0;
-        if (j0 > n - 4)
-            j0 = n - 4;
-        if (w < a->wn[0])
-            w = a->wn[0];
-        if (w > a->wn[n - 1])
-            w = a->wn[n - 1];
-        wn = a->wn + j0;
-        d0 = w - wn[0];
-        d1 = w - wn[1];
-        d2 = w - wn[2];
-        d3 = w - wn[3];
-        L->j0 = j0;
-        L->m = 4;
-        L->wt[0] = d1 * d2 * d3 * ild[0];
-        L->wt[1] = d0 * d2 * d3 * ild[1];
-        L->wt[2] = d0 * d1 * d3 * ild[2];
-        L->wt[3] = d0 * d1 * d2 * ild[3];
-        return;
-    }
-    f = (w - a->wn[i]) * a->iw[i];
-    if (!(f >= 0.0))
-        f = 0.0;
-    if (f > 1.0)
-        f = 1.0;
-    L->j0 = i;
-    L->m = 2;
-    L->wt[0] = 1.0 - f;
-    L->wt[1] = f;
-    L->wt[2] = L->wt[3] = 0.0;
+    sax_place(a, ctd__axis_warp(a->ax, x), L);
 }
 
 /* The channel's decoding, the lookup's own (ctd__decode_inline: LOG1M
@@ -1032,55 +898,20 @@ typedef struct lfix {
 static int lfix_build(lfix *f, const slice *sl, const ctd_table *t, int sd,
                       const double *coords, const int *ch)
 {
-    ctd__stencil st[CTD_MAX_RANK];
-    int rank = t->rank, d;
-    size_t nc = 1;
     f->sl = sl;
     f->t = t;
     f->stride = t->stride[sd];
-    f->bits = 0;
     f->ch[0] = ch[0];
     f->ch[1] = sl->nch > 1 ? ch[1] : ch[0];
     f->rel_scale = 1.0;
     if (t->axes[sd].rel_n > 0)
         f->rel_scale = 1.0 / ctd__rel_factor(&t->axes[sd], coords[t->axes[sd].rel_axis]) /
                        sl->ax.inv_rel_f;
-    for (d = 0; d < rank; d++) {
-        const ctd__axis_impl *a = &t->axes[d];
-        double x = coords[d];
-        if (d == sd)
-            continue;
-        if (a->rel_n > 0)
-            x /= ctd__rel_factor(a, coords[a->rel_axis]);
-        if (!(x >= a->clamp_lo)) {
-            x = a->clamp_lo;
-            f->bits |= 1u << d;
-        } else if (x > a->clamp_hi) {
-            x = a->clamp_hi;
-            f->bits |= 1u << d;
-        }
-        ctd__axis_stencil(a, x, &st[d]);
-        nc *= (size_t)st[d].m;
-    }
-    if (nc > MAX_COMBOS || !fin(f->rel_scale))
+    if (!fin(f->rel_scale))
         return CTD_E_UNSUPPORTED;
-    /* the tensor product, one fixed axis at a time (no divisions) */
-    f->nc = 1;
-    f->cw[0] = 1.0;
-    f->coff[0] = 0;
-    for (d = 0; d < rank; d++) {
-        int e, k, n0 = f->nc;
-        if (d == sd)
-            continue;
-        for (e = st[d].m - 1; e >= 0; e--)
-            for (k = 0; k < n0; k++) {
-                f->cw[e * n0 + k] = f->cw[k] * st[d].wt[e];
-                f->coff[e * n0 + k] = f->coff[k] + (st[d].j0 + (size_t)e) * t->stride[d];
-            }
-        f->nc = n0 * st[d].m;
-    }
-    return CTD_OK;
+    return fixed_stencils(t, sd, coords, f->cw, f->coff, &f->nc, &f->bits);
 }
+
 
 /* The slice's channels (1 or 2) of an lfix at absolute coordinate x of
  * the free axis, into out; the free axis's clamp bit added to *bits. */
@@ -1320,7 +1151,7 @@ static double epd_pow(double x, double p)
 HOT_INLINE double sax_warp(const sax *a, double x, unsigned *bits)
 {
     x = sax_clamp(a, x, bits);
-    return a->warp == CTD_WARP_LOG ? ctd__flog(x + a->warp_a) : warp_of(a->warp, a->warp_a, x);
+    return a->warp == CTD_WARP_LOG ? ctd__flog(x + a->warp_a) : ctd__axis_warp(a->ax, x);
 }
 
 /* Channels 0 and 1 of a two-channel linear slice (cv_lin2) at warped
