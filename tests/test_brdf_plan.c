@@ -874,26 +874,84 @@ static ctd_table *spiky_conv(void)
     return t;
 }
 
+/* Lanes with their own beta, p and c (every third keeping the plan's) on a
+ * plan of nw wavelengths wl over tables t against ctd_brdf_eval, 1e-12
+ * relative, identical clamp bits and statuses. */
+static void lanes_vs_eval(const ctd_brdf_tables *t, const ctd_material *m, size_t nw,
+                          const double *wl)
+{
+    enum { NL = 300, NWL = 8 };
+    static double lwi[3][NL], lwo[3][NL], lbeta[NL], lp[NL], lc[NL], lout[NL * NWL];
+    static int lst[NL];
+    static unsigned lcl[NL];
+    ctd_brdf_plan *plan = NULL;
+    ctd_brdf_lanes L;
+    size_t j;
+    int n, d;
+    assert_true(nw <= NWL);
+    memset(&L, 0, sizeof L);
+    L.size = sizeof L;
+    L.n = NL;
+    L.dtype = CTD_F64;
+    for (n = 0; n < NL; n++) {
+        double wi[3], wo[3];
+        random_pair(n, 4, wi, wo);
+        for (d = 0; d < 3; d++) {
+            lwi[d][n] = wi[d];
+            lwo[d][n] = wo[d];
+        }
+        lbeta[n] = n % 3 == 0 ? m->beta : 0.04 + 0.4 * rnd();
+        lp[n] = n % 3 == 1 ? m->p : 1.1 + 0.8 * rnd();
+        lc[n] = n % 3 == 2 ? m->c : 1.1 + 2.5 * rnd();
+    }
+    for (d = 0; d < 3; d++) {
+        L.wi[d] = lwi[d];
+        L.wo[d] = lwo[d];
+    }
+    L.beta = lbeta;
+    L.p = lp;
+    L.c = lc;
+    assert_ok(ctd_brdf_plan_create(&plan, t, m, nw, wl, CTD_LOBE_ALL));
+    assert_ok(ctd_brdf_plan_eval_lanes(plan, &L, lout, lst, lcl));
+    for (n = 0; n < NL; n++) {
+        ctd_material mi = *m;
+        double wi[3], wo[3], ref[NWL];
+        unsigned cr = 0;
+        for (d = 0; d < 3; d++) {
+            wi[d] = lwi[d][n];
+            wo[d] = lwo[d][n];
+        }
+        mi.beta = lbeta[n];
+        mi.p = lp[n];
+        mi.c = lc[n];
+        assert_int_equal(lst[n], CTD_OK);
+        assert_ok(ctd_brdf_eval(t, &mi, wi, wo, nw, wl, CTD_LOBE_ALL, ref, &cr));
+        assert_int_equal(lcl[n], cr);
+        for (j = 0; j < nw; j++)
+            assert_close(lout[n * nw + j], ref[j], 1e-300, 1e-12);
+    }
+    ctd_brdf_plan_free(plan);
+}
+
 /* Plans on spiky_conv: the straight-line path against the general one and
  * against ctd_brdf_eval (the typed lookups, ctd_conv_lookup's own cubic
  * rule and limiter), 1e-12 relative with identical clamp bits, at random
  * pairs (u = b/lambda cos theta_d sweeps the spikes and clamps beyond 3)
  * for materials inside the table and clamping on p, beta and c; and
  * per-lane materials (ctd_brdf_plan_eval_lanes: beta, p, c per lane, the
- * table read at each lane's coordinates) against ctd_brdf_eval. */
+ * table read at each lane's coordinates, the wavelengths' u stencils
+ * together) against ctd_brdf_eval, with 3 wavelengths and with 8 from 0.3
+ * to 30 um, whose stencils spread over more nodes than are formed at once
+ * (the lookup per wavelength then). */
 static void test_plan_conv_limiter(void **state)
 {
-    enum { NL = 300 };
-    static double lwi[3][NL], lwo[3][NL], lbeta[NL], lp[NL], lc[NL], lout[NL * NW];
-    static int lst[NL];
-    static unsigned lcl[NL];
+    static const double wide[8] = {0.3, 0.6, 1.2, 2.4, 4.8, 9.6, 19.2, 30.0};
     ctd_table *cv = spiky_conv();
     ctd_brdf_tables t = SET[1];
     ctd_material mats[4];
     ctd_brdf_plan *plan = NULL;
-    ctd_brdf_lanes L;
     unsigned seen = 0;
-    int im, n, j, d;
+    int im, n, j;
     (void)state;
     t.conv = cv;
     mats[0] = base(0.15, 1.5, 0.02, 1.5, 2.5);
@@ -919,49 +977,8 @@ static void test_plan_conv_limiter(void **state)
         plan = NULL;
     }
     assert_true((seen & CTD_BRDF_CONV) != 0);
-    /* lanes: every third keeps the plan's beta, p or c */
-    memset(&L, 0, sizeof L);
-    L.size = sizeof L;
-    L.n = NL;
-    L.dtype = CTD_F64;
-    for (n = 0; n < NL; n++) {
-        double wi[3], wo[3];
-        random_pair(n, 4, wi, wo);
-        for (d = 0; d < 3; d++) {
-            lwi[d][n] = wi[d];
-            lwo[d][n] = wo[d];
-        }
-        lbeta[n] = n % 3 == 0 ? mats[0].beta : 0.04 + 0.4 * rnd();
-        lp[n] = n % 3 == 1 ? mats[0].p : 1.1 + 0.8 * rnd();
-        lc[n] = n % 3 == 2 ? mats[0].c : 1.1 + 2.5 * rnd();
-    }
-    for (d = 0; d < 3; d++) {
-        L.wi[d] = lwi[d];
-        L.wo[d] = lwo[d];
-    }
-    L.beta = lbeta;
-    L.p = lp;
-    L.c = lc;
-    assert_ok(ctd_brdf_plan_create(&plan, &t, &mats[0], NW, WL, CTD_LOBE_ALL));
-    assert_ok(ctd_brdf_plan_eval_lanes(plan, &L, lout, lst, lcl));
-    for (n = 0; n < NL; n++) {
-        ctd_material mi = mats[0];
-        double wi[3], wo[3], ref[NW];
-        unsigned cr = 0;
-        for (d = 0; d < 3; d++) {
-            wi[d] = lwi[d][n];
-            wo[d] = lwo[d][n];
-        }
-        mi.beta = lbeta[n];
-        mi.p = lp[n];
-        mi.c = lc[n];
-        assert_int_equal(lst[n], CTD_OK);
-        assert_ok(ctd_brdf_eval(&t, &mi, wi, wo, NW, WL, CTD_LOBE_ALL, ref, &cr));
-        assert_int_equal(lcl[n], cr);
-        for (j = 0; j < NW; j++)
-            assert_close(lout[n * NW + j], ref[j], 1e-300, 1e-12);
-    }
-    ctd_brdf_plan_free(plan);
+    lanes_vs_eval(&t, &mats[0], NW, WL);
+    lanes_vs_eval(&t, &mats[0], 8, wide);
     ctd_table_free(cv);
 }
 

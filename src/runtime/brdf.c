@@ -913,6 +913,19 @@ static int lfix_build(lfix *f, const slice *sl, const ctd_table *t, int sd,
 }
 
 
+/* Channel c's value r of slice sl's table limited to [lo, hi] (tables
+ * with a cubic axis) and decoded. */
+HOT_INLINE double limit_decode(const slice *sl, int c, double r, double lo, double hi)
+{
+    if (sl->limit) {
+        if (!(r >= lo))
+            r = lo;
+        if (r > hi)
+            r = hi;
+    }
+    return sl->enc[c] == CTD_ENC_IDENTITY ? r : decode(sl->enc[c], r);
+}
+
 /* The slice's channels (1 or 2) of an lfix at absolute coordinate x of
  * the free axis, into out; the free axis's clamp bit added to *bits. */
 static void lfix_values(const lfix *f, double x, double *out, unsigned *bits)
@@ -949,13 +962,80 @@ static void lfix_values(const lfix *f, double x, double *out, unsigned *bits)
             }
             r += f->cw[q] * part;
         }
-        if (sl->limit) {
-            if (!(r >= lo))
-                r = lo;
-            if (r > hi)
-                r = hi;
+        out[c] = limit_decode(sl, c, r, lo, hi);
+    }
+}
+
+/* Wavelengths per block of the per-wavelength phases. */
+#define WB 8
+
+/* Channels 0 and 1 of a two-channel lfix (conv's) at the coordinates x[q]
+ * with use[q] set, q < nb <= WB, into r0[q], r1[q]; the free axis's clamp
+ * bit added to *bits.  The wavelengths' stencils along the free axis
+ * overlap (u = B_j cos theta_d, B_j = b/lambda_j), so the node values
+ * V_k = sum of the combinations' weights times the stored values, and their
+ * minima and maxima, are formed once for the nodes of all the stencils
+ * together (at most LFIX_SPAN of them; beyond, lfix_values per
+ * coordinate); each value is then its stencil's weights on V, limited to
+ * the stencil's range and decoded: the plan's slice rule (slice_value) at
+ * the lane's coordinates. */
+#define LFIX_SPAN 8
+static void lfix_values2(const lfix *f, const double *x, const int *use, size_t nb, double *r0,
+                         double *r1, unsigned *bits)
+{
+    const slice *sl = f->sl;
+    sloc L[WB];
+    double V[LFIX_SPAN][2], mn[LFIX_SPAN][2], mx[LFIX_SPAN][2];
+    size_t lo = (size_t)-1, hi = 0, k, q;
+    int c, e, j;
+    for (q = 0; q < nb; q++)
+        if (use[q]) {
+            sax_locate(&sl->ax, x[q] * f->rel_scale, &L[q], bits);
+            lo = L[q].j0 < lo ? L[q].j0 : lo;
+            hi = L[q].j0 + (size_t)L[q].m > hi ? L[q].j0 + (size_t)L[q].m : hi;
         }
-        out[c] = sl->enc[c] == CTD_ENC_IDENTITY ? r : decode(sl->enc[c], r);
+    if (hi <= lo)
+        return;
+    if (hi - lo > LFIX_SPAN) {
+        for (q = 0; q < nb; q++)
+            if (use[q]) {
+                double r[2];
+                lfix_values(f, x[q], r, bits);
+                r0[q] = r[0];
+                r1[q] = r[1];
+            }
+        return;
+    }
+    for (k = lo; k < hi; k++)
+        for (c = 0; c < 2; c++) {
+            const size_t v = k * f->stride + (size_t)f->ch[c];
+            double sum = 0.0, a = HUGE_VAL, b = -HUGE_VAL;
+            for (j = 0; j < f->nc; j++) {
+                double y = ctd__value(f->t, v + f->coff[j]);
+                sum += f->cw[j] * y;
+                a = y < a ? y : a;
+                b = y > b ? y : b;
+            }
+            V[k - lo][c] = sum;
+            mn[k - lo][c] = a;
+            mx[k - lo][c] = b;
+        }
+    for (q = 0; q < nb; q++) {
+        double r[2];
+        if (!use[q])
+            continue;
+        for (c = 0; c < 2; c++) {
+            double a = HUGE_VAL, b = -HUGE_VAL, t = 0.0;
+            for (e = 0; e < L[q].m; e++) {
+                size_t at = L[q].j0 + (size_t)e - lo;
+                t += L[q].wt[e] * V[at][c];
+                a = mn[at][c] < a ? mn[at][c] : a;
+                b = mx[at][c] > b ? mx[at][c] : b;
+            }
+            r[c] = limit_decode(sl, c, t, a, b);
+        }
+        r0[q] = r[0];
+        r1[q] = r[1];
     }
 }
 
@@ -1142,9 +1222,6 @@ static double epd_pow(double x, double p)
         return sqrt(x);
     return pow_el(x, p);
 }
-
-/* Wavelengths per block of the per-wavelength phases. */
-#define WB 8
 
 /* The warped coordinate on a slice's axis of absolute coordinate x,
  * clamped (the axis's bit set in *bits when it was). */
@@ -1494,6 +1571,16 @@ HOT_INLINE int model(const prep *s, const double *wi, const double *wo, double *
                         r0[q] = slice_value(cv, &Lc, 0);
                         r1[q] = slice_value(cv, &Lc, 1);
                     }
+            } else if (s->cvx != NULL) {
+                /* a lane's (p, beta, c): the block's wavelengths at once */
+                double u[WB];
+                unsigned lb = 0;
+                for (q = 0; q < nb; q++)
+                    u[q] = w[q].B * cd;
+                lfix_values2(s->cvx, u, dv, nb, r0, r1, &lb);
+                for (q = 0; q < nb; q++)
+                    if (dv[q] && (lb | s->cvx->bits) != 0)
+                        cl |= CTD_BRDF_CONV;
             } else {
                 for (q = 0; q < nb; q++) {
                     int dq = 0;
