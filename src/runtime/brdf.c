@@ -93,11 +93,12 @@
  * wavelengths, all lobes, nickel-like; 2-core AMD EPYC (Zen 1) VM at 2 GHz
  * shared with other jobs, median thread CPU time, +-5 ns from run to run
  * and from one build to the next, code layout included): with
- * tables/ctd-default.ctd 415 -> 314 -> 257 ns (session 4, the straight-line path),
- * generated tables 455 -> 351 -> 290 ns, tables/ctd-compact.ctd 344 ->
- * 282 ns (the compact and generated renorm tables are LOG1M-encoded: one
- * more 1 - e^-v per wavelength, ~30 ns).  Where the rest goes, measured in
- * session 4 by replacing one part of the straight-line path at a time with a cheap
+ * the then-default tables (multilinear conv) 415 -> 314 -> 257 ns (the
+ * straight-line path), generated tables 455 -> 351 -> 290 ns, the compact
+ * file 344 -> 282 ns (the compact and generated renorm tables are
+ * LOG1M-encoded: one more 1 - e^-v per wavelength, ~30 ns); with the cubic
+ * conv tables see docs/conv.md.  Where the rest goes, measured by
+ * replacing one part of the straight-line path at a time with a cheap
  * stand-in (a throw-away build, not a command in the repo; default file):
  * the 3 lobe-power logs 22 ns, the 3 conv-warp logs 26 ns, the 3 renorm
  * values 26 ns (generated tables: 58 ns, of which the 3 decodes 28 ns),
