@@ -576,7 +576,7 @@ static void preset(const char *range, conv_preset *ps)
     if (compact) {
         p.n = 12;
         b.n = 12;
-        c.n = 6;
+        c.n = 10;
         u.n = 16;
     }
     ps->plan[0] = p;
