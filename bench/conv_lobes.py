@@ -110,10 +110,11 @@ def main():
     for ax, (cell, C, fits) in zip(axs.ravel(), curves):
         m = C >= 1e-4 * C[0]
         ax.loglog(th[1:][m[1:]], C[1:][m[1:]], "k-", lw=2, label="exact C")
-        for k, st in (("exact", "C1--"), ("energy", "C3-")):
+        for k, st, lab in (("exact", "C1--", "HP17-form LSQ fit"), ("energy", "C3-", "energy fit"),
+                           ("ln C at 24 nodes", "C2:", "ln C at 24 nodes")):
             e, en = next(s for cc, s in rows if cc == cell)[k]
             ax.loglog(th[1:][m[1:]], fits[k][1:][m[1:]], st,
-                      label="%s fit: err %.2g, energy %.2f" % ("HP17-form LSQ" if k == "exact" else "energy", e, en))
+                      label="%s: err %.2g, energy %.2f" % (lab, e, en))
         ax.axhline(1e-3 * C[0], color="0.7", lw=0.8)
         ax.set_title("p %g, beta %g, c %g, u %g" % cell, fontsize=9)
         ax.set_xlabel("theta_h (rad)")
