@@ -1574,58 +1574,75 @@ static void test_kernel_by_layout(void **state)
 
 /* ---- cubic3: rank 3, every axis cubic ----------------------------------------- */
 
-/* The cubic rule of spec 7.2 written from its definition, for one channel
- * of a rank-3 table whose axes all have n >= 4 nodes: warped nodes from
- * my_warp, the cell by bisection (shifted by shift[d] cells, to try the
- * neighbours of a coordinate at a node), Lagrange weights with divisions,
- * the limiter over all 64 stencil values, then the decoding. */
+/* The cubic rule of spec 7.2 written from its definition, along axis d of a
+ * table whose axes all have n >= 4 nodes: warped nodes from my_warp, the
+ * cell by bisection (shifted by shift cells, to try the neighbours of a
+ * coordinate at a node), Lagrange weights with divisions.  Sets the
+ * stencil's first node j0, the axis's node count n and the weights wt;
+ * returns sum_k |wt_k|. */
+static double brute_axis(const ctd_table *t, int d, double x, int shift, size_t *j0, size_t *n,
+                         double wt[4])
+{
+    ctd_axis ax = {0};
+    double xc, w, wn[4];
+    size_t lo_i = 0, hi_i, i, k, q;
+    assert_ok(ctd_table_axis(t, d, &ax));
+    *n = ax.n;
+    xc = x < ax.clamp_lo ? ax.clamp_lo : x > ax.clamp_hi ? ax.clamp_hi : x;
+    w = my_warp(ax.warp, ax.warp_a, xc);
+    hi_i = ax.n - 1;
+    while (hi_i - lo_i > 1) { /* the last node with w_i <= w */
+        size_t mid = (lo_i + hi_i) / 2;
+        if (my_warp(ax.warp, ax.warp_a, ax.nodes[mid]) <= w)
+            lo_i = mid;
+        else
+            hi_i = mid;
+    }
+    i = lo_i;
+    if (shift < 0 && i > 0)
+        i--;
+    if (shift > 0 && i < ax.n - 2)
+        i++;
+    *j0 = i == 0 ? 0 : i - 1;
+    if (*j0 > ax.n - 4)
+        *j0 = ax.n - 4;
+    for (k = 0; k < 4; k++)
+        wn[k] = my_warp(ax.warp, ax.warp_a, ax.nodes[*j0 + k]);
+    for (k = 0; k < 4; k++) {
+        double num = 1.0, den = 1.0;
+        for (q = 0; q < 4; q++)
+            if (q != k) {
+                num *= w - wn[q];
+                den *= wn[k] - wn[q];
+            }
+        wt[k] = num / den;
+    }
+    return fabs(wt[0]) + fabs(wt[1]) + fabs(wt[2]) + fabs(wt[3]);
+}
+
+/* The limiter to [lo, hi] (the stencil's values), then channel ch's decoding. */
+static double brute_finish(const ctd_table *t, int ch, double sum, double lo, double hi)
+{
+    double r = sum < lo ? lo : sum > hi ? hi : sum;
+    switch (ctd_table_encoding(t, ch)) {
+    case CTD_ENC_LOG1M: return -expm1(-r);
+    case CTD_ENC_LOG: return exp(r);
+    default: return r;
+    }
+}
+
+/* The rule for one channel of a rank-3 table, the limiter over all 64
+ * stencil values; *wmag = prod_d sum_k |L_k|, how far rounding is amplified. */
 static double brute_cubic3(const ctd_table *t, const double *x, int ch, const int *shift,
                            double *wmag)
 {
     size_t j0[3], n[3], str[3];
-    double wt[3][4], sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL, v, r;
+    double wt[3][4], sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL, v;
     int d, a, b, c, nch = ctd_table_nchannels(t);
     const double *vals = tvals(t);
-    for (d = 0; d < 3; d++) {
-        ctd_axis ax = {0};
-        double xc, w, wn[4];
-        size_t lo_i = 0, hi_i, i, k;
-        assert_ok(ctd_table_axis(t, d, &ax));
-        n[d] = ax.n;
-        xc = x[d] < ax.clamp_lo ? ax.clamp_lo : x[d] > ax.clamp_hi ? ax.clamp_hi : x[d];
-        w = my_warp(ax.warp, ax.warp_a, xc);
-        hi_i = ax.n - 1;
-        while (hi_i - lo_i > 1) { /* the last node with w_i <= w */
-            size_t mid = (lo_i + hi_i) / 2;
-            if (my_warp(ax.warp, ax.warp_a, ax.nodes[mid]) <= w)
-                lo_i = mid;
-            else
-                hi_i = mid;
-        }
-        i = lo_i;
-        if (shift[d] < 0 && i > 0)
-            i--;
-        if (shift[d] > 0 && i < ax.n - 2)
-            i++;
-        j0[d] = i == 0 ? 0 : i - 1;
-        if (j0[d] > ax.n - 4)
-            j0[d] = ax.n - 4;
-        for (k = 0; k < 4; k++)
-            wn[k] = my_warp(ax.warp, ax.warp_a, ax.nodes[j0[d] + k]);
-        for (k = 0; k < 4; k++) {
-            double num = 1.0, den = 1.0;
-            size_t q;
-            for (q = 0; q < 4; q++)
-                if (q != k) {
-                    num *= w - wn[q];
-                    den *= wn[k] - wn[q];
-                }
-            wt[d][k] = num / den;
-        }
-    }
-    *wmag = 1.0; /* prod_d sum_k |L_k|: how far rounding is amplified */
+    *wmag = 1.0;
     for (d = 0; d < 3; d++)
-        *wmag *= fabs(wt[d][0]) + fabs(wt[d][1]) + fabs(wt[d][2]) + fabs(wt[d][3]);
+        *wmag *= brute_axis(t, d, x[d], shift[d], &j0[d], &n[d], wt[d]);
     str[2] = (size_t)nch;
     str[1] = n[2] * str[2];
     str[0] = n[1] * str[1];
@@ -1638,49 +1655,20 @@ static double brute_cubic3(const ctd_table *t, const double *x, int ch, const in
                 lo = v < lo ? v : lo;
                 hi = v > hi ? v : hi;
             }
-    r = sum < lo ? lo : sum > hi ? hi : sum;
-    switch (ctd_table_encoding(t, ch)) {
-    case CTD_ENC_LOG1M: return -expm1(-r);
-    case CTD_ENC_LOG: return exp(r);
-    default: return r;
-    }
+    return brute_finish(t, ch, sum, lo, hi);
 }
 
-/* The same rule at rank 4 (every axis cubic, n >= 4), without cell shifts:
- * for points away from the nodes. */
+/* The same rule at rank 4 (every axis cubic), without cell shifts: for
+ * points away from the nodes. */
 static double brute_cubic4(const ctd_table *t, const double *x, int ch, double *wmag)
 {
     size_t j0[4], n[4], str[4];
-    double wt[4][4], sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL, v, r;
+    double wt[4][4], sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL, v;
     int d, a, b, c, e, nch = ctd_table_nchannels(t);
     const double *vals = tvals(t);
     *wmag = 1.0;
-    for (d = 0; d < 4; d++) {
-        ctd_axis ax = {0};
-        double xc, w, wn[4];
-        size_t i = 0, k, q;
-        assert_ok(ctd_table_axis(t, d, &ax));
-        n[d] = ax.n;
-        xc = x[d] < ax.clamp_lo ? ax.clamp_lo : x[d] > ax.clamp_hi ? ax.clamp_hi : x[d];
-        w = my_warp(ax.warp, ax.warp_a, xc);
-        while (i + 2 < ax.n && my_warp(ax.warp, ax.warp_a, ax.nodes[i + 1]) <= w)
-            i++;
-        j0[d] = i == 0 ? 0 : i - 1;
-        if (j0[d] > ax.n - 4)
-            j0[d] = ax.n - 4;
-        for (k = 0; k < 4; k++)
-            wn[k] = my_warp(ax.warp, ax.warp_a, ax.nodes[j0[d] + k]);
-        for (k = 0; k < 4; k++) {
-            double num = 1.0, den = 1.0;
-            for (q = 0; q < 4; q++)
-                if (q != k) {
-                    num *= w - wn[q];
-                    den *= wn[k] - wn[q];
-                }
-            wt[d][k] = num / den;
-        }
-        *wmag *= fabs(wt[d][0]) + fabs(wt[d][1]) + fabs(wt[d][2]) + fabs(wt[d][3]);
-    }
+    for (d = 0; d < 4; d++)
+        *wmag *= brute_axis(t, d, x[d], 0, &j0[d], &n[d], wt[d]);
     str[3] = (size_t)nch;
     for (d = 2; d >= 0; d--)
         str[d] = n[d + 1] * str[d + 1];
@@ -1694,12 +1682,7 @@ static double brute_cubic4(const ctd_table *t, const double *x, int ch, double *
                     lo = v < lo ? v : lo;
                     hi = v > hi ? v : hi;
                 }
-    r = sum < lo ? lo : sum > hi ? hi : sum;
-    switch (ctd_table_encoding(t, ch)) {
-    case CTD_ENC_LOG1M: return -expm1(-r);
-    case CTD_ENC_LOG: return exp(r);
-    default: return r;
-    }
+    return brute_finish(t, ch, sum, lo, hi);
 }
 
 /* Rank 4 with every axis cubic (the conv presets' layout) against
