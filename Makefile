@@ -216,7 +216,7 @@ tables: deps all
 	sh tables/make-tables.sh $(B)/ctdgen
 
 # --- benchmarks ------------------------------------------------------------
-$(B)/bench/%: bench/%.c $(B)/libctd.a
+$(B)/bench/%: bench/%.c bench/bench_util.h $(B)/libctd.a
 	@mkdir -p $(dir $@)
 	$(CC) $(ALL_CFLAGS) -Ibench -o $@ $< $(B)/libctd.a $(LDFLAGS) $(LDLIBS_CORE)
 

@@ -31,6 +31,7 @@
  * a shared machine falls on both alike.
  */
 #define _POSIX_C_SOURCE 200809L
+#include "bench_util.h"
 #include "ctd.h"
 
 #include <math.h>
@@ -55,19 +56,6 @@ enum { LV_NONE = 0, LV_TEXTURE = 1, LV_ALL = 2, LV_WL = 4 };
 static double *cmp64[6], *lp[8], *lwl;
 static float *cmp32[6];
 
-static double cpu(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
 typedef struct stat3 {
     double med, lo, hi, sum;
 } stat3;
@@ -75,7 +63,7 @@ typedef struct stat3 {
 static stat3 summarise(double *t, double sum)
 {
     stat3 s;
-    qsort(t, (size_t)reps, sizeof(double), cmp_double);
+    qsort(t, (size_t)reps, sizeof(double), bench_cmp_double);
     s.med = t[reps / 2];
     s.lo = t[0];
     s.hi = t[reps - 1];
@@ -102,7 +90,7 @@ static int run(int mode, const ctd_brdf_tables *tabs, const ctd_material *m, uns
         if (ctd_brdf_plan_create(&plan, tabs, m, nw, WL, lobes) != CTD_OK)
             return 1;
     for (r = 0; r < reps; r++) {
-        double t0 = cpu();
+        double t0 = bench_cpu();
         switch (mode) {
         case STATELESS:
             for (i = 0; i < NPAIR; i++)
@@ -124,7 +112,7 @@ static int run(int mode, const ctd_brdf_tables *tabs, const ctd_material *m, uns
                 return 1;
             break;
         }
-        t[r] = (cpu() - t0) / NPAIR;
+        t[r] = (bench_cpu() - t0) / NPAIR;
     }
     for (i = 0; i < NPAIR * (int)nw; i++)
         sum += out[i];
@@ -167,10 +155,10 @@ static int run_lanes(const ctd_brdf_tables *tabs, const ctd_material *m, int f32
     if (vary & LV_WL)
         L.wavelength = lwl;
     for (r = 0; r < reps; r++) {
-        double t0 = cpu();
+        double t0 = bench_cpu();
         if (ctd_brdf_plan_eval_lanes(plan, &L, out, NULL, NULL) != CTD_OK)
             return 1;
-        t[r] = (cpu() - t0) / NPAIR;
+        t[r] = (bench_cpu() - t0) / NPAIR;
     }
     for (i = 0; i < NPAIR * NW; i++)
         sum += out[i];
@@ -191,7 +179,7 @@ static stat3 lookups_only(const ctd_brdf_tables *tabs, const ctd_material *m,
     double t[MAXREPS], sum = 0.0;
     int r, i, j;
     for (r = 0; r < reps; r++) {
-        double t0 = cpu();
+        double t0 = bench_cpu();
         sum = 0.0;
         for (i = 0; i < NPAIR; i++) {
             double g, T, c[3];
@@ -208,7 +196,7 @@ static stat3 lookups_only(const ctd_brdf_tables *tabs, const ctd_material *m,
                     sum += c[0];
             }
         }
-        t[r] = (cpu() - t0) / NPAIR;
+        t[r] = (bench_cpu() - t0) / NPAIR;
     }
     return summarise(t, sum);
 }
@@ -251,12 +239,12 @@ static int compare_files(const char *pa, const char *pb, const ctd_material *m)
               ctd_brdf_plan_create(&plan[k], &tabs[k], m, NW, WL, CTD_LOBE_ALL) != CTD_OK;
     for (r = 0; r < nr && !bad; r++)
         for (k = 0; k < 2; k++) {
-            double t0 = cpu();
+            double t0 = bench_cpu();
             for (i = 0; i < NPAIR; i++)
                 if (ctd_brdf_plan_eval(plan[k], wi + 3 * i, wo + 3 * i, out + NW * i, NULL) !=
                     CTD_OK)
                     bad = 1;
-            t[k][r] = (cpu() - t0) / NPAIR;
+            t[k][r] = (bench_cpu() - t0) / NPAIR;
             if (r == 0)
                 for (i = 0; i < NPAIR * NW; i++)
                     sum[k] += out[i];
@@ -287,14 +275,14 @@ static stat3 plan_create_time(const ctd_brdf_tables *tabs, const ctd_material *m
     double t[MAXREPS];
     int r, k, nk = 200;
     for (r = 0; r < reps; r++) {
-        double t0 = cpu();
+        double t0 = bench_cpu();
         for (k = 0; k < nk; k++) {
             ctd_brdf_plan *p = NULL;
             if (ctd_brdf_plan_create(&p, tabs, m, NW, WL, CTD_LOBE_ALL) != CTD_OK)
                 exit(1);
             ctd_brdf_plan_free(p);
         }
-        t[r] = (cpu() - t0) / nk;
+        t[r] = (bench_cpu() - t0) / nk;
     }
     return summarise(t, 0.0);
 }

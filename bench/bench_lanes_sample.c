@@ -16,6 +16,7 @@
  * (instructions per lane: the total over NL).
  */
 #define _POSIX_C_SOURCE 200809L
+#include "bench_util.h"
 #include "ctd.h"
 
 #include <math.h>
@@ -34,26 +35,6 @@ static float wi[3][NL], wo[3][NL], u[3][NL], ow[3][NL];
 static double out[NL * NW], pdf[NL], w[NL * NW];
 
 static uint64_t rng_state = 0x9E3779B97F4A7C15ull;
-static double rnd(void)
-{
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return (double)(rng_state >> 11) * (1.0 / 9007199254740992.0);
-}
-
-static double cpu(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
 
 static const char *const NAMES[3] = {"Beckmann 0.15, RGB eta, k", "nickel-like, all lobes",
                                      "plastic, all lobes"};
@@ -128,8 +109,8 @@ int main(int argc, char **argv)
         /* upper-hemisphere unit directions, float32-rounded, and u in [0, 1) */
         double a[3], b[3], na = 0.0, nb = 0.0;
         for (d = 0; d < 3; d++) {
-            a[d] = 2.0 * rnd() - 1.0;
-            b[d] = 2.0 * rnd() - 1.0;
+            a[d] = 2.0 * bench_rnd(&rng_state) - 1.0;
+            b[d] = 2.0 * bench_rnd(&rng_state) - 1.0;
         }
         a[2] = fabs(a[2]) + 1e-3;
         b[2] = fabs(b[2]) + 1e-3;
@@ -140,7 +121,7 @@ int main(int argc, char **argv)
         for (d = 0; d < 3; d++) {
             wi[d][i] = (float)(a[d] / sqrt(na));
             wo[d][i] = (float)(b[d] / sqrt(nb));
-            u[d][i] = (float)rnd();
+            u[d][i] = (float)bench_rnd(&rng_state);
         }
     }
     memset(&L, 0, sizeof L);
@@ -173,13 +154,13 @@ int main(int argc, char **argv)
             run(pl, &L, r); /* warm */
         for (i = 0; i < reps; i++)
             for (r = 0; r < 3; r++) { /* the three alternated */
-                double c = cpu();
+                double c = bench_cpu();
                 run(pl, &L, r);
-                t[r][i] = (cpu() - c) / NL * 1e9;
+                t[r][i] = (bench_cpu() - c) / NL * 1e9;
             }
         printf("%-28s", NAMES[k]);
         for (r = 0; r < 3; r++) {
-            qsort(t[r], (size_t)reps, sizeof(double), cmp_double);
+            qsort(t[r], (size_t)reps, sizeof(double), bench_cmp_double);
             printf("  %s %6.0f", RN[r], t[r][reps / 2]);
         }
         printf("\n");

@@ -16,29 +16,13 @@
  * --toggle-collect=ctd_g1_lookup (or _renorm_, _conv_).
  */
 #define _POSIX_C_SOURCE 200809L
+#include "bench_util.h"
 #include "ctd.h"
 
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
-
-static unsigned long long rng_state;
-
-static double rnd(void)
-{
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return (double)(rng_state >> 11) * (1.0 / 9007199254740992.0);
-}
-
-static double cpu(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 /* One run of n lookups of table kind k (0 g1, 1 renorm, 2 conv) at points in
  * every preset's range; returns ns per lookup, adds the values to *sum. */
@@ -47,31 +31,25 @@ static double run(const ctd_table *t, int k, long n, double *sum)
     double o[3] = {0, 0, 0}, acc = 0.0, t0;
     unsigned cl;
     long i;
-    rng_state = 88172645463325252ULL;
-    t0 = cpu();
+    uint64_t rng_state = 88172645463325252ULL;
+    t0 = bench_cpu();
     for (i = 0; i < n; i++) {
         if (k == 0) {
-            double p = 0.1 + 4.8 * rnd();
-            ctd_g1_lookup(t, p, 3.0 * rnd(), o, &cl);
+            double p = 0.1 + 4.8 * bench_rnd(&rng_state);
+            ctd_g1_lookup(t, p, 3.0 * bench_rnd(&rng_state), o, &cl);
             acc += o[0];
         } else if (k == 1) {
-            double s = 0.99 * rnd(), b = 0.2 + 50.0 * rnd();
-            ctd_renorm_lookup(t, s, b, 1.1 + 1.9 * rnd(), o, &cl);
+            double s = 0.99 * bench_rnd(&rng_state), b = 0.2 + 50.0 * bench_rnd(&rng_state);
+            ctd_renorm_lookup(t, s, b, 1.1 + 1.9 * bench_rnd(&rng_state), o, &cl);
             acc += o[0];
         } else {
-            double p = 0.3 + 2.5 * rnd(), beta = 0.005 + 0.1 * rnd(), c = 1.1 + 1.9 * rnd();
-            ctd_conv_lookup(t, p, beta, c, 50.0 * rnd(), o, &cl);
+            double p = 0.3 + 2.5 * bench_rnd(&rng_state), beta = 0.005 + 0.1 * bench_rnd(&rng_state), c = 1.1 + 1.9 * bench_rnd(&rng_state);
+            ctd_conv_lookup(t, p, beta, c, 50.0 * bench_rnd(&rng_state), o, &cl);
             acc += o[0] + o[1];
         }
     }
     *sum = acc;
-    return (cpu() - t0) * 1e9 / (double)n;
-}
-
-static int cmp(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
+    return (bench_cpu() - t0) * 1e9 / (double)n;
 }
 
 int main(int argc, char **argv)
@@ -96,7 +74,7 @@ int main(int argc, char **argv)
             continue;
         for (r = 0; r < 7; r++)
             ns[r] = run(t, k, n, &sum);
-        qsort(ns, 7, sizeof ns[0], cmp);
+        qsort(ns, 7, sizeof ns[0], bench_cmp_double);
         printf("  ctd_%s_lookup %8.1f ns  (min %6.1f, max %6.1f)  checksum %.10g\n", ids[k], ns[3],
                ns[0], ns[6], sum);
     }

@@ -21,6 +21,7 @@
  * Usage: bench_sample [file.ctd]  (default tables/ctd-default.ctd).
  */
 #define _POSIX_C_SOURCE 200809L
+#include "bench_util.h"
 #include "ctd.h"
 
 #include <math.h>
@@ -38,26 +39,6 @@ static const double WL[NW] = {0.645, 0.526, 0.444};
 static int reps = 9;
 
 static uint64_t rng_state = 0x9E3779B97F4A7C15ull;
-static double rnd(void)
-{
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return (double)(rng_state >> 11) * (1.0 / 9007199254740992.0);
-}
-
-static double cpu(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
 
 typedef struct stat3 {
     double med, lo, hi;
@@ -66,7 +47,7 @@ typedef struct stat3 {
 static stat3 summarise(double *t, int n)
 {
     stat3 s;
-    qsort(t, (size_t)n, sizeof(double), cmp_double);
+    qsort(t, (size_t)n, sizeof(double), bench_cmp_double);
     s.med = t[n / 2];
     s.lo = t[0];
     s.hi = t[n - 1];
@@ -135,23 +116,23 @@ static void timing(const ctd_brdf_tables *tabs)
         exit(1);
     }
     for (i = 0; i < NT; i++) {
-        double ct = rnd(), ph = 2 * PI * rnd(), st = sqrt(1 - ct * ct);
+        double ct = bench_rnd(&rng_state), ph = 2 * PI * bench_rnd(&rng_state), st = sqrt(1 - ct * ct);
         wi[3 * i] = st * cos(ph);
         wi[3 * i + 1] = st * sin(ph);
         wi[3 * i + 2] = ct > 1e-9 ? ct : 1e-9;
         for (k = 0; k < 3; k++)
-            u[3 * i + k] = rnd();
+            u[3 * i + k] = bench_rnd(&rng_state);
     }
     for (r = 0; r < reps; r++) {
         double t0, out[NW], pdf;
         unsigned lobe;
         sum[0] = sum[1] = sum[2] = 0.0;
-        t0 = cpu();
+        t0 = bench_cpu();
         for (i = 0; i < NT; i++) {
             ctd_brdf_plan_sample(plan, wi + 3 * i, u + 3 * i, wo + 3 * i, &pdf, out, &lobe);
             sum[0] += out[0];
         }
-        t[0][r] = (cpu() - t0) / NT;
+        t[0][r] = (bench_cpu() - t0) / NT;
         /* lost draws (wo = 0): evaluate at the mirror direction instead */
         for (i = 0; i < NT; i++)
             if (!(wo[3 * i + 2] > 0.0)) {
@@ -159,31 +140,31 @@ static void timing(const ctd_brdf_tables *tabs)
                 wo[3 * i + 1] = -wi[3 * i + 1];
                 wo[3 * i + 2] = wi[3 * i + 2];
             }
-        t0 = cpu();
+        t0 = bench_cpu();
         for (i = 0; i < NT; i++) {
             ctd_brdf_plan_eval(plan, wi + 3 * i, wo + 3 * i, out, NULL);
             sum[1] += out[0];
         }
-        t[1][r] = (cpu() - t0) / NT;
-        t0 = cpu();
+        t[1][r] = (bench_cpu() - t0) / NT;
+        t0 = bench_cpu();
         for (i = 0; i < NT; i++) {
             ctd_brdf_plan_pdf(plan, wi + 3 * i, wo + 3 * i, &pdf);
             sum[2] += pdf;
         }
-        t[2][r] = (cpu() - t0) / NT;
+        t[2][r] = (bench_cpu() - t0) / NT;
     }
     for (k = 0; k < 3; k++)
         s[k] = summarise(t[k], reps);
     for (r = 0; r < reps; r++) {
         for (k = 0; k < 2; k++) {
-            double t0 = cpu();
+            double t0 = bench_cpu();
             int n;
             for (n = 0; n < 20; n++) {
                 ctd_brdf_plan_create(&tmp, tabs, &m, NW, WL,
                                      CTD_LOBE_ALL | (k ? CTD_PLAN_SAMPLING : 0u));
                 ctd_brdf_plan_free(tmp);
             }
-            tc[k][r] = (cpu() - t0) / 20;
+            tc[k][r] = (bench_cpu() - t0) / 20;
         }
     }
     c[0] = summarise(tc[0], reps);
@@ -223,9 +204,9 @@ static void relvar(const ctd_brdf_plan *plan, double deg, int cosine, double *rv
     wi_at(deg, wi);
     for (n = 0; n < NV; n++) {
         double u[3], wo[3], pdf, w[NW];
-        u[0] = rnd();
-        u[1] = rnd();
-        u[2] = rnd();
+        u[0] = bench_rnd(&rng_state);
+        u[1] = bench_rnd(&rng_state);
+        u[2] = bench_rnd(&rng_state);
         if (cosine) {
             double r = sqrt(u[1]), ph = 2 * PI * u[2];
             wo[0] = r * cos(ph);
