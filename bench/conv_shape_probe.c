@@ -19,16 +19,20 @@
  * C >= 1e-3 C(0) (C by Funk-Hecke from the exact zonal coefficients):
  *   repr N K     the form at N random in-range points (p 0.2-5 in 1/p, beta
  *                0.002-0.5 in ln, c 1.01-7 in ln(c - 0.9), u 0-100 in
- *                ln(u + 0.5)) against the exact C;
+ *                ln(u + 0.5)) against the exact C, and the relative error
+ *                of its energy int L sin cos dtheta_h over the hemisphere;
  *   interp N K   the same, with the node values interpolated (cubic per axis,
  *                in the warped coordinates) from the cells of the grid of the
  *                conv table in tables/ctd-default.ctd; prints the
  *                interpolation error (against the form at the point itself),
- *                the form's own error and the total.
+ *                the form's own error and the total;
+ *   interp N K nP nB nC nU   the same on grids of that many nodes uniform in
+ *                each warped coordinate over the range above (plus pads).
  *
  *   make build/bench/conv_shape_probe     (make bench builds and runs it too)
  *   build/bench/conv_shape_probe repr 300 48
  *   build/bench/conv_shape_probe interp 80 48 tables/ctd-default.ctd
+ *   build/bench/conv_shape_probe interp 80 48 30 36 17 37
  * Without arguments it runs `repr 100 48` (about 15 s).
  *
  * It links libctd's internal physics (src/physics/conv.h).
@@ -106,7 +110,8 @@ static void mesh_make(mesh *m, double p, double beta, double c, double u)
 {
     double wd = beta * pow(log(2.0), 1.0 / (2.0 * p));
     double s = 0.5 / fmax(u, 1e-9), ws = s * sqrt(pow(2.0, 2.0 / (c + 1.0)) - 1.0);
-    m->w = fmin(sqrt(wd * wd + ws * ws), HALF_PI);
+    m->w = sqrt(wd * wd + ws * ws);
+    m->w = m->w * HALF_PI / sqrt(m->w * m->w + HALF_PI * HALF_PI); /* smoothly below pi/2 */
     m->te = atan(beta);
     m->we = sqrt(pow(m->te / (2.0 * p), 2.0) + s * s);
     m->fh = 0.0;
@@ -129,12 +134,16 @@ static double mesh_theta(const mesh *m, double q)
     return 0.5 * (lo + hi);
 }
 
-/* ln of the normalised lobe C N(p)/beta^2 at the K nodes */
+/* ln of the normalised lobe C N(p)/beta^2 at the K nodes, C floored at
+ * FLOOR C(0) (the series is exact to ~1e-14 C(0); below the floor the
+ * values would only make the interpolation ring) */
+#define FLOOR 1e-9
 static void nodes_of(const series *s, const mesh *m, int K, double *v)
 {
     int k;
     for (k = 0; k < K; k++)
-        v[k] = log(fmax(series_at(s, mesh_theta(m, (double)k / (K - 1))), 1e-300)) + s->ln_norm;
+        v[k] = log(fmax(series_at(s, mesh_theta(m, (double)k / (K - 1))), FLOOR * s->c0)) +
+               s->ln_norm;
 }
 
 static double form_at(const mesh *m, const double *v, int K, double th)
@@ -181,6 +190,26 @@ static void errors(const series *s, const mesh *m, int K, const double *va, cons
         if (vb != NULL)
             *e_form = fmax(*e_form, fabs(a / form_at(m, vb, K, th) - 1.0));
     }
+}
+
+/* |int L sin cos / int C sin cos - 1| over [0, pi/2] (trapezoid on 4000
+ * theta_h uniform in q, where the lobe's nodes are) */
+static double energy_err(const series *s, const mesh *m, int K, const double *v)
+{
+    double el = 0.0, ec = 0.0, tp = 0.0, fl = 0.0, fc = 0.0;
+    int q;
+    for (q = 0; q <= 4000; q++) {
+        double t = mesh_theta(m, q / 4000.0), w = sin(t) * cos(t);
+        double l = form_at(m, v, K, t) * w, c = series_at(s, t) * exp(s->ln_norm) * w;
+        if (q > 0) {
+            el += 0.5 * (t - tp) * (l + fl);
+            ec += 0.5 * (t - tp) * (c + fc);
+        }
+        tp = t;
+        fl = l;
+        fc = c;
+    }
+    return fabs(el / ec - 1.0);
 }
 
 static int cmp(const void *a, const void *b)
@@ -241,7 +270,7 @@ static int exact_at(const double *X, series *s)
 
 static int run_repr(int n, int K)
 {
-    double *e = malloc(sizeof(double) * (size_t)n), v[KMAX], X[4], dummy;
+    double *e = malloc(sizeof(double) * (size_t)n * 2), *en = e + n, v[KMAX], X[4], dummy;
     int i;
     for (i = 0; i < n; i++) {
         mesh m;
@@ -251,11 +280,13 @@ static int run_repr(int n, int K)
         mesh_make(&m, X[0], X[1], X[2], X[3]);
         nodes_of(&ser, &m, K, v);
         errors(&ser, &m, K, v, NULL, &e[i], &dummy);
+        en[i] = energy_err(&ser, &m, K, v);
         if (e[i] > 0.02)
             printf("p %.4f beta %.5f c %.3f u %8.3f: %.2e\n", X[0], X[1], X[2], X[3], e[i]);
     }
     printf("form, K %d:\n", K);
     summary("vs exact", e, n);
+    summary("energy", en, n);
     free(e);
     return 0;
 }
@@ -300,15 +331,36 @@ static void stencil(int d, double y, int *j0, double wt[4])
     }
 }
 
-static int run_interp(int n, int K, const char *path)
+/* n nodes uniform in the warped coordinate over [LO, HI] of axis d, plus a
+ * pad node beyond each end where the direct evaluator's domain allows it
+ * (p and beta below, beta, c (up to 10) and u above), as the shipped
+ * layouts have */
+static int uniform_axis(int d, int n)
+{
+    double a = warp(d, LO[d]), b = warp(d, HI[d]), h;
+    int k, lo_pad = d <= 1, hi_pad;
+    if (n < 4 || n + 2 > MAXN)
+        return 1;
+    h = (b - a) / (n - 1);
+    hi_pad = d == 1 || d == 3 || (d == 2 && unwarp(2, b + h) <= 10.0);
+    nn[d] = 0;
+    for (k = lo_pad ? -1 : 0; k < n + hi_pad; k++) {
+        gw[d][nn[d]] = a + h * k;
+        nodes[d][nn[d]] = unwarp(d, gw[d][nn[d]]);
+        nn[d]++;
+    }
+    return 0;
+}
+
+static int grid_from_file(const char *path)
 {
     ctd_file *file = ctd_file_new();
     const ctd_table *cv;
-    double *ei = malloc(sizeof(double) * (size_t)n * 3), *ef = ei + n, *et = ei + 2 * n;
-    int i, d;
+    int d;
     if (file == NULL || ctd_file_read(file, path) != CTD_OK ||
         (cv = ctd_file_get(file, "conv")) == NULL || ctd_table_rank(cv) != 4) {
         fprintf(stderr, "%s: cannot read its conv table\n", path);
+        ctd_file_free(file);
         return 1;
     }
     for (d = 0; d < 4; d++) {
@@ -317,14 +369,24 @@ static int run_interp(int n, int K, const char *path)
         memset(&a, 0, sizeof a);
         a.size = sizeof a;
         ctd_table_axis(cv, d, &a);
-        if (a.n > MAXN)
+        if (a.n > MAXN) {
+            ctd_file_free(file);
             return 1;
+        }
         nn[d] = (int)a.n;
         for (k = 0; k < a.n; k++) {
             nodes[d][k] = a.nodes[k];
             gw[d][k] = warp(d, a.nodes[k]);
         }
     }
+    ctd_file_free(file);
+    return 0;
+}
+
+static int run_interp(int n, int K, const char *what)
+{
+    double *ei = malloc(sizeof(double) * (size_t)n * 3), *ef = ei + n, *et = ei + 2 * n;
+    int i, d;
     for (i = 0; i < n; i++) {
         double X[4], wt[4][4], acc[KMAX] = {0}, v[KMAX], vx[KMAX], dummy;
         int j0[4], a, b, c, e, k;
@@ -357,12 +419,11 @@ static int run_interp(int n, int K, const char *path)
                X[0], X[1], X[2], X[3], ei[i], ef[i], et[i]);
         fflush(stdout);
     }
-    printf("K %d, grid of %s:\n", K, path);
+    printf("K %d, grid %s (%d x %d x %d x %d nodes):\n", K, what, nn[0], nn[1], nn[2], nn[3]);
     summary("interpolation", ei, n);
     summary("form", ef, n);
     summary("total", et, n);
     free(ei);
-    ctd_file_free(file);
     return 0;
 }
 
@@ -373,10 +434,21 @@ int main(int argc, char **argv)
         return run_repr(100, 48);
     if (argc < 4 || n < 1 || K < 4 || K > KMAX ||
         (strcmp(argv[1], "repr") != 0 && strcmp(argv[1], "interp") != 0)) {
-        fprintf(stderr, "usage: %s repr N K | interp N K [file.ctd]\n", argv[0]);
+        fprintf(stderr, "usage: %s repr N K | interp N K [file.ctd | nP nB nC nU]\n", argv[0]);
         return 2;
     }
     if (strcmp(argv[1], "repr") == 0)
         return run_repr(n, K);
+    if (argc == 8) {
+        int d;
+        for (d = 0; d < 4; d++)
+            if (uniform_axis(d, atoi(argv[4 + d]))) {
+                fprintf(stderr, "axis %d: 2..%d nodes\n", d, MAXN - 2);
+                return 2;
+            }
+        return run_interp(n, K, "uniform");
+    }
+    if (grid_from_file(argc > 4 ? argv[4] : "tables/ctd-default.ctd"))
+        return 1;
     return run_interp(n, K, argc > 4 ? argv[4] : "tables/ctd-default.ctd");
 }
