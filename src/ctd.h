@@ -54,10 +54,11 @@ extern "C" {
 #define CTD_VERSION_NUMBER (CTD_VERSION_MAJOR * 10000 + CTD_VERSION_MINOR * 100 + CTD_VERSION_PATCH)
 
 /* Format version (spec/ctd-format.md): the newest this library reads and
- * writes.  A file is written with the lowest minor its features need (1.0
- * unless some axis is cubic, 1.1), so older readers keep reading it. */
+ * writes.  A file is written with the lowest minor its features need (1.0;
+ * 1.1 when some axis is cubic; 1.2 when some table has rank 5), so older
+ * readers keep reading it. */
 #define CTD_FORMAT_MAJOR 1
-#define CTD_FORMAT_MINOR 1
+#define CTD_FORMAT_MINOR 2
 
 /* Pinned status codes.  New codes are only ever appended. */
 enum ctd_status {
@@ -121,7 +122,8 @@ enum ctd_encoding {
     CTD_ENC_LOG = 2       /* x = exp(v),       v = ln x,       x > 0  */
 };
 
-#define CTD_MAX_RANK 4
+/* Tables have rank 1..CTD_MAX_RANK (rank 5 from format 1.2). */
+#define CTD_MAX_RANK 5
 #define CTD_MAX_CHANNELS 16
 
 /* Description of one axis, used to create a table and returned by

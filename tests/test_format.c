@@ -553,13 +553,24 @@ static size_t axis_flags_offset(const unsigned char *b, int axis)
     }
 }
 
+/* g encodes to the n bytes at vb. */
+static void assert_reencodes(const ctd_file *g, const void *vb, size_t n)
+{
+    void *vb2;
+    size_t n2;
+    assert_ok(ctd_file_encode(g, &vb2, &n2));
+    assert_int_equal(n, n2);
+    assert_memory_equal(vb, vb2, n);
+    free(vb2);
+}
+
 static void test_cubic_round_trip(void **state)
 {
     ctd_file *f = ctd_file_new(), *g = ctd_file_new();
     ctd_table *tb = make_cubic_table(CTD_F32, 3);
     unsigned char *b;
-    void *vb, *vb2;
-    size_t n, n2, off;
+    void *vb;
+    size_t n, off;
     (void)state;
     assert_ok(ctd_file_add(f, tb));
     assert_ok(ctd_file_encode(f, &vb, &n));
@@ -578,10 +589,7 @@ static void test_cubic_round_trip(void **state)
         assert_close(o2[0], o1[0], 0, 1e-6); /* f32 rounding of the payload */
     }
     /* Re-encoding the decoded file gives the same bytes. */
-    assert_ok(ctd_file_encode(g, &vb2, &n2));
-    assert_int_equal(n, n2);
-    assert_memory_equal(vb, vb2, n);
-    free(vb2);
+    assert_reencodes(g, vb, n);
     /* A cubic axis in a file that claims minor 0 is inconsistent. */
     b[10] = 0;
     fix_crcs(b);
@@ -603,6 +611,144 @@ static void test_cubic_round_trip(void **state)
     assert_ok(ctd_file_encode(f, &vb, &n));
     b = vb;
     assert_int_equal(b[10] | b[11] << 8, 0);
+    free(b);
+    ctd_file_free(f);
+    ctd_file_free(g);
+}
+
+/* ---- rank 5 (format 1.2) ------------------------------------------------------ */
+
+/* Rank 5 over (p log, t pow 0.5, u linear, r log, q linear), cubic on the
+ * axes of cubic[] (else linear).  f = cubic_poly(p, t, u) (1 + q) +
+ * cub_c(ln r) (2 + u): monotone in each warped coordinate (cubic_poly > 0,
+ * the factors increasing), cubic in those of p, t and r, linear in u and q,
+ * so that a lookup reproduces it exactly wherever the axes that carry a
+ * cubic dependence are cubic. */
+static double rank5_fn(const double *x)
+{
+    return cubic_poly(x[0], x[1], x[2]) * (1.0 + x[4]) + cub_c(log(x[3])) * (2.0 + x[2]);
+}
+
+static ctd_table *make_rank5(int dtype, int cubic)
+{
+    static const double p[] = {0.5, 0.6, 0.9, 1.3, 2.2, 3.0};
+    static const double t[] = {0.25, 0.36, 0.81, 1.0, 2.25};
+    static const double u[] = {0.0, 1.0, 3.0};
+    static const double r[] = {0.5, 1.0, 1.5, 2.5, 4.0};
+    static const double q[] = {0.0, 0.5, 1.0};
+    static const char *const ch[] = {"f"};
+    const double *nd[5] = {p, t, u, r, q};
+    size_t n[5] = {6, 5, 3, 5, 3}, idx[5] = {0}, k, total = 6 * 5 * 3 * 5 * 3;
+    ctd_axis ax[5] = {{0}};
+    ctd_table *tb = NULL;
+    double *v;
+    int d;
+    ax[0] = axis_of("p", CTD_WARP_LOG, 0.0, 6, p);
+    ax[1] = axis_of("t", CTD_WARP_POW, 0.5, 5, t);
+    ax[2] = axis_of("u", CTD_WARP_LINEAR, 0.0, 3, u);
+    ax[3] = axis_of("r", CTD_WARP_LOG, 0.0, 5, r);
+    ax[4] = axis_of("q", CTD_WARP_LINEAR, 0.0, 3, q);
+    for (d = 0; d < 5; d++)
+        ax[d].interp = cubic && n[d] >= 4 ? 3 : 1;
+    assert_ok(ctd_table_create(&tb, "rank5", dtype, 5, ax, 1, ch));
+    v = ctd_table_values(tb);
+    for (k = 0; k < total; k++) {
+        double x[5];
+        for (d = 0; d < 5; d++)
+            x[d] = nd[d][idx[d]];
+        v[k] = rank5_fn(x);
+        for (d = 4; d >= 0 && ++idx[d] == n[d]; d--)
+            idx[d] = 0;
+    }
+    return tb;
+}
+
+/* Lookups at rank 5: multilinear interpolation reproduces a function that
+ * is linear in each warped coordinate of a linear axis between nodes only at
+ * the nodes, so the linear table is checked at nodes and against the
+ * multilinear rule on one cell written out; the cubic table reproduces
+ * rank5_fn everywhere. */
+static void test_rank5_lookups(void **state)
+{
+    ctd_table *lin = make_rank5(CTD_F64, 0), *cub = make_rank5(CTD_F64, 1);
+    int i, d;
+    (void)state;
+    assert_int_equal(ctd_table_rank(cub), 5);
+    rng = 4242;
+    for (i = 0; i < 2000; i++) {
+        double x[5], out, want;
+        unsigned fl = 99;
+        x[0] = 0.5 * pow(6.0, urand());
+        x[1] = 0.25 + 2.0 * urand();
+        x[2] = 3.0 * urand();
+        x[3] = 0.5 * pow(8.0, urand());
+        x[4] = urand();
+        want = rank5_fn(x);
+        assert_ok(ctd_table_eval(cub, x, &out, &fl));
+        assert_int_equal(fl, 0);
+        assert_close(out, want, 0, 1e-12);
+    }
+    {
+        /* The multilinear rule on the cell at the nodes' lower corner
+         * (p 0.9..1.3, t 0.36..0.81, u 1..3, r 1..1.5, q 0..0.5): the
+         * weighted sum of its 32 corners. */
+        static const double lo[5] = {0.9, 0.36, 1.0, 1.0, 0.0}, hi[5] = {1.3, 0.81, 3.0, 1.5, 0.5};
+        double x[5] = {1.1, 0.5, 1.7, 1.2, 0.3}, s[5], want = 0.0, out;
+        int corner;
+        for (d = 0; d < 5; d++) {
+            double w0 = d == 0 || d == 3 ? log(lo[d]) : d == 1 ? sqrt(lo[d]) : lo[d];
+            double w1 = d == 0 || d == 3 ? log(hi[d]) : d == 1 ? sqrt(hi[d]) : hi[d];
+            double w = d == 0 || d == 3 ? log(x[d]) : d == 1 ? sqrt(x[d]) : x[d];
+            s[d] = (w - w0) / (w1 - w0);
+        }
+        for (corner = 0; corner < 32; corner++) {
+            double c[5], wgt = 1.0;
+            for (d = 0; d < 5; d++) {
+                int bit = corner >> d & 1;
+                c[d] = bit ? hi[d] : lo[d];
+                wgt *= bit ? s[d] : 1.0 - s[d];
+            }
+            want += wgt * rank5_fn(c);
+        }
+        assert_ok(ctd_table_eval(lin, x, &out, NULL));
+        assert_close(out, want, 0, 1e-13);
+        /* a node */
+        x[0] = 1.3, x[1] = 0.81, x[2] = 3.0, x[3] = 1.5, x[4] = 0.5;
+        assert_ok(ctd_table_eval(lin, x, &out, NULL));
+        assert_close(out, rank5_fn(x), 0, 1e-14);
+        /* clamping reports bit 4 */
+        {
+            unsigned fl = 0;
+            x[4] = 2.0;
+            assert_ok(ctd_table_eval(lin, x, &out, &fl));
+            assert_int_equal(fl, 1u << 4);
+        }
+    }
+    ctd_table_free(lin);
+    ctd_table_free(cub);
+}
+
+/* A file holding a rank-5 table is written as 1.2 and read back the same; a
+ * rank-5 table in a file that claims 1.1 is rejected. */
+static void test_rank5_round_trip(void **state)
+{
+    ctd_file *f = ctd_file_new(), *g = ctd_file_new();
+    unsigned char *b;
+    void *vb;
+    size_t n;
+    (void)state;
+    assert_ok(ctd_file_add(f, make_rank5(CTD_F32, 1)));
+    assert_ok(ctd_file_encode(f, &vb, &n));
+    b = vb;
+    assert_int_equal(b[10] | b[11] << 8, 2);
+    assert_ok(ctd_file_read_mem(g, b, n));
+    assert_same_table(ctd_file_at(f, 0), ctd_file_at(g, 0));
+    assert_reencodes(g, vb, n);
+    b[10] = 1;
+    fix_crcs(b);
+    assert_int_equal(ctd_file_read_mem(g, b, n), CTD_E_FORMAT);
+    assert_non_null(strstr(ctd_file_detail(g), "rank 5"));
+    assert_non_null(strstr(ctd_file_detail(g), "1.2"));
     free(b);
     ctd_file_free(f);
     ctd_file_free(g);
@@ -1326,6 +1472,8 @@ int main(void)
         cmocka_unit_test(test_cubic_clamp_nan),
         cmocka_unit_test(test_cubic_limiter),
         cmocka_unit_test(test_cubic_round_trip),
+        cmocka_unit_test(test_rank5_lookups),
+        cmocka_unit_test(test_rank5_round_trip),
         cmocka_unit_test(test_write_atomic),
         cmocka_unit_test(test_write_detail_mode),
         cmocka_unit_test(test_write_threads),

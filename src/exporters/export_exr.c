@@ -3,13 +3,15 @@
  *
  * One scanline part per table (a multi-part file when there are several,
  * part name = table id), ZIP compression (lossless), f32 or half pixels,
- * one EXR channel per table channel, named like it.  Tables of rank 3 and
- * 4 become an atlas of 2-D slices; with n_d the node count of axis d and
+ * one EXR channel per table channel, named like it.  Tables of rank 3 to
+ * 5 become an atlas of 2-D slices; with n_d the node count of axis d and
  * i_d a node index, pixel (x, y) holds
  *   rank 1: x = i0,               y = 0
  *   rank 2: x = i1,               y = i0
  *   rank 3: x = i2,               y = i0*n1 + i1   (n0 tiles of n1 x n2, stacked down)
  *   rank 4: x = i1*n3 + i3,       y = i0*n2 + i2   (n0 rows x n1 columns of n2 x n3 tiles)
+ *   rank 5: x = i1*n4 + i4,       y = (i0*n2 + i2)*n3 + i3
+ *                                 (n0 n2 rows x n1 columns of n3 x n4 tiles)
  * Row origin: y = 0 is the first scanline of the data window (the top of
  * the image as viewers show it) and holds index 0 of the row axes.
  * Pixels hold the channel values (a channel stored with a ctd encoding is
@@ -102,8 +104,12 @@ static void atlas_of(const ctd_table *t, atlas *a)
     case 3:
         a->tile_w = a->n[2], a->tile_h = a->n[1], a->tiles_x = 1, a->tiles_y = a->n[0];
         break;
-    default:
+    case 4:
         a->tile_w = a->n[3], a->tile_h = a->n[2], a->tiles_x = a->n[1], a->tiles_y = a->n[0];
+        break;
+    default:
+        a->tile_w = a->n[4], a->tile_h = a->n[3], a->tiles_x = a->n[1],
+        a->tiles_y = a->n[0] * a->n[2];
         break;
     }
     a->width = a->tile_w * a->tiles_x;
@@ -123,7 +129,10 @@ static void atlas_pixel(const atlas *a, size_t k, size_t *x, size_t *y)
     case 1: *x = i[0], *y = 0; break;
     case 2: *x = i[1], *y = i[0]; break;
     case 3: *x = i[2], *y = i[0] * a->n[1] + i[1]; break;
-    default: *x = i[1] * a->n[3] + i[3], *y = i[0] * a->n[2] + i[2]; break;
+    case 4: *x = i[1] * a->n[3] + i[3], *y = i[0] * a->n[2] + i[2]; break;
+    default:
+        *x = i[1] * a->n[4] + i[4], *y = (i[0] * a->n[2] + i[2]) * a->n[3] + i[3];
+        break;
     }
 }
 
@@ -257,9 +266,13 @@ static int define_part(exr_context_t f, const ctd_table *t, int ptype, const cha
     case 1: sb_add(&b, "x = i0, y = 0"); break;
     case 2: sb_add(&b, "x = i1, y = i0"); break;
     case 3: sb_add(&b, "x = i2, y = i0*%lu + i1", (unsigned long)a.n[1]); break;
-    default:
+    case 4:
         sb_add(&b, "x = i1*%lu + i3, y = i0*%lu + i2", (unsigned long)a.n[3],
                (unsigned long)a.n[2]);
+        break;
+    default:
+        sb_add(&b, "x = i1*%lu + i4, y = (i0*%lu + i2)*%lu + i3", (unsigned long)a.n[4],
+               (unsigned long)a.n[2], (unsigned long)a.n[3]);
         break;
     }
     sb_add(&b, " (i_d = node index on axis d of ctd.axes; tiles of %lu x %lu pixels, "

@@ -512,7 +512,7 @@ static CTD__INLINE void cubic_sums(const ctd_table *t, const ctd__stencil *st, s
     for (c = 0; c < nch; c++) {
         /* Tensor product over the stencil, odometer order (last axis
          * fastest); lo/hi track the stencil values for the limiter. */
-        int idx[CTD_MAX_RANK] = {0, 0, 0, 0};
+        int idx[CTD_MAX_RANK] = {0};
         double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
         for (;;) {
             size_t off = base + (size_t)c;

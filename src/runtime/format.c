@@ -34,6 +34,8 @@
 /* The minor version that introduced cubic axes; a writer emits it only for
  * files that use them, so files without cubic axes stay 1.0 byte for byte. */
 #define MINOR_CUBIC 1u
+/* The minor version that introduced rank-5 tables (same rule). */
+#define MINOR_RANK5 2u
 
 static const unsigned char MAGIC[8] = {0x89, 'C', 'T', 'D', 0x0D, 0x0A, 0x1A, 0x0A};
 
@@ -335,6 +337,8 @@ int ctd_file_encode(const ctd_file *f, void **bufp, size_t *lenp)
         size_t k;
         if (t->any_cubic && minor < MINOR_CUBIC)
             minor = MINOR_CUBIC;
+        if (t->rank > 4 && minor < MINOR_RANK5)
+            minor = MINOR_RANK5;
         for (k = 0; k < t->nvalues; k++) {
             double v = ctd__value(t, k);
             if (!isfinite(v) || (t->dtype == CTD_F32 && !isfinite((float)v)) ||
@@ -625,6 +629,10 @@ static int decode_table(const unsigned char *file, size_t doff, size_t dsz,
     if (rank < 1 || rank > CTD_MAX_RANK)
         FAIL(CTD_E_FORMAT, "table %d descriptor at 0x%lx: rank %d outside 1..%d", ti,
              (unsigned long)(doff + 1), rank, CTD_MAX_RANK);
+    /* Rank 5 is a 1.2 feature (as cubic axes are 1.1's, below). */
+    if (rank > 4 && minor < MINOR_RANK5)
+        FAIL(CTD_E_FORMAT, "table %d descriptor at 0x%lx: rank %d in a file of minor version "
+             "%u (needs 1.%u)", ti, (unsigned long)(doff + 1), rank, minor, MINOR_RANK5);
     if (nch < 1 || nch > CTD_MAX_CHANNELS)
         FAIL(CTD_E_FORMAT, "table %d descriptor at 0x%lx: channel count %d outside 1..%d", ti,
              (unsigned long)(doff + 2), nch, CTD_MAX_CHANNELS);

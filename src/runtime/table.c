@@ -1043,6 +1043,23 @@ static CTD__INLINE double reduce(const void *v, size_t b, const size_t *coff, co
         return CTD__L(CTD__L(b0, b2, s[1]), CTD__L(b1, b3, s[1]), s[0]);
     }
 }
+
+/* Rank 5: along the last axis first (corner bit 4), then as at rank 4. */
+static double reduce5(const void *v, size_t b, const size_t *coff, const double *s,
+                      const int f32)
+{
+    const float *fb = (const float *)v + b;
+    const double *db = (const double *)v + b;
+    double a[16], c[8];
+    int k;
+    for (k = 0; k < 16; k++)
+        a[k] = CTD__L(k ? VB(coff[k]) : VB(0), VB(coff[k + 16]), s[4]);
+    for (k = 0; k < 8; k++)
+        c[k] = CTD__L(a[k], a[k + 8], s[3]);
+    for (k = 0; k < 4; k++)
+        a[k] = CTD__L(c[k], c[k + 4], s[2]);
+    return CTD__L(CTD__L(a[0], a[2], s[1]), CTD__L(a[1], a[3], s[1]), s[0]);
+}
 #undef VB
 
 /* How much of the layout a LIN kernel instance knows (a constant): LAY_ANY
@@ -1152,6 +1169,8 @@ static CTD__INLINE int eval_lin(const ctd_table *t, const double *coords, double
         bad |= axis_cell(t, 2, coords, xc, wv, &base, s, &flags, lay, wk);
     if (rank > 3)
         bad |= axis_cell(t, 3, coords, xc, wv, &base, s, &flags, lay, wk);
+    if (rank > 4)
+        bad |= axis_cell(t, 4, coords, xc, wv, &base, s, &flags, lay, wk);
     if (bad) {
         for (c = 0; c < nk; c++)
             out[c] = 0.0;
@@ -1166,7 +1185,8 @@ static CTD__INLINE int eval_lin(const ctd_table *t, const double *coords, double
             out[c] = 0.0;
             continue;
         }
-        r = reduce(t->values, base + (size_t)k, t->coff, s, rank, f32);
+        r = rank == 5 ? reduce5(t->values, base + (size_t)k, t->coff, s, f32)
+                      : reduce(t->values, base + (size_t)k, t->coff, s, rank, f32);
         if (!plain && t->enc[k] != CTD_ENC_IDENTITY)
             r = ctd__decode(t->enc[k], r);
         out[c] = isfinite(r) ? r : 0.0;
@@ -1221,7 +1241,9 @@ static CTD__INLINE int eval_one(const ctd_table *t, const double *coords, double
         return eval_lin(t, coords, out, clamped, 1, NULL, t->nch, 0, f32, LAY_ANY, WK_DYN);
     case 2: LIN_KERN(2, NULL, t->nch, 0, f32)
     case 3: LIN_KERN(3, NULL, t->nch, 0, f32)
-    default: LIN_KERN(4, NULL, t->nch, 0, f32)
+    case 4: LIN_KERN(4, NULL, t->nch, 0, f32)
+    default:
+        return eval_lin(t, coords, out, clamped, 5, NULL, t->nch, 0, f32, LAY_ANY, WK_DYN);
     }
 }
 

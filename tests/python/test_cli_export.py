@@ -251,7 +251,9 @@ def atlas_xy(shape, idx):
         return idx[1], idx[0]
     if len(n) == 3:
         return idx[2], idx[0] * n[1] + idx[1]
-    return idx[1] * n[3] + idx[3], idx[0] * n[2] + idx[2]
+    if len(n) == 4:
+        return idx[1] * n[3] + idx[3], idx[0] * n[2] + idx[2]
+    return idx[1] * n[4] + idx[4], (idx[0] * n[2] + idx[2]) * n[3] + idx[3]
 
 
 # ---- fixtures ------------------------------------------------------------------
@@ -396,6 +398,54 @@ def test_exr_multipart_all_ranks(all_ctd, dumper, tmp_path):
                        text=True, check=True).stdout
     assert "uprime, 32-bit floating-point" in h
     assert 'name (type string): "g1"' in h and 'name (type string): "conv"' in h
+
+
+@pytest.fixture(scope="module")
+def rank5_ctd(tmp_path_factory):
+    """A rank-5 f32 file (format 1.2) written by the spec-only writer
+    tests/tools/ctdread.py: four parameter axes and a mesh coordinate, two
+    channels (one log-encoded), random values."""
+    import random
+    import sys
+    sys.path.insert(0, os.path.join(REPO, "tests", "tools"))
+    import ctdread as cr
+    A = cr.Axis
+    axes = [A("p", "1", cr.RECIPROCAL, 0.0, [0.2, 0.5, 5.0], cubic=False),
+            A("beta", "1", cr.LOG, 0.0, [0.002, 0.02, 0.1, 0.5], cubic=True),
+            A("c", "1", cr.LOG, -0.9, [1.01, 3.0]),
+            A("u", "1", cr.LOG, 0.5, [0.0, 1.0, 10.0, 100.0], cubic=True),
+            A("q", "1", cr.LINEAR, 0.0, [0.0, 0.25, 0.5, 0.75, 1.0], cubic=True)]
+    rng = random.Random(5)
+    n = 2 * 3 * 4 * 2 * 4 * 5
+    vals = [struct.unpack("<f", struct.pack("<f", rng.uniform(-3, 3)))[0] for _ in range(n)]
+    t = cr.Table("lobe", cr.F32, axes, ["lnc", "w"], vals, [("command", "test")],
+                 [cr.ENC_LOG, cr.ENC_IDENTITY])
+    path = tmp_path_factory.mktemp("rank5") / "r5.ctd"
+    data = cr.encode(cr.CtdFile([t]))
+    assert data[10] == 2  # format 1.2
+    path.write_bytes(data)
+    return path
+
+
+def test_rank5_exports(rank5_ctd, dumper, tmp_path):
+    """A rank-5 table: the EXR atlas of the documented formula (n0 n2 rows x
+    n1 columns of n3 x n4 tiles) and the HDF5 dataset of its shape, values as
+    libctd reads them."""
+    ref = load_ref(dumper, rank5_ctd)
+    assert ref["lobe"]["rank"] == 5
+    run(["-q", "--input", str(rank5_ctd), "--format", "exr", "-o", "r5.exr"], cwd=tmp_path)
+    parts = read_exr(tmp_path / "r5.exr")
+    check_exr_values(parts, ref, np.float32)
+    n = [len(x) for _, x in ref["lobe"]["axes"]]
+    assert exr_string(parts[0][0], "ctd.atlas").startswith(
+        "x = i1*%d + i4, y = (i0*%d + i2)*%d + i3" % (n[4], n[2], n[3]))
+    h5py = pytest.importorskip("h5py")
+    run(["-q", "--input", str(rank5_ctd), "--format", "hdf5", "-o", "r5.h5"], cwd=tmp_path)
+    with h5py.File(tmp_path / "r5.h5", "r") as f:
+        v = f["lobe"]["values"]
+        assert v.shape == ref["lobe"]["values"].shape == tuple(n) + (2,)
+        assert v.dtype == np.float32  # as stored
+        assert np.array_equal(v[()], ref["lobe"]["values"].astype(np.float32))
 
 
 def test_exr_generated_directly_matches_conversion(tmp_path):

@@ -358,6 +358,26 @@ def table_specs():
                     cubic=True),
                   A("c", "1", cr.RECIPROCAL, 0.0, [1.0, 4.0 / 3.0, 2.0, 4.0], cubic=True)],
          "meta": [], "encodings": [cr.ENC_IDENTITY, cr.ENC_LOG]},
+        # Format 1.2: rank 5, multilinear (a relative axis, a 1-node axis,
+        # an inner clamp range) ...
+        {"id": "rank5", "dtype": cr.F32, "channels": ["v", "w"],
+         "axes": [A("p", "1", cr.RECIPROCAL, 0.0, [0.2, 0.5, 1.0, 5.0]),
+                  A("beta", "1", cr.LOG, 0.0, [0.002, 0.05, 0.5], rel_axis=0,
+                    knot_x=[0.2, 5.0], knot_y=[1.0, 0.5]),
+                  A("k", "1", cr.LINEAR, 0.0, [0.5]),
+                  A("u", "1", cr.LOG, 0.5, [0.0, 1.0, 10.0, 100.0], 0.5, 80.0),
+                  A("c", "1", cr.LOG, -0.9, [1.01, 2.0, 7.0])],
+         "meta": [("note", "rank 5")], "encodings": [cr.ENC_LOG, cr.ENC_IDENTITY]},
+        # ... and with every axis cubic (the lobe's layout: four parameter
+        # axes and a mesh coordinate q in [0, 1]); random values, so the
+        # limiter is active at many points.
+        {"id": "rank5c", "dtype": cr.F64, "channels": ["v"],
+         "axes": [A("p", "1", cr.RECIPROCAL, 0.0, [0.2, 0.3, 0.6, 1.5, 5.0], cubic=True),
+                  A("beta", "1", cr.LOG, 0.0, [0.002, 0.01, 0.05, 0.5], cubic=True),
+                  A("c", "1", cr.LOG, -0.9, [1.01, 1.5, 3.0, 7.0], cubic=True),
+                  A("u", "1", cr.LOG, 0.5, [0.0, 1.0, 5.0, 20.0, 100.0], cubic=True),
+                  A("q", "1", cr.LINEAR, 0.0, [0.0, 0.2, 0.4, 0.6, 0.8, 1.0], cubic=True)],
+         "meta": [], "encodings": [cr.ENC_IDENTITY]},
     ]
 
 
@@ -379,7 +399,8 @@ def test_libctd_file_agrees_with_second_reader(lib):
         data = lib_encode(lib, f)
         ours = cr.decode(data)
         assert [t.id for t in ours.tables] == ["g1", "renorm", "conv", "warps", "cubic",
-                                              "cubic3", "cubic3m"]
+                                              "cubic3", "cubic3m", "rank5", "rank5c"]
+        assert ours.minor == 2 and data[10] == 2  # rank 5: format 1.2
         # Same content as what libctd holds (f32 values as libctd rounds them).
         for a, b in zip(ours.tables, lib_tables(lib, f)):
             if b.dtype == cr.F32:

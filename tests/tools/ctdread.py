@@ -26,8 +26,9 @@ MAGIC = b"\x89CTD\r\n\x1a\n"
 HEADER_SIZE = 64
 DIRENT_SIZE = 48
 ALIGN = 64
-MAJOR, MINOR = 1, 1
+MAJOR, MINOR = 1, 2
 MINOR_CUBIC = 1                      # axis flag bit 1 exists since 1.1
+MINOR_RANK5 = 2                      # rank 5 exists since 1.2
 F32, F64 = 1, 2
 ESIZE = {F32: 4, F64: 8}
 LINEAR, LOG, RECIPROCAL, RATIONAL, EXPINVPOW, POW, LOG1PSQ, NEGLOG = range(8)
@@ -319,8 +320,10 @@ def _decode_table(b, ti, o1, s1, o2, s2, lim, mark, minor):
     dtype, rank, nch, nmeta, nvalues = struct.unpack("<BBHIQ", r.take(16, "head"))
     if dtype not in ESIZE:
         raise CtdError("CTD_E_FORMAT", "%s: dtype %d" % (where, dtype))
-    if not 1 <= rank <= 4:
+    if not 1 <= rank <= 5:
         raise CtdError("CTD_E_FORMAT", "%s: rank %d" % (where, rank))
+    if rank == 5 and minor < MINOR_RANK5:
+        raise CtdError("CTD_E_FORMAT", "%s: rank 5 in a file of minor %d" % (where, minor))
     if not 1 <= nch <= 16:
         raise CtdError("CTD_E_FORMAT", "%s: channel_count %d" % (where, nch))
     if nmeta > lim["max_meta"]:
@@ -462,6 +465,8 @@ def _align(x):
 
 def lowest_minor(tables):
     """The minor a writer must declare (section 11)."""
+    if any(len(t.axes) > 4 for t in tables):
+        return MINOR_RANK5
     return MINOR_CUBIC if any(a.cubic for t in tables for a in t.axes) else 0
 
 

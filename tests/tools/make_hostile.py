@@ -281,8 +281,15 @@ def build(g):
     mut("dtype-3.ctd", "CTD_E_FORMAT", "dtype 3 (no such element type in 1.0)",
         lambda f: setattr(f.tables[0], "dtype", 3))
     mut("rank-0.ctd", "CTD_E_FORMAT", "rank 0", lambda f: setattr(f.tables[0], "rank", 0))
-    mut("rank-5.ctd", "CTD_E_FORMAT", "rank 5 (axis records of rank 4 follow)",
-        lambda f: setattr(f.tables[1], "rank", 5))
+    mut("rank-5.ctd", "CTD_E_FORMAT", "rank 5 in a minor-0 file (rank 5 needs 1.2; axis records "
+        "of rank 4 follow)", lambda f: setattr(f.tables[1], "rank", 5))
+
+    def rank5_minor2(f):
+        f.minor = 2
+        f.tables[1].rank = 5
+    mut("rank-5-minor2.ctd", "CTD_E_FORMAT", "rank 5 in a minor-2 file, axis records of rank 4 "
+        "follow", rank5_minor2)
+    mut("rank-6.ctd", "CTD_E_FORMAT", "rank 6", lambda f: setattr(f.tables[1], "rank", 6))
     mut("channels-0.ctd", "CTD_E_FORMAT", "channel_count 0",
         lambda f: setattr(f.tables[0], "channel_count", 0))
     mut("channels-17.ctd", "CTD_E_FORMAT", "channel_count 17",
