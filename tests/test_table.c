@@ -4,7 +4,7 @@
  * and their inverses, and the multilinear lookup.
  *
  * The lookup is checked against what it must reproduce exactly (functions
- * that are multilinear in the warped coordinates, on ranks 1..4, with warped,
+ * that are multilinear in the warped coordinates, on ranks 1..5, with warped,
  * relative and 1-node axes) and against analytic functions with the known
  * bound of linear interpolation, |f - I f| <= h^2/8 max|f''| per axis (h the
  * cell width in the warped coordinate).  Warped coordinates are computed here
@@ -60,12 +60,12 @@ static void test_create_validation(void **state)
     double inf_last[] = {0.0, 1.0, 0.0};
     static const double neg[] = {-1.0, 0.0, 1.0};
     ctd_table *t = (ctd_table *)1;
-    ctd_axis ax[5] = {{0}};
+    ctd_axis ax[CTD_MAX_RANK + 1] = {{0}};
     int i;
     (void)state;
     nan_nodes[1] = NAN;
     inf_last[2] = INFINITY;
-    for (i = 0; i < 5; i++)
+    for (i = 0; i <= CTD_MAX_RANK; i++)
         ax[i] = axis_of("x", CTD_WARP_LINEAR, 0.0, 3, good);
 
     assert_int_equal(ctd_table_create(NULL, "x", CTD_F64, 1, ax, 1, CH1), CTD_E_INVAL);
@@ -76,7 +76,8 @@ static void test_create_validation(void **state)
     assert_int_equal(ctd_table_create(&t, "x", 3, 1, ax, 1, CH1), CTD_E_FORMAT);
     assert_int_equal(ctd_table_create(&t, "x", 0, 1, ax, 1, CH1), CTD_E_FORMAT);
     assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 0, ax, 1, CH1), CTD_E_FORMAT);
-    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 5, ax, 1, CH1), CTD_E_FORMAT);
+    assert_int_equal(ctd_table_create(&t, "x", CTD_F64, CTD_MAX_RANK + 1, ax, 1, CH1),
+                     CTD_E_FORMAT);
     assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, NULL, 1, CH1), CTD_E_FORMAT);
     assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, 0, CH1), CTD_E_FORMAT);
     assert_int_equal(ctd_table_create(&t, "x", CTD_F64, 1, ax, CTD_MAX_CHANNELS + 1, CH1),
@@ -596,6 +597,7 @@ static void test_multilinear_rank1(void **state) { (void)state; check_multilinea
 static void test_multilinear_rank2(void **state) { (void)state; check_multilinear_rank(2); }
 static void test_multilinear_rank3(void **state) { (void)state; check_multilinear_rank(3); }
 static void test_multilinear_rank4(void **state) { (void)state; check_multilinear_rank(4); }
+static void test_multilinear_rank5(void **state) { (void)state; check_multilinear_rank(5); }
 
 /* A 1-node axis: constant along it; any other coordinate is a clamp. */
 static void test_one_node_axis(void **state)
@@ -1886,6 +1888,27 @@ static void test_cubic3_lookup(void **state)
                     }
                     ok = fabs(one[c] - brute_cubic3(t, xq, c, sh, &wm)) <= tol;
                 }
+                /* Where the interpolant is steep (a cell 1000 times narrower
+                 * than its neighbour in the stencil), the few ulps by which
+                 * libctd's warp differs from libm's move the value by more
+                 * than 2 ulps of x cover: allow 8 ulps of each coordinate
+                 * times the slope there (central differences of the rule). */
+                if (!ok) {
+                    double tl = tol;
+                    for (d = 0; d < 3; d++) {
+                        double xp[3], xm[3], h = 1e-7 * fabs(pts[3 * k + (size_t)d]) + 1e-300;
+                        int q;
+                        for (q = 0; q < 3; q++)
+                            xp[q] = xm[q] = pts[3 * k + (size_t)q];
+                        xp[d] += h;
+                        xm[d] -= h;
+                        sh[0] = sh[1] = sh[2] = 0;
+                        tl += 8 * DBL_EPSILON * fabs(pts[3 * k + (size_t)d]) *
+                              fabs(brute_cubic3(t, xp, c, sh, &wm) -
+                                   brute_cubic3(t, xm, c, sh, &wm)) / (2 * h);
+                    }
+                    ok = fabs(one[c] - want) <= tl;
+                }
                 if (!ok)
                     assert_close(one[c], want, tol, 0);
             }
@@ -2099,6 +2122,7 @@ int main(void)
         cmocka_unit_test(test_multilinear_rank2),
         cmocka_unit_test(test_multilinear_rank3),
         cmocka_unit_test(test_multilinear_rank4),
+        cmocka_unit_test(test_multilinear_rank5),
         cmocka_unit_test(test_one_node_axis),
         cmocka_unit_test(test_analytic_rank1),
         cmocka_unit_test(test_analytic_rank3),
