@@ -15,6 +15,10 @@ the rest in Mitsuba); and the per-pixel variance across seeds of each
 BSDF's image under a uniform sky (BSDF and emitter sampling both matter
 there), as the mean over the sphere's pixels of the variance divided by
 the mean image's squared mean.
+
+With --null, each round also renders the scene with a trivial Python BSDF
+of the plugin's interface and conversions and no libctd (null_class): the
+bound on the ratio that any BSDF written in Python reaches this way.
 """
 import argparse
 import gc
@@ -72,6 +76,74 @@ def instrument(cls):
     cm._run = _timed(cm._run, "c")      # every threaded call into libctd
     for name in ("eval", "pdf", "eval_pdf", "sample"):
         setattr(cls, name, _settle(_timed(getattr(cls, name), "plugin")))
+
+
+def null_class():
+    """A Python BSDF with the plugin's interface and its conversions
+    (Dr.Jit arrays to numpy views and back, evaluated wavefront mode) but
+    no libctd: rho = 0.3 / pi (so value = 0.3 cos theta_o / pi), pdf =
+    cos theta_o / pi, sample from the cosine law (weight 0.3), one-sided.
+    What a render costs through Mitsuba's Python-BSDF dispatch alone."""
+    A = 0.3
+
+    def np_of(x, n, dtype=np.float32):
+        if isinstance(x, (bool, int, float)):
+            return np.full(n, x, dtype=dtype)
+        a = x.numpy()
+        return a if a.size == n else np.full(n, a.reshape(-1)[0], dtype=dtype)
+
+    def width(*xs):
+        return max(dr.width(x) for x in xs)
+
+    def spectrum(v):
+        f = mi.Float(v)
+        return mi.Spectrum(f, f, f)
+
+    class NullBSDF(mi.BSDF):
+        def __init__(self, props):
+            mi.BSDF.__init__(self, props)
+            self.m_flags = mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
+            self.m_components = [self.m_flags]
+
+        def _value_pdf(self, si, wo, active):
+            n = width(si.wi, si.uv, wo)
+            ci, co = np_of(si.wi.z, n), np_of(wo.z, n)
+            ok = (ci > 0) & (co > 0) & np_of(active, n, bool)
+            pdf = np.where(ok, co / np.float32(math.pi), np.float32(0))
+            return pdf * np.float32(A), pdf
+
+        def eval(self, ctx, si, wo, active=True):
+            return spectrum(self._value_pdf(si, wo, active)[0])
+
+        def pdf(self, ctx, si, wo, active=True):
+            return mi.Float(self._value_pdf(si, wo, active)[1])
+
+        def eval_pdf(self, ctx, si, wo, active=True):
+            v, pdf = self._value_pdf(si, wo, active)
+            return spectrum(v), mi.Float(pdf)
+
+        def sample(self, ctx, si, sample1, sample2, active=True):
+            n = width(si.wi, si.uv, sample1, sample2)
+            ok = (np_of(si.wi.z, n) > 0) & np_of(active, n, bool)
+            u1, u2 = np_of(sample2.x, n), np_of(sample2.y, n)
+            r, phi = np.sqrt(u1), np.float32(2 * math.pi) * u2
+            z = np.sqrt(np.maximum(np.float32(1) - u1, np.float32(0)))
+            bs = dr.zeros(mi.BSDFSample3f, n)
+            bs.wo = mi.Vector3f(mi.Float(r * np.cos(phi)), mi.Float(r * np.sin(phi)),
+                                mi.Float(z))
+            bs.pdf = mi.Float(np.where(ok, z / np.float32(math.pi), np.float32(0)))
+            bs.eta = mi.Float(1.0)
+            bs.sampled_type = mi.UInt32(int(+mi.BSDFFlags.GlossyReflection))
+            bs.sampled_component = mi.UInt32(0)
+            return bs, spectrum(np.where(ok, np.float32(A), np.float32(0)))
+
+        def traverse(self, callback):
+            pass
+
+        def to_string(self):
+            return "NullBSDF[]"
+
+    return NullBSDF
 
 
 def symbolic(on):
@@ -166,9 +238,15 @@ def main(argv=None):
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--seeds", type=int, default=8)
+    ap.add_argument("--null", action="store_true",
+                    help="also render each scene with a Python BSDF that does no work "
+                    "(null_class) in the same rounds")
     a = ap.parse_args(argv)
     cls = cm.register()
     instrument(cls)
+    if a.null:
+        null = null_class()
+        mi.register_bsdf("ctd_null", lambda props: null(props))
     print("mitsuba %s, llvm_ad_rgb, %dx%d, %d spp, median of %d alternated renders; "
           "load average %.1f"
           % (mi.__version__, a.res, a.res, a.spp, a.repeat, os.getloadavg()[0]))
@@ -177,8 +255,12 @@ def main(argv=None):
           % (pp["eval_pdf"], pp["sample"]))
     for label, ours, name, ref in PAIRS:
         _t["c"] = _t["plugin"] = _t["mitsuba_inputs"] = 0.0
-        runs = alternated({"ctd": (rs.scene(ours, a.res, a.spp), False),
-                           "wf": (rs.scene(ref, a.res, a.spp), False)}, a.repeat)
+        scenes = {"ctd": (rs.scene(ours, a.res, a.spp), False),
+                  "wf": (rs.scene(ref, a.res, a.spp), False)}
+        if a.null:
+            scenes["null"] = (rs.scene({"type": "ctd_null"}, a.res, a.spp), False)
+        runs = alternated(scenes, a.repeat)
+        scenes = None
         # Symbolic mode records every BSDF instance alive (a ctd one cannot
         # be recorded): after the ctd scene is gone, on its own.
         gc.collect()
@@ -198,6 +280,12 @@ def main(argv=None):
                  w["ctd"] / w["sym"]))
         print("    CPU:  ctd %.3f s; %s %.3f s wavefront, %.3f s symbolic; ratio %.2f / %.2f"
               % (u["ctd"], name, u["wf"], u["sym"], rc, u["ctd"] / u["sym"]))
+        if a.null:
+            nw = med([x[0] / y[0] for x, y in zip(runs["null"], runs["wf"])])
+            nc = med([x[1] / y[1] for x, y in zip(runs["null"], runs["wf"])])
+            print("    --null (Python BSDF, no libctd): wall %.3f s, CPU %.3f s; ratio to %s "
+                  "wavefront: wall %.2f, CPU %.2f"
+                  % (w["null"], u["null"], name, nw, nc))
     r = a.res // 2
     print("relative per-pixel variance across %d seeds, uniform sky, %dx%d, %d spp:"
           % (a.seeds, r, r, a.spp))
