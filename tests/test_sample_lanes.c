@@ -5,9 +5,14 @@
  * ctd_brdf_plan_pdf and ctd_brdf_plan_sample, lane by lane, for float32
  * and float64 component arrays; inactive lanes left untouched; lanes with
  * their own beta and albedo sampled from the plan's proposal and weighted
- * by their own rho; bad lanes and bad arguments.
+ * by their own rho; bad lanes and bad arguments.  Plans with eta and k
+ * per wavelength, whose rho the lanes routines take on the straight-line
+ * path with the Fresnel factor split off (ctd__brdf_plan_eval_units), against
+ * ctd_brdf_plan_eval_lanes and ctd_brdf_plan_sample (the general path) to
+ * rounding.
  */
 #include "ctd_test.h"
+#include "runtime/brdf_impl.h" /* ctd__brdf_plan_split_fresnel */
 
 #include <stdlib.h>
 #include <string.h>
@@ -75,6 +80,59 @@ static ctd_material plastic(void)
     return m;
 }
 
+/* A nickel-like metal: eta and k per wavelength, with diffraction. */
+static const double ETA_WL[NW] = {1.98, 1.76, 1.66}, K_WL[NW] = {3.74, 3.29, 2.87};
+static ctd_material metal(void)
+{
+    ctd_material m = plastic();
+    m.beta = 0.15;
+    m.sigma_s = 0.03;
+    m.eta = 1.0;
+    m.eta_wl = ETA_WL;
+    m.k_wl = K_WL;
+    m.albedo = 0.0;
+    return m;
+}
+
+/* A dielectric with eta per wavelength and a diffuse base (the split path's
+ * diffuse term, with each wavelength's transmissions). */
+static const double ETA_D[NW] = {1.45, 1.5, 1.56};
+static ctd_material dielectric(void)
+{
+    ctd_material m = plastic();
+    m.eta_wl = ETA_D;
+    m.albedo = 0.6;
+    return m;
+}
+
+/* The materials of the plan-material tests: (material, whether its rho takes
+ * the split path). */
+#define NMAT 3
+static ctd_material material_of(int k)
+{
+    return k == 0 ? plastic() : k == 1 ? metal() : dielectric();
+}
+
+/* The relative tolerance of rho by other algebra (the straight-line path
+ * against the general one): 1e-12 plus the conditioning of the specular
+ * tail e^-y, y = (tan^2 theta_h / beta^2)^p, as in test_brdf_plan.c; 1e-14
+ * for the same algorithm. */
+static double rho_tol(const ctd_material *m, int split, const double *a, const double *b)
+{
+    double la, lb, h[3], y;
+    int k;
+    if (!split)
+        return 1e-14;
+    la = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+    lb = sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+    for (k = 0; k < 3; k++)
+        h[k] = a[k] / la + b[k] / lb;
+    y = h[2] > 0.0 ? pow((h[0] * h[0] + h[1] * h[1]) / (h[2] * h[2]) / (m->beta * m->beta),
+                         m->p)
+                   : 0.0;
+    return 1e-12 + 1e-14 * (y < 746.0 ? y : 746.0);
+}
+
 /* Directions (some grazing), uniform numbers, as doubles and floats. */
 typedef struct soa {
     double wi[3][NL], wo[3][NL], u[3][NL];
@@ -128,95 +186,119 @@ static ctd_brdf_plan *sampling_plan(const ctd_material *m)
     return pl;
 }
 
-/* eval_pdf_lanes = eval_lanes and ctd_brdf_plan_pdf lane by lane; inactive
- * lanes keep what their outputs held. */
+/* eval_pdf_lanes = eval_lanes and ctd_brdf_plan_pdf lane by lane (rho to
+ * rounding on the split path); inactive lanes keep what their outputs
+ * held; a lane without a direction is CTD_LANE_BAD_DIRECTION, zeros. */
 static void test_eval_pdf_lanes(void **state)
 {
     static soa s;
-    ctd_material m = plastic();
-    ctd_brdf_plan *pl = sampling_plan(&m);
     static double out[NL * NW], ref[NL * NW], pdf[NL];
     static unsigned char act[NL];
-    int st[NL], f32, i, j;
+    int st[NL], f32, i, j, k;
     (void)state;
     fill(&s);
+    s.wi[1][9] = s.fwi[1][9] = NAN;
     for (i = 0; i < NL; i++)
         act[i] = (unsigned char)(i % 5 != 3 && !(i >= 64 && i < 128 && i % 2));
-    for (f32 = 0; f32 < 2; f32++) {
-        ctd_brdf_lanes L;
-        int masked;
-        lanes_of(&L, &s, f32);
-        assert_ok(ctd_brdf_plan_eval_lanes(pl, &L, ref, NULL, NULL));
-        for (masked = 0; masked < 2; masked++) {
-            int nz = 0;
-            for (i = 0; i < NL; i++) {
-                pdf[i] = -7.0;
-                st[i] = 99;
-                for (j = 0; j < NW; j++)
-                    out[i * NW + j] = -7.0;
-            }
-            assert_ok(ctd_brdf_plan_eval_pdf_lanes(pl, &L, masked ? act : NULL, out, pdf, st));
-            for (i = 0; i < NL; i++) {
-                double a[3] = {s.wi[0][i], s.wi[1][i], s.wi[2][i]};
-                double b[3] = {s.wo[0][i], s.wo[1][i], s.wo[2][i]}, p;
-                if (masked && !act[i]) {
-                    assert_true(pdf[i] == -7.0 && st[i] == 99 && out[i * NW] == -7.0);
-                    continue;
+    for (k = 0; k < NMAT; k++) {
+        ctd_material m = material_of(k);
+        ctd_brdf_plan *pl = sampling_plan(&m);
+        int split = ctd__brdf_plan_split_fresnel(pl);
+        assert_int_equal(split, k == 1 || k == 2);
+        for (f32 = 0; f32 < 2; f32++) {
+            ctd_brdf_lanes L;
+            int masked, rst[NL];
+            lanes_of(&L, &s, f32);
+            assert_int_equal(ctd_brdf_plan_eval_lanes(pl, &L, ref, rst, NULL),
+                             CTD_LANE_BAD_DIRECTION);
+            for (masked = 0; masked < 2; masked++) {
+                int nz = 0;
+                for (i = 0; i < NL; i++) {
+                    pdf[i] = -7.0;
+                    st[i] = 99;
+                    for (j = 0; j < NW; j++)
+                        out[i * NW + j] = -7.0;
                 }
-                assert_int_equal(st[i], CTD_OK);
-                assert_int_equal(ctd_brdf_plan_pdf(pl, a, b, &p), b[2] > 0.0 ? CTD_OK
-                                                                               : CTD_E_DOMAIN);
-                assert_close(pdf[i], p, 0.0, 1e-14);
-                nz += p > 0.0;
-                for (j = 0; j < NW; j++)
-                    assert_close(out[i * NW + j], ref[i * NW + j], 0.0, 1e-14);
+                assert_int_equal(
+                    ctd_brdf_plan_eval_pdf_lanes(pl, &L, masked ? act : NULL, out, pdf, st),
+                    masked && !act[9] ? CTD_OK : CTD_LANE_BAD_DIRECTION);
+                for (i = 0; i < NL; i++) {
+                    double a[3] = {s.wi[0][i], s.wi[1][i], s.wi[2][i]};
+                    double b[3] = {s.wo[0][i], s.wo[1][i], s.wo[2][i]}, p, tol;
+                    if (masked && !act[i]) {
+                        assert_true(pdf[i] == -7.0 && st[i] == 99 && out[i * NW] == -7.0);
+                        continue;
+                    }
+                    assert_int_equal(st[i], rst[i]);
+                    if (i == 9) {
+                        assert_int_equal(st[i], CTD_LANE_BAD_DIRECTION);
+                        assert_true(pdf[i] == 0.0);
+                        for (j = 0; j < NW; j++)
+                            assert_true(out[i * NW + j] == 0.0);
+                        continue;
+                    }
+                    assert_int_equal(st[i], CTD_OK);
+                    assert_int_equal(ctd_brdf_plan_pdf(pl, a, b, &p),
+                                     b[2] > 0.0 ? CTD_OK : CTD_E_DOMAIN);
+                    assert_close(pdf[i], p, 0.0, 1e-14);
+                    nz += p > 0.0;
+                    tol = rho_tol(&m, split, a, b);
+                    for (j = 0; j < NW; j++)
+                        assert_close(out[i * NW + j], ref[i * NW + j], 1e-300, tol);
+                }
+                assert_true(nz > NL / 2);
             }
-            assert_true(nz > NL / 2);
         }
+        ctd_brdf_plan_free(pl);
     }
-    ctd_brdf_plan_free(pl);
 }
 
-/* sample_lanes on the plan's own material = ctd_brdf_plan_sample. */
+/* sample_lanes on the plan's own material = ctd_brdf_plan_sample (the
+ * weight to rounding on the split path). */
 static void test_sample_lanes_plan(void **state)
 {
     static soa s;
-    ctd_material m = plastic();
-    ctd_brdf_plan *pl = sampling_plan(&m);
     static double wo[3][NL], w[NL * NW], pdf[NL];
     static float fwo[3][NL];
     unsigned lobe[NL];
-    int st[NL], f32, i, j, d, drawn = 0;
+    int st[NL], f32, i, j, d, k;
     (void)state;
     fill(&s);
-    for (f32 = 0; f32 < 2; f32++) {
-        ctd_brdf_lanes L;
-        const void *u[3];
-        void *o[3];
-        lanes_of(&L, &s, f32);
-        L.wo[0] = L.wo[1] = L.wo[2] = NULL; /* not read */
-        for (d = 0; d < 3; d++) {
-            u[d] = f32 ? (const void *)s.fu[d] : (const void *)s.u[d];
-            o[d] = f32 ? (void *)fwo[d] : (void *)wo[d];
+    for (k = 0; k < NMAT; k++) {
+        ctd_material m = material_of(k);
+        ctd_brdf_plan *pl = sampling_plan(&m);
+        int split = ctd__brdf_plan_split_fresnel(pl), drawn = 0;
+        for (f32 = 0; f32 < 2; f32++) {
+            ctd_brdf_lanes L;
+            const void *u[3];
+            void *o[3];
+            lanes_of(&L, &s, f32);
+            L.wo[0] = L.wo[1] = L.wo[2] = NULL; /* not read */
+            for (d = 0; d < 3; d++) {
+                u[d] = f32 ? (const void *)s.fu[d] : (const void *)s.u[d];
+                o[d] = f32 ? (void *)fwo[d] : (void *)wo[d];
+            }
+            assert_ok(ctd_brdf_plan_sample_lanes(pl, &L, NULL, u, o, pdf, w, lobe, st));
+            for (i = 0; i < NL; i++) {
+                double a[3] = {s.wi[0][i], s.wi[1][i], s.wi[2][i]};
+                double uu[3] = {s.u[0][i], s.u[1][i], s.u[2][i]}, rw[3], rp, rwt[NW], tol;
+                unsigned rl;
+                assert_int_equal(st[i], CTD_OK);
+                assert_ok(ctd_brdf_plan_sample(pl, a, uu, rw, &rp, rwt, &rl));
+                assert_close(pdf[i], rp, 0.0, 1e-13);
+                assert_int_equal(lobe[i], rl);
+                for (d = 0; d < 3; d++)
+                    assert_close(f32 ? (double)fwo[d][i] : wo[d][i], rw[d], f32 ? 1e-7 : 1e-15,
+                                 0.0);
+                tol = rho_tol(&m, split, a, rw);
+                for (j = 0; j < NW; j++)
+                    assert_close(w[i * NW + j], rwt[j], 1e-300, tol > 1e-13 ? tol : 1e-13);
+                drawn += rp > 0.0;
+            }
         }
-        assert_ok(ctd_brdf_plan_sample_lanes(pl, &L, NULL, u, o, pdf, w, lobe, st));
-        for (i = 0; i < NL; i++) {
-            double a[3] = {s.wi[0][i], s.wi[1][i], s.wi[2][i]};
-            double uu[3] = {s.u[0][i], s.u[1][i], s.u[2][i]}, rw[3], rp, rwt[NW];
-            unsigned rl;
-            assert_int_equal(st[i], CTD_OK);
-            assert_ok(ctd_brdf_plan_sample(pl, a, uu, rw, &rp, rwt, &rl));
-            assert_close(pdf[i], rp, 0.0, 1e-13);
-            assert_int_equal(lobe[i], rl);
-            for (d = 0; d < 3; d++)
-                assert_close(f32 ? (double)fwo[d][i] : wo[d][i], rw[d], f32 ? 1e-7 : 1e-15, 0.0);
-            for (j = 0; j < NW; j++)
-                assert_close(w[i * NW + j], rwt[j], 0.0, 1e-13);
-            drawn += rp > 0.0;
-        }
+        assert_true(drawn > NL);
+        ctd_brdf_plan_free(pl);
     }
-    assert_true(drawn > NL);
-    ctd_brdf_plan_free(pl);
 }
 
 /* Lanes with their own beta and albedo: drawn from the plan's proposal

@@ -2432,3 +2432,99 @@ double ctd__brdf_plan_uprime(const ctd_brdf_plan *plan, double u)
         return -1.0;
     return r1;
 }
+
+/* ---- joint value and pdf (sample.c) ---- */
+/* What ctd_brdf_plan_eval_pdf_lanes and ctd_brdf_plan_sample_lanes
+ * (src/runtime/sample.c) evaluate for lanes of the plan's own material;
+ * declared in src/runtime/brdf_impl.h.
+ *
+ * Plans with eta or k per wavelength run the general path of model() (one
+ * Fresnel index per wavelength: no straight-line specialisation).  Their
+ * specular and diffraction terms are both F_j(cos theta_d) times a part that
+ * does not depend on eta and k, so the straight-line path of the same plan
+ * with wavelength 0's index, scaled by F_j / F_0 at each wavelength j, gives
+ * them: rho_j = F_j / F_0 rho_j(F_0), plus the diffuse base with wavelength
+ * j's transmissions (1 - F_j(cos theta_i)) (1 - F_j(cos theta_o)).  The same
+ * formulas by other algebra: the general path's values to rounding
+ * (tests/test_sample_lanes.c).  Pairs the straight-line path defers, and
+ * F_0 = 0, take the general path. */
+
+/* The plan's state for the split: *s a copy of the plan's with one index
+ * and no diffuse term, and its straight-line path; 0 when the plan has no
+ * such path (then the plan's own path is used as it is). */
+static int split_prep(const ctd_brdf_plan *plan, prep *s)
+{
+    const prep *P = &plan->s;
+    if (!P->spectral_ior || !P->need_conv || P->quick != NULL || P->wc == NULL ||
+        P->nw > QUICK_MAX)
+        return 0;
+    *s = *P;
+    s->spectral_ior = 0;
+    s->fe = P->wc[0].fe;
+    s->f4 = P->wc[0].f4;
+    s->need_diffuse = 0;
+    choose_paths(s);
+    return s->quick != NULL;
+}
+
+int ctd__brdf_plan_split_fresnel(const ctd_brdf_plan *plan)
+{
+    prep s;
+    return plan != NULL && split_prep(plan, &s);
+}
+
+/* One pair of unit directions above the horizon on the split path; DEFER
+ * when the general path must take it. */
+static int split_pair(const prep *P, const prep *s, const double *wi, const double *wo,
+                      double *out)
+{
+    const size_t nw = P->nw;
+    double hx = wi[0] + wo[0], hy = wi[1] + wo[1], hz = wi[2] + wo[2], cd, f0, r;
+    size_t j;
+    unsigned cl = 0;
+    if (s->quick(s, wi, wo, out, &cl) != CTD_OK)
+        return DEFER;
+    /* cos theta_d as model() takes it */
+    cd = 0.5 * sqrt((hx * hx + hy * hy) + hz * hz);
+    if (cd > 1.0)
+        cd = 1.0;
+    f0 = fresnel_ef(cd, s->fe, s->f4);
+    if (!(f0 > 0.0))
+        return DEFER;
+    r = 1.0 / f0;
+    for (j = 0; j < nw; j++) {
+        const wlc *w = &P->wc[j];
+        double v = out[j] * (fresnel_ef(cd, w->fe, w->f4) * r);
+        if (P->need_diffuse)
+            v += w->alb * ((1.0 - fresnel_ef(wi[2], w->fe, w->f4)) *
+                           (1.0 - fresnel_ef(wo[2], w->fe, w->f4)) / PI);
+        out[j] = fin(v) && v > 0.0 ? v : 0.0;
+    }
+    return CTD_OK;
+}
+
+int ctd__brdf_plan_eval_units(const ctd_brdf_plan *plan, size_t n, const double *wi,
+                              const double *wo, double *out, int *status)
+{
+    const prep *P = &plan->s;
+    prep s;
+    const int split = split_prep(plan, &s);
+    size_t i, nw = P->nw;
+    int first = CTD_OK;
+    for (i = 0; i < n; i++) {
+        const double *a = wi + 3 * i, *b = wo + 3 * i;
+        double *o = out + i * nw, ua[3], ub[3];
+        int rc;
+        /* unit as eval_point makes them (a no-op to rounding here) */
+        if (split && unit(a, ua) && unit(b, ub) && ua[2] > 0.0 && ub[2] > 0.0 &&
+            split_pair(P, &s, ua, ub, o) == CTD_OK)
+            rc = CTD_OK;
+        else
+            rc = eval_point(P, a, b, o, NULL);
+        if (rc != CTD_OK && first == CTD_OK)
+            first = rc;
+        if (status != NULL)
+            status[i] = rc;
+    }
+    return first;
+}

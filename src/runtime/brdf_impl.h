@@ -50,4 +50,15 @@ double ctd__brdf_plan_g1(const ctd_brdf_plan *plan, double c, double s);
  * no conv table (the direct convolution has no uprime). */
 double ctd__brdf_plan_uprime(const ctd_brdf_plan *plan, double u);
 
+/* ---- joint value and pdf (sample.c) ---- */
+/* rho of the plan's own material at n pairs of unit directions (rows of 3:
+ * wi, wo), out[n nw], status[n] (may be NULL): ctd_brdf_plan_eval's values
+ * and statuses; plans with eta or k per wavelength on the straight-line path
+ * with the Fresnel factor split off (brdf.c).  Returns the first status
+ * that is not CTD_OK. */
+int ctd__brdf_plan_eval_units(const ctd_brdf_plan *plan, size_t n, const double *wi,
+                              const double *wo, double *out, int *status);
+/* Whether the plan's eval_units takes that split path (for tests). */
+int ctd__brdf_plan_split_fresnel(const ctd_brdf_plan *plan);
+
 #endif

@@ -1114,6 +1114,15 @@ static int lanes_bad(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes)
     return 0;
 }
 
+/* Whether any lane has a material field or wavelengths of its own (else
+ * every lane is the plan's material: ctd__brdf_plan_eval_units). */
+static int lanes_vary(const ctd_brdf_lanes *L)
+{
+    return L->materials != NULL || L->wavelength != NULL || L->beta != NULL || L->p != NULL ||
+           L->sigma_s != NULL || L->b != NULL || L->c != NULL || L->eta != NULL ||
+           L->k != NULL || L->albedo != NULL;
+}
+
 /* The next block of lanes from lane *next on: its active lanes (all when
  * active is NULL) in B->idx[0 .. B->m - 1]; returns whether every lane of
  * the block is active (so that the caller's arrays can be read in place). */
@@ -1160,9 +1169,9 @@ int ctd_brdf_plan_eval_pdf_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes
 {
     const ctd__sampler *smp;
     lane_block B;
-    double obuf[LB * 64], wlb[LB * 64];
-    int sbuf[LB], first = CTD_OK;
-    size_t nw, next = 0, q, j;
+    double obuf[LB * 64], wlb[LB * 64], ua[3 * LB], ub[3 * LB];
+    int sbuf[LB], first = CTD_OK, varies;
+    size_t nw, next = 0, q, j, d;
 
     if (lanes_bad(plan, lanes) || out == NULL || lanes->wo[0] == NULL ||
         lanes->wo[1] == NULL || lanes->wo[2] == NULL) {
@@ -1171,35 +1180,69 @@ int ctd_brdf_plan_eval_pdf_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes
     }
     smp = ctd__brdf_plan_sampler(plan);
     nw = ctd_brdf_plan_wavelengths(plan);
+    varies = lanes_vary(lanes);
     while (next < lanes->n) {
         size_t i0 = next;
         int direct = block_next(&B, lanes->n, active, &next), rc;
         double *o;
-        const int *st;
         if (B.m == 0)
             continue;
         block_setup(&B, lanes, nw, direct, 1, wlb);
-        o = direct ? out + i0 * nw : obuf;
-        rc = ctd_brdf_plan_eval_lanes(plan, &B.L, o, sbuf, NULL);
-        if (rc != CTD_OK && first == CTD_OK)
-            first = rc;
-        st = sbuf;
+        /* unit copies of the directions: the pdf's, and rho's for lanes of
+         * the plan's own material (ctd__brdf_plan_eval_units: the lanes
+         * whose directions have no unit copy are CTD_LANE_BAD_DIRECTION,
+         * as ctd_brdf_plan_eval_lanes reports them) */
         for (q = 0; q < B.m; q++) {
-            size_t i = B.idx[q], d;
+            size_t i = B.idx[q];
+            double vi[3], vo[3];
+            for (d = 0; d < 3; d++) {
+                vi[d] = direct ? lane_rd(lanes->wi[d], B.f32, i * B.ds) : B.wi[3 * q + d];
+                vo[d] = direct ? lane_rd(lanes->wo[d], B.f32, i * B.ds) : B.wo[3 * q + d];
+            }
+            sbuf[q] = unit_dir(vi, ua + 3 * q) && unit_dir(vo, ub + 3 * q)
+                          ? CTD_OK
+                          : CTD_LANE_BAD_DIRECTION;
+            if (sbuf[q] != CTD_OK)
+                for (d = 0; d < 3; d++)
+                    ua[3 * q + d] = ub[3 * q + d] = 0.0;
+        }
+        if (varies) {
+            o = direct ? out + i0 * nw : obuf;
+            ctd_brdf_plan_eval_lanes(plan, &B.L, o, sbuf, NULL);
+        } else {
+            /* the bad lanes' rows evaluated at a stand-in pair and zeroed */
+            int st[LB];
+            for (q = 0; q < B.m; q++)
+                if (sbuf[q] != CTD_OK)
+                    ua[3 * q + 2] = ub[3 * q + 2] = 1.0;
+            o = obuf;
+            ctd__brdf_plan_eval_units(plan, B.m, ua, ub, obuf, st);
+            for (q = 0; q < B.m; q++) {
+                if (sbuf[q] == CTD_OK)
+                    sbuf[q] = st[q];
+                else
+                    for (j = 0; j < nw; j++)
+                        obuf[q * nw + j] = 0.0;
+                if (sbuf[q] != CTD_OK)
+                    ua[3 * q + 2] = ub[3 * q + 2] = 0.0;
+            }
+            direct = 0;
+        }
+        for (q = 0; q < B.m; q++) {
+            size_t i = B.idx[q];
+            const double *a = ua + 3 * q, *b = ub + 3 * q;
+            rc = sbuf[q];
+            if (rc != CTD_OK && first == CTD_OK)
+                first = rc;
             if (!direct)
                 for (j = 0; j < nw; j++)
                     out[i * nw + j] = o[q * nw + j];
             if (status != NULL)
-                status[i] = st[q];
+                status[i] = rc;
             if (pdf != NULL) {
-                double vi[3], vo[3], a[3], b[3], pd = 0.0;
+                double pd = 0.0;
                 at_wi w;
-                for (d = 0; d < 3; d++) {
-                    vi[d] = direct ? lane_rd(lanes->wi[d], B.f32, i * B.ds) : B.wi[3 * q + d];
-                    vo[d] = direct ? lane_rd(lanes->wo[d], B.f32, i * B.ds) : B.wo[3 * q + d];
-                }
-                if (st[q] == CTD_OK && unit_dir(vi, a) && unit_dir(vo, b) && a[2] > 0.0 &&
-                    b[2] > 0.0) {
+                if (rc == CTD_OK && a[2] > 0.0 && b[2] > 0.0) {
                     at_wi_of(smp, a, &w);
                     pd = pdf_mix(smp, &w.f, w.r, w.k, a, b, C_NONE, 0.0);
                 }
@@ -1217,8 +1260,8 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
 {
     const ctd__sampler *smp;
     lane_block B;
-    double obuf[LB * 64], wlb[LB * 64], pds[LB];
-    int sbuf[LB], own_st[LB], first = CTD_OK;
+    double obuf[LB * 64], wlb[LB * 64], pds[LB], ua[3 * LB];
+    int sbuf[LB], own_st[LB], first = CTD_OK, varies;
     unsigned lbs[LB];
     size_t nw, next = 0, q, j, d;
 
@@ -1230,6 +1273,7 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
     }
     smp = ctd__brdf_plan_sampler(plan);
     nw = ctd_brdf_plan_wavelengths(plan);
+    varies = lanes_vary(lanes);
     while (next < lanes->n) {
         size_t i;
         block_next(&B, lanes->n, active, &next);
@@ -1248,6 +1292,9 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
             lbs[q] = 0;
             o[0] = o[1] = 0.0;
             o[2] = 1.0; /* evaluated, not used, when nothing is drawn */
+            /* rho's wi: below the horizon (rho = 0 at once) unless drawn */
+            ua[3 * q] = ua[3 * q + 1] = 0.0;
+            ua[3 * q + 2] = -1.0;
             own_st[q] = CTD_OK;
             if (!unit_dir(B.wi + 3 * q, a) || bad_u(uu)) {
                 own_st[q] = CTD_E_INVAL;
@@ -1263,9 +1310,14 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
                 continue; /* the proposal's mass below the horizon */
             }
             pds[q] = pdf_mix(smp, &w.f, w.r, w.k, a, o, own, q_own);
+            for (d = 0; d < 3; d++)
+                ua[3 * q + d] = a[d];
         }
         /* rho of each lane's own material at the drawn directions */
-        ctd_brdf_plan_eval_lanes(plan, &B.L, obuf, sbuf, NULL);
+        if (varies)
+            ctd_brdf_plan_eval_lanes(plan, &B.L, obuf, sbuf, NULL);
+        else
+            ctd__brdf_plan_eval_units(plan, B.m, ua, B.wo, obuf, sbuf);
         for (q = 0; q < B.m; q++) {
             double pd = pds[q], ipd, *o = B.wo + 3 * q;
             int st = own_st[q] != CTD_OK ? own_st[q] : sbuf[q];
