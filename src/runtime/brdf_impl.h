@@ -51,11 +51,12 @@ double ctd__brdf_plan_g1(const ctd_brdf_plan *plan, double c, double s);
 double ctd__brdf_plan_uprime(const ctd_brdf_plan *plan, double u);
 
 /* ---- joint value and pdf (sample.c) ---- */
-/* rho of the plan's own material at n pairs of unit directions (rows of 3:
- * wi, wo), out[n nw], status[n] (may be NULL): ctd_brdf_plan_eval's values
- * and statuses; plans with eta or k per wavelength on the straight-line path
- * with the Fresnel factor split off (brdf.c).  Returns the first status
- * that is not CTD_OK. */
+/* rho of the plan's own material at n pairs of directions (rows of 3: wi,
+ * wo; normalised as ctd_brdf_plan_eval does), out[n nw], status[n] (may be
+ * NULL): ctd_brdf_plan_eval's values and statuses, except that plans with
+ * eta and k per wavelength and a diffraction lobe take the straight-line
+ * path with the Fresnel factor split off (brdf.c: the same to rounding).
+ * Returns the first status that is not CTD_OK. */
 int ctd__brdf_plan_eval_units(const ctd_brdf_plan *plan, size_t n, const double *wi,
                               const double *wo, double *out, int *status);
 /* Whether the plan's eval_units takes that split path (for tests). */

@@ -1169,7 +1169,7 @@ int ctd_brdf_plan_eval_pdf_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes
 {
     const ctd__sampler *smp;
     lane_block B;
-    double obuf[LB * 64], wlb[LB * 64], ua[3 * LB], ub[3 * LB];
+    double obuf[LB * 64], wlb[LB * 64], ua[3 * LB], ub[3 * LB], ra[3 * LB], rb[3 * LB];
     int sbuf[LB], first = CTD_OK, varies;
     size_t nw, next = 0, q, j, d;
 
@@ -1188,13 +1188,13 @@ int ctd_brdf_plan_eval_pdf_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes
         if (B.m == 0)
             continue;
         block_setup(&B, lanes, nw, direct, 1, wlb);
-        /* unit copies of the directions: the pdf's, and rho's for lanes of
-         * the plan's own material (ctd__brdf_plan_eval_units: the lanes
-         * whose directions have no unit copy are CTD_LANE_BAD_DIRECTION,
-         * as ctd_brdf_plan_eval_lanes reports them) */
+        /* the directions as float64 rows (rho's, for lanes of the plan's
+         * own material: ctd__brdf_plan_eval_units) and their unit copies
+         * (the pdf's); a lane without a unit copy is CTD_LANE_BAD_DIRECTION,
+         * as ctd_brdf_plan_eval_lanes reports it */
         for (q = 0; q < B.m; q++) {
             size_t i = B.idx[q];
-            double vi[3], vo[3];
+            double *vi = ra + 3 * q, *vo = rb + 3 * q;
             for (d = 0; d < 3; d++) {
                 vi[d] = direct ? lane_rd(lanes->wi[d], B.f32, i * B.ds) : B.wi[3 * q + d];
                 vo[d] = direct ? lane_rd(lanes->wo[d], B.f32, i * B.ds) : B.wo[3 * q + d];
@@ -1203,20 +1203,19 @@ int ctd_brdf_plan_eval_pdf_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes
                           ? CTD_OK
                           : CTD_LANE_BAD_DIRECTION;
             if (sbuf[q] != CTD_OK)
-                for (d = 0; d < 3; d++)
+                for (d = 0; d < 3; d++) {
                     ua[3 * q + d] = ub[3 * q + d] = 0.0;
+                    /* a stand-in pair, evaluated and zeroed */
+                    vi[d] = vo[d] = d == 2 ? 1.0 : 0.0;
+                }
         }
         if (varies) {
             o = direct ? out + i0 * nw : obuf;
             ctd_brdf_plan_eval_lanes(plan, &B.L, o, sbuf, NULL);
         } else {
-            /* the bad lanes' rows evaluated at a stand-in pair and zeroed */
             int st[LB];
-            for (q = 0; q < B.m; q++)
-                if (sbuf[q] != CTD_OK)
-                    ua[3 * q + 2] = ub[3 * q + 2] = 1.0;
             o = obuf;
-            ctd__brdf_plan_eval_units(plan, B.m, ua, ub, obuf, st);
+            ctd__brdf_plan_eval_units(plan, B.m, ra, rb, obuf, st);
             for (q = 0; q < B.m; q++) {
                 if (sbuf[q] == CTD_OK)
                     sbuf[q] = st[q];
@@ -1292,7 +1291,8 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
             lbs[q] = 0;
             o[0] = o[1] = 0.0;
             o[2] = 1.0; /* evaluated, not used, when nothing is drawn */
-            /* rho's wi: below the horizon (rho = 0 at once) unless drawn */
+            /* rho's wi: the lane's, where something was drawn; else below
+             * the horizon (rho = 0 at once) */
             ua[3 * q] = ua[3 * q + 1] = 0.0;
             ua[3 * q + 2] = -1.0;
             own_st[q] = CTD_OK;
@@ -1311,7 +1311,7 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
             }
             pds[q] = pdf_mix(smp, &w.f, w.r, w.k, a, o, own, q_own);
             for (d = 0; d < 3; d++)
-                ua[3 * q + d] = a[d];
+                ua[3 * q + d] = B.wi[3 * q + d];
         }
         /* rho of each lane's own material at the drawn directions */
         if (varies)
