@@ -18,6 +18,12 @@
  *    (+ G1 twice, G, D), specular (+ renorm and A_spec per wavelength),
  *    diffraction (+ conv per wavelength), all.
  *
+ * Per-lane evaluation (ctd_brdf_plan_eval_lanes) of the same pairs as
+ * component arrays, with per-lane fields drawn around the material, as a
+ * ratio to ctd_brdf_plan_eval; lines marked +L on plans made with
+ * CTD_PLAN_LANES (conv and renorm pre-summed over c), the line before each
+ * on a plan without; plan creation with and without it.
+ *
  * Every figure is the median over REPS repeats (CTD_BENCH_REPS, default 9)
  * of this thread's CPU time per evaluation over NPAIR random direction
  * pairs (robust on a loaded machine), with min and max; checksums show the
@@ -122,15 +128,16 @@ static int run(int mode, const ctd_brdf_tables *tabs, const ctd_material *m, uns
 }
 
 /* ctd_brdf_plan_eval_lanes over the NPAIR pairs as lanes: components f32
- * or f64, parameters varying per lane as `vary` says. */
+ * or f64, parameters varying per lane as `vary` says, on a plan made with
+ * `flags` (CTD_PLAN_LANES or 0). */
 static int run_lanes(const ctd_brdf_tables *tabs, const ctd_material *m, int f32, int vary,
-                     stat3 *res)
+                     unsigned flags, stat3 *res)
 {
     double t[MAXREPS], sum = 0.0;
     ctd_brdf_plan *plan = NULL;
     ctd_brdf_lanes L;
     int r, i, d;
-    if (ctd_brdf_plan_create(&plan, tabs, m, NW, WL, CTD_LOBE_ALL) != CTD_OK)
+    if (ctd_brdf_plan_create(&plan, tabs, m, NW, WL, CTD_LOBE_ALL | flags) != CTD_OK)
         return 1;
     memset(&L, 0, sizeof L);
     L.size = sizeof L;
@@ -270,15 +277,16 @@ static int compare_files(const char *pa, const char *pb, const ctd_material *m)
     return bad;
 }
 
-static stat3 plan_create_time(const ctd_brdf_tables *tabs, const ctd_material *m)
+static stat3 plan_create_time(const ctd_brdf_tables *tabs, const ctd_material *m,
+                              unsigned flags)
 {
     double t[MAXREPS];
-    int r, k, nk = 200;
+    int r, k, nk = flags ? 20 : 200;
     for (r = 0; r < reps; r++) {
         double t0 = bench_cpu();
         for (k = 0; k < nk; k++) {
             ctd_brdf_plan *p = NULL;
-            if (ctd_brdf_plan_create(&p, tabs, m, NW, WL, CTD_LOBE_ALL) != CTD_OK)
+            if (ctd_brdf_plan_create(&p, tabs, m, NW, WL, CTD_LOBE_ALL | flags) != CTD_OK)
                 exit(1);
             ctd_brdf_plan_free(p);
         }
@@ -435,25 +443,35 @@ int main(int argc, char **argv)
     if (run(PLAN_BATCH, &tabs, &m, CTD_LOBE_ALL, NW, &s))
         return 1;
     line("ctd_brdf_plan_eval_batch", s, "");
-    s = plan_create_time(&tabs, &m);
+    s = plan_create_time(&tabs, &m, 0);
     printf("  %-34s median %7.2f us  (min %7.2f, max %7.2f)\n", "ctd_brdf_plan_create + free",
+           s.med * 1e6, s.lo * 1e6, s.hi * 1e6);
+    s = plan_create_time(&tabs, &m, CTD_PLAN_LANES);
+    printf("  %-34s median %7.2f us  (min %7.2f, max %7.2f)\n", "... with CTD_PLAN_LANES",
            s.med * 1e6, s.lo * 1e6, s.hi * 1e6);
 
     printf("per-lane evaluation (ctd_brdf_plan_eval_lanes; ratio to ctd_brdf_plan_eval above):\n");
     {
+        /* plans with CTD_PLAN_LANES ("+L": conv and renorm pre-summed
+         * over c) and without */
         static const struct {
             const char *name;
             int f32, vary;
-        } lv[] = {{"lanes, plan's material, f64", 0, LV_NONE},
-                  {"lanes, plan's material, f32", 1, LV_NONE},
-                  {"lanes, texture beta p sigma_s albedo", 1, LV_TEXTURE},
-                  {"lanes, every field per lane", 1, LV_ALL},
-                  {"lanes, wavelengths per lane", 1, LV_WL},
-                  {"lanes, texture + wavelengths", 1, LV_TEXTURE | LV_WL}};
+            unsigned flags;
+        } lv[] = {{"lanes, plan's material, f64", 0, LV_NONE, 0},
+                  {"lanes, plan's material, f32", 1, LV_NONE, 0},
+                  {"lanes, texture beta p sigma_s albedo", 1, LV_TEXTURE, 0},
+                  {"+L lanes, texture", 1, LV_TEXTURE, CTD_PLAN_LANES},
+                  {"lanes, every field per lane", 1, LV_ALL, 0},
+                  {"+L lanes, every field per lane", 1, LV_ALL, CTD_PLAN_LANES},
+                  {"lanes, wavelengths per lane", 1, LV_WL, 0},
+                  {"+L lanes, wavelengths per lane", 1, LV_WL, CTD_PLAN_LANES},
+                  {"lanes, texture + wavelengths", 1, LV_TEXTURE | LV_WL, 0},
+                  {"+L lanes, texture + wavelengths", 1, LV_TEXTURE | LV_WL, CTD_PLAN_LANES}};
         size_t q;
         for (q = 0; q < sizeof lv / sizeof lv[0]; q++) {
             char note[32];
-            if (run_lanes(&tabs, &m, lv[q].f32, lv[q].vary, &s))
+            if (run_lanes(&tabs, &m, lv[q].f32, lv[q].vary, lv[q].flags, &s))
                 return 1;
             snprintf(note, sizeof note, "  (%.2fx)", s.med / sp.med);
             line(lv[q].name, s, note);

@@ -505,6 +505,14 @@ CTD_API int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const 
 /* Or'ed into ctd_brdf_plan_create's lobes: also make the sampling tables
  * (ctd_brdf_plan_sample, _pdf, _albedo below). */
 #define CTD_PLAN_SAMPLING 0x100u
+/* Or'ed into ctd_brdf_plan_create's lobes: also make the tables that speed
+ * up ctd_brdf_plan_eval_lanes for lanes with their own beta and p (conv) or
+ * their own wavelengths or b (renorm) that keep the plan's c: conv and
+ * renorm summed over their c stencil at the plan's c, for every node of
+ * their other axes (about 0.9 MB and 1.5 MB of doubles for the default
+ * tables; a few times the creation time of a plan without them,
+ * docs/performance.md).  Values are unchanged to rounding. */
+#define CTD_PLAN_LANES 0x200u
 
 /* Importance sampling, its density and the directional albedo of a plan
  * (src/runtime/sample.c, docs/sampling.md).  They need the plan's sampling
@@ -616,9 +624,15 @@ typedef struct ctd_brdf_lanes {
  * table whose fixed coordinates the lane keeps (g1: p; renorm: b/lambda_j,
  * c; conv: p, beta, c) is read from the plan's slices; g1 and conv at other
  * coordinates along the same slice axes, renorm at other b/lambda or c
- * through its typed lookup; consecutive lanes with the same material and
- * wavelengths share their set-up.  Allocates nothing, takes no locks,
- * formats nothing; thread safe on the same plan. */
+ * through its typed lookup; on a plan made with CTD_PLAN_LANES, conv at a
+ * lane's own p and beta and renorm at its own b/lambda are read from the
+ * tables summed over c when the lane keeps the plan's c (per lane, with
+ * the default tables and 3 wavelengths: textured beta, p, sigma_s, albedo
+ * about 4 times the instructions of ctd_brdf_plan_eval instead of 10,
+ * per-lane wavelengths 2.8 instead of 3.6; docs/performance.md);
+ * consecutive lanes with the same material and wavelengths share their
+ * set-up.  Allocates nothing, takes no locks, formats nothing; thread safe
+ * on the same plan. */
 CTD_API int ctd_brdf_plan_eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes,
                                      double *out, int *status, unsigned *clamped);
 

@@ -222,10 +222,13 @@ static void lane_dirs(const soa *a, int f32, size_t i, double *wi, double *wo)
     }
 }
 
-/* Every lane against ctd_brdf_eval; returns the worst relative difference. */
+/* Every lane against ctd_brdf_eval, on a plan made with lobes (and
+ * CTD_PLAN_LANES or not: the lanes read conv and renorm pre-summed over c
+ * or from the tables); returns the worst relative difference. */
 static double check_lanes(const ctd_brdf_tables *tabs, const ctd_material *m, unsigned lobes,
                           size_t nw, unsigned vary, int f32)
 {
+    const unsigned lane_lobes = lobes & CTD_LOBE_ALL;
     static soa a;
     static double out[NL * NWMAX];
     static int st[NL];
@@ -236,6 +239,7 @@ static double check_lanes(const ctd_brdf_tables *tabs, const ctd_material *m, un
     size_t i, j;
     fill(&a, m, nw);
     assert_ok(ctd_brdf_plan_create(&plan, tabs, m, nw, WL, lobes));
+    lobes = lane_lobes;
     L = make_lanes(&a, vary, f32);
     assert_ok(ctd_brdf_plan_eval_lanes(plan, &L, out, st, cl));
     for (i = 0; i < NL; i++) {
@@ -275,15 +279,19 @@ static void test_lanes_match_single(void **state)
     for (k = 0; k < NSET; k++)
         for (iv = 0; iv < sizeof vary / sizeof vary[0]; iv++)
             for (f32 = 0; f32 < 2; f32++) {
-                double w = check_lanes(&SET[k], &m, CTD_LOBE_ALL, 3, vary[iv], f32);
+                /* float32 directions on plans with the pre-summed tables */
+                double w = check_lanes(&SET[k], &m, CTD_LOBE_ALL | (f32 ? CTD_PLAN_LANES : 0u),
+                                       3, vary[iv], f32);
                 if (getenv("CTD_TEST_VERBOSE") != NULL)
                     print_message("set %d vary %#x f32 %d: worst %.3g\n", k, vary[iv], f32, w);
             }
     for (k = 0; k < NSET; k++)
         for (il = 0; il < sizeof lobes / sizeof lobes[0]; il++)
             for (nw = 1; nw <= NWMAX; nw++) {
-                check_lanes(&SET[k], &plastic, lobes[il], nw, V_TEXTURE | V_WL, 0);
-                check_lanes(&SET[k], &m, lobes[il], nw, V_ALL, 1);
+                check_lanes(&SET[k], &plastic, lobes[il] | (nw % 2 ? CTD_PLAN_LANES : 0u), nw,
+                            V_TEXTURE | V_WL, 0);
+                check_lanes(&SET[k], &m, lobes[il] | (nw % 2 ? 0u : CTD_PLAN_LANES), nw, V_ALL,
+                            1);
             }
 }
 

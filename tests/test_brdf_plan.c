@@ -808,6 +808,23 @@ static void test_plan_quick_matches_general(void **state)
 
 /* ---- conv slices of the shipped tables' layout, the limiter acting ---------- */
 
+/* A cubic axis of a test table: name, warp (a), n nodes, clamp range. */
+static void cubic_axis(ctd_axis *ax, const char *name, int warp, double wa, int n,
+                       const double *nodes, double lo, double hi)
+{
+    ax->size = sizeof *ax;
+    ax->name = name;
+    ax->unit = "1";
+    ax->warp = warp;
+    ax->warp_a = wa;
+    ax->n = (size_t)n;
+    ax->nodes = nodes;
+    ax->clamp_lo = lo;
+    ax->clamp_hi = hi;
+    ax->rel_axis = -1;
+    ax->interp = 3;
+}
+
 /* A conv table of the shipped tables' layout (every axis cubic, p warped
  * by the reciprocal, beta and c by logs, u by log:0.5 uniformly; nodes
  * beyond the clamp range on every axis; scale stored as its ln), with
@@ -816,8 +833,11 @@ static void test_plan_quick_matches_general(void **state)
  * node 7, uprime x3 at node 5), so that the cubic through a spike
  * undershoots (overshoots) its neighbours' range in the cells two nodes
  * away, which the limiter cuts.  f64, values arbitrary but finite and
- * positive where they must be. */
-static ctd_table *spiky_conv(void)
+ * positive where they must be.  along = 2: the spikes at c nodes instead
+ * (ln scale +2 at node 2, uprime x3 at node 3), for the lanes that read
+ * conv pre-summed over c (CTD_PLAN_LANES), whose limiter range is formed
+ * from each c stencil's minimum and maximum. */
+static ctd_table *spiky_conv(int along)
 {
     static const char *const ch[3] = {"scale", "uprime", "resid"};
     enum { NP = 6, NB = 6, NC = 5, NU = 12 };
@@ -845,17 +865,7 @@ static ctd_table *spiky_conv(void)
         static const int warp[4] = {CTD_WARP_RECIPROCAL, CTD_WARP_LOG, CTD_WARP_LOG, CTD_WARP_LOG};
         static const double wa[4] = {0.0, 0.0, -0.9, 0.5};
         static const double lo[4] = {0.7, 0.05, 1.2, 0.0}, hi[4] = {3.0, 0.4, 3.5, 3.0};
-        ax[d].size = sizeof ax[d];
-        ax[d].name = names[d];
-        ax[d].unit = "1";
-        ax[d].warp = warp[d];
-        ax[d].warp_a = wa[d];
-        ax[d].n = (size_t)nn[d];
-        ax[d].nodes = nodes[d];
-        ax[d].clamp_lo = lo[d];
-        ax[d].clamp_hi = hi[d];
-        ax[d].rel_axis = -1;
-        ax[d].interp = 3;
+        cubic_axis(&ax[d], names[d], warp[d], wa[d], nn[d], nodes[d], lo[d], hi[d]);
     }
     assert_ok(ctd_table_create(&t, "conv", CTD_F64, 4, ax, 3, ch));
     assert_ok(ctd_table_set_encoding(t, 0, CTD_ENC_LOG));
@@ -867,21 +877,30 @@ static ctd_table *spiky_conv(void)
                 for (iu = 0; iu < NU; iu++) {
                     double *x = v + 3 * (size_t)(((ip * NB + ib) * NC + ic) * NU + iu);
                     double base_v = 0.02 * sin(1.3 * ip + 0.7 * ib + 0.4 * ic);
-                    x[0] = base_v + (iu == 3 ? 2.0 : iu == 7 ? -1.5 : 0.0);
-                    x[1] = (0.8 + 0.01 * (ip + ib + ic)) * (iu == 5 ? 3.0 : 1.0);
+                    if (along == 2) {
+                        base_v = 0.02 * sin(1.3 * ip + 0.7 * ib + 0.4 * iu + 0.9 * ic);
+                        x[0] = base_v + (ic == 2 ? 2.0 : 0.0);
+                        x[1] = (0.8 + 0.01 * (ip + ib + iu)) * (ic == 3 ? 3.0 : 1.0);
+                    } else {
+                        x[0] = base_v + (iu == 3 ? 2.0 : iu == 7 ? -1.5 : 0.0);
+                        x[1] = (0.8 + 0.01 * (ip + ib + ic)) * (iu == 5 ? 3.0 : 1.0);
+                    }
                     x[2] = 0.01;
                 }
     return t;
 }
 
-/* Lanes with their own beta, p and c (every third keeping the plan's) on a
- * plan of nw wavelengths wl over tables t against ctd_brdf_eval, 1e-12
- * relative, identical clamp bits and statuses. */
+/* Lanes with their own beta, p and c (every third keeping the plan's c;
+ * with flags CTD_PLAN_LANES, which the plan is made with, two in three
+ * keep it, and own_wl gives each lane its own wavelengths, wl[j] times 0.8
+ * to 1.2) on a plan of nw wavelengths wl over tables t against
+ * ctd_brdf_eval, 1e-12 relative, identical clamp bits and statuses. */
 static void lanes_vs_eval(const ctd_brdf_tables *t, const ctd_material *m, size_t nw,
-                          const double *wl)
+                          const double *wl, unsigned flags, int own_wl)
 {
     enum { NL = 300, NWL = 8 };
     static double lwi[3][NL], lwo[3][NL], lbeta[NL], lp[NL], lc[NL], lout[NL * NWL];
+    static double lwl[NL * NWL];
     static int lst[NL];
     static unsigned lcl[NL];
     ctd_brdf_plan *plan = NULL;
@@ -902,7 +921,9 @@ static void lanes_vs_eval(const ctd_brdf_tables *t, const ctd_material *m, size_
         }
         lbeta[n] = n % 3 == 0 ? m->beta : 0.04 + 0.4 * rnd();
         lp[n] = n % 3 == 1 ? m->p : 1.1 + 0.8 * rnd();
-        lc[n] = n % 3 == 2 ? m->c : 1.1 + 2.5 * rnd();
+        lc[n] = (flags != 0 ? n % 3 != 2 : n % 3 == 2) ? m->c : 1.1 + 2.5 * rnd();
+        for (j = 0; j < nw; j++)
+            lwl[n * nw + j] = own_wl ? wl[j] * (0.8 + 0.4 * rnd()) : wl[j];
     }
     for (d = 0; d < 3; d++) {
         L.wi[d] = lwi[d];
@@ -911,7 +932,8 @@ static void lanes_vs_eval(const ctd_brdf_tables *t, const ctd_material *m, size_
     L.beta = lbeta;
     L.p = lp;
     L.c = lc;
-    assert_ok(ctd_brdf_plan_create(&plan, t, m, nw, wl, CTD_LOBE_ALL));
+    L.wavelength = own_wl ? lwl : NULL;
+    assert_ok(ctd_brdf_plan_create(&plan, t, m, nw, wl, CTD_LOBE_ALL | flags));
     assert_ok(ctd_brdf_plan_eval_lanes(plan, &L, lout, lst, lcl));
     for (n = 0; n < NL; n++) {
         ctd_material mi = *m;
@@ -925,7 +947,7 @@ static void lanes_vs_eval(const ctd_brdf_tables *t, const ctd_material *m, size_
         mi.p = lp[n];
         mi.c = lc[n];
         assert_int_equal(lst[n], CTD_OK);
-        assert_ok(ctd_brdf_eval(t, &mi, wi, wo, nw, wl, CTD_LOBE_ALL, ref, &cr));
+        assert_ok(ctd_brdf_eval(t, &mi, wi, wo, nw, lwl + n * nw, CTD_LOBE_ALL, ref, &cr));
         assert_int_equal(lcl[n], cr);
         for (j = 0; j < nw; j++)
             assert_close(lout[n * nw + j], ref[j], 1e-300, 1e-12);
@@ -946,7 +968,7 @@ static void lanes_vs_eval(const ctd_brdf_tables *t, const ctd_material *m, size_
 static void test_plan_conv_limiter(void **state)
 {
     static const double wide[8] = {0.3, 0.6, 1.2, 2.4, 4.8, 9.6, 19.2, 30.0};
-    ctd_table *cv = spiky_conv();
+    ctd_table *cv = spiky_conv(3);
     ctd_brdf_tables t = SET[1];
     ctd_material mats[4];
     ctd_brdf_plan *plan = NULL;
@@ -977,9 +999,79 @@ static void test_plan_conv_limiter(void **state)
         plan = NULL;
     }
     assert_true((seen & CTD_BRDF_CONV) != 0);
-    lanes_vs_eval(&t, &mats[0], NW, WL);
-    lanes_vs_eval(&t, &mats[0], 8, wide);
+    lanes_vs_eval(&t, &mats[0], NW, WL, 0, 0);
+    lanes_vs_eval(&t, &mats[0], 8, wide, 0, 0);
+    lanes_vs_eval(&t, &mats[0], NW, WL, CTD_PLAN_LANES, 0);
+    lanes_vs_eval(&t, &mats[0], 8, wide, CTD_PLAN_LANES, 1);
     ctd_table_free(cv);
+}
+
+/* A renorm table (sin_theta warped by x^2, b and c by logs, all cubic,
+ * f64) nearly flat but for a spike along c (T + 0.4 at c node 2), so that
+ * the cubic along c leaves its stencil's range in the cells next to the
+ * spike's neighbours and the limiter cuts it. */
+static ctd_table *spiky_renorm(void)
+{
+    static const char *const ch[1] = {"sigma_rel2"};
+    enum { NS = 9, NB = 7, NC = 5 };
+    static const int nn[3] = {NS, NB, NC};
+    double nodes[3][NS], *v;
+    ctd_axis ax[3];
+    ctd_table *t = NULL;
+    int d, k, is, ib, ic;
+    memset(ax, 0, sizeof ax);
+    for (k = 0; k < NS; k++) /* sin^2 uniform */
+        nodes[0][k] = sqrt((double)k / (NS - 1));
+    for (k = 0; k < NB; k++)
+        nodes[1][k] = exp(log(0.5) + k * (log(12.0) - log(0.5)) / (NB - 1));
+    for (k = 0; k < NC; k++)
+        nodes[2][k] = -0.9 + exp(log(1.05 + 0.9) + k * (log(4.0 + 0.9) - log(1.05 + 0.9)) / (NC - 1));
+    nodes[0][0] = 0.0;
+    nodes[0][NS - 1] = 1.0;
+    nodes[2][0] = 1.05;
+    nodes[2][NC - 1] = 4.0;
+    for (d = 0; d < 3; d++) {
+        static const char *const names[3] = {"sin_theta", "b", "c"};
+        static const int warp[3] = {CTD_WARP_POW, CTD_WARP_LOG, CTD_WARP_LOG};
+        static const double wa[3] = {2.0, 0.0, -0.9};
+        static const double lo[3] = {0.0, 0.5, 1.05}, hi[3] = {1.0, 12.0, 4.0};
+        cubic_axis(&ax[d], names[d], warp[d], wa[d], nn[d], nodes[d], lo[d], hi[d]);
+    }
+    assert_ok(ctd_table_create(&t, "renorm", CTD_F64, 3, ax, 1, ch));
+    v = ctd_table_values(t);
+    assert_non_null(v);
+    for (is = 0; is < NS; is++)
+        for (ib = 0; ib < NB; ib++)
+            for (ic = 0; ic < NC; ic++)
+                v[(is * NB + ib) * NC + ic] =
+                    0.5 + 0.05 * sin(1.1 * is + 0.9 * ib + 0.7 * ic) + (ic == 2 ? 0.4 : 0.0);
+    return t;
+}
+
+/* Lanes on plans made with CTD_PLAN_LANES (conv and renorm pre-summed
+ * over c at the plan's c) against ctd_brdf_eval, 1e-12 relative, identical
+ * clamp bits: conv and renorm with spikes along c, materials whose c sits
+ * where the limiter cuts the cubic along c (1.3: the first cell, two nodes
+ * from the spike; 3.3: the last) or between (2.5), lanes with their own
+ * beta, p and wavelengths; a wrong weight or limiter range in the
+ * pre-summed arrays shows here. */
+static void test_lanes_presum_limiter(void **state)
+{
+    ctd_table *cv = spiky_conv(2), *rn = spiky_renorm();
+    ctd_brdf_tables t = SET[1];
+    static const double cs[3] = {1.3, 3.3, 2.5};
+    int k;
+    (void)state;
+    t.conv = cv;
+    t.renorm = rn;
+    for (k = 0; k < 3; k++) {
+        ctd_material m = base(0.15, 1.5, 0.02, 1.5, cs[k]);
+        lanes_vs_eval(&t, &m, NW, WL, CTD_PLAN_LANES, 0);
+        lanes_vs_eval(&t, &m, NW, WL, CTD_PLAN_LANES, 1);
+        lanes_vs_eval(&t, &m, NW, WL, 0, 1);
+    }
+    ctd_table_free(cv);
+    ctd_table_free(rn);
 }
 
 int main(void)
@@ -990,6 +1082,7 @@ int main(void)
         cmocka_unit_test(test_plan_matches_libm_reference),
         cmocka_unit_test(test_plan_quick_matches_general),
         cmocka_unit_test(test_plan_conv_limiter),
+        cmocka_unit_test(test_lanes_presum_limiter),
         cmocka_unit_test(test_plan_spectral),
         cmocka_unit_test(test_plan_fallback_direct),
         cmocka_unit_test(test_plan_missing_table),

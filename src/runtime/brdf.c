@@ -363,15 +363,18 @@ typedef struct slice {
 
 #define MAX_COMBOS 64 /* 4^3 stencil points of three fixed cubic axes */
 
-/* Every combination of the stencils of table t's axes other than sd at
- * coords (absolute coordinates, as for ctd_table_eval; clamped as in a
- * lookup, relative axes divided by their factor): the products of the
- * weights cw[q] and the value offsets coff[q], q < *nc, the last axis
- * fastest, and the clamp bits of those coordinates (*bits).
- * CTD_E_UNSUPPORTED for what a slice along sd cannot reproduce (a fixed
- * axis relative to sd) and for more than MAX_COMBOS points. */
-static int fixed_stencils(const ctd_table *t, int sd, const double *coords, double *cw,
-                          size_t *coff, int *nc, unsigned *bits)
+/* Every combination of the stencils of table t's axes other than sd and
+ * those in skip (bit d: axis d) at coords (absolute coordinates, as for
+ * ctd_table_eval; clamped as in a lookup, relative axes divided by their
+ * factor): the products of the weights cw[q] and the value offsets
+ * coff[q] (node j of axis d at j stride[d]: the table's strides, or a
+ * pre-summed array's, psum), q < *nc, the last axis fastest, and the clamp
+ * bits of those coordinates (*bits).  CTD_E_UNSUPPORTED for what a slice
+ * along sd cannot reproduce (a fixed axis relative to sd) and for more
+ * than MAX_COMBOS points. */
+static int fixed_stencils(const ctd_table *t, int sd, unsigned skip, const size_t *stride,
+                          const double *coords, double *cw, size_t *coff, int *nc,
+                          unsigned *bits)
 {
     ctd__stencil st[CTD_MAX_RANK];
     int d, n = 1;
@@ -379,7 +382,7 @@ static int fixed_stencils(const ctd_table *t, int sd, const double *coords, doub
     for (d = 0; d < t->rank; d++) {
         const ctd__axis_impl *a = &t->axes[d];
         double x = coords[d];
-        if (d == sd)
+        if (d == sd || (skip >> d & 1u))
             continue;
         if (a->rel_n > 0) {
             if (a->rel_axis == sd)
@@ -405,12 +408,12 @@ static int fixed_stencils(const ctd_table *t, int sd, const double *coords, doub
     n = 1;
     for (d = t->rank - 1; d >= 0; d--) {
         int e, k, n0 = n;
-        if (d == sd)
+        if (d == sd || (skip >> d & 1u))
             continue;
         for (e = st[d].m - 1; e >= 0; e--)
             for (k = 0; k < n0; k++) {
                 cw[e * n0 + k] = cw[k] * st[d].wt[e];
-                coff[e * n0 + k] = coff[k] + (st[d].j0 + (size_t)e) * t->stride[d];
+                coff[e * n0 + k] = coff[k] + (st[d].j0 + (size_t)e) * stride[d];
             }
         n = n0 * st[d].m;
     }
@@ -438,7 +441,8 @@ static int slice_build(slice *s, const ctd_table *t, int sd, const double *coord
         if (ch[c] < 0 || ch[c] >= t->nch || (s->enc[c] = ctd_table_encoding(t, ch[c])) < 0)
             return CTD_E_UNSUPPORTED;
     }
-    if ((rc = fixed_stencils(t, sd, coords, cw, coff, &nc, &s->fixed_bits)) != CTD_OK)
+    if ((rc = fixed_stencils(t, sd, 0, t->stride, coords, cw, coff, &nc, &s->fixed_bits)) !=
+        CTD_OK)
         return rc;
     x = &t->axes[sd];
     stride = t->stride[sd];
@@ -763,6 +767,8 @@ typedef struct prep {
      * differ from the plan's: the table at the lane's fixed coordinates
      * along the plan's slice axis, or NULL */
     const struct lfix *g1x, *cvx;
+    const struct lfix *rnx; /* ... renorm at the lane's b/lambda_j and the
+                               plan's c (a psum): nw of them, or NULL    */
     int g1_fused;     /* g1 slice on a rational warp, exact uniform, n >= 2 */
     double g1_xs;     /* beta / f: X = g1_xs sin theta                  */
     int fast;         /* plan whose lookups are all slices: eval_slice() */
@@ -841,7 +847,7 @@ static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *m
     if ((rc = load_tables(tables, &s->t, s->need_g, s->need_t, s->need_conv)) != CTD_OK)
         return rc;
     s->g1s = s->rns = s->cvs = NULL;
-    s->g1x = s->cvx = NULL;
+    s->g1x = s->cvx = s->rnx = NULL;
     s->g1_fused = s->rn_sq = s->fast = s->cv_lin2 = s->cv_cub2 = s->cv_ln = 0;
     s->rn_pos = 0;
     s->quick = NULL;
@@ -872,8 +878,109 @@ static void wl_const(const prep *s, size_t j, wlc *w)
 
 /* ---- the pieces ------------------------------------------------------------- */
 
-/* G1(beta tan theta, p) in [0, 1] for a direction with cos theta = c > 0
- * and sin theta = sn, from the g1 table or as 1 / (1 + Lambda) directly. */
+/* A table pre-summed over one fixed axis pc of a plan's slice (conv and
+ * renorm along c, which textures and spectral renderers rarely vary) at the
+ * plan's coordinate on pc, for every node of the free axis sd and of the
+ * other fixed axes (plans made with CTD_PLAN_LANES): per node of the other
+ * fixed axes (the last fastest), three runs of n_sd x nch values (per node
+ * of sd, per channel): the sums of pc's stencil weights times the stored
+ * values, the minima and the maxima of those stored values.  A lane that keeps the plan's coordinate
+ * on pc then sums the other fixed axes' stencils only (conv: the 16 (p,
+ * beta) points per u node instead of 64; renorm: the 4 b/lambda points
+ * instead of 16), and the minimum over its stencil of these minima (the
+ * maximum of the maxima) is the minimum over the table's whole stencil: the
+ * value and the limiter's range of the table path, the sums in another
+ * order. */
+typedef struct psum {
+    double *a;
+    size_t stride[CTD_MAX_RANK]; /* of each axis's nodes in a: sd nch, pc 0 */
+    size_t moff;       /* n_sd nch: the minima follow the sums at moff, the
+                          maxima at 2 moff                               */
+    unsigned bits;     /* clamp bit of pc at the plan's coordinate        */
+    int pc;
+    size_t bytes;
+} psum;
+
+/* Larger pre-summed arrays are not made (the lanes then read the table). */
+#define PSUM_MAX_BYTES ((size_t)32 << 20)
+
+/* The psum of table t along sd, summed over pc at coords[pc], for the
+ * channels ch[0..nch-1]; CTD_E_UNSUPPORTED where the lanes' table path has
+ * to stay (pc relative to another axis: its stencil would depend on the
+ * lane; more than PSUM_MAX_BYTES), CTD_E_NOMEM. */
+static int psum_build(psum *ps, const ctd_table *t, int sd, int pc, const double *coords,
+                      const int *ch, int nch)
+{
+    double cw[MAX_COMBOS];
+    size_t coff[MAX_COMBOS], n, nsd, npts, q, k;
+    unsigned skip = 0;
+    int d, nc, rc, c, j;
+    memset(ps, 0, sizeof *ps);
+    if (pc == sd || pc < 0 || pc >= t->rank || sd < 0 || sd >= t->rank ||
+        t->axes[pc].rel_n > 0 || nch < 1 || nch > 2)
+        return CTD_E_UNSUPPORTED;
+    for (d = 0; d < t->rank; d++)
+        if (d != sd && d != pc)
+            skip |= 1u << d;
+    /* pc's stencil alone, on the table's strides */
+    if ((rc = fixed_stencils(t, sd, skip, t->stride, coords, cw, coff, &nc, &ps->bits)) !=
+        CTD_OK)
+        return rc;
+    ps->moff = t->axes[sd].n * (size_t)nch;
+    nsd = 3 * ps->moff;
+    ps->stride[sd] = (size_t)nch;
+    ps->pc = pc;
+    n = nsd;
+    for (d = t->rank - 1; d >= 0; d--) {
+        if (d == sd)
+            continue;
+        if (d == pc) {
+            ps->stride[d] = 0;
+            continue;
+        }
+        if (t->axes[d].n > PSUM_MAX_BYTES / sizeof(double) / n)
+            return CTD_E_UNSUPPORTED;
+        ps->stride[d] = n;
+        n *= t->axes[d].n;
+    }
+    ps->a = malloc(sizeof(double) * n);
+    if (ps->a == NULL)
+        return CTD_E_NOMEM;
+    ps->bytes = sizeof(double) * n;
+    npts = n / nsd;
+    for (q = 0; q < npts; q++) {
+        size_t r = q, tb = 0;
+        double *dst = ps->a + q * nsd;
+        for (d = t->rank - 1; d >= 0; d--)
+            if (d != sd && d != pc) {
+                tb += (r % t->axes[d].n) * t->stride[d];
+                r /= t->axes[d].n;
+            }
+        for (k = 0; k < t->axes[sd].n; k++)
+            for (c = 0; c < nch; c++) {
+                const size_t v = tb + k * t->stride[sd] + (size_t)ch[c];
+                double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
+                for (j = 0; j < nc; j++) {
+                    double y = ctd__value(t, v + coff[j]);
+                    sum += cw[j] * y;
+                    lo = y < lo ? y : lo;
+                    hi = y > hi ? y : hi;
+                }
+                dst[k * (size_t)nch + (size_t)c] = sum;
+                dst[ps->moff + k * (size_t)nch + (size_t)c] = lo;
+                dst[2 * ps->moff + k * (size_t)nch + (size_t)c] = hi;
+            }
+    }
+    return CTD_OK;
+}
+
+static void psum_free(psum *ps)
+{
+    free(ps->a);
+    ps->a = NULL;
+    ps->bytes = 0;
+}
+
 /* A table at a lane's fixed coordinates along the free axis of one of the
  * plan's slices, without building the slice: every combination of the
  * fixed axes' stencils (weight cw, offset coff), clamped as in a lookup,
@@ -881,10 +988,15 @@ static void wl_const(const prep *s, size_t j, wlc *w)
  * then the sum over the combinations of the free axis's stencil (the
  * slice's sax_locate) on the stored values, limited over the whole stencil
  * (tables with a cubic axis, spec 7.2) and decoded: what ctd_table_eval
- * computes, the sums in another order. */
+ * computes, the sums in another order.  On a psum (ps not NULL) the
+ * combinations are those of the fixed axes but pc, their offsets into the
+ * psum's array, channel c at c: each reads a sum, a minimum (moff further)
+ * and a maximum (2 moff). */
 typedef struct lfix {
     const slice *sl;   /* the plan's slice: free axis, encodings, limiter */
     const ctd_table *t; /* the table (its values as float or double: ctd__value) */
+    const double *ps;  /* or a psum's array (NULL: the table)             */
+    size_t moff;       /* the psum's moff                                */
     size_t stride;     /* of the free axis                               */
     int nc;
     double rel_scale;  /* the lane's 1/f over the plan's (relative axis) */
@@ -894,23 +1006,52 @@ typedef struct lfix {
     size_t coff[MAX_COMBOS];
 } lfix;
 
-/* The lfix of table t (sliced along axis sd by sl, channels ch) at coords;
- * CTD_E_UNSUPPORTED for what slice_build would not slice either. */
+/* The lfix of table t (sliced along axis sd by sl, channels ch) at coords,
+ * read from ps (built at coords[ps->pc]) when not NULL; CTD_E_UNSUPPORTED
+ * for what slice_build would not slice either. */
 static int lfix_build(lfix *f, const slice *sl, const ctd_table *t, int sd,
-                      const double *coords, const int *ch)
+                      const double *coords, const int *ch, const psum *ps)
 {
+    int rc;
     f->sl = sl;
     f->t = t;
-    f->stride = t->stride[sd];
-    f->ch[0] = ch[0];
-    f->ch[1] = sl->nch > 1 ? ch[1] : ch[0];
+    f->ps = ps != NULL ? ps->a : NULL;
+    f->moff = ps != NULL ? ps->moff : 0;
+    f->stride = ps != NULL ? ps->stride[sd] : t->stride[sd];
+    f->ch[0] = ps != NULL ? 0 : ch[0];
+    f->ch[1] = sl->nch > 1 ? (ps != NULL ? 1 : ch[1]) : f->ch[0];
     f->rel_scale = 1.0;
     if (t->axes[sd].rel_n > 0)
         f->rel_scale = 1.0 / ctd__rel_factor(&t->axes[sd], coords[t->axes[sd].rel_axis]) /
                        sl->ax.inv_rel_f;
     if (!fin(f->rel_scale))
         return CTD_E_UNSUPPORTED;
-    return fixed_stencils(t, sd, coords, f->cw, f->coff, &f->nc, &f->bits);
+    if (ps == NULL)
+        return fixed_stencils(t, sd, 0, t->stride, coords, f->cw, f->coff, &f->nc, &f->bits);
+    rc = fixed_stencils(t, sd, 1u << ps->pc, ps->stride, coords, f->cw, f->coff, &f->nc,
+                        &f->bits);
+    f->bits |= ps->bits;
+    return rc;
+}
+
+/* Node value at offset v (node k of the free axis k stride + ch[c]) of a
+ * psum lfix: the combinations' weights on the sums, and the minimum and
+ * maximum of their stored values. */
+HOT_INLINE void psum_node(const lfix *f, size_t v, double *sum, double *lo, double *hi)
+{
+    const double *a = f->ps + v;
+    const size_t mo = f->moff;
+    double r = 0.0, mn = HUGE_VAL, mx = -HUGE_VAL;
+    int j;
+    for (j = 0; j < f->nc; j++) {
+        const double *y = a + f->coff[j];
+        r += f->cw[j] * y[0];
+        mn = y[mo] < mn ? y[mo] : mn;
+        mx = y[2 * mo] > mx ? y[2 * mo] : mx;
+    }
+    *sum = r;
+    *lo = mn;
+    *hi = mx;
 }
 
 
@@ -927,6 +1068,24 @@ HOT_INLINE double limit_decode(const slice *sl, int c, double r, double lo, doub
     return sl->enc[c] == CTD_ENC_IDENTITY ? r : decode(sl->enc[c], r);
 }
 
+/* Channel c of a psum lfix at a located stencil L of the free axis (its
+ * slice's sax_locate; the free axis not relative, or at the plan's 1/f):
+ * L's weights on the node values, limited to the stencil's range, decoded. */
+HOT_INLINE double lfix_at(const lfix *f, const sloc *L, int c)
+{
+    const size_t v = L->j0 * f->stride + (size_t)f->ch[c];
+    double r = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
+    int e;
+    for (e = 0; e < L->m; e++) {
+        double y, a, b;
+        psum_node(f, v + (size_t)e * f->stride, &y, &a, &b);
+        r += L->wt[e] * y;
+        lo = a < lo ? a : lo;
+        hi = b > hi ? b : hi;
+    }
+    return limit_decode(f->sl, c, r, lo, hi);
+}
+
 /* The slice's channels (1 or 2) of an lfix at absolute coordinate x of
  * the free axis, into out; the free axis's clamp bit added to *bits. */
 static void lfix_values(const lfix *f, double x, double *out, unsigned *bits)
@@ -935,6 +1094,11 @@ static void lfix_values(const lfix *f, double x, double *out, unsigned *bits)
     sloc L;
     int q, e, c;
     sax_locate(&sl->ax, x * f->rel_scale, &L, bits);
+    if (f->ps != NULL) {
+        for (c = 0; c < sl->nch; c++)
+            out[c] = lfix_at(f, &L, c);
+        return;
+    }
     if (L.m == 2 && !sl->limit) {
         /* linear along the free axis, no limiter: the common layouts */
         const size_t st = f->stride;
@@ -1007,7 +1171,30 @@ static void lfix_values2(const lfix *f, const double *x, const int *use, size_t 
             }
         return;
     }
-    for (k = lo; k < hi; k++)
+    if (f->ps != NULL) {
+        /* point by point, each point's sums, minima and maxima contiguous
+         * over kk = 2 (k - lo) + c (an even count: two at a time) */
+        const size_t nkk = 2 * (hi - lo), mo = f->moff;
+        double *Vf = &V[0][0], *mnf = &mn[0][0], *mxf = &mx[0][0];
+        for (k = 0; k < nkk; k++) {
+            Vf[k] = 0.0;
+            mnf[k] = HUGE_VAL;
+            mxf[k] = -HUGE_VAL;
+        }
+        for (j = 0; j < f->nc; j++) {
+            const double *a = f->ps + lo * f->stride + f->coff[j], *am = a + mo,
+                         *ax = a + 2 * mo, w = f->cw[j];
+            for (k = 0; k < nkk; k += 2) {
+                Vf[k] += w * a[k];
+                Vf[k + 1] += w * a[k + 1];
+                mnf[k] = am[k] < mnf[k] ? am[k] : mnf[k];
+                mnf[k + 1] = am[k + 1] < mnf[k + 1] ? am[k + 1] : mnf[k + 1];
+                mxf[k] = ax[k] > mxf[k] ? ax[k] : mxf[k];
+                mxf[k + 1] = ax[k + 1] > mxf[k + 1] ? ax[k + 1] : mxf[k + 1];
+            }
+        }
+    }
+    for (k = lo; k < hi && f->ps == NULL; k++)
         for (c = 0; c < 2; c++) {
             const size_t v = k * f->stride + (size_t)f->ch[c];
             double sum = 0.0, a = HUGE_VAL, b = -HUGE_VAL;
@@ -1136,6 +1323,19 @@ static int renorm_of(const prep *s, size_t j, double sd, double B, rloc *loc, do
     int rc;
     if (s->t.renorm == NULL)
         return s->t.direct->sigma_rel2(sd, B, s->m.c, 0.0, T);
+    if (s->rnx != NULL) {
+        /* a lane's b/lambda_j at the plan's c (lane_prep), the cell of sd
+         * located once on the plan's first slice (the psums' free axis) */
+        if (!loc->done) {
+            loc->bits = 0;
+            sax_locate(&s->rnx[0].sl->ax, sd, &loc->L, &loc->bits);
+            loc->done = 1;
+        }
+        *T = lfix_at(&s->rnx[j], &loc->L, 0);
+        if ((loc->bits | s->rnx[j].bits) != 0)
+            *cl |= CTD_BRDF_RENORM;
+        return CTD_OK;
+    }
     if (s->rns != NULL) {
         const slice *r = &s->rns[j];
         if (!loc->done) {
@@ -1307,7 +1507,8 @@ HOT_INLINE double q_value1(const slice *r, const sloc *L, int cubic, int limit, 
  *  LK_ANY   g1_of, renorm_of, conv_pair: slices where the plan has them,
  *           else the typed lookups or the direct evaluators, with
  *           CTD_FALLBACK_DIRECT; one Fresnel index or one per wavelength;
- *  LK_SLICE every lookup a slice, no fallback, one Fresnel index (s->fast);
+ *  LK_SLICE every lookup a slice, or for a lane an lfix along a slice's
+ *           axis (g1x, cvx, rnx), no fallback, one Fresnel index (s->fast);
  *  LK_QUICK LK_SLICE on the layouts of the default and compact sets: G1 on
  *           the fused rational warp, renorm on the x^2 warp when sigma_s > 0,
  *           a conv slice on an exact uniform axis when diffraction is asked
@@ -1416,7 +1617,8 @@ HOT_INLINE int model(const prep *s, const double *wi, const double *wo, double *
             go = go > 1.0 ? 1.0 : (go > 0.0 ? go : 0.0);
             if (s->g1s->fixed_bits != 0)
                 cl |= CTD_BRDF_G1;
-        } else if (slices || (s->g1s != NULL && !(s->t.flags & CTD_FALLBACK_DIRECT))) {
+        } else if (s->g1x == NULL &&
+                   (slices || (s->g1s != NULL && !(s->t.flags & CTD_FALLBACK_DIRECT)))) {
             gi = g1_slice(s, ci, si, &cl);
             go = g1_slice(s, co, so, &cl);
         } else {
@@ -1518,7 +1720,15 @@ HOT_INLINE int model(const prep *s, const double *wi, const double *wo, double *
                                           : 0.0;
             }
         if (need_t) {
-            if (slices) {
+            if (slices && s->rnx != NULL) {
+                /* a lane's own b/lambda_j (lane_prep): at the plan's
+                 * location of sin theta_d on the psums' free axis */
+                const lfix *rx = s->rnx + j0;
+                QUICK_UNROLL for (q = 0; q < nb; q++) {
+                    T[q] = lfix_at(&rx[q], &loc.L, 0);
+                    rb |= rx[q].bits;
+                }
+            } else if (slices) {
                 const slice *r = s->rns + j0;
                 if (quick) {
                     const int r_cub = s->rns[0].ax.cubic, r_lim = s->rns[0].limit,
@@ -1549,7 +1759,17 @@ HOT_INLINE int model(const prep *s, const double *wi, const double *wo, double *
                     if (!dv[q])
                         return DEFER;
             }
-            if (quick || (slices && s->cv_lin2)) {
+            if (!quick && s->cvx != NULL) {
+                /* a lane's (p, beta, c): the block's wavelengths at once */
+                double u[WB];
+                unsigned lb = 0;
+                for (q = 0; q < nb; q++)
+                    u[q] = w[q].B * cd;
+                lfix_values2(s->cvx, u, dv, nb, r0, r1, &lb);
+                for (q = 0; q < nb; q++)
+                    if (dv[q] && (lb | s->cvx->bits) != 0)
+                        cl |= CTD_BRDF_CONV;
+            } else if (quick || (slices && s->cv_lin2)) {
                 /* quick: cv_lin2 or cv_cub2 (choose_paths) */
                 const int cub = quick && s->cv_cub2, clim = cv->pc_lim;
                 double wv[WB];
@@ -1572,16 +1792,6 @@ HOT_INLINE int model(const prep *s, const double *wi, const double *wo, double *
                         r0[q] = slice_value(cv, &Lc, 0);
                         r1[q] = slice_value(cv, &Lc, 1);
                     }
-            } else if (s->cvx != NULL) {
-                /* a lane's (p, beta, c): the block's wavelengths at once */
-                double u[WB];
-                unsigned lb = 0;
-                for (q = 0; q < nb; q++)
-                    u[q] = w[q].B * cd;
-                lfix_values2(s->cvx, u, dv, nb, r0, r1, &lb);
-                for (q = 0; q < nb; q++)
-                    if (dv[q] && (lb | s->cvx->bits) != 0)
-                        cl |= CTD_BRDF_CONV;
             } else {
                 for (q = 0; q < nb; q++) {
                     int dq = 0;
@@ -1649,16 +1859,18 @@ SPECIALISE(eval_any, 0, LK_ANY)
 #undef SPECIALISE
 
 /* Which specialisation of model() a plan (or a lane) runs, from its slices
- * and flags: s->fast (every lookup a slice: eval_slice) and s->quick (the
- * straight-line path for its wavelength count). */
+ * and flags: s->fast (every lookup a slice, or a lane's lfix along one:
+ * eval_slice) and s->quick (the straight-line path for its wavelength
+ * count; plan slices for g1 and conv, renorm from slices or rnx). */
 static void choose_paths(prep *s)
 {
     static int (*const quick[QUICK_MAX])(const prep *, const double *, const double *,
                                          double *, unsigned *) = {eval_quick1, eval_quick2,
                                                                   eval_quick3, eval_quick4};
     s->fast = !(s->t.flags & CTD_FALLBACK_DIRECT) && !s->spectral_ior && s->need_g &&
-              s->g1s != NULL && (!s->need_t || (s->rns != NULL && s->t.renorm != NULL)) &&
-              (!s->need_conv || (s->cvs != NULL && s->t.conv != NULL));
+              (s->g1s != NULL || s->g1x != NULL) &&
+              (!s->need_t || (s->rns != NULL && s->t.renorm != NULL)) &&
+              (!s->need_conv || ((s->cvs != NULL || s->cvx != NULL) && s->t.conv != NULL));
     s->quick = s->fast && s->g1_fused && (!s->need_t || (s->rn_sq && s->rns[0].ax.n >= 2)) &&
                        (!s->need_conv || s->cv_lin2 || s->cv_cub2) && s->nw <= QUICK_MAX &&
                        s->wc != NULL
@@ -1780,6 +1992,8 @@ struct ctd_brdf_plan {
     wlc *wc;
     slice g1s, *rns, cvs;
     size_t n_rns;        /* renorm slices built                          */
+    psum cvp, rnp;       /* CTD_PLAN_LANES: conv and renorm pre-summed
+                            over c (a: NULL when not made)              */
     int have_g1s, have_cvs;
     ctd__sampler *smp;   /* sampling and albedo tables (sample.c)        */
     void (*smp_free)(ctd__sampler *); /* ... and their destructor, set by
@@ -1797,6 +2011,8 @@ void ctd_brdf_plan_free(ctd_brdf_plan *p)
         p->smp_free(p->smp);
     slice_free(&p->g1s);
     slice_free(&p->cvs);
+    psum_free(&p->cvp);
+    psum_free(&p->rnp);
     for (j = 0; j < p->n_rns; j++)
         slice_free(&p->rns[j]);
     free(p->rns);
@@ -1834,6 +2050,17 @@ static int try_slice(slice *s, int *have, const ctd_table *t, int sd, const doub
     return rc == CTD_E_NOMEM ? rc : CTD_OK;
 }
 
+/* A psum, or none (the lanes read the table) when psum_build does not
+ * make one; only allocation failure is an error. */
+static int try_psum(psum *ps, const ctd_table *t, int sd, int pc, const double *coords,
+                    const int *ch, int nch)
+{
+    int rc = psum_build(ps, t, sd, pc, coords, ch, nch);
+    if (rc != CTD_OK)
+        psum_free(ps);
+    return rc == CTD_E_NOMEM ? rc : CTD_OK;
+}
+
 /* ctd_brdf_plan_create without the sampling tables: sample.c's public
  * ctd_brdf_plan_create calls it, then builds and attaches those when
  * CTD_PLAN_SAMPLING asks for them. */
@@ -1855,7 +2082,7 @@ int ctd__brdf_plan_make(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
     if (p == NULL)
         return CTD_E_NOMEM;
     s = &p->s;
-    if ((rc = prepare(s, tables, m, nw, wavelengths_um, lobes)) != CTD_OK)
+    if ((rc = prepare(s, tables, m, nw, wavelengths_um, lobes & ~CTD_PLAN_LANES)) != CTD_OK)
         goto fail;
     /* Own copies of everything the caller's pointers refer to. */
     p->wl = dup_doubles(wavelengths_um, nw, &fail);
@@ -1929,6 +2156,9 @@ int ctd__brdf_plan_make(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
                        a->lo >= 0.0;
             s->rn_lo2 = a->lo * a->lo;
             s->rn_hi2 = a->hi * a->hi;
+            if ((lobes & CTD_PLAN_LANES) && !(s->t.flags & CTD_FALLBACK_DIRECT) &&
+                (rc = try_psum(&p->rnp, s->t.renorm, 0, 2, x, &ch, 1)) != CTD_OK)
+                goto fail;
         }
     }
     if (s->need_conv && s->t.conv != NULL) {
@@ -1961,6 +2191,9 @@ int ctd__brdf_plan_make(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
             s->cv_cub2 = !s->cv_lin2 && c->pc != NULL && c->enc[1] == CTD_ENC_IDENTITY &&
                          (c->enc[0] == CTD_ENC_IDENTITY || c->enc[0] == CTD_ENC_LOG);
             s->cv_ln = s->cv_cub2 && c->enc[0] == CTD_ENC_LOG;
+            if ((lobes & CTD_PLAN_LANES) && !(s->t.flags & CTD_FALLBACK_DIRECT) &&
+                (rc = try_psum(&p->cvp, s->t.conv, 3, 2, x, ch, 2)) != CTD_OK)
+                goto fail;
         }
     }
     /* x >= 746^(1/p) (1 + 1e-6) gives x^p >= 746 (1 + 1e-6)^p, above 746
@@ -1996,15 +2229,22 @@ int ctd__brdf_plan_quick(const ctd_brdf_plan *plan)
 /* Everything a lane changes in a copy of the plan's prep, compared with the
  * plan so that the slices (and the constants) that still apply are kept:
  * g1's slice is at the plan's p, renorm's at its (b/lambda_j, c), conv's at
- * its (p, beta, c).  Tables whose fixed coordinates the lane moves are
- * looked up through the typed lookups (LK_ANY).  *cache holds N(p) and the
- * D cut-off of the last p seen (textures repeat values).  Returns CTD_OK or
+ * its (p, beta, c).  g1 and conv at a lane's own fixed coordinates are read
+ * along the same slice axes (lfix: g1x, cvx; conv from the plan's psum
+ * over c when the lane keeps the plan's c), renorm at a lane's own
+ * b/lambda_j from the plan's psum over c when it keeps c (rnx), else
+ * through its typed lookup (LK_ANY).  Lanes whose lookups are all slices or
+ * lfixes run eval_slice, and those with only rnx the straight-line path.
+ * *cache holds N(p) and the D cut-off of the last p seen (textures repeat
+ * values) and the lfixes of the last coordinates seen.  Returns CTD_OK or
  * CTD_LANE_BAD_MATERIAL / CTD_E_NOTFOUND (a table the lane needs and the
  * plan did not). */
 typedef struct lane_cache {
     double p, ln_n, dx_cut;
     double g1_p, cv_p, cv_beta, cv_c; /* where g1x, cvx were built (NaN: not) */
     lfix g1x, cvx;
+    double rn_B[LANE_WC];             /* where rnx[j] was built (NaN: not) */
+    lfix rnx[LANE_WC];
 } lane_cache;
 
 static int lane_prep(prep *s, const ctd_brdf_plan *plan, const ctd_material *m,
@@ -2075,15 +2315,15 @@ static int lane_prep(prep *s, const ctd_brdf_plan *plan, const ctd_material *m,
     s->cv_ln = s->cv_cub2 && P->cv_ln;
     /* the others at the lane's coordinates along the plan's slice axes
      * (none under CTD_FALLBACK_DIRECT: the typed lookups then) */
-    s->g1x = s->cvx = NULL;
+    s->g1x = s->cvx = s->rnx = NULL;
     if (!(s->t.flags & CTD_FALLBACK_DIRECT)) {
         if (s->g1s == NULL && P->g1s != NULL && s->need_g) {
             if (cache->g1_p != m->p) {
                 double x[2];
                 x[0] = m->p;
                 x[1] = 0.0;
-                cache->g1_p = lfix_build(&cache->g1x, P->g1s, s->t.g1, 1, x, &plan->g1_ch) ==
-                                      CTD_OK
+                cache->g1_p = lfix_build(&cache->g1x, P->g1s, s->t.g1, 1, x, &plan->g1_ch,
+                                         NULL) == CTD_OK
                                   ? m->p
                                   : NAN;
             }
@@ -2097,7 +2337,9 @@ static int lane_prep(prep *s, const ctd_brdf_plan *plan, const ctd_material *m,
                 x[1] = m->beta;
                 x[2] = m->c;
                 x[3] = 0.0;
-                if (lfix_build(&cache->cvx, P->cvs, s->t.conv, 3, x, plan->cv_ch) == CTD_OK) {
+                /* the plan's c: from conv pre-summed over c (CTD_PLAN_LANES) */
+                if (lfix_build(&cache->cvx, P->cvs, s->t.conv, 3, x, plan->cv_ch,
+                               same_c && plan->cvp.a != NULL ? &plan->cvp : NULL) == CTD_OK) {
                     cache->cv_p = m->p;
                     cache->cv_beta = m->beta;
                     cache->cv_c = m->c;
@@ -2107,6 +2349,33 @@ static int lane_prep(prep *s, const ctd_brdf_plan *plan, const ctd_material *m,
             }
             if (cache->cv_p == m->p && cache->cv_beta == m->beta && cache->cv_c == m->c)
                 s->cvx = &cache->cvx;
+        }
+        if (s->rns == NULL && P->rns != NULL && s->need_t && same_c && plan->rnp.a != NULL &&
+            nw <= LANE_WC) {
+            /* the lane's b/lambda_j at the plan's c: renorm pre-summed over c */
+            int ok = 1;
+            for (j = 0; j < nw && ok; j++) {
+                double B = m->b / wl[j];
+                if (cache->rn_B[j] != B) {
+                    double x[3];
+                    x[0] = 0.0;
+                    x[1] = B;
+                    x[2] = m->c;
+                    cache->rn_B[j] = lfix_build(&cache->rnx[j], &P->rns[0], s->t.renorm, 0, x,
+                                                NULL, &plan->rnp) == CTD_OK
+                                         ? B
+                                         : NAN;
+                }
+                ok = cache->rn_B[j] == B;
+            }
+            for (j = 0; j < nw && ok; j++)
+                ok = cache->rnx[j].rel_scale == 1.0;
+            if (ok) {
+                /* the plan's slices give the axis of sin theta_d (and the
+                 * specialisation), rnx the values */
+                s->rnx = cache->rnx;
+                s->rns = P->rns;
+            }
         }
     }
     if (nw <= LANE_WC) {
@@ -2185,6 +2454,8 @@ HOT_INLINE int eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes
     P = &plan->s;
     s = *P;
     cache.p = cache.g1_p = cache.cv_p = cache.cv_beta = cache.cv_c = NAN;
+    for (j = 0; j < LANE_WC; j++)
+        cache.rn_B[j] = NAN;
     cache.ln_n = cache.dx_cut = 0.0;
     ds = L.dir_stride ? L.dir_stride : 1;
     ps = L.param_stride ? L.param_stride : 1;
