@@ -23,6 +23,11 @@
  * ratio to ctd_brdf_plan_eval; lines marked +L on plans made with
  * CTD_PLAN_LANES (conv and renorm pre-summed over c), the line before each
  * on a plan without; plan creation with and without it.
+ * CTD_BENCH_LANE=k runs only ctd_brdf_plan_eval and the k-th lanes line
+ * (from 0), for counting a line's instructions: CTD_BENCH_REPS=1
+ * CTD_BENCH_LANE=3 valgrind --tool=callgrind
+ * --toggle-collect=ctd_brdf_plan_eval_lanes bench_brdf FILE, over NPAIR
+ * lanes (--toggle-collect=ctd_brdf_plan_eval: the plan's, over NPAIR pairs).
  *
  * Every figure is the median over REPS repeats (CTD_BENCH_REPS, default 9)
  * of this thread's CPU time per evaluation over NPAIR random direction
@@ -306,8 +311,8 @@ int main(int argc, char **argv)
     lk_args *la;
     stat3 s, st, sp;
     unsigned long long seed = 88172645463325252ull;
-    const char *env = getenv("CTD_BENCH_REPS");
-    int i, j, rc;
+    const char *env = getenv("CTD_BENCH_REPS"), *lane_env = getenv("CTD_BENCH_LANE");
+    int i, j, rc, only = lane_env != NULL ? atoi(lane_env) : -1;
 
     if (env != NULL && atoi(env) >= 1)
         reps = atoi(env) < MAXREPS ? atoi(env) : MAXREPS;
@@ -431,12 +436,17 @@ int main(int argc, char **argv)
            "  tables %s\n", NPAIR, reps,
            argc > 1 ? argv[1] : "generated: compact g1, renorm; small conv");
     printf("entry points (target < 300 ns):\n");
-    if (run(STATELESS, &tabs, &m, CTD_LOBE_ALL, NW, &st))
-        return 1;
-    line("ctd_brdf_eval (stateless)", st, "");
+    st.med = 0.0;
+    if (only < 0) {
+        if (run(STATELESS, &tabs, &m, CTD_LOBE_ALL, NW, &st))
+            return 1;
+        line("ctd_brdf_eval (stateless)", st, "");
+    }
     if (run(PLAN_ONE, &tabs, &m, CTD_LOBE_ALL, NW, &sp))
         return 1;
     line("ctd_brdf_plan_eval", sp, "");
+    if (only >= 0)
+        goto lanes;
     if (run(BATCH, &tabs, &m, CTD_LOBE_ALL, NW, &s))
         return 1;
     line("ctd_brdf_eval_batch (plans inside)", s, "");
@@ -450,6 +460,7 @@ int main(int argc, char **argv)
     printf("  %-34s median %7.2f us  (min %7.2f, max %7.2f)\n", "... with CTD_PLAN_LANES",
            s.med * 1e6, s.lo * 1e6, s.hi * 1e6);
 
+lanes:
     printf("per-lane evaluation (ctd_brdf_plan_eval_lanes; ratio to ctd_brdf_plan_eval above):\n");
     {
         /* plans with CTD_PLAN_LANES ("+L": conv and renorm pre-summed
@@ -471,12 +482,16 @@ int main(int argc, char **argv)
         size_t q;
         for (q = 0; q < sizeof lv / sizeof lv[0]; q++) {
             char note[32];
+            if (only >= 0 && q != (size_t)only)
+                continue;
             if (run_lanes(&tabs, &m, lv[q].f32, lv[q].vary, lv[q].flags, &s))
                 return 1;
             snprintf(note, sizeof note, "  (%.2fx)", s.med / sp.med);
             line(lv[q].name, s, note);
         }
     }
+    if (only >= 0)
+        goto done;
 
     printf("budget of the stateless path:\n");
     s = lookups_only(&tabs, &m, la);
@@ -500,6 +515,7 @@ int main(int argc, char **argv)
     line("diffraction (+3 conv, lobe shape)", s, "");
     line("all lobes", sp, "");
 
+done:
     ctd_file_free(f);
     for (i = 0; i < 3; i++)
         ctd_table_free(own[i]);

@@ -509,9 +509,10 @@ CTD_API int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const 
  * up ctd_brdf_plan_eval_lanes for lanes with their own beta and p (conv) or
  * their own wavelengths or b (renorm) that keep the plan's c: conv and
  * renorm summed over their c stencil at the plan's c, for every node of
- * their other axes (about 0.9 MB and 1.5 MB of doubles for the default
- * tables; a few times the creation time of a plan without them,
- * docs/performance.md).  Values are unchanged to rounding. */
+ * their other axes (0.9 MB and 1.5 MB of doubles for the default tables;
+ * creation takes about 14 times the instructions of a plan without them,
+ * 1 to 2.6 ms, docs/performance.md), so that plans for one material do not
+ * pay it.  Values are unchanged to rounding. */
 #define CTD_PLAN_LANES 0x200u
 
 /* Importance sampling, its density and the directional albedo of a plan
@@ -628,8 +629,8 @@ typedef struct ctd_brdf_lanes {
  * lane's own p and beta and renorm at its own b/lambda are read from the
  * tables summed over c when the lane keeps the plan's c (per lane, with
  * the default tables and 3 wavelengths: textured beta, p, sigma_s, albedo
- * about 4 times the instructions of ctd_brdf_plan_eval instead of 10,
- * per-lane wavelengths 2.8 instead of 3.6; docs/performance.md);
+ * 4.3 times the instructions of ctd_brdf_plan_eval instead of 10.8,
+ * per-lane wavelengths 2.9 instead of 3.7; docs/performance.md);
  * consecutive lanes with the same material and wavelengths share their
  * set-up.  Allocates nothing, takes no locks, formats nothing; thread safe
  * on the same plan. */
