@@ -510,9 +510,10 @@ CTD_API int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const 
  * their own wavelengths or b (renorm) that keep the plan's c: conv and
  * renorm summed over their c stencil at the plan's c, for every node of
  * their other axes (0.9 MB and 1.5 MB of doubles for the default tables;
- * creation takes about 14 times the instructions of a plan without them,
- * 1 to 2.6 ms, docs/performance.md), so that plans for one material do not
- * pay it.  Values are unchanged to rounding. */
+ * creation takes about 12 times the instructions of a plan without them,
+ * about 1 to 5 ms, docs/performance.md: asked for, so that plans for one
+ * material do not pay it).  Values are unchanged to rounding.  Not made
+ * under CTD_FALLBACK_DIRECT (the lanes then take the typed lookups). */
 #define CTD_PLAN_LANES 0x200u
 
 /* Importance sampling, its density and the directional albedo of a plan

@@ -459,6 +459,29 @@ static void test_lanes_args(void **state)
     L.n_materials = 1; /* one material per lane, but fewer than n */
     assert_int_equal(ctd_brdf_plan_eval_lanes(plan, &L, out, st, NULL), CTD_E_INVAL);
     ctd_brdf_plan_free(plan);
+    plan = NULL;
+    /* CTD_PLAN_LANES beside the sampling tables: the lanes' values of a plan
+     * without it; an unknown bit beside it is refused */
+    {
+        static double o2[NL * 3];
+        ctd_brdf_plan *p2 = NULL;
+        size_t i;
+        assert_ok(ctd_brdf_plan_create(&plan, &SET[1], &m, 3, WL, CTD_LOBE_ALL));
+        assert_ok(ctd_brdf_plan_create(&p2, &SET[1], &m, 3, WL,
+                                       CTD_LOBE_ALL | CTD_PLAN_SAMPLING | CTD_PLAN_LANES));
+        L = make_lanes(&a, V_TEXTURE | V_WL, 0);
+        assert_ok(ctd_brdf_plan_eval_lanes(plan, &L, out, st, NULL));
+        assert_ok(ctd_brdf_plan_eval_lanes(p2, &L, o2, st, NULL));
+        for (i = 0; i < NL * 3; i++)
+            assert_close(o2[i], out[i], 1e-300, 1e-12);
+        ctd_brdf_plan_free(p2);
+        p2 = NULL;
+        assert_int_equal(ctd_brdf_plan_create(&p2, &SET[1], &m, 3, WL,
+                                              CTD_LOBE_ALL | CTD_PLAN_LANES | 0x400u),
+                         CTD_E_INVAL);
+        assert_null(p2);
+        ctd_brdf_plan_free(plan);
+    }
 }
 
 int main(void)

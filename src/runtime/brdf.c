@@ -904,6 +904,32 @@ typedef struct psum {
 /* Larger pre-summed arrays are not made (the lanes then read the table). */
 #define PSUM_MAX_BYTES ((size_t)32 << 20)
 
+/* One point's runs of a psum (psum_build): node k of sd, channel c of the
+ * table's values from tb, pc's stencil (cw, coff, nc), values float32 when
+ * F32 (a constant after inlining, as nc for a cubic pc). */
+HOT_INLINE void psum_point(const ctd_table *t, size_t tb, int sd, const int *ch, int nch,
+                           const double *cw, const size_t *coff, int nc, double *dst,
+                           size_t moff, const int F32)
+{
+    const size_t ns = t->axes[sd].n, ks = t->stride[sd];
+    size_t k;
+    int c, j;
+    for (k = 0; k < ns; k++)
+        for (c = 0; c < nch; c++) {
+            const size_t v = tb + k * ks + (size_t)ch[c], at = k * (size_t)nch + (size_t)c;
+            double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
+            for (j = 0; j < nc; j++) {
+                double y = ctd__ld(t->values, v + coff[j], F32);
+                sum += cw[j] * y;
+                lo = y < lo ? y : lo;
+                hi = y > hi ? y : hi;
+            }
+            dst[at] = sum;
+            dst[moff + at] = lo;
+            dst[2 * moff + at] = hi;
+        }
+}
+
 /* The psum of table t along sd, summed over pc at coords[pc], for the
  * channels ch[0..nch-1]; CTD_E_UNSUPPORTED where the lanes' table path has
  * to stay (pc relative to another axis: its stencil would depend on the
@@ -912,9 +938,9 @@ static int psum_build(psum *ps, const ctd_table *t, int sd, int pc, const double
                       const int *ch, int nch)
 {
     double cw[MAX_COMBOS];
-    size_t coff[MAX_COMBOS], n, nsd, npts, q, k;
+    size_t coff[MAX_COMBOS], n, nsd, npts, q;
     unsigned skip = 0;
-    int d, nc, rc, c, j;
+    int d, nc, rc;
     memset(ps, 0, sizeof *ps);
     if (pc == sd || pc < 0 || pc >= t->rank || sd < 0 || sd >= t->rank ||
         t->axes[pc].rel_n > 0 || nch < 1 || nch > 2)
@@ -956,20 +982,12 @@ static int psum_build(psum *ps, const ctd_table *t, int sd, int pc, const double
                 tb += (r % t->axes[d].n) * t->stride[d];
                 r /= t->axes[d].n;
             }
-        for (k = 0; k < t->axes[sd].n; k++)
-            for (c = 0; c < nch; c++) {
-                const size_t v = tb + k * t->stride[sd] + (size_t)ch[c];
-                double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
-                for (j = 0; j < nc; j++) {
-                    double y = ctd__value(t, v + coff[j]);
-                    sum += cw[j] * y;
-                    lo = y < lo ? y : lo;
-                    hi = y > hi ? y : hi;
-                }
-                dst[k * (size_t)nch + (size_t)c] = sum;
-                dst[ps->moff + k * (size_t)nch + (size_t)c] = lo;
-                dst[2 * ps->moff + k * (size_t)nch + (size_t)c] = hi;
-            }
+        if (t->vf32 && nc == 4)
+            psum_point(t, tb, sd, ch, nch, cw, coff, 4, dst, ps->moff, 1);
+        else if (t->vf32)
+            psum_point(t, tb, sd, ch, nch, cw, coff, nc, dst, ps->moff, 1);
+        else
+            psum_point(t, tb, sd, ch, nch, cw, coff, nc, dst, ps->moff, 0);
     }
     return CTD_OK;
 }
