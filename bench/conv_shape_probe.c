@@ -46,7 +46,6 @@
 #include "physics/conv.h"
 
 #define HALF_PI 1.57079632679489661923
-#define PI 3.14159265358979323846
 #define LCOEF (LFIT + 1)
 #define KMAX 128
 #define NTH 901
@@ -63,33 +62,25 @@ static double rnd(void)
     return (double)(rng >> 11) * (1.0 / 9007199254740992.0);
 }
 
-/* C(theta_h) = sum_l t_l P_l(cos theta_h), t_l = (2l+1)/(4 pi) s_l d_l */
+/* C(theta_h) by Funk-Hecke from the zonal coefficients of S and D
+ * (ctd__zonal_conv), to the degree ctd__conv_product_degree chooses */
 typedef struct series {
+    const double *sc, *dc;
     int L;
-    double t[LCOEF];
     double c0, ln_norm; /* C(0); ln N(p)/beta^2 */
 } series;
 
 static double series_at(const series *s, double th)
 {
-    double x = cos(th), p0 = 1.0, p1 = x, sum = s->t[0] + (s->L > 0 ? s->t[1] * x : 0.0);
-    int l;
-    for (l = 2; l <= s->L; l++) {
-        double p2 = ((2 * l - 1) * x * p1 - (l - 1) * p0) / l;
-        p0 = p1;
-        p1 = p2;
-        sum += s->t[l] * p2;
-    }
-    return sum;
+    return ctd__zonal_conv(s->sc, s->dc, s->L, cos(th));
 }
 
 static void series_make(series *s, double p, double beta, const double *sc, int ls,
                         const double *dc, int ld)
 {
-    int l;
+    s->sc = sc;
+    s->dc = dc;
     s->L = ctd__conv_product_degree(sc, ls, dc, ld);
-    for (l = 0; l <= s->L; l++)
-        s->t[l] = (2 * l + 1) / (4.0 * PI) * sc[l] * dc[l];
     s->c0 = series_at(s, 0.0);
     s->ln_norm = ctd__conv_log_norm(p) - 2.0 * log(beta);
 }
