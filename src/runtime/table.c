@@ -1053,7 +1053,7 @@ static double reduce5(const void *v, size_t b, const size_t *coff, const double 
     double a[16], c[8];
     int k;
     for (k = 0; k < 16; k++)
-        a[k] = CTD__L(k ? VB(coff[k]) : VB(0), VB(coff[k + 16]), s[4]);
+        a[k] = CTD__L(VB(coff[k]), VB(coff[k + 16]), s[4]); /* coff[0] = 0 */
     for (k = 0; k < 8; k++)
         c[k] = CTD__L(a[k], a[k + 8], s[3]);
     for (k = 0; k < 4; k++)
