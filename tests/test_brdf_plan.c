@@ -825,6 +825,17 @@ static void cubic_axis(ctd_axis *ax, const char *name, int warp, double wa, int 
     ax->interp = 3;
 }
 
+/* The c nodes of the spiky tables: n uniform in ln(c + 0.9) from c = 1.05
+ * to 4, the ends set exactly. */
+static void spiky_c_nodes(double *x, int n)
+{
+    int k;
+    for (k = 0; k < n; k++)
+        x[k] = -0.9 + exp(log(1.05 + 0.9) + k * (log(4.0 + 0.9) - log(1.05 + 0.9)) / (n - 1));
+    x[0] = 1.05;
+    x[n - 1] = 4.0;
+}
+
 /* A conv table of the shipped tables' layout (every axis cubic, p warped
  * by the reciprocal, beta and c by logs, u by log:0.5 uniformly; nodes
  * beyond the clamp range on every axis; scale stored as its ln), with
@@ -851,12 +862,9 @@ static ctd_table *spiky_conv(int along)
         nodes[0][k] = -1.0 / (-1.0 / 0.6 + k * (1.0 / 0.6 - 1.0 / 4.0) / (NP - 1));
     for (k = 0; k < NB; k++)
         nodes[1][k] = exp(log(0.03) + k * (log(0.6) - log(0.03)) / (NB - 1));
-    for (k = 0; k < NC; k++)
-        nodes[2][k] = -0.9 + exp(log(1.05 + 0.9) + k * (log(4.0 + 0.9) - log(1.05 + 0.9)) / (NC - 1));
+    spiky_c_nodes(nodes[2], NC);
     nodes[0][0] = 0.6;
     nodes[0][NP - 1] = 4.0;
-    nodes[2][0] = 1.05;
-    nodes[2][NC - 1] = 4.0;
     for (k = 0; k < NU; k++) /* log(u + 0.5) uniform from u = 0 */
         nodes[3][k] = exp(log(0.5) + k * 0.22) - 0.5;
     nodes[3][0] = 0.0;
@@ -1024,12 +1032,9 @@ static ctd_table *spiky_renorm(void)
         nodes[0][k] = sqrt((double)k / (NS - 1));
     for (k = 0; k < NB; k++)
         nodes[1][k] = exp(log(0.5) + k * (log(12.0) - log(0.5)) / (NB - 1));
-    for (k = 0; k < NC; k++)
-        nodes[2][k] = -0.9 + exp(log(1.05 + 0.9) + k * (log(4.0 + 0.9) - log(1.05 + 0.9)) / (NC - 1));
+    spiky_c_nodes(nodes[2], NC);
     nodes[0][0] = 0.0;
     nodes[0][NS - 1] = 1.0;
-    nodes[2][0] = 1.05;
-    nodes[2][NC - 1] = 4.0;
     for (d = 0; d < 3; d++) {
         static const char *const names[3] = {"sin_theta", "b", "c"};
         static const int warp[3] = {CTD_WARP_POW, CTD_WARP_LOG, CTD_WARP_LOG};

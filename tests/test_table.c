@@ -1691,6 +1691,21 @@ static double brute_cubic4(const ctd_table *t, const double *x, int ch, double *
  * brute_cubic4: random tables of 1 to 3 channels (ln-encoded ones among
  * them), noise so that the limiter acts, points inside the range and
  * beyond it, none within 1e-9 (warped) of a node. */
+/* The values of t: sin(step k) at flat index k, plus noise * urand() when
+ * noise > 0 (so that the limiter acts at some points); returns their
+ * largest magnitude. */
+static double fill_wavy(ctd_table *t, double step, double noise)
+{
+    size_t k, nv = ctd_table_value_count(t);
+    double vmax = 0.0;
+    for (k = 0; k < nv; k++) {
+        double v = sin(step * (double)k) + (noise > 0.0 ? noise * urand() : 0.0);
+        ctd_table_values(t)[k] = v;
+        vmax = fabs(v) > vmax ? fabs(v) : vmax;
+    }
+    return vmax;
+}
+
 static void test_cubic4_lookup(void **state)
 {
     static const int warps[] = {CTD_WARP_LINEAR, CTD_WARP_LOG, CTD_WARP_RECIPROCAL};
@@ -1702,7 +1717,7 @@ static void test_cubic4_lookup(void **state)
         double nodes[4][12], vmax = 0.0;
         ctd_axis ax[4] = {{0}};
         ctd_table *t;
-        size_t k, nv;
+        size_t k;
         int d, c, nch = 1 + rep % 3;
         for (d = 0; d < 4; d++) {
             int wi = (rep + d) % 3, uni = (rep + d) % 2 == 0;
@@ -1717,12 +1732,7 @@ static void test_cubic4_lookup(void **state)
         assert_ok(ctd_table_create(&t, "c4", CTD_F64, 4, ax, nch, NAMES4));
         if (rep % 2 == 1)
             assert_ok(ctd_table_set_encoding(t, 0, CTD_ENC_LOG));
-        nv = ctd_table_value_count(t);
-        for (k = 0; k < nv; k++) {
-            double v = sin(0.013 * (double)k) + (rep % 3 == 0 ? 0.4 * urand() : 0.0);
-            ctd_table_values(t)[k] = v;
-            vmax = fabs(v) > vmax ? fabs(v) : vmax;
-        }
+        vmax = fill_wavy(t, 0.013, rep % 3 == 0 ? 0.4 : 0.0);
         for (k = 0; k < 3000; k++) {
             double x[4], one[3], wm;
             unsigned f;
@@ -1805,7 +1815,7 @@ static void test_cubic3_lookup(void **state)
         unsigned *cl = malloc(NP * sizeof(unsigned)), *cl2 = malloc(NP * sizeof(unsigned));
         ctd_axis ax[3] = {{0}};
         ctd_table *t;
-        size_t k, m, nv;
+        size_t k, m;
         int d, nch = 1 + rep % 2, c, rc;
         double vmax = 0.0;
         assert_true(pts && out && out2 && cl && cl2);
@@ -1826,13 +1836,7 @@ static void test_cubic3_lookup(void **state)
         assert_int_equal(t->kern, CTD__KERN_CUBIC3);
         if (rep % 3 == 1)
             assert_ok(ctd_table_set_encoding(t, 0, CTD_ENC_LOG1M));
-        nv = ctd_table_value_count(t);
-        for (k = 0; k < nv; k++) {
-            /* smooth plus noise, so the limiter acts at some points */
-            double v = sin(0.01 * (double)k) + (rep % 4 == 0 ? 0.3 * urand() : 0.0);
-            ctd_table_values(t)[k] = v;
-            vmax = fabs(v) > vmax ? fabs(v) : vmax;
-        }
+        vmax = fill_wavy(t, 0.01, rep % 4 == 0 ? 0.3 : 0.0);
         for (k = 0; k < NP; k++)
             for (d = 0; d < 3; d++) {
                 const double *nd = nodes[d];

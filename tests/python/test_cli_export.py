@@ -12,16 +12,20 @@ and compared with the table values as libctd itself loads them from the
 """
 import math
 import os
+import random
 import re
 import shutil
 import struct
 import subprocess
+import sys
 import zlib
 
 import numpy as np
 import pytest
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+sys.path.insert(0, os.path.join(REPO, "tests", "tools"))
+import ctdread as cr  # noqa: E402  (the spec-only reader and writer)
 CTDGEN = os.environ.get("CTDGEN", os.path.join(REPO, "build", "ctdgen"))
 CTD_LIB = os.environ.get("CTD_LIB", os.path.join(REPO, "build", "libctd.so"))
 CC = os.environ.get("CC", "cc")
@@ -405,10 +409,6 @@ def rank5_ctd(tmp_path_factory):
     """A rank-5 f32 file (format 1.2) written by the spec-only writer
     tests/tools/ctdread.py: four parameter axes and a mesh coordinate, two
     channels (one log-encoded), random values."""
-    import random
-    import sys
-    sys.path.insert(0, os.path.join(REPO, "tests", "tools"))
-    import ctdread as cr
     A = cr.Axis
     axes = [A("p", "1", cr.RECIPROCAL, 0.0, [0.2, 0.5, 5.0], cubic=False),
             A("beta", "1", cr.LOG, 0.0, [0.002, 0.02, 0.1, 0.5], cubic=True),
