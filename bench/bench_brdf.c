@@ -28,6 +28,8 @@
  * CTD_BENCH_LANE=3 valgrind --tool=callgrind
  * --toggle-collect=ctd_brdf_plan_eval_lanes bench_brdf FILE, over NPAIR
  * lanes (--toggle-collect=ctd_brdf_plan_eval: the plan's, over NPAIR pairs).
+ * A file with a table "lobe" adds lines with it (the tabulated lobe in
+ * place of conv's fitted form); CTD_BENCH_LOBE=1 uses it for every line.
  *
  * Every figure is the median over REPS repeats (CTD_BENCH_REPS, default 9)
  * of this thread's CPU time per evaluation over NPAIR random direction
@@ -338,6 +340,8 @@ int main(int argc, char **argv)
     if (argc > 1) {
         if (load_file(argv[1], &f, &tabs))
             return 1;
+        if (getenv("CTD_BENCH_LOBE") != NULL)
+            tabs.lobe = ctd_file_get(f, "lobe");
     } else {
         ctd_gen_opts o;
         ctd_gen_opts_init(&o);
@@ -459,6 +463,25 @@ int main(int argc, char **argv)
     s = plan_create_time(&tabs, &m, CTD_PLAN_LANES);
     printf("  %-34s median %7.2f us  (min %7.2f, max %7.2f)\n", "... with CTD_PLAN_LANES",
            s.med * 1e6, s.lo * 1e6, s.hi * 1e6);
+
+    if (f != NULL && ctd_file_get(f, "lobe") != NULL) {
+        /* the same with the file's table "lobe" (C tabulated over theta_h)
+         * in place of conv's fitted form */
+        ctd_brdf_tables tl = tabs;
+        char note[32];
+        tl.lobe = ctd_file_get(f, "lobe");
+        printf("with table lobe (ratio to ctd_brdf_plan_eval above):\n");
+        if (run(STATELESS, &tl, &m, CTD_LOBE_ALL, NW, &s))
+            return 1;
+        line("ctd_brdf_eval (stateless)", s, "");
+        if (run(PLAN_ONE, &tl, &m, CTD_LOBE_ALL, NW, &s))
+            return 1;
+        snprintf(note, sizeof note, "  (%.2fx)", s.med / sp.med);
+        line("ctd_brdf_plan_eval", s, note);
+        s = plan_create_time(&tl, &m, 0);
+        printf("  %-34s median %7.2f us  (min %7.2f, max %7.2f)\n", "ctd_brdf_plan_create + free",
+               s.med * 1e6, s.lo * 1e6, s.hi * 1e6);
+    }
 
 lanes:
     printf("per-lane evaluation (ctd_brdf_plan_eval_lanes; ratio to ctd_brdf_plan_eval above):\n");

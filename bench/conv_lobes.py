@@ -1,9 +1,10 @@
 """The diffraction lobe C(theta_h) of table conv drawn three ways for a few cells:
 the exact convolution, HP17's fit form fitted by unweighted least squares
 (method exact), and the energy-preserving fit of the default tables (method
-energy); plus the candidates that change the lobe's form (a free exponent),
-and ln C itself tabulated over theta_h at K nodes, evaluated but not shipped.  Prints the table of docs/conv.md and writes
-docs/conv-lobes.png.
+energy); the candidates that change the lobe's form (a free exponent,
+evaluated, not shipped); and table "lobe" of tables/ctd-default.ctd, C
+itself tabulated over theta_h (docs/lobe.md).  Prints the table of
+docs/conv.md and writes docs/conv-lobes.png.
 
     CTD_LIB=build/libctd.so /usr/bin/python3 bench/conv_lobes.py [out.png]
 
@@ -21,7 +22,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "bindings", "python"))
 import ctd  # noqa: E402
 
-KS = (16, 24, 32)
+TABLES = os.path.join(HERE, "..", "tables", "ctd-default.ctd")
 CELLS = [  # p, beta, c, u: narrow and wide lobes, small and large u
     (2.0, 0.05, 2.0, 11.1), (5.0, 0.0029, 3.02, 100.0), (0.5, 0.02, 2.0, 7.0),
     (1.5, 0.15, 2.5, 3.0), (1.0, 0.3, 1.5, 1.0), (0.3, 0.1, 3.0, 30.0),
@@ -59,23 +60,17 @@ def free_exponent(C, sh2, lw, mu, energy):
     return np.exp(ls + g)
 
 
-def tabulated(p, b, c, u, K, th, C):
-    """ln C tabulated at K nodes uniform in q = ln(1 + theta_h/w) / ln(1 + (pi/2)/w),
-    w the half-width of C (theta_h where C falls to C(0)/2, from the grid),
-    read back by a natural cubic spline in q: K + 1 channels per cell (w and
-    the K values), one log and a 4-node stencil per evaluation."""
-    from scipy.interpolate import CubicSpline
-    H = np.pi / 2
-    w = th[np.argmax(C < 0.5 * C[0])]
-    qk = np.linspace(0.0, 1.0, K)
-    thk = np.minimum(H, w * np.expm1(qk * np.log1p(H / w)))
-    r = CubicSpline(qk, np.log(np.maximum(exact_C(p, b, c, u, thk), 1e-300)), bc_type="natural")
-    return np.exp(r(np.log1p(th / w) / np.log1p(H / w)))
+def table_lobe(lobe, p, b, c, u, th):
+    """C from table "lobe": it holds ln(N(p)/beta^2 C) at (p, beta, c, u, q)."""
+    q = ctd.lobe_q(p, b, c, u, th)
+    v = lobe.eval(p=p, beta=b, c=c, u=u, q=q)[:, 0]
+    return np.exp(v) * b * b / ctd.epd_norm(p)
 
 
 def main():
     out = sys.argv[1] if len(sys.argv) > 1 else os.path.join(HERE, "..", "docs", "conv-lobes.png")
     th, w = grid()
+    lobe = ctd.load(TABLES)["lobe"]
     sh2, mu = np.sin(th) ** 2, np.sin(th) * np.cos(th) * w
     rows, curves = [], []
     for (p, b, c, u) in CELLS:
@@ -89,8 +84,7 @@ def main():
             fits[m] = s * np.exp(-a * np.log1p(4 * up * up * sh2))
         fits["free exponent"] = free_exponent(C, sh2, lw, mu, False)
         fits["free exponent, energy"] = free_exponent(C, sh2, lw, mu, True)
-        for K in KS:
-            fits["ln C at %d nodes" % K] = tabulated(p, b, c, u, K, th, C)
+        fits["table lobe"] = table_lobe(lobe, p, b, c, u, th)
         stats = {k: (np.abs(f[reg] / C[reg] - 1).max(), (f * mu).sum() / (C * mu).sum())
                  for k, f in fits.items()}
         rows.append(((p, b, c, u), stats))
@@ -111,7 +105,7 @@ def main():
         m = C >= 1e-4 * C[0]
         ax.loglog(th[1:][m[1:]], C[1:][m[1:]], "k-", lw=2, label="exact C")
         for k, st, lab in (("exact", "C1--", "HP17-form LSQ fit"), ("energy", "C3-", "energy fit"),
-                           ("ln C at 24 nodes", "C2:", "ln C at 24 nodes")):
+                           ("table lobe", "C2:", "table lobe")):
             e, en = next(s for cc, s in rows if cc == cell)[k]
             ax.loglog(th[1:][m[1:]], fits[k][1:][m[1:]], st,
                       label="%s: err %.2g, energy %.2f" % (lab, e, en))

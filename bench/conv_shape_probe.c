@@ -1,10 +1,11 @@
 /*
- * conv_shape_probe.c - measures a tabulated form of the diffraction lobe that
- * ctd does not ship yet: ln C(theta_h) of the exact convolution at K nodes
+ * conv_shape_probe.c - measures the form of table "lobe" (docs/lobe.md) with
+ * other node counts and grids: ln C(theta_h) of the exact convolution at K nodes
  * uniform in a mesh coordinate q in [0, 1], read back by 4-point Lagrange
  * interpolation in q (what a cubic table axis does).
  *
- * The mesh coordinate is q = F(theta_h) / F(pi/2) with the density
+ * The mesh coordinate is the lobe table's (src/runtime/lobe.h),
+ * q = F(theta_h) / F(pi/2) with the density
  *   F'(t) = 1/(w + t) + kh/(wh + pi/2 - t) + ke/(we + |t - te|),
  * one term per feature of C, each a closed form of (p, beta, c, u), so that
  * node values are smooth in the parameters:
@@ -44,6 +45,7 @@
 
 #include "ctd.h"
 #include "physics/conv.h"
+#include "runtime/lobe.h"
 
 #define HALF_PI 1.57079632679489661923
 #define LCOEF (LFIT + 1)
@@ -51,7 +53,6 @@
 #define NTH 901
 #define MAXN 64
 
-static const double KH = 0.4, WH = 0.01, KE = 0.6;
 
 static unsigned long long rng = 0x9E3779B97F4A7C15ULL;
 static double rnd(void)
@@ -85,50 +86,24 @@ static void series_make(series *s, double p, double beta, const double *sc, int 
     s->ln_norm = ctd__conv_log_norm(p) - 2.0 * log(beta);
 }
 
-/* The mesh of one (p, beta, c, u). */
-typedef struct mesh {
-    double w, te, we, fh;
-} mesh;
-
-static double mesh_F(const mesh *m, double th)
-{
-    double d = th - m->te;
-    return log1p(th / m->w) - KH * log1p((HALF_PI - th) / WH) + KH * log1p(HALF_PI / WH) +
-           KE * ((d >= 0.0 ? 1.0 : -1.0) * log1p(fabs(d) / m->we) + log1p(m->te / m->we));
-}
+/* The mesh of one (p, beta, c, u): the lobe table's (src/runtime/lobe.h). */
+typedef ctd__lobe_mesh mesh;
 
 static void mesh_make(mesh *m, double p, double beta, double c, double u)
 {
-    double wd = beta * pow(log(2.0), 1.0 / (2.0 * p));
-    double s = 0.5 / fmax(u, 1e-9), ws = s * sqrt(pow(2.0, 2.0 / (c + 1.0)) - 1.0);
-    m->w = sqrt(wd * wd + ws * ws);
-    m->w = m->w * HALF_PI / sqrt(m->w * m->w + HALF_PI * HALF_PI); /* smoothly below pi/2 */
-    m->te = atan(beta);
-    m->we = sqrt(pow(m->te / (2.0 * p), 2.0) + s * s);
-    m->fh = 0.0;
-    m->fh = mesh_F(m, HALF_PI);
+    ctd__lobe_pbc k;
+    ctd__lobe_pbc_make(&k, p, beta, c);
+    ctd__lobe_mesh_make(m, &k, u);
 }
 
-static double mesh_q(const mesh *m, double th) { return mesh_F(m, th) / m->fh; }
+static double mesh_q(const mesh *m, double th) { return ctd__lobe_q(m, th); }
 
-static double mesh_theta(const mesh *m, double q)
-{
-    double lo = 0.0, hi = HALF_PI;
-    int i;
-    for (i = 0; i < 60; i++) {
-        double x = 0.5 * (lo + hi);
-        if (mesh_q(m, x) < q)
-            lo = x;
-        else
-            hi = x;
-    }
-    return 0.5 * (lo + hi);
-}
+static double mesh_theta(const mesh *m, double q) { return ctd__lobe_theta(m, q); }
 
 /* ln of the normalised lobe C N(p)/beta^2 at the K nodes, C floored at
  * FLOOR C(0) (the series is exact to ~1e-14 C(0); below the floor the
  * values would only make the interpolation ring) */
-#define FLOOR 1e-9
+#define FLOOR CTD__LOBE_FLOOR
 static void nodes_of(const series *s, const mesh *m, int K, double *v)
 {
     int k;

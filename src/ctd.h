@@ -47,9 +47,9 @@ extern "C" {
 #endif
 
 #define CTD_VERSION_MAJOR 0
-#define CTD_VERSION_MINOR 4
+#define CTD_VERSION_MINOR 5
 #define CTD_VERSION_PATCH 0
-#define CTD_VERSION_STRING "0.4.0"
+#define CTD_VERSION_STRING "0.5.0"
 /* One number that orders versions: major * 10000 + minor * 100 + patch. */
 #define CTD_VERSION_NUMBER (CTD_VERSION_MAJOR * 10000 + CTD_VERSION_MINOR * 100 + CTD_VERSION_PATCH)
 
@@ -83,7 +83,7 @@ enum ctd_status {
 /* Returns a static, human-readable name for a status code; never NULL. */
 CTD_API const char *ctd_strerror(int status);
 
-/* Library version string, e.g. "0.4.0", and CTD_VERSION_NUMBER of the
+/* Library version string, e.g. "0.5.0", and CTD_VERSION_NUMBER of the
  * library linked at run time (compare with the header's to detect a
  * mismatch). */
 CTD_API const char *ctd_version(void);
@@ -352,6 +352,22 @@ CTD_API int ctd_renorm_lookup(const ctd_table *renorm, double sin_theta,
  * beta axes and HP17's u clamp are handled by the table's axis records. */
 CTD_API int ctd_conv_lookup(const ctd_table *conv, double p, double beta, double c,
                     double u, double out[3], unsigned *clamped);
+/* Table "lobe" (rank 5: p, beta, c, u, q; format 1.2): the diffraction lobe
+ * itself, *out = N(p)/beta^2 C(theta_h) (the convolution of docs/physics.md 4
+ * with the normalised NDF) at absolute (p, beta, c, u) and theta_h in
+ * [0, pi/2] (clamp bit 4).  The table stores ln of it at nodes of the mesh
+ * coordinate q = ctd_lobe_q(p, beta, c, u, theta_h) in [0, 1], a closed form
+ * (docs/conv.md); the lookup computes q at the clamped (p, beta, c, u) and
+ * interpolates in all five.  Where the lobe is below 1e-9 of its peak it
+ * reads that floor.  CTD_E_INVAL for a table that is not a lobe table,
+ * CTD_E_NOTFOUND when it lacks channel "ln_lobe". */
+CTD_API int ctd_lobe_lookup(const ctd_table *lobe, double p, double beta, double c,
+                    double u, double theta_h, double *out, unsigned *clamped);
+/* The lobe table's mesh coordinate q in [0, 1] of theta_h in [0, pi/2] at
+ * (p > 0, beta > 0, c > 1, u >= 0), for readers that interpolate the table
+ * themselves (GPU textures); CTD_E_DOMAIN outside those ranges (q = 0). */
+CTD_API int ctd_lobe_q(double p, double beta, double c, double u, double theta_h,
+                    double *q);
 
 /* The same with flags (physics layer: linking these pulls in the direct
  * evaluators).  With CTD_FALLBACK_DIRECT, a query outside the table's range
@@ -438,6 +454,10 @@ typedef struct ctd_brdf_tables {
     const ctd_table *g1, *renorm, *conv;
     unsigned flags;
     const ctd_direct *direct;    /* NULL: tables only */
+    /* Optional table "lobe" (ctd_lobe_lookup): when given, the diffraction
+     * lobe's value is the tabulated convolution instead of conv's fitted
+     * form (conv is still needed: sampling proposes from its fit). */
+    const ctd_table *lobe;
 } ctd_brdf_tables;
 
 /* Checks a material for n_wavelengths wavelengths (CTD_E_INVAL if a field

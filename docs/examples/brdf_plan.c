@@ -38,6 +38,7 @@ int main(int argc, char **argv)
     tabs.g1 = ctd_file_get(f, "g1");
     tabs.renorm = ctd_file_get(f, "renorm");
     tabs.conv = ctd_file_get(f, "conv");
+    tabs.lobe = ctd_file_get(f, "lobe"); /* the tabulated lobe; NULL: conv's fitted form */
 
     m.size = sizeof m;
     m.beta = 0.15;                  /* EPD roughness and shape */

@@ -41,6 +41,7 @@ int main(int argc, char **argv)
     tabs.g1 = ctd_file_get(f, "g1");
     tabs.renorm = ctd_file_get(f, "renorm");
     tabs.conv = ctd_file_get(f, "conv");
+    tabs.lobe = ctd_file_get(f, "lobe"); /* the tabulated lobe; NULL: conv's fitted form */
     rc = ctd_g1_lookup(tabs.g1, 1.5, 0.3, &g, &cl);
     any |= cl;
     if (rc == CTD_OK)

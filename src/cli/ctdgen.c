@@ -28,9 +28,9 @@ static const char *const fmt_ext[] = {"ctd", "exr", "h5", "h"};
 /* The tables, their axes and their methods are the library's
  * (ctd_gen_tables, ctd_gen_axes, ctd_gen_methods), so that a misspelt
  * --axis or --method is rejected before any work is done.  Table ti is
- * TABLE_ID(ti): g1, renorm, conv, the order of want[] and of the scene's
+ * TABLE_ID(ti): g1, renorm, conv, lobe, the order of want[] and of the scene's
  * needs. */
-#define N_TABLES 3
+#define N_TABLES 4
 #define TABLE_ID(ti) (ctd_gen_tables()[ti])
 
 typedef struct options {

@@ -25,14 +25,15 @@ void ctd_gen_opts_init(ctd_gen_opts *o)
 /* The tables, their axes (every range's) and methods (the default first):
  * the one list that ctd_generate checks overrides against and that
  * ctd_gen_axes / ctd_gen_methods give to the CLI and the bindings. */
-static const char *const ids[] = {"g1", "renorm", "conv", NULL};
+static const char *const ids[] = {"g1", "renorm", "conv", "lobe", NULL};
 static const struct {
     const char *axes[6];
     const char *methods[4];
 } tables[] = {/* in the order of ids */
               {{"p", "t", NULL}, {"direct", NULL}},
               {{"sin_theta", "b", "c", NULL}, {"exact", NULL}},
-              {{"p", "beta", "beta_rel", "c", "u", NULL}, {"energy", "exact", "hp17", NULL}}};
+              {{"p", "beta", "beta_rel", "c", "u", NULL}, {"energy", "exact", "hp17", NULL}},
+              {{"p", "beta", "c", "u", "q", NULL}, {"exact", NULL}}};
 
 static int table_index(const char *id)
 {
@@ -114,7 +115,7 @@ int ctd_generate(const char *id, const ctd_gen_opts *opts, ctd_table **out)
         return REJECT(CTD_E_INVAL, "NULL output pointer");
     *out = NULL;
     if (id == NULL)
-        return REJECT(CTD_E_INVAL, "NULL table id (use \"g1\", \"renorm\" or \"conv\")");
+        return REJECT(CTD_E_INVAL, "NULL table id (use \"g1\", \"renorm\", \"conv\" or \"lobe\")");
     if (opts != NULL) {
         if (opts->size < sizeof(size_t) || opts->size > sizeof o)
             return REJECT(CTD_E_INVAL, "opts->size = %zu: set it to sizeof(ctd_gen_opts) (%zu)",
@@ -154,8 +155,10 @@ int ctd_generate(const char *id, const ctd_gen_opts *opts, ctd_table **out)
         rc = ctd__gen_renorm(&o, out);
     else if (strcmp(id, "conv") == 0)
         rc = ctd__gen_conv(&o, out);
+    else if (strcmp(id, "lobe") == 0)
+        rc = ctd__gen_lobe(&o, out);
     else
-        return REJECT(CTD_E_NOTFOUND, "no table \"%s\" (use \"g1\", \"renorm\" or \"conv\")",
+        return REJECT(CTD_E_NOTFOUND, "no table \"%s\" (use \"g1\", \"renorm\", \"conv\" or \"lobe\")",
                       id);
     if (rc != CTD_OK && o.detail != NULL && o.detail_size > 0 && o.detail[0] == '\0')
         ctd__gen_say(&o, "%s", ctd_strerror(rc));

@@ -10,8 +10,10 @@
 #include "physics/conv.h"
 #include "numerics/zonal.h"
 #include "runtime/table_impl.h"
+#include "runtime/lobe.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -527,6 +529,37 @@ static int hp17_project_all(conv_gen *g, int threads, ctd_progress_fn progress, 
     return rc;
 }
 
+/* The zonal coefficients of every D (p, beta) and S (c, u) of the grid
+ * (HP17's Riemann sums or the exact projections) into g->dco, g->sco, and
+ * the common degree g->lf. */
+static int projections(conv_gen *g, const ctd_gen_opts *o, const char *what)
+{
+    char sd[48], ss[48];
+    size_t k;
+    int rc, maxd = 0, maxs = 0;
+    if (g->hp17) {
+        if ((rc = hp17_project_all(g, o->threads, o->progress, o->progress_user)) != CTD_OK)
+            return rc;
+    } else {
+        snprintf(sd, sizeof sd, "%s: D projections", what);
+        snprintf(ss, sizeof ss, "%s: S projections", what);
+        if ((rc = ctd__parallel_for(g->n[0] * g->n[1], o->threads, gen_d_item, g, o->progress,
+                                    o->progress_user, sd)) != CTD_OK)
+            return rc;
+        if ((rc = ctd__parallel_for(g->n[3], o->threads, gen_s_item, g, o->progress,
+                                    o->progress_user, ss)) != CTD_OK)
+            return rc;
+    }
+    for (k = 0; k < g->n[0] * g->n[1]; k++)
+        if (g->dl[k] > maxd)
+            maxd = g->dl[k];
+    for (k = 0; k < g->n[2] * g->n[3]; k++)
+        if (g->sl[k] > maxs)
+            maxs = g->sl[k];
+    g->lf = maxd < maxs ? maxd : maxs;
+    return CTD_OK;
+}
+
 typedef struct err_ref {
     const char *method;
 } err_ref;
@@ -614,24 +647,14 @@ typedef struct cert_ctx {
     double *dch;   /* npts x 4: |table - fit| of scale, uprime, resid; of scale relative */
 } cert_ctx;
 
+static void cert_point(const ctd_axis *ax, size_t k, double *x);
+
 static int cert_item(void *vctx, size_t k)
 {
     cert_ctx *e = vctx;
-    uint64_t seed = CERT_SEED + (uint64_t)k * 0x9E3779B97F4A7C15ull;
     double *x = e->x + 4 * k, ref[3], got[3];
-    int d, rc;
-    for (d = 0; d < 4; d++) {
-        const ctd_axis *a = &e->ax[d];
-        /* over the clamp range (the nodes beyond it only centre stencils) */
-        double w0 = ctd__warp(a->warp, a->warp_a, a->clamp_lo);
-        double w1 = ctd__warp(a->warp, a->warp_a, a->clamp_hi);
-        double r = (double)(ctd__splitmix64(&seed) >> 11) * (1.0 / 9007199254740992.0);
-        x[d] = a->n > 1 ? ctd__warp_inv(a->warp, a->warp_a, w0 + r * (w1 - w0)) : a->clamp_lo;
-        if (!(x[d] >= a->clamp_lo))
-            x[d] = a->clamp_lo;
-        if (!(x[d] <= a->clamp_hi))
-            x[d] = a->clamp_hi;
-    }
+    int rc;
+    cert_point(e->ax, k, x);
     if ((rc = ctd_conv_fit(x[0], x[1], x[2], x[3], e->method, &ref[0], &ref[1], &ref[2])) !=
         CTD_OK)
         return rc;
@@ -732,9 +755,75 @@ static int encode_channel(ctd_table *t, int ch, int enc)
     return CTD_OK;
 }
 
-int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
+/* The axes of the default and compact presets (with the overrides of o):
+ * nodes uniform in the warped coordinate over [lo, hi] (the clamp range),
+ * plus one more on each side where the fit's domain has room (ps->pad), so
+ * that the cubic stencils of the end cells are centred instead of
+ * one-sided.  Fills g->n, g->ax, the warps and interpolation of axes[] and
+ * the pads; the caller frees g->ax. */
+static int preset_axes(const ctd_gen_opts *o, const char *range, conv_preset *ps, conv_gen *g,
+                       ctd_axis axes[4], int pad_lo[4], int pad_hi[4])
 {
     static const char *const names[4] = {"p", "beta", "c", "u"};
+    int a, rc;
+    preset(range, ps);
+    for (a = 0; a < 4; a++) {
+        ctd__axis_plan *pl = &ps->plan[a];
+        double w0, dw;
+        size_t j;
+        ctd__plan_apply(pl, o, names[a]);
+        if (pl->n == 0)
+            return CTD_E_INVAL;
+        w0 = ctd__warp(pl->warp, pl->warp_a, pl->lo);
+        dw = pl->n > 1 ? (ctd__warp(pl->warp, pl->warp_a, pl->hi) - w0) / (double)(pl->n - 1)
+                       : 0.0;
+        pad_lo[a] =
+            ps->pad && pl->n >= 4 && pad_ok(a, ctd__warp_inv(pl->warp, pl->warp_a, w0 - dw));
+        pad_hi[a] = ps->pad && pl->n >= 4 &&
+                    pad_ok(a, ctd__warp_inv(pl->warp, pl->warp_a, w0 + (double)pl->n * dw));
+        g->n[a] = pl->n + (size_t)pad_lo[a] + (size_t)pad_hi[a];
+        if ((g->ax[a] = malloc(g->n[a] * sizeof(double))) == NULL)
+            return CTD_E_NOMEM;
+        if ((rc = ctd__plan_nodes(pl, g->ax[a] + pad_lo[a])) != CTD_OK)
+            return rc;
+        if (pad_lo[a])
+            g->ax[a][0] = ctd__warp_inv(pl->warp, pl->warp_a, w0 - dw);
+        if (pad_hi[a])
+            g->ax[a][g->n[a] - 1] = ctd__warp_inv(pl->warp, pl->warp_a, w0 + (double)pl->n * dw);
+        for (j = 1; j < g->n[a]; j++)
+            if (!(g->ax[a][j] > g->ax[a][j - 1]))
+                return CTD_E_NODES;
+        axes[a].warp = pl->warp;
+        axes[a].warp_a = pl->warp_a;
+        axes[a].interp = ctd__plan_interp(o, names[a], ps->interp[a]);
+    }
+    if (ctd__conv_args_ok(g->ax[0][0], g->ax[1][0], g->ax[2][0], g->ax[3][0]) != CTD_OK ||
+        ctd__conv_args_ok(g->ax[0][g->n[0] - 1], g->ax[1][g->n[1] - 1], g->ax[2][g->n[2] - 1],
+                          g->ax[3][g->n[3] - 1]) != CTD_OK)
+        return CTD_E_DOMAIN;
+    return CTD_OK;
+}
+
+/* Names, nodes and clamp ranges of the four axes (the pads' ranges are the
+ * preset's; without pads the nodes' span, NaN). */
+static void axes_finish(const conv_gen *g, const conv_preset *ps, ctd_axis axes[4],
+                        const int pad_lo[4], const int pad_hi[4])
+{
+    static const char *const names[4] = {"p", "beta", "c", "u"};
+    int a;
+    for (a = 0; a < 4; a++) {
+        axes[a].name = names[a];
+        axes[a].unit = "1";
+        axes[a].n = g->n[a];
+        axes[a].nodes = g->ax[a];
+        axes[a].clamp_lo = pad_lo[a] || pad_hi[a] ? ps->plan[a].lo : NAN;
+        axes[a].clamp_hi = pad_lo[a] || pad_hi[a] ? ps->plan[a].hi : NAN;
+        axes[a].rel_axis = 0;
+    }
+}
+
+int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
+{
     static const char *const chans[3] = {"scale", "uprime", "resid"};
     conv_gen g;
     ctd_axis axes[4] = {{0}};
@@ -742,7 +831,7 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
     const char *range;
     double maxabs[3];
     size_t npts = 0, k, ncell, nitems;
-    int rc, hp17, code, a, maxd = 0, maxs = 0;
+    int rc, hp17, code, a;
     const char *mname;
     err_ref er;
     conv_preset ps;
@@ -779,65 +868,10 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
             g.ax[2][k] = (double)(102 + 20 * k) / 100.0;
         for (k = 0; k < 43; k++)
             g.ax[3][k] = hp17_u[k];
-    } else {
-        preset(range, &ps);
-        for (a = 0; a < 4; a++) {
-            const ctd__axis_plan *pl = &ps.plan[a];
-            double w0, dw;
-            size_t k0, j;
-            ctd__plan_apply(&ps.plan[a], o, names[a]);
-            /* nodes uniform in the warped coordinate over [lo, hi] (the clamp
-             * range), plus one more on each side where the fit's domain has
-             * room (ps.pad), so that the cubic stencils of the end cells are
-             * centred instead of one-sided */
-            if (pl->n == 0) {
-                rc = CTD_E_INVAL;
-                goto done;
-            }
-            w0 = ctd__warp(pl->warp, pl->warp_a, pl->lo);
-            dw = pl->n > 1 ? (ctd__warp(pl->warp, pl->warp_a, pl->hi) - w0) / (double)(pl->n - 1)
-                           : 0.0;
-            pad_lo[a] = ps.pad && pl->n >= 4 && pad_ok(a, ctd__warp_inv(pl->warp, pl->warp_a, w0 - dw));
-            pad_hi[a] = ps.pad && pl->n >= 4 &&
-                        pad_ok(a, ctd__warp_inv(pl->warp, pl->warp_a, w0 + (double)pl->n * dw));
-            g.n[a] = pl->n + (size_t)pad_lo[a] + (size_t)pad_hi[a];
-            if ((g.ax[a] = malloc(g.n[a] * sizeof(double))) == NULL) {
-                rc = CTD_E_NOMEM;
-                goto done;
-            }
-            k0 = (size_t)pad_lo[a];
-            if ((rc = ctd__plan_nodes(pl, g.ax[a] + k0)) != CTD_OK)
-                goto done;
-            if (pad_lo[a])
-                g.ax[a][0] = ctd__warp_inv(pl->warp, pl->warp_a, w0 - dw);
-            if (pad_hi[a])
-                g.ax[a][g.n[a] - 1] = ctd__warp_inv(pl->warp, pl->warp_a, w0 + (double)pl->n * dw);
-            for (j = 1; j < g.n[a]; j++)
-                if (!(g.ax[a][j] > g.ax[a][j - 1])) {
-                    rc = CTD_E_NODES;
-                    goto done;
-                }
-            axes[a].warp = pl->warp;
-            axes[a].warp_a = pl->warp_a;
-            axes[a].interp = ctd__plan_interp(o, names[a], ps.interp[a]);
-            rc = CTD_E_NOMEM;
-        }
-        if (ctd__conv_args_ok(g.ax[0][0], g.ax[1][0], g.ax[2][0], g.ax[3][0]) != CTD_OK ||
-            ctd__conv_args_ok(g.ax[0][g.n[0] - 1], g.ax[1][g.n[1] - 1], g.ax[2][g.n[2] - 1],
-                         g.ax[3][g.n[3] - 1]) != CTD_OK) {
-            rc = CTD_E_DOMAIN;
-            goto done;
-        }
+    } else if ((rc = preset_axes(o, range, &ps, &g, axes, pad_lo, pad_hi)) != CTD_OK) {
+        goto done;
     }
-    for (a = 0; a < 4; a++) {
-        axes[a].name = names[a];
-        axes[a].unit = "1";
-        axes[a].n = g.n[a];
-        axes[a].nodes = g.ax[a];
-        axes[a].clamp_lo = pad_lo[a] || pad_hi[a] ? ps.plan[a].lo : NAN;
-        axes[a].clamp_hi = pad_lo[a] || pad_hi[a] ? ps.plan[a].hi : NAN;
-        axes[a].rel_axis = 0;
-    }
+    axes_finish(&g, &ps, axes, pad_lo, pad_hi);
     if (g.rel) {
         axes[1].name = "beta_rel";
         axes[1].rel_axis = 0;
@@ -869,24 +903,8 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
         ctd__conv_energy_weights(LFIT, g.iw);
     if (g.iw == NULL || g.dco == NULL || g.sco == NULL || g.dl == NULL || g.sl == NULL || g.celldeg == NULL)
         goto done;
-    if (hp17) {
-        if ((rc = hp17_project_all(&g, o->threads, o->progress, o->progress_user)) != CTD_OK)
-            goto done;
-    } else {
-        if ((rc = ctd__parallel_for(g.n[0] * g.n[1], o->threads, gen_d_item, &g, o->progress,
-                                    o->progress_user, "conv: D projections")) != CTD_OK)
-            goto done;
-        if ((rc = ctd__parallel_for(g.n[3], o->threads, gen_s_item, &g, o->progress,
-                                    o->progress_user, "conv: S projections")) != CTD_OK)
-            goto done;
-    }
-    for (k = 0; k < g.n[0] * g.n[1]; k++)
-        if (g.dl[k] > maxd)
-            maxd = g.dl[k];
-    for (k = 0; k < g.n[2] * g.n[3]; k++)
-        if (g.sl[k] > maxs)
-            maxs = g.sl[k];
-    g.lf = maxd < maxs ? maxd : maxs;
+    if ((rc = projections(&g, o, "conv")) != CTD_OK)
+        goto done;
     ctd__conv_fit_abscissae(g.sh, g.ch);
     if ((rc = ctd__parallel_for(nitems, o->threads, gen_cell_item, &g, o->progress,
                                 o->progress_user, "conv: convolution and fit")) != CTD_OK)
@@ -985,6 +1003,413 @@ done:
     free(g.sl);
     free(g.celldeg);
     free(g.iw);
+    if (rc != CTD_OK) {
+        ctd_table_free(t);
+        return rc;
+    }
+    *out = t;
+    return CTD_OK;
+}
+
+/* ------------------------------------------------------------------ */
+/* Table "lobe": the convolution itself at the mesh nodes              */
+/* ------------------------------------------------------------------ */
+
+/* Nodes of the mesh coordinate q (runtime/lobe.h) per (p, beta, c, u):
+ * 48 give the form 1.7e-2 at the maximum against the exact convolution,
+ * 32 give 7.7e-2, 64 give 6.4e-3 (docs/conv.md). */
+#define LOBE_K 48
+/* theta_h samples of the certificate: 300 geometric in [1e-6, 0.3], 600
+ * uniform in [0.3, pi/2], and 0 */
+#define LOBE_NTH 901
+/* trapezoid nodes (uniform in the point's q) of the energy comparison */
+#define LOBE_NEN 2000
+
+typedef struct lobe_gen {
+    conv_gen *g;
+    size_t nq;
+    double *val;
+    int *bad;      /* per item: 1 + the u whose series failed, or 0 */
+} lobe_gen;
+
+/* Item (p, beta, c): the K node values of every u of the row,
+ * ln(max(C, floor C(0)) N(p)/beta^2), C by its zonal series at the nodes'
+ * theta_h (series_at_samples, per-sample degrees). */
+static int lobe_cell_item(void *vctx, size_t i)
+{
+    lobe_gen *lg = vctx;
+    conv_gen *g = lg->g;
+    size_t ic = i % g->n[2], ipb = i / g->n[2];
+    size_t ip = ipb / g->n[1], ib = ipb % g->n[1], iu, nu = g->n[3], nq = lg->nq, k;
+    double p = g->ax[0][ip], beta = g->ax[1][ib], c = g->ax[2][ic];
+    double lnn = ctd__conv_log_norm(p) - 2.0 * log(beta);
+    const double *d = g->dco + ipb * g->ls;
+    double *t, *x, *sh, *C;
+    ctd__lobe_pbc kc;
+    int rc = CTD_OK;
+
+    t = malloc((g->ls + 3 * nq) * sizeof(double));
+    if (t == NULL)
+        return CTD_E_NOMEM;
+    x = t + g->ls;
+    sh = x + nq;
+    C = sh + nq;
+    ctd__lobe_pbc_make(&kc, p, beta, c);
+    for (iu = 0; iu < nu && rc == CTD_OK; iu++) {
+        size_t is = ic * nu + iu;
+        const double *s = g->sco + is * g->ls;
+        int l, Lu = ctd__conv_product_degree(s, g->sl[is], d, g->dl[ipb]);
+        double c0 = 0.0;
+        ctd__lobe_mesh m;
+        if (Lu > g->lf)
+            Lu = g->lf;
+        for (l = 0; l <= Lu; l++) {
+            t[l] = (double)(2 * l + 1) / (4.0 * PI) * s[l] * d[l];
+            c0 += t[l];
+        }
+        if (!(c0 > 0.0) || !isfinite(c0)) {
+            lg->bad[i] = (int)iu + 1;
+            rc = CTD_E_NOCONV;
+            break;
+        }
+        ctd__lobe_mesh_make(&m, &kc, g->ax[3][iu]);
+        /* samples with sin theta_h decreasing (series_at_samples) */
+        for (k = 0; k < nq; k++) {
+            double th = ctd__lobe_theta(&m, (double)(nq - 1 - k) / (double)(nq - 1));
+            x[k] = cos(th);
+            sh[k] = sin(th);
+        }
+        rc = series_at_samples(1, t, g->ls, &Lu, 1, nq, x, sh, C);
+        for (k = 0; k < nq && rc == CTD_OK; k++) {
+            double v = C[nq - 1 - k];
+            v = v > CTD__LOBE_FLOOR * c0 ? v : CTD__LOBE_FLOOR * c0;
+            lg->val[(i * nu + iu) * nq + k] = log(v) + lnn;
+        }
+    }
+    free(t);
+    return rc;
+}
+
+/* The certificate of a lobe table: at each point (uniform in every axis's
+ * warped coordinate, as conv's), the exact C from the point's own zonal
+ * projections against
+ *   - the table (ctd_lobe_lookup on the stored, rounded values): total,
+ *   - the form at the point (its own node values, 4-point Lagrange in q):
+ *     the representation's error,
+ *   - the table against the form: the interpolation error,
+ * each the max of |A/B - 1| over LOBE_NTH theta_h where C >= CERT_FLOOR
+ * C(0); and |E_table/E_exact - 1| of the energy int L sin cos dtheta_h
+ * (trapezoid, LOBE_NEN nodes uniform in the point's q). */
+typedef struct lobe_cert {
+    const ctd_table *t;
+    size_t nq;
+    ctd_axis ax[4];
+    double *e;   /* npts x 4: total, form, interp, energy */
+    double *x;   /* npts x 4 */
+} lobe_cert;
+
+static double lobe_theta_grid(int q)
+{
+    if (q == 0)
+        return 0.0;
+    if (q < 300)
+        return 1e-6 * pow(0.3 / 1e-6, (double)(q - 1) / 298.0);
+    return 0.3 + (0.5 * PI - 0.3) * (double)(q - 300) / 600.0;
+}
+
+/* 4-point Lagrange interpolation in q of node values v[0..nq-1] (the cubic
+ * rule of a uniform table axis, stencil shifted inwards at the ends) */
+static double lobe_form(const double *v, size_t nq, double q)
+{
+    double y = q * (double)(nq - 1), r = 0.0;
+    int n = (int)nq, j = (int)y, a, e, f;
+    if (j > n - 2)
+        j = n - 2;
+    a = j - 1 < 0 ? 0 : j - 1;
+    if (a > n - 4)
+        a = n - 4;
+    for (e = 0; e < 4; e++) {
+        double wt = 1.0;
+        for (f = 0; f < 4; f++)
+            if (f != e)
+                wt *= (y - (double)(a + f)) / (double)(e - f);
+        r += wt * v[a + e];
+    }
+    return exp(r);
+}
+
+/* A certificate point k: uniform in every axis's warped coordinate over its
+ * clamp range (splitmix64, fixed seed per point: independent of threads). */
+static void cert_point(const ctd_axis *ax, size_t k, double *x)
+{
+    uint64_t seed = CERT_SEED + (uint64_t)k * 0x9E3779B97F4A7C15ull;
+    int d;
+    for (d = 0; d < 4; d++) {
+        const ctd_axis *a = &ax[d];
+        double w0 = ctd__warp(a->warp, a->warp_a, a->clamp_lo);
+        double w1 = ctd__warp(a->warp, a->warp_a, a->clamp_hi);
+        double r = (double)(ctd__splitmix64(&seed) >> 11) * (1.0 / 9007199254740992.0);
+        x[d] = a->n > 1 ? ctd__warp_inv(a->warp, a->warp_a, w0 + r * (w1 - w0)) : a->clamp_lo;
+        if (!(x[d] >= a->clamp_lo))
+            x[d] = a->clamp_lo;
+        if (!(x[d] <= a->clamp_hi))
+            x[d] = a->clamp_hi;
+    }
+}
+
+static int lobe_cert_item(void *vctx, size_t k)
+{
+    lobe_cert *e = vctx;
+    double *x = e->x + 4 * k, *er = e->e + 4 * k, *sc, *dc, v[256], lnn, c0, et = 0.0, ex = 0.0;
+    double tp = 0.0, ftp = 0.0, fxp = 0.0;
+    size_t nq = e->nq, j;
+    ctd__lobe_pbc kc;
+    ctd__lobe_mesh m;
+    int ls, ld, L, q, rc;
+
+    cert_point(e->ax, k, x);
+    er[0] = er[1] = er[2] = er[3] = 0.0;
+    if (nq > 256)
+        return CTD_E_UNSUPPORTED;
+    sc = malloc(2 * ((size_t)LFIT + 1) * sizeof(double));
+    if (sc == NULL)
+        return CTD_E_NOMEM;
+    dc = sc + LFIT + 1;
+    if ((rc = ctd__conv_project_S(0, x[2], x[3], sc, &ls)) != CTD_OK ||
+        (rc = ctd__conv_project_D(0, x[0], x[1], dc, &ld)) != CTD_OK)
+        goto done;
+    L = ctd__conv_product_degree(sc, ls, dc, ld);
+    lnn = ctd__conv_log_norm(x[0]) - 2.0 * log(x[1]);
+    c0 = ctd__zonal_conv(sc, dc, L, 1.0);
+    ctd__lobe_pbc_make(&kc, x[0], x[1], x[2]);
+    ctd__lobe_mesh_make(&m, &kc, x[3]);
+    for (j = 0; j < nq; j++) {
+        double th = ctd__lobe_theta(&m, (double)j / (double)(nq - 1));
+        v[j] = log(fmax(ctd__zonal_conv(sc, dc, L, cos(th)), CTD__LOBE_FLOOR * c0)) + lnn;
+    }
+    for (q = 0; q < LOBE_NTH; q++) {
+        double th = lobe_theta_grid(q), C = ctd__zonal_conv(sc, dc, L, cos(th)), tab, form;
+        if (!(C >= CERT_FLOOR * c0))
+            continue;
+        C *= exp(lnn);
+        if ((rc = ctd_lobe_lookup(e->t, x[0], x[1], x[2], x[3], th, &tab, NULL)) != CTD_OK)
+            goto done;
+        form = lobe_form(v, nq, ctd__lobe_q(&m, th));
+        er[0] = fmax(er[0], fabs(tab / C - 1.0));
+        er[1] = fmax(er[1], fabs(form / C - 1.0));
+        er[2] = fmax(er[2], fabs(tab / form - 1.0));
+    }
+    for (q = 0; q <= LOBE_NEN; q++) {
+        double th = ctd__lobe_theta(&m, (double)q / LOBE_NEN), w = sin(th) * cos(th), tab;
+        double fx = ctd__zonal_conv(sc, dc, L, cos(th)) * exp(lnn) * w, ft;
+        if ((rc = ctd_lobe_lookup(e->t, x[0], x[1], x[2], x[3], th, &tab, NULL)) != CTD_OK)
+            goto done;
+        ft = tab * w;
+        if (q > 0) {
+            et += 0.5 * (th - tp) * (ft + ftp);
+            ex += 0.5 * (th - tp) * (fx + fxp);
+        }
+        tp = th;
+        ftp = ft;
+        fxp = fx;
+    }
+    er[3] = ex > 0.0 ? fabs(et / ex - 1.0) : HUGE_VAL;
+done:
+    free(sc);
+    return rc;
+}
+
+/* Records error.<name>.max / .p99 / .median of column c of e (npts x 4). */
+static int lobe_meta_stat(ctd_table *t, const char *name, const double *e, size_t npts, int c,
+                          double *sorted)
+{
+    char key[64];
+    size_t k;
+    int rc;
+    for (k = 0; k < npts; k++)
+        sorted[k] = e[4 * k + (size_t)c];
+    qsort(sorted, npts, sizeof(double), cmp_dbl);
+    snprintf(key, sizeof key, "error.%s.max", name);
+    if ((rc = ctd__meta_setf(t, key, "%.3e", sorted[npts - 1])) != CTD_OK)
+        return rc;
+    snprintf(key, sizeof key, "error.%s.p99", name);
+    if ((rc = ctd__meta_setf(t, key, "%.3e", sorted[(size_t)floor(0.99 * (double)(npts - 1))])) !=
+        CTD_OK)
+        return rc;
+    snprintf(key, sizeof key, "error.%s.median", name);
+    return ctd__meta_setf(t, key, "%.3e", sorted[(npts - 1) / 2]);
+}
+
+static int lobe_certify(ctd_table *t, const ctd_gen_opts *o, size_t nq, size_t npts)
+{
+    lobe_cert e;
+    double *sorted;
+    size_t k, kw = 0;
+    int d, rc;
+
+    memset(&e, 0, sizeof e);
+    e.t = t;
+    e.nq = nq;
+    for (d = 0; d < 4; d++)
+        ctd_table_axis(t, d, &e.ax[d]);
+    ctd__table_quantize(t); /* certify what the file will hold */
+    e.e = malloc(npts * 9 * sizeof(double));
+    if (e.e == NULL)
+        return CTD_E_NOMEM;
+    e.x = e.e + 4 * npts;
+    sorted = e.x + 4 * npts;
+    rc = ctd__parallel_for(npts, o->threads, lobe_cert_item, &e, o->progress, o->progress_user,
+                           "lobe: certificate");
+    if (rc != CTD_OK)
+        goto done;
+    for (k = 0; k < npts; k++)
+        if (e.e[4 * k] > e.e[4 * kw])
+            kw = k;
+    if ((rc = lobe_meta_stat(t, "lobe_rel", e.e, npts, 0, sorted)) != CTD_OK ||
+        (rc = lobe_meta_stat(t, "form_rel", e.e, npts, 1, sorted)) != CTD_OK ||
+        (rc = lobe_meta_stat(t, "interp_rel", e.e, npts, 2, sorted)) != CTD_OK ||
+        (rc = lobe_meta_stat(t, "energy_rel", e.e, npts, 3, sorted)) != CTD_OK ||
+        (rc = ctd__meta_setf(t, "error.lobe_rel.worst", "p=%.9g beta=%.9g c=%.9g u=%.9g",
+                             e.x[4 * kw], e.x[4 * kw + 1], e.x[4 * kw + 2],
+                             e.x[4 * kw + 3])) != CTD_OK ||
+        (rc = ctd__meta_setf(t, "error.points", "%lu", (unsigned long)npts)) != CTD_OK)
+        goto done;
+    rc = ctd__meta_setf(
+        t, "error.method",
+        "lobe certificate: at %lu points uniform in every axis's warped coordinate over its "
+        "range (splitmix64, fixed seed), the exact C from the point's own zonal projections "
+        "against: the table (ctd_lobe_lookup of the stored values; lobe_rel), the form at the "
+        "point (its own %lu node values, 4-point Lagrange in q; form_rel), and the table "
+        "against that form (interp_rel): max over %d theta_h (0, 300 geometric in [1e-6, 0.3], "
+        "600 uniform to pi/2) of |A/B - 1| where C >= %g C(0); energy_rel: |E_table/E_exact - 1| "
+        "of int L sin cos dtheta_h, trapezoid on %d nodes uniform in the point's q",
+        (unsigned long)npts, (unsigned long)nq, LOBE_NTH, CERT_FLOOR, LOBE_NEN + 1);
+done:
+    free(e.e);
+    return rc;
+}
+
+int ctd__gen_lobe(const ctd_gen_opts *o, ctd_table **out)
+{
+    static const char *const chans[1] = {CTD__LOBE_CHANNEL};
+    conv_gen g;
+    lobe_gen lg;
+    conv_preset ps;
+    ctd_axis axes[5];
+    ctd__axis_plan qp = {0.0, 1.0, LOBE_K, CTD_WARP_LINEAR, 0.0};
+    ctd_table *t = NULL;
+    const char *range = o->range != NULL ? o->range : "default";
+    int pad_lo[4] = {0, 0, 0, 0}, pad_hi[4] = {0, 0, 0, 0}, rc, a;
+    size_t nitems, ncell, k;
+    double *qn = NULL;
+
+    *out = NULL;
+    if (o->method != NULL && strcmp(o->method, "exact") != 0) {
+        ctd__gen_say(o, "lobe: method \"%s\": the lobe table has method exact only", o->method);
+        return CTD_E_INVAL;
+    }
+    if (strcmp(range, "hp17") == 0) {
+        ctd__gen_say(o, "lobe: there is no hp17 range (HP17 shipped the fit only); use default "
+                        "or compact");
+        return CTD_E_INVAL;
+    }
+    memset(&g, 0, sizeof g);
+    memset(&lg, 0, sizeof lg);
+    memset(axes, 0, sizeof axes);
+    if ((rc = preset_axes(o, range, &ps, &g, axes, pad_lo, pad_hi)) != CTD_OK)
+        goto done;
+    axes_finish(&g, &ps, axes, pad_lo, pad_hi);
+    ctd__plan_apply(&qp, o, "q");
+    if (qp.n < 4 || qp.n > 256 || qp.lo != 0.0 || qp.hi != 1.0 || qp.warp != CTD_WARP_LINEAR) {
+        ctd__gen_say(o, "lobe: axis q must be linear on [0, 1] with 4 to 256 nodes "
+                        "(got n = %lu)", (unsigned long)qp.n);
+        rc = CTD_E_INVAL;
+        goto done;
+    }
+    rc = CTD_E_NOMEM;
+    if ((qn = malloc(qp.n * sizeof(double))) == NULL)
+        goto done;
+    for (k = 0; k < qp.n; k++)
+        qn[k] = (double)k / (double)(qp.n - 1);
+    axes[4].name = "q";
+    axes[4].unit = "1";
+    axes[4].n = qp.n;
+    axes[4].nodes = qn;
+    axes[4].warp = CTD_WARP_LINEAR;
+    axes[4].warp_a = 0.0;
+    axes[4].interp = 3;
+    axes[4].clamp_lo = NAN;
+    axes[4].clamp_hi = NAN;
+    if ((rc = ctd_table_create(&t, "lobe", o->dtype, 5, axes, 1, chans)) != CTD_OK)
+        goto done;
+    if (o->flags & CTD_GEN_PLAN) {
+        if ((rc = ctd__meta_common(t, o, range, "exact")) == CTD_OK)
+            rc = ctd__meta_plan(t);
+        goto done;
+    }
+    rc = CTD_E_NOMEM;
+    g.ls = (size_t)LFIT + 1;
+    g.dco = malloc(g.n[0] * g.n[1] * g.ls * sizeof(double));
+    g.sco = malloc(g.n[2] * g.n[3] * g.ls * sizeof(double));
+    g.dl = calloc(g.n[0] * g.n[1], sizeof(int));
+    g.sl = calloc(g.n[2] * g.n[3], sizeof(int));
+    if (g.dco == NULL || g.sco == NULL || g.dl == NULL || g.sl == NULL)
+        goto done;
+    if ((rc = projections(&g, o, "lobe")) != CTD_OK)
+        goto done;
+    lg.g = &g;
+    lg.nq = qp.n;
+    lg.val = ctd_table_values(t);
+    nitems = g.n[0] * g.n[1] * g.n[2];
+    if ((lg.bad = calloc(nitems, sizeof(int))) == NULL)
+        goto done;
+    if ((rc = ctd__parallel_for(nitems, o->threads, lobe_cell_item, &lg, o->progress,
+                                o->progress_user, "lobe: values at the mesh nodes")) != CTD_OK) {
+        for (k = 0; k < nitems; k++)
+            if (lg.bad[k] > 0) {
+                size_t ib = k / g.n[2] % g.n[1], ip = k / g.n[2] / g.n[1];
+                ctd__gen_say(o, "lobe: the zonal series of C does not converge by degree %d at "
+                                "p = %g, beta = %g, c = %g, u = %g (node of the padded grid); "
+                                "narrow the axes (--axis)", g.lf, g.ax[0][ip], g.ax[1][ib],
+                             g.ax[2][k % g.n[2]], g.ax[3][lg.bad[k] - 1]);
+                break;
+            }
+        goto done;
+    }
+    ncell = nitems * g.n[3];
+    if ((rc = ctd__meta_common(t, o, range, "exact")) != CTD_OK ||
+        (rc = ctd__meta_setf(
+             t, "quadrature",
+             "C by its zonal series from the exact projections of S and D (composite 20-point "
+             "Gauss-Legendre in theta, degree doubled until |f_l| < 1e-13 max|f_l|, cap %d); "
+             "each sample's series truncated where Bernstein's bound on the tail < 1e-14 C(0)",
+             LFIT)) != CTD_OK ||
+        (rc = ctd__meta_setf(
+             t, "form",
+             "ln(max(C, %g C(0)) N(p)/beta^2) at %lu nodes uniform in q = F(theta_h)/F(pi/2), "
+             "F' = 1/(w + t) + %g/(%g + pi/2 - t) + %g/(we + |t - atan beta|), w = clip(sqrt(wd^2 "
+             "+ ws^2)), wd = beta ln(2)^(1/(2p)), ws = sqrt(2^(2/(c+1)) - 1)/(2u), clip(x) = x "
+             "(pi/2)/sqrt(x^2 + (pi/2)^2), we = sqrt((atan(beta)/(2p))^2 + 1/(2u)^2), u >= 1e-9 "
+             "(ctd_lobe_q)",
+             CTD__LOBE_FLOOR, (unsigned long)qp.n, CTD__LOBE_KH, CTD__LOBE_WH, CTD__LOBE_KE)) !=
+            CTD_OK ||
+        (rc = ctd__meta_setf(t, "tolerance", "C at the nodes to ~1e-12 of its peak")) != CTD_OK ||
+        (rc = ctd__meta_setf(t, "cells", "%lu", (unsigned long)ncell)) != CTD_OK)
+        goto done;
+    /* small tables (tests, probes): a point per 8 (p, beta, c, u) cells, at
+     * least 16 (each point costs its own exact projections, ~0.2 s) */
+    rc = lobe_certify(t, o, qp.n,
+                      ps.cert_points < ncell / 8 ? ps.cert_points
+                                                 : (ncell / 8 > 16 ? ncell / 8 : 16));
+done:
+    for (a = 0; a < 4; a++)
+        free(g.ax[a]);
+    free(qn);
+    free(lg.bad);
+    free(g.dco);
+    free(g.sco);
+    free(g.dl);
+    free(g.sl);
     if (rc != CTD_OK) {
         ctd_table_free(t);
         return rc;

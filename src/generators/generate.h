@@ -99,6 +99,7 @@ int ctd__meta_error(ctd_table *t, const double *max_abs, size_t n_points,
 int ctd__gen_g1(const ctd_gen_opts *o, ctd_table **out);
 int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out);
 int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out);
+int ctd__gen_lobe(const ctd_gen_opts *o, ctd_table **out);
 
 
 

@@ -14,7 +14,11 @@
  *             lam(phi) = 4.41 phi / (4.41 phi + 1), phi = |azimuth difference| in [0, pi]
  *   diffraction = (1 - A_spec) Q G N(p)/beta^2 C(theta_h) B^2 (c-1)/(2 pi) / T,
  *             C(theta_h) = scale (1 + 4 uprime^2 sin^2 theta_h)^(-(c+1)/2) from table
- *             conv at u = B cos theta_d, or ctd_conv_direct() without a table.
+ *             conv at u = B cos theta_d, or C itself from table "lobe" when one
+ *             is given (ctd_lobe_lookup: the convolution tabulated over
+ *             theta_h, within 2% of the exact one; plans slice it over
+ *             (u, q) at their (p, beta, c), lslice), or ctd_conv_direct()
+ *             without a table.
  *   Q       = q_scale F(cos theta_d), q_scale = 1 by default.
  *
  * With a flat large scale the diffraction term integrates (times cos theta_o,
@@ -121,6 +125,7 @@
 #include "runtime/fastmath.h"   /* inline exp, log, pow, 1 - e^-x */
 #include "runtime/table_impl.h" /* ctd__warp, ctd__rel_factor, ctd__axis_stencil: the lookup's own */
 #include "runtime/brdf_impl.h"  /* the accessors for sample.c, at the end */
+#include "runtime/lobe.h"       /* table "lobe": its mesh coordinate */
 
 #include <math.h>
 #include <stddef.h>
@@ -128,6 +133,7 @@
 #include <string.h>
 
 #define PI 3.14159265358979323846
+#define HALF_PI 1.57079632679489661923
 
 /* Small hot helpers inlined at each call site, so that each site's
  * branches (axis kind, clamping) are predicted on their own. */
@@ -303,6 +309,8 @@ static int load_tables(const ctd_brdf_tables *src, ctd_brdf_tables *t, int need_
         memcpy(t, src, src->size);
     }
     if (t->direct != NULL && t->direct->size < sizeof(ctd_direct))
+        return CTD_E_INVAL;
+    if (t->lobe != NULL && !ctd__lobe_table_ok(t->lobe))
         return CTD_E_INVAL;
     if (t->direct == NULL) {
         if ((t->flags & CTD_FALLBACK_DIRECT) != 0)
@@ -734,6 +742,176 @@ HOT_INLINE double slice_value(const slice *s, const sloc *L, int c)
     return s->enc[c] == CTD_ENC_IDENTITY ? r : decode(s->enc[c], r);
 }
 
+/* ---- the lobe table's slice ----------------------------------------------- */
+
+/* Table "lobe" at a plan's (p, beta, c): a two-dimensional slice over
+ * (u, q), values V[ju][jq] = the tensor sum over the fixed axes' stencils
+ * (as slice_build's), and per stencil position (j0 of u, j0 of q) the
+ * limiter's range over the whole stencil (free x fixed).  A value is the
+ * 4 x 4 (or 2 x 2) sum, limited, then C = e^(V + lnb) with lnb =
+ * -ln(N(p)/beta^2) of the material (the table holds the lobe of the
+ * normalised NDF; model()'s constants carry N(p)/beta^2). */
+typedef struct lslice {
+    const ctd__axis_impl *ua, *qa;
+    size_t nu, nq, mu, mq;   /* nodes, stencil sizes */
+    double ulo, uhi;         /* u's clamp range */
+    unsigned ubit, fixed_bits;
+    int limit;
+    double *v, *lo, *hi;     /* nu x nq; (nu - mu + 1) x (nq - mq + 1) each */
+    double lnb;
+    ctd__lobe_pbc k;         /* mesh constants at the clamped (p, beta, c) */
+    double hk;               /* KH ln(1 + (pi/2)/WH) */
+} lslice;
+
+static void lslice_free(lslice *L)
+{
+    free(L->v);
+    memset(L, 0, sizeof *L);
+}
+
+static size_t stencil_m(const ctd__axis_impl *a)
+{
+    return a->n == 1 ? 1 : a->cubic ? 4 : 2;
+}
+
+/* CTD_E_UNSUPPORTED when t is not a lobe table a slice reproduces (its
+ * channel encoded, a relative axis). */
+static int lslice_build(lslice *L, const ctd_table *t, double p, double beta, double c,
+                        double ln_norm)
+{
+    size_t coff[MAX_COMBOS], iu, iq, a, b, ntu, ntq;
+    double cw[MAX_COMBOS], x[5], *fmin, *fmax;
+    int nc, k, ch, rc, d;
+
+    memset(L, 0, sizeof *L);
+    ch = ctd_table_channel_index(t, CTD__LOBE_CHANNEL);
+    if (ch < 0 || ctd_table_encoding(t, ch) != CTD_ENC_IDENTITY)
+        return CTD_E_UNSUPPORTED;
+    for (d = 0; d < 5; d++)
+        if (t->axes[d].rel_n > 0)
+            return CTD_E_UNSUPPORTED;
+    x[0] = p;
+    x[1] = beta;
+    x[2] = c;
+    x[3] = x[4] = 0.0;
+    if ((rc = fixed_stencils(t, 3, 1u << 4, t->stride, x, cw, coff, &nc, &L->fixed_bits)) !=
+        CTD_OK)
+        return rc;
+    L->ua = &t->axes[3];
+    L->qa = &t->axes[4];
+    L->nu = L->ua->n;
+    L->nq = L->qa->n;
+    L->mu = stencil_m(L->ua);
+    L->mq = stencil_m(L->qa);
+    L->ulo = L->ua->clamp_lo;
+    L->uhi = L->ua->clamp_hi;
+    L->ubit = 1u << 3;
+    L->limit = t->any_cubic;
+    ntu = L->nu - L->mu + 1;
+    ntq = L->nq - L->mq + 1;
+    L->v = malloc(sizeof(double) * (3 * L->nu * L->nq + 2 * ntu * ntq));
+    if (L->v == NULL)
+        return CTD_E_NOMEM;
+    fmin = L->v + L->nu * L->nq;
+    fmax = fmin + L->nu * L->nq;
+    L->lo = fmax + L->nu * L->nq;
+    L->hi = L->lo + ntu * ntq;
+    for (iu = 0; iu < L->nu; iu++)
+        for (iq = 0; iq < L->nq; iq++) {
+            double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
+            for (k = 0; k < nc; k++) {
+                double v = ctd__value(t, coff[k] + iu * t->stride[3] + iq * t->stride[4] +
+                                             (size_t)ch);
+                sum += cw[k] * v;
+                lo = v < lo ? v : lo;
+                hi = v > hi ? v : hi;
+            }
+            L->v[iu * L->nq + iq] = sum;
+            fmin[iu * L->nq + iq] = lo;
+            fmax[iu * L->nq + iq] = hi;
+        }
+    for (iu = 0; iu < ntu; iu++)
+        for (iq = 0; iq < ntq; iq++) {
+            double lo = HUGE_VAL, hi = -HUGE_VAL;
+            for (a = iu; a < iu + L->mu; a++)
+                for (b = iq; b < iq + L->mq; b++) {
+                    lo = fmin[a * L->nq + b] < lo ? fmin[a * L->nq + b] : lo;
+                    hi = fmax[a * L->nq + b] > hi ? fmax[a * L->nq + b] : hi;
+                }
+            L->lo[iu * ntq + iq] = lo;
+            L->hi[iu * ntq + iq] = hi;
+        }
+    /* the mesh is that of the clamped (p, beta, c), as ctd_lobe_lookup's */
+    for (d = 0; d < 3; d++) {
+        const ctd__axis_impl *ax = &t->axes[d];
+        x[d] = !(x[d] >= ax->clamp_lo) ? ax->clamp_lo : x[d] > ax->clamp_hi ? ax->clamp_hi : x[d];
+    }
+    ctd__lobe_pbc_make(&L->k, x[0], x[1], x[2]);
+    L->hk = CTD__LOBE_KH * log1p(HALF_PI / CTD__LOBE_WH);
+    L->lnb = -ln_norm;
+    return CTD_OK;
+}
+
+/* The horizon term KH ln(1 + (pi/2 - theta_h)/WH) of the mesh coordinate
+ * (the same for every wavelength of a pair). */
+HOT_INLINE double lobe_horizon(double th)
+{
+    return CTD__LOBE_KH * ctd__flog(1.0 + (HALF_PI - th) * (1.0 / CTD__LOBE_WH));
+}
+
+/* C(theta_h) at u from a lobe slice, h = lobe_horizon(theta_h); u's clamp
+ * bit into *bits.  The mesh coordinate is ctd__lobe_q's formula with
+ * fastmath's ln(1 + x) (x >= 0: within an ulp of its value, so q within
+ * ~1e-16 of ctd_lobe_lookup's and C to rounding). */
+HOT_INLINE double lslice_C(const lslice *L, double u, double th, double h, unsigned *bits)
+{
+    const ctd__lobe_pbc *k = &L->k;
+    ctd__stencil su, sq;
+    const double *v;
+    double r = 0.0, s, ws, w2, w, we, iwe, ete, f, fh, d, e, q;
+    int a, b;
+    if (!(u >= L->ulo)) {
+        u = L->ulo;
+        *bits |= L->ubit;
+    } else if (u > L->uhi) {
+        u = L->uhi;
+        *bits |= L->ubit;
+    }
+    /* ctd__lobe_mesh_make and ctd__lobe_q */
+    s = 0.5 / (u > 1e-9 ? u : 1e-9);
+    ws = s * 2.0 * k->kc;
+    w2 = k->wd2 + ws * ws;
+    w = sqrt(w2) * (HALF_PI / sqrt(w2 + HALF_PI * HALF_PI));
+    we = sqrt(k->ae2 + s * s);
+    iwe = 1.0 / we;
+    ete = CTD__LOBE_KE * ctd__flog(1.0 + k->te * iwe) + L->hk;
+    fh = ctd__flog(1.0 + HALF_PI / w) + CTD__LOBE_KE * ctd__flog(1.0 + (HALF_PI - k->te) * iwe) +
+         ete;
+    d = th - k->te;
+    e = CTD__LOBE_KE * ctd__flog(1.0 + fabs(d) * iwe);
+    f = ctd__flog(1.0 + th / w) - h + ete + (d >= 0.0 ? e : -e);
+    q = f / fh;
+    q = q > 0.0 ? (q < 1.0 ? q : 1.0) : 0.0;
+    ctd__axis_stencil_inline(L->ua, u, &su);
+    ctd__axis_stencil_inline(L->qa, q, &sq);
+    v = L->v + su.j0 * L->nq + sq.j0;
+    for (a = 0; a < su.m; a++) {
+        double ra = 0.0;
+        for (b = 0; b < sq.m; b++)
+            ra += sq.wt[b] * v[(size_t)a * L->nq + (size_t)b];
+        r += su.wt[a] * ra;
+    }
+    if (L->limit) {
+        size_t at = su.j0 * (L->nq - L->mq + 1) + sq.j0;
+        if (!(r >= L->lo[at]))
+            r = L->lo[at];
+        if (r > L->hi[at])
+            r = L->hi[at];
+    }
+    r = ctd__fexp(r + L->lnb);
+    return fin(r) ? r : 0.0;
+}
+
 /* ---- per-call / per-plan state ------------------------------------------------ */
 
 /* Constants of one wavelength. */
@@ -763,6 +941,7 @@ typedef struct prep {
     const slice *g1s; /* plans: 1-D slices, or NULL for typed lookups   */
     const slice *rns; /* nw slices                                      */
     const slice *cvs;
+    const struct lslice *lbs; /* plans: table "lobe" at (p, beta, c), or NULL */
     /* Lanes (ctd_brdf_plan_eval_lanes) whose p (g1), or p, beta, c (conv)
      * differ from the plan's: the table at the lane's fixed coordinates
      * along the plan's slice axis, or NULL */
@@ -847,6 +1026,7 @@ static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *m
     if ((rc = load_tables(tables, &s->t, s->need_g, s->need_t, s->need_conv)) != CTD_OK)
         return rc;
     s->g1s = s->rns = s->cvs = NULL;
+    s->lbs = NULL;
     s->g1x = s->cvx = s->rnx = NULL;
     s->g1_fused = s->rn_sq = s->fast = s->cv_lin2 = s->cv_cub2 = s->cv_ln = 0;
     s->rn_pos = 0;
@@ -1430,6 +1610,25 @@ have_r:
     return CTD_OK;
 }
 
+/* C(theta_h) at u from table "lobe" (typed lookup: C = the table's
+ * normalised lobe / (N(p)/beta^2)); under CTD_FALLBACK_DIRECT a lookup that
+ * clamps is answered by the direct convolution. */
+static int lobe_of(const prep *s, double u, double th, double *C, unsigned *cl)
+{
+    unsigned bits = 0;
+    double v;
+    int rc = ctd_lobe_lookup(s->t.lobe, s->m.p, s->m.beta, s->m.c, u, th, &v, &bits);
+    if (rc == CTD_OK && bits != 0 && (s->t.flags & CTD_FALLBACK_DIRECT))
+        rc = s->t.direct->conv_direct(th, s->m.p, s->m.beta, s->m.c, u, C);
+    else
+        *C = v / s->norm;
+    if (bits != 0)
+        *cl |= CTD_BRDF_CONV;
+    if (!fin(*C))
+        *C = 0.0;
+    return rc;
+}
+
 /* (tan^2 theta / beta^2)^p with the common shapes p = 1, 2, 1/2 spelled out. */
 static double epd_pow(double x, double p)
 {
@@ -1768,8 +1967,6 @@ HOT_INLINE int model(const prep *s, const double *wi, const double *wo, double *
                 oma[q] = one_minus_exp_neg((w[q].kx * cd2) * T[q]);
         }
         if (conv) {
-            const slice *cv = s->cvs;
-            double r0[WB], r1[WB];
             QUICK_UNROLL for (q = 0; q < nb; q++)
                 dv[q] = oma[q] > 0.0 && T[q] > 0.0;
             if (quick) {
@@ -1777,66 +1974,89 @@ HOT_INLINE int model(const prep *s, const double *wi, const double *wo, double *
                     if (!dv[q])
                         return DEFER;
             }
-            if (!quick && s->cvx != NULL) {
-                /* a lane's (p, beta, c): the block's wavelengths at once */
-                double u[WB];
-                unsigned lb = 0;
-                for (q = 0; q < nb; q++)
-                    u[q] = w[q].B * cd;
-                lfix_values2(s->cvx, u, dv, nb, r0, r1, &lb);
-                for (q = 0; q < nb; q++)
-                    if (dv[q] && (lb | s->cvx->bits) != 0)
-                        cl |= CTD_BRDF_CONV;
-            } else if (quick || (slices && s->cv_lin2)) {
-                /* quick: cv_lin2 or cv_cub2 (choose_paths) */
-                const int cub = quick && s->cv_cub2, clim = cv->pc_lim;
-                double wv[WB];
-                QUICK_UNROLL for (q = 0; q < nb; q++)
-                    wv[q] = quick || dv[q] ? sax_warp(&cv->ax, w[q].B * cd, &cb) : 0.0;
-                QUICK_UNROLL for (q = 0; q < nb; q++)
-                    if (quick || dv[q]) {
-                        c_any = 1;
-                        if (cub)
-                            slice_cub2(cv, wv[q], &r0[q], &r1[q], clim);
-                        else
-                            slice_lin2(cv, wv[q], &r0[q], &r1[q]);
-                    }
-            } else if (slices) {
-                for (q = 0; q < nb; q++)
-                    if (dv[q]) {
-                        sloc Lc;
-                        c_any = 1;
-                        sax_locate(&cv->ax, w[q].B * cd, &Lc, &cb);
-                        r0[q] = slice_value(cv, &Lc, 0);
-                        r1[q] = slice_value(cv, &Lc, 1);
-                    }
-            } else {
+            if (s->t.lobe != NULL) {
+                /* table "lobe": C itself at (u, theta_h) */
+                double th = near ? atan2(sqrt(hxy2), hz) : atan2(sqrt(sh2), ch);
+                double hh = slices ? lobe_horizon(th) : 0.0;
                 for (q = 0; q < nb; q++) {
-                    int dq = 0;
-                    if (dv[q] && (rc = conv_pair(s, w[q].B * cd, sh2, ch, &r0[q], &r1[q], &dq,
-                                                 &cl)) != CTD_OK)
+                    C[q] = 0.0;
+                    if (!dv[q])
+                        continue;
+                    if (slices) {
+                        unsigned lb = s->lbs->fixed_bits;
+                        C[q] = lslice_C(s->lbs, w[q].B * cd, th, hh, &lb);
+                        if (lb != 0)
+                            cl |= CTD_BRDF_CONV;
+                    } else if ((rc = lobe_of(s, w[q].B * cd, th, &C[q], &cl)) != CTD_OK) {
                         return rc;
-                    direct[q] = dq;
+                    }
                 }
-            }
-            QUICK_UNROLL for (q = 0; q < nb; q++)
-                iT[q] = quick || dv[q] ? 1.0 / T[q] : 0.0;
-            /* (1 + 4 uprime^2 sin^2 theta_h)^cexp as e^(cexp ln(.)), in two
-             * phases (the direct convolution gives C itself); the
-             * straight-line path on a scale stored as ln s takes
-             * C = e^(ln s + cexp ln(.)), one exp for the decoding and the
-             * power (the same to rounding: a few ulps of |ln C|) */
-            QUICK_UNROLL for (q = 0; q < nb; q++)
-                C[q] = (quick || dv[q]) && (slices || !direct[q])
-                           ? s->cexp * log(1.0 + 4.0 * r1[q] * r1[q] * sh2)
-                           : (dv[q] ? r0[q] : 0.0);
-            if (quick && s->cv_ln) {
                 QUICK_UNROLL for (q = 0; q < nb; q++)
-                    C[q] = ctd__fexp(r0[q] + C[q]);
+                    iT[q] = quick || dv[q] ? 1.0 / T[q] : 0.0;
             } else {
+                const slice *cv = s->cvs;
+                double r0[WB], r1[WB];
+                if (!quick && s->cvx != NULL) {
+                    /* a lane's (p, beta, c): the block's wavelengths at once */
+                    double u[WB];
+                    unsigned lb = 0;
+                    for (q = 0; q < nb; q++)
+                        u[q] = w[q].B * cd;
+                    lfix_values2(s->cvx, u, dv, nb, r0, r1, &lb);
+                    for (q = 0; q < nb; q++)
+                        if (dv[q] && (lb | s->cvx->bits) != 0)
+                            cl |= CTD_BRDF_CONV;
+                } else if (quick || (slices && s->cv_lin2)) {
+                    /* quick: cv_lin2 or cv_cub2 (choose_paths) */
+                    const int cub = quick && s->cv_cub2, clim = cv->pc_lim;
+                    double wv[WB];
+                    QUICK_UNROLL for (q = 0; q < nb; q++)
+                        wv[q] = quick || dv[q] ? sax_warp(&cv->ax, w[q].B * cd, &cb) : 0.0;
+                    QUICK_UNROLL for (q = 0; q < nb; q++)
+                        if (quick || dv[q]) {
+                            c_any = 1;
+                            if (cub)
+                                slice_cub2(cv, wv[q], &r0[q], &r1[q], clim);
+                            else
+                                slice_lin2(cv, wv[q], &r0[q], &r1[q]);
+                        }
+                } else if (slices) {
+                    for (q = 0; q < nb; q++)
+                        if (dv[q]) {
+                            sloc Lc;
+                            c_any = 1;
+                            sax_locate(&cv->ax, w[q].B * cd, &Lc, &cb);
+                            r0[q] = slice_value(cv, &Lc, 0);
+                            r1[q] = slice_value(cv, &Lc, 1);
+                        }
+                } else {
+                    for (q = 0; q < nb; q++) {
+                        int dq = 0;
+                        if (dv[q] && (rc = conv_pair(s, w[q].B * cd, sh2, ch, &r0[q], &r1[q], &dq,
+                                                     &cl)) != CTD_OK)
+                            return rc;
+                        direct[q] = dq;
+                    }
+                }
                 QUICK_UNROLL for (q = 0; q < nb; q++)
-                    if ((quick || dv[q]) && (slices || !direct[q]))
-                        C[q] = r0[q] * ctd__fexp(C[q]);
+                    iT[q] = quick || dv[q] ? 1.0 / T[q] : 0.0;
+                /* (1 + 4 uprime^2 sin^2 theta_h)^cexp as e^(cexp ln(.)), in two
+                 * phases (the direct convolution gives C itself); the
+                 * straight-line path on a scale stored as ln s takes
+                 * C = e^(ln s + cexp ln(.)), one exp for the decoding and the
+                 * power (the same to rounding: a few ulps of |ln C|) */
+                QUICK_UNROLL for (q = 0; q < nb; q++)
+                    C[q] = (quick || dv[q]) && (slices || !direct[q])
+                               ? s->cexp * log(1.0 + 4.0 * r1[q] * r1[q] * sh2)
+                               : (dv[q] ? r0[q] : 0.0);
+                if (quick && s->cv_ln) {
+                    QUICK_UNROLL for (q = 0; q < nb; q++)
+                        C[q] = ctd__fexp(r0[q] + C[q]);
+                } else {
+                    QUICK_UNROLL for (q = 0; q < nb; q++)
+                        if ((quick || dv[q]) && (slices || !direct[q]))
+                            C[q] = r0[q] * ctd__fexp(C[q]);
+                }
             }
         }
         QUICK_UNROLL for (q = 0; q < nb; q++) {
@@ -1888,9 +2108,12 @@ static void choose_paths(prep *s)
     s->fast = !(s->t.flags & CTD_FALLBACK_DIRECT) && !s->spectral_ior && s->need_g &&
               (s->g1s != NULL || s->g1x != NULL) &&
               (!s->need_t || (s->rns != NULL && s->t.renorm != NULL)) &&
-              (!s->need_conv || ((s->cvs != NULL || s->cvx != NULL) && s->t.conv != NULL));
+              (!s->need_conv || ((s->cvs != NULL || s->cvx != NULL) && s->t.conv != NULL)) &&
+              (!s->need_conv || s->t.lobe == NULL || s->lbs != NULL);
     s->quick = s->fast && s->g1_fused && (!s->need_t || (s->rn_sq && s->rns[0].ax.n >= 2)) &&
-                       (!s->need_conv || s->cv_lin2 || s->cv_cub2) && s->nw <= QUICK_MAX &&
+                       (!s->need_conv ||
+                        (s->t.lobe != NULL ? s->lbs != NULL : s->cv_lin2 || s->cv_cub2)) &&
+                       s->nw <= QUICK_MAX &&
                        s->wc != NULL
                    ? quick[s->nw - 1]
                    : NULL;
@@ -2013,6 +2236,7 @@ struct ctd_brdf_plan {
     psum cvp, rnp;       /* CTD_PLAN_LANES: conv and renorm pre-summed
                             over c (a: NULL when not made)              */
     int have_g1s, have_cvs;
+    lslice lbs;          /* table "lobe" at (p, beta, c) (v: NULL when none) */
     ctd__sampler *smp;   /* sampling and albedo tables (sample.c)        */
     void (*smp_free)(ctd__sampler *); /* ... and their destructor, set by
                                          sample.c with them (brdf.c does not
@@ -2029,6 +2253,7 @@ void ctd_brdf_plan_free(ctd_brdf_plan *p)
         p->smp_free(p->smp);
     slice_free(&p->g1s);
     slice_free(&p->cvs);
+    lslice_free(&p->lbs);
     psum_free(&p->cvp);
     psum_free(&p->rnp);
     for (j = 0; j < p->n_rns; j++)
@@ -2214,6 +2439,19 @@ int ctd__brdf_plan_make(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
                 goto fail;
         }
     }
+    if (s->need_conv && s->t.lobe != NULL && !(s->t.flags & CTD_FALLBACK_DIRECT)) {
+        double Cv;
+        if ((rc = ctd_lobe_lookup(s->t.lobe, s->m.p, s->m.beta, s->m.c, 1.0, 0.0, &Cv, NULL)) !=
+            CTD_OK)
+            goto fail;
+        rc = lslice_build(&p->lbs, s->t.lobe, s->m.p, s->m.beta, s->m.c, s->ln_norm);
+        if (rc == CTD_E_NOMEM)
+            goto fail;
+        if (rc == CTD_OK)
+            s->lbs = &p->lbs;
+        else
+            lslice_free(&p->lbs);
+    }
     /* x >= 746^(1/p) (1 + 1e-6) gives x^p >= 746 (1 + 1e-6)^p, above 746
      * by far more than the rounding of e^(p ln x) for the p a table holds */
     s->dx_cut = pow(746.0, 1.0 / s->m.p) * (1.0 + 1e-6);
@@ -2328,6 +2566,7 @@ static int lane_prep(prep *s, const ctd_brdf_plan *plan, const ctd_material *m,
         s->g1_xs = m->beta * s->g1s->ax.inv_rel_f;
     s->rns = same_bl && same_c ? P->rns : NULL;
     s->cvs = same_p && same_beta && same_c ? P->cvs : NULL;
+    s->lbs = same_p && same_beta && same_c ? P->lbs : NULL;
     s->cv_lin2 = s->cvs != NULL && P->cv_lin2;
     s->cv_cub2 = s->cvs != NULL && P->cv_cub2;
     s->cv_ln = s->cv_cub2 && P->cv_ln;

@@ -39,19 +39,12 @@ def albedo(tabs, m, theta_i, npan, nphi):
     return (rho * jac[:, None]).sum(0)
 
 
-# The two-parameter lobe, even with its energy fitted, still exceeds 1 at grazing
-# incidence for these two conductors (1.057 and 1.016 at 80 degrees; 1.143 and
-# 1.09 with the unweighted fit): the fit's tails at large theta_h, which grazing
-# directions weight most, are above C's (docs/conv.md, Energy).  strict: an
-# improvement that makes them pass shows up as a failure to remove the mark.
-_GRAZING = pytest.mark.xfail(strict=True, reason="two-parameter lobe: albedo 1.02-1.06 at 70-89 deg")
-
 MATERIALS = [
     # conductors (eta, k) and plastics (eta, albedo), (beta, p, sigma_s, b, c) over the ranges
     pytest.param(dict(beta=0.1, p=1.5, sigma_s=0.1, b=2.0, c=2.5, eta=0.15, k=3.6),
-                 marks=_GRAZING, id="silver-like"),
+                 id="silver-like"),
     pytest.param(dict(beta=0.05, p=2.0, sigma_s=0.05, b=5.0, c=2.0, eta=0.15, k=3.6),
-                 marks=_GRAZING, id="b0.05-p2-conductor"),
+                 id="b0.05-p2-conductor"),
     dict(beta=0.0228, p=0.5, sigma_s=0.05, b=3.7, c=2.0, eta=1.5),
     dict(beta=0.3, p=1.0, sigma_s=0.2, b=0.8, c=1.5, eta=1.1, k=2.9),
     dict(beta=0.01, p=5.0, sigma_s=0.02, b=20.0, c=3.0, eta=0.2, k=3.0),

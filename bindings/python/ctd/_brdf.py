@@ -167,7 +167,7 @@ def _tables_struct(tables, fallback_direct, keep=None, direct=None):
         tables = {tables.id: tables}
     elif not isinstance(tables, Mapping):
         tables = {x.id: x for x in tables}
-    for key in ("g1", "renorm", "conv"):
+    for key in ("g1", "renorm", "conv", "lobe"):
         x = tables.get(key)
         if x is None:
             continue

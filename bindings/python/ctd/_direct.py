@@ -86,6 +86,14 @@ def conv_fit(p, beta, c, u, method="exact"):
                  [("p", p), ("beta", beta), ("c", c), ("u", u)], extra=(L.enc(method),))
 
 
+def lobe_q(p, beta, c, u, theta_h):
+    """The lobe table's mesh coordinate q in [0, 1] of theta_h in [0, pi/2]
+    (docs/lobe.md): where table "lobe" holds ln(N(p)/beta^2 C(theta_h)), so
+    that table.eval([p, beta, c, u, q]) gives it."""
+    return _loop("lobe_q", "ctd_lobe_q", 1,
+                 [("p", p), ("beta", beta), ("c", c), ("u", u), ("theta_h", theta_h)])
+
+
 def fresnel(cos_theta, eta, k=0.0):
     """Unpolarised Fresnel reflectance for the index eta + i k."""
     return _loop("fresnel", "ctd_fresnel", 1, [("cos_theta", cos_theta), ("eta", eta), ("k", k)])

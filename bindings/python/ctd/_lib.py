@@ -135,7 +135,8 @@ class BrdfLanes(ctypes.Structure):
 class BrdfTables(ctypes.Structure):
     _fields_ = [("size", ctypes.c_size_t), ("g1", ctypes.c_void_p),
                 ("renorm", ctypes.c_void_p), ("conv", ctypes.c_void_p),
-                ("flags", ctypes.c_uint), ("direct", ctypes.c_void_p)]
+                ("flags", ctypes.c_uint), ("direct", ctypes.c_void_p),
+                ("lobe", ctypes.c_void_p)]
 
 
 def _fn(name, restype, argtypes):
@@ -204,6 +205,7 @@ _LAZY = {
     "ctd_sigma_rel2": (_INT, [_D, _D, _D, _D, _PD]),
     "ctd_conv_direct": (_INT, [_D, _D, _D, _D, _D, _PD]),
     "ctd_conv_fit": (_INT, [_D, _D, _D, _D, _S, _PD, _PD, _PD]),
+    "ctd_lobe_q": (_INT, [_D, _D, _D, _D, _D, _PD]),
     "ctd_fresnel": (_INT, [_D, _D, _D, _PD]),
     "ctd_material_problem": (_S, [_VP, _SZ]),
     "ctd_brdf_eval_batch": (_INT, [ctypes.POINTER(BrdfTables), ctypes.POINTER(MaterialC), _SZ,

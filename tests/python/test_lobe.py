@@ -1,0 +1,79 @@
+"""Table "lobe" of the shipped files: its mesh coordinate against the closed
+form of docs/lobe.md written out here, its certificate against the promises
+(the form within 2% of the exact convolution, its energy within 1%), and the
+table against the direct quadrature ctd.conv_direct (independent of the
+zonal series the generator used) at random in-range points."""
+import os
+
+import numpy as np
+import pytest
+
+import ctd
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+FILES = {r: os.environ.get("CTD_TEST_" + r.upper(), os.path.join(ROOT, "tables", "ctd-%s.ctd" % r))
+         for r in ("default", "compact")}
+
+
+def q_closed_form(p, beta, c, u, t):
+    wd = beta * np.log(2.0) ** (1.0 / (2.0 * p))
+    s = 0.5 / max(u, 1e-9)
+    ws = s * np.sqrt(2.0 ** (2.0 / (c + 1.0)) - 1.0)
+    w = np.hypot(wd, ws)
+    w = w * (np.pi / 2) / np.hypot(w, np.pi / 2)
+    te = np.arctan(beta)
+    we = np.hypot(te / (2.0 * p), s)
+
+    def F(x):
+        return (np.log1p(x / w) + 0.4 * (np.log1p((np.pi / 2) / 0.01) - np.log1p((np.pi / 2 - x) / 0.01))
+                + 0.6 * (np.sign(x - te) * np.log1p(np.abs(x - te) / we) + np.log1p(te / we)))
+    return F(t) / F(np.pi / 2)
+
+
+def test_lobe_q_closed_form():
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        p, beta, c, u = rng.uniform(0.2, 5), np.exp(rng.uniform(np.log(0.002), np.log(0.5))), \
+            rng.uniform(1.01, 7), rng.uniform(0, 100)
+        t = rng.uniform(0, np.pi / 2, 20)
+        q = ctd.lobe_q(p, beta, c, u, t)
+        assert np.allclose(q, q_closed_form(p, beta, c, u, t), rtol=0, atol=1e-12)
+    with pytest.raises(ctd.CtdError):
+        ctd.lobe_q(1.0, 0.1, 2.0, 1.0, 2.0)
+
+
+@pytest.fixture(scope="module", params=["default", "compact"])
+def lobe(request):
+    t = ctd.load(FILES[request.param])
+    assert "lobe" in t, "the shipped %s file has no lobe table" % request.param
+    return t["lobe"]
+
+
+def test_certificate_promises(lobe):
+    meta = lobe.meta
+    assert list(lobe.axis_names) == ["p", "beta", "c", "u", "q"]
+    assert int(meta["error.points"]) >= 2000
+    assert float(meta["error.form_rel.max"]) <= 0.02       # the representation
+    assert float(meta["error.energy_rel.max"]) <= 0.01     # its integral
+    assert float(meta["error.lobe_rel.median"]) <= 5e-3
+
+
+def test_against_direct_quadrature(lobe):
+    """At random in-range points and theta_h where C >= 1e-3 C(0), the table's
+    lobe is within its certificate's maximum (plus 1e-6 for the quadratures)
+    of the direct convolution."""
+    cmax = float(lobe.meta["error.lobe_rel.max"])
+    rng = np.random.default_rng(11)
+    worst = 0.0
+    for _ in range(8):
+        p = 1.0 / rng.uniform(1 / 5.0, 1 / 0.2)
+        beta = np.exp(rng.uniform(np.log(0.002), np.log(0.5)))
+        c = 0.9 + np.exp(rng.uniform(np.log(0.11), np.log(6.1)))
+        u = np.exp(rng.uniform(np.log(0.5), np.log(100.5))) - 0.5
+        th = np.concatenate([[0.0], np.sort(rng.uniform(0, np.pi / 2, 5) ** 2 / (np.pi / 2))])
+        ex = ctd.conv_direct(th, p, beta, c, u) * ctd.epd_norm(p) / beta ** 2
+        q = ctd.lobe_q(p, beta, c, u, th)
+        got = np.exp(lobe.eval(p=p, beta=beta, c=c, u=u, q=q)[:, 0])
+        keep = ex >= 1e-3 * ex[0]
+        worst = max(worst, float(np.max(np.abs(got[keep] / ex[keep] - 1.0))))
+    assert worst <= cmax + 1e-6, (worst, cmax)
