@@ -6,6 +6,7 @@ layouts shared with C (ctd_axis, ctd_axis_override: a mismatch would make C
 write past a ctypes struct), and ctd.brdf over many points against the
 per-point C evaluator."""
 import ctypes
+import pathlib
 
 import numpy as np
 import pytest
@@ -287,3 +288,65 @@ def test_brdf_plan_object():
     with pytest.raises(ctd.CtdError) as e:              # a renorm table given as g1
         ctd.BrdfPlan({"g1": renorm}, m, wl, direct=True)
     assert e.value.name == "CTD_E_INVAL"
+
+
+DEFAULT = pathlib.Path(__file__).resolve().parents[2] / "tables" / "ctd-default.ctd"
+
+
+@pytest.fixture(scope="module")
+def default_tables():
+    if not DEFAULT.exists():
+        pytest.skip("tables/ctd-default.ctd is not there (make tables)")
+    return ctd.load(str(DEFAULT))
+
+
+@pytest.mark.parametrize("kind", ["nickel", "plastic"])
+def test_plan_lanes_flag_keeps_values(default_tables, kind):
+    """BrdfPlan(lanes=True) (CTD_PLAN_LANES: conv and renorm pre-summed over
+    c) gives the values of a plan without it to 1e-12 relative, lane by
+    lane, for textured beta, p, sigma_s, albedo (the lanes keep the plan's
+    c: the pre-summed tables), per-lane wavelengths (renorm at each lane's
+    b / lambda), and lanes with their own b and c (the typed lookups); the
+    sampling tables are unchanged."""
+    if kind == "nickel":
+        m = ctd.Material(beta=0.15, p=1.5, sigma_s=0.03, b=1.5, c=2.5,
+                         eta=[1.98, 1.76, 1.66], k=[3.74, 3.29, 2.87])
+    else:
+        m = ctd.Material(beta=0.2, p=1.5, sigma_s=0.012, b=2.5, c=2.5, eta=1.5, albedo=0.5)
+    wl = [0.645, 0.526, 0.444]
+    rng = np.random.default_rng(21)
+    n = 3000
+    ct = np.concatenate([rng.uniform(0.02, 1, (2, n - 100)), rng.uniform(1e-4, 0.02, (2, 100))],
+                        axis=1)
+    ph = rng.uniform(0, 2 * np.pi, (2, n))
+    st = np.sqrt(1 - ct * ct)
+    w = np.stack([st * np.cos(ph), st * np.sin(ph), ct], axis=-1)
+    tex = {"beta": rng.uniform(0.05, 0.4, n), "p": rng.uniform(0.6, 3.0, n),
+           "sigma_s": rng.uniform(0.0, 0.05, n)}
+    if kind == "plastic":
+        tex["albedo"] = rng.uniform(0.0, 1.0, n)
+    plain = ctd.BrdfPlan(default_tables, m, wl)
+    fast = ctd.BrdfPlan(default_tables, m, wl, lanes=True)
+    assert fast.lanes and not plain.lanes
+    cases = [dict(texture=tex),
+             dict(texture=tex, wavelength_um=rng.uniform(0.38, 0.78, (n, 3))),
+             dict(texture=dict(tex, b=rng.uniform(0.8, 3.0, n), c=rng.uniform(1.5, 4.0, n)))]
+    for kw in cases:
+        want = plain(w[0], w[1], **kw)
+        got = fast(w[0], w[1], **kw)
+        assert (want > 0).mean() > 0.9
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-300)
+        got32 = fast(w[0].astype(np.float32), w[1].astype(np.float32), **kw)
+        want32 = plain(w[0].astype(np.float32), w[1].astype(np.float32), **kw)
+        np.testing.assert_allclose(got32, want32, rtol=1e-12, atol=1e-300)
+    # the flag leaves the sampling tables alone
+    u = rng.uniform(0, 1, (200, 3))
+    for a, b in zip(fast.sample(w[0, :200], u), plain.sample(w[0, :200], u)):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(fast.pdf(w[0], w[1]), plain.pdf(w[0], w[1]))
+    # and ctd.brdf passes it on
+    tm = ctd.Material(**dict({k: getattr(m, k) for k in ("beta", "b", "c", "eta", "k")},
+                             p=tex["p"], sigma_s=tex["sigma_s"], albedo=m.albedo))
+    np.testing.assert_allclose(ctd.brdf(default_tables, tm, w[0], w[1], wl, lanes=True),
+                               ctd.brdf(default_tables, tm, w[0], w[1], wl), rtol=1e-12,
+                               atol=1e-300)

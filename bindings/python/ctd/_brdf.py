@@ -202,13 +202,21 @@ class BrdfPlan:
     wo, wavelength_um, lobes) without the per-call set-up, which dominates
     for small arrays (fitting loops).  The plan copies the material and the
     wavelengths and keeps the Tables it uses alive; it is immutable and may
-    be called from several threads."""
+    be called from several threads.
+
+    lanes=True makes the plan with CTD_PLAN_LANES: conv and renorm summed
+    over their c stencil once (about 2.4 MB and 1 to 5 ms more per plan),
+    so that points with their own beta, p, sigma_s, albedo or wavelengths
+    (texture=, wavelength_um= per point) cost about 0.4 times as much to
+    evaluate; the values are the same to rounding.  Worth it for large
+    textured or spectral arrays, not for one material."""
 
     def __init__(self, tables, material, wavelength_um, lobes="all", fallback_direct=False,
-                 direct=None):
+                 direct=None, lanes=False):
         if not isinstance(material, Material):
             raise TypeError("material must be a ctd.Material")
-        mask = _lobe_mask(lobes)
+        mask = _lobe_mask(lobes) | (L.CTD_PLAN_LANES if lanes else 0)
+        self.lanes = bool(lanes)
         wl = _wavelengths(wavelength_um)
         self._tables = []
         m, keep = material._struct(wl.size)
@@ -468,7 +476,7 @@ class BrdfPlan:
 
 
 def brdf(tables, material, wi, wo, wavelength_um, lobes="all", return_clamped=False,
-         fallback_direct=False, threads=None, direct=None, return_status=False):
+         fallback_direct=False, threads=None, direct=None, return_status=False, lanes=False):
     """rho(wi, wo) in 1/sr, shape broadcast(wi, wo)[:-1] + (n_wavelengths,).
 
     tables: the dict from ctd.load (only "g1", "renorm", "conv" are used), an
@@ -486,12 +494,14 @@ def brdf(tables, material, wi, wo, wavelength_um, lobes="all", return_clamped=Fa
     Per point: Material fields given as arrays (a texture, see Material) and
     wavelength_um of shape (..., nw) broadcast with the directions;
     return_status=True also returns per point 0 or the status of a bad
-    direction or material (that point reads 0) instead of raising.  threads
+    direction or material (that point reads 0) instead of raising; lanes=True
+    makes the call's plan with CTD_PLAN_LANES (see BrdfPlan), which pays
+    for itself from about 10^5 textured points.  threads
     defaults to ctd.set_threads() / $CTD_THREADS, else the CPUs (at most 8)."""
     wl = np.asarray(wavelength_um)
     per_point = wl.ndim >= 2
     base_wl = np.median(wl.reshape(-1, wl.shape[-1]), axis=0) if per_point else wl
-    plan = BrdfPlan(tables, material, base_wl, lobes, fallback_direct, direct)
+    plan = BrdfPlan(tables, material, base_wl, lobes, fallback_direct, direct, lanes)
     return plan(wi, wo, return_clamped=return_clamped, threads=threads,
                 texture=material.texture or None,
                 wavelength_um=wl if per_point else None, return_status=return_status)

@@ -28,6 +28,7 @@ CTD_FALLBACK_DIRECT = 1
 CTD_E_NOTFOUND, CTD_E_UNSUPPORTED = -11, -13
 LOBES = {"specular": 1, "diffraction": 2, "diffuse": 4, "all": 7}
 CTD_PLAN_SAMPLING = 0x100
+CTD_PLAN_LANES = 0x200
 CTD_E_INVAL, CTD_E_DOMAIN = -1, -12
 BRDF_CLAMP = {"g1": 1, "renorm": 2, "conv": 4}
 
