@@ -566,3 +566,64 @@ def test_textures_render():
     # beta over [0.05, 0.4] and albedo over [0, 1]: a few hundred grid cells
     # at most, far fewer than the 500 distinct lanes
     assert len(cm._plans) < 400, len(cm._plans)
+
+
+@pytest.mark.parametrize("active", [False, True])
+def test_textured_lanes_model(active):
+    """The numpy core (Model) on textured lanes that make many proposal
+    plans (smooth beta, p, sigma_s per lane), lane by lane: rho equals the
+    base material's plan with each lane's fields (ctd.BrdfPlan, texture=)
+    and eval_pdf's pdf the proposal plan's (the lane's values rounded to the
+    grid) to 1e-12; sample draws the proposal's wo and pdf (that plan's own
+    sample at the same u) with weight rho cos theta_o / pdf, rho the lane's
+    own at the drawn direction; lanes outside the domain (beta <= 0, an
+    albedo above 1 whose proposal exists) and inactive lanes give zeros."""
+    base = dict(beta=0.15, p=1.5, sigma_s=0.02, b=1.5, c=2.5, eta=1.5, albedo=0.5)
+    m = cm.Model(None, **base)
+    n = 1500
+    r = np.random.default_rng(31)
+    wi, wo = rng_dirs(n, 32, grazing=True), rng_dirs(n, 33)
+    wi[5] = wo[6] = 0.0                                   # bad directions
+    tex = {"beta": r.uniform(0.05, 0.4, n), "p": r.uniform(0.7, 2.5, n),
+           "sigma_s": r.uniform(0.0, 0.04, n), "albedo": r.uniform(0.0, 0.9, n)}
+    tex["beta"][7] = -0.1                                 # no proposal
+    tex["albedo"][8] = 1.2                                # a proposal, a bad material
+    act = (r.random(n) < 0.7).astype(np.uint8) if active else None
+    on = np.ones(n, bool) if act is None else act.view(bool)
+    comp = [np.ascontiguousarray(x, dtype=np.float32) for x in (*wi.T, *wo.T)]
+    u = [r.random(n).astype(np.float32) for _ in range(3)]
+    prm = {k: v.copy() for k, v in tex.items()}
+    with pytest.warns(UserWarning, match="outside its domain"):
+        rho, pdf = m.eval_pdf(cm.Lanes(comp[:3], comp[3:], act, prm), WL)
+    wos, w, ps, lobe = m.sample(cm.Lanes(comp[:3], None, act, prm), u, WL)
+    a, b = (np.column_stack(c).astype(np.float64) for c in (comp[:3], comp[3:]))
+    ws = np.column_stack(wos).astype(np.float64)
+    own = ctd.BrdfPlan(cm.tables(), ctd.Material(**base), WL)
+    want, st = own(a, b, texture=tex, return_status=True)
+    want[~on] = 0.0
+    np.testing.assert_allclose(rho, want, rtol=1e-12, atol=0)
+    q = np.column_stack([cm._proposal_value(f, tex[f]) for f in tex])
+    keys = {tuple(x) for x in q[on & (st == 0)]}
+    assert len(keys) > 50                                 # many proposal plans
+    got_pdf, drawn = np.zeros(n), np.zeros(n, bool)
+    for key in keys:
+        k = on & (st == 0) & (q == key).all(axis=1)
+        pp = ctd.BrdfPlan(cm.tables(), ctd.Material(**dict(base, **dict(zip(tex, key)))), WL)
+        got_pdf[k] = pp.pdf(a[k], b[k])
+        uu = np.column_stack(u).astype(np.float64)[k]
+        wo_p, _, pdf_p = pp.sample(a[k], uu)
+        np.testing.assert_array_equal(ws[k], wo_p.astype(np.float32).astype(np.float64))
+        np.testing.assert_allclose(ps[k], pdf_p, rtol=1e-12, atol=0)
+        drawn[k] = pdf_p > 0
+    np.testing.assert_allclose(pdf, got_pdf, rtol=1e-12, atol=0)
+    assert drawn.sum() > 0.8 * on.sum()
+    rho_s, _ = own(a, ws, texture=tex, return_status=True)
+    np.testing.assert_allclose(w[drawn] * ps[drawn, None], rho_s[drawn] * ws[drawn, 2:3],
+                               rtol=1e-12, atol=0)
+    zero = ~on | (st != 0)                 # eval_pdf: a bad wi, wo or material
+    assert zero[[5, 6, 7, 8]].all()
+    zero_s = ~on                           # sample: a bad wi or material
+    zero_s[[5, 7, 8]] = True
+    for x, z in ((rho, zero), (pdf, zero), (w, zero_s), (ps, zero_s), (ws, zero_s),
+                 (lobe, zero_s)):
+        assert np.isfinite(x).all() and (x[z] == 0).all()

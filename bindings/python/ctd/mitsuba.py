@@ -97,11 +97,12 @@ def tables(path=None):
     return t
 
 
-def plan(path, material_args, wavelengths_um, lobes, quiet=False):
+def plan(path, material_args, wavelengths_um, lobes, quiet=False, lanes=False):
     """The cached ctd.BrdfPlan (with its sampling tables) of a material
-    given as a tuple of ctd.Material keyword items, lobes a CTD_LOBE_* mask; None when libctd
-    rejects the material (a warning says why unless quiet)."""
-    key = (path, material_args, tuple(wavelengths_um), lobes)
+    given as a tuple of ctd.Material keyword items, lobes a CTD_LOBE_* mask,
+    made with CTD_PLAN_LANES when lanes; None when libctd rejects the
+    material (a warning says why unless quiet)."""
+    key = (path, material_args, tuple(wavelengths_um), lobes, bool(lanes))
     with _lock:
         pl = _plans.get(key, False)
         if pl is not False:
@@ -110,14 +111,15 @@ def plan(path, material_args, wavelengths_um, lobes, quiet=False):
     kw = dict(material_args)
     try:
         names = [x for x, bit in L.LOBES.items() if x != "all" and lobes & bit]
-        pl = BrdfPlan(tables(path), Material(**kw), list(wavelengths_um), names)
+        pl = BrdfPlan(tables(path), Material(**kw), list(wavelengths_um), names, lanes=lanes)
         pl._sampling()
     except (L.CtdError, ValueError) as e:
         if not quiet:
             warnings.warn("ctd.mitsuba: material %r rejected (%s); it reflects nothing" % (kw, e))
         pl = None
     with _lock:
-        _plans[key] = pl
+        # a plan another thread made meanwhile wins: every caller gets one object
+        pl = _plans.setdefault(key, pl)
         while len(_plans) > MAX_PLANS:
             _plans.popitem(last=False)
     return pl
@@ -208,6 +210,14 @@ class Lanes:
                   None if self.wl is None else np.ascontiguousarray(self.wl[idx]))
         if self.u is not None:
             t.u = [x[idx] for x in self.u]
+        return t
+
+    def plain(self):
+        """The same directions (and u) with no material fields or
+        wavelengths of their own: every lane the plan's material, for the
+        density and the draws of a proposal, which do not depend on them."""
+        t = Lanes(self.wi, self.wo, self.active)
+        t.u = self.u
         return t
 
     def set_materials(self, base, nw):
@@ -325,6 +335,15 @@ class Model:
     def base_plan(self, wl):
         return plan(self.path, self._key(self.kw(len(wl))), wl, self.mask)
 
+    def lanes_plan(self, wl):
+        """The base material's plan made with CTD_PLAN_LANES: the values of
+        textured lanes (each with its own fields) in one call."""
+        return plan(self.path, self._key(self.kw(len(wl))), wl, self.mask, lanes=True)
+
+    @staticmethod
+    def textured(lanes):
+        return any(f in lanes.params or f in lanes.spectra for f in FIELDS)
+
     def proposals(self, lanes, wl):
         """The plans whose proposals the lanes sample: ([(plan, None)], active)
         when one plan serves every lane that has one (active: uint8 or None,
@@ -377,12 +396,12 @@ class Model:
             return [(out[0][0], None)], mask
         return out, None
 
-    def _calls(self, lanes, wl, alloc, call):
-        """Runs call(plan_ptr, lanes_, active, s, e, bufs) -> status over the
-        lanes of each proposal's plan, lanes_ being the lanes or, with
-        several plans, the lanes permuted so that each plan's are
-        consecutive; bufs = alloc(lanes_), made once before the calls.
-        Returns (bufs, the permutation or None, the first status)."""
+    def _grouped(self, lanes, wl):
+        """(groups, active, lanes_, order): the proposals' plans with their
+        lanes (proposals), lanes_ the lanes or, with several plans, the
+        lanes permuted so that each plan's are consecutive (order the
+        permutation, else None), and active the lanes of lanes_ that a plan
+        serves (uint8, or None: all)."""
         groups, act = self.proposals(lanes, wl)
         order = None
         if len(groups) > 1:
@@ -390,14 +409,37 @@ class Model:
             lanes = lanes.take(order)
             lanes.set_materials(self.kw(len(wl)), len(wl))
             act = None
-        bufs = alloc(lanes)
+        return groups, act, lanes, order
+
+    @staticmethod
+    def _each(groups, lanes, act, call):
+        """Runs call(plan_ptr, lanes, act, s, e) -> status over the lanes of
+        each group's plan (consecutive, or all lanes with the mask act);
+        the first status."""
         rc_all, s0 = 0, 0
         for pl, idx in groups:
             ptr, m = pl._sampling(), lanes.n if idx is None else len(idx)
-            rc = _run(m, lambda s, e, s0=s0, ptr=ptr: call(ptr, lanes, act, s0 + s, s0 + e, bufs))
+            rc = _run(m, lambda s, e, s0=s0, ptr=ptr: call(ptr, lanes, act, s0 + s, s0 + e))
             rc_all = rc_all or rc
             s0 += m
-        return bufs, order, rc_all
+        return rc_all
+
+    def _values(self, lanes, act, wl, rho):
+        """rho (lanes.n, nw) of the lanes, each with its own fields, from the
+        base material's CTD_PLAN_LANES plan in one call over the active lanes
+        (act, or all): (status per lane, CTD_E_DOMAIN when a lane's
+        material is bad, else the first status)."""
+        nw, f = len(wl), _c("ctd_brdf_plan_eval_pdf_lanes")
+        st = np.zeros(lanes.n, dtype=np.intc)
+        pl = self.lanes_plan(wl)        # held while C reads it (the cache may drop it)
+        ptr = pl._sampling()
+
+        def call(s, e):
+            return f(ptr, ctypes.byref(lanes.struct(s, e, nw)), _ptr(act, s, 1),
+                     rho.ctypes.data + 8 * nw * s, None, st.ctypes.data + 4 * s)
+        rc = _run(lanes.n, call)
+        del pl
+        return st, L.CTD_E_DOMAIN if rc and (st == L.CTD_E_DOMAIN).any() else rc
 
     def _warn(self, rc):
         if rc == L.CTD_E_DOMAIN and not self._warned:
@@ -407,26 +449,41 @@ class Model:
 
     def eval_pdf(self, lanes, wl, want_pdf=True):
         """(rho (n, nw) in 1/sr, pdf (n,) or None) of the lanes with the
-        plan wavelengths wl (the lanes' own when lanes.wl is given)."""
+        plan wavelengths wl (the lanes' own when lanes.wl is given).
+        Untextured lanes: both from the base plan in one call.  Textured
+        lanes: rho from the base material's CTD_PLAN_LANES plan (each lane
+        with its own fields), the pdf from each lane's proposal plan
+        (0 where rho's status is not CTD_OK, as for untextured lanes)."""
         n, nw = lanes.n, len(wl)
         lanes.set_materials(self.kw(nw), nw)
         f = _c("ctd_brdf_plan_eval_pdf_lanes")
-
-        def alloc(ln_):
-            return np.zeros((ln_.n, nw)), np.zeros(ln_.n) if want_pdf else None
-
-        def call(ptr, ln_, act, s, e, bufs):
-            rho, pdf = bufs
-            st = ln_.struct(s, e, nw)
-            return f(ptr, ctypes.byref(st), _ptr(act, s, 1), rho.ctypes.data + 8 * nw * s,
-                     _ptr(pdf, s, 8), None)
-        bufs, order, rc = self._calls(lanes, wl, alloc, call)
+        groups, act, ln_, order = self._grouped(lanes, wl)
+        m = ln_.n
+        rho, pdf = np.zeros((m, nw)), np.zeros(m) if want_pdf else None
+        if not self.textured(lanes):
+            def call(ptr, ln_, act, s, e):
+                return f(ptr, ctypes.byref(ln_.struct(s, e, nw)), _ptr(act, s, 1),
+                         rho.ctypes.data + 8 * nw * s, _ptr(pdf, s, 8), None)
+            rc = self._each(groups, ln_, act, call)
+        elif groups:
+            st, rc = self._values(ln_, act, wl, rho)
+            if want_pdf:
+                _proposal_pdfs(groups, ln_, act, pdf)
+                pdf[st != 0] = 0.0
+        else:
+            rc = 0
         self._warn(rc)
-        return bufs if order is None else _unpermute(bufs, order, n, alloc(lanes))
+        bufs = rho, pdf
+        return bufs if order is None else _unpermute(bufs, order, n, (np.zeros((n, nw)),
+                                                                      np.zeros(n) if want_pdf
+                                                                      else None))
 
     def sample(self, lanes, u, wl):
         """(wo (3 arrays of the lanes' dtype), weight (n, nw), pdf (n,),
-        lobe (n,) uint32) for u, 3 component arrays of the lanes' dtype."""
+        lobe (n,) uint32) for u, 3 component arrays of the lanes' dtype.
+        Textured lanes draw wo from their proposal plan (wo, pdf, lobe); their
+        weight is rho cos theta_o / pdf with rho from the base material's
+        CTD_PLAN_LANES plan at the drawn (float32) wo."""
         n, nw = lanes.n, len(wl)
         lanes.set_materials(self.kw(nw), nw)
         lanes.u = u
@@ -434,22 +491,61 @@ class Model:
         sz = np.dtype(dt).itemsize
         f = _c("ctd_brdf_plan_sample_lanes")
 
-        def alloc(ln_):
-            m = ln_.n
+        def alloc(m):
             return (np.zeros(m, dtype=dt), np.zeros(m, dtype=dt), np.zeros(m, dtype=dt),
                     np.zeros((m, nw)), np.zeros(m), np.zeros(m, dtype=np.uint32))
+        groups, act, ln_, order = self._grouped(lanes, wl)
+        tex = self.textured(lanes)
+        bufs = alloc(ln_.n)
 
-        def call(ptr, ln_, act, s, e, bufs):
+        def call(ptr, ln_, act, s, e):
             st = ln_.struct(s, e, nw)
             pu = (ctypes.c_void_p * 3)(*[x.ctypes.data + sz * s for x in ln_.u])
             po = (ctypes.c_void_p * 3)(*[x.ctypes.data + sz * s for x in bufs[:3]])
             return f(ptr, ctypes.byref(st), _ptr(act, s, 1), pu, po, bufs[4].ctypes.data + 8 * s,
                      bufs[3].ctypes.data + 8 * nw * s, bufs[5].ctypes.data + 4 * s, None)
-        bufs, order, rc = self._calls(lanes, wl, alloc, call)
+        rc = self._each(groups, ln_.plain() if tex else ln_, act, call)
+        if tex and groups:
+            wo, w, pdf, lobe = list(bufs[:3]), bufs[3], bufs[4], bufs[5]
+            drawn = pdf > 0.0
+            vl = Lanes(ln_.wi, wo, None, ln_.params, ln_.spectra, ln_.wl)
+            vl.mats = ln_.mats
+            st, rc = self._values(vl, drawn.view(np.uint8), wl, w)
+            bad = st != 0
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                w *= (wo[2].astype(np.float64) / np.where(drawn, pdf, 1.0))[:, None]
+            w[~np.isfinite(w) | ~drawn[:, None] | bad[:, None]] = 0.0
+            for x in (wo[0], wo[1], wo[2], pdf, lobe):
+                x[bad] = 0
         self._warn(rc)
         if order is not None:
-            bufs = _unpermute(bufs, order, n, alloc(lanes))
+            bufs = _unpermute(bufs, order, n, alloc(n))
         return list(bufs[:3]), bufs[3], bufs[4], bufs[5]
+
+
+def _proposal_pdfs(groups, lanes, act, pdf):
+    """pdf[i] = the density of lane i's proposal (groups and act as
+    Model._grouped gives them) at its directions, for the lanes served:
+    ctd_brdf_plan_pdf_batch on float64 rows (the density alone, without
+    the plan's rho that ctd_brdf_plan_eval_pdf_lanes would compute)."""
+    f = _c("ctd_brdf_plan_pdf_batch")
+    sel = None if act is None else np.flatnonzero(act)
+    k = lanes.n if sel is None else len(sel)
+    a, b = np.empty((k, 3)), np.empty((k, 3))
+    for d in range(3):
+        a[:, d] = lanes.wi[d] if sel is None else lanes.wi[d][sel]
+        b[:, d] = lanes.wo[d] if sel is None else lanes.wo[d][sel]
+    out = pdf if sel is None else np.zeros(k)
+    pa, pb, po, s0 = a.ctypes.data, b.ctypes.data, out.ctypes.data, 0
+    for pl, idx in groups:
+        ptr, m = pl._sampling(), k if idx is None else len(idx)
+        # bad or below-horizon directions read 0 (their rho's status zeroes
+        # the lane's pdf anyway)
+        _run(m, lambda s, e, s0=s0, ptr=ptr: f(ptr, e - s, pa + 24 * (s0 + s), pb + 24 * (s0 + s),
+                                               po + 8 * (s0 + s)) and 0)
+        s0 += m
+    if sel is not None:
+        pdf[sel] = out
 
 
 def _unpermute(bufs, order, n, full):
