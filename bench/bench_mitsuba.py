@@ -42,9 +42,34 @@ import render_spheres as rs  # noqa: E402
 
 BECKMANN = {"type": "ctd", "beta": 0.15, "p": 1.0, "eta": rs.NICKEL["eta"],
             "k": rs.NICKEL["k"]}
+
+
+def smooth_map(base, amp, res=32):
+    """A smooth bilinear res x res bitmap (one channel) over the sphere's
+    uv: base exp(amp sin(2 pi u) cos(2 pi v)), or with base a pair
+    (mean, half range) mean + half range sin(2 pi (u + v))."""
+    u, v = np.meshgrid((np.arange(res) + 0.5) / res, (np.arange(res) + 0.5) / res)
+    if np.ndim(base):
+        data = base[0] + base[1] * np.sin(2 * np.pi * (u + v))
+    else:
+        data = base * np.exp(amp * np.sin(2 * np.pi * u) * np.cos(2 * np.pi * v))
+    return {"type": "bitmap", "data": data[..., None].astype(np.float32), "raw": True,
+            "filter_type": "bilinear"}
+
+
+# Textured spheres: beta (0.096 to 0.235 for the metal, 0.13 to 0.31 for
+# the plastic) and p (1 to 2) from smooth bitmaps; the built-ins get the
+# same beta map as alpha where they take a texture (roughconductor; 3.6.4's
+# roughplastic takes a constant alpha only).
+TEX_NICKEL = dict(rs.NICKEL, beta=smooth_map(0.15, 0.45), p=smooth_map((1.5, 0.5), 0))
+TEX_PLASTIC = dict(rs.PLASTIC, beta=smooth_map(0.2, 0.45), p=smooth_map((1.5, 0.5), 0))
+TEX_ROUGHCONDUCTOR = dict(rs.ROUGHCONDUCTOR, alpha=smooth_map(0.15, 0.45))
 PAIRS = [("ctd p=1 sigma_s=0 (Beckmann)", BECKMANN, "roughconductor", rs.ROUGHCONDUCTOR),
          ("ctd nickel-like, all lobes", rs.NICKEL, "roughconductor", rs.ROUGHCONDUCTOR),
-         ("ctd plastic, all lobes", rs.PLASTIC, "roughplastic", rs.ROUGHPLASTIC)]
+         ("ctd plastic, all lobes", rs.PLASTIC, "roughplastic", rs.ROUGHPLASTIC),
+         ("ctd nickel-like, textured beta and p", TEX_NICKEL, "roughconductor (alpha texture)",
+          TEX_ROUGHCONDUCTOR),
+         ("ctd plastic, textured beta and p", TEX_PLASTIC, "roughplastic", rs.ROUGHPLASTIC)]
 
 # time spent in libctd's batch calls, and in the plugin's methods
 _t = {"c": 0.0, "plugin": 0.0, "mitsuba_inputs": 0.0}
@@ -202,11 +227,26 @@ def rel_variance(bsdf, res, spp, seeds):
 
 
 def libctd_per_point(n=100000):
-    """CPU time per lane of the two calls a path makes at each bounce
-    (ctd_brdf_plan_eval_pdf_lanes, ctd_brdf_plan_sample_lanes), one thread,
-    float32 component arrays, on the Beckmann material's own plan."""
-    m = cm.Model(None, **{k: v for k, v in BECKMANN.items() if k != "type"})
+    """CPU time per lane of the plugin's two calls a path makes at each
+    bounce (Model.eval_pdf, Model.sample: libctd's ctd_brdf_plan_eval_pdf_lanes,
+    ctd_brdf_plan_sample_lanes and the plugin's numpy around them), one
+    thread, float32 component arrays: on the Beckmann material's own plan,
+    and for the nickel-like material with its own beta and p per lane
+    (uniform over the textured sphere's ranges, 0.096 to 0.235 and 1 to 2;
+    the plans they make, made before the timing)."""
     r = np.random.default_rng(0)
+    out = {}
+    for key, d, tex in (("", BECKMANN, None),
+                        ("textured ", rs.NICKEL, {"beta": r.uniform(0.096, 0.235, n),
+                                                  "p": r.uniform(1.0, 2.0, n)})):
+        out.update({key + k: v for k, v in per_point(d, tex, n, r).items()})
+    return out
+
+
+def per_point(d, tex, n, r):
+    """{"eval_pdf": ns, "sample": ns} per lane of the material d (a BSDF dict),
+    with the per-lane fields tex (or none)."""
+    m = cm.Model(None, **{k: v for k, v in d.items() if k != "type"})
     wi, wo = ([np.ascontiguousarray(c, dtype=np.float32) for c in x.T] for x in
               (np.abs(r.normal(size=(n, 3))), np.abs(r.normal(size=(n, 3)))))
     wi = [c / np.sqrt(wi[0] ** 2 + wi[1] ** 2 + wi[2] ** 2) for c in wi]
@@ -218,8 +258,8 @@ def libctd_per_point(n=100000):
     threads = _util._threads
     ctd.set_threads(1)
     try:
-        for name, f in (("eval_pdf", lambda: m.eval_pdf(cm.Lanes(wi, wo), wl)),
-                        ("sample", lambda: m.sample(cm.Lanes(wi), u, wl))):
+        for name, f in (("eval_pdf", lambda: m.eval_pdf(cm.Lanes(wi, wo, params=tex), wl)),
+                        ("sample", lambda: m.sample(cm.Lanes(wi, params=tex), u, wl))):
             f()
             best = math.inf
             for _ in range(5):
@@ -237,7 +277,10 @@ def main(argv=None):
     ap.add_argument("--res", type=int, default=128)
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--repeat", type=int, default=7)
-    ap.add_argument("--seeds", type=int, default=8)
+    ap.add_argument("--seeds", type=int, default=8,
+                    help="seeds of the variance measurement (0: none)")
+    ap.add_argument("--only", default="",
+                    help="render only the pairs whose label contains this (e.g. textured)")
     ap.add_argument("--null", action="store_true",
                     help="also render each scene with a Python BSDF that does no work "
                     "(null_class) in the same rounds")
@@ -251,9 +294,13 @@ def main(argv=None):
           "load average %.1f"
           % (mi.__version__, a.res, a.res, a.spp, a.repeat, os.getloadavg()[0]))
     pp = libctd_per_point()
-    print("libctd, CPU per lane, 1 thread, best of 5: eval_pdf %.0f ns, sample %.0f ns"
-          % (pp["eval_pdf"], pp["sample"]))
+    print("libctd and the plugin's numpy, CPU per lane, 1 thread, best of 5: Beckmann eval_pdf "
+          "%.0f ns, sample %.0f ns; nickel-like with beta and p per lane: eval_pdf %.0f ns, "
+          "sample %.0f ns" % (pp["eval_pdf"], pp["sample"], pp["textured eval_pdf"],
+                              pp["textured sample"]))
     for label, ours, name, ref in PAIRS:
+        if a.only and a.only not in label:
+            continue
         _t["c"] = _t["plugin"] = _t["mitsuba_inputs"] = 0.0
         scenes = {"ctd": (rs.scene(ours, a.res, a.spp), False),
                   "wf": (rs.scene(ref, a.res, a.spp), False)}
@@ -286,6 +333,8 @@ def main(argv=None):
             print("    --null (Python BSDF, no libctd): wall %.3f s, CPU %.3f s; ratio to %s "
                   "wavefront: wall %.2f, CPU %.2f"
                   % (w["null"], u["null"], name, nw, nc))
+    if a.seeds <= 1:
+        return 0
     r = a.res // 2
     print("relative per-pixel variance across %d seeds, uniform sky, %dx%d, %d spp:"
           % (a.seeds, r, r, a.spp))
@@ -295,7 +344,10 @@ def main(argv=None):
                       dict(rs.ROUGHCONDUCTOR, sample_visible=False)),
                      ("ctd nickel-like, all lobes", rs.NICKEL),
                      ("ctd plastic, all lobes", rs.PLASTIC),
-                     ("roughplastic", rs.ROUGHPLASTIC)):
+                     ("roughplastic", rs.ROUGHPLASTIC),
+                     ("ctd nickel-like, textured beta and p", TEX_NICKEL),
+                     ("roughconductor, textured alpha", TEX_ROUGHCONDUCTOR),
+                     ("ctd plastic, textured beta and p", TEX_PLASTIC)):
         print("  %-36s %.3e" % (label, rel_variance(d, r, a.spp, a.seeds)))
     return 0
 
