@@ -627,3 +627,24 @@ def test_textured_lanes_model():
     for x, z in ((rho, zero), (pdf, zero), (w, zero_s), (ps, zero_s), (ws, zero_s),
                  (lobe, zero_s)):
         assert np.isfinite(x).all() and (x[z] == 0).all()
+
+
+def test_group_key():
+    """Lanes get equal keys exactly when their cells are equal (zeros and
+    lanes not ok included), also when the cells' spans overflow 64 bits
+    combined (then renumbered) and beyond int16."""
+    r = np.random.default_rng(40)
+    n = 3000
+    for spans in ([3, 5], [40] * 3, [2 ** 20] * 4):
+        cells = [r.integers(-s, s, n).astype(np.float64) for s in spans]
+        for c in cells:
+            c[r.random(n) < 0.05] = -np.inf          # a value 0
+        ok = r.random(n) < 0.9
+        key = cm._group_key(cells, ok)
+        assert (key[~ok] == -1).all() and (key[ok] >= 0).all()
+        rows = np.column_stack(cells)[ok]
+        _, want = np.unique(rows, axis=0, return_inverse=True)
+        _, got = np.unique(key[ok], return_inverse=True)
+        # the same partition: a one-to-one map between the two labelings
+        pairs = set(zip(want.reshape(-1).tolist(), got.reshape(-1).tolist()))
+        assert len(pairs) == len(set(want.reshape(-1).tolist())) == len(set(got.tolist()))

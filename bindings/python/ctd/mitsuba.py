@@ -271,24 +271,51 @@ def _ptr(a, s, size):
     return None if a is None else a.ctypes.data + size * s
 
 
-def _proposal_value(f, v):
+def _proposal_value(f, v, cell=False):
     """The proposal's value of field f for lane values v (float64 array):
     on a grid PROPOSAL_STEP[f] apart in ln v (ln(c - 1) for c), 0 kept at 0;
-    NaN where v is outside the field's domain."""
+    NaN where v is outside the field's domain.  cell=True also returns the
+    grid cell (a float array of integers, -inf for a value 0; one cell for
+    albedos of 1 and above)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         if f == "c":
             x = v - 1.0
         else:
             x = v
         h = PROPOSAL_STEP[f]
-        q = np.exp(np.round(np.log(x) / h) * h)
+        k = np.round(np.log(x) / h)
+        q = np.exp(k * h)
         if f in ("sigma_s", "k", "albedo"):
             q = np.where(x == 0.0, 0.0, q)
         if f == "albedo":
             q = np.minimum(q, 1.0)
+            k = np.minimum(k, 0.0)
         if f == "c":
             q = q + 1.0
-        return np.where(np.isfinite(q) & (x >= 0.0), q, np.nan)
+        q = np.where(np.isfinite(q) & (x >= 0.0), q, np.nan)
+        return (q, k) if cell else q
+
+
+def _group_key(cells, ok):
+    """One integer per lane, equal for lanes of equal cells (a list of
+    per-field cell arrays, _proposal_value's) and -1 where not ok: the cells
+    combined in mixed radix (int16 when they fit, so that a stable argsort
+    is a radix sort)."""
+    key, span_all = np.zeros(len(ok), dtype=np.int64), 1
+    for k in cells:
+        kk = k[ok]
+        fin = kk[np.isfinite(kk)]
+        lo, hi = (fin.min(), fin.max()) if fin.size else (0.0, 0.0)
+        with np.errstate(invalid="ignore"):
+            code = np.where(ok & np.isfinite(k), k - lo + 1.0, 0.0).astype(np.int64)
+        span = int(hi - lo) + 2                  # code 0: a value 0 (ln 0 = -inf)
+        if span_all * span >= 2 ** 62:           # renumber the keys so far densely
+            key = np.unique(key, return_inverse=True)[1].reshape(-1)
+            span_all = int(key.max()) + 1
+        key = key * span + code
+        span_all *= span
+    key = np.where(ok, key, -1)
+    return key.astype(np.int16) if span_all < 2 ** 15 else key
 
 
 class Model:
@@ -352,24 +379,20 @@ class Model:
         if not fields:
             return [(self.base_plan(wl), None)], lanes.active
         n = lanes.n
-        cols = []
+        cols, cells = [], []
         for f in fields:
             v = lanes.params[f] if f in lanes.params else lanes.spectra[f].mean(axis=1)
-            cols.append(_proposal_value(f, v))
+            qf, kf = _proposal_value(f, v, cell=True)
+            cols.append(qf)
+            cells.append(kf)
         q = np.column_stack(cols)
         ok = np.isfinite(q).all(axis=1)
         if lanes.active is not None:
             ok &= lanes.active.view(bool)
         if not ok.any():
             return [], None
-        # lanes grouped by their proposal values (one dense int key)
-        key = np.zeros(n, dtype=np.int64)
-        for j in range(len(fields)):
-            u, inv = np.unique(np.where(ok, q[:, j], 0.0), return_inverse=True)
-            key = key * len(u) + inv.reshape(-1)
-            if j + 1 < len(fields):
-                key = np.unique(key, return_inverse=True)[1].reshape(-1)
-        key = np.where(ok, key, -1)
+        # lanes grouped by their proposal's grid cells
+        key = _group_key(cells, ok)
         order = np.argsort(key, kind="stable")
         ks = key[order]
         starts = np.flatnonzero(np.r_[True, ks[1:] != ks[:-1]])
