@@ -1,7 +1,8 @@
 """Render time and noise of the ctd BSDF against Mitsuba's built-in BSDFs.
 
     CTD_LIB=build/libctd.so PYTHONPATH=bindings/python \\
-        build/venv/bin/python bench/bench_mitsuba.py [--res 128] [--spp 16] [--repeat 7]
+        build/venv/bin/python bench/bench_mitsuba.py [--res 128] [--spp 16] [--repeat 7] \\
+        [--only WORD] [--seeds 8] [--null]
 
 llvm_ad_rgb, the scene of docs/examples/render_spheres.py.  For each pair
 (ctd material, built-in BSDF) it prints the median wall and CPU time of
@@ -15,6 +16,11 @@ the rest in Mitsuba); and the per-pixel variance across seeds of each
 BSDF's image under a uniform sky (BSDF and emitter sampling both matter
 there), as the mean over the sphere's pixels of the variance divided by
 the mean image's squared mean.
+
+Besides the untextured spheres, the nickel-like and the plastic sphere with
+beta and p from smooth bitmaps (TEX_NICKEL, TEX_PLASTIC); --only renders the
+pairs whose label holds a word (--only textured), --seeds 0 skips the
+variance.
 
 With --null, each round also renders the scene with a trivial Python BSDF
 of the plugin's interface and conversions and no libctd (null_class): the
