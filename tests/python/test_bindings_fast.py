@@ -339,11 +339,17 @@ def test_plan_lanes_flag_keeps_values(default_tables, kind):
         got32 = fast(w[0].astype(np.float32), w[1].astype(np.float32), **kw)
         want32 = plain(w[0].astype(np.float32), w[1].astype(np.float32), **kw)
         np.testing.assert_allclose(got32, want32, rtol=1e-12, atol=1e-300)
-    # the flag leaves the sampling tables alone
+    # the flag leaves the sampling tables alone; sampling=True makes them in
+    # the one C plan, which evaluates as well
     u = rng.uniform(0, 1, (200, 3))
-    for a, b in zip(fast.sample(w[0, :200], u), plain.sample(w[0, :200], u)):
-        np.testing.assert_array_equal(a, b)
-    np.testing.assert_array_equal(fast.pdf(w[0], w[1]), plain.pdf(w[0], w[1]))
+    one = ctd.BrdfPlan(default_tables, m, wl, lanes=True, sampling=True)
+    for p in (fast, one):
+        for a, b in zip(p.sample(w[0, :200], u), plain.sample(w[0, :200], u)):
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(p.pdf(w[0], w[1]), plain.pdf(w[0], w[1]))
+    assert one._ptr == one._sptr and fast._ptr != fast._sptr
+    np.testing.assert_array_equal(one(w[0], w[1], **cases[0]), fast(w[0], w[1], **cases[0]))
+    del one
     # and ctd.brdf passes it on
     tm = ctd.Material(**dict({k: getattr(m, k) for k in ("beta", "b", "c", "eta", "k")},
                              p=tex["p"], sigma_s=tex["sigma_s"], albedo=m.albedo))

@@ -205,17 +205,21 @@ class BrdfPlan:
     be called from several threads.
 
     lanes=True makes the plan with CTD_PLAN_LANES: conv and renorm summed
-    over their c stencil once (about 2.4 MB and 1 to 5 ms more per plan),
-    so that points with their own beta, p, sigma_s, albedo or wavelengths
-    (texture=, wavelength_um= per point) cost about 0.4 times as much to
-    evaluate; the values are the same to rounding.  Worth it for large
-    textured or spectral arrays, not for one material."""
+    over their c stencil once (about 2.4 MB more, and with the default
+    tables about 14 ms to make instead of 1 ms), so that points with their
+    own beta, p, sigma_s, albedo or wavelengths (texture=, wavelength_um=
+    per point) take about 0.6 times as long to evaluate (docs/python.md);
+    the values are the same to rounding.  Worth it for large textured or
+    spectral arrays, not for one material.  sampling=True makes the
+    sampling tables at once, in the same C plan (a sampler that evaluates
+    too: one plan instead of two)."""
 
     def __init__(self, tables, material, wavelength_um, lobes="all", fallback_direct=False,
-                 direct=None, lanes=False):
+                 direct=None, lanes=False, sampling=False):
         if not isinstance(material, Material):
             raise TypeError("material must be a ctd.Material")
         mask = _lobe_mask(lobes) | (L.CTD_PLAN_LANES if lanes else 0)
+        smask = L.CTD_PLAN_SAMPLING if sampling else 0
         self.lanes = bool(lanes)
         wl = _wavelengths(wavelength_um)
         self._tables = []
@@ -223,7 +227,7 @@ class BrdfPlan:
         t = _tables_struct(tables, fallback_direct, self._tables, direct)
         ptr = ctypes.c_void_p()
         rc = L.fn("ctd_brdf_plan_create")(ctypes.byref(ptr), ctypes.byref(t), ctypes.byref(m),
-                                          wl.size, wl.ctypes.data, mask)
+                                          wl.size, wl.ctypes.data, mask | smask)
         if rc != 0:                               # nothing formatted on success
             detail = _problem(m, wl.size)
             if rc == L.CTD_E_NOTFOUND and not detail:
@@ -244,16 +248,16 @@ class BrdfPlan:
         # is made on the first sample / pdf / albedo call, so that plans only
         # evaluated (ctd.brdf) do not pay for it.
         self._make = (t, material, mask, fallback_direct)
-        self._sptr = None
+        self._sptr = self._ptr if sampling else None
         self._slock = threading.Lock()
 
     def __del__(self):
         ptr, self._ptr = getattr(self, "_ptr", None), None
         if ptr:
             self._free(ptr)
-        ptr, self._sptr = getattr(self, "_sptr", None), None
-        if ptr:
-            self._free(ptr)
+        sptr, self._sptr = getattr(self, "_sptr", None), None
+        if sptr and sptr != ptr:
+            self._free(sptr)
 
     def _sampling(self):
         """The C plan with sampling tables, made once (thread safe)."""

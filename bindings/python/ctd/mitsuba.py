@@ -111,8 +111,8 @@ def plan(path, material_args, wavelengths_um, lobes, quiet=False, lanes=False):
     kw = dict(material_args)
     try:
         names = [x for x, bit in L.LOBES.items() if x != "all" and lobes & bit]
-        pl = BrdfPlan(tables(path), Material(**kw), list(wavelengths_um), names, lanes=lanes)
-        pl._sampling()
+        pl = BrdfPlan(tables(path), Material(**kw), list(wavelengths_um), names, lanes=lanes,
+                      sampling=True)
     except (L.CtdError, ValueError) as e:
         if not quiet:
             warnings.warn("ctd.mitsuba: material %r rejected (%s); it reflects nothing" % (kw, e))
