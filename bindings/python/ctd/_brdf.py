@@ -202,20 +202,32 @@ class BrdfPlan:
     wo, wavelength_um, lobes) without the per-call set-up, which dominates
     for small arrays (fitting loops).  The plan copies the material and the
     wavelengths and keeps the Tables it uses alive; it is immutable and may
-    be called from several threads."""
+    be called from several threads.
+
+    lanes=True makes the plan with CTD_PLAN_LANES: conv and renorm summed
+    over their c stencil once (about 2.4 MB more, and with the default
+    tables about 14 ms to make instead of 1 ms), so that points with their
+    own beta, p, sigma_s, albedo or wavelengths (texture=, wavelength_um=
+    per point) take about 0.6 times as long to evaluate (docs/python.md);
+    the values are the same to rounding.  Worth it for large textured or
+    spectral arrays, not for one material.  sampling=True makes the
+    sampling tables at once, in the same C plan (a sampler that evaluates
+    too: one plan instead of two)."""
 
     def __init__(self, tables, material, wavelength_um, lobes="all", fallback_direct=False,
-                 direct=None):
+                 direct=None, lanes=False, sampling=False):
         if not isinstance(material, Material):
             raise TypeError("material must be a ctd.Material")
-        mask = _lobe_mask(lobes)
+        mask = _lobe_mask(lobes) | (L.CTD_PLAN_LANES if lanes else 0)
+        smask = L.CTD_PLAN_SAMPLING if sampling else 0
+        self.lanes = bool(lanes)
         wl = _wavelengths(wavelength_um)
         self._tables = []
         m, keep = material._struct(wl.size)
         t = _tables_struct(tables, fallback_direct, self._tables, direct)
         ptr = ctypes.c_void_p()
         rc = L.fn("ctd_brdf_plan_create")(ctypes.byref(ptr), ctypes.byref(t), ctypes.byref(m),
-                                          wl.size, wl.ctypes.data, mask)
+                                          wl.size, wl.ctypes.data, mask | smask)
         if rc != 0:                               # nothing formatted on success
             detail = _problem(m, wl.size)
             if rc == L.CTD_E_NOTFOUND and not detail:
@@ -236,16 +248,16 @@ class BrdfPlan:
         # is made on the first sample / pdf / albedo call, so that plans only
         # evaluated (ctd.brdf) do not pay for it.
         self._make = (t, material, mask, fallback_direct)
-        self._sptr = None
+        self._sptr = self._ptr if sampling else None
         self._slock = threading.Lock()
 
     def __del__(self):
         ptr, self._ptr = getattr(self, "_ptr", None), None
         if ptr:
             self._free(ptr)
-        ptr, self._sptr = getattr(self, "_sptr", None), None
-        if ptr:
-            self._free(ptr)
+        sptr, self._sptr = getattr(self, "_sptr", None), None
+        if sptr and sptr != ptr:
+            self._free(sptr)
 
     def _sampling(self):
         """The C plan with sampling tables, made once (thread safe)."""
@@ -468,7 +480,7 @@ class BrdfPlan:
 
 
 def brdf(tables, material, wi, wo, wavelength_um, lobes="all", return_clamped=False,
-         fallback_direct=False, threads=None, direct=None, return_status=False):
+         fallback_direct=False, threads=None, direct=None, return_status=False, lanes=False):
     """rho(wi, wo) in 1/sr, shape broadcast(wi, wo)[:-1] + (n_wavelengths,).
 
     tables: the dict from ctd.load (only "g1", "renorm", "conv" are used), an
@@ -486,12 +498,14 @@ def brdf(tables, material, wi, wo, wavelength_um, lobes="all", return_clamped=Fa
     Per point: Material fields given as arrays (a texture, see Material) and
     wavelength_um of shape (..., nw) broadcast with the directions;
     return_status=True also returns per point 0 or the status of a bad
-    direction or material (that point reads 0) instead of raising.  threads
+    direction or material (that point reads 0) instead of raising; lanes=True
+    makes the call's plan with CTD_PLAN_LANES (see BrdfPlan), which pays
+    for itself from about 10^5 textured points.  threads
     defaults to ctd.set_threads() / $CTD_THREADS, else the CPUs (at most 8)."""
     wl = np.asarray(wavelength_um)
     per_point = wl.ndim >= 2
     base_wl = np.median(wl.reshape(-1, wl.shape[-1]), axis=0) if per_point else wl
-    plan = BrdfPlan(tables, material, base_wl, lobes, fallback_direct, direct)
+    plan = BrdfPlan(tables, material, base_wl, lobes, fallback_direct, direct, lanes)
     return plan(wi, wo, return_clamped=return_clamped, threads=threads,
                 texture=material.texture or None,
                 wavelength_um=wl if per_point else None, return_status=return_status)
