@@ -136,6 +136,19 @@ $(B)/tests/%: tests/%.c tests/ctd_test.h $(B)/libctd.a $(CLI_OBJ)
 	$(CC) $(ALL_CFLAGS) $(CLI_CFLAGS) -Itests -o $@ $< $(CLI_OBJ) $(B)/libctd.a \
 	    $(LDFLAGS) -lcmocka $(CLI_LIBS) $(LDLIBS_CORE)
 
+# The generated table sets of test_brdf_lanes and test_sample_lanes
+# (tests/fixtures/lanes_tables.h), made once per build of the library
+# instead of in every binary's set-up; the binaries read them from beside
+# themselves, and generate a set themselves when its file is absent.
+LANES_TABLES = $(B)/tests/lanes-linear.ctd $(B)/tests/lanes-cubic.ctd
+$(B)/tests/make_lanes_tables: tests/fixtures/make_lanes_tables.c tests/fixtures/lanes_tables.h \
+                              tests/ctd_test.h $(B)/libctd.a
+	@mkdir -p $(dir $@)
+	$(CC) $(ALL_CFLAGS) -Itests -o $@ $< $(B)/libctd.a $(LDFLAGS) -lcmocka $(LDLIBS_CORE)
+$(B)/tests/lanes-%.ctd: $(B)/tests/make_lanes_tables
+	$(B)/tests/make_lanes_tables $* $@
+$(B)/tests/test_brdf_lanes $(B)/tests/test_sample_lanes: tests/fixtures/lanes_tables.h
+
 # The public header must compile as C++ too, with and without the
 # experimental part.
 $(B)/tests/cxx_header: tests/cxx_header.cpp src/ctd.h $(B)/libctd.a
@@ -155,7 +168,7 @@ $(B)/examples/brdf_plan: docs/examples/brdf_plan.c src/ctd.h $(B)/libctd.a
 	@mkdir -p $(dir $@)
 	$(CC) $(ALL_CFLAGS) -o $@ $< $(B)/libctd.a $(LDLIBS_CORE)
 
-test-c: all $(TEST_BIN) $(B)/fuzz_replay
+test-c: all $(TEST_BIN) $(LANES_TABLES) $(B)/fuzz_replay
 	@fail=""; echo "== tests/link/check-layers.sh"; sh tests/link/check-layers.sh $(B) || fail="check-layers"; \
 	    for t in $(TEST_BIN); do echo "== $$t"; $$t || fail="$$fail $$(basename $$t)"; done; \
 	    echo "== $(B)/fuzz_replay"; $(B)/fuzz_replay tests/hostile tests/golden tests/fuzz-corpus || fail="$$fail fuzz_replay"; \

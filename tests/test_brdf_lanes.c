@@ -10,6 +10,7 @@
  * lanes keep their values; bad arguments.
  */
 #include "ctd_test.h"
+#include "fixtures/lanes_tables.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -30,12 +31,13 @@ static double rnd(void)
 }
 static double uni(double lo, double hi) { return lo + (hi - lo) * rnd(); }
 
-/* [0]: generated, multilinear; [1]: generated, cubic axes; [2]: the
- * committed default file when readable. */
-static ctd_table *TAB[2][3];
+/* [0]: generated, linear axes; [1]: generated, cubic axes (the sets of
+ * fixtures/lanes_tables.h); [2]: the committed default file when
+ * readable. */
+static ctd_file *FILES[3];
 static ctd_brdf_tables SET[3];
 static int NSET = 2;
-static ctd_file *FILE_DEFAULT;
+static char BIN_DIR[1024] = ".";
 
 static int setup(void **state)
 {
@@ -43,34 +45,17 @@ static int setup(void **state)
     char path[1024];
     int k;
     (void)state;
-    for (k = 0; k < 2; k++) {
-        int interp = k == 0 ? 1 : 3;
-        ctd_axis_override g1[2] = {{"p", 0.5, 3.0, 8, -1, 0.0, 0}, {"t", NAN, NAN, 0, -1, 0.0, 0}};
-        ctd_axis_override rn[3] = {{"sin_theta", NAN, NAN, 12, -1, 0.0, 0},
-                                   {"b", 0.5, 8.0, 8, -1, 0.0, 0},
-                                   {"c", 1.5, 3.2, 5, -1, 0.0, 0}};
-        ctd_axis_override cv[4] = {{"p", 0.5, 3.0, 4, -1, 0.0, 0},
-                                   {"beta", 0.05, 0.5, 4, -1, 0.0, 0},
-                                   {"c", 1.5, 3.2, 3, -1, 0.0, 0},
-                                   {"u", 0.0, 12.0, 7, -1, 0.0, 0}};
-        if (gen_compact_interp("g1", interp, 2, g1, &TAB[k][0]) != CTD_OK ||
-            gen_compact_interp("renorm", interp, 3, rn, &TAB[k][1]) != CTD_OK ||
-            gen_compact_interp("conv", interp, 4, cv, &TAB[k][2]) != CTD_OK)
+    for (k = 0; k < 2; k++)
+        if (lanes_tables_load(BIN_DIR, k == 0 ? 1 : 3, &SET[k], &FILES[k]) != CTD_OK)
             return -1;
-        memset(&SET[k], 0, sizeof SET[k]);
-        SET[k].size = sizeof SET[k];
-        SET[k].g1 = TAB[k][0];
-        SET[k].renorm = TAB[k][1];
-        SET[k].conv = TAB[k][2];
-    }
     snprintf(path, sizeof path, "%s/../tables/ctd-default.ctd", dir && *dir ? dir : "tests");
-    FILE_DEFAULT = ctd_file_new();
-    if (FILE_DEFAULT != NULL && ctd_file_read(FILE_DEFAULT, path) == CTD_OK) {
+    FILES[2] = ctd_file_new();
+    if (FILES[2] != NULL && ctd_file_read(FILES[2], path) == CTD_OK) {
         memset(&SET[2], 0, sizeof SET[2]);
         SET[2].size = sizeof SET[2];
-        SET[2].g1 = ctd_file_get(FILE_DEFAULT, "g1");
-        SET[2].renorm = ctd_file_get(FILE_DEFAULT, "renorm");
-        SET[2].conv = ctd_file_get(FILE_DEFAULT, "conv");
+        SET[2].g1 = ctd_file_get(FILES[2], "g1");
+        SET[2].renorm = ctd_file_get(FILES[2], "renorm");
+        SET[2].conv = ctd_file_get(FILES[2], "conv");
         NSET = 3;
     } else {
         print_message("%s not readable: skipped\n", path);
@@ -80,12 +65,10 @@ static int setup(void **state)
 
 static int teardown(void **state)
 {
-    int k, i;
+    int k;
     (void)state;
-    for (k = 0; k < 2; k++)
-        for (i = 0; i < 3; i++)
-            ctd_table_free(TAB[k][i]);
-    ctd_file_free(FILE_DEFAULT);
+    for (k = 0; k < 3; k++)
+        ctd_file_free(FILES[k]);
     return 0;
 }
 
@@ -484,7 +467,7 @@ static void test_lanes_args(void **state)
     }
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_lanes_match_single),
@@ -492,5 +475,7 @@ int main(void)
         cmocka_unit_test(test_lanes_bad),
         cmocka_unit_test(test_lanes_args),
     };
+    (void)argc;
+    lanes_dir_of(argv[0], BIN_DIR, sizeof BIN_DIR);
     return cmocka_run_group_tests(tests, setup, teardown);
 }

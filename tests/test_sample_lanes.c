@@ -12,6 +12,7 @@
  * rounding.
  */
 #include "ctd_test.h"
+#include "fixtures/lanes_tables.h"
 #include "runtime/brdf_impl.h" /* ctd__brdf_plan_split_fresnel */
 
 #include <stdlib.h>
@@ -21,8 +22,9 @@
 #define NW 3
 
 static const double WL[NW] = {0.645, 0.526, 0.444};
-static ctd_table *TAB[3];
+static ctd_file *FILE_SET; /* the linear set of fixtures/lanes_tables.h */
 static ctd_brdf_tables SET;
+static char BIN_DIR[1024] = ".";
 
 static uint64_t rng_state = 0x2545F4914F6CDD1Dull;
 static double rnd(void)
@@ -35,33 +37,14 @@ static double rnd(void)
 
 static int setup(void **state)
 {
-    ctd_axis_override g1[2] = {{"p", 0.5, 3.0, 8, -1, 0.0, 0}, {"t", NAN, NAN, 0, -1, 0.0, 0}};
-    ctd_axis_override rn[3] = {{"sin_theta", NAN, NAN, 12, -1, 0.0, 0},
-                               {"b", 0.5, 8.0, 8, -1, 0.0, 0},
-                               {"c", 1.5, 3.2, 5, -1, 0.0, 0}};
-    ctd_axis_override cv[4] = {{"p", 0.5, 3.0, 4, -1, 0.0, 0},
-                               {"beta", 0.05, 0.5, 4, -1, 0.0, 0},
-                               {"c", 1.5, 3.2, 3, -1, 0.0, 0},
-                               {"u", 0.0, 12.0, 7, -1, 0.0, 0}};
     (void)state;
-    if (gen_compact_interp("g1", 1, 2, g1, &TAB[0]) != CTD_OK ||
-        gen_compact_interp("renorm", 1, 3, rn, &TAB[1]) != CTD_OK ||
-        gen_compact_interp("conv", 1, 4, cv, &TAB[2]) != CTD_OK)
-        return -1;
-    memset(&SET, 0, sizeof SET);
-    SET.size = sizeof SET;
-    SET.g1 = TAB[0];
-    SET.renorm = TAB[1];
-    SET.conv = TAB[2];
-    return 0;
+    return lanes_tables_load(BIN_DIR, 1, &SET, &FILE_SET) == CTD_OK ? 0 : -1;
 }
 
 static int teardown(void **state)
 {
-    int i;
     (void)state;
-    for (i = 0; i < 3; i++)
-        ctd_table_free(TAB[i]);
+    ctd_file_free(FILE_SET);
     return 0;
 }
 
@@ -418,7 +401,7 @@ static void test_lanes_args(void **state)
     ctd_brdf_plan_free(ev);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_eval_pdf_lanes),
@@ -426,5 +409,7 @@ int main(void)
         cmocka_unit_test(test_sample_lanes_textured),
         cmocka_unit_test(test_lanes_args),
     };
+    (void)argc;
+    lanes_dir_of(argv[0], BIN_DIR, sizeof BIN_DIR);
     return cmocka_run_group_tests(tests, setup, teardown);
 }
