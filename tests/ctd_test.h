@@ -38,6 +38,22 @@
         }                                                                            \
     } while (0)
 
+/* The seed of one test's random stream: the 64-bit FNV-1a hash of the
+ * test's name, mixed with base by splitmix64's finaliser; never 0 (an
+ * xorshift stream cannot start from 0).  A test reseeded from its own
+ * name draws the same points whichever tests ran before it, alone or not. */
+static inline uint64_t test_seed(uint64_t base, const char *name)
+{
+    uint64_t h = 0xCBF29CE484222325ull, z;
+    for (; *name != '\0'; name++)
+        h = (h ^ (unsigned char)*name) * 0x100000001B3ull;
+    z = base + h * 0x9E3779B97F4A7C15ull;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    return z != 0 ? z : 0x9E3779B97F4A7C15ull;
+}
+
 /* Value i of a table as double, however the table holds its values (an
  * f32 table read or generated holds float: ctd_table_values_const() is
  * NULL for it). */

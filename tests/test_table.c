@@ -20,7 +20,7 @@
 
 /* ---- helpers ------------------------------------------------------------ */
 
-static uint64_t rng_state = 0x9E3779B97F4A7C15ull;
+static uint64_t rng_state; /* set by reseed before each test */
 
 static double urand(void) /* xorshift64*, uniform in [0, 1) */
 {
@@ -29,6 +29,19 @@ static double urand(void) /* xorshift64*, uniform in [0, 1) */
     rng_state ^= rng_state >> 27;
     return (double)((rng_state * 0x2545F4914F6CDD1Dull) >> 11) * (1.0 / 9007199254740992.0);
 }
+
+/* Every test starts its stream from a seed of its own name (test_seed), so
+ * that its points do not depend on the tests before it: a failure comes
+ * back when the test runs alone (CTD_TEST_FILTER=test_warps, a glob of
+ * test names, runs only those). */
+#define RNG_BASE 0x9E3779B97F4A7C15ull
+static int reseed(void **state)
+{
+    rng_state = test_seed(RNG_BASE, (const char *)*state);
+    return 0;
+}
+/* A test of main's list, its name as the state that reseed reads. */
+#define SEEDED_TEST(f) cmocka_unit_test_prestate_setup_teardown(f, reseed, NULL, (void *)(uintptr_t)#f)
 
 /* The warps of ctd.h, written from their definitions. */
 static double my_warp(int warp, double a, double x)
@@ -1577,11 +1590,15 @@ static void test_kernel_by_layout(void **state)
 /* ---- cubic3: rank 3, every axis cubic ----------------------------------------- */
 
 /* The cubic rule of spec 7.2 written from its definition, along axis d of a
- * table whose axes all have n >= 4 nodes: warped nodes from my_warp, the
- * cell by bisection (shifted by shift cells, to try the neighbours of a
- * coordinate at a node), Lagrange weights with divisions.  Sets the
- * stencil's first node j0, the axis's node count n and the weights wt;
- * returns sum_k |wt_k|. */
+ * table whose axes all have n >= 4 nodes: warped coordinate and nodes from
+ * my_warp, the cell by bisection (shifted by shift cells, to try the
+ * neighbours of a coordinate at a node), Lagrange weights with divisions.
+ * The weights take the table's own warped nodes (checked here within 4 ulps
+ * of my_warp's): libctd's log(1 + y) for LOG1PSQ above y = 1 and libm's
+ * log1p differ by an ulp, and a cell 1000 times narrower than its
+ * neighbours amplifies an ulp of a node into 1e-12 of the value, more than
+ * the rounding the callers allow for.  Sets the stencil's first node j0,
+ * the axis's node count n and the weights wt; returns sum_k |wt_k|. */
 static double brute_axis(const ctd_table *t, int d, double x, int shift, size_t *j0, size_t *n,
                          double wt[4])
 {
@@ -1608,8 +1625,11 @@ static double brute_axis(const ctd_table *t, int d, double x, int shift, size_t 
     *j0 = i == 0 ? 0 : i - 1;
     if (*j0 > ax.n - 4)
         *j0 = ax.n - 4;
-    for (k = 0; k < 4; k++)
-        wn[k] = my_warp(ax.warp, ax.warp_a, ax.nodes[*j0 + k]);
+    for (k = 0; k < 4; k++) {
+        double wl = my_warp(ax.warp, ax.warp_a, ax.nodes[*j0 + k]);
+        wn[k] = t->axes[d].wnodes[*j0 + k];
+        assert_close(wn[k], wl, DBL_MIN, 4 * DBL_EPSILON);
+    }
     for (k = 0; k < 4; k++) {
         double num = 1.0, den = 1.0;
         for (q = 0; q < 4; q++)
@@ -2117,36 +2137,38 @@ static void test_encodings(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_create_validation),
-        cmocka_unit_test(test_create_limits),
-        cmocka_unit_test(test_accessors),
-        cmocka_unit_test(test_metadata),
-        cmocka_unit_test(test_warps),
-        cmocka_unit_test(test_multilinear_rank1),
-        cmocka_unit_test(test_multilinear_rank2),
-        cmocka_unit_test(test_multilinear_rank3),
-        cmocka_unit_test(test_multilinear_rank4),
-        cmocka_unit_test(test_multilinear_rank5),
-        cmocka_unit_test(test_one_node_axis),
-        cmocka_unit_test(test_analytic_rank1),
-        cmocka_unit_test(test_analytic_rank3),
-        cmocka_unit_test(test_clamp_flags),
-        cmocka_unit_test(test_inner_clamp_range),
-        cmocka_unit_test(test_infinite_node),
-        cmocka_unit_test(test_nan_coords),
-        cmocka_unit_test(test_relative_axis),
-        cmocka_unit_test(test_batch_equals_single),
-        cmocka_unit_test(test_columns_equal_batch),
-        cmocka_unit_test(test_typed_kernel_matches_generic),
-        cmocka_unit_test(test_uniform_kernels_match_generic),
-        cmocka_unit_test(test_threads),
-        cmocka_unit_test(test_quantize),
-        cmocka_unit_test(test_f32_held_as_float),
-        cmocka_unit_test(test_kernel_by_layout),
-        cmocka_unit_test(test_cubic3_lookup),
-        cmocka_unit_test(test_cubic4_lookup),
-        cmocka_unit_test(test_cubic_bucket_edges),
-        cmocka_unit_test(test_encodings),
+        SEEDED_TEST(test_create_validation),
+        SEEDED_TEST(test_create_limits),
+        SEEDED_TEST(test_accessors),
+        SEEDED_TEST(test_metadata),
+        SEEDED_TEST(test_warps),
+        SEEDED_TEST(test_multilinear_rank1),
+        SEEDED_TEST(test_multilinear_rank2),
+        SEEDED_TEST(test_multilinear_rank3),
+        SEEDED_TEST(test_multilinear_rank4),
+        SEEDED_TEST(test_multilinear_rank5),
+        SEEDED_TEST(test_one_node_axis),
+        SEEDED_TEST(test_analytic_rank1),
+        SEEDED_TEST(test_analytic_rank3),
+        SEEDED_TEST(test_clamp_flags),
+        SEEDED_TEST(test_inner_clamp_range),
+        SEEDED_TEST(test_infinite_node),
+        SEEDED_TEST(test_nan_coords),
+        SEEDED_TEST(test_relative_axis),
+        SEEDED_TEST(test_batch_equals_single),
+        SEEDED_TEST(test_columns_equal_batch),
+        SEEDED_TEST(test_typed_kernel_matches_generic),
+        SEEDED_TEST(test_uniform_kernels_match_generic),
+        SEEDED_TEST(test_threads),
+        SEEDED_TEST(test_quantize),
+        SEEDED_TEST(test_f32_held_as_float),
+        SEEDED_TEST(test_kernel_by_layout),
+        SEEDED_TEST(test_cubic3_lookup),
+        SEEDED_TEST(test_cubic4_lookup),
+        SEEDED_TEST(test_cubic_bucket_edges),
+        SEEDED_TEST(test_encodings),
     };
+    if (getenv("CTD_TEST_FILTER") != NULL)
+        cmocka_set_test_filter(getenv("CTD_TEST_FILTER"));
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
