@@ -54,6 +54,22 @@ static inline uint64_t test_seed(uint64_t base, const char *name)
     return z != 0 ? z : 0x9E3779B97F4A7C15ull;
 }
 
+/* An entry of a cmocka test list whose state is the test's name, for a
+ * per-test set-up that reseeds the file's stream from it:
+ *     static int reseed(void **state)
+ *     { rng_state = test_seed(BASE, (const char *)*state); return 0; } */
+#define SEEDED_TEST(f, setup) \
+    cmocka_unit_test_prestate_setup_teardown(f, setup, NULL, (void *)(uintptr_t)#f)
+
+/* With CTD_TEST_FILTER set (a glob of test names, "test_cubic*"), the next
+ * cmocka_run_group_tests runs only the tests it matches. */
+static inline void test_filter_from_env(void)
+{
+    const char *f = getenv("CTD_TEST_FILTER");
+    if (f != NULL && *f != '\0')
+        cmocka_set_test_filter(f);
+}
+
 /* Value i of a table as double, however the table holds its values (an
  * f32 table read or generated holds float: ctd_table_values_const() is
  * NULL for it). */

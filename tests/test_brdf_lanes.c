@@ -21,7 +21,14 @@
 
 static const double WL[NWMAX] = {0.645, 0.526, 0.444, 0.58};
 
-static uint64_t rng_state = 0x9E3779B97F4A7C15ull;
+/* Every test starts from a seed of its own name (test_seed), so that its
+ * points do not depend on the tests before it. */
+static uint64_t rng_state;
+static int reseed(void **state)
+{
+    rng_state = test_seed(0x9E3779B97F4A7C15ull, (const char *)*state);
+    return 0;
+}
 static double rnd(void)
 {
     rng_state ^= rng_state << 13;
@@ -470,12 +477,13 @@ static void test_lanes_args(void **state)
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_lanes_match_single),
-        cmocka_unit_test(test_lanes_material_index),
-        cmocka_unit_test(test_lanes_bad),
-        cmocka_unit_test(test_lanes_args),
+        SEEDED_TEST(test_lanes_match_single, reseed),
+        SEEDED_TEST(test_lanes_material_index, reseed),
+        SEEDED_TEST(test_lanes_bad, reseed),
+        SEEDED_TEST(test_lanes_args, reseed),
     };
     (void)argc;
     lanes_dir_of(argv[0], BIN_DIR, sizeof BIN_DIR);
+    test_filter_from_env();
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -26,7 +26,14 @@ static ctd_file *FILE_SET; /* the linear set of fixtures/lanes_tables.h */
 static ctd_brdf_tables SET;
 static char BIN_DIR[1024] = ".";
 
-static uint64_t rng_state = 0x2545F4914F6CDD1Dull;
+/* Every test starts from a seed of its own name (test_seed), so that its
+ * points do not depend on the tests before it. */
+static uint64_t rng_state;
+static int reseed(void **state)
+{
+    rng_state = test_seed(0x2545F4914F6CDD1Dull, (const char *)*state);
+    return 0;
+}
 static double rnd(void)
 {
     rng_state ^= rng_state << 13;
@@ -404,12 +411,13 @@ static void test_lanes_args(void **state)
 int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_eval_pdf_lanes),
-        cmocka_unit_test(test_sample_lanes_plan),
-        cmocka_unit_test(test_sample_lanes_textured),
-        cmocka_unit_test(test_lanes_args),
+        SEEDED_TEST(test_eval_pdf_lanes, reseed),
+        SEEDED_TEST(test_sample_lanes_plan, reseed),
+        SEEDED_TEST(test_sample_lanes_textured, reseed),
+        SEEDED_TEST(test_lanes_args, reseed),
     };
     (void)argc;
     lanes_dir_of(argv[0], BIN_DIR, sizeof BIN_DIR);
+    test_filter_from_env();
     return cmocka_run_group_tests(tests, setup, teardown);
 }

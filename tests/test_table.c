@@ -40,8 +40,6 @@ static int reseed(void **state)
     rng_state = test_seed(RNG_BASE, (const char *)*state);
     return 0;
 }
-/* A test of main's list, its name as the state that reseed reads. */
-#define SEEDED_TEST(f) cmocka_unit_test_prestate_setup_teardown(f, reseed, NULL, (void *)(uintptr_t)#f)
 
 /* The warps of ctd.h, written from their definitions. */
 static double my_warp(int warp, double a, double x)
@@ -2137,38 +2135,37 @@ static void test_encodings(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        SEEDED_TEST(test_create_validation),
-        SEEDED_TEST(test_create_limits),
-        SEEDED_TEST(test_accessors),
-        SEEDED_TEST(test_metadata),
-        SEEDED_TEST(test_warps),
-        SEEDED_TEST(test_multilinear_rank1),
-        SEEDED_TEST(test_multilinear_rank2),
-        SEEDED_TEST(test_multilinear_rank3),
-        SEEDED_TEST(test_multilinear_rank4),
-        SEEDED_TEST(test_multilinear_rank5),
-        SEEDED_TEST(test_one_node_axis),
-        SEEDED_TEST(test_analytic_rank1),
-        SEEDED_TEST(test_analytic_rank3),
-        SEEDED_TEST(test_clamp_flags),
-        SEEDED_TEST(test_inner_clamp_range),
-        SEEDED_TEST(test_infinite_node),
-        SEEDED_TEST(test_nan_coords),
-        SEEDED_TEST(test_relative_axis),
-        SEEDED_TEST(test_batch_equals_single),
-        SEEDED_TEST(test_columns_equal_batch),
-        SEEDED_TEST(test_typed_kernel_matches_generic),
-        SEEDED_TEST(test_uniform_kernels_match_generic),
-        SEEDED_TEST(test_threads),
-        SEEDED_TEST(test_quantize),
-        SEEDED_TEST(test_f32_held_as_float),
-        SEEDED_TEST(test_kernel_by_layout),
-        SEEDED_TEST(test_cubic3_lookup),
-        SEEDED_TEST(test_cubic4_lookup),
-        SEEDED_TEST(test_cubic_bucket_edges),
-        SEEDED_TEST(test_encodings),
+        SEEDED_TEST(test_create_validation, reseed),
+        SEEDED_TEST(test_create_limits, reseed),
+        SEEDED_TEST(test_accessors, reseed),
+        SEEDED_TEST(test_metadata, reseed),
+        SEEDED_TEST(test_warps, reseed),
+        SEEDED_TEST(test_multilinear_rank1, reseed),
+        SEEDED_TEST(test_multilinear_rank2, reseed),
+        SEEDED_TEST(test_multilinear_rank3, reseed),
+        SEEDED_TEST(test_multilinear_rank4, reseed),
+        SEEDED_TEST(test_multilinear_rank5, reseed),
+        SEEDED_TEST(test_one_node_axis, reseed),
+        SEEDED_TEST(test_analytic_rank1, reseed),
+        SEEDED_TEST(test_analytic_rank3, reseed),
+        SEEDED_TEST(test_clamp_flags, reseed),
+        SEEDED_TEST(test_inner_clamp_range, reseed),
+        SEEDED_TEST(test_infinite_node, reseed),
+        SEEDED_TEST(test_nan_coords, reseed),
+        SEEDED_TEST(test_relative_axis, reseed),
+        SEEDED_TEST(test_batch_equals_single, reseed),
+        SEEDED_TEST(test_columns_equal_batch, reseed),
+        SEEDED_TEST(test_typed_kernel_matches_generic, reseed),
+        SEEDED_TEST(test_uniform_kernels_match_generic, reseed),
+        SEEDED_TEST(test_threads, reseed),
+        SEEDED_TEST(test_quantize, reseed),
+        SEEDED_TEST(test_f32_held_as_float, reseed),
+        SEEDED_TEST(test_kernel_by_layout, reseed),
+        SEEDED_TEST(test_cubic3_lookup, reseed),
+        SEEDED_TEST(test_cubic4_lookup, reseed),
+        SEEDED_TEST(test_cubic_bucket_edges, reseed),
+        SEEDED_TEST(test_encodings, reseed),
     };
-    if (getenv("CTD_TEST_FILTER") != NULL)
-        cmocka_set_test_filter(getenv("CTD_TEST_FILTER"));
+    test_filter_from_env();
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
