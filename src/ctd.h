@@ -776,7 +776,7 @@ typedef struct ctd_gen_opts {
 /* Initialises opts to the defaults (size set, everything else unset). */
 CTD_API void ctd_gen_opts_init(ctd_gen_opts *opts);
 
-/* Generates table "g1", "renorm" or "conv".  The result records in its
+/* Generates table "g1", "renorm", "conv" or "lobe".  The result records in its
  * metadata the method, quadrature settings, tolerance and the measured
  * maximum interpolation error.  Bytes do not depend on opts->threads.
  * Every override must name an axis of the table, once (else
@@ -786,7 +786,8 @@ CTD_API void ctd_gen_opts_init(ctd_gen_opts *opts);
  * and a target that cannot be met gives CTD_E_NOCONV or CTD_E_LIMIT. */
 CTD_API int ctd_generate(const char *id, const ctd_gen_opts *opts, ctd_table **out);
 
-/* The tables ctd_generate makes, NULL-terminated: "g1", "renorm", "conv". */
+/* The tables ctd_generate makes, NULL-terminated: "g1", "renorm", "conv",
+ * "lobe". */
 CTD_API const char *const *ctd_gen_tables(void);
 /* The axis names that overrides of table id may use (those of every range:
  * conv's hp17 range has beta_rel where the others have beta), or its

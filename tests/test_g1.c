@@ -455,7 +455,10 @@ static void test_gen_plan(void **state)
         assert_non_null(ctd_gen_methods(id));
         assert_non_null(ctd_gen_methods(id)[0]);
     }
-    assert_int_equal(c, 3);
+    assert_int_equal(c, 4);
+    assert_string_equal(ctd_gen_tables()[3], "lobe");
+    assert_string_equal(ctd_gen_axes("lobe")[4], "q");
+    assert_string_equal(ctd_gen_methods("lobe")[0], "exact");
     ax = ctd_gen_axes("renorm");
     assert_string_equal(ax[0], "sin_theta");
     assert_string_equal(ax[1], "b");

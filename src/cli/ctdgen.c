@@ -87,14 +87,14 @@ static int failure(const char *fmt, ...)
 static void print_help(void)
 {
     printf(
-        "Usage: ctdgen --table {g1,renorm,conv,all}[,...] [options]   generate tables\n"
+        "Usage: ctdgen --table {g1,renorm,conv,lobe,all}[,...] [options]   generate tables\n"
         "       ctdgen --scene FILE [options]      generate what a scene's materials need\n"
         "       ctdgen --input FILE --format F     convert a ctd file to an export format\n"
         "       ctdgen --info FILE                 describe a ctd file\n"
         "       ctdgen --compare A B               differences between two ctd files\n"
         "\n"
         "Generation:\n"
-        "  --table T          g1, renorm, conv, all, or a comma list (g1,conv)\n"
+        "  --table T          g1, renorm, conv, lobe, all, or a comma list (g1,conv)\n"
         "  --range R          hp17, default or compact (default: default)\n"
         "  --axis SPEC        per-axis override [TABLE.]AXIS:key=val[,key=val...]\n"
         "                     keys lo, hi (numbers or inf), n (node count),\n"
@@ -326,8 +326,8 @@ static int parse_args(int argc, char **argv, options *o, char **command)
             o->dry_run = 1;
         } else if (strcmp(name, "--table") == 0) {
             if (parse_tables(o, v) != 0)
-                return usage_error("--table '%s': expected g1, renorm, conv, all or a comma list",
-                                   v);
+                return usage_error(
+                    "--table '%s': expected g1, renorm, conv, lobe, all or a comma list", v);
             o->have_table = 1;
         } else if (strcmp(name, "--range") == 0) {
             if (strcmp(v, "hp17") != 0 && strcmp(v, "default") != 0 && strcmp(v, "compact") != 0)

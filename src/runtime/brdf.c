@@ -753,9 +753,9 @@ HOT_INLINE double slice_value(const slice *s, const sloc *L, int c)
  * normalised NDF; model()'s constants carry N(p)/beta^2). */
 typedef struct lslice {
     const ctd__axis_impl *ua, *qa;
+    sax su, sq;              /* the same as slice axes (sax_place) */
     size_t nu, nq, mu, mq;   /* nodes, stencil sizes */
-    double ulo, uhi;         /* u's clamp range */
-    unsigned ubit, fixed_bits;
+    unsigned fixed_bits;
     int limit;
     double *v, *lo, *hi;     /* nu x nq; (nu - mu + 1) x (nq - mq + 1) each */
     double lnb;
@@ -790,6 +790,8 @@ static int lslice_build(lslice *L, const ctd_table *t, double p, double beta, do
     for (d = 0; d < 5; d++)
         if (t->axes[d].rel_n > 0)
             return CTD_E_UNSUPPORTED;
+    if (t->axes[3].n < 2 || t->axes[4].n < 2) /* (one-node u or q: the typed lookups) */
+        return CTD_E_UNSUPPORTED;
     x[0] = p;
     x[1] = beta;
     x[2] = c;
@@ -803,9 +805,21 @@ static int lslice_build(lslice *L, const ctd_table *t, double p, double beta, do
     L->nq = L->qa->n;
     L->mu = stencil_m(L->ua);
     L->mq = stencil_m(L->qa);
-    L->ulo = L->ua->clamp_lo;
-    L->uhi = L->ua->clamp_hi;
-    L->ubit = 1u << 3;
+    for (d = 3; d < 5; d++) {
+        const ctd__axis_impl *ax = &t->axes[d];
+        sax *sa = d == 3 ? &L->su : &L->sq;
+        sa->ax = ax;
+        sa->n = ax->n;
+        sa->warp = ax->warp;
+        sa->warp_a = ax->warp_a;
+        sa->lo = ax->clamp_lo;
+        sa->hi = ax->clamp_hi;
+        sa->bit = 1u << d;
+        sa->rel = 0;
+        sa->inv_rel_f = 1.0;
+        sa->cubic = ax->cubic;
+        sa->exact = ax->uniform && ax->n >= 2;
+    }
     L->limit = t->any_cubic;
     ntu = L->nu - L->mu + 1;
     ntq = L->nq - L->mq + 1;
@@ -866,34 +880,30 @@ HOT_INLINE double lobe_horizon(double th)
 HOT_INLINE double lslice_C(const lslice *L, double u, double th, double h, unsigned *bits)
 {
     const ctd__lobe_pbc *k = &L->k;
-    ctd__stencil su, sq;
+    sloc su, sq;
     const double *v;
-    double r = 0.0, s, ws, w2, w, we, iwe, ete, f, fh, d, e, q;
+    double r = 0.0, s, ws, w2, w, iwe, te1, f, fh, d, e, q, x;
     int a, b;
-    if (!(u >= L->ulo)) {
-        u = L->ulo;
-        *bits |= L->ubit;
-    } else if (u > L->uhi) {
-        u = L->uhi;
-        *bits |= L->ubit;
-    }
-    /* ctd__lobe_mesh_make and ctd__lobe_q */
+    u = sax_clamp(&L->su, u, bits);
+    /* ctd__lobe_mesh_make and ctd__lobe_q, the logarithms of the edge
+     * term's two factors taken as one */
     s = 0.5 / (u > 1e-9 ? u : 1e-9);
     ws = s * 2.0 * k->kc;
     w2 = k->wd2 + ws * ws;
     w = sqrt(w2) * (HALF_PI / sqrt(w2 + HALF_PI * HALF_PI));
-    we = sqrt(k->ae2 + s * s);
-    iwe = 1.0 / we;
-    ete = CTD__LOBE_KE * ctd__flog(1.0 + k->te * iwe) + L->hk;
-    fh = ctd__flog(1.0 + HALF_PI / w) + CTD__LOBE_KE * ctd__flog(1.0 + (HALF_PI - k->te) * iwe) +
-         ete;
+    iwe = 1.0 / sqrt(k->ae2 + s * s);
+    te1 = 1.0 + k->te * iwe;
+    fh = ctd__flog(1.0 + HALF_PI / w) +
+         CTD__LOBE_KE * ctd__flog((1.0 + (HALF_PI - k->te) * iwe) * te1) + L->hk;
     d = th - k->te;
-    e = CTD__LOBE_KE * ctd__flog(1.0 + fabs(d) * iwe);
-    f = ctd__flog(1.0 + th / w) - h + ete + (d >= 0.0 ? e : -e);
+    e = 1.0 + fabs(d) * iwe;
+    f = ctd__flog(1.0 + th / w) - h + L->hk +
+        CTD__LOBE_KE * ctd__flog(d >= 0.0 ? e * te1 : te1 / e);
     q = f / fh;
     q = q > 0.0 ? (q < 1.0 ? q : 1.0) : 0.0;
-    ctd__axis_stencil_inline(L->ua, u, &su);
-    ctd__axis_stencil_inline(L->qa, q, &sq);
+    x = L->su.warp == CTD_WARP_LOG ? ctd__flog(u + L->su.warp_a) : ctd__axis_warp(L->ua, u);
+    sax_place(&L->su, x, &su);
+    sax_place(&L->sq, L->sq.warp == CTD_WARP_LINEAR ? q : ctd__axis_warp(L->qa, q), &sq);
     v = L->v + su.j0 * L->nq + sq.j0;
     for (a = 0; a < su.m; a++) {
         double ra = 0.0;
@@ -1610,14 +1620,78 @@ have_r:
     return CTD_OK;
 }
 
-/* C(theta_h) at u from table "lobe" (typed lookup: C = the table's
- * normalised lobe / (N(p)/beta^2)); under CTD_FALLBACK_DIRECT a lookup that
- * clamps is answered by the direct convolution. */
+/* The lobe table's value at (p, beta, c, u, theta_h) as ctd_lobe_lookup
+ * takes it (the same to rounding: the stencil sums in another order): the
+ * fixed axes' 64-point stencil (fixed_stencils), then the (u, q) stencil,
+ * limited to the range of the stored values over all of it; *bits gets the
+ * clamp bits of p, beta, c (0-2) and u (3).  CTD_E_UNSUPPORTED for a layout
+ * fixed_stencils does not take (then the typed lookup). */
+static int lobe_sum(const ctd_table *t, double p, double beta, double c, double u, double th,
+                    double *v, unsigned *bits)
+{
+    size_t coff[MAX_COMBOS], iu, iq;
+    double cw[MAX_COMBOS], x[5], r = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
+    ctd__stencil su, sq;
+    ctd__lobe_pbc k;
+    ctd__lobe_mesh m;
+    int nc, j, d, rc, ch = ctd_table_channel_index(t, CTD__LOBE_CHANNEL);
+    const ctd__axis_impl *ua = &t->axes[3];
+    x[0] = p;
+    x[1] = beta;
+    x[2] = c;
+    x[3] = x[4] = 0.0;
+    if (ch < 0 || ctd_table_encoding(t, ch) != CTD_ENC_IDENTITY || t->axes[3].rel_n > 0 ||
+        t->axes[4].rel_n > 0)
+        return CTD_E_UNSUPPORTED;
+    if ((rc = fixed_stencils(t, 3, 1u << 4, t->stride, x, cw, coff, &nc, bits)) != CTD_OK)
+        return rc;
+    for (d = 0; d < 3; d++) {
+        const ctd__axis_impl *ax = &t->axes[d];
+        x[d] = !(x[d] >= ax->clamp_lo) ? ax->clamp_lo : x[d] > ax->clamp_hi ? ax->clamp_hi : x[d];
+    }
+    if (!(u >= ua->clamp_lo)) {
+        u = ua->clamp_lo;
+        *bits |= 1u << 3;
+    } else if (u > ua->clamp_hi) {
+        u = ua->clamp_hi;
+        *bits |= 1u << 3;
+    }
+    ctd__lobe_pbc_make(&k, x[0], x[1], x[2]);
+    ctd__lobe_mesh_make(&m, &k, u);
+    ctd__axis_stencil_inline(ua, u, &su);
+    ctd__axis_stencil_inline(&t->axes[4], ctd__lobe_q(&m, th), &sq);
+    for (iu = 0; iu < (size_t)su.m; iu++)
+        for (iq = 0; iq < (size_t)sq.m; iq++) {
+            size_t off = (su.j0 + iu) * t->stride[3] + (sq.j0 + iq) * t->stride[4] + (size_t)ch;
+            double wt = su.wt[iu] * sq.wt[iq], sum = 0.0;
+            for (j = 0; j < nc; j++) {
+                double y = ctd__value(t, coff[j] + off);
+                sum += cw[j] * y;
+                lo = y < lo ? y : lo;
+                hi = y > hi ? y : hi;
+            }
+            r += wt * sum;
+        }
+    if (t->any_cubic) {
+        if (!(r >= lo))
+            r = lo;
+        if (r > hi)
+            r = hi;
+    }
+    *v = exp(r);
+    return CTD_OK;
+}
+
+/* C(theta_h) at u from table "lobe" (C = the table's normalised lobe /
+ * (N(p)/beta^2)); under CTD_FALLBACK_DIRECT a lookup that clamps is answered
+ * by the direct convolution. */
 static int lobe_of(const prep *s, double u, double th, double *C, unsigned *cl)
 {
     unsigned bits = 0;
     double v;
-    int rc = ctd_lobe_lookup(s->t.lobe, s->m.p, s->m.beta, s->m.c, u, th, &v, &bits);
+    int rc = lobe_sum(s->t.lobe, s->m.p, s->m.beta, s->m.c, u, th, &v, &bits);
+    if (rc == CTD_E_UNSUPPORTED)
+        rc = ctd_lobe_lookup(s->t.lobe, s->m.p, s->m.beta, s->m.c, u, th, &v, &bits);
     if (rc == CTD_OK && bits != 0 && (s->t.flags & CTD_FALLBACK_DIRECT))
         rc = s->t.direct->conv_direct(th, s->m.p, s->m.beta, s->m.c, u, C);
     else

@@ -273,7 +273,8 @@ def renorm_ctd(tmp_path_factory):
 def all_ctd(tmp_path_factory):
     d = tmp_path_factory.mktemp("all")
     run(["-q", "--table", "all", "--range", "compact", "-o", "all.ctd"] + SMALL_CONV + SMALL_G1
-        + ["--axis", "sin_theta:n=5", "--axis", "b:n=6", "--axis", "renorm.c:n=4"], cwd=d)
+        + ["--axis", "sin_theta:n=5", "--axis", "b:n=6", "--axis", "renorm.c:n=4",
+           "--axis", "lobe.p:n=2", "--axis", "lobe.c:n=2", "--axis", "q:n=8"], cwd=d)
     return d / "all.ctd"
 
 
@@ -390,9 +391,9 @@ def test_exr_half(renorm_ctd, dumper, tmp_path):
 def test_exr_multipart_all_ranks(all_ctd, dumper, tmp_path):
     run(["-q", "--input", str(all_ctd), "--format", "exr", "-o", "all.exr"], cwd=tmp_path)
     ref = load_ref(dumper, all_ctd)
-    assert sorted(ref) == ["conv", "g1", "renorm"]
+    assert sorted(ref) == ["conv", "g1", "lobe", "renorm"]
     parts = read_exr(tmp_path / "all.exr")
-    assert len(parts) == 3
+    assert len(parts) == 4
     check_exr_values(parts, ref, np.float32)
     conv = [a for a, _ in parts if exr_string(a, "ctd.id") == "conv"][0]
     n = [len(x) for _, x in ref["conv"]["axes"]]
@@ -499,7 +500,8 @@ def test_hdf5(all_ctd, dumper, tmp_path):
                 assert np.array_equal(g[ax.attrs["knots"]]["y"][()], ky)
             assert g.attrs["range"] == "compact"
             assert "command" in g.attrs
-            assert any(k.startswith("error.max_abs.") for k in g.attrs)
+            assert any(k.startswith("error.max_abs." if tid != "lobe" else "error.lobe_rel.")
+                       for k in g.attrs)
     # h5dump (the HDF5 tools) reads it too.
     out = subprocess.run(["h5dump", "-H", str(path)], capture_output=True, text=True, check=True)
     assert 'DATASET "values"' in out.stdout

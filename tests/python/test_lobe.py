@@ -42,26 +42,35 @@ def test_lobe_q_closed_form():
         ctd.lobe_q(1.0, 0.1, 2.0, 1.0, 2.0)
 
 
+# What docs/lobe.md promises of each shipped file's certificate: the form
+# within 2% of C at 99% of the points, the table's median error and its
+# energy's maximum.
+PROMISE = {"default": dict(form_p99=0.02, median=2e-3, energy=0.01),
+           "compact": dict(form_p99=0.02, median=1e-2, energy=0.03)}
+
+
 @pytest.fixture(scope="module", params=["default", "compact"])
 def lobe(request):
     t = ctd.load(FILES[request.param])
     assert "lobe" in t, "the shipped %s file has no lobe table" % request.param
-    return t["lobe"]
+    return request.param, t["lobe"]
 
 
 def test_certificate_promises(lobe):
-    meta = lobe.meta
+    name, lobe = lobe
+    meta, pr = lobe.meta, PROMISE[name]
     assert list(lobe.axis_names) == ["p", "beta", "c", "u", "q"]
     assert int(meta["error.points"]) >= 2000
-    assert float(meta["error.form_rel.max"]) <= 0.02       # the representation
-    assert float(meta["error.energy_rel.max"]) <= 0.01     # its integral
-    assert float(meta["error.lobe_rel.median"]) <= 5e-3
+    assert float(meta["error.form_rel.p99"]) <= pr["form_p99"]     # the representation
+    assert float(meta["error.lobe_rel.median"]) <= pr["median"]    # the table
+    assert float(meta["error.energy_rel.max"]) <= pr["energy"]     # its integral
 
 
 def test_against_direct_quadrature(lobe):
     """At random in-range points and theta_h where C >= 1e-3 C(0), the table's
     lobe is within its certificate's maximum (plus 1e-6 for the quadratures)
     of the direct convolution."""
+    lobe = lobe[1]
     cmax = float(lobe.meta["error.lobe_rel.max"])
     rng = np.random.default_rng(11)
     worst = 0.0
