@@ -1629,7 +1629,7 @@ have_r:
 static int lobe_sum(const ctd_table *t, double p, double beta, double c, double u, double th,
                     double *v, unsigned *bits)
 {
-    size_t coff[MAX_COMBOS], iu, iq;
+    size_t coff[MAX_COMBOS];
     double cw[MAX_COMBOS], x[5], r = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
     ctd__stencil su, sq;
     ctd__lobe_pbc k;
@@ -1660,18 +1660,48 @@ static int lobe_sum(const ctd_table *t, double p, double beta, double c, double 
     ctd__lobe_mesh_make(&m, &k, u);
     ctd__axis_stencil_inline(ua, u, &su);
     ctd__axis_stencil_inline(&t->axes[4], ctd__lobe_q(&m, th), &sq);
-    for (iu = 0; iu < (size_t)su.m; iu++)
-        for (iq = 0; iq < (size_t)sq.m; iq++) {
-            size_t off = (su.j0 + iu) * t->stride[3] + (sq.j0 + iq) * t->stride[4] + (size_t)ch;
-            double wt = su.wt[iu] * sq.wt[iq], sum = 0.0;
-            for (j = 0; j < nc; j++) {
-                double y = ctd__value(t, coff[j] + off);
-                sum += cw[j] * y;
-                lo = y < lo ? y : lo;
-                hi = y > hi ? y : hi;
-            }
-            r += wt * sum;
+    {
+        /* per fixed-stencil point, the 4 x 4 (u, q) values: q is the last
+         * axis, so each row of 4 is contiguous */
+        double acc[16] = {0.0}, vlo[4], vhi[4];
+        size_t base = su.j0 * t->stride[3] + sq.j0 * t->stride[4] + (size_t)ch;
+        const int mu = su.m, mq = sq.m, f32 = t->vf32 != 0;
+        int a, b;
+        for (b = 0; b < 4; b++) {
+            vlo[b] = HUGE_VAL;
+            vhi[b] = -HUGE_VAL;
         }
+        for (j = 0; j < nc; j++) {
+            size_t o = coff[j] + base;
+            double wj = cw[j];
+            for (a = 0; a < mu; a++, o += t->stride[3]) {
+                double *ac = acc + 4 * a;
+                if (f32 && mq == 4 && t->stride[4] == 1) {
+                    const float *fv = (const float *)t->values + o;
+                    for (b = 0; b < 4; b++) {
+                        double y = (double)fv[b];
+                        ac[b] += wj * y;
+                        vlo[b] = y < vlo[b] ? y : vlo[b];
+                        vhi[b] = y > vhi[b] ? y : vhi[b];
+                    }
+                } else {
+                    for (b = 0; b < mq; b++) {
+                        double y = ctd__value(t, o + (size_t)b * t->stride[4]);
+                        ac[b] += wj * y;
+                        vlo[b] = y < vlo[b] ? y : vlo[b];
+                        vhi[b] = y > vhi[b] ? y : vhi[b];
+                    }
+                }
+            }
+        }
+        for (a = 0; a < mu; a++)
+            for (b = 0; b < mq; b++)
+                r += su.wt[a] * sq.wt[b] * acc[4 * a + b];
+        for (b = 0; b < 4; b++) {
+            lo = vlo[b] < lo ? vlo[b] : lo;
+            hi = vhi[b] > hi ? vhi[b] : hi;
+        }
+    }
     if (t->any_cubic) {
         if (!(r >= lo))
             r = lo;
