@@ -248,9 +248,75 @@ static void test_lookup_edges(void **state)
     ctd_table_free(other);
 }
 
+/* A dielectric with diffraction inside the small tables' ranges, c
+ * uniform in [c0, c0 + dc]. */
+static ctd_material lobe_material(double c0, double dc)
+{
+    ctd_material m;
+    memset(&m, 0, sizeof m);
+    m.size = sizeof m;
+    m.beta = 0.06 + 0.06 * rnd();
+    m.p = 0.9 + 0.7 * rnd();
+    m.sigma_s = 0.05;
+    m.b = 1.0 + 2.0 * rnd();
+    m.c = c0 + dc * rnd();
+    m.eta = 1.5;
+    return m;
+}
+
+#define NL 4
+#define WL3 {0.45, 0.55, 0.65}
+
+/* NL lanes, lane i with directions d[0..2][i] (wi) and d[3..5][i] (wo) and
+ * its own beta, p, c (lb, lp, lc; NULL: the material's), on a plan for m
+ * made with lobes | flags, against ctd_brdf_eval with the lane's material:
+ * 1e-11 relative and the same clamp bits (into lcl). */
+static void lanes_vs_eval(const ctd_brdf_tables *tb, const ctd_material *m, unsigned flags,
+                          double d[6][NL], const double *lb, const double *lp, const double *lc,
+                          unsigned *lcl)
+{
+    static const double wl[3] = WL3;
+    ctd_brdf_plan *pl;
+    ctd_brdf_lanes ln;
+    double al[3 * NL], a2[3];
+    int i, j, st[NL];
+    memset(&ln, 0, sizeof ln);
+    ln.size = sizeof ln;
+    ln.n = NL;
+    ln.dtype = CTD_F64;
+    for (j = 0; j < 3; j++) {
+        ln.wi[j] = d[j];
+        ln.wo[j] = d[3 + j];
+    }
+    ln.beta = lb;
+    ln.p = lp;
+    ln.c = lc;
+    assert_ok(ctd_brdf_plan_create(&pl, tb, m, 3, wl, CTD_LOBE_ALL | flags));
+    assert_ok(ctd_brdf_plan_eval_lanes(pl, &ln, al, st, lcl));
+    for (i = 0; i < NL; i++) {
+        ctd_material mi = *m;
+        double wi[3], wo[3];
+        unsigned ecl;
+        assert_int_equal(st[i], CTD_OK);
+        mi.beta = lb != NULL ? lb[i] : m->beta;
+        mi.p = lp != NULL ? lp[i] : m->p;
+        mi.c = lc != NULL ? lc[i] : m->c;
+        for (j = 0; j < 3; j++) {
+            wi[j] = d[j][i];
+            wo[j] = d[3 + j][i];
+        }
+        assert_ok(ctd_brdf_eval(tb, &mi, wi, wo, 3, wl, CTD_LOBE_ALL, a2, &ecl));
+        for (j = 0; j < 3; j++)
+            assert_close(al[3 * i + j], a2[j], 1e-300, 1e-11);
+        assert_int_equal(lcl[i], ecl);
+    }
+    ctd_brdf_plan_free(pl);
+}
+
 /* The BRDF with the lobe table: ctd_brdf_eval (typed lookups), plans (the
  * (u, q) slice) and lanes (own beta, p: the typed lookups again) agree to
- * rounding; without the lobe table the value is the fitted form's. */
+ * rounding, with their clamp bits; without the lobe table the value is the
+ * fitted form's. */
 static void test_brdf(void **state)
 {
     const char *dir_env = getenv("CTD_TEST_DIR");
@@ -277,20 +343,12 @@ static void test_brdf(void **state)
     for (k = 0; k < 40; k++) {
         ctd_material m;
         ctd_brdf_plan *pl;
-        ctd_brdf_lanes ln;
-        double wl[3] = {0.45, 0.55, 0.65}, wi[3], wo[3], a0[3], a1[3], a2[3], fit[3], lb, lp;
+        double wl[3] = WL3, wi[3], wo[3], a0[3], a1[3], a2[3], fit[3];
         double ti = 1.3 * rnd(), to = 1.3 * rnd(), ph = 3.1 * rnd();
-        double wix, wiy, wiz, wox, woy, woz;
-        unsigned cl;
-        int j, st;
-        memset(&m, 0, sizeof m);
-        m.size = sizeof m;
-        m.beta = 0.06 + 0.06 * rnd();
-        m.p = 0.9 + 0.7 * rnd();
-        m.sigma_s = 0.05;
-        m.b = 1.0 + 2.0 * rnd();
-        m.c = 1.8 + 0.8 * rnd();
-        m.eta = 1.5;
+        double d[6][NL], lb[NL], lp[NL], lc[NL];
+        unsigned cl, lcl[NL];
+        int i, j;
+        m = lobe_material(1.8, 0.8);
         wi[0] = sin(ti);
         wi[1] = 0.0;
         wi[2] = cos(ti);
@@ -308,29 +366,25 @@ static void test_brdf(void **state)
             if (fabs(a0[j] - fit[j]) > 1e-3 * a0[j])
                 differ++;
         }
-        /* lanes: the plan's material with its own beta and p (typed lookups) */
-        memset(&ln, 0, sizeof ln);
-        ln.size = sizeof ln;
-        ln.n = 1;
-        ln.dtype = CTD_F64;
-        wix = wi[0], wiy = wi[1], wiz = wi[2], wox = wo[0], woy = wo[1], woz = wo[2];
-        ln.wi[0] = &wix;
-        ln.wi[1] = &wiy;
-        ln.wi[2] = &wiz;
-        ln.wo[0] = &wox;
-        ln.wo[1] = &woy;
-        ln.wo[2] = &woz;
-        lb = m.beta * 1.1;
-        lp = m.p * 0.95;
-        ln.beta = &lb;
-        ln.p = &lp;
-        assert_ok(ctd_brdf_plan_eval_lanes(pl, &ln, a1, &st, NULL));
-        assert_int_equal(st, CTD_OK);
-        m.beta = lb;
-        m.p = lp;
-        assert_ok(ctd_brdf_eval(&tb, &m, wi, wo, 3, wl, CTD_LOBE_ALL, a2, NULL));
-        for (j = 0; j < 3; j++)
-            assert_close(a1[j], a2[j], 1e-300, 1e-11);
+        /* lanes: own beta and p; own beta beyond the lobe table's range
+         * (clamped); own c; the plan's material.  On plans made with
+         * CTD_PLAN_LANES (odd k) the lanes that keep c read the lobe slice
+         * pre-summed over c, the others the table */
+        for (i = 0; i < NL; i++) {
+            for (j = 0; j < 3; j++) {
+                d[j][i] = wi[j];
+                d[3 + j][i] = wo[j];
+            }
+            lb[i] = m.beta;
+            lp[i] = m.p;
+            lc[i] = m.c;
+        }
+        lb[0] = m.beta * 1.1;
+        lp[0] = m.p * 0.95;
+        lb[1] = 0.2;
+        lc[2] = m.c + 0.1;
+        lanes_vs_eval(&tb, &m, k % 2 ? CTD_PLAN_LANES : 0u, d, lb, lp, lc, lcl);
+        assert_true(lcl[1] & CTD_BRDF_CONV); /* beta beyond the lobe table's range */
         ctd_brdf_plan_free(pl);
     }
     assert_true(differ > 20); /* the lobe table is what was used */
@@ -353,6 +407,112 @@ static void test_brdf(void **state)
     ctd_file_free(cf);
 }
 
+static void spiky_axis(ctd_axis *ax, const char *name, int warp, double wa, size_t n,
+                       const double *nodes, double lo, double hi)
+{
+    memset(ax, 0, sizeof *ax);
+    ax->size = sizeof *ax;
+    ax->name = name;
+    ax->unit = "1";
+    ax->warp = warp;
+    ax->warp_a = wa;
+    ax->n = n;
+    ax->nodes = nodes;
+    ax->clamp_lo = lo;
+    ax->clamp_hi = hi;
+    ax->rel_axis = -1;
+    ax->interp = 3;
+}
+
+/* A lobe table of the shipped layout (every axis cubic; p uniform in -1/p,
+ * beta in ln beta, c in ln(c - 0.9), u in ln(u + 0.5) from 0, q uniform;
+ * nodes beyond the clamp range), nearly flat, with spikes where the
+ * limiter cuts the cubic: along q every 7th node, along c node 2. */
+static ctd_table *spiky_lobe(void)
+{
+    enum { NP = 6, NB = 5, NC = 5, NU = 9, NQ = 48 };
+    static const char *const ch[1] = {CTD__LOBE_CHANNEL};
+    static double nodes[5][NQ];
+    ctd_axis ax[5];
+    ctd_table *t = NULL;
+    double *v;
+    size_t i, n;
+    int k;
+    for (k = 0; k < NP; k++)
+        nodes[0][k] = -1.0 / (-1.0 / 0.7 + k * (1.0 / 0.7 - 1.0 / 2.5) / (NP - 1));
+    nodes[0][0] = 0.7;
+    nodes[0][NP - 1] = 2.5;
+    for (k = 0; k < NB; k++)
+        nodes[1][k] = exp(log(0.03) + k * (log(0.3) - log(0.03)) / (NB - 1));
+    for (k = 0; k < NC; k++)
+        nodes[2][k] = 0.9 + exp(log(1.2 - 0.9) + k * (log(3.5 - 0.9) - log(1.2 - 0.9)) / (NC - 1));
+    for (k = 0; k < NU; k++)
+        nodes[3][k] = exp(log(0.5) + k * 0.4) - 0.5;
+    nodes[3][0] = 0.0;
+    for (k = 0; k < NQ; k++)
+        nodes[4][k] = (double)k / (NQ - 1);
+    spiky_axis(&ax[0], "p", CTD_WARP_RECIPROCAL, 0.0, NP, nodes[0], 0.9, 2.0);
+    spiky_axis(&ax[1], "beta", CTD_WARP_LOG, 0.0, NB, nodes[1], 0.05, 0.2);
+    spiky_axis(&ax[2], "c", CTD_WARP_LOG, -0.9, NC, nodes[2], 1.5, 3.0);
+    spiky_axis(&ax[3], "u", CTD_WARP_LOG, 0.5, NU, nodes[3], 0.0, 8.0);
+    spiky_axis(&ax[4], "q", CTD_WARP_LINEAR, 0.0, NQ, nodes[4], 0.0, 1.0);
+    assert_ok(ctd_table_create(&t, "lobe", CTD_F64, 5, ax, 1, ch));
+    v = ctd_table_values(t);
+    assert_non_null(v);
+    n = ctd_table_value_count(t);
+    for (i = 0; i < n; i++) {
+        size_t iq = i % NQ, ic = i / (NQ * NU) % NC;
+        v[i] = -2.0 + 0.05 * sin(0.37 * (double)i) + (iq % 7 == 3 ? 3.0 : 0.0) +
+               (ic == 2 ? 2.0 : 0.0);
+    }
+    return t;
+}
+
+/* Texture lanes (own beta and p) on spiky_lobe: plans made with
+ * CTD_PLAN_LANES (the slice pre-summed over c, the limiter's range from
+ * its per-position minima and maxima) and without (the table) against
+ * ctd_brdf_eval, 1e-11 relative with the same clamp bits, for plans with c
+ * inside the table and clamped. */
+static void test_lanes_limiter(void **state)
+{
+    const char *dir_env = getenv("CTD_TEST_DIR");
+    char path[1024];
+    ctd_file *cf = ctd_file_new();
+    ctd_table *sp = spiky_lobe();
+    ctd_brdf_tables tb;
+    size_t i;
+    int k;
+    (void)state;
+    snprintf(path, sizeof path, "%s/../tables/ctd-compact.ctd",
+             dir_env && *dir_env ? dir_env : "tests");
+    assert_non_null(cf);
+    assert_ok(ctd_file_read(cf, path));
+    memset(&tb, 0, sizeof tb);
+    tb.size = sizeof tb;
+    tb.g1 = ctd_file_get(cf, "g1");
+    tb.renorm = ctd_file_get(cf, "renorm");
+    tb.conv = ctd_file_get(cf, "conv");
+    tb.lobe = sp;
+    for (k = 0; k < 24; k++) {
+        ctd_material m;
+        double d[6][NL], lb[NL], lp[NL];
+        unsigned lcl[NL];
+        m = lobe_material(1.5, 1.5);
+        if (k % 6 == 5)
+            m.c = 3.2; /* beyond the table's c: clamped */
+        for (i = 0; i < NL; i++) {
+            double ti = 1.3 * rnd(), to = 1.3 * rnd(), ph = 3.1 * rnd();
+            d[0][i] = sin(ti), d[1][i] = 0.0, d[2][i] = cos(ti);
+            d[3][i] = sin(to) * cos(ph), d[4][i] = sin(to) * sin(ph), d[5][i] = cos(to);
+            lb[i] = 0.04 + 0.2 * rnd();
+            lp[i] = 0.8 + 1.4 * rnd();
+        }
+        lanes_vs_eval(&tb, &m, k % 2 ? CTD_PLAN_LANES : 0u, d, lb, lp, NULL, lcl);
+    }
+    ctd_table_free(sp);
+    ctd_file_free(cf);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -362,6 +522,7 @@ int main(void)
         cmocka_unit_test(test_between_vs_certificate),
         cmocka_unit_test(test_lookup_edges),
         cmocka_unit_test(test_brdf),
+        cmocka_unit_test(test_lanes_limiter),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

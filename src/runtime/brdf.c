@@ -761,11 +761,33 @@ typedef struct lslice {
     double lnb;
     ctd__lobe_pbc k;         /* mesh constants at the clamped (p, beta, c) */
     double hk;               /* KH ln(1 + (pi/2)/WH) */
+    /* CTD_PLAN_LANES: the table summed over c's stencil at the plan's c, for
+     * lanes that keep c (lpsum_build): per (p, beta) node, at pv + ip psp +
+     * ib psb, the nu x nq sums, and at the same offsets from plo and phi,
+     * per (u, q) stencil position, the minimum and maximum of the stored
+     * values over (c, u, q)'s stencil: a lane then sums its 4 x 4 (p, beta)
+     * points and takes the limiter's range of the whole stencil from 16
+     * minima and maxima.  pv NULL when not made. */
+    double *pv, *plo, *phi;
+    size_t psp, psb;
+    unsigned pbits;          /* c's clamp bit at the plan's c */
 } lslice;
+
+/* A lane's (p, beta) on a plan's lslice pre-summed over c (lane_prep):
+ * the stencil's weights and offsets into pv, their clamp bits (with c's)
+ * and the mesh constants at the lane's clamped (p, beta) and the plan's c. */
+typedef struct llane {
+    double cw[16];
+    size_t coff[16];
+    int nc;
+    unsigned bits;
+    ctd__lobe_pbc k;
+} llane;
 
 static void lslice_free(lslice *L)
 {
     free(L->v);
+    free(L->pv);
     memset(L, 0, sizeof *L);
 }
 
@@ -873,20 +895,14 @@ HOT_INLINE double lobe_horizon(double th)
     return CTD__LOBE_KH * ctd__flog(1.0 + (HALF_PI - th) * (1.0 / CTD__LOBE_WH));
 }
 
-/* C(theta_h) at u from a lobe slice, h = lobe_horizon(theta_h); u's clamp
- * bit into *bits.  The mesh coordinate is ctd__lobe_q's formula with
- * fastmath's ln(1 + x) (x >= 0: within an ulp of its value, so q within
- * ~1e-16 of ctd_lobe_lookup's and C to rounding). */
-HOT_INLINE double lslice_C(const lslice *L, double u, double th, double h, unsigned *bits)
+/* The mesh coordinate q at (u, theta_h) for mesh constants k, h =
+ * lobe_horizon(theta_h), hk = KH ln(1 + (pi/2)/WH): ctd__lobe_mesh_make and
+ * ctd__lobe_q's formula with fastmath's ln(1 + x) (x >= 0: within an ulp of
+ * its value, so q within ~1e-16 of ctd_lobe_lookup's and C to rounding),
+ * the logarithms of the edge term's two factors taken as one. */
+HOT_INLINE double lobe_mesh_q(const ctd__lobe_pbc *k, double hk, double u, double th, double h)
 {
-    const ctd__lobe_pbc *k = &L->k;
-    sloc su, sq;
-    const double *v;
-    double r = 0.0, s, ws, w2, w, iwe, te1, f, fh, d, e, q, x;
-    int a, b;
-    u = sax_clamp(&L->su, u, bits);
-    /* ctd__lobe_mesh_make and ctd__lobe_q, the logarithms of the edge
-     * term's two factors taken as one */
+    double s, ws, w2, w, iwe, te1, f, fh, d, e, q;
     s = 0.5 / (u > 1e-9 ? u : 1e-9);
     ws = s * 2.0 * k->kc;
     w2 = k->wd2 + ws * ws;
@@ -894,16 +910,51 @@ HOT_INLINE double lslice_C(const lslice *L, double u, double th, double h, unsig
     iwe = 1.0 / sqrt(k->ae2 + s * s);
     te1 = 1.0 + k->te * iwe;
     fh = ctd__flog(1.0 + HALF_PI / w) +
-         CTD__LOBE_KE * ctd__flog((1.0 + (HALF_PI - k->te) * iwe) * te1) + L->hk;
+         CTD__LOBE_KE * ctd__flog((1.0 + (HALF_PI - k->te) * iwe) * te1) + hk;
     d = th - k->te;
     e = 1.0 + fabs(d) * iwe;
-    f = ctd__flog(1.0 + th / w) - h + L->hk +
-        CTD__LOBE_KE * ctd__flog(d >= 0.0 ? e * te1 : te1 / e);
+    f = ctd__flog(1.0 + th / w) - h + hk + CTD__LOBE_KE * ctd__flog(d >= 0.0 ? e * te1 : te1 / e);
     q = f / fh;
-    q = q > 0.0 ? (q < 1.0 ? q : 1.0) : 0.0;
+    return q > 0.0 ? (q < 1.0 ? q : 1.0) : 0.0;
+}
+
+/* The (u, q) stencils of a lobe slice at u (clamped, its bit into *bits)
+ * and theta_h for mesh constants k. */
+HOT_INLINE void lslice_place(const lslice *L, const ctd__lobe_pbc *k, double u, double th,
+                             double h, sloc *su, sloc *sq, unsigned *bits)
+{
+    double q, x;
+    u = sax_clamp(&L->su, u, bits);
+    q = lobe_mesh_q(k, L->hk, u, th, h);
     x = L->su.warp == CTD_WARP_LOG ? ctd__flog(u + L->su.warp_a) : ctd__axis_warp(L->ua, u);
-    sax_place(&L->su, x, &su);
-    sax_place(&L->sq, L->sq.warp == CTD_WARP_LINEAR ? q : ctd__axis_warp(L->qa, q), &sq);
+    sax_place(&L->su, x, su);
+    sax_place(&L->sq, L->sq.warp == CTD_WARP_LINEAR ? q : ctd__axis_warp(L->qa, q), sq);
+}
+
+/* C from the sum r of a lobe stencil limited to [lo, hi] (tables with a
+ * cubic axis), lnb = -ln(N(p)/beta^2). */
+HOT_INLINE double lobe_finish(int limit, double r, double lo, double hi, double lnb)
+{
+    if (limit) {
+        if (!(r >= lo))
+            r = lo;
+        if (r > hi)
+            r = hi;
+    }
+    r = ctd__fexp(r + lnb);
+    return fin(r) ? r : 0.0;
+}
+
+/* C(theta_h) at u from a lobe slice, h = lobe_horizon(theta_h); u's clamp
+ * bit into *bits. */
+HOT_INLINE double lslice_C(const lslice *L, double u, double th, double h, unsigned *bits)
+{
+    sloc su, sq;
+    const double *v;
+    double r = 0.0;
+    size_t at;
+    int a, b;
+    lslice_place(L, &L->k, u, th, h, &su, &sq, bits);
     v = L->v + su.j0 * L->nq + sq.j0;
     for (a = 0; a < su.m; a++) {
         double ra = 0.0;
@@ -911,15 +962,39 @@ HOT_INLINE double lslice_C(const lslice *L, double u, double th, double h, unsig
             ra += sq.wt[b] * v[(size_t)a * L->nq + (size_t)b];
         r += su.wt[a] * ra;
     }
-    if (L->limit) {
-        size_t at = su.j0 * (L->nq - L->mq + 1) + sq.j0;
-        if (!(r >= L->lo[at]))
-            r = L->lo[at];
-        if (r > L->hi[at])
-            r = L->hi[at];
+    at = su.j0 * (L->nq - L->mq + 1) + sq.j0;
+    return lobe_finish(L->limit, r, L->limit ? L->lo[at] : 0.0, L->limit ? L->hi[at] : 0.0,
+                       L->lnb);
+}
+
+/* C(theta_h) at u for a lane's (p, beta) f on a lobe slice pre-summed over
+ * c, lnb = -ln(N(p)/beta^2) of the lane; u's clamp bit into *bits (the
+ * fixed axes' are f->bits).  The value and limiter of lobe_sum, the sums in
+ * another order. */
+HOT_INLINE double llane_C(const lslice *L, const llane *f, double lnb, double u, double th,
+                          double h, unsigned *bits)
+{
+    sloc su, sq;
+    double r = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL, acc[16] = {0.0};
+    size_t base, nq = L->nq;
+    int a, b, j;
+    lslice_place(L, &f->k, u, th, h, &su, &sq, bits);
+    base = su.j0 * nq + sq.j0;
+    /* 4 x 4 (u, q) stencils (lpsum_build): the (p, beta) points' weights on
+     * each node first (rows of 4 contiguous values), then (u, q)'s */
+    for (j = 0; j < f->nc; j++) {
+        const size_t o = f->coff[j] + base;
+        const double *v = L->pv + o, wj = f->cw[j];
+        for (a = 0; a < 4; a++)
+            for (b = 0; b < 4; b++)
+                acc[4 * a + b] += wj * v[(size_t)a * nq + (size_t)b];
+        lo = L->plo[o] < lo ? L->plo[o] : lo;
+        hi = L->phi[o] > hi ? L->phi[o] : hi;
     }
-    r = ctd__fexp(r + L->lnb);
-    return fin(r) ? r : 0.0;
+    for (a = 0; a < 4; a++)
+        r += su.wt[a] * (sq.wt[0] * acc[4 * a] + sq.wt[1] * acc[4 * a + 1] +
+                         sq.wt[2] * acc[4 * a + 2] + sq.wt[3] * acc[4 * a + 3]);
+    return lobe_finish(L->limit, r, lo, hi, lnb);
 }
 
 /* ---- per-call / per-plan state ------------------------------------------------ */
@@ -952,6 +1027,10 @@ typedef struct prep {
     const slice *rns; /* nw slices                                      */
     const slice *cvs;
     const struct lslice *lbs; /* plans: table "lobe" at (p, beta, c), or NULL */
+    /* lanes that keep the plan's c but not its (p, beta): their stencil on
+     * the plan's lobe slice pre-summed over c (lbp), or NULL */
+    const struct lslice *lbp;
+    const struct llane *lbx;
     /* Lanes (ctd_brdf_plan_eval_lanes) whose p (g1), or p, beta, c (conv)
      * differ from the plan's: the table at the lane's fixed coordinates
      * along the plan's slice axis, or NULL */
@@ -1036,7 +1115,8 @@ static int prepare(prep *s, const ctd_brdf_tables *tables, const ctd_material *m
     if ((rc = load_tables(tables, &s->t, s->need_g, s->need_t, s->need_conv)) != CTD_OK)
         return rc;
     s->g1s = s->rns = s->cvs = NULL;
-    s->lbs = NULL;
+    s->lbs = s->lbp = NULL;
+    s->lbx = NULL;
     s->g1x = s->cvx = s->rnx = NULL;
     s->g1_fused = s->rn_sq = s->fast = s->cv_lin2 = s->cv_cub2 = s->cv_ln = 0;
     s->rn_pos = 0;
@@ -1094,6 +1174,24 @@ typedef struct psum {
 /* Larger pre-summed arrays are not made (the lanes then read the table). */
 #define PSUM_MAX_BYTES ((size_t)32 << 20)
 
+/* The sum of the stored values at v + coff[j] weighted by cw[j], j < nc,
+ * and their minimum and maximum (values float32 when F32). */
+HOT_INLINE double stencil_sum(const void *values, size_t v, const double *cw, const size_t *coff,
+                              int nc, double *lo, double *hi, const int F32)
+{
+    double sum = 0.0, mn = HUGE_VAL, mx = -HUGE_VAL;
+    int j;
+    for (j = 0; j < nc; j++) {
+        double y = ctd__ld(values, v + coff[j], F32);
+        sum += cw[j] * y;
+        mn = y < mn ? y : mn;
+        mx = y > mx ? y : mx;
+    }
+    *lo = mn;
+    *hi = mx;
+    return sum;
+}
+
 /* One point's runs of a psum (psum_build): node k of sd, channel c of the
  * table's values from tb, pc's stencil (cw, coff, nc), values float32 when
  * F32 (a constant after inlining, as nc for a cubic pc). */
@@ -1103,20 +1201,12 @@ HOT_INLINE void psum_point(const ctd_table *t, size_t tb, int sd, const int *ch,
 {
     const size_t ns = t->axes[sd].n, ks = t->stride[sd];
     size_t k;
-    int c, j;
+    int c;
     for (k = 0; k < ns; k++)
         for (c = 0; c < nch; c++) {
-            const size_t v = tb + k * ks + (size_t)ch[c], at = k * (size_t)nch + (size_t)c;
-            double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
-            for (j = 0; j < nc; j++) {
-                double y = ctd__ld(t->values, v + coff[j], F32);
-                sum += cw[j] * y;
-                lo = y < lo ? y : lo;
-                hi = y > hi ? y : hi;
-            }
-            dst[at] = sum;
-            dst[moff + at] = lo;
-            dst[2 * moff + at] = hi;
+            const size_t at = k * (size_t)nch + (size_t)c;
+            dst[at] = stencil_sum(t->values, tb + k * ks + (size_t)ch[c], cw, coff, nc,
+                                  &dst[moff + at], &dst[2 * moff + at], F32);
         }
 }
 
@@ -1187,6 +1277,118 @@ static void psum_free(psum *ps)
     free(ps->a);
     ps->a = NULL;
     ps->bytes = 0;
+}
+
+/* One (p, beta) node's runs of an lslice's pre-summed arrays (lpsum_build):
+ * the table's values from tb (channel included), c's stencil (cw, coff,
+ * nc); mn, mx scratch of nu nq. */
+HOT_INLINE void lpsum_node(const ctd_table *t, size_t tb, const double *cw, const size_t *coff,
+                           int nc, const lslice *L, size_t at, double *mn, double *mx,
+                           const int F32)
+{
+    const size_t nu = L->nu, nq = L->nq, s3 = t->stride[3], s4 = t->stride[4];
+    size_t iu, iq, a;
+    for (iu = 0; iu < nu; iu++)
+        for (iq = 0; iq < nq; iq++)
+            L->pv[at + iu * nq + iq] = stencil_sum(t->values, tb + iu * s3 + iq * s4, cw, coff,
+                                                   nc, &mn[iu * nq + iq], &mx[iu * nq + iq], F32);
+    /* the range over each (u, q) stencil position: along q, then along u */
+    for (iu = 0; iu < nu; iu++)
+        for (iq = 0; iq + L->mq <= nq; iq++) {
+            double lo = mn[iu * nq + iq], hi = mx[iu * nq + iq];
+            for (a = 1; a < L->mq; a++) {
+                lo = mn[iu * nq + iq + a] < lo ? mn[iu * nq + iq + a] : lo;
+                hi = mx[iu * nq + iq + a] > hi ? mx[iu * nq + iq + a] : hi;
+            }
+            mn[iu * nq + iq] = lo;
+            mx[iu * nq + iq] = hi;
+        }
+    for (iu = 0; iu + L->mu <= nu; iu++)
+        for (iq = 0; iq + L->mq <= nq; iq++) {
+            double lo = mn[iu * nq + iq], hi = mx[iu * nq + iq];
+            for (a = 1; a < L->mu; a++) {
+                lo = mn[(iu + a) * nq + iq] < lo ? mn[(iu + a) * nq + iq] : lo;
+                hi = mx[(iu + a) * nq + iq] > hi ? mx[(iu + a) * nq + iq] : hi;
+            }
+            L->plo[at + iu * nq + iq] = lo;
+            L->phi[at + iu * nq + iq] = hi;
+        }
+}
+
+/* The lobe slice's arrays pre-summed over c at the plan's c (CTD_PLAN_LANES;
+ * lslice's pv): CTD_E_UNSUPPORTED above PSUM_MAX_BYTES, for u or q not
+ * cubic (4-point stencils: the shipped tables') or for a layout
+ * fixed_stencils does not take (the lanes then read the table),
+ * CTD_E_NOMEM. */
+static int lpsum_build(lslice *L, const ctd_table *t, double c)
+{
+    size_t coff[MAX_COMBOS], n, ip, ib, np = t->axes[0].n, nb = t->axes[1].n;
+    double cw[MAX_COMBOS], x[5], *mn;
+    int nc, rc, ch = ctd_table_channel_index(t, CTD__LOBE_CHANNEL);
+    x[0] = x[1] = x[3] = x[4] = 0.0;
+    x[2] = c;
+    if ((rc = fixed_stencils(t, 3, 1u << 0 | 1u << 1 | 1u << 4, t->stride, x, cw, coff, &nc,
+                             &L->pbits)) != CTD_OK)
+        return rc;
+    L->psb = L->nu * L->nq;
+    L->psp = nb * L->psb;
+    if (L->mu != 4 || L->mq != 4 || np * nb > PSUM_MAX_BYTES / (3 * sizeof(double)) / L->psb)
+        return CTD_E_UNSUPPORTED;
+    n = np * L->psp;
+    L->pv = malloc(sizeof(double) * 3 * n);
+    mn = malloc(sizeof(double) * 2 * L->psb);
+    if (L->pv == NULL || mn == NULL) {
+        free(mn);
+        free(L->pv);
+        L->pv = NULL;
+        return CTD_E_NOMEM;
+    }
+    L->plo = L->pv + n;
+    L->phi = L->plo + n;
+    for (ip = 0; ip < np; ip++)
+        for (ib = 0; ib < nb; ib++) {
+            size_t tb = ip * t->stride[0] + ib * t->stride[1] + (size_t)ch,
+                   at = ip * L->psp + ib * L->psb;
+            if (t->vf32 && nc == 4)
+                lpsum_node(t, tb, cw, coff, 4, L, at, mn, mn + L->psb, 1);
+            else if (t->vf32)
+                lpsum_node(t, tb, cw, coff, nc, L, at, mn, mn + L->psb, 1);
+            else
+                lpsum_node(t, tb, cw, coff, nc, L, at, mn, mn + L->psb, 0);
+        }
+    free(mn);
+    return CTD_OK;
+}
+
+/* A lane's llane at (p, beta) on L (its pv made); CTD_E_UNSUPPORTED as
+ * fixed_stencils. */
+static int llane_build(llane *f, const lslice *L, const ctd_table *t, double p, double beta,
+                       double c)
+{
+    size_t st[5];
+    double x[5];
+    int d, rc;
+    st[0] = L->psp;
+    st[1] = L->psb;
+    st[2] = 0;
+    st[3] = L->nq;
+    st[4] = 1;
+    x[0] = p;
+    x[1] = beta;
+    x[2] = c;
+    x[3] = x[4] = 0.0;
+    if ((rc = fixed_stencils(t, 3, 1u << 2 | 1u << 4, st, x, f->cw, f->coff, &f->nc, &f->bits)) !=
+        CTD_OK)
+        return rc;
+    if (f->nc > 16)
+        return CTD_E_UNSUPPORTED;
+    f->bits |= L->pbits;
+    for (d = 0; d < 3; d++) {
+        const ctd__axis_impl *ax = &t->axes[d];
+        x[d] = !(x[d] >= ax->clamp_lo) ? ax->clamp_lo : x[d] > ax->clamp_hi ? ax->clamp_hi : x[d];
+    }
+    ctd__lobe_pbc_make(&f->k, x[0], x[1], x[2]);
+    return CTD_OK;
 }
 
 /* A table at a lane's fixed coordinates along the free axis of one of the
@@ -2081,14 +2283,19 @@ HOT_INLINE int model(const prep *s, const double *wi, const double *wo, double *
             if (s->t.lobe != NULL) {
                 /* table "lobe": C itself at (u, theta_h) */
                 double th = near ? atan2(sqrt(hxy2), hz) : atan2(sqrt(sh2), ch);
-                double hh = slices ? lobe_horizon(th) : 0.0;
+                double hh = s->lbs != NULL || s->lbx != NULL ? lobe_horizon(th) : 0.0;
                 for (q = 0; q < nb; q++) {
                     C[q] = 0.0;
                     if (!dv[q])
                         continue;
-                    if (slices) {
+                    if (s->lbs != NULL) {
                         unsigned lb = s->lbs->fixed_bits;
                         C[q] = lslice_C(s->lbs, w[q].B * cd, th, hh, &lb);
+                        if (lb != 0)
+                            cl |= CTD_BRDF_CONV;
+                    } else if (s->lbx != NULL) {
+                        unsigned lb = s->lbx->bits;
+                        C[q] = llane_C(s->lbp, s->lbx, -s->ln_norm, w[q].B * cd, th, hh, &lb);
                         if (lb != 0)
                             cl |= CTD_BRDF_CONV;
                     } else if ((rc = lobe_of(s, w[q].B * cd, th, &C[q], &cl)) != CTD_OK) {
@@ -2213,7 +2420,7 @@ static void choose_paths(prep *s)
               (s->g1s != NULL || s->g1x != NULL) &&
               (!s->need_t || (s->rns != NULL && s->t.renorm != NULL)) &&
               (!s->need_conv || ((s->cvs != NULL || s->cvx != NULL) && s->t.conv != NULL)) &&
-              (!s->need_conv || s->t.lobe == NULL || s->lbs != NULL);
+              (!s->need_conv || s->t.lobe == NULL || s->lbs != NULL || s->lbx != NULL);
     s->quick = s->fast && s->g1_fused && (!s->need_t || (s->rn_sq && s->rns[0].ax.n >= 2)) &&
                        (!s->need_conv ||
                         (s->t.lobe != NULL ? s->lbs != NULL : s->cv_lin2 || s->cv_cub2)) &&
@@ -2551,7 +2758,10 @@ int ctd__brdf_plan_make(ctd_brdf_plan **out, const ctd_brdf_tables *tables,
         rc = lslice_build(&p->lbs, s->t.lobe, s->m.p, s->m.beta, s->m.c, s->ln_norm);
         if (rc == CTD_E_NOMEM)
             goto fail;
-        if (rc == CTD_OK)
+        if (rc == CTD_OK && (lobes & CTD_PLAN_LANES) &&
+            (rc = lpsum_build(&p->lbs, s->t.lobe, s->m.c)) == CTD_E_NOMEM)
+            goto fail;
+        if (rc == CTD_OK || p->lbs.v != NULL)
             s->lbs = &p->lbs;
         else
             lslice_free(&p->lbs);
@@ -2603,6 +2813,8 @@ typedef struct lane_cache {
     double p, ln_n, dx_cut;
     double g1_p, cv_p, cv_beta, cv_c; /* where g1x, cvx were built (NaN: not) */
     lfix g1x, cvx;
+    double lb_p, lb_beta;             /* where lbx was built (NaN: not) */
+    llane lbx;
     double rn_B[LANE_WC];             /* where rnx[j] was built (NaN: not) */
     lfix rnx[LANE_WC];
 } lane_cache;
@@ -2671,6 +2883,8 @@ static int lane_prep(prep *s, const ctd_brdf_plan *plan, const ctd_material *m,
     s->rns = same_bl && same_c ? P->rns : NULL;
     s->cvs = same_p && same_beta && same_c ? P->cvs : NULL;
     s->lbs = same_p && same_beta && same_c ? P->lbs : NULL;
+    s->lbp = NULL;
+    s->lbx = NULL;
     s->cv_lin2 = s->cvs != NULL && P->cv_lin2;
     s->cv_cub2 = s->cvs != NULL && P->cv_cub2;
     s->cv_ln = s->cv_cub2 && P->cv_ln;
@@ -2710,6 +2924,21 @@ static int lane_prep(prep *s, const ctd_brdf_plan *plan, const ctd_material *m,
             }
             if (cache->cv_p == m->p && cache->cv_beta == m->beta && cache->cv_c == m->c)
                 s->cvx = &cache->cvx;
+        }
+        if (s->lbs == NULL && P->lbs != NULL && P->lbs->pv != NULL && same_c && s->need_conv) {
+            /* the lobe at the plan's c: the lobe slice pre-summed over c */
+            if (cache->lb_p != m->p || cache->lb_beta != m->beta) {
+                if (llane_build(&cache->lbx, P->lbs, s->t.lobe, m->p, m->beta, m->c) == CTD_OK) {
+                    cache->lb_p = m->p;
+                    cache->lb_beta = m->beta;
+                } else {
+                    cache->lb_p = NAN;
+                }
+            }
+            if (cache->lb_p == m->p && cache->lb_beta == m->beta) {
+                s->lbp = P->lbs;
+                s->lbx = &cache->lbx;
+            }
         }
         if (s->rns == NULL && P->rns != NULL && s->need_t && same_c && plan->rnp.a != NULL &&
             nw <= LANE_WC) {
@@ -2815,6 +3044,7 @@ HOT_INLINE int eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *lanes
     P = &plan->s;
     s = *P;
     cache.p = cache.g1_p = cache.cv_p = cache.cv_beta = cache.cv_c = NAN;
+    cache.lb_p = cache.lb_beta = NAN;
     for (j = 0; j < LANE_WC; j++)
         cache.rn_B[j] = NAN;
     cache.ln_n = cache.dx_cut = 0.0;
