@@ -69,7 +69,7 @@ static void test_mesh(void **state)
 }
 
 /* A small lobe table: p 4 nodes (+ pads), beta and c 2, u 4 (+ pads), q 48. */
-static ctd_table *small_lobe(int threads)
+static ctd_table *small_lobe(int threads, int dtype)
 {
     static const char *const names[4] = {"p", "beta", "c", "u"};
     static const double lo[4] = {0.9, 0.06, 1.8, 0.5}, hi[4] = {1.6, 0.12, 2.6, 6.0};
@@ -88,6 +88,7 @@ static ctd_table *small_lobe(int threads)
     ctd_gen_opts_init(&o);
     o.range = "compact";
     o.threads = threads;
+    o.dtype = dtype;
     o.n_overrides = 4;
     o.overrides = ov;
     assert_ok(ctd_generate("lobe", &o, &t));
@@ -99,7 +100,7 @@ static ctd_table *lobe_tab;
 static int setup(void **state)
 {
     (void)state;
-    lobe_tab = small_lobe(0);
+    lobe_tab = small_lobe(0, CTD_F64);
     return lobe_tab == NULL;
 }
 
@@ -113,7 +114,7 @@ static int teardown(void **state)
 /* Threads do not change the bytes; the layout and metadata. */
 static void test_generate(void **state)
 {
-    ctd_table *t1 = small_lobe(1), *t = lobe_tab;
+    ctd_table *t1 = small_lobe(1, CTD_F64), *t = lobe_tab;
     ctd_axis ax = {0};
     (void)state;
     assert_int_equal(ctd_table_rank(t), 5);
@@ -218,6 +219,48 @@ static void test_between_vs_certificate(void **state)
         }
     }
     assert_true(worst <= 1.5 * cmax + 1e-6);
+}
+
+/* ctd_lobe_lookup (the table's cubic rule written out, rows of 4 float32
+ * q values read in place) against the general rank-5 ctd_table_eval at the
+ * same mesh coordinate, float64 and float32 tables, at random points inside
+ * and beyond the axes (clamped): 1e-12 relative. */
+static void test_lookup_vs_table_eval(void **state)
+{
+    ctd_table *tabs[2];
+    int it, k, d;
+    (void)state;
+    tabs[0] = lobe_tab;
+    tabs[1] = small_lobe(0, CTD_F32);
+    for (it = 0; it < 2; it++) {
+        const ctd_table *t = tabs[it];
+        for (k = 0; k < 400; k++) {
+            double x[5], v, lo[4], hi[4], tv;
+            unsigned cl, tcl = 0;
+            double th = HALF_PI * rnd();
+            for (d = 0; d < 4; d++) {
+                ctd_axis a = {0};
+                assert_ok(ctd_table_axis(t, d, &a));
+                lo[d] = a.clamp_lo;
+                hi[d] = a.clamp_hi;
+                /* 10% of the points beyond each end */
+                x[d] = lo[d] + (hi[d] - lo[d]) * (1.2 * rnd() - 0.1);
+            }
+            if (x[3] < 0.0)
+                x[3] = 0.0;
+            assert_ok(ctd_lobe_lookup(t, x[0], x[1], x[2], x[3], th, &v, &cl));
+            for (d = 0; d < 4; d++) {
+                unsigned bit = x[d] < lo[d] || x[d] > hi[d] ? 1u << d : 0u;
+                assert_int_equal(cl & (1u << d), bit);
+                x[d] = x[d] < lo[d] ? lo[d] : x[d] > hi[d] ? hi[d] : x[d];
+            }
+            assert_ok(ctd_lobe_q(x[0], x[1], x[2], x[3], th, &x[4]));
+            assert_ok(ctd_table_eval(t, x, &tv, &tcl));
+            assert_int_equal(tcl, 0u);
+            assert_close(v, exp(tv), 1e-300, 1e-12);
+        }
+    }
+    ctd_table_free(tabs[1]);
 }
 
 /* Clamping, NaN, bad tables. */
@@ -520,6 +563,7 @@ int main(void)
         cmocka_unit_test(test_generate),
         cmocka_unit_test(test_nodes_vs_direct),
         cmocka_unit_test(test_between_vs_certificate),
+        cmocka_unit_test(test_lookup_vs_table_eval),
         cmocka_unit_test(test_lookup_edges),
         cmocka_unit_test(test_brdf),
         cmocka_unit_test(test_lanes_limiter),

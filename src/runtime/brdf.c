@@ -969,8 +969,8 @@ HOT_INLINE double lslice_C(const lslice *L, double u, double th, double h, unsig
 
 /* C(theta_h) at u for a lane's (p, beta) f on a lobe slice pre-summed over
  * c, lnb = -ln(N(p)/beta^2) of the lane; u's clamp bit into *bits (the
- * fixed axes' are f->bits).  The value and limiter of lobe_sum, the sums in
- * another order. */
+ * fixed axes' are f->bits).  The value and limiter of ctd__lobe_eval
+ * (runtime/lobe.c), the sums in another order. */
 HOT_INLINE double llane_C(const lslice *L, const llane *f, double lnb, double u, double th,
                           double h, unsigned *bits)
 {
@@ -1822,98 +1822,6 @@ have_r:
     return CTD_OK;
 }
 
-/* The lobe table's value at (p, beta, c, u, theta_h) as ctd_lobe_lookup
- * takes it (the same to rounding: the stencil sums in another order): the
- * fixed axes' 64-point stencil (fixed_stencils), then the (u, q) stencil,
- * limited to the range of the stored values over all of it; *bits gets the
- * clamp bits of p, beta, c (0-2) and u (3).  CTD_E_UNSUPPORTED for a layout
- * fixed_stencils does not take (then the typed lookup). */
-static int lobe_sum(const ctd_table *t, double p, double beta, double c, double u, double th,
-                    double *v, unsigned *bits)
-{
-    size_t coff[MAX_COMBOS];
-    double cw[MAX_COMBOS], x[5], r = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
-    ctd__stencil su, sq;
-    ctd__lobe_pbc k;
-    ctd__lobe_mesh m;
-    int nc, j, d, rc, ch = ctd_table_channel_index(t, CTD__LOBE_CHANNEL);
-    const ctd__axis_impl *ua = &t->axes[3];
-    x[0] = p;
-    x[1] = beta;
-    x[2] = c;
-    x[3] = x[4] = 0.0;
-    if (ch < 0 || ctd_table_encoding(t, ch) != CTD_ENC_IDENTITY || t->axes[3].rel_n > 0 ||
-        t->axes[4].rel_n > 0)
-        return CTD_E_UNSUPPORTED;
-    if ((rc = fixed_stencils(t, 3, 1u << 4, t->stride, x, cw, coff, &nc, bits)) != CTD_OK)
-        return rc;
-    for (d = 0; d < 3; d++) {
-        const ctd__axis_impl *ax = &t->axes[d];
-        x[d] = !(x[d] >= ax->clamp_lo) ? ax->clamp_lo : x[d] > ax->clamp_hi ? ax->clamp_hi : x[d];
-    }
-    if (!(u >= ua->clamp_lo)) {
-        u = ua->clamp_lo;
-        *bits |= 1u << 3;
-    } else if (u > ua->clamp_hi) {
-        u = ua->clamp_hi;
-        *bits |= 1u << 3;
-    }
-    ctd__lobe_pbc_make(&k, x[0], x[1], x[2]);
-    ctd__lobe_mesh_make(&m, &k, u);
-    ctd__axis_stencil_inline(ua, u, &su);
-    ctd__axis_stencil_inline(&t->axes[4], ctd__lobe_q(&m, th), &sq);
-    {
-        /* per fixed-stencil point, the 4 x 4 (u, q) values: q is the last
-         * axis, so each row of 4 is contiguous */
-        double acc[16] = {0.0}, vlo[4], vhi[4];
-        size_t base = su.j0 * t->stride[3] + sq.j0 * t->stride[4] + (size_t)ch;
-        const int mu = su.m, mq = sq.m, f32 = t->vf32 != 0;
-        int a, b;
-        for (b = 0; b < 4; b++) {
-            vlo[b] = HUGE_VAL;
-            vhi[b] = -HUGE_VAL;
-        }
-        for (j = 0; j < nc; j++) {
-            size_t o = coff[j] + base;
-            double wj = cw[j];
-            for (a = 0; a < mu; a++, o += t->stride[3]) {
-                double *ac = acc + 4 * a;
-                if (f32 && mq == 4 && t->stride[4] == 1) {
-                    const float *fv = (const float *)t->values + o;
-                    for (b = 0; b < 4; b++) {
-                        double y = (double)fv[b];
-                        ac[b] += wj * y;
-                        vlo[b] = y < vlo[b] ? y : vlo[b];
-                        vhi[b] = y > vhi[b] ? y : vhi[b];
-                    }
-                } else {
-                    for (b = 0; b < mq; b++) {
-                        double y = ctd__value(t, o + (size_t)b * t->stride[4]);
-                        ac[b] += wj * y;
-                        vlo[b] = y < vlo[b] ? y : vlo[b];
-                        vhi[b] = y > vhi[b] ? y : vhi[b];
-                    }
-                }
-            }
-        }
-        for (a = 0; a < mu; a++)
-            for (b = 0; b < mq; b++)
-                r += su.wt[a] * sq.wt[b] * acc[4 * a + b];
-        for (b = 0; b < 4; b++) {
-            lo = vlo[b] < lo ? vlo[b] : lo;
-            hi = vhi[b] > hi ? vhi[b] : hi;
-        }
-    }
-    if (t->any_cubic) {
-        if (!(r >= lo))
-            r = lo;
-        if (r > hi)
-            r = hi;
-    }
-    *v = exp(r);
-    return CTD_OK;
-}
-
 /* C(theta_h) at u from table "lobe" (C = the table's normalised lobe /
  * (N(p)/beta^2)); under CTD_FALLBACK_DIRECT a lookup that clamps is answered
  * by the direct convolution. */
@@ -1921,9 +1829,7 @@ static int lobe_of(const prep *s, double u, double th, double *C, unsigned *cl)
 {
     unsigned bits = 0;
     double v;
-    int rc = lobe_sum(s->t.lobe, s->m.p, s->m.beta, s->m.c, u, th, &v, &bits);
-    if (rc == CTD_E_UNSUPPORTED)
-        rc = ctd_lobe_lookup(s->t.lobe, s->m.p, s->m.beta, s->m.c, u, th, &v, &bits);
+    int rc = ctd__lobe_eval(s->t.lobe, s->m.p, s->m.beta, s->m.c, u, th, &v, &bits);
     if (rc == CTD_OK && bits != 0 && (s->t.flags & CTD_FALLBACK_DIRECT))
         rc = s->t.direct->conv_direct(th, s->m.p, s->m.beta, s->m.c, u, C);
     else

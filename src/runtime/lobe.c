@@ -85,15 +85,136 @@ int ctd__lobe_table_ok(const ctd_table *t)
            ctd_table_channel_index(t, CTD__LOBE_CHANNEL) >= 0;
 }
 
+/* The table's cubic rule written out for the lobe table's layout (channel
+ * identity-encoded, no relative axis): the (p, beta, c) stencil's up to 64
+ * points times the 4 x 4 (u, q) nodes, q the last axis so that each row of
+ * 4 q values is contiguous, limited to the range of the stored values over
+ * the whole stencil (tables with a cubic axis, spec 7.2).  The value of
+ * ctd_table_eval, the sums in another order.  x: p, beta, c, u clamped. */
+static double lobe_rule(const ctd_table *t, int ch, const double *x, double q, const int F32)
+{
+    ctd__stencil st[5];
+    double cw[64], acc[16] = {0.0}, vlo = HUGE_VAL, vhi = -HUGE_VAL, r = 0.0;
+    size_t coff[64], base;
+    const size_t s3 = t->stride[3], s4 = t->stride[4];
+    int n = 0, a, b, e, d;
+    for (d = 0; d < 4; d++)
+        ctd__axis_stencil_inline(&t->axes[d], x[d], &st[d]);
+    ctd__axis_stencil_inline(&t->axes[4], q, &st[4]);
+    for (a = 0; a < st[0].m; a++)
+        for (b = 0; b < st[1].m; b++)
+            for (e = 0; e < st[2].m; e++) {
+                cw[n] = st[0].wt[a] * st[1].wt[b] * st[2].wt[e];
+                coff[n] = (st[0].j0 + (size_t)a) * t->stride[0] +
+                          (st[1].j0 + (size_t)b) * t->stride[1] +
+                          (st[2].j0 + (size_t)e) * t->stride[2];
+                n++;
+            }
+    base = st[3].j0 * s3 + st[4].j0 * s4 + (size_t)ch;
+    {
+        /* per (p, beta, c) point the 4 x 4 (u, q) values, each row of 4
+         * contiguous in the shipped tables' layout */
+        double lo4[4], hi4[4];
+        const int mu = st[3].m, mq = st[4].m, row4 = F32 && mq == 4 && s4 == 1;
+        for (b = 0; b < 4; b++) {
+            lo4[b] = HUGE_VAL;
+            hi4[b] = -HUGE_VAL;
+        }
+        for (d = 0; d < n; d++) {
+            size_t o = coff[d] + base;
+            const double wj = cw[d];
+            for (a = 0; a < mu; a++, o += s3) {
+                double *ac = acc + 4 * a;
+                if (row4) {
+                    const float *fv = (const float *)t->values + o;
+                    for (b = 0; b < 4; b++) {
+                        double y = (double)fv[b];
+                        ac[b] += wj * y;
+                        lo4[b] = y < lo4[b] ? y : lo4[b];
+                        hi4[b] = y > hi4[b] ? y : hi4[b];
+                    }
+                } else {
+                    for (b = 0; b < mq; b++) {
+                        double y = ctd__ld(t->values, o + (size_t)b * s4, F32);
+                        ac[b] += wj * y;
+                        lo4[b] = y < lo4[b] ? y : lo4[b];
+                        hi4[b] = y > hi4[b] ? y : hi4[b];
+                    }
+                }
+            }
+        }
+        for (b = 0; b < 4; b++) {
+            vlo = lo4[b] < vlo ? lo4[b] : vlo;
+            vhi = hi4[b] > vhi ? hi4[b] : vhi;
+        }
+    }
+    for (a = 0; a < st[3].m; a++)
+        for (b = 0; b < st[4].m; b++)
+            r += st[3].wt[a] * st[4].wt[b] * acc[4 * a + b];
+    if (t->any_cubic) {
+        if (!(r >= vlo))
+            r = vlo;
+        if (r > vhi)
+            r = vhi;
+    }
+    return r;
+}
+
+int ctd__lobe_eval(const ctd_table *t, double p, double beta, double c, double u, double theta_h,
+                   double *out, unsigned *bits)
+{
+    double x[5], r;
+    ctd__lobe_pbc k;
+    ctd__lobe_mesh m;
+    int d, rc = CTD_OK, ch = ctd_table_channel_index(t, CTD__LOBE_CHANNEL), plain;
+    x[0] = p;
+    x[1] = beta;
+    x[2] = c;
+    x[3] = u;
+    *bits = 0;
+    /* the mesh is that of the clamped point, as the values are */
+    for (d = 0; d < 4; d++) {
+        const ctd__axis_impl *a = &t->axes[d];
+        if (!(x[d] >= a->clamp_lo)) {
+            x[d] = a->clamp_lo;
+            *bits |= 1u << d;
+        } else if (x[d] > a->clamp_hi) {
+            x[d] = a->clamp_hi;
+            *bits |= 1u << d;
+        }
+    }
+    if (!(theta_h >= 0.0)) {
+        theta_h = 0.0;
+        *bits |= 1u << 4;
+    } else if (theta_h > HALF_PI) {
+        theta_h = HALF_PI;
+        *bits |= 1u << 4;
+    }
+    ctd__lobe_pbc_make(&k, x[0], x[1], x[2]);
+    ctd__lobe_mesh_make(&m, &k, x[3]);
+    x[4] = ctd__lobe_q(&m, theta_h);
+    plain = ctd_table_encoding(t, ch) == CTD_ENC_IDENTITY;
+    for (d = 0; d < 5; d++)
+        plain &= t->axes[d].rel_n == 0;
+    if (plain) {
+        r = t->vf32 ? lobe_rule(t, ch, x, x[4], 1) : lobe_rule(t, ch, x, x[4], 0);
+    } else {
+        double v[CTD_MAX_CHANNELS];
+        unsigned tb = 0;
+        rc = ctd_table_eval(t, x, v, &tb);
+        r = rc == CTD_OK ? v[ch] : -HUGE_VAL;
+        *bits |= tb;
+    }
+    r = exp(r);
+    *out = isfinite(r) ? r : 0.0;
+    return rc;
+}
+
 int ctd_lobe_lookup(const ctd_table *lobe, double p, double beta, double c, double u,
                     double theta_h, double *out, unsigned *clamped)
 {
-    double x[5], v[CTD_MAX_CHANNELS];
-    unsigned bits = 0, tb = 0;
-    ctd__lobe_pbc k;
-    ctd__lobe_mesh m;
-    int d, rc;
-
+    unsigned bits = 0;
+    int rc;
     if (clamped != NULL)
         *clamped = 0;
     if (out == NULL)
@@ -103,37 +224,8 @@ int ctd_lobe_lookup(const ctd_table *lobe, double p, double beta, double c, doub
         return lobe == NULL || strcmp(lobe->id, "lobe") != 0 || lobe->rank != 5
                    ? CTD_E_INVAL
                    : CTD_E_NOTFOUND;
-    x[0] = p;
-    x[1] = beta;
-    x[2] = c;
-    x[3] = u;
-    /* the mesh is that of the clamped point, as the values are */
-    for (d = 0; d < 4; d++) {
-        const ctd__axis_impl *a = &lobe->axes[d];
-        if (!(x[d] >= a->clamp_lo)) {
-            x[d] = a->clamp_lo;
-            bits |= 1u << d;
-        } else if (x[d] > a->clamp_hi) {
-            x[d] = a->clamp_hi;
-            bits |= 1u << d;
-        }
-    }
-    if (!(theta_h >= 0.0)) {
-        theta_h = 0.0;
-        bits |= 1u << 4;
-    } else if (theta_h > HALF_PI) {
-        theta_h = HALF_PI;
-        bits |= 1u << 4;
-    }
-    ctd__lobe_pbc_make(&k, x[0], x[1], x[2]);
-    ctd__lobe_mesh_make(&m, &k, x[3]);
-    x[4] = ctd__lobe_q(&m, theta_h);
-    rc = ctd_table_eval(lobe, x, v, &tb);
-    if (rc == CTD_OK) {
-        double r = exp(v[ctd_table_channel_index(lobe, CTD__LOBE_CHANNEL)]);
-        *out = isfinite(r) ? r : 0.0;
-    }
+    rc = ctd__lobe_eval(lobe, p, beta, c, u, theta_h, out, &bits);
     if (clamped != NULL)
-        *clamped = bits | tb;
+        *clamped = bits;
     return rc;
 }

@@ -54,4 +54,12 @@ double ctd__lobe_theta(const ctd__lobe_mesh *m, double q);
 /* Whether t is a lobe table: id "lobe", rank 5, channel ln_lobe. */
 int ctd__lobe_table_ok(const ctd_table *t);
 
+/* ctd_lobe_lookup on a lobe table (ctd__lobe_table_ok): the normalised
+ * lobe C N(p)/beta^2 at the clamped point into *out (finite), the clamp
+ * bits 0-4 into *bits; the table's cubic rule written out for the
+ * generator's layout, else ctd_table_eval.  For the BRDF (brdf.c), the
+ * public lookup and the generator's certificate alike. */
+int ctd__lobe_eval(const ctd_table *t, double p, double beta, double c, double u, double theta_h,
+                   double *out, unsigned *bits);
+
 #endif
