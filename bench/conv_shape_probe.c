@@ -45,6 +45,7 @@
 
 #include "ctd.h"
 #include "physics/conv.h"
+#include "runtime/axis.h"
 #include "runtime/lobe.h"
 
 #define HALF_PI 1.57079632679489661923
@@ -114,21 +115,7 @@ static void nodes_of(const series *s, const mesh *m, int K, double *v)
 
 static double form_at(const mesh *m, const double *v, int K, double th)
 {
-    double y = mesh_q(m, th) * (K - 1), r = 0.0;
-    int j = (int)y, a, e, f;
-    if (j > K - 2)
-        j = K - 2;
-    a = j - 1 < 0 ? 0 : j - 1;
-    if (a > K - 4)
-        a = K - 4;
-    for (e = 0; e < 4; e++) {
-        double wt = 1.0;
-        for (f = 0; f < 4; f++)
-            if (f != e)
-                wt *= (y - (a + f)) / (double)(e - f);
-        r += wt * v[a + e];
-    }
-    return exp(r);
+    return exp(ctd__lagrange4_at(v, (size_t)K, mesh_q(m, th) * (K - 1)));
 }
 
 static double theta_grid(int q)

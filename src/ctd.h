@@ -47,9 +47,9 @@ extern "C" {
 #endif
 
 #define CTD_VERSION_MAJOR 0
-#define CTD_VERSION_MINOR 5
+#define CTD_VERSION_MINOR 6
 #define CTD_VERSION_PATCH 0
-#define CTD_VERSION_STRING "0.5.0"
+#define CTD_VERSION_STRING "0.6.0"
 /* One number that orders versions: major * 10000 + minor * 100 + patch. */
 #define CTD_VERSION_NUMBER (CTD_VERSION_MAJOR * 10000 + CTD_VERSION_MINOR * 100 + CTD_VERSION_PATCH)
 
@@ -83,7 +83,7 @@ enum ctd_status {
 /* Returns a static, human-readable name for a status code; never NULL. */
 CTD_API const char *ctd_strerror(int status);
 
-/* Library version string, e.g. "0.5.0", and CTD_VERSION_NUMBER of the
+/* Library version string, e.g. "0.6.0", and CTD_VERSION_NUMBER of the
  * library linked at run time (compare with the header's to detect a
  * mismatch). */
 CTD_API const char *ctd_version(void);

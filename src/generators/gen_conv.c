@@ -1117,25 +1117,11 @@ static double lobe_theta_grid(int q)
     return 0.3 + (0.5 * PI - 0.3) * (double)(q - 300) / 600.0;
 }
 
-/* 4-point Lagrange interpolation in q of node values v[0..nq-1] (the cubic
- * rule of a uniform table axis, stencil shifted inwards at the ends) */
+/* The form at q: 4-point Lagrange interpolation in q of the node values
+ * v[0..nq-1] (the cubic rule of a uniform table axis) */
 static double lobe_form(const double *v, size_t nq, double q)
 {
-    double y = q * (double)(nq - 1), r = 0.0;
-    int n = (int)nq, j = (int)y, a, e, f;
-    if (j > n - 2)
-        j = n - 2;
-    a = j - 1 < 0 ? 0 : j - 1;
-    if (a > n - 4)
-        a = n - 4;
-    for (e = 0; e < 4; e++) {
-        double wt = 1.0;
-        for (f = 0; f < 4; f++)
-            if (f != e)
-                wt *= (y - (double)(a + f)) / (double)(e - f);
-        r += wt * v[a + e];
-    }
-    return exp(r);
+    return exp(ctd__lagrange4_at(v, nq, q * (double)(nq - 1)));
 }
 
 /* A certificate point k: uniform in every axis's warped coordinate over its
@@ -1240,6 +1226,54 @@ static int lobe_meta_stat(ctd_table *t, const char *name, const double *e, size_
     return ctd__meta_setf(t, key, "%.3e", sorted[(npts - 1) / 2]);
 }
 
+/* The certificate by region, as error.lobe_rel.region.<name>: the points
+ * with u in [0, 1), [1, 10), [10, inf), and with the NDF's half-width wd
+ * against the diffraction lobe's ws (ctd__lobe_pbc_make's; ws = infinity
+ * at u = 0) in [0, 0.3), [0.3, 3), [3, inf): the count, median, p99 and
+ * max of lobe_rel, and the max of energy_rel. */
+static int lobe_meta_regions(ctd_table *t, const lobe_cert *e, size_t npts, double *sorted)
+{
+    static const struct {
+        const char *name;
+        int by_ratio;
+        double lo, hi;
+    } R[6] = {{"u=0-1", 0, 0.0, 1.0},        {"u=1-10", 0, 1.0, 10.0},
+              {"u=10-inf", 0, 10.0, HUGE_VAL}, {"wd/ws=0-0.3", 1, 0.0, 0.3},
+              {"wd/ws=0.3-3", 1, 0.3, 3.0},  {"wd/ws=3-inf", 1, 3.0, HUGE_VAL}};
+    char key[64];
+    size_t k, n;
+    int r, rc;
+    for (r = 0; r < 6; r++) {
+        double emax = 0.0;
+        for (k = n = 0; k < npts; k++) {
+            const double *x = e->x + 4 * k;
+            double y = x[3];
+            if (R[r].by_ratio) {
+                ctd__lobe_pbc kc;
+                ctd__lobe_pbc_make(&kc, x[0], x[1], x[2]);
+                y = sqrt(kc.wd2) * x[3] / kc.kc;
+            }
+            if (y >= R[r].lo && y < R[r].hi) {
+                sorted[n++] = e->e[4 * k];
+                emax = fmax(emax, e->e[4 * k + 3]);
+            }
+        }
+        snprintf(key, sizeof key, "error.lobe_rel.region.%s", R[r].name);
+        if (n == 0) {
+            rc = ctd__meta_setf(t, key, "points 0");
+        } else {
+            qsort(sorted, n, sizeof(double), cmp_dbl);
+            rc = ctd__meta_setf(t, key, "points %lu, median %.3e, p99 %.3e, max %.3e, energy max %.3e",
+                                (unsigned long)n, sorted[(n - 1) / 2],
+                                sorted[(size_t)floor(0.99 * (double)(n - 1))], sorted[n - 1],
+                                emax);
+        }
+        if (rc != CTD_OK)
+            return rc;
+    }
+    return CTD_OK;
+}
+
 static int lobe_certify(ctd_table *t, const ctd_gen_opts *o, size_t nq, size_t npts)
 {
     lobe_cert e;
@@ -1269,6 +1303,7 @@ static int lobe_certify(ctd_table *t, const ctd_gen_opts *o, size_t nq, size_t n
         (rc = lobe_meta_stat(t, "form_rel", e.e, npts, 1, sorted)) != CTD_OK ||
         (rc = lobe_meta_stat(t, "interp_rel", e.e, npts, 2, sorted)) != CTD_OK ||
         (rc = lobe_meta_stat(t, "energy_rel", e.e, npts, 3, sorted)) != CTD_OK ||
+        (rc = lobe_meta_regions(t, &e, npts, sorted)) != CTD_OK ||
         (rc = ctd__meta_setf(t, "error.lobe_rel.worst", "p=%.9g beta=%.9g c=%.9g u=%.9g",
                              e.x[4 * kw], e.x[4 * kw + 1], e.x[4 * kw + 2],
                              e.x[4 * kw + 3])) != CTD_OK ||
@@ -1282,7 +1317,9 @@ static int lobe_certify(ctd_table *t, const ctd_gen_opts *o, size_t nq, size_t n
         "point (its own %lu node values, 4-point Lagrange in q; form_rel), and the table "
         "against that form (interp_rel): max over %d theta_h (0, 300 geometric in [1e-6, 0.3], "
         "600 uniform to pi/2) of |A/B - 1| where C >= %g C(0); energy_rel: |E_table/E_exact - 1| "
-        "of int L sin cos dtheta_h, trapezoid on %d nodes uniform in the point's q",
+        "of int L sin cos dtheta_h, trapezoid on %d nodes uniform in the point's q; "
+        "region.<name>: the same for the points with u, or wd/ws (the NDF's half-width against "
+        "the diffraction lobe's, as in the form), in the range the name gives",
         (unsigned long)npts, (unsigned long)nq, LOBE_NTH, CERT_FLOOR, LOBE_NEN + 1);
 done:
     free(e.e);

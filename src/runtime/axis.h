@@ -393,6 +393,23 @@ static CTD__INLINE void ctd__lagrange4_uniform(double u, double *wt)
     wt[3] = u * u1 * u2 * (1.0 / 6.0);
 }
 
+/* The 4-point Lagrange rule on values v[0..n-1] at equally spaced nodes
+ * (n >= 4) at fractional index y in [0, n - 1]: the stencil of y's cell,
+ * shifted inwards at the ends, as the tables' cubic rule on a uniform axis
+ * (generators and probes that interpolate node values of their own). */
+static CTD__INLINE double ctd__lagrange4_at(const double *v, size_t n, double y)
+{
+    double wt[4];
+    size_t j = y > 0.0 ? (size_t)y : 0, a;
+    if (j > n - 2)
+        j = n - 2;
+    a = j > 0 ? j - 1 : 0;
+    if (a > n - 4)
+        a = n - 4;
+    ctd__lagrange4_uniform(y - (double)a, wt);
+    return wt[0] * v[a] + wt[1] * v[a + 1] + wt[2] * v[a + 2] + wt[3] * v[a + 3];
+}
+
 /* The first node j0 = min(max(i - 1, 0), n - 4) of the 4-node stencil of
  * cell i: shifted inwards at the ends, so the rule stays exact for cubics
  * in w. */

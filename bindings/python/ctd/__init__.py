@@ -21,7 +21,7 @@ from ._direct import (conv_direct, conv_fit, epd_norm, fresnel, g1, g1_lambda, l
 from ._brdf import BrdfPlan, Material, brdf
 from ._util import set_threads
 
-__version__ = "0.5.0"
+__version__ = "0.6.0"
 library_version = _ctd_version().decode()
 
 __all__ = ["CtdError", "Table", "load", "loads", "save", "generate", "g1", "g1_lambda",
