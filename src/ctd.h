@@ -761,6 +761,14 @@ typedef struct ctd_gen_opts {
     size_t detail_size;
     /* CTD_GEN_PLAN or 0. */
     unsigned flags;
+    /* Points of the error certificate (metadata error.points): 0 = the
+     * table's preset, else 16 to 1000000.  conv's and lobe's certificates
+     * use exactly this many random points; g1's, renorm's and conv's hp17
+     * measurement at most this many (every cell's centre when the table has
+     * fewer cells).  Fewer points generate faster and measure the recorded
+     * error more coarsely; for g1 and renorm the measured error also decides
+     * whether a target refines the grid. */
+    size_t cert_points;
 } ctd_gen_opts;
 
 /* ctd_gen_opts.flags: plan only.  The table gets the axes, nodes, channels

@@ -3,7 +3,8 @@
  * docs/ctdgen.1).
  *
  * Owns option parsing, the mapping of options onto ctd_gen_opts (range,
- * method, dtype, threads, tol, per-axis overrides, the recorded command),
+ * method, dtype, threads, tol, certificate points, per-axis overrides, the
+ * recorded command),
  * the progress bar, --dry-run, the scene-driven selection of tables and
  * ranges, and writing the result as a ctd file or an export.  Exit status:
  * 0 success, 1 failure (I/O, generation, bad input file, bad scene file),
@@ -42,6 +43,7 @@ typedef struct options {
     struct { char table[16]; const char *name; } method[MAX_METHOD_OPTS];
     size_t n_method;
     double tol;
+    size_t cert_points; /* 0 = each table's preset */
     int dtype; /* 0 = per format default */
     int threads;
     int dry_run, quiet;
@@ -105,6 +107,9 @@ static void print_help(void)
         "                     conv energy (the default), exact or hp17 (e.g. conv=hp17)\n"
         "  --tol X            target maximum interpolation error; node counts are chosen\n"
         "                     to meet it and the achieved error is recorded\n"
+        "  --cert-points N    points of each table's error certificate, 16..1000000\n"
+        "                     (default: the table's preset); fewer generate faster and\n"
+        "                     measure the recorded error more coarsely\n"
         "  --dtype T          f32 or f64 (ctd, hdf5, header), half (exr only)\n"
         "  --threads N        worker threads, 0 = every CPU this process may use (default);\n"
         "                     the output bytes do not depend on N\n"
@@ -253,7 +258,7 @@ static int parse_dtype(const char *s)
 
 static const char *const value_opts[] = {
     "--table", "--range", "--output", "--axis", "--method", "--tol", "--dtype",
-    "--threads", "--info", "--format", "--scene", "--input", NULL};
+    "--threads", "--info", "--format", "--scene", "--input", "--cert-points", NULL};
 
 /* Parses argv into *o and builds the recorded command: "ctdgen" followed by
  * the arguments, shell-quoted, minus the options that cannot change the
@@ -276,7 +281,7 @@ static int parse_args(int argc, char **argv, options *o, char **command)
         static const char *const once[] = {"--table", "--range", "--output", "--tol",
                                            "--dtype", "--threads", "--info", "--format",
                                            "--scene", "--input", "--compare", "--dry-run",
-                                           NULL};
+                                           "--cert-points", NULL};
         const char *a = argv[i], *v = NULL;
         char name[32];
         int first = i, record = 1, j;
@@ -368,6 +373,13 @@ static int parse_args(int argc, char **argv, options *o, char **command)
         } else if (strcmp(name, "--tol") == 0) {
             if (ctdcli_parse_double(v, &o->tol) != 0 || !(o->tol > 0.0 && o->tol <= 1.0))
                 return usage_error("--tol '%s': expected a number in (0, 1]", v);
+        } else if (strcmp(name, "--cert-points") == 0) {
+            /* the library's range (ctd.h, ctd_gen_opts.cert_points) */
+            if (ctdcli_parse_size(v, &o->cert_points) != 0 || o->cert_points < 16 ||
+                o->cert_points > 1000000)
+                return usage_error("--cert-points '%s': expected a count 16..1000000 (conv's "
+                                   "and lobe's certificates record a median and a 99th "
+                                   "percentile, which fewer points do not estimate)", v);
         } else if (strcmp(name, "--dtype") == 0) {
             o->dtype = parse_dtype(v);
             if (o->dtype == 0)
@@ -570,6 +582,7 @@ static void plan_opts(const options *o, const plan *pl, int gen_dtype, ctd_gen_o
     g->dtype = gen_dtype;
     g->threads = o->threads;
     g->tol = o->tol > 0.0 ? o->tol : pl->tol;
+    g->cert_points = o->cert_points;
     g->n_overrides = pl->n_ax;
     g->overrides = pl->n_ax ? pl->ov : NULL;
 }
@@ -966,7 +979,8 @@ static int run(int argc, char **argv)
     gen_dtype = out_dtype == CTD_F64 ? CTD_F64 : CTD_F32;
 
     if (o.input != NULL) {
-        if (o.n_axis || o.n_method || o.tol > 0 || o.have_range || o.dry_run) {
+        if (o.n_axis || o.n_method || o.tol > 0 || o.cert_points || o.have_range ||
+            o.dry_run) {
             free(command);
             return usage_error("--input converts a file: generation options do not apply");
         }

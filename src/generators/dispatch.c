@@ -134,6 +134,12 @@ int ctd_generate(const char *id, const ctd_gen_opts *opts, ctd_table **out)
         return REJECT(CTD_E_INVAL, "tol = %g: use 0 (the preset's) or a target in (0, 1]", o.tol);
     if ((o.flags & ~CTD_GEN_PLAN) != 0)
         return REJECT(CTD_E_INVAL, "flags = %#x: use 0 or CTD_GEN_PLAN (1)", o.flags);
+    if (o.cert_points != 0 && (o.cert_points < CTD__CERT_MIN || o.cert_points > CTD__CERT_MAX))
+        return REJECT(CTD_E_INVAL, "cert_points = %zu: use 0 (the table's preset) or %u to %u "
+                      "points (conv's and lobe's certificates record a median and a 99th "
+                      "percentile, which fewer than %u points do not estimate; every point "
+                      "is held in memory)",
+                      o.cert_points, CTD__CERT_MIN, CTD__CERT_MAX, CTD__CERT_MIN);
     if (o.n_overrides > 0 && o.overrides == NULL)
         return REJECT(CTD_E_INVAL, "n_overrides = %zu with a NULL overrides array",
                       o.n_overrides);

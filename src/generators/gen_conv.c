@@ -979,16 +979,19 @@ int ctd__gen_conv(const ctd_gen_opts *o, ctd_table **out)
             rc = ctd__meta_setf(t, "encoding", "scale %s, uprime %s, resid identity",
                                 ps.enc[0] == CTD_ENC_LOG ? "ln" : "identity",
                                 ps.enc[1] == CTD_ENC_LOG ? "ln" : "identity");
-        /* tiny tables (tests, probes): two points per cell, at least 16 */
+        /* tiny tables (tests, probes): two points per cell, at least 16;
+         * opts->cert_points, when set, is the count */
         if (rc == CTD_OK)
             rc = conv_certify(t, o, mname,
-                              ps.cert_points < 2 * ncell ? ps.cert_points
-                                                         : (2 * ncell > 16 ? 2 * ncell : 16));
+                              ctd__cert_points(o, ps.cert_points < 2 * ncell
+                                                      ? ps.cert_points
+                                                      : (2 * ncell > 16 ? 2 * ncell : 16)));
         goto done;
     }
     er.method = mname;
-    if ((rc = ctd__measure_error(t, conv_ref_point, &er, o->threads, hp17 ? 16 : 24, maxabs,
-                                 NULL, &npts)) != CTD_OK)
+    if ((rc = ctd__measure_error(t, conv_ref_point, &er, o->threads,
+                                 ctd__cert_points(o, hp17 ? 16 : 24), maxabs, NULL, &npts)) !=
+        CTD_OK)
         goto done;
     rc = ctd__meta_error(t, maxabs, npts,
                          hp17 ? "ctd_conv_fit(hp17) at sampled cell points"
@@ -1397,10 +1400,12 @@ int ctd__gen_lobe(const ctd_gen_opts *o, ctd_table **out)
         (rc = ctd__meta_setf(t, "cells", "%lu", (unsigned long)ncell)) != CTD_OK)
         goto done;
     /* small tables (tests, probes): a point per 8 (p, beta, c, u) cells, at
-     * least 16 (each point costs its own exact projections, ~0.2 s) */
+     * least 16 (each point costs its own exact projections, ~0.2 s);
+     * opts->cert_points, when set, is the count */
     rc = lobe_certify(t, o, qp.n,
-                      ps.cert_points < ncell / 8 ? ps.cert_points
-                                                 : (ncell / 8 > 16 ? ncell / 8 : 16));
+                      ctd__cert_points(o, ps.cert_points < ncell / 8
+                                              ? ps.cert_points
+                                              : (ncell / 8 > 16 ? ncell / 8 : 16)));
 done:
     for (a = 0; a < 4; a++)
         free(g.ax[a]);

@@ -201,7 +201,8 @@ static int g1_build(const g1_layout *L, const ctd_gen_opts *o, ctd_table **out,
                            o->progress_user, "g1 values");
     if (rc != CTD_OK)
         goto done;
-    rc = ctd__measure_error(t, g1_point, NULL, o->threads, G1_MAX_POINTS, max_err, worst, npts);
+    rc = ctd__measure_error(t, g1_point, NULL, o->threads, ctd__cert_points(o, G1_MAX_POINTS),
+                            max_err, worst, npts);
 done:
     free(pn);
     free(tn);

@@ -421,8 +421,8 @@ int ctd__gen_renorm(const ctd_gen_opts *o, ctd_table **out)
             return rc;
         if (plan)
             break;
-        rc = ctd__measure_error(t, exact_point, NULL, o->threads, max_points, &err,
-                                worst, &npts);
+        rc = ctd__measure_error(t, exact_point, NULL, o->threads,
+                                ctd__cert_points(o, max_points), &err, worst, &npts);
         if (rc != CTD_OK)
             break;
         if (!(tol > 0.0) || err <= tol)

@@ -131,6 +131,11 @@ int ctd__meta_plan(ctd_table *t)
                                          "computed, and no error was measured");
 }
 
+size_t ctd__cert_points(const ctd_gen_opts *o, size_t preset)
+{
+    return o != NULL && o->cert_points > 0 ? o->cert_points : preset;
+}
+
 /* splitmix64: the fixed-seed generator for sample points. */
 uint64_t ctd__splitmix64(uint64_t *s)
 {

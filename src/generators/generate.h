@@ -87,6 +87,14 @@ int ctd__measure_error(const ctd_table *t, ctd__point_fn fn, void *ctx,
                        int threads, size_t max_points, double *max_abs,
                        double *worst, size_t *n_points);
 
+/* The number of points of a table's error certificate: opts->cert_points
+ * when set (ctd_generate has checked it is in [CTD__CERT_MIN,
+ * CTD__CERT_MAX]), else preset, so that cert_points = 0 is exactly the
+ * preset's measurement. */
+#define CTD__CERT_MIN 16u
+#define CTD__CERT_MAX 1000000u
+size_t ctd__cert_points(const ctd_gen_opts *o, size_t preset);
+
 /* splitmix64 step: the fixed-seed generator of every sampled point. */
 uint64_t ctd__splitmix64(uint64_t *state);
 

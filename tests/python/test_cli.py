@@ -14,6 +14,12 @@ CTDGEN = os.environ.get("CTDGEN", os.path.join(REPO, "build", "ctdgen"))
 
 SMALL_RENORM = ["--table", "renorm", "--range", "compact",
                 "--axis", "sin_theta:n=5", "--axis", "b:n=6", "--axis", "c:n=4"]
+# 16 nodes: each point of conv's certificate is an exact fit (~0.1 s)
+SMALL_CONV = ["--table", "conv", "--range", "compact",
+              "--axis", "p:lo=0.5,hi=3,n=2,interp=linear",
+              "--axis", "beta:lo=0.05,hi=0.5,n=2,interp=linear",
+              "--axis", "c:lo=1.5,hi=3.2,n=2,interp=linear",
+              "--axis", "u:lo=0,hi=12,n=2,interp=linear"]
 
 
 def run(args, cwd, check=None):
@@ -41,8 +47,9 @@ def test_help_and_version(tmp_path):
     for a in ["--help", "-h"]:
         r = run([a], tmp_path, check=0)
         assert r.stdout.startswith("Usage: ctdgen") and r.stderr == ""
-        for opt in ["--table", "--range", "--axis", "--method", "--tol", "--dtype", "--threads",
-                    "--dry-run", "--info", "--compare", "--format", "--scene", "--quiet"]:
+        for opt in ["--table", "--range", "--axis", "--method", "--tol", "--cert-points",
+                    "--dtype", "--threads", "--dry-run", "--info", "--compare", "--format",
+                    "--scene", "--quiet"]:
             assert opt in r.stdout
     r = run(["--version"], tmp_path, check=0)
     assert re.match(r"ctdgen \d+\.\d+\.\d+ ", r.stdout) and r.stderr == ""
@@ -62,6 +69,13 @@ def test_help_and_version(tmp_path):
     (["--table", "g1", "--axis", "conv.u:n=4"], "no selected table has that axis"),
     (["--table", "g1", "--tol", "0"], "--tol '0'"),
     (["--table", "g1", "--tol", "abc"], "--tol 'abc'"),
+    (["--table", "g1", "--cert-points", "15"], "--cert-points '15': expected a count 16.."),
+    (["--table", "g1", "--cert-points", "0"], "--cert-points '0'"),
+    (["--table", "g1", "--cert-points", "1000001"], "--cert-points '1000001'"),
+    (["--table", "g1", "--cert-points", "-16"], "--cert-points '-16'"),
+    (["--table", "g1", "--cert-points", "16", "--cert-points", "32"], "given twice"),
+    (["--input", "x.ctd", "--format", "hdf5", "--cert-points", "16"],
+     "generation options do not apply"),
     (["--table", "g1", "--dtype", "f16x"], "--dtype 'f16x'"),
     (["--table", "g1", "--dtype", "half"], "only available with --format exr"),
     (["--table", "g1", "--format", "exr", "--dtype", "f64"], "EXR stores f32 or half"),
@@ -386,6 +400,38 @@ def test_tol_is_met_and_recorded(tmp_path):
     _, meta = info_meta(run(["--info", "t.ctd"], tmp_path, check=0).stdout, "renorm")
     assert 0.0 < float(meta["error.max_abs.sigma_rel2"]) <= tol
     assert "--tol 0.02" in meta["command"]
+
+
+def test_cert_points_recorded(tmp_path):
+    """--cert-points reaches the generators: error.points is the count used (conv exactly
+    N, renorm at most N cells), the command records it, the threads change no byte, and the
+    values are those of the preset certificate's table."""
+    outs = []
+    for th in ["1", "2"]:
+        d = tmp_path / ("t" + th)
+        d.mkdir()
+        run(SMALL_CONV + ["-q", "--cert-points", "20", "--threads", th, "-o", "c.ctd"], d,
+            check=0)
+        outs.append((d / "c.ctd").read_bytes())
+    assert outs[0] == outs[1]
+    _, meta = info_meta(run(["--info", "t1/c.ctd"], tmp_path, check=0).stdout, "conv")
+    assert meta["error.points"] == "20" and "at 20 points" in meta["error.method"]
+    assert "--cert-points 20" in meta["command"]
+    med, p99, mx = (float(meta["error.lobe_rel." + k]) for k in ("median", "p99", "max"))
+    assert 0.0 <= med <= p99 <= mx and math.isfinite(mx)
+    # The preset certificate of this 16-node grid has 32 points, the first 20 of which are
+    # the ones above: its maximum is no smaller.  The values are the same.
+    run(SMALL_CONV + ["-q", "-o", "p.ctd"], tmp_path, check=0)
+    _, pmeta = info_meta(run(["--info", "p.ctd"], tmp_path, check=0).stdout, "conv")
+    assert pmeta["error.points"] == "32" and float(pmeta["error.lobe_rel.max"]) >= mx
+    diffs = parse_compare(run(["--compare", "t1/c.ctd", "p.ctd"], tmp_path, check=0).stdout)
+    assert sorted(diffs) == ["resid", "scale", "uprime"]
+    assert all(d[:2] == (0.0, 0.0) for d in diffs.values())
+    # renorm: 16 of its 60 cells
+    run(SMALL_RENORM + ["-q", "--cert-points", "16", "-o", "r.ctd"], tmp_path, check=0)
+    _, rmeta = info_meta(run(["--info", "r.ctd"], tmp_path, check=0).stdout, "renorm")
+    assert rmeta["error.points"] == "16"
+    assert 0.0 < float(rmeta["error.max_abs.sigma_rel2"]) < 1.0
 
 
 def _run_with_tty_stderr(args, cwd):
