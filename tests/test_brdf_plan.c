@@ -456,7 +456,7 @@ static void test_plan_fallback_direct(void **state)
 static void test_plan_no_tables(void **state)
 {
     ctd_material m = base(0.15, 1.5, 0.02, 1.5, 2.5);
-    ctd_brdf_tables d = {sizeof d, NULL, NULL, NULL, 0, NULL};
+    ctd_brdf_tables d = {sizeof d, NULL, NULL, NULL, 0, NULL, NULL};
     (void)state;
     d.direct = ctd_direct_evaluators();
     assert_int_equal(compare(&d, &m, CTD_LOBE_SPECULAR, 6), 0);

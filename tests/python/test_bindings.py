@@ -172,6 +172,31 @@ def test_generate_progress_and_threads():
     assert seen == [] or seen[-1] == pytest.approx(1.0)
 
 
+def test_gen_opts_struct_is_the_libraries():
+    """ctd_gen_opts_init writes sizeof(ctd_gen_opts) bytes: the ctypes struct must be at
+    least that large (a shorter one is overwritten past its end)."""
+    from ctd import _lib as L
+    import ctypes
+    buf = (ctypes.c_ubyte * 4096)()
+    L.ctd_gen_opts_init(ctypes.cast(buf, ctypes.POINTER(L.GenOpts)))
+    c_size = ctypes.c_size_t.from_buffer(buf).value
+    assert c_size == ctypes.sizeof(L.GenOpts)
+
+
+def test_generate_cert_points():
+    kw = dict(range="compact", overrides={"sin_theta": {"n": 8}, "b": {"n": 6}, "c": {"n": 4}})
+    a = ctd.generate("renorm", cert_points=16, **kw)
+    b = ctd.generate("renorm", **kw)
+    assert a.meta["error.points"] == "16"
+    assert int(b.meta["error.points"]) > 16
+    assert np.array_equal(a.values, b.values)   # the certificate only
+    for bad in (-1, 2.5, True):
+        with pytest.raises(ValueError, match="cert_points"):
+            ctd.generate("renorm", cert_points=bad, **kw)
+    with pytest.raises(ctd.CtdError, match="cert_points"):
+        ctd.generate("renorm", cert_points=15, **kw)
+
+
 def test_direct_evaluators():
     # Lambda at p = 1 has a closed form; PHYSICS.md 5 reference values at other p
     t = np.array([0.3, 1.0, 2.0, 7.0])

@@ -110,7 +110,8 @@ class GenOpts(ctypes.Structure):
                 ("overrides", ctypes.POINTER(AxisOverride)),
                 ("command", ctypes.c_char_p), ("progress", PROGRESS_FN),
                 ("progress_user", ctypes.c_void_p), ("override_size", ctypes.c_size_t),
-                ("detail", ctypes.c_void_p), ("detail_size", ctypes.c_size_t)]
+                ("detail", ctypes.c_void_p), ("detail_size", ctypes.c_size_t),
+                ("flags", ctypes.c_uint), ("cert_points", ctypes.c_size_t)]
 
 
 class MaterialC(ctypes.Structure):

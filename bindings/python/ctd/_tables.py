@@ -337,12 +337,15 @@ def _override(name, spec):
 
 
 def generate(id, range="compact", overrides=None, threads=0, method=None, dtype="f64",
-             tol=0.0, command=None, progress=None):
-    """Generates table id ("g1", "renorm", "conv") in-process with
+             tol=0.0, command=None, progress=None, cert_points=0):
+    """Generates table id ("g1", "renorm", "conv", "lobe") in-process with
     ctd_generate and returns it as a Table.  overrides: dict axis name ->
     {"lo", "hi", "n", "warp", "warp_a", "interp"} (any subset; interp "linear" or
     "cubic"), (lo, hi, n) or n.
-    progress: optional callable(stage, fraction) called from this thread."""
+    progress: optional callable(stage, fraction) called from this thread.
+    cert_points: the number of random points of the table's certificate
+    (its recorded error; ctdgen --cert-points): 0 the table's preset, else 16
+    to 1000000 (fewer: faster, the error measured more coarsely)."""
     axes = _names(L.ctd_gen_axes, id)       # None: ctd_generate says CTD_E_NOTFOUND
     methods = _names(L.ctd_gen_methods, id)
     if range not in (None, "hp17", "default", "compact"):
@@ -375,6 +378,10 @@ def generate(id, range="compact", overrides=None, threads=0, method=None, dtype=
     opts.threads = int(threads)
     opts.tol = tol
     opts.command = L.enc(command)
+    if isinstance(cert_points, bool) or int(cert_points) != cert_points or cert_points < 0:
+        raise ValueError("generate: cert_points must be 0 (the table's preset) or an integer "
+                         "from 16 to 1000000, not %r" % (cert_points,))
+    opts.cert_points = int(cert_points)
     ovs = [_override(k, v) for k, v in (overrides or {}).items()]
     if ovs:
         arr = (L.AxisOverride * len(ovs))(*ovs)
