@@ -29,7 +29,9 @@
  * --toggle-collect=ctd_brdf_plan_eval_lanes bench_brdf FILE, over NPAIR
  * lanes (--toggle-collect=ctd_brdf_plan_eval: the plan's, over NPAIR pairs).
  * A file with a table "lobe" adds lines with it (the tabulated lobe in
- * place of conv's fitted form); CTD_BENCH_LOBE=1 uses it for every line.
+ * place of conv's fitted form); CTD_BENCH_LOBE=1 uses it for every line;
+ * CTD_BENCH_LOBE_LOOKUP=1 times ctd_lobe_lookup alone (NPAIR x 3 lookups
+ * per repeat) and stops.
  *
  * Every figure is the median over REPS repeats (CTD_BENCH_REPS, default 9)
  * of this thread's CPU time per evaluation over NPAIR random direction
@@ -211,6 +213,27 @@ static stat3 lookups_only(const ctd_brdf_tables *tabs, const ctd_material *m,
             }
         }
         t[r] = (bench_cpu() - t0) / NPAIR;
+    }
+    return summarise(t, sum);
+}
+
+/* ctd_lobe_lookup at a stateless evaluation's (p, beta, c, u_j), theta_h
+ * spread over [0, pi/2]: the time per lookup. */
+static stat3 lobe_lookups_only(const ctd_table *lobe, const ctd_material *m, const lk_args *a)
+{
+    double t[MAXREPS], sum = 0.0;
+    int r, i, j;
+    for (r = 0; r < reps; r++) {
+        double t0 = bench_cpu();
+        sum = 0.0;
+        for (i = 0; i < NPAIR; i++)
+            for (j = 0; j < NW; j++) {
+                double v, th = 1.5707963267948966 * fmod(0.6180339887498949 * (i * NW + j), 1.0);
+                if (ctd_lobe_lookup(lobe, m->p, m->beta, m->c, a[i].u[j], th, &v, NULL) ==
+                    CTD_OK)
+                    sum += v;
+            }
+        t[r] = (bench_cpu() - t0) / (NPAIR * NW);
     }
     return summarise(t, sum);
 }
@@ -435,6 +458,12 @@ int main(int argc, char **argv)
             la[i].u[j] = m.b / WL[j] * cd;
     }
 
+    if (getenv("CTD_BENCH_LOBE_LOOKUP") != NULL && f != NULL && ctd_file_get(f, "lobe") != NULL) {
+        /* ctd_lobe_lookup alone (for callgrind: --toggle-collect=ctd_lobe_lookup) */
+        st = lobe_lookups_only(ctd_file_get(f, "lobe"), &m, la);
+        line("ctd_lobe_lookup (one)", st, "");
+        goto done;
+    }
     printf("bench_brdf: %d pairs x %d repeats (median of per-repeat CPU time per evaluation),\n"
            "  3 wavelengths, all lobes unless noted; nickel-like material with diffraction;\n"
            "  tables %s\n", NPAIR, reps,
@@ -481,6 +510,11 @@ int main(int argc, char **argv)
         s = plan_create_time(&tl, &m, 0);
         printf("  %-34s median %7.2f us  (min %7.2f, max %7.2f)\n", "ctd_brdf_plan_create + free",
                s.med * 1e6, s.lo * 1e6, s.hi * 1e6);
+        s = plan_create_time(&tl, &m, CTD_PLAN_LANES);
+        printf("  %-34s median %7.2f us  (min %7.2f, max %7.2f)\n", "... with CTD_PLAN_LANES",
+               s.med * 1e6, s.lo * 1e6, s.hi * 1e6);
+        s = lobe_lookups_only(tl.lobe, &m, la);
+        line("ctd_lobe_lookup (one)", s, "");
     }
 
 lanes:

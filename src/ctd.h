@@ -358,9 +358,11 @@ CTD_API int ctd_conv_lookup(const ctd_table *conv, double p, double beta, double
  * [0, pi/2] (clamp bit 4).  The table stores ln of it at nodes of the mesh
  * coordinate q = ctd_lobe_q(p, beta, c, u, theta_h) in [0, 1], a closed form
  * (docs/conv.md); the lookup computes q at the clamped (p, beta, c, u) and
- * interpolates in all five.  Where the lobe is below 1e-9 of its peak it
- * reads that floor.  CTD_E_INVAL for a table that is not a lobe table,
- * CTD_E_NOTFOUND when it lacks channel "ln_lobe". */
+ * interpolates in all five (the table's cubic rule, written out for the
+ * generator's layout: about 12,000 instructions, docs/lobe.md).  Where the
+ * lobe is below 1e-9 of its peak it reads that floor.  CTD_E_INVAL for a
+ * table that is not a lobe table, CTD_E_NOTFOUND when it lacks channel
+ * "ln_lobe". */
 CTD_API int ctd_lobe_lookup(const ctd_table *lobe, double p, double beta, double c,
                     double u, double theta_h, double *out, unsigned *clamped);
 /* The lobe table's mesh coordinate q in [0, 1] of theta_h in [0, pi/2] at
@@ -528,14 +530,16 @@ CTD_API int ctd_brdf_plan_eval_batch(const ctd_brdf_plan *plan, size_t n, const 
  * (ctd_brdf_plan_sample, _pdf, _albedo below). */
 #define CTD_PLAN_SAMPLING 0x100u
 /* Or'ed into ctd_brdf_plan_create's lobes: also make the tables that speed
- * up ctd_brdf_plan_eval_lanes for lanes with their own beta and p (conv) or
- * their own wavelengths or b (renorm) that keep the plan's c: conv and
- * renorm summed over their c stencil at the plan's c, for every node of
- * their other axes (0.9 MB and 1.5 MB of doubles for the default tables;
- * creation takes about 12 times the instructions of a plan without them,
- * about 1 to 5 ms, docs/performance.md: asked for, so that plans for one
- * material do not pay it).  Values are unchanged to rounding.  Not made
- * under CTD_FALLBACK_DIRECT (the lanes then take the typed lookups). */
+ * up ctd_brdf_plan_eval_lanes for lanes with their own beta and p (conv,
+ * lobe) or their own wavelengths or b (renorm) that keep the plan's c: conv,
+ * renorm and the lobe table summed over their c stencil at the plan's c,
+ * for every node of their other axes (0.9 MB, 1.5 MB and 21.5 MB of doubles
+ * for the default tables; creation takes about 12 times the instructions of
+ * a plan without them, about 1 to 5 ms, and with the lobe table about 50
+ * times, about 11 ms, docs/performance.md and docs/lobe.md: asked for, so
+ * that plans for one material do not pay it).  Values are unchanged to
+ * rounding.  Not made under CTD_FALLBACK_DIRECT (the lanes then take the
+ * typed lookups). */
 #define CTD_PLAN_LANES 0x200u
 
 /* Importance sampling, its density and the directional albedo of a plan
@@ -652,8 +656,9 @@ typedef struct ctd_brdf_lanes {
  * lane's own p and beta and renorm at its own b/lambda are read from the
  * tables summed over c when the lane keeps the plan's c (per lane, with
  * the default tables and 3 wavelengths: textured beta, p, sigma_s, albedo
- * 4.3 times the instructions of ctd_brdf_plan_eval instead of 10.8,
- * per-lane wavelengths 2.9 instead of 3.7; docs/performance.md);
+ * 4.2 times the instructions of ctd_brdf_plan_eval instead of 10.6, 3.0
+ * instead of 11.4 with the lobe table; per-lane wavelengths 2.8 instead of
+ * 3.7; docs/performance.md);
  * consecutive lanes with the same material and wavelengths share their
  * set-up.  Allocates nothing, takes no locks, formats nothing; thread safe
  * on the same plan. */
