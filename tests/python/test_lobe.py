@@ -66,6 +66,32 @@ def test_certificate_promises(lobe):
     assert float(meta["error.energy_rel.max"]) <= pr["energy"]     # its integral
 
 
+def _region(text):
+    """'points N, median a, p99 b, max c, energy max d' -> dict"""
+    parts = dict(item.rsplit(" ", 1) for item in text.split(", "))
+    return {k: (int(v) if k == "points" else float(v)) for k, v in parts.items()}
+
+
+def test_certificate_by_region(lobe):
+    """The regions partition the certificate's points, twice (by u, by wd/ws); each
+    region's max is at most the whole certificate's; the default file is within
+    2% where the diffraction lobe is the wider one and for u < 1 (docs/lobe.md)."""
+    name, lobe = lobe
+    meta = lobe.meta
+    n = int(meta["error.points"])
+    for names in (("u=0-1", "u=1-10", "u=10-inf"),
+                  ("wd/ws=0-0.3", "wd/ws=0.3-3", "wd/ws=3-inf")):
+        regs = [_region(meta["error.lobe_rel.region." + r]) for r in names]
+        assert sum(r["points"] for r in regs) == n
+        assert max(r["max"] for r in regs) == float(meta["error.lobe_rel.max"])
+        for r in regs:
+            assert r["median"] <= r["p99"] <= r["max"]
+            assert r["energy max"] <= float(meta["error.energy_rel.max"])
+    if name == "default":
+        assert _region(meta["error.lobe_rel.region.wd/ws=0-0.3"])["max"] <= 0.02
+        assert _region(meta["error.lobe_rel.region.u=0-1"])["max"] <= 0.02
+
+
 def test_against_direct_quadrature(lobe):
     """At random in-range points and theta_h where C >= 1e-3 C(0), the table's
     lobe is within its certificate's maximum (plus 1e-6 for the quadratures)
