@@ -656,8 +656,8 @@ typedef struct ctd_brdf_lanes {
  * lane's own p and beta and renorm at its own b/lambda are read from the
  * tables summed over c when the lane keeps the plan's c (per lane, with
  * the default tables and 3 wavelengths: textured beta, p, sigma_s, albedo
- * 4.2 times the instructions of ctd_brdf_plan_eval instead of 10.6, 3.0
- * instead of 11.4 with the lobe table; per-lane wavelengths 2.8 instead of
+ * 4.2 times the instructions of ctd_brdf_plan_eval instead of 10.6, 3.1
+ * instead of 12.1 with the lobe table; per-lane wavelengths 2.8 instead of
  * 3.7; docs/performance.md);
  * consecutive lanes with the same material and wavelengths share their
  * set-up.  Allocates nothing, takes no locks, formats nothing; thread safe

@@ -451,7 +451,7 @@ static void test_brdf(void **state)
 }
 
 static void spiky_axis(ctd_axis *ax, const char *name, int warp, double wa, size_t n,
-                       const double *nodes, double lo, double hi)
+                       const double *nodes, double lo, double hi, int interp)
 {
     memset(ax, 0, sizeof *ax);
     ax->size = sizeof *ax;
@@ -464,14 +464,15 @@ static void spiky_axis(ctd_axis *ax, const char *name, int warp, double wa, size
     ax->clamp_lo = lo;
     ax->clamp_hi = hi;
     ax->rel_axis = -1;
-    ax->interp = 3;
+    ax->interp = interp;
 }
 
 /* A lobe table of the shipped layout (every axis cubic; p uniform in -1/p,
  * beta in ln beta, c in ln(c - 0.9), u in ln(u + 0.5) from 0, q uniform;
  * nodes beyond the clamp range), nearly flat, with spikes where the
- * limiter cuts the cubic: along q every 7th node, along c node 2. */
-static ctd_table *spiky_lobe(void)
+ * limiter cuts the cubic: along q every 7th node, along c node 2; u and q
+ * linear when interp_uq is 1. */
+static ctd_table *spiky_lobe(int interp_uq)
 {
     enum { NP = 6, NB = 5, NC = 5, NU = 9, NQ = 48 };
     static const char *const ch[1] = {CTD__LOBE_CHANNEL};
@@ -494,11 +495,11 @@ static ctd_table *spiky_lobe(void)
     nodes[3][0] = 0.0;
     for (k = 0; k < NQ; k++)
         nodes[4][k] = (double)k / (NQ - 1);
-    spiky_axis(&ax[0], "p", CTD_WARP_RECIPROCAL, 0.0, NP, nodes[0], 0.9, 2.0);
-    spiky_axis(&ax[1], "beta", CTD_WARP_LOG, 0.0, NB, nodes[1], 0.05, 0.2);
-    spiky_axis(&ax[2], "c", CTD_WARP_LOG, -0.9, NC, nodes[2], 1.5, 3.0);
-    spiky_axis(&ax[3], "u", CTD_WARP_LOG, 0.5, NU, nodes[3], 0.0, 8.0);
-    spiky_axis(&ax[4], "q", CTD_WARP_LINEAR, 0.0, NQ, nodes[4], 0.0, 1.0);
+    spiky_axis(&ax[0], "p", CTD_WARP_RECIPROCAL, 0.0, NP, nodes[0], 0.9, 2.0, 3);
+    spiky_axis(&ax[1], "beta", CTD_WARP_LOG, 0.0, NB, nodes[1], 0.05, 0.2, 3);
+    spiky_axis(&ax[2], "c", CTD_WARP_LOG, -0.9, NC, nodes[2], 1.5, 3.0, 3);
+    spiky_axis(&ax[3], "u", CTD_WARP_LOG, 0.5, NU, nodes[3], 0.0, 8.0, interp_uq);
+    spiky_axis(&ax[4], "q", CTD_WARP_LINEAR, 0.0, NQ, nodes[4], 0.0, 1.0, interp_uq);
     assert_ok(ctd_table_create(&t, "lobe", CTD_F64, 5, ax, 1, ch));
     v = ctd_table_values(t);
     assert_non_null(v);
@@ -511,17 +512,18 @@ static ctd_table *spiky_lobe(void)
     return t;
 }
 
-/* Texture lanes (own beta and p) on spiky_lobe: plans made with
- * CTD_PLAN_LANES (the slice pre-summed over c, the limiter's range from
- * its per-position minima and maxima) and without (the table) against
- * ctd_brdf_eval, 1e-11 relative with the same clamp bits, for plans with c
- * inside the table and clamped. */
+/* Lanes on spiky_lobe, cubic and with u and q linear: the plan's material
+ * (the plan's slice) and texture lanes (own beta and p) on plans made with
+ * CTD_PLAN_LANES (for the cubic table: the slice pre-summed over c, the
+ * limiter's range from its per-position minima and maxima) and without (the
+ * table) against ctd_brdf_eval, 1e-11 relative with the same clamp bits,
+ * for plans with c inside the table and clamped. */
 static void test_lanes_limiter(void **state)
 {
     const char *dir_env = getenv("CTD_TEST_DIR");
     char path[1024];
     ctd_file *cf = ctd_file_new();
-    ctd_table *sp = spiky_lobe();
+    ctd_table *sp[2];
     ctd_brdf_tables tb;
     size_t i;
     int k;
@@ -535,11 +537,13 @@ static void test_lanes_limiter(void **state)
     tb.g1 = ctd_file_get(cf, "g1");
     tb.renorm = ctd_file_get(cf, "renorm");
     tb.conv = ctd_file_get(cf, "conv");
-    tb.lobe = sp;
-    for (k = 0; k < 24; k++) {
+    sp[0] = spiky_lobe(3);
+    sp[1] = spiky_lobe(1);
+    for (k = 0; k < 48; k++) {
         ctd_material m;
         double d[6][NL], lb[NL], lp[NL];
         unsigned lcl[NL];
+        tb.lobe = sp[k / 24];
         m = lobe_material(1.5, 1.5);
         if (k % 6 == 5)
             m.c = 3.2; /* beyond the table's c: clamped */
@@ -547,12 +551,13 @@ static void test_lanes_limiter(void **state)
             double ti = 1.3 * rnd(), to = 1.3 * rnd(), ph = 3.1 * rnd();
             d[0][i] = sin(ti), d[1][i] = 0.0, d[2][i] = cos(ti);
             d[3][i] = sin(to) * cos(ph), d[4][i] = sin(to) * sin(ph), d[5][i] = cos(to);
-            lb[i] = 0.04 + 0.2 * rnd();
-            lp[i] = 0.8 + 1.4 * rnd();
+            lb[i] = i == 0 ? m.beta : 0.04 + 0.2 * rnd();
+            lp[i] = i == 0 ? m.p : 0.8 + 1.4 * rnd();
         }
         lanes_vs_eval(&tb, &m, k % 2 ? CTD_PLAN_LANES : 0u, d, lb, lp, NULL, lcl);
     }
-    ctd_table_free(sp);
+    ctd_table_free(sp[0]);
+    ctd_table_free(sp[1]);
     ctd_file_free(cf);
 }
 

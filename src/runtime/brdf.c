@@ -956,11 +956,20 @@ HOT_INLINE double lslice_C(const lslice *L, double u, double th, double h, unsig
     int a, b;
     lslice_place(L, &L->k, u, th, h, &su, &sq, bits);
     v = L->v + su.j0 * L->nq + sq.j0;
-    for (a = 0; a < su.m; a++) {
-        double ra = 0.0;
-        for (b = 0; b < sq.m; b++)
-            ra += sq.wt[b] * v[(size_t)a * L->nq + (size_t)b];
-        r += su.wt[a] * ra;
+    if (su.m == 4 && sq.m == 4) {
+        /* the shipped tables' stencils, written out (the same sums) */
+        const size_t nq = L->nq;
+        for (a = 0; a < 4; a++) {
+            const double *va = v + (size_t)a * nq;
+            r += su.wt[a] * (((sq.wt[0] * va[0] + sq.wt[1] * va[1]) + sq.wt[2] * va[2]) + sq.wt[3] * va[3]);
+        }
+    } else {
+        for (a = 0; a < su.m; a++) {
+            double ra = 0.0;
+            for (b = 0; b < sq.m; b++)
+                ra += sq.wt[b] * v[(size_t)a * L->nq + (size_t)b];
+            r += su.wt[a] * ra;
+        }
     }
     at = su.j0 * (L->nq - L->mq + 1) + sq.j0;
     return lobe_finish(L->limit, r, L->limit ? L->lo[at] : 0.0, L->limit ? L->hi[at] : 0.0,
