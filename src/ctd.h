@@ -694,8 +694,11 @@ CTD_API int ctd_brdf_plan_eval_lanes(const ctd_brdf_plan *plan, const ctd_brdf_l
  * uniform numbers in [0, 1) and wo[3] the components of the drawn unit
  * direction, both of the lanes' dtype and read or written at i *
  * dir_stride (lanes->wo is not read; weight and pdf are those of the drawn
- * direction before its rounding to float32); pdf n, weight n x nw, lobe
- * (may be NULL) n, status (may be NULL) n.  A lane whose wi is at or below the
+ * direction before its rounding to float32); pdf n, weight n x nw (may be
+ * NULL: no rho at the drawn direction, for a renderer that evaluates it
+ * itself, as a textured material's on another plan; lanes of the plan's
+ * material then skip that evaluation, and their status is that of their wi
+ * and u), lobe (may be NULL) n, status (may be NULL) n.  A lane whose wi is at or below the
  * horizon, or whose draw leaves the hemisphere, gets zeros and CTD_OK; a
  * NaN, infinite or zero wi or a u outside [0, 1) gets zeros and
  * CTD_LANE_BAD_DIRECTION; a bad material zeros and CTD_LANE_BAD_MATERIAL.

@@ -248,9 +248,9 @@ static void test_eval_pdf_lanes(void **state)
 static void test_sample_lanes_plan(void **state)
 {
     static soa s;
-    static double wo[3][NL], w[NL * NW], pdf[NL];
+    static double wo[3][NL], w[NL * NW], pdf[NL], wo0[3][NL], pdf0[NL];
     static float fwo[3][NL];
-    unsigned lobe[NL];
+    unsigned lobe[NL], lobe0[NL];
     int st[NL], f32, i, j, d, k;
     (void)state;
     fill(&s);
@@ -268,7 +268,20 @@ static void test_sample_lanes_plan(void **state)
                 u[d] = f32 ? (const void *)s.fu[d] : (const void *)s.u[d];
                 o[d] = f32 ? (void *)fwo[d] : (void *)wo[d];
             }
+            /* without weights: the same draws, densities and lobes */
+            assert_ok(ctd_brdf_plan_sample_lanes(pl, &L, NULL, u, o, pdf, NULL, lobe, st));
+            for (i = 0; i < NL; i++) {
+                pdf0[i] = pdf[i];
+                lobe0[i] = lobe[i];
+                for (d = 0; d < 3; d++)
+                    wo0[d][i] = f32 ? (double)fwo[d][i] : wo[d][i];
+            }
             assert_ok(ctd_brdf_plan_sample_lanes(pl, &L, NULL, u, o, pdf, w, lobe, st));
+            for (i = 0; i < NL; i++) {
+                assert_true(pdf0[i] == pdf[i] && lobe0[i] == lobe[i]);
+                for (d = 0; d < 3; d++)
+                    assert_true(wo0[d][i] == (f32 ? (double)fwo[d][i] : wo[d][i]));
+            }
             for (i = 0; i < NL; i++) {
                 double a[3] = {s.wi[0][i], s.wi[1][i], s.wi[2][i]};
                 double uu[3] = {s.u[0][i], s.u[1][i], s.u[2][i]}, rw[3], rp, rwt[NW], tol;
@@ -322,6 +335,11 @@ static void test_sample_lanes_textured(void **state)
         u[d] = s.u[d];
         o[d] = wo[d];
     }
+    /* without weights the lanes' statuses are the same */
+    assert_int_equal(ctd_brdf_plan_sample_lanes(pl, &L, NULL, u, o, pdf, NULL, lobe, st),
+                     CTD_LANE_BAD_MATERIAL);
+    assert_int_equal(st[5], CTD_LANE_BAD_MATERIAL);
+    assert_int_equal(st[6], CTD_LANE_BAD_DIRECTION);
     assert_int_equal(ctd_brdf_plan_sample_lanes(pl, &L, NULL, u, o, pdf, w, lobe, st),
                      CTD_LANE_BAD_MATERIAL);
     assert_int_equal(st[5], CTD_LANE_BAD_MATERIAL);

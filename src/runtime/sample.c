@@ -1264,9 +1264,8 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
     unsigned lbs[LB];
     size_t nw, next = 0, q, j, d;
 
-    if (lanes_bad(plan, lanes) || u == NULL || wo == NULL || pdf == NULL || weight == NULL ||
-        u[0] == NULL || u[1] == NULL || u[2] == NULL || wo[0] == NULL || wo[1] == NULL ||
-        wo[2] == NULL) {
+    if (lanes_bad(plan, lanes) || u == NULL || wo == NULL || pdf == NULL || u[0] == NULL ||
+        u[1] == NULL || u[2] == NULL || wo[0] == NULL || wo[1] == NULL || wo[2] == NULL) {
         lanes_fail(plan, lanes, weight, pdf, status, wo, lobe);
         return CTD_E_INVAL;
     }
@@ -1313,11 +1312,16 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
             for (d = 0; d < 3; d++)
                 ua[3 * q + d] = B.wi[3 * q + d];
         }
-        /* rho of each lane's own material at the drawn directions */
+        /* rho of each lane's own material at the drawn directions (without
+         * weights, only the lanes' own materials' statuses: rho is not
+         * needed, and a material is checked before anything is evaluated) */
         if (varies)
             ctd_brdf_plan_eval_lanes(plan, &B.L, obuf, sbuf, NULL);
-        else
+        else if (weight != NULL)
             ctd__brdf_plan_eval_units(plan, B.m, ua, B.wo, obuf, sbuf);
+        else
+            for (q = 0; q < B.m; q++)
+                sbuf[q] = CTD_OK;
         for (q = 0; q < B.m; q++) {
             double pd = pds[q], ipd, *o = B.wo + 3 * q;
             int st = own_st[q] != CTD_OK ? own_st[q] : sbuf[q];
@@ -1325,7 +1329,7 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
             if (st != CTD_OK || !(pd > 0.0)) {
                 for (d = 0; d < 3; d++)
                     lane_wr(wo[d], B.f32, i * B.ds, 0.0);
-                for (j = 0; j < nw; j++)
+                for (j = 0; weight != NULL && j < nw; j++)
                     weight[i * nw + j] = 0.0;
                 pdf[i] = 0.0;
                 if (st != CTD_OK && first == CTD_OK)
@@ -1334,7 +1338,7 @@ int ctd_brdf_plan_sample_lanes(const ctd_brdf_plan *plan, const ctd_brdf_lanes *
                 ipd = o[2] / pd;
                 for (d = 0; d < 3; d++)
                     lane_wr(wo[d], B.f32, i * B.ds, o[d]);
-                for (j = 0; j < nw; j++)
+                for (j = 0; weight != NULL && j < nw; j++)
                     weight[i * nw + j] = fin_pos(obuf[q * nw + j] * ipd);
                 pdf[i] = pd;
             }

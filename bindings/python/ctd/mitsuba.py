@@ -525,8 +525,11 @@ class Model:
             st = ln_.struct(s, e, nw)
             pu = (ctypes.c_void_p * 3)(*[x.ctypes.data + sz * s for x in ln_.u])
             po = (ctypes.c_void_p * 3)(*[x.ctypes.data + sz * s for x in bufs[:3]])
+            # textured lanes: no weight from the proposal plan (rho is the
+            # base plan's, below), so libctd skips rho there
+            pw = None if tex else bufs[3].ctypes.data + 8 * nw * s
             return f(ptr, ctypes.byref(st), _ptr(act, s, 1), pu, po, bufs[4].ctypes.data + 8 * s,
-                     bufs[3].ctypes.data + 8 * nw * s, bufs[5].ctypes.data + 4 * s, None)
+                     pw, bufs[5].ctypes.data + 4 * s, None)
         rc = self._each(groups, ln_.plain() if tex else ln_, act, call)
         if tex and groups:
             wo, w, pdf, lobe = list(bufs[:3]), bufs[3], bufs[4], bufs[5]
