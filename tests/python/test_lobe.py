@@ -112,3 +112,29 @@ def test_against_direct_quadrature(lobe):
         keep = ex >= 1e-3 * ex[0]
         worst = max(worst, float(np.max(np.abs(got[keep] / ex[keep] - 1.0))))
     assert worst <= cmax + 1e-6, (worst, cmax)
+
+
+def test_lobe_lookup_is_the_tables_rule(lobe):
+    """ctd.lobe (ctd_lobe_lookup: the cubic rule written out) against the table's
+    general lookup at the same mesh coordinate (Table.eval of ln_lobe at
+    ctd.lobe_q), inside the ranges and clamped, with the clamp bits."""
+    lobe = lobe[1]
+    rng = np.random.default_rng(11)
+    ax = {a["name"]: a for a in lobe.axis_info}
+    n = 300
+    x = {}
+    for k in ("p", "beta", "c", "u"):
+        lo, hi = ax[k]["clamp"]
+        x[k] = lo + (hi - lo) * rng.uniform(-0.1, 1.1, n)
+    x["u"] = np.maximum(x["u"], 0.0)
+    th = rng.uniform(0, np.pi / 2, n)
+    v, cl = ctd.lobe(lobe, x["p"], x["beta"], x["c"], x["u"], th, return_clamped=True)
+    inside = {k: np.clip(x[k], *ax[k]["clamp"]) for k in x}
+    q = ctd.lobe_q(inside["p"], inside["beta"], inside["c"], inside["u"], th)
+    ref = np.exp(lobe.eval(q=q, **inside)[:, 0])
+    assert np.allclose(v, ref, rtol=1e-12, atol=0)
+    for d, k in enumerate(("p", "beta", "c", "u")):
+        out = (x[k] < ax[k]["clamp"][0]) | (x[k] > ax[k]["clamp"][1])
+        assert np.array_equal((cl >> d) & 1 == 1, out)
+    with pytest.raises(TypeError):
+        ctd.lobe(ctd.load(FILES["compact"])["conv"], 1.0, 0.1, 2.0, 1.0, 0.1)

@@ -16,7 +16,7 @@ source tree, or on the system path (see ctd._lib).
 from ._lib import CtdError, lib_path
 from ._lib import ctd_version as _ctd_version
 from ._tables import Table, generate, load, loads, save
-from ._direct import (conv_direct, conv_fit, epd_norm, fresnel, g1, g1_lambda, lobe_q,
+from ._direct import (conv_direct, conv_fit, epd_norm, fresnel, g1, g1_lambda, lobe, lobe_q,
                       sigma_rel2)
 from ._brdf import BrdfPlan, Material, brdf
 from ._util import set_threads
@@ -25,6 +25,6 @@ __version__ = "0.6.0"
 library_version = _ctd_version().decode()
 
 __all__ = ["CtdError", "Table", "load", "loads", "save", "generate", "g1", "g1_lambda",
-           "sigma_rel2", "conv_direct", "conv_fit", "lobe_q", "epd_norm", "fresnel", "Material",
+           "sigma_rel2", "conv_direct", "conv_fit", "lobe", "lobe_q", "epd_norm", "fresnel", "Material",
            "brdf", "BrdfPlan", "set_threads",
            "lib_path", "library_version"]

@@ -94,6 +94,35 @@ def lobe_q(p, beta, c, u, theta_h):
                  [("p", p), ("beta", beta), ("c", c), ("u", u), ("theta_h", theta_h)])
 
 
+def lobe(table, p, beta, c, u, theta_h, return_clamped=False):
+    """The diffraction lobe N(p)/beta^2 C(theta_h) (the convolution with the
+    normalised NDF, docs/lobe.md) from a lobe table (a Table of id "lobe"),
+    by ctd_lobe_lookup: the mesh coordinate and the table's cubic rule in one
+    call per element, at (p, beta, c, u) clamped to the table's ranges.
+    return_clamped=True also returns a uint32 array with bits 0-4 set where
+    p, beta, c, u or theta_h was clamped."""
+    if getattr(table, "id", None) != "lobe":
+        raise TypeError("lobe: needs table 'lobe' (ctd.load(...)['lobe']), not %r" % (table,))
+    names = ("p", "beta", "c", "u", "theta_h")
+    arrs = [as_real(a, n) for n, a in zip(names, (p, beta, c, u, theta_h))]
+    shape = np.broadcast_shapes(*(a.shape for a in arrs))
+    flat = [np.broadcast_to(a, shape).reshape(-1).tolist() for a in arrs]
+    size = math.prod(shape)
+    out, clamped = np.empty(size), np.empty(size, dtype=np.uint32)
+    f, ptr = L.fn("ctd_lobe_lookup"), table._ptr
+    v, cl = ctypes.c_double(), ctypes.c_uint()
+    rv, rc_ = ctypes.byref(v), ctypes.byref(cl)
+    for i, xs in enumerate(zip(*flat)):
+        rc = f(ptr, *xs, rv, rc_)
+        if rc != 0:
+            raise L.CtdError(rc, "lobe(%s)" % ", ".join("%s=%r" % a for a in zip(names, xs)))
+        out[i] = v.value
+        clamped[i] = cl.value
+    if return_clamped:
+        return out.reshape(shape), clamped.reshape(shape)
+    return out.reshape(shape)
+
+
 def fresnel(cos_theta, eta, k=0.0):
     """Unpolarised Fresnel reflectance for the index eta + i k."""
     return _loop("fresnel", "ctd_fresnel", 1, [("cos_theta", cos_theta), ("eta", eta), ("k", k)])

@@ -208,6 +208,7 @@ _LAZY = {
     "ctd_conv_direct": (_INT, [_D, _D, _D, _D, _D, _PD]),
     "ctd_conv_fit": (_INT, [_D, _D, _D, _D, _S, _PD, _PD, _PD]),
     "ctd_lobe_q": (_INT, [_D, _D, _D, _D, _D, _PD]),
+    "ctd_lobe_lookup": (_INT, [_VP, _D, _D, _D, _D, _D, _PD, ctypes.POINTER(ctypes.c_uint)]),
     "ctd_fresnel": (_INT, [_D, _D, _D, _PD]),
     "ctd_material_problem": (_S, [_VP, _SZ]),
     "ctd_brdf_eval_batch": (_INT, [ctypes.POINTER(BrdfTables), ctypes.POINTER(MaterialC), _SZ,

@@ -137,7 +137,8 @@ class Table:
 
     # --- lookup --------------------------------------------------------------
     def eval(self, return_clamped=False, threads=None, out=None, **coords):
-        """Multilinear lookup.  Keyword arguments are the axis names (all of
+        """The table's lookup (multilinear, cubic along the axes that are:
+        spec/ctd-format.md 7).  Keyword arguments are the axis names (all of
         them), each an array broadcast against the others; returns float64
         of shape broadcast + (nchannels,).  return_clamped=True also returns
         a uint32 array (broadcast shape) with bit d set where coordinate d
