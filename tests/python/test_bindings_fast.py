@@ -356,3 +356,27 @@ def test_plan_lanes_flag_keeps_values(default_tables, kind):
     np.testing.assert_allclose(ctd.brdf(default_tables, tm, w[0], w[1], wl, lanes=True),
                                ctd.brdf(default_tables, tm, w[0], w[1], wl), rtol=1e-12,
                                atol=1e-300)
+
+
+def test_brdf_lanes_auto(default_tables):
+    """ctd.brdf's lanes=None picks CTD_PLAN_LANES for per-point calls of at least
+    LANES_AUTO_POINTS points and not otherwise; the values are those of
+    lanes=False to 1e-12 either way."""
+    from ctd import _brdf
+    k = _brdf.LANES_AUTO_POINTS
+    assert _brdf._auto_lanes(None, k, True) and not _brdf._auto_lanes(None, k - 1, True)
+    assert not _brdf._auto_lanes(None, 10 * k, False)
+    assert _brdf._auto_lanes(True, 1, False) and not _brdf._auto_lanes(False, 10 * k, True)
+    rng = np.random.default_rng(5)
+    n = k + 10
+    ct = rng.uniform(0.05, 1, (2, n))
+    ph = rng.uniform(0, 2 * np.pi, (2, n))
+    st = np.sqrt(1 - ct * ct)
+    w = np.stack([st * np.cos(ph), st * np.sin(ph), ct], axis=-1)
+    m = ctd.Material(beta=rng.uniform(0.05, 0.4, n), p=1.5, sigma_s=0.012, b=2.5, c=2.5,
+                     eta=1.5, albedo=0.5)
+    wl = [0.645, 0.526, 0.444]
+    auto = ctd.brdf(default_tables, m, w[0], w[1], wl)
+    off = ctd.brdf(default_tables, m, w[0], w[1], wl, lanes=False)
+    assert (off > 0).mean() > 0.9
+    np.testing.assert_allclose(auto, off, rtol=1e-12, atol=1e-300)

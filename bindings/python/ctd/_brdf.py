@@ -479,8 +479,23 @@ class BrdfPlan:
         return res[0] if len(res) == 1 else tuple(res)
 
 
+# From this many points with their own material fields or wavelengths, a
+# call's plan is made with CTD_PLAN_LANES (lanes=None): with the default file
+# the flag's extra plan time is repaid from about 6000 textured points with
+# the lobe table and 3000 without it (bench/lanes_python.py, docs/python.md).
+LANES_AUTO_POINTS = 6000
+
+
+def _auto_lanes(lanes, n_points, per_point):
+    """lanes=None: CTD_PLAN_LANES for per-point calls of at least
+    LANES_AUTO_POINTS points; True or False as given."""
+    if lanes is None:
+        return bool(per_point) and n_points >= LANES_AUTO_POINTS
+    return bool(lanes)
+
+
 def brdf(tables, material, wi, wo, wavelength_um, lobes="all", return_clamped=False,
-         fallback_direct=False, threads=None, direct=None, return_status=False, lanes=False):
+         fallback_direct=False, threads=None, direct=None, return_status=False, lanes=None):
     """rho(wi, wo) in 1/sr, shape broadcast(wi, wo)[:-1] + (n_wavelengths,).
 
     tables: the dict from ctd.load (only "g1", "renorm", "conv" are used), an
@@ -498,14 +513,23 @@ def brdf(tables, material, wi, wo, wavelength_um, lobes="all", return_clamped=Fa
     Per point: Material fields given as arrays (a texture, see Material) and
     wavelength_um of shape (..., nw) broadcast with the directions;
     return_status=True also returns per point 0 or the status of a bad
-    direction or material (that point reads 0) instead of raising; lanes=True
-    makes the call's plan with CTD_PLAN_LANES (see BrdfPlan), which pays
-    for itself from about 10^5 textured points.  threads
-    defaults to ctd.set_threads() / $CTD_THREADS, else the CPUs (at most 8)."""
+    direction or material (that point reads 0) instead of raising.  lanes:
+    make the call's plan with CTD_PLAN_LANES (see BrdfPlan; the same values to
+    rounding); None (the default) does so for calls with per-point fields or
+    wavelengths over at least LANES_AUTO_POINTS (6000) points, where it pays
+    for itself.  threads defaults to ctd.set_threads() / $CTD_THREADS, else
+    the CPUs (at most 8)."""
     wl = np.asarray(wavelength_um)
     per_point = wl.ndim >= 2
     base_wl = np.median(wl.reshape(-1, wl.shape[-1]), axis=0) if per_point else wl
-    plan = BrdfPlan(tables, material, base_wl, lobes, fallback_direct, direct, lanes)
+    textured = bool(material.texture) or per_point
+    try:
+        n = math.prod(np.broadcast_shapes(np.shape(wi)[:-1], np.shape(wo)[:-1], *[
+            np.shape(a) for a in (material.texture or {}).values()]))
+    except ValueError:
+        n = 0   # shapes that do not broadcast: the call below says so
+    plan = BrdfPlan(tables, material, base_wl, lobes, fallback_direct, direct,
+                    _auto_lanes(lanes, n, textured))
     return plan(wi, wo, return_clamped=return_clamped, threads=threads,
                 texture=material.texture or None,
                 wavelength_um=wl if per_point else None, return_status=return_status)
