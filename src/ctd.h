@@ -359,7 +359,7 @@ CTD_API int ctd_conv_lookup(const ctd_table *conv, double p, double beta, double
  * coordinate q = ctd_lobe_q(p, beta, c, u, theta_h) in [0, 1], a closed form
  * (docs/conv.md); the lookup computes q at the clamped (p, beta, c, u) and
  * interpolates in all five (the table's cubic rule, written out for the
- * generator's layout: about 12,000 instructions, docs/lobe.md).  Where the
+ * generator's layout: about 10,000 instructions, docs/lobe.md).  Where the
  * lobe is below 1e-9 of its peak it reads that floor.  CTD_E_INVAL for a
  * table that is not a lobe table, CTD_E_NOTFOUND when it lacks channel
  * "ln_lobe". */
@@ -657,7 +657,7 @@ typedef struct ctd_brdf_lanes {
  * tables summed over c when the lane keeps the plan's c (per lane, with
  * the default tables and 3 wavelengths: textured beta, p, sigma_s, albedo
  * 4.2 times the instructions of ctd_brdf_plan_eval instead of 10.6, 3.1
- * instead of 12.1 with the lobe table; per-lane wavelengths 2.8 instead of
+ * instead of 10.6 with the lobe table; per-lane wavelengths 2.8 instead of
  * 3.7; docs/performance.md);
  * consecutive lanes with the same material and wavelengths share their
  * set-up.  Allocates nothing, takes no locks, formats nothing; thread safe

@@ -674,6 +674,12 @@ static int cmp_dbl(const void *a, const void *b)
     return x < y ? -1 : x > y ? 1 : 0;
 }
 
+/* The 99th percentile of n sorted values: the value at floor(0.99 (n - 1)). */
+static double p99_of(const double *sorted, size_t n)
+{
+    return sorted[(size_t)floor(0.99 * (double)(n - 1))];
+}
+
 /* Runs the certificate and records it in t's metadata:
  *   error.lobe_rel.max / .p99 / .median   the relative lobe error above
  *   error.lobe_rel.worst                   the point of the maximum
@@ -713,7 +719,7 @@ static int conv_certify(ctd_table *t, const ctd_gen_opts *o, const char *method,
     qsort(sorted, npts, sizeof(double), cmp_dbl);
     if ((rc = ctd__meta_setf(t, "error.lobe_rel.max", "%.3e", e.rel[kw])) != CTD_OK ||
         (rc = ctd__meta_setf(t, "error.lobe_rel.p99", "%.3e",
-                             sorted[(size_t)floor(0.99 * (double)(npts - 1))])) != CTD_OK ||
+                             p99_of(sorted, npts))) != CTD_OK ||
         (rc = ctd__meta_setf(t, "error.lobe_rel.median", "%.3e", sorted[(npts - 1) / 2])) !=
             CTD_OK ||
         (rc = ctd__meta_setf(t, "error.lobe_rel.worst", "p=%.9g beta=%.9g c=%.9g u=%.9g",
@@ -1222,7 +1228,7 @@ static int lobe_meta_stat(ctd_table *t, const char *name, const double *e, size_
     if ((rc = ctd__meta_setf(t, key, "%.3e", sorted[npts - 1])) != CTD_OK)
         return rc;
     snprintf(key, sizeof key, "error.%s.p99", name);
-    if ((rc = ctd__meta_setf(t, key, "%.3e", sorted[(size_t)floor(0.99 * (double)(npts - 1))])) !=
+    if ((rc = ctd__meta_setf(t, key, "%.3e", p99_of(sorted, npts))) !=
         CTD_OK)
         return rc;
     snprintf(key, sizeof key, "error.%s.median", name);
@@ -1268,7 +1274,7 @@ static int lobe_meta_regions(ctd_table *t, const lobe_cert *e, size_t npts, doub
             qsort(sorted, n, sizeof(double), cmp_dbl);
             rc = ctd__meta_setf(t, key, "points %lu, median %.3e, p99 %.3e, max %.3e, energy max %.3e",
                                 (unsigned long)n, sorted[(n - 1) / 2],
-                                sorted[(size_t)floor(0.99 * (double)(n - 1))], sorted[n - 1],
+                                p99_of(sorted, n), sorted[n - 1],
                                 emax);
         }
         if (rc != CTD_OK)

@@ -393,6 +393,14 @@ static CTD__INLINE void ctd__lagrange4_uniform(double u, double *wt)
     wt[3] = u * u1 * u2 * (1.0 / 6.0);
 }
 
+/* The first node j0 = min(max(i - 1, 0), n - 4) of the 4-node stencil of
+ * cell i of n >= 4 nodes. */
+static CTD__INLINE size_t ctd__stencil_j0_n(size_t n, size_t i)
+{
+    size_t j0 = i - (i > 0), jmax = n - 4;
+    return j0 < jmax ? j0 : jmax;
+}
+
 /* The 4-point Lagrange rule on values v[0..n-1] at equally spaced nodes
  * (n >= 4) at fractional index y in [0, n - 1]: the stencil of y's cell,
  * shifted inwards at the ends, as the tables' cubic rule on a uniform axis
@@ -403,20 +411,16 @@ static CTD__INLINE double ctd__lagrange4_at(const double *v, size_t n, double y)
     size_t j = y > 0.0 ? (size_t)y : 0, a;
     if (j > n - 2)
         j = n - 2;
-    a = j > 0 ? j - 1 : 0;
-    if (a > n - 4)
-        a = n - 4;
+    a = ctd__stencil_j0_n(n, j);
     ctd__lagrange4_uniform(y - (double)a, wt);
     return wt[0] * v[a] + wt[1] * v[a + 1] + wt[2] * v[a + 2] + wt[3] * v[a + 3];
 }
 
-/* The first node j0 = min(max(i - 1, 0), n - 4) of the 4-node stencil of
- * cell i: shifted inwards at the ends, so the rule stays exact for cubics
- * in w. */
+/* The same on axis a: its stencils are shifted inwards at the ends, so the
+ * rule stays exact for cubics in w. */
 static CTD__INLINE size_t ctd__stencil_j0(const ctd__axis_impl *a, size_t i)
 {
-    size_t j0 = i - (i > 0), jmax = a->n - 4;
-    return j0 < jmax ? j0 : jmax;
+    return ctd__stencil_j0_n(a->n, i);
 }
 
 /* The Lagrange weights of the stencil from j0 at w on a non-uniform cubic

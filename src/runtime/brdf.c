@@ -429,6 +429,23 @@ static int fixed_stencils(const ctd_table *t, int sd, unsigned skip, const size_
     return CTD_OK;
 }
 
+/* Slice axis a of table axis x (axis d of its table), inv_rel_f its 1/f
+ * at the slice's fixed coordinates (1 when not relative). */
+static void sax_init(sax *a, const ctd__axis_impl *x, int d, double inv_rel_f)
+{
+    a->ax = x;
+    a->n = x->n;
+    a->warp = x->warp;
+    a->warp_a = x->warp_a;
+    a->lo = x->clamp_lo;
+    a->hi = x->clamp_hi;
+    a->bit = 1u << d;
+    a->rel = x->rel_n > 0;
+    a->inv_rel_f = inv_rel_f;
+    a->cubic = x->cubic;
+    a->exact = x->uniform && x->n >= 2;
+}
+
 /* Builds the slice of table t along axis sd with every other axis d at
  * coords[d] (absolute coordinates, as for ctd_table_eval), keeping the
  * channels ch[0..nch-1].  CTD_E_UNSUPPORTED when the table is not one the
@@ -468,17 +485,7 @@ static int slice_build(slice *s, const ctd_table *t, int sd, const double *coord
     s->clo = s->v + n * (size_t)nch;
     s->chi = s->clo + n * (size_t)nch;
     s->nch = nch;
-    a->ax = x;
-    a->n = n;
-    a->warp = x->warp;
-    a->warp_a = x->warp_a;
-    a->lo = x->clamp_lo;
-    a->hi = x->clamp_hi;
-    a->bit = 1u << sd;
-    a->rel = x->rel_n > 0;
-    a->inv_rel_f = a->rel ? 1.0 / ctd__rel_factor(x, coords[x->rel_axis]) : 1.0;
-    a->cubic = x->cubic;
-    a->exact = x->uniform && n >= 2;
+    sax_init(a, x, sd, x->rel_n > 0 ? 1.0 / ctd__rel_factor(x, coords[x->rel_axis]) : 1.0);
     for (k = 0; k < n; k++) {
         for (c = 0; c < nch; c++) {
             double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
@@ -796,14 +803,62 @@ static size_t stencil_m(const ctd__axis_impl *a)
     return a->n == 1 ? 1 : a->cubic ? 4 : 2;
 }
 
+/* The sum of the stored values at v + coff[j] weighted by cw[j], j < nc,
+ * and their minimum and maximum (values float32 when F32). */
+HOT_INLINE double stencil_sum(const void *values, size_t v, const double *cw, const size_t *coff,
+                              int nc, double *lo, double *hi, const int F32)
+{
+    double sum = 0.0, mn = HUGE_VAL, mx = -HUGE_VAL;
+    int j;
+    for (j = 0; j < nc; j++) {
+        double y = ctd__ld(values, v + coff[j], F32);
+        sum += cw[j] * y;
+        mn = y < mn ? y : mn;
+        mx = y > mx ? y : mx;
+    }
+    *lo = mn;
+    *hi = mx;
+    return sum;
+}
+
+/* The range of the stored values over each (u, q) stencil position of a
+ * lobe slice: mn, mx (nu x nq, the minima and maxima over the fixed axes'
+ * stencil at each node; overwritten) give lo, hi at iu ostride + iq for
+ * the (nu - mu + 1) x (nq - mq + 1) positions, along q then along u. */
+static void window_range(double *mn, double *mx, size_t nu, size_t nq, size_t mu, size_t mq,
+                         double *lo, double *hi, size_t ostride)
+{
+    size_t iu, iq, a;
+    for (iu = 0; iu < nu; iu++)
+        for (iq = 0; iq + mq <= nq; iq++) {
+            double l = mn[iu * nq + iq], h = mx[iu * nq + iq];
+            for (a = 1; a < mq; a++) {
+                l = mn[iu * nq + iq + a] < l ? mn[iu * nq + iq + a] : l;
+                h = mx[iu * nq + iq + a] > h ? mx[iu * nq + iq + a] : h;
+            }
+            mn[iu * nq + iq] = l;
+            mx[iu * nq + iq] = h;
+        }
+    for (iu = 0; iu + mu <= nu; iu++)
+        for (iq = 0; iq + mq <= nq; iq++) {
+            double l = mn[iu * nq + iq], h = mx[iu * nq + iq];
+            for (a = 1; a < mu; a++) {
+                l = mn[(iu + a) * nq + iq] < l ? mn[(iu + a) * nq + iq] : l;
+                h = mx[(iu + a) * nq + iq] > h ? mx[(iu + a) * nq + iq] : h;
+            }
+            lo[iu * ostride + iq] = l;
+            hi[iu * ostride + iq] = h;
+        }
+}
+
 /* CTD_E_UNSUPPORTED when t is not a lobe table a slice reproduces (its
  * channel encoded, a relative axis). */
 static int lslice_build(lslice *L, const ctd_table *t, double p, double beta, double c,
                         double ln_norm)
 {
-    size_t coff[MAX_COMBOS], iu, iq, a, b, ntu, ntq;
+    size_t coff[MAX_COMBOS], iu, iq, ntu, ntq;
     double cw[MAX_COMBOS], x[5], *fmin, *fmax;
-    int nc, k, ch, rc, d;
+    int nc, ch, rc, d;
 
     memset(L, 0, sizeof *L);
     ch = ctd_table_channel_index(t, CTD__LOBE_CHANNEL);
@@ -827,21 +882,8 @@ static int lslice_build(lslice *L, const ctd_table *t, double p, double beta, do
     L->nq = L->qa->n;
     L->mu = stencil_m(L->ua);
     L->mq = stencil_m(L->qa);
-    for (d = 3; d < 5; d++) {
-        const ctd__axis_impl *ax = &t->axes[d];
-        sax *sa = d == 3 ? &L->su : &L->sq;
-        sa->ax = ax;
-        sa->n = ax->n;
-        sa->warp = ax->warp;
-        sa->warp_a = ax->warp_a;
-        sa->lo = ax->clamp_lo;
-        sa->hi = ax->clamp_hi;
-        sa->bit = 1u << d;
-        sa->rel = 0;
-        sa->inv_rel_f = 1.0;
-        sa->cubic = ax->cubic;
-        sa->exact = ax->uniform && ax->n >= 2;
-    }
+    sax_init(&L->su, L->ua, 3, 1.0); /* (not relative: checked above) */
+    sax_init(&L->sq, L->qa, 4, 1.0);
     L->limit = t->any_cubic;
     ntu = L->nu - L->mu + 1;
     ntq = L->nq - L->mq + 1;
@@ -854,34 +896,14 @@ static int lslice_build(lslice *L, const ctd_table *t, double p, double beta, do
     L->hi = L->lo + ntu * ntq;
     for (iu = 0; iu < L->nu; iu++)
         for (iq = 0; iq < L->nq; iq++) {
-            double sum = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL;
-            for (k = 0; k < nc; k++) {
-                double v = ctd__value(t, coff[k] + iu * t->stride[3] + iq * t->stride[4] +
-                                             (size_t)ch);
-                sum += cw[k] * v;
-                lo = v < lo ? v : lo;
-                hi = v > hi ? v : hi;
-            }
-            L->v[iu * L->nq + iq] = sum;
-            fmin[iu * L->nq + iq] = lo;
-            fmax[iu * L->nq + iq] = hi;
+            const size_t at = iu * L->nq + iq,
+                         v = iu * t->stride[3] + iq * t->stride[4] + (size_t)ch;
+            L->v[at] = t->vf32 ? stencil_sum(t->values, v, cw, coff, nc, &fmin[at], &fmax[at], 1)
+                               : stencil_sum(t->values, v, cw, coff, nc, &fmin[at], &fmax[at], 0);
         }
-    for (iu = 0; iu < ntu; iu++)
-        for (iq = 0; iq < ntq; iq++) {
-            double lo = HUGE_VAL, hi = -HUGE_VAL;
-            for (a = iu; a < iu + L->mu; a++)
-                for (b = iq; b < iq + L->mq; b++) {
-                    lo = fmin[a * L->nq + b] < lo ? fmin[a * L->nq + b] : lo;
-                    hi = fmax[a * L->nq + b] > hi ? fmax[a * L->nq + b] : hi;
-                }
-            L->lo[iu * ntq + iq] = lo;
-            L->hi[iu * ntq + iq] = hi;
-        }
+    window_range(fmin, fmax, L->nu, L->nq, L->mu, L->mq, L->lo, L->hi, ntq);
     /* the mesh is that of the clamped (p, beta, c), as ctd_lobe_lookup's */
-    for (d = 0; d < 3; d++) {
-        const ctd__axis_impl *ax = &t->axes[d];
-        x[d] = !(x[d] >= ax->clamp_lo) ? ax->clamp_lo : x[d] > ax->clamp_hi ? ax->clamp_hi : x[d];
-    }
+    (void)ctd__lobe_clamp(t, x, 3);
     ctd__lobe_pbc_make(&L->k, x[0], x[1], x[2]);
     L->hk = CTD__LOBE_KH * log1p(HALF_PI / CTD__LOBE_WH);
     L->lnb = -ln_norm;
@@ -1183,24 +1205,6 @@ typedef struct psum {
 /* Larger pre-summed arrays are not made (the lanes then read the table). */
 #define PSUM_MAX_BYTES ((size_t)32 << 20)
 
-/* The sum of the stored values at v + coff[j] weighted by cw[j], j < nc,
- * and their minimum and maximum (values float32 when F32). */
-HOT_INLINE double stencil_sum(const void *values, size_t v, const double *cw, const size_t *coff,
-                              int nc, double *lo, double *hi, const int F32)
-{
-    double sum = 0.0, mn = HUGE_VAL, mx = -HUGE_VAL;
-    int j;
-    for (j = 0; j < nc; j++) {
-        double y = ctd__ld(values, v + coff[j], F32);
-        sum += cw[j] * y;
-        mn = y < mn ? y : mn;
-        mx = y > mx ? y : mx;
-    }
-    *lo = mn;
-    *hi = mx;
-    return sum;
-}
-
 /* One point's runs of a psum (psum_build): node k of sd, channel c of the
  * table's values from tb, pc's stencil (cw, coff, nc), values float32 when
  * F32 (a constant after inlining, as nc for a cubic pc). */
@@ -1296,32 +1300,12 @@ HOT_INLINE void lpsum_node(const ctd_table *t, size_t tb, const double *cw, cons
                            const int F32)
 {
     const size_t nu = L->nu, nq = L->nq, s3 = t->stride[3], s4 = t->stride[4];
-    size_t iu, iq, a;
+    size_t iu, iq;
     for (iu = 0; iu < nu; iu++)
         for (iq = 0; iq < nq; iq++)
             L->pv[at + iu * nq + iq] = stencil_sum(t->values, tb + iu * s3 + iq * s4, cw, coff,
                                                    nc, &mn[iu * nq + iq], &mx[iu * nq + iq], F32);
-    /* the range over each (u, q) stencil position: along q, then along u */
-    for (iu = 0; iu < nu; iu++)
-        for (iq = 0; iq + L->mq <= nq; iq++) {
-            double lo = mn[iu * nq + iq], hi = mx[iu * nq + iq];
-            for (a = 1; a < L->mq; a++) {
-                lo = mn[iu * nq + iq + a] < lo ? mn[iu * nq + iq + a] : lo;
-                hi = mx[iu * nq + iq + a] > hi ? mx[iu * nq + iq + a] : hi;
-            }
-            mn[iu * nq + iq] = lo;
-            mx[iu * nq + iq] = hi;
-        }
-    for (iu = 0; iu + L->mu <= nu; iu++)
-        for (iq = 0; iq + L->mq <= nq; iq++) {
-            double lo = mn[iu * nq + iq], hi = mx[iu * nq + iq];
-            for (a = 1; a < L->mu; a++) {
-                lo = mn[(iu + a) * nq + iq] < lo ? mn[(iu + a) * nq + iq] : lo;
-                hi = mx[(iu + a) * nq + iq] > hi ? mx[(iu + a) * nq + iq] : hi;
-            }
-            L->plo[at + iu * nq + iq] = lo;
-            L->phi[at + iu * nq + iq] = hi;
-        }
+    window_range(mn, mx, nu, nq, L->mu, L->mq, L->plo + at, L->phi + at, nq);
 }
 
 /* The lobe slice's arrays pre-summed over c at the plan's c (CTD_PLAN_LANES;
@@ -1376,7 +1360,7 @@ static int llane_build(llane *f, const lslice *L, const ctd_table *t, double p, 
 {
     size_t st[5];
     double x[5];
-    int d, rc;
+    int rc;
     st[0] = L->psp;
     st[1] = L->psb;
     st[2] = 0;
@@ -1392,10 +1376,7 @@ static int llane_build(llane *f, const lslice *L, const ctd_table *t, double p, 
     if (f->nc > 16)
         return CTD_E_UNSUPPORTED;
     f->bits |= L->pbits;
-    for (d = 0; d < 3; d++) {
-        const ctd__axis_impl *ax = &t->axes[d];
-        x[d] = !(x[d] >= ax->clamp_lo) ? ax->clamp_lo : x[d] > ax->clamp_hi ? ax->clamp_hi : x[d];
-    }
+    (void)ctd__lobe_clamp(t, x, 3);
     ctd__lobe_pbc_make(&f->k, x[0], x[1], x[2]);
     return CTD_OK;
 }

@@ -85,6 +85,53 @@ int ctd__lobe_table_ok(const ctd_table *t)
            ctd_table_channel_index(t, CTD__LOBE_CHANNEL) >= 0;
 }
 
+unsigned ctd__lobe_clamp(const ctd_table *t, double *x, int n)
+{
+    unsigned bits = 0;
+    int d;
+    for (d = 0; d < n; d++) {
+        const ctd__axis_impl *a = &t->axes[d];
+        if (!(x[d] >= a->clamp_lo)) {
+            x[d] = a->clamp_lo;
+            bits |= 1u << d;
+        } else if (x[d] > a->clamp_hi) {
+            x[d] = a->clamp_hi;
+            bits |= 1u << d;
+        }
+    }
+    return bits;
+}
+
+/* acc[4 a + b] += the (p, beta, c) stencil's weighted values at u node a
+ * and q node b of the stencils from base, and the range of those values
+ * into *lo, *hi; called with mq = 4, s4 = 1 and F32 constant for the
+ * shipped tables' contiguous float32 rows of 4 q values. */
+static CTD__INLINE void lobe_rows(const void *values, const double *cw, const size_t *coff,
+                                  int n, size_t base, int mu, int mq, size_t s3, size_t s4,
+                                  double *acc, double *lo, double *hi, const int F32)
+{
+    double lo4[4] = {HUGE_VAL, HUGE_VAL, HUGE_VAL, HUGE_VAL};
+    double hi4[4] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    int d, a, b;
+    for (d = 0; d < n; d++) {
+        size_t o = coff[d] + base;
+        const double wj = cw[d];
+        for (a = 0; a < mu; a++, o += s3) {
+            double *ac = acc + 4 * a;
+            for (b = 0; b < mq; b++) {
+                double y = ctd__ld(values, o + (size_t)b * s4, F32);
+                ac[b] += wj * y;
+                lo4[b] = y < lo4[b] ? y : lo4[b];
+                hi4[b] = y > hi4[b] ? y : hi4[b];
+            }
+        }
+    }
+    for (b = 0; b < 4; b++) {
+        *lo = lo4[b] < *lo ? lo4[b] : *lo;
+        *hi = hi4[b] > *hi ? hi4[b] : *hi;
+    }
+}
+
 /* The table's cubic rule written out for the lobe table's layout (channel
  * identity-encoded, no relative axis): the (p, beta, c) stencil's up to 64
  * points times the 4 x 4 (u, q) nodes, q the last axis so that each row of
@@ -111,43 +158,10 @@ static double lobe_rule(const ctd_table *t, int ch, const double *x, double q, c
                 n++;
             }
     base = st[3].j0 * s3 + st[4].j0 * s4 + (size_t)ch;
-    {
-        /* per (p, beta, c) point the 4 x 4 (u, q) values, each row of 4
-         * contiguous in the shipped tables' layout */
-        double lo4[4], hi4[4];
-        const int mu = st[3].m, mq = st[4].m, row4 = F32 && mq == 4 && s4 == 1;
-        for (b = 0; b < 4; b++) {
-            lo4[b] = HUGE_VAL;
-            hi4[b] = -HUGE_VAL;
-        }
-        for (d = 0; d < n; d++) {
-            size_t o = coff[d] + base;
-            const double wj = cw[d];
-            for (a = 0; a < mu; a++, o += s3) {
-                double *ac = acc + 4 * a;
-                if (row4) {
-                    const float *fv = (const float *)t->values + o;
-                    for (b = 0; b < 4; b++) {
-                        double y = (double)fv[b];
-                        ac[b] += wj * y;
-                        lo4[b] = y < lo4[b] ? y : lo4[b];
-                        hi4[b] = y > hi4[b] ? y : hi4[b];
-                    }
-                } else {
-                    for (b = 0; b < mq; b++) {
-                        double y = ctd__ld(t->values, o + (size_t)b * s4, F32);
-                        ac[b] += wj * y;
-                        lo4[b] = y < lo4[b] ? y : lo4[b];
-                        hi4[b] = y > hi4[b] ? y : hi4[b];
-                    }
-                }
-            }
-        }
-        for (b = 0; b < 4; b++) {
-            vlo = lo4[b] < vlo ? lo4[b] : vlo;
-            vhi = hi4[b] > vhi ? hi4[b] : vhi;
-        }
-    }
+    if (F32 && st[4].m == 4 && s4 == 1)
+        lobe_rows(t->values, cw, coff, n, base, st[3].m, 4, s3, 1, acc, &vlo, &vhi, 1);
+    else
+        lobe_rows(t->values, cw, coff, n, base, st[3].m, st[4].m, s3, s4, acc, &vlo, &vhi, F32);
     for (a = 0; a < st[3].m; a++)
         for (b = 0; b < st[4].m; b++)
             r += st[3].wt[a] * st[4].wt[b] * acc[4 * a + b];
@@ -171,18 +185,8 @@ int ctd__lobe_eval(const ctd_table *t, double p, double beta, double c, double u
     x[1] = beta;
     x[2] = c;
     x[3] = u;
-    *bits = 0;
     /* the mesh is that of the clamped point, as the values are */
-    for (d = 0; d < 4; d++) {
-        const ctd__axis_impl *a = &t->axes[d];
-        if (!(x[d] >= a->clamp_lo)) {
-            x[d] = a->clamp_lo;
-            *bits |= 1u << d;
-        } else if (x[d] > a->clamp_hi) {
-            x[d] = a->clamp_hi;
-            *bits |= 1u << d;
-        }
-    }
+    *bits = ctd__lobe_clamp(t, x, 4);
     if (!(theta_h >= 0.0)) {
         theta_h = 0.0;
         *bits |= 1u << 4;

@@ -54,6 +54,10 @@ double ctd__lobe_theta(const ctd__lobe_mesh *m, double q);
 /* Whether t is a lobe table: id "lobe", rank 5, channel ln_lobe. */
 int ctd__lobe_table_ok(const ctd_table *t);
 
+/* Clamps x[0..n-1] (p, beta, c[, u]) to lobe table t's axes, as its
+ * lookups do (NaN to the low end); returns their clamp bits. */
+unsigned ctd__lobe_clamp(const ctd_table *t, double *x, int n);
+
 /* ctd_lobe_lookup on a lobe table (ctd__lobe_table_ok): the normalised
  * lobe C N(p)/beta^2 at the clamped point into *out (finite), the clamp
  * bits 0-4 into *bits; the table's cubic rule written out for the

@@ -11,29 +11,32 @@ from . import _lib as L
 from ._util import as_real
 
 
-def _loop(name, fname, nout, args, extra=()):
+def _loop(name, fname, nout, args, extra=(), lead=(), kinds=None):
+    """One C call per broadcast element: fname(*lead, *xs, *extra, &out...)
+    with the outputs' ctypes kinds (default c_double; c_uint gives uint32)."""
     arrs = [as_real(a, n) for n, a in args]
     shape = np.broadcast_shapes(*(a.shape for a in arrs))
     size = math.prod(shape)
     # Python floats, broadcast, one list per argument: the loop below then
     # costs one ctypes call per element and nothing else.
     flat = [np.broadcast_to(a, shape).reshape(-1).tolist() for a in arrs]
-    outs = [np.empty(size, dtype=np.float64) for _ in range(nout)]
+    kinds = kinds or [ctypes.c_double] * nout
+    outs = [np.empty(size, dtype=np.uint32 if k is ctypes.c_uint else np.float64) for k in kinds]
     f = L.fn(fname)
-    cells = [ctypes.c_double() for _ in range(nout)]
+    cells = [k() for k in kinds]
     refs = [ctypes.byref(c) for c in cells]
     tail = tuple(extra) + tuple(refs)
     if nout == 1:
         o0, c0 = outs[0], cells[0]
         for i, xs in enumerate(zip(*flat)):
-            rc = f(*xs, *tail)
+            rc = f(*lead, *xs, *tail)
             if rc != 0:
                 raise L.CtdError(rc, "%s(%s)" % (name, ", ".join(
                     "%s=%r" % (n, x) for (n, _), x in zip(args, xs))))
             o0[i] = c0.value
     else:
         for i, xs in enumerate(zip(*flat)):
-            rc = f(*xs, *tail)
+            rc = f(*lead, *xs, *tail)
             if rc != 0:
                 raise L.CtdError(rc, "%s(%s)" % (name, ", ".join(
                     "%s=%r" % (n, x) for (n, _), x in zip(args, xs))))
@@ -103,24 +106,10 @@ def lobe(table, p, beta, c, u, theta_h, return_clamped=False):
     p, beta, c, u or theta_h was clamped."""
     if getattr(table, "id", None) != "lobe":
         raise TypeError("lobe: needs table 'lobe' (ctd.load(...)['lobe']), not %r" % (table,))
-    names = ("p", "beta", "c", "u", "theta_h")
-    arrs = [as_real(a, n) for n, a in zip(names, (p, beta, c, u, theta_h))]
-    shape = np.broadcast_shapes(*(a.shape for a in arrs))
-    flat = [np.broadcast_to(a, shape).reshape(-1).tolist() for a in arrs]
-    size = math.prod(shape)
-    out, clamped = np.empty(size), np.empty(size, dtype=np.uint32)
-    f, ptr = L.fn("ctd_lobe_lookup"), table._ptr
-    v, cl = ctypes.c_double(), ctypes.c_uint()
-    rv, rc_ = ctypes.byref(v), ctypes.byref(cl)
-    for i, xs in enumerate(zip(*flat)):
-        rc = f(ptr, *xs, rv, rc_)
-        if rc != 0:
-            raise L.CtdError(rc, "lobe(%s)" % ", ".join("%s=%r" % a for a in zip(names, xs)))
-        out[i] = v.value
-        clamped[i] = cl.value
-    if return_clamped:
-        return out.reshape(shape), clamped.reshape(shape)
-    return out.reshape(shape)
+    v, clamped = _loop("lobe", "ctd_lobe_lookup", 2,
+                       [("p", p), ("beta", beta), ("c", c), ("u", u), ("theta_h", theta_h)],
+                       lead=(table._ptr,), kinds=[ctypes.c_double, ctypes.c_uint])
+    return (v, clamped) if return_clamped else v
 
 
 def fresnel(cos_theta, eta, k=0.0):
